@@ -1,0 +1,88 @@
+"""One sensor's side of the gossip: what a sensor node runs from only what it received.
+
+A sensor knows its id, whether it detected the target this epoch, and the beliefs its neighbours sent it
+(their beliefs of the previous epoch). It never knows its position. :meth:`SensorBelief.step` is exactly
+one row of :func:`sensor_agent.gossip.gossip_step`, with the same order of floating-point operations, so
+N of these objects reproduce the vectorised update bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Mapping
+
+from sensor_agent.gossip import beta_of
+
+__all__ = ["SensorBelief"]
+
+
+class SensorBelief:
+    """The belief nu_i of one sensor, updated once per epoch.
+
+    Parameters
+    ----------
+    sensor_id : int
+        This sensor's id (>= 0).
+    theta : float
+        The generalising parameter, in (0, 1).
+    d_bar : int
+        Degree bound; at most ``d_bar`` neighbours are used per epoch.
+    gossip : {"biased", "unbiased"}
+    weighting : {"beta", "degree"}
+    """
+
+    def __init__(self, sensor_id: int, *, theta: float, d_bar: int, gossip: str = "biased",
+                 weighting: str = "beta") -> None:
+        if not isinstance(sensor_id, int) or sensor_id < 0:
+            raise ValueError(f"sensor_id: must be an integer >= 0, got {sensor_id!r}")
+        if not 0.0 < theta < 1.0:
+            raise ValueError(f"theta: must be in (0, 1), got {theta!r}")
+        if not isinstance(d_bar, int) or d_bar < 1:
+            raise ValueError(f"d_bar: must be an integer >= 1, got {d_bar!r}")
+        if gossip not in ("biased", "unbiased"):
+            raise ValueError(f"gossip: must be 'biased' or 'unbiased', got {gossip!r}")
+        if weighting not in ("beta", "degree"):
+            raise ValueError(f"weighting: must be 'beta' or 'degree', got {weighting!r}")
+        self.sensor_id = sensor_id
+        self.theta = theta
+        self.d_bar = d_bar
+        self.gossip = gossip
+        self.weighting = weighting
+        self.belief = 0.0  # nu_0 = 0
+        self.epoch = 0
+        self.dropped_over_cap = 0  # neighbours ignored because more than d_bar were heard
+
+    def step(self, detected: bool, received: Mapping[int, float]) -> float:
+        """Advance one epoch and return the new belief.
+
+        Parameters
+        ----------
+        detected : bool
+            chi_i of this epoch.
+        received : mapping of int to float
+            Sender id -> that neighbour's belief of the previous epoch. The radio normally delivers at
+            most ``d_bar`` of them; should more arrive, the ``d_bar`` lowest sender ids are kept.
+        """
+        for sender, value in received.items():
+            if not (isinstance(value, float) or isinstance(value, int)) or not math.isfinite(value) \
+                    or not 0.0 <= value <= 1.0:
+                raise ValueError(f"received: belief of sender {sender} must be in [0, 1], got {value!r}")
+        senders = sorted(s for s in received if s != self.sensor_id)
+        if len(senders) > self.d_bar:
+            self.dropped_over_cap += len(senders) - self.d_bar
+            senders = senders[: self.d_bar]
+        own = self.belief
+        if self.gossip == "biased":
+            used = [s for s in senders if received[s] > own]
+        else:
+            used = senders
+        weight = beta_of(self.d_bar) if self.weighting == "beta" else (1.0 / len(senders) if senders else 0.0)
+        contrib = 0.0
+        wsum = 0.0
+        for s in used:
+            contrib += weight * float(received[s])
+            wsum += weight
+        chi = 1.0 if detected else 0.0
+        self.belief = (1.0 - self.theta) * ((1.0 - wsum) * own + contrib) + self.theta * chi
+        self.epoch += 1
+        return self.belief

@@ -1,0 +1,191 @@
+"""The in-process mission runner: the paper's whole mission in one process, seeded and traced.
+
+Algorithm 2 as a loop over the slow time scale: the robot hears its neighbourhood, the navigator fits the
+belief surface, picks the waypoint and plans; the world executes the plan while the sensors keep walking
+and gossiping, epoch by epoch; repeat until the world finds the robot within epsilon of the target or the
+epoch budget runs out. The ROS launcher runs the same pieces as separate nodes.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from robot_navigator.navigator import Navigator, NavigatorConfig
+from sensor_agent.gossip import gossip_step
+from world_sim.ranging import hear_sensors
+from world_sim.results import TraceWriter
+from world_sim.robot import drive
+from world_sim.scenario import Scenario
+from world_sim.world import Epoch, World, estimate_d_bar
+
+__all__ = ["Streams", "resolve_scenario", "run_mission", "Interrupted"]
+
+
+class Interrupted(Exception):
+    """Raised inside the loop when the caller's ``should_stop`` says so."""
+
+
+@dataclass
+class Streams:
+    """Independent random streams of one mission, all from the scenario's seed."""
+
+    motion: np.random.Generator
+    detect: np.random.Generator
+    channel: np.random.Generator
+    ranging: np.random.Generator
+    d_bar: np.random.Generator
+
+    @classmethod
+    def from_seed(cls, seed: int) -> "Streams":
+        children = np.random.SeedSequence(int(seed)).spawn(5)
+        return cls(*(np.random.default_rng(c) for c in children))
+
+
+def resolve_scenario(scenario: Scenario, streams: Streams) -> tuple[Scenario, dict]:
+    """The scenario with d_bar filled in (estimated offline unless set) and the estimate's statistics."""
+    if scenario.d_bar is not None:
+        return scenario, {"estimated": False}
+    d_bar, stats = estimate_d_bar(scenario, streams.d_bar)
+    return scenario.replace(d_bar=d_bar), {"estimated": True, **stats}
+
+
+def run_mission(scenario: Scenario, *, trace_path: str | None = None,
+                progress: Callable[[dict], None] | None = None,
+                should_stop: Callable[[], bool] | None = None,
+                keep_decisions: bool = False) -> dict[str, Any]:
+    """Run one mission and return its results (the content of results.json).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    trace_path : str, optional
+        Where to write trace.jsonl.
+    progress : callable, optional
+        Called after every epoch with a small dict (epoch, state, waypoint_belief, distance).
+    should_stop : callable, optional
+        Polled every epoch; when it returns True the mission ends with ``reason: "interrupted"``.
+    keep_decisions : bool
+        Also return the navigator's decisions and per-epoch beliefs under ``"_decisions"`` (for figures).
+    """
+    t0 = time.perf_counter()
+    streams = Streams.from_seed(scenario.seed)
+    scenario, d_bar_stats = resolve_scenario(scenario, streams)
+    s = scenario
+    world = World(scenario=s, d_bar=s.d_bar, motion_rng=streams.motion, detect_rng=streams.detect,
+                  channel_rng=streams.channel)
+    navigator = Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed)
+    target = np.asarray(s.target, dtype=float)
+    belief = np.zeros(s.n_sensors)
+    pose = (float(s.robot_start[0]), float(s.robot_start[1]), float(s.robot_yaw))
+    trace = TraceWriter(trace_path, s.to_dict()) if trace_path else None
+
+    out: dict[str, Any] = {
+        "success": False, "reason": "", "epochs": 0, "first_aware_epoch": None, "waypoints": [],
+        "waypoint_beliefs": [], "distance_to_target": [], "trajectory": [list(pose)], "controls": [],
+        "plan_exact": [], "messages": 0, "deliveries": 0, "waiting_epochs": 0,
+    }
+    decisions: list[dict] = []
+    beliefs_log: list[np.ndarray] = []
+    state = "waiting"
+    last_nu_w = 0.0
+
+    def dist_now() -> float:
+        return float(math.hypot(pose[0] - target[0], pose[1] - target[1]))
+
+    def advance() -> Epoch:
+        nonlocal belief
+        if should_stop is not None and should_stop():
+            raise Interrupted
+        e = world.step_epoch()
+        belief = gossip_step(belief, e.detected, e.adjacency, theta=s.theta, d_bar=s.d_bar, gossip=s.gossip,
+                             weighting=s.weighting)
+        out["messages"] += int(np.count_nonzero(world.alive))
+        out["deliveries"] += int(e.adjacency.nnz)
+        if keep_decisions:
+            beliefs_log.append(belief.copy())
+        if trace is not None:
+            trace.epoch(epoch=e.index, positions=e.positions, detected=e.detected,
+                        neighbours=e.neighbour_lists(), belief=belief)
+        if progress is not None:
+            progress({"epoch": e.index, "state": state, "waypoint_belief": last_nu_w, "distance": dist_now()})
+        return e
+
+    try:
+        if dist_now() <= s.epsilon:
+            out.update(success=True, reason="reached")
+        while not out["success"]:
+            if world.epoch >= s.max_epochs:
+                out["reason"] = f"max_epochs ({s.max_epochs}) reached at distance {dist_now():.1f}"
+                break
+            heard = hear_sensors(world.positions, belief, world.alive, pose, robot_range=s.robot_range,
+                                 noise=s.loc_noise, rng=streams.ranging)
+            decision = navigator.decide(pose, heard.rel, heard.beliefs, epoch=world.epoch)
+            if decision.state == "waiting":
+                out["waiting_epochs"] += 1
+                advance()
+                continue
+            state = "navigating"
+            if out["first_aware_epoch"] is None:
+                out["first_aware_epoch"] = world.epoch
+            wp = decision.waypoint
+            last_nu_w = decision.waypoint_belief
+            out["waypoints"].append([float(wp[0]), float(wp[1])])
+            out["waypoint_beliefs"].append(decision.waypoint_belief)
+            out["distance_to_target"].append(float(np.linalg.norm(wp - target)))
+            out["plan_exact"].append(bool(decision.plan.exact))
+            if keep_decisions:
+                decisions.append({"epoch": world.epoch, "pose": pose, "decision": decision,
+                                  "positions": world.positions.copy(), "belief": belief.copy(),
+                                  "heard_ids": heard.ids})
+            leg = drive(pose, decision.plan.controls, step=s.plan_step, epoch_duration=s.epoch_duration,
+                        target=(float(target[0]), float(target[1])), epsilon=s.epsilon)
+            for _ in range(leg.epochs):
+                advance()
+            executed = _executed_controls(decision.plan.controls, leg.duration)
+            out["controls"].extend(executed.tolist())
+            out["trajectory"].extend(leg.trajectory[1:].tolist())
+            pose = tuple(float(v) for v in leg.trajectory[-1])
+            if leg.reached:
+                out.update(success=True, reason="reached")
+    except Interrupted:
+        out.update(success=False, reason="interrupted")
+    finally:
+        if trace is not None:
+            trace.close()
+
+    traj = np.asarray(out["trajectory"])[:, :2]
+    start = np.asarray(s.robot_start, dtype=float)
+    out["epochs"] = world.epoch
+    out["path_length"] = float(np.sum(np.linalg.norm(np.diff(traj, axis=0), axis=1))) if len(traj) > 1 else 0.0
+    out["straight_line"] = float(max(np.linalg.norm(target - start) - s.epsilon, 0.0))
+    out["path_ratio"] = out["path_length"] / out["straight_line"] if out["straight_line"] > 0 else None
+    out["final_distance"] = dist_now()
+    out["waypoint_beliefs_monotone"] = bool(np.all(np.diff(out["waypoint_beliefs"]) >= 0))
+    out["d_bar"] = s.d_bar
+    out["d_bar_estimate"] = d_bar_stats
+    out["cap"] = {"sensor_epochs_capped": world.capped_total, "links_dropped": world.dropped_total,
+                  "fraction_capped": world.capped_total / max(1, world.epoch * s.n_sensors)}
+    out["lost_deliveries"] = world.lost_total
+    out["wall_s"] = time.perf_counter() - t0
+    out["scenario"] = s.to_dict()
+    if keep_decisions:
+        out["_decisions"] = decisions
+        out["_beliefs"] = beliefs_log
+    return out
+
+
+def _executed_controls(controls: np.ndarray, duration: float) -> np.ndarray:
+    """The prefix of ``controls`` actually driven in ``duration`` (the last one cut short on arrival)."""
+    rows = []
+    left = duration
+    for v, omega, d in np.asarray(controls, dtype=float).reshape(-1, 3):
+        if left <= 1e-12:
+            break
+        rows.append([v, omega, min(d, left)])
+        left -= d
+    return np.asarray(rows, dtype=float).reshape(-1, 3)
