@@ -1,0 +1,153 @@
+"""Properties of the vectorised gossip (Eq. 4, Algorithm 1) and the closed form (Eq. 2)."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from hypothesis import given, settings, strategies as st
+from numpy.testing import assert_allclose, assert_array_equal
+
+from sensor_agent.gossip import beta_of, closed_form, gossip_step, interaction_matrix
+
+
+def random_network(rng, n, p=0.15, d_bar=None, symmetric=True):
+    a = rng.random((n, n)) < p
+    if symmetric:
+        a = np.triu(a, 1)
+        a = a | a.T
+    np.fill_diagonal(a, False)
+    if d_bar is not None:
+        for i in range(n):
+            idx = np.flatnonzero(a[i])
+            a[i, idx[d_bar:]] = False
+    return sp.csr_matrix(a.astype(np.int8))
+
+
+@given(seed=st.integers(0, 10_000), gossip=st.sampled_from(["biased", "unbiased"]),
+       weighting=st.sampled_from(["beta", "degree"]))
+@settings(max_examples=40, deadline=None)
+def test_interaction_matrix_is_row_stochastic_and_nonnegative(seed, gossip, weighting):
+    rng = np.random.default_rng(seed)
+    n, d_bar = 30, 6
+    adj = random_network(rng, n, d_bar=d_bar)
+    belief = rng.random(n)
+    pi = interaction_matrix(belief, adj, d_bar=d_bar, gossip=gossip, weighting=weighting).toarray()
+    assert (pi >= -1e-15).all()
+    assert_allclose(pi.sum(axis=1), 1.0, atol=1e-12)
+
+
+def test_biased_keeps_only_strictly_higher_neighbours():
+    adj = sp.csr_matrix(np.array([[0, 1, 1], [1, 0, 1], [1, 1, 0]], dtype=np.int8))
+    belief = np.array([0.5, 0.5, 0.9])
+    pi = interaction_matrix(belief, adj, d_bar=2, gossip="biased").toarray()
+    b = beta_of(2)
+    # Sensor 0 ignores the equal sensor 1 and listens to 2; sensor 2 has nobody higher.
+    assert_allclose(pi, [[1 - b, 0, b], [0, 1 - b, b], [0, 0, 1]])
+
+
+def test_degree_weighting_uses_one_over_degree():
+    adj = sp.csr_matrix(np.array([[0, 1, 1], [1, 0, 0], [1, 0, 0]], dtype=np.int8))
+    belief = np.array([0.1, 0.5, 0.9])
+    pi = interaction_matrix(belief, adj, d_bar=5, gossip="biased", weighting="degree").toarray()
+    assert_allclose(pi[0], [0.0, 0.5, 0.5])
+    assert_allclose(pi[1], [0.0, 1.0, 0.0])
+
+
+def test_unbiased_is_identity_minus_beta_laplacian():
+    rng = np.random.default_rng(3)
+    adj = random_network(rng, 20, d_bar=5)
+    a = adj.toarray().astype(float)
+    lap = np.diag(a.sum(axis=1)) - a
+    pi = interaction_matrix(rng.random(20), adj, d_bar=5, gossip="unbiased").toarray()
+    assert_allclose(pi, np.eye(20) - beta_of(5) * lap, atol=1e-15)
+
+
+@given(seed=st.integers(0, 10_000), gossip=st.sampled_from(["biased", "unbiased"]))
+@settings(max_examples=30, deadline=None)
+def test_step_equals_matrix_form(seed, gossip):
+    rng = np.random.default_rng(seed)
+    n, d_bar, theta = 25, 5, 0.2
+    adj = random_network(rng, n, d_bar=d_bar)
+    belief = rng.random(n)
+    chi = rng.random(n) < 0.1
+    pi = interaction_matrix(belief, adj, d_bar=d_bar, gossip=gossip)
+    expected = (1 - theta) * (pi @ belief) + theta * chi
+    assert_allclose(gossip_step(belief, chi, adj, theta=theta, d_bar=d_bar, gossip=gossip), expected,
+                    atol=1e-14)
+
+
+@given(seed=st.integers(0, 10_000), theta=st.floats(0.01, 0.99))
+@settings(max_examples=30, deadline=None)
+def test_beliefs_stay_in_unit_interval(seed, theta):
+    rng = np.random.default_rng(seed)
+    n = 30
+    belief = np.zeros(n)
+    for _ in range(20):
+        adj = random_network(rng, n, d_bar=6)
+        belief = gossip_step(belief, rng.random(n) < 0.1, adj, theta=theta, d_bar=6)
+        assert ((belief >= 0) & (belief <= 1 + 1e-12)).all()
+
+
+def test_unbiased_gossip_on_frozen_network_converges_to_closed_form():
+    rng = np.random.default_rng(7)
+    n, d_bar, theta = 40, 8, 0.1
+    adj = random_network(rng, n, p=0.2, d_bar=d_bar)
+    chi = np.zeros(n)
+    chi[[3, 17]] = 1.0
+    belief = np.zeros(n)
+    for _ in range(600):
+        belief = gossip_step(belief, chi.astype(bool), adj, theta=theta, d_bar=d_bar, gossip="unbiased")
+    pi = interaction_matrix(belief, adj, d_bar=d_bar, gossip="unbiased")
+    assert_allclose(belief, closed_form(pi, chi, theta), rtol=1e-10, atol=1e-12)
+
+
+def test_closed_form_is_a_convex_combination_of_chi():
+    rng = np.random.default_rng(2)
+    adj = random_network(rng, 15, d_bar=4)
+    pi = interaction_matrix(np.zeros(15), adj, d_bar=4, gossip="unbiased")
+    nu = closed_form(pi, np.ones(15), 0.3)
+    assert_allclose(nu, 1.0)  # Remark 2.1.2: the weights theta (1 - theta)^k sum to one
+
+
+def test_biased_gradient_points_to_the_detecting_sensor_on_a_chain():
+    # A path graph 0 - 1 - ... - 9, sensor 9 detects: beliefs must increase along the chain.
+    n = 10
+    a = np.zeros((n, n), dtype=np.int8)
+    for i in range(n - 1):
+        a[i, i + 1] = a[i + 1, i] = 1
+    adj = sp.csr_matrix(a)
+    chi = np.zeros(n, dtype=bool)
+    chi[-1] = True
+    belief = np.zeros(n)
+    for _ in range(400):
+        belief = gossip_step(belief, chi, adj, theta=0.02, d_bar=2)
+    assert (np.diff(belief) > 0).all()
+
+
+def test_isolated_undetecting_sensor_decays():
+    adj = sp.csr_matrix((2, 2), dtype=np.int8)
+    out = gossip_step(np.array([0.5, 0.2]), np.array([False, True]), adj, theta=0.1, d_bar=3)
+    assert_array_equal(out, [0.9 * 0.5, 0.9 * 0.2 + 0.1])
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(theta=0.0), r"theta: must be in \(0, 1\)"),
+    (dict(theta=1.0), r"theta: must be in \(0, 1\)"),
+    (dict(d_bar=0), r"d_bar: must be an integer >= 1"),
+    (dict(gossip="random"), r"gossip: must be 'biased' or 'unbiased'"),
+    (dict(weighting="x"), r"weighting: must be 'beta' or 'degree'"),
+])
+def test_bad_arguments_are_named(kwargs, match):
+    adj = sp.csr_matrix((3, 3), dtype=np.int8)
+    args = dict(theta=0.5, d_bar=2, gossip="biased", weighting="beta") | kwargs
+    with pytest.raises(ValueError, match=match):
+        gossip_step(np.zeros(3), np.zeros(3, dtype=bool), adj, **args)
+
+
+def test_shape_errors_are_named():
+    with pytest.raises(ValueError, match=r"adjacency: expected shape \(3, 3\)"):
+        gossip_step(np.zeros(3), np.zeros(3, dtype=bool), sp.csr_matrix((4, 4)), theta=0.5, d_bar=2)
+    with pytest.raises(ValueError, match=r"detected: expected shape \(3,\)"):
+        gossip_step(np.zeros(3), np.zeros(2, dtype=bool), sp.csr_matrix((3, 3)), theta=0.5, d_bar=2)
+    with pytest.raises(ValueError, match="more than d_bar=1"):
+        gossip_step(np.zeros(3), np.zeros(3, dtype=bool), sp.csr_matrix(np.ones((3, 3)) - np.eye(3)),
+                    theta=0.5, d_bar=1)

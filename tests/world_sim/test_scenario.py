@@ -1,0 +1,78 @@
+"""Scenario: defaults of §5, YAML and --set, one-line errors naming the key."""
+
+import pytest
+
+from world_sim.scenario import Scenario, ScenarioError, load_scenario, parse_overrides
+
+
+def test_defaults_are_the_papers():
+    s = Scenario()
+    assert (s.area_width, s.area_height, s.n_sensors, s.sensor_range) == (500, 500, 150, 50)
+    assert s.target == (400, 200) and s.robot_start == (1, 1)
+    assert (s.p_d_max, s.r_hs, s.robot_range, s.epsilon, s.theta) == (0.9, 20, 150, 20, 0.02)
+    assert s.kernel == "imq" and s.gossip == "biased" and s.weighting == "beta"
+    assert s.p_d_zero_radius == pytest.approx(45.0)
+
+
+def test_yaml_then_overrides_then_seed(tmp_path):
+    f = tmp_path / "s.yaml"
+    f.write_text("theta: 0.2\nkernel: gaussian\nobstacles: [[200, 150, 30]]\nseed: 4\n")
+    s = load_scenario(f, parse_overrides(["theta=0.8", "d_bar=12"]), seed=9)
+    assert (s.theta, s.kernel, s.d_bar, s.seed) == (0.8, "gaussian", 12, 9)
+    assert s.obstacles == ((200.0, 150.0, 30.0),)
+
+
+def test_ros_parameter_layout_is_accepted(tmp_path):
+    f = tmp_path / "p.yaml"
+    f.write_text("world_sim:\n  ros__parameters:\n    n_sensors: 40\n")
+    assert load_scenario(f).n_sensors == 40
+
+
+def test_round_trip_through_dict():
+    s = Scenario(obstacles=((100.0, 200.0, 30.0),), d_bar=7)
+    assert load_scenario(overrides=s.to_dict()) == s
+
+
+@pytest.mark.parametrize("item, match", [
+    ("thetaa=0.1", r"^thetaa: unknown scenario key"),
+    ("theta=1.5", r"^theta: must be in \(0, 1\), got 1.5$"),
+    ("theta=abc", r"^theta: expected a number, got 'abc'$"),
+    ("theta=nan", r"^theta: must be finite"),
+    ("n_sensors=2.5", r"^n_sensors: expected an integer, got '2.5'$"),
+    ("kernel=cubic", r"^kernel: must be one of imq, gaussian, tps, got 'cubic'$"),
+    ("gossip=random", r"^gossip: must be one of biased, unbiased"),
+    ("weighting=x", r"^weighting: must be one of beta, degree"),
+    ("d_bar=0", r"^d_bar: must be >= 1 or auto"),
+    ("target=600,10", r"^target: must lie inside the area"),
+    ("obstacles=[[1,2]]", r"^obstacles: each obstacle is \[x, y, r\]"),
+    ("obstacles=[[1,1,5]]", r"^obstacles: robot_start lies inside an obstacle"),
+    ("seed=-1", r"^seed: must be >= 0"),
+    ("v_min=20", r"^v_min: must be in \[0, v_max\]"),
+    ("packet_loss=2", r"^packet_loss: must be in \[0, 1\]"),
+])
+def test_bad_values_name_the_key(item, match):
+    with pytest.raises(ScenarioError, match=match) as info:
+        load_scenario(overrides=parse_overrides([item]))
+    assert "\n" not in str(info.value)
+
+
+def test_set_without_equals():
+    with pytest.raises(ScenarioError, match=r"--set 'theta': expected key=value"):
+        parse_overrides(["theta"])
+
+
+def test_file_errors(tmp_path):
+    with pytest.raises(ScenarioError, match=r"--scenario .*missing.yaml: cannot read"):
+        load_scenario(tmp_path / "missing.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("theta: [1,\n")
+    with pytest.raises(ScenarioError, match=r"not valid YAML at line"):
+        load_scenario(bad)
+    lst = tmp_path / "list.yaml"
+    lst.write_text("- 1\n- 2\n")
+    with pytest.raises(ScenarioError, match="expected a mapping"):
+        load_scenario(lst)
+    typed = tmp_path / "typed.yaml"
+    typed.write_text("n_sensors: true\n")
+    with pytest.raises(ScenarioError, match="n_sensors: expected an integer, got True"):
+        load_scenario(typed)

@@ -1,0 +1,196 @@
+"""``swarmnav``: the command line.
+
+    swarmnav run      the mission in one process (the reference implementation)
+    swarmnav launch   the mission as a ROS 2 system (world_sim, robot_navigator, N sensor_agent nodes)
+    swarmnav inspect  the live ROS graph, and a decoded echo of a topic
+    swarmnav figures  regenerate the paper's figures
+    swarmnav sweep    Monte Carlo over a parameter grid
+    swarmnav bench    benchmarks, each beside its floor
+    swarmnav keygen   make a swarm key for message authentication
+
+Bad input (an unknown scenario key, a value of the wrong type or out of range, an unreadable file) is a
+one-line error and exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import signal
+import sys
+from typing import Callable, Sequence
+
+from world_sim.scenario import Scenario, ScenarioError, load_scenario, parse_overrides
+
+__all__ = ["main", "scenario_from_args", "add_scenario_arguments"]
+
+PROG = "swarmnav"
+
+
+class CliError(Exception):
+    """A one-line user error; exit status 2."""
+
+
+def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
+    """--scenario, --set and --seed, shared by every subcommand that runs missions."""
+    p.add_argument("--scenario", metavar="FILE", help="YAML scenario file (flat keys, or ROS params layout)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one scenario key (repeatable)")
+    p.add_argument("--seed", type=_nonneg_int, default=None, help="random seed (overrides the scenario's)")
+
+
+def _nonneg_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
+    return value
+
+
+def scenario_from_args(args: argparse.Namespace) -> Scenario:
+    """The scenario that --scenario, --set and --seed describe."""
+    return load_scenario(args.scenario, parse_overrides(args.overrides), seed=args.seed)
+
+
+class _StopFlag:
+    """SIGINT/SIGTERM set a flag that the mission loop polls, so results are still written."""
+
+    def __init__(self) -> None:
+        self.signalled: int | None = None
+
+    def __call__(self) -> bool:
+        return self.signalled is not None
+
+    def install(self) -> None:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._handle)
+
+    def _handle(self, signum, frame) -> None:  # noqa: ARG002
+        self.signalled = signum
+
+
+def _progress_printer(stream=sys.stderr) -> Callable[[dict], None]:
+    tty = stream.isatty()
+
+    def show(p: dict) -> None:
+        line = (f"epoch {p['epoch']:4d}  robot {p['state']:<10s}  nu_W {p['waypoint_belief']:.3g}  "
+                f"distance {p['distance']:7.1f}")
+        if tty:
+            stream.write("\r" + line)
+            stream.flush()
+        elif p["epoch"] % 25 == 0:
+            stream.write(line + "\n")
+
+    return show
+
+
+def _summary_line(r: dict) -> str:
+    ratio = r.get("path_ratio")
+    ratio_s = f"{ratio:.3f}" if ratio is not None else "n/a"
+    return (f"success={r['success']} reason={r['reason']} epochs={r['epochs']} "
+            f"first_aware={r['first_aware_epoch']} waypoints={len(r['waypoints'])} "
+            f"path_ratio={ratio_s} final_distance={r['final_distance']:.1f} wall_s={r['wall_s']:.2f}")
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from world_sim.mission import run_mission
+    from world_sim.results import write_results
+
+    scenario = scenario_from_args(args)
+    stop = _StopFlag()
+    stop.install()
+    progress = None if args.quiet else _progress_printer()
+    results = run_mission(scenario, trace_path=args.trace, progress=progress, should_stop=stop,
+                          keep_decisions=bool(args.figure))
+    if progress is not None and sys.stderr.isatty():
+        sys.stderr.write("\n")
+    extras = {k: results.pop(k) for k in ("_decisions", "_beliefs") if k in results}
+    if args.out:
+        write_results(args.out, results)
+    if args.figure:
+        from world_sim.figures import mission_figure
+
+        decisions = extras.get("_decisions") or []
+        beliefs = extras.get("_beliefs") or []
+        mission_figure(results, args.figure, decisions=decisions,
+                       final_beliefs=beliefs[-1] if beliefs else None)
+    print(_summary_line(results))
+    return 0 if results["reason"] != "interrupted" else 130
+
+
+def cmd_keygen(args: argparse.Namespace) -> int:
+    from msgs_json.auth import write_key
+
+    write_key(args.out)
+    print(f"wrote a swarm key to {args.out}")
+    return 0
+
+
+def _delegate(module: str, adder: str, runner: str):
+    """Subcommands that live in their own modules, imported only when used."""
+
+    def add(p: argparse.ArgumentParser) -> None:
+        getattr(importlib.import_module(module), adder)(p)
+
+    def run(args: argparse.Namespace) -> int:
+        return int(getattr(importlib.import_module(module), runner)(args))
+
+    return add, run
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    p = sub.add_parser("run", help="run the mission in one process")
+    add_scenario_arguments(p)
+    p.add_argument("--out", metavar="results.json", help="write the results here (atomically)")
+    p.add_argument("--trace", metavar="trace.jsonl", help="write the per-epoch trace here")
+    p.add_argument("--figure", metavar="mission.png", help="draw the mission (Fig. 4/6 view)")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("keygen", help="make a swarm key file for message authentication")
+    p.add_argument("--out", default="swarm.key", metavar="FILE", help="key file to write (mode 0600)")
+    p.set_defaults(func=cmd_keygen)
+
+    for name, module, help_text in (
+            ("launch", "world_sim.launcher", "run the mission as a ROS 2 system"),
+            ("inspect", "world_sim.inspect", "list the live ROS graph; echo a topic decoded"),
+            ("figures", "world_sim.figures_cli", "regenerate the paper's figures"),
+            ("sweep", "world_sim.sweep", "Monte Carlo over a parameter grid"),
+            ("bench", "world_sim.bench", "benchmarks against their floors")):
+        p = sub.add_parser(name, help=help_text)
+        try:
+            add, run = _delegate(module, f"add_{name}_arguments", f"run_{name}")
+            add(p)
+        except (ImportError, AttributeError) as exc:
+            # A subcommand whose module failed to import still shows in --help and says why when run.
+            reason = f"{name}: unavailable ({exc})"
+
+            def run(args, reason=reason):  # noqa: ARG001
+                raise CliError(reason)
+        if name in ("launch", "sweep", "figures") and not any(a.dest == "scenario" for a in p._actions):
+            add_scenario_arguments(p)
+        p.set_defaults(func=run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (ScenarioError, CliError) as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        target = exc.filename or ""
+        print(f"{PROG}: error: {target}{': ' if target else ''}{exc.strerror or exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
