@@ -21,6 +21,7 @@ from world_sim.ranging import hear_sensors
 from world_sim.results import TraceWriter
 from world_sim.robot import drive
 from world_sim.scenario import Scenario
+from world_sim.summary import executed_controls, finish_results, new_results, record_decision, record_leg
 from world_sim.world import Epoch, World, estimate_d_bar
 
 __all__ = ["Streams", "resolve_scenario", "run_mission", "Interrupted"]
@@ -84,11 +85,7 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None,
     pose = (float(s.robot_start[0]), float(s.robot_start[1]), float(s.robot_yaw))
     trace = TraceWriter(trace_path, s.to_dict()) if trace_path else None
 
-    out: dict[str, Any] = {
-        "success": False, "reason": "", "epochs": 0, "first_aware_epoch": None, "waypoints": [],
-        "waypoint_beliefs": [], "distance_to_target": [], "trajectory": [list(pose)], "controls": [],
-        "plan_exact": [], "messages": 0, "deliveries": 0, "waiting_epochs": 0,
-    }
+    out: dict[str, Any] = new_results(pose)
     decisions: list[dict] = []
     beliefs_log: list[np.ndarray] = []
     state = "waiting"
@@ -130,14 +127,10 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None,
                 advance()
                 continue
             state = "navigating"
-            if out["first_aware_epoch"] is None:
-                out["first_aware_epoch"] = world.epoch
-            wp = decision.waypoint
             last_nu_w = decision.waypoint_belief
-            out["waypoints"].append([float(wp[0]), float(wp[1])])
-            out["waypoint_beliefs"].append(decision.waypoint_belief)
-            out["distance_to_target"].append(float(np.linalg.norm(wp - target)))
-            out["plan_exact"].append(bool(decision.plan.exact))
+            record_decision(out, epoch=world.epoch, waypoint=decision.waypoint,
+                            waypoint_belief=decision.waypoint_belief, plan_exact=decision.plan.exact,
+                            target=target)
             if keep_decisions:
                 decisions.append({"epoch": world.epoch, "pose": pose, "decision": decision,
                                   "positions": world.positions.copy(), "belief": belief.copy(),
@@ -146,46 +139,20 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None,
                         target=(float(target[0]), float(target[1])), epsilon=s.epsilon)
             for _ in range(leg.epochs):
                 advance()
-            executed = _executed_controls(decision.plan.controls, leg.duration)
-            out["controls"].extend(executed.tolist())
-            out["trajectory"].extend(leg.trajectory[1:].tolist())
-            pose = tuple(float(v) for v in leg.trajectory[-1])
-            if leg.reached:
-                out.update(success=True, reason="reached")
+            pose = record_leg(out, controls=decision.plan.controls, leg=leg)
     except Interrupted:
         out.update(success=False, reason="interrupted")
     finally:
         if trace is not None:
             trace.close()
 
-    traj = np.asarray(out["trajectory"])[:, :2]
-    start = np.asarray(s.robot_start, dtype=float)
-    out["epochs"] = world.epoch
-    out["path_length"] = float(np.sum(np.linalg.norm(np.diff(traj, axis=0), axis=1))) if len(traj) > 1 else 0.0
-    out["straight_line"] = float(max(np.linalg.norm(target - start) - s.epsilon, 0.0))
-    out["path_ratio"] = out["path_length"] / out["straight_line"] if out["straight_line"] > 0 else None
-    out["final_distance"] = dist_now()
-    out["waypoint_beliefs_monotone"] = bool(np.all(np.diff(out["waypoint_beliefs"]) >= 0))
-    out["d_bar"] = s.d_bar
-    out["d_bar_estimate"] = d_bar_stats
-    out["cap"] = {"sensor_epochs_capped": world.capped_total, "links_dropped": world.dropped_total,
-                  "fraction_capped": world.capped_total / max(1, world.epoch * s.n_sensors)}
-    out["lost_deliveries"] = world.lost_total
-    out["wall_s"] = time.perf_counter() - t0
-    out["scenario"] = s.to_dict()
+    finish_results(out, scenario=s, world=world, pose=pose, d_bar_stats=d_bar_stats,
+                   wall_s=time.perf_counter() - t0)
     if keep_decisions:
         out["_decisions"] = decisions
         out["_beliefs"] = beliefs_log
     return out
 
 
-def _executed_controls(controls: np.ndarray, duration: float) -> np.ndarray:
-    """The prefix of ``controls`` actually driven in ``duration`` (the last one cut short on arrival)."""
-    rows = []
-    left = duration
-    for v, omega, d in np.asarray(controls, dtype=float).reshape(-1, 3):
-        if left <= 1e-12:
-            break
-        rows.append([v, omega, min(d, left)])
-        left -= d
-    return np.asarray(rows, dtype=float).reshape(-1, 3)
+#: Kept for callers of the old private name; the function lives in :mod:`world_sim.summary`.
+_executed_controls = executed_controls

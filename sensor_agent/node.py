@@ -1,0 +1,194 @@
+"""The sensor_agent ROS 2 node: one sensor's gossip over std_msgs/String JSON messages.
+
+Topics (relative, so a namespace or remapping moves them; ROS forbids a name token that starts with a
+digit, hence the ``s`` before the id):
+
+- subscribes ``sensors/s<id>/rx`` (``rx/1``: the neighbours' beliefs of the previous epoch) and
+  ``sensors/s<id>/detect`` (``detect/1``: chi of the epoch),
+- publishes ``sensors/s<id>/tx`` (``belief/1``: the belief after the epoch).
+
+The node steps its :class:`~sensor_agent.agent.SensorBelief` once it holds both the rx and the detect
+of an epoch newer than the last one it stepped. Older epochs are stale and dropped; a repeat of the
+epoch just stepped is answered by re-sending that epoch's tx (so a world that lost a tx can ask again
+without the belief stepping twice). Until the world's first message arrives it re-sends its epoch-0 tx
+on a slow timer, so a world that starts later still hears it (discovery).
+
+Anything that fails :func:`msgs_json.decode` is dropped and counted in :attr:`SensorAgentNode.rejected`
+by reason; the callbacks never raise.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections import Counter
+from typing import Any
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+
+from msgs_json import MessageError, decode, encode
+from sensor_agent.agent import SensorBelief
+
+__all__ = ["SensorAgentNode", "SENSOR_QOS", "sensor_topic", "main"]
+
+#: rx / detect / tx: every epoch's message matters and a burst of epochs may queue up.
+SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+
+#: Pending (incomplete) epochs kept at most; more means the world is far ahead and old ones are useless.
+_MAX_PENDING = 16
+
+
+def sensor_topic(sensor_id: int, leaf: str) -> str:
+    """``sensors/s<id>/<leaf>`` (relative topic name)."""
+    return f"sensors/s{int(sensor_id)}/{leaf}"
+
+
+def _reason(kind: str, exc: Exception) -> str:
+    """A bounded counter key: the kind and the offending field's name, indices stripped."""
+    text = str(exc)
+    parts = text.split(": ")
+    field = parts[1] if len(parts) > 2 else "message"
+    field = field.split("[")[0].split(".")[0][:40]
+    return f"{kind}:{field}"
+
+
+class SensorAgentNode(Node):
+    """A ROS 2 node wrapping one :class:`SensorBelief`.
+
+    Parameters
+    ----------
+    agent : SensorBelief, optional
+        The sensor's belief state. When omitted it is built from the node's parameters
+        ``sensor_id``, ``theta``, ``d_bar``, ``gossip``, ``weighting`` (this is what ``ros2 run`` does).
+    context : rclpy.context.Context, optional
+    node_name : str, optional
+        Default ``sensor_<id>`` when ``agent`` is given, else ``sensor_agent``.
+    parameter_services : bool
+        Start the parameter services. A host of hundreds of sensors turns them off: six services per
+        node would dominate DDS discovery.
+    discovery_period : float
+        Seconds between re-sends of the latest tx until the world's first message arrives.
+    """
+
+    def __init__(self, *, agent: SensorBelief | None = None, context: Any = None, node_name: str | None = None,
+                 parameter_services: bool = True, discovery_period: float = 0.5) -> None:
+        if agent is not None and not isinstance(agent, SensorBelief):
+            raise ValueError(f"agent: expected a SensorBelief, got {type(agent).__name__}")
+        if not discovery_period > 0:
+            raise ValueError(f"discovery_period: must be > 0, got {discovery_period!r}")
+        if node_name is None:
+            node_name = f"sensor_{agent.sensor_id}" if agent is not None else "sensor_agent"
+        super().__init__(node_name, context=context, start_parameter_services=parameter_services,
+                         enable_rosout=parameter_services)
+        defaults = agent if agent is not None else SensorBelief(0, theta=0.02, d_bar=1)
+        sensor_id = self.declare_parameter("sensor_id", int(defaults.sensor_id)).value
+        theta = self.declare_parameter("theta", float(defaults.theta)).value
+        # 0 = not given: a sensor must use the world's d_bar, there is no sensible default.
+        d_bar = self.declare_parameter("d_bar", int(defaults.d_bar) if agent is not None else 0).value
+        gossip = self.declare_parameter("gossip", str(defaults.gossip)).value
+        weighting = self.declare_parameter("weighting", str(defaults.weighting)).value
+        if agent is None:
+            if d_bar == 0:
+                raise ValueError("d_bar: parameter must be set to the world's degree bound (>= 1)")
+            agent = SensorBelief(int(sensor_id), theta=float(theta), d_bar=int(d_bar), gossip=str(gossip),
+                                 weighting=str(weighting))
+        self.agent = agent
+        self.sensor_id = agent.sensor_id
+        #: Dropped messages by reason, e.g. ``{"rx:messages": 2, "detect:message": 1}``.
+        self.rejected: Counter[str] = Counter()
+        self.stale = 0  # messages of an epoch older than the last one stepped
+        self.duplicates = 0  # repeats of the last epoch, answered by re-sending its tx
+        self.skipped = 0  # incomplete epochs abandoned because a newer one completed
+        self.last_epoch = 0
+        self._pending: dict[int, list[dict | None]] = {}
+        self._tx_text = encode("belief", {"sender": agent.sensor_id, "epoch": 0, "belief": agent.belief})
+        self._pub = self.create_publisher(String, sensor_topic(agent.sensor_id, "tx"), SENSOR_QOS)
+        self.create_subscription(String, sensor_topic(agent.sensor_id, "rx"), self._on_rx, SENSOR_QOS)
+        self.create_subscription(String, sensor_topic(agent.sensor_id, "detect"), self._on_detect, SENSOR_QOS)
+        self._publish_tx()
+        self._discovery = self.create_timer(discovery_period, self._publish_tx)
+
+    # ------------------------------------------------------------------
+    def _publish_tx(self) -> None:
+        self._pub.publish(String(data=self._tx_text))
+
+    def _reject(self, kind: str, exc: Exception) -> None:
+        self.rejected[_reason(kind, exc)] += 1
+        self.get_logger().warning(f"dropped a {kind} message: {exc}", throttle_duration_sec=5.0)
+
+    def _on_rx(self, msg: String) -> None:
+        try:
+            payload = decode("rx", msg.data)
+        except MessageError as exc:
+            self._reject("rx", exc)
+            return
+        self._offer(payload["epoch"], 0, payload)
+
+    def _on_detect(self, msg: String) -> None:
+        try:
+            payload = decode("detect", msg.data)
+        except MessageError as exc:
+            self._reject("detect", exc)
+            return
+        self._offer(payload["epoch"], 1, payload)
+
+    def _offer(self, epoch: int, slot: int, payload: dict) -> None:
+        if self._discovery is not None:
+            # The world is talking to us, so it has heard our epoch-0 tx.
+            self.destroy_timer(self._discovery)
+            self._discovery = None
+        if epoch <= self.last_epoch:
+            if epoch == self.last_epoch and epoch > 0:
+                self.duplicates += 1
+                self._publish_tx()
+            else:
+                self.stale += 1
+            return
+        entry = self._pending.setdefault(epoch, [None, None])
+        entry[slot] = payload
+        if entry[0] is None or entry[1] is None:
+            if len(self._pending) > _MAX_PENDING:
+                del self._pending[min(self._pending)]
+                self.skipped += 1
+            return
+        rx, detect = entry
+        received = {m["sender"]: m["belief"] for m in rx["messages"]}
+        try:
+            belief = self.agent.step(detect["detected"], received)
+        except ValueError as exc:  # the schema already bounds beliefs; this is a last line of defence
+            del self._pending[epoch]
+            self._reject("rx", exc)
+            return
+        for k in [k for k in self._pending if k <= epoch]:
+            if k < epoch:
+                self.skipped += 1
+            del self._pending[k]
+        self.last_epoch = epoch
+        self._tx_text = encode("belief", {"sender": self.sensor_id, "epoch": epoch, "belief": belief})
+        self._publish_tx()
+
+
+def main(args: list[str] | None = None) -> None:
+    """``ros2 run sensor_agent sensor_agent --ros-args -p sensor_id:=3 -p d_bar:=10``."""
+    from rclpy.experimental import EventsExecutor
+
+    try:
+        with rclpy.init(args=args):
+            try:
+                node = SensorAgentNode()
+            except ValueError as exc:
+                print(f"sensor_agent: {exc}", file=sys.stderr)
+                raise SystemExit(2) from None
+            executor = EventsExecutor()
+            executor.add_node(node)
+            executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,108 @@
+"""The results of a mission, assembled the same way by the in-process runner and the ROS world node.
+
+Both drive the same loop (decision point, leg of epochs, decision point, ...); these functions are the
+bookkeeping of that loop, so ``swarmnav run`` and ``swarmnav launch --lockstep`` write results.json
+from one piece of code and can only differ if the missions themselves differ.
+
+Nothing here imports rclpy.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+import numpy as np
+
+from world_sim.robot import Leg
+from world_sim.scenario import Scenario
+from world_sim.world import World
+
+__all__ = ["new_results", "record_decision", "record_leg", "finish_results", "executed_controls"]
+
+
+def new_results(pose: tuple[float, float, float]) -> dict[str, Any]:
+    """The results dict of a mission that has not started, the robot at ``pose`` (world frame)."""
+    return {
+        "success": False, "reason": "", "epochs": 0, "first_aware_epoch": None, "waypoints": [],
+        "waypoint_beliefs": [], "distance_to_target": [], "trajectory": [list(pose)], "controls": [],
+        "plan_exact": [], "messages": 0, "deliveries": 0, "waiting_epochs": 0,
+    }
+
+
+def record_decision(out: dict[str, Any], *, epoch: int, waypoint: np.ndarray, waypoint_belief: float,
+                    plan_exact: bool, target: np.ndarray) -> None:
+    """Note a navigating decision taken at ``epoch``.
+
+    Parameters
+    ----------
+    waypoint : ndarray, shape (2,)
+        World frame (the odometry frame coincides with it in simulation).
+    target : ndarray, shape (2,)
+    """
+    if out["first_aware_epoch"] is None:
+        out["first_aware_epoch"] = int(epoch)
+    wp = np.asarray(waypoint, dtype=float).reshape(2)
+    out["waypoints"].append([float(wp[0]), float(wp[1])])
+    out["waypoint_beliefs"].append(float(waypoint_belief))
+    out["distance_to_target"].append(float(np.linalg.norm(wp - np.asarray(target, dtype=float))))
+    out["plan_exact"].append(bool(plan_exact))
+
+
+def record_leg(out: dict[str, Any], *, controls: np.ndarray, leg: Leg) -> tuple[float, float, float]:
+    """Note a driven leg; return the robot's pose at its end.
+
+    Parameters
+    ----------
+    controls : ndarray, shape (K, 3)
+        The plan's controls (v, omega, duration); only the driven prefix is recorded.
+    """
+    out["controls"].extend(executed_controls(controls, leg.duration).tolist())
+    out["trajectory"].extend(leg.trajectory[1:].tolist())
+    if leg.reached:
+        out.update(success=True, reason="reached")
+    return tuple(float(v) for v in leg.trajectory[-1])
+
+
+def finish_results(out: dict[str, Any], *, scenario: Scenario, world: World, pose: tuple[float, float, float],
+                   d_bar_stats: Mapping[str, Any], wall_s: float) -> dict[str, Any]:
+    """Fill in the summary fields of ``out`` (in place) and return it."""
+    s = scenario
+    target = np.asarray(s.target, dtype=float)
+    traj = np.asarray(out["trajectory"])[:, :2]
+    start = np.asarray(s.robot_start, dtype=float)
+    out["epochs"] = world.epoch
+    out["path_length"] = float(np.sum(np.linalg.norm(np.diff(traj, axis=0), axis=1))) if len(traj) > 1 else 0.0
+    out["straight_line"] = float(max(np.linalg.norm(target - start) - s.epsilon, 0.0))
+    out["path_ratio"] = out["path_length"] / out["straight_line"] if out["straight_line"] > 0 else None
+    out["final_distance"] = float(math.hypot(pose[0] - target[0], pose[1] - target[1]))
+    out["waypoint_beliefs_monotone"] = bool(np.all(np.diff(out["waypoint_beliefs"]) >= 0))
+    out["d_bar"] = s.d_bar
+    out["d_bar_estimate"] = dict(d_bar_stats)
+    out["cap"] = {"sensor_epochs_capped": world.capped_total, "links_dropped": world.dropped_total,
+                  "fraction_capped": world.capped_total / max(1, world.epoch * s.n_sensors)}
+    out["lost_deliveries"] = world.lost_total
+    out["wall_s"] = float(wall_s)
+    out["scenario"] = s.to_dict()
+    return out
+
+
+def executed_controls(controls: np.ndarray, duration: float) -> np.ndarray:
+    """The prefix of ``controls`` actually driven in ``duration`` (the last one cut short on arrival).
+
+    Parameters
+    ----------
+    controls : ndarray, shape (K, 3)
+
+    Returns
+    -------
+    ndarray, shape (J, 3), J <= K
+    """
+    rows = []
+    left = duration
+    for v, omega, d in np.asarray(controls, dtype=float).reshape(-1, 3):
+        if left <= 1e-12:
+            break
+        rows.append([v, omega, min(d, left)])
+        left -= d
+    return np.asarray(rows, dtype=float).reshape(-1, 3)
