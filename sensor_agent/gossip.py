@@ -48,8 +48,11 @@ def _check(belief: np.ndarray, adjacency: sp.csr_matrix, d_bar: int, gossip: str
         raise ValueError(f"gossip: must be 'biased' or 'unbiased', got {gossip!r}")
     if weighting not in ("beta", "degree"):
         raise ValueError(f"weighting: must be 'beta' or 'degree', got {weighting!r}")
-    adj = sp.csr_matrix(adjacency)
-    adj.sort_indices()
+    adj = adjacency
+    if adj.format != "csr" or not adj.has_sorted_indices:
+        # A copy only when needed: at N = 150 the conversion would cost more than the update itself.
+        adj = sp.csr_matrix(adjacency)
+        adj.sort_indices()
     degree = np.diff(adj.indptr)
     if degree.size and degree.max() > d_bar and weighting == "beta":
         raise ValueError(f"adjacency: a sensor has {degree.max()} neighbours, more than d_bar={d_bar}")

@@ -99,14 +99,21 @@ def _close_pairs(positions: np.ndarray, radius: float) -> tuple[np.ndarray, np.n
 def _cap(n: int, rows: np.ndarray, cols: np.ndarray, dist: np.ndarray, d_bar: int
          ) -> tuple[np.ndarray, np.ndarray, int, int]:
     """Keep, per row, the d_bar entries of smallest distance (ties: lower column)."""
-    order = np.lexsort((cols, dist, rows))
-    rows, cols = rows[order], cols[order]
     counts = np.bincount(rows, minlength=n)
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    rank = np.arange(rows.size) - np.repeat(starts, counts)
-    keep = rank < d_bar
-    capped = int(np.count_nonzero(counts > d_bar))
-    return rows[keep], cols[keep], capped, int(rows.size - np.count_nonzero(keep))
+    over = counts > d_bar
+    capped = int(np.count_nonzero(over))
+    if not capped:
+        return rows, cols, 0, 0
+    # Only the rows over the cap need ranking; sorting every link would dominate the epoch at large N.
+    sel = np.flatnonzero(over[rows])
+    order = sel[np.lexsort((cols[sel], dist[sel], rows[sel]))]
+    r = rows[order]
+    first = np.concatenate([[True], r[1:] != r[:-1]])
+    start_of = np.maximum.accumulate(np.where(first, np.arange(r.size), 0))
+    drop = order[(np.arange(r.size) - start_of) >= d_bar]
+    keep = np.ones(rows.size, dtype=bool)
+    keep[drop] = False
+    return rows[keep], cols[keep], capped, int(drop.size)
 
 
 class World:
@@ -165,25 +172,22 @@ class World:
             pairs, d = _close_pairs(self.positions, s.sensor_range)
             pair_parts.append(pairs)
             dist_parts.append(d)
-        pairs = np.concatenate(pair_parts)
-        dist = np.concatenate(dist_parts)
-        if pairs.size:
+        pairs = np.concatenate(pair_parts) if len(pair_parts) > 1 else pair_parts[0]
+        dist = np.concatenate(dist_parts) if len(dist_parts) > 1 else dist_parts[0]
+        if pairs.size and not self.alive.all():
             live = self.alive[pairs[:, 0]] & self.alive[pairs[:, 1]]
             pairs, dist = pairs[live], dist[live]
-        # Closest approach per pair over the epoch's steps.
-        if pairs.size:
+        if pairs.size and len(pair_parts) > 1:
+            # Closest approach per pair over the epoch's steps.
             key = pairs[:, 0].astype(np.int64) * n + pairs[:, 1]
             order = np.lexsort((dist, key))
             key, dist = key[order], dist[order]
             first = np.concatenate([[True], key[1:] != key[:-1]])
             key, dist = key[first], dist[first]
-            i, j = key // n, key % n
-            rows = np.concatenate([i, j]).astype(np.intp)
-            cols = np.concatenate([j, i]).astype(np.intp)
-            dd = np.concatenate([dist, dist])
-        else:
-            rows = cols = np.empty(0, dtype=np.intp)
-            dd = np.empty(0)
+            pairs = np.column_stack([key // n, key % n])
+        rows = np.concatenate([pairs[:, 0], pairs[:, 1]]).astype(np.intp)
+        cols = np.concatenate([pairs[:, 1], pairs[:, 0]]).astype(np.intp)
+        dd = np.concatenate([dist, dist])
         rows, cols, capped, dropped = _cap(n, rows, cols, dd, self.d_bar)
         lost = 0
         if s.packet_loss > 0 and rows.size:
@@ -191,8 +195,10 @@ class World:
             keep = self._channel.random(rows.size) >= s.packet_loss
             lost = int(rows.size - np.count_nonzero(keep))
             rows, cols = rows[keep], cols[keep]
-        adjacency = sp.csr_matrix((np.ones(rows.size, dtype=np.int8), (rows, cols)), shape=(n, n))
-        adjacency.sort_indices()
+        order = np.lexsort((cols, rows))
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n))])
+        adjacency = sp.csr_matrix((np.ones(rows.size, dtype=np.int8), cols[order], indptr), shape=(n, n))
+        adjacency.has_sorted_indices = True
         distance = np.linalg.norm(self.positions - self.target, axis=1)
         p = detection_probability(distance, p_d_max=s.p_d_max, r_hs=s.r_hs)
         detected = (self._detect.random(n) < p) & self.alive

@@ -1,0 +1,196 @@
+"""``swarmnav bench``: benchmarks that print figures, each beside a floor measured in the same run.
+
+* gossip: sensor-epochs per second of the world + gossip at N = 150, 10^4, 10^5 (area scaled to keep the
+  paper's density), against a bare vectorised kernel doing only one KD-tree neighbour query and one biased
+  update per epoch;
+* planning: median time per waypoint plan, and plan length over the optimal Dubins length for the same
+  start and waypoint (turning radius v/psi);
+* ML waypoint with 1000 samples;
+* ROS: epoch time at N = 150 in lockstep against bare rclpy publishing the same messages.
+
+These are measurements, not tests: nothing here asserts a time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import statistics
+import sys
+import time
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from world_sim.scenario import Scenario
+
+__all__ = ["bench_gossip", "bench_planning", "bench_ml_waypoint", "add_bench_arguments", "run_bench"]
+
+
+def _scaled(n: int) -> Scenario:
+    side = 500.0 * math.sqrt(n / 150.0)
+    return Scenario(n_sensors=n, area_width=side, area_height=side, target=(0.8 * side, 0.4 * side))
+
+
+def _floor_epochs(n: int, side: float, d_bar: int, epochs: int, seed: int) -> float:
+    """Seconds per epoch of the bare kernel: one neighbour query and one biased update."""
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(0, side, size=(n, 2))
+    belief = rng.random(n) * 0.01
+    chi = np.zeros(n)
+    chi[0] = 1.0
+    beta = 1.0 / (d_bar + 1)
+    t0 = time.perf_counter()
+    for _ in range(epochs):
+        pairs = cKDTree(pos).query_pairs(50.0, output_type="ndarray")
+        i = np.concatenate([pairs[:, 0], pairs[:, 1]])
+        j = np.concatenate([pairs[:, 1], pairs[:, 0]])
+        up = belief[j] > belief[i]
+        i, j = i[up], j[up]
+        contrib = np.bincount(i, weights=beta * belief[j], minlength=n)
+        wsum = np.bincount(i, minlength=n) * beta
+        belief = 0.98 * ((1 - wsum) * belief + contrib) + 0.02 * chi
+    return (time.perf_counter() - t0) / epochs
+
+
+def bench_gossip(sizes=(150, 10_000, 100_000), *, seed: int = 0, budget_s: float = 3.0) -> list[dict[str, Any]]:
+    """World + gossip sensor-epochs/s beside the bare-kernel floor."""
+    from sensor_agent.gossip import gossip_step
+    from world_sim.world import World
+
+    rows = []
+    for n in sizes:
+        s = _scaled(n)
+        d_bar = 12  # the paper density's d_bar (estimate_d_bar gives 10-12); fixed so sizes compare
+        rngs = [np.random.default_rng([seed, k]) for k in range(3)]
+        world = World(scenario=s, d_bar=d_bar, motion_rng=rngs[0], detect_rng=rngs[1], channel_rng=rngs[2])
+        belief = np.zeros(n)
+        # Calibrate the epoch count to the time budget on one epoch.
+        t0 = time.perf_counter()
+        e = world.step_epoch()
+        belief = gossip_step(belief, e.detected, e.adjacency, theta=s.theta, d_bar=d_bar)
+        one = time.perf_counter() - t0
+        epochs = max(3, min(2000, int(budget_s / max(one, 1e-6))))
+        t0 = time.perf_counter()
+        for _ in range(epochs):
+            e = world.step_epoch()
+            belief = gossip_step(belief, e.detected, e.adjacency, theta=s.theta, d_bar=d_bar)
+        full = (time.perf_counter() - t0) / epochs
+        floor = _floor_epochs(n, s.area_width, d_bar, epochs, seed)
+        rows.append({"n": n, "epochs": epochs, "epoch_s": full, "sensor_epochs_per_s": n / full,
+                     "floor_epoch_s": floor, "floor_sensor_epochs_per_s": n / floor, "ratio_to_floor": floor / full})
+    return rows
+
+
+def bench_planning(legs: int = 40, *, seed: int = 0) -> dict[str, Any]:
+    """Median plan time per waypoint and plan length over the Dubins optimum, over random legs."""
+    from robot_navigator.planner import dubins_length, plan_path
+
+    s = Scenario()
+    rng = np.random.default_rng(seed)
+    times, ratios, exact = [], [], 0
+    radius = s.v_max / s.omega_max
+    for k in range(legs):
+        start = (float(rng.uniform(100, 400)), float(rng.uniform(100, 400)), float(rng.uniform(-np.pi, np.pi)))
+        ang = rng.uniform(-np.pi, np.pi)
+        dist = rng.uniform(60, 150)
+        goal = (min(max(start[0] + dist * math.cos(ang), 1.0), 499.0),
+                min(max(start[1] + dist * math.sin(ang), 1.0), 499.0))
+        t0 = time.perf_counter()
+        plan = plan_path(start, goal, bounds=(0.0, 0.0, s.area_width, s.area_height), obstacles=(),
+                         v_min=s.v_min, v_max=s.v_max, omega_max=s.omega_max, step=s.plan_step,
+                         min_steps=s.plan_min_steps, max_steps=s.plan_max_steps, iterations=s.plan_iterations,
+                         goal_tolerance=s.goal_tolerance, seed=k)
+        times.append(time.perf_counter() - t0)
+        exact += bool(plan.exact)
+        length = float(np.sum(plan.controls[:, 0] * plan.controls[:, 2])) if len(plan.controls) else 0.0
+        end = plan.states[-1]
+        optimal = dubins_length(start, (float(end[0]), float(end[1]), float(end[2])), radius)
+        if optimal > 1e-6:
+            ratios.append(length / optimal)
+    return {"legs": legs, "median_plan_s": statistics.median(times), "max_plan_s": max(times),
+            "median_length_over_dubins": statistics.median(ratios), "p90_length_over_dubins":
+            float(np.percentile(ratios, 90)), "exact_fraction": exact / legs, "turning_radius": radius}
+
+
+def bench_ml_waypoint(repeats: int = 5, *, samples: int = 1000, seed: int = 0) -> dict[str, Any]:
+    """Time of one ML waypoint with ``samples`` position samples, ~20 neighbours."""
+    from robot_navigator.surface import ml_waypoint
+
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(-150, 150, size=(60, 2))
+    pts = pts[np.hypot(pts[:, 0], pts[:, 1]) <= 150][:20]
+    beliefs = np.clip(0.3 + 0.001 * pts[:, 0] + 0.0005 * pts[:, 1], 0, 1)
+    times = []
+    for r in range(repeats):
+        t0 = time.perf_counter()
+        ml_waypoint(pts, beliefs, noise=10.0, samples=samples, rng=np.random.default_rng(r), kernel="imq",
+                    sigma=50.0, radius=150.0, grid=5.0)
+        times.append(time.perf_counter() - t0)
+    return {"samples": samples, "neighbours": int(len(pts)), "median_s": statistics.median(times),
+            "min_s": min(times)}
+
+
+def bench_ros(n: int = 150, epochs: int = 30) -> dict[str, Any] | None:
+    try:
+        from world_sim.ros_bench import measure_ros_epoch
+    except ImportError as exc:  # the ROS layer is optional for the core benchmarks
+        return {"error": f"ROS benchmark unavailable: {exc}"}
+    return measure_ros_epoch(n_sensors=n, epochs=epochs, processes=2)
+
+
+def machine() -> dict[str, Any]:
+    import os
+
+    return {"python": platform.python_version(), "platform": platform.platform(), "cpus": os.cpu_count(),
+            "processor": platform.processor() or platform.machine()}
+
+
+def add_bench_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print one JSON document instead of text")
+    p.add_argument("--only", choices=("gossip", "planning", "ml", "ros"), action="append",
+                   help="run only these benchmarks (repeatable)")
+    p.add_argument("--sizes", default="150,10000,100000", help="gossip sizes, comma separated")
+
+
+def run_bench(args: argparse.Namespace) -> int:
+    """``swarmnav bench``."""
+    only = set(args.only or ("gossip", "planning", "ml", "ros"))
+    try:
+        sizes = tuple(int(v) for v in args.sizes.split(",") if v.strip())
+    except ValueError:
+        from world_sim.cli import CliError
+
+        raise CliError(f"--sizes: expected integers separated by commas, got {args.sizes!r}") from None
+    out: dict[str, Any] = {"machine": machine()}
+    say = (lambda *a: None) if args.json else (lambda *a: print(*a, flush=True))
+    if "gossip" in only:
+        say("gossip (world + biased gossip) vs bare kernel (one KD-tree query + one biased update):")
+        out["gossip"] = bench_gossip(sizes)
+        for r in out["gossip"]:
+            say(f"  N={r['n']:>7d}: {r['sensor_epochs_per_s']:>12,.0f} sensor-epochs/s "
+                f"(floor {r['floor_sensor_epochs_per_s']:>12,.0f}; ratio {r['ratio_to_floor']:.2f}); "
+                f"epoch {1e3 * r['epoch_s']:.2f} ms")
+    if "planning" in only:
+        out["planning"] = p = bench_planning()
+        say(f"planning: median {1e3 * p['median_plan_s']:.1f} ms per waypoint (max {1e3 * p['max_plan_s']:.1f}); "
+            f"length / Dubins optimum median {p['median_length_over_dubins']:.3f} "
+            f"(p90 {p['p90_length_over_dubins']:.3f}); exact {100 * p['exact_fraction']:.0f} %")
+    if "ml" in only:
+        out["ml_waypoint"] = m = bench_ml_waypoint()
+        say(f"ML waypoint: {m['samples']} samples, {m['neighbours']} neighbours: median {m['median_s']:.3f} s")
+    if "ros" in only:
+        out["ros"] = r = bench_ros()
+        say(f"ROS lockstep at N=150: {json.dumps(r)}")
+    if args.json:
+        print(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    ap = argparse.ArgumentParser()
+    add_bench_arguments(ap)
+    sys.exit(run_bench(ap.parse_args()))

@@ -1,0 +1,273 @@
+"""``swarmnav sweep``: Monte Carlo over a grid of scenario parameters.
+
+Every scenario key can be a parameter (``--param theta=0.02,0.2,0.8``); the grid is their product and each
+grid point runs ``--seeds`` seeds, in parallel over processes. Rows are appended to the CSV as missions
+finish, one whole line per write, so a killed sweep run again keeps the rows already written (a torn last
+line is dropped) and runs only the rest. The summary per grid point — success rate with a 95 % Wilson
+interval, median path ratio, epochs to first awareness and to the goal — is printed and written beside the
+CSV as ``<out>.summary.csv`` and ``<out>.summary.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import itertools
+import math
+import os
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from world_sim.results import atomic_write_text
+from world_sim.scenario import Scenario, ScenarioError, from_mapping, parse_overrides
+
+__all__ = ["parse_params", "grid_points", "sweep_grid", "summarise", "summary_table", "wilson_interval",
+           "add_sweep_arguments", "run_sweep"]
+
+ROW_FIELDS = ("seed", "success", "reason", "epochs", "first_aware_epoch", "waypoints", "path_length",
+              "straight_line", "path_ratio", "final_distance", "monotone", "messages", "wall_s")
+
+
+def parse_params(items: Sequence[str]) -> dict[str, list[str]]:
+    """``key=v1,v2,...`` strings to an ordered mapping of key to its values (still strings).
+
+    A value containing brackets (e.g. obstacles) is split on ``;`` instead of ``,``.
+    """
+    params: dict[str, list[str]] = {}
+    for item in items:
+        key, sep, values = item.partition("=")
+        key = key.strip()
+        if not sep or not key or not values.strip():
+            raise ScenarioError(f"--param {item!r}: expected key=value1,value2,...")
+        parse_overrides([f"{key}=0"])  # unknown key -> the scenario's own one-line error
+        if key in params:
+            raise ScenarioError(f"--param {key}: given twice")
+        sep_char = ";" if "[" in values else ","
+        params[key] = [v.strip() for v in values.split(sep_char) if v.strip()]
+    return params
+
+
+def grid_points(base: Scenario, params: Mapping[str, Sequence[str]]) -> list[tuple[dict[str, str], Scenario]]:
+    """Every grid point as (its parameter strings, the validated scenario without seed applied)."""
+    keys = list(params)
+    points = []
+    for combo in itertools.product(*(params[k] for k in keys)):
+        values = dict(zip(keys, combo))
+        try:
+            scenario = from_mapping({**base.to_dict(), **values})
+        except ScenarioError as exc:
+            raise ScenarioError(f"--param {exc}") from None
+        points.append((values, scenario))
+    return points
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """95 % Wilson score interval of a binomial proportion."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def _one(args: tuple[dict[str, str], dict[str, Any], int]) -> dict[str, Any]:
+    """Run one mission (in a worker process) and return its CSV row."""
+    values, scenario_dict, seed = args
+    from world_sim.mission import run_mission
+
+    scenario = from_mapping({**scenario_dict, "seed": seed})
+    r = run_mission(scenario)
+    return {**values, "seed": seed, "success": int(r["success"]), "reason": r["reason"], "epochs": r["epochs"],
+            "first_aware_epoch": "" if r["first_aware_epoch"] is None else r["first_aware_epoch"],
+            "waypoints": len(r["waypoints"]), "path_length": f"{r['path_length']:.3f}",
+            "straight_line": f"{r['straight_line']:.3f}",
+            "path_ratio": "" if r["path_ratio"] is None else f"{r['path_ratio']:.4f}",
+            "final_distance": f"{r['final_distance']:.3f}", "monotone": int(r["waypoint_beliefs_monotone"]),
+            "messages": r["messages"], "wall_s": f"{r['wall_s']:.3f}"}
+
+
+def _read_done(path: Path, header: list[str]) -> list[dict[str, str]]:
+    """Rows already in ``path``; a torn last line is dropped and the file rewritten without it."""
+    if not path.exists() or path.stat().st_size == 0:
+        return []
+    text = path.read_text()
+    lines = text.splitlines(keepends=True)
+    if not lines:
+        return []
+    found = next(csv.reader([lines[0]]))
+    if found != header:
+        raise ScenarioError(f"--out {path}: holds a sweep over other columns ({', '.join(found)}); "
+                            f"choose another file")
+    rows = []
+    good = [lines[0]]
+    for line in lines[1:]:
+        if not line.endswith("\n"):
+            break  # torn by a kill mid-write
+        cells = next(csv.reader([line]))
+        if len(cells) != len(header):
+            break
+        rows.append(dict(zip(header, cells)))
+        good.append(line)
+    if len(good) != len(lines):
+        atomic_write_text(path, "".join(good))
+    return rows
+
+
+def _csv_line(row: Mapping[str, Any], header: Sequence[str]) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow([row.get(k, "") for k in header])
+    return buf.getvalue()
+
+
+def _progress(done: int, total: int, started: float, stream=sys.stderr) -> None:
+    width = 30
+    frac = done / total if total else 1.0
+    elapsed = time.perf_counter() - started
+    eta = elapsed / done * (total - done) if done else float("nan")
+    bar = "#" * int(round(frac * width))
+    line = f"[{bar:<{width}}] {done}/{total} missions  {elapsed:6.0f}s elapsed  eta {eta:6.0f}s"
+    if stream.isatty():
+        stream.write("\r" + line + ("\n" if done == total else ""))
+    elif done == total or done % max(1, total // 20) == 0:
+        stream.write(line + "\n")
+    stream.flush()
+
+
+def sweep_grid(base: Scenario, params: Mapping[str, Sequence[str]], *, seeds: Iterable[int], out: str | Path,
+              jobs: int = 1, progress: bool = True) -> list[dict[str, str]]:
+    """Run (or resume) a sweep and return every row of the CSV."""
+    points = grid_points(base, params)
+    seeds = list(seeds)
+    out = Path(out)
+    header = list(params) + list(ROW_FIELDS)
+    done_rows = _read_done(out, header)
+    done = {tuple(r[k] for k in list(params) + ["seed"]) for r in done_rows}
+    todo = [(values, scenario.to_dict(), seed) for values, scenario in points for seed in seeds
+            if tuple(values[k] for k in params) + (str(seed),) not in done]
+    total = len(points) * len(seeds)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if not out.exists() or out.stat().st_size == 0:
+        atomic_write_text(out, _csv_line(dict(zip(header, header)), header))
+    started = time.perf_counter()
+    count = total - len(todo)
+    with open(out, "a") as fh:
+        def write(row: dict) -> None:
+            nonlocal count
+            fh.write(_csv_line(row, header))  # one write per whole line
+            fh.flush()
+            count += 1
+            if progress:
+                _progress(count, total, started)
+
+        if jobs <= 1:
+            for task in todo:
+                write(_one(task))
+        else:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                pending = set()
+                queue = iter(todo)
+                for task in itertools.islice(queue, jobs * 2):
+                    pending.add(pool.submit(_one, task))
+                while pending:
+                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    for f in finished:
+                        write(f.result())
+                    for task in itertools.islice(queue, len(finished)):
+                        pending.add(pool.submit(_one, task))
+    return _read_done(out, header)
+
+
+def summarise(rows: Sequence[Mapping[str, str]], keys: Sequence[str]) -> list[dict[str, Any]]:
+    """One summary per grid point (in first-seen order)."""
+    groups: dict[tuple, list[Mapping[str, str]]] = {}
+    for r in rows:
+        groups.setdefault(tuple(r[k] for k in keys), []).append(r)
+
+    def median(values: list[float]) -> float | None:
+        return float(np.median(values)) if values else None
+
+    out = []
+    for point, rs in groups.items():
+        ok = [r for r in rs if r["success"] == "1"]
+        lo, hi = wilson_interval(len(ok), len(rs))
+        out.append({**dict(zip(keys, point)), "n": len(rs), "success_rate": len(ok) / len(rs),
+                    "ci_low": lo, "ci_high": hi,
+                    "median_path_ratio": median([float(r["path_ratio"]) for r in ok if r["path_ratio"]]),
+                    "median_first_aware": median([float(r["first_aware_epoch"]) for r in rs
+                                                  if r["first_aware_epoch"]]),
+                    "median_epochs_to_goal": median([float(r["epochs"]) for r in ok]),
+                    "monotone_rate": (sum(r["monotone"] == "1" for r in ok) / len(ok)) if ok else None})
+    return out
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, float):
+        return f"{v:.3f}"
+    return str(v)
+
+
+def summary_table(summary: Sequence[Mapping[str, Any]], keys: Sequence[str]) -> str:
+    """A Markdown table of the summary."""
+    cols = list(keys) + ["n", "success", "95% CI", "median path ratio", "median first aware",
+                         "median epochs to goal", "ν_W monotone"]
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for s in summary:
+        cells = [str(s[k]) for k in keys] + [str(s["n"]), f"{100 * s['success_rate']:.1f} %",
+                                             f"[{100 * s['ci_low']:.1f}, {100 * s['ci_high']:.1f}] %",
+                                             _fmt(s["median_path_ratio"]), _fmt(s["median_first_aware"]),
+                                             _fmt(s["median_epochs_to_goal"]),
+                                             _fmt(None if s["monotone_rate"] is None else
+                                                  f"{100 * s['monotone_rate']:.0f} %")]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
+    from world_sim.cli import add_scenario_arguments
+
+    add_scenario_arguments(p)
+    p.add_argument("--param", action="append", default=[], metavar="KEY=V1,V2,...",
+                   help="a scenario key and its values (repeatable; the grid is their product)")
+    p.add_argument("--seeds", type=int, default=100, help="seeds per grid point (default 100)")
+    p.add_argument("--seed-start", type=int, default=0, help="first seed (default 0)")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker processes")
+    p.add_argument("--out", required=True, metavar="sweep.csv", help="CSV of one row per mission (resumable)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run_sweep(args: argparse.Namespace) -> int:
+    """``swarmnav sweep``."""
+    from world_sim.cli import scenario_from_args
+
+    if args.seeds < 1:
+        raise ScenarioError(f"--seeds: must be >= 1, got {args.seeds}")
+    if args.jobs < 1:
+        raise ScenarioError(f"--jobs: must be >= 1, got {args.jobs}")
+    base = scenario_from_args(args)
+    params = parse_params(args.param)
+    rows = sweep_grid(base, params, seeds=range(args.seed_start, args.seed_start + args.seeds), out=args.out,
+                     jobs=args.jobs, progress=not args.no_progress)
+    keys = list(params)
+    summary = summarise(rows, keys)
+    table = summary_table(summary, keys)
+    out = Path(args.out)
+    atomic_write_text(out.with_suffix(out.suffix + ".summary.md"), table)
+    buf = io.StringIO()
+    if summary:
+        w = csv.DictWriter(buf, fieldnames=list(summary[0]), lineterminator="\n")
+        w.writeheader()
+        w.writerows(summary)
+    atomic_write_text(out.with_suffix(out.suffix + ".summary.csv"), buf.getvalue())
+    print(table, end="")
+    return 0
+
