@@ -217,10 +217,16 @@ class _Nullable(_Spec):
 
 
 class _Object(_Spec):
-    """A JSON object with exactly the listed fields: missing and extra both fail."""
+    """A JSON object with exactly the listed fields: missing and extra both fail.
 
-    def __init__(self, fields: Mapping[str, _Spec]) -> None:
+    ``optional`` fields may be absent (and are then absent from the result too); when present they
+    are checked like the others.
+    """
+
+    def __init__(self, fields: Mapping[str, _Spec], optional: Mapping[str, _Spec] | None = None) -> None:
         self.fields = dict(fields)
+        self.optional = dict(optional or {})
+        self._all = {**self.fields, **self.optional}
 
     def check(self, value: Any, path: str) -> dict:
         if not isinstance(value, Mapping):
@@ -230,12 +236,16 @@ class _Object(_Spec):
                 raise _Invalid(_join(path, name), "required field missing")
         if len(value) != len(self.fields):
             for name in value:
-                if name not in self.fields:
+                if name not in self._all:
                     label = name if isinstance(name, str) else _show(name)
                     if len(label) > 40:
                         label = label[:37] + "..."
                     raise _Invalid(_join(path, label), "unexpected field")
-        return {name: spec.check(value[name], _join(path, name)) for name, spec in self.fields.items()}
+        out = {name: spec.check(value[name], _join(path, name)) for name, spec in self.fields.items()}
+        for name, spec in self.optional.items():
+            if name in value:
+                out[name] = spec.check(value[name], _join(path, name))
+        return out
 
 
 _EPOCH = _Int()
@@ -260,6 +270,11 @@ _SCHEMAS: dict[str, tuple[int, _Object]] = {
         "epoch": _EPOCH,
         "plan_id": _Int(),
         "controls": _List(_Tuple(_NUM, _NUM, _Float(lo=0.0))),
+    }, optional={
+        # The decision behind the controls, so the world can log what it executes (null while waiting).
+        "waypoint": _Nullable(_XY),
+        "waypoint_belief": _Float(lo=0.0),
+        "plan_exact": _Bool(),
     })),
     "status": (1, _Object({
         "epoch": _EPOCH,
