@@ -1,0 +1,194 @@
+"""The robot_navigator ROS 2 node: one :meth:`Navigator.decide` per ``robot/neighbours`` message.
+
+Subscribes ``robot/neighbours`` (``neighbours/1``: the odometry pose and the heard sensors as body-frame
+offsets with their beliefs) and publishes
+
+- ``robot/cmd`` (``cmd/1``): the plan's controls, empty while waiting; also the waypoint, its belief and
+  whether the plan reached it, so the world can log the decision it executes,
+- ``robot/waypoint`` (geometry_msgs/PointStamped, frame ``odom``),
+- ``robot/plan`` (nav_msgs/Path of the planned states, frame ``odom``),
+- ``mission/status`` (``status/1``: waiting / navigating).
+
+A neighbours message of the epoch already decided is answered with the same cmd again (the world
+re-sends when it hears nothing), never by deciding twice: a second decision would draw the planner's
+random stream again and the mission would no longer be reproducible.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections import Counter
+from typing import Any
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PointStamped
+from nav_msgs.msg import Path
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+
+from msgs_json import MessageError, decode, encode, path_to_msg, point_to_msg
+from robot_navigator.navigator import Decision, Navigator, NavigatorConfig
+
+__all__ = ["RobotNavigatorNode", "declare_navigator_parameters", "config_from_parameters", "main"]
+
+_LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+_INT_FIELDS = ("ml_samples", "plan_iterations", "plan_min_steps", "plan_max_steps")
+_STR_FIELDS = ("kernel",)
+
+
+def declare_navigator_parameters(node: Node, config: NavigatorConfig, seed: int, *,
+                                 ignore_override: bool = False) -> tuple[dict[str, Any], int]:
+    """Declare ``seed`` and every :class:`NavigatorConfig` field on ``node``; return (values, seed).
+
+    ``bounds`` is 4 floats, ``obstacles`` a flat float array ``[x, y, r, ...]``.
+    """
+    values: dict[str, Any] = {}
+    seed = int(node.declare_parameter("seed", int(seed), ignore_override=ignore_override).value)
+    values["bounds"] = list(node.declare_parameter("bounds", [float(v) for v in config.bounds],
+                                                   ignore_override=ignore_override).value)
+    flat = [float(v) for o in config.obstacles for v in o]
+    if flat:
+        p = node.declare_parameter("obstacles", flat, ignore_override=ignore_override)
+    else:
+        # An empty list has no ROS type of its own; declare the type, leave it unset.
+        p = node.declare_parameter("obstacles", Parameter.Type.DOUBLE_ARRAY, ignore_override=ignore_override)
+    values["obstacles"] = list(p.value) if p.value is not None else []
+    for key in NavigatorConfig.KEYS:
+        if key == "obstacles":
+            continue
+        default = getattr(config, key)
+        default = int(default) if key in _INT_FIELDS else str(default) if key in _STR_FIELDS else float(default)
+        values[key] = node.declare_parameter(key, default, ignore_override=ignore_override).value
+    return values, seed
+
+
+def config_from_parameters(values: dict[str, Any]) -> NavigatorConfig:
+    """The :class:`NavigatorConfig` of :func:`declare_navigator_parameters`' values."""
+    bounds = [float(v) for v in values["bounds"]]
+    if len(bounds) != 4:
+        raise ValueError(f"bounds: expected 4 numbers xmin, ymin, xmax, ymax, got {len(bounds)}")
+    flat = [float(v) for v in values["obstacles"]]
+    if len(flat) % 3:
+        raise ValueError(f"obstacles: expected a flat list [x, y, r, ...], got {len(flat)} numbers")
+    rest = {k: v for k, v in values.items() if k not in ("bounds", "obstacles")}
+    return NavigatorConfig(bounds=tuple(bounds), obstacles=tuple(tuple(flat[i:i + 3]) for i in range(0, len(flat), 3)),
+                           **rest)
+
+
+class RobotNavigatorNode(Node):
+    """A ROS 2 node wrapping one :class:`Navigator`.
+
+    Parameters
+    ----------
+    navigator : Navigator, optional
+        When omitted it is built from the node's parameters (``seed`` and every NavigatorConfig field),
+        which is what ``ros2 run`` does.
+    seed : int
+        The navigator's seed (shown as the ``seed`` parameter; used only when ``navigator`` is omitted).
+    context : rclpy.context.Context, optional
+    node_name : str
+    parameter_services : bool
+    """
+
+    def __init__(self, *, navigator: Navigator | None = None, seed: int = 0, context: Any = None,
+                 node_name: str = "robot_navigator", parameter_services: bool = True) -> None:
+        if navigator is not None and not isinstance(navigator, Navigator):
+            raise ValueError(f"navigator: expected a Navigator, got {type(navigator).__name__}")
+        super().__init__(node_name, context=context, start_parameter_services=parameter_services)
+        given = navigator is not None
+        config = navigator.config if given else NavigatorConfig(bounds=(0.0, 0.0, 500.0, 500.0))
+        values, seed = declare_navigator_parameters(self, config, seed, ignore_override=given)
+        if not given:
+            navigator = Navigator(config=config_from_parameters(values), seed=seed)
+        self.navigator = navigator
+        self.rejected: Counter[str] = Counter()
+        self.repeats = 0
+        self.last_epoch = -1
+        self.last_decision: Decision | None = None
+        self._cmd_text = ""
+        self._cmd_pub = self.create_publisher(String, "robot/cmd", _LATCHED)
+        self._wp_pub = self.create_publisher(PointStamped, "robot/waypoint", _LATCHED)
+        self._plan_pub = self.create_publisher(Path, "robot/plan", _LATCHED)
+        self._status_pub = self.create_publisher(String, "mission/status", _LATCHED)
+        self.create_subscription(String, "robot/neighbours", self._on_neighbours, _LATCHED)
+
+    def _reject(self, exc: Exception) -> None:
+        parts = str(exc).split(": ")
+        field = parts[1].split("[")[0].split(".")[0][:40] if len(parts) > 2 else "message"
+        self.rejected[f"neighbours:{field}"] += 1
+        self.get_logger().warning(f"dropped a neighbours message: {exc}", throttle_duration_sec=5.0)
+
+    def _on_neighbours(self, msg: String) -> None:
+        try:
+            m = decode("neighbours", msg.data)
+        except MessageError as exc:
+            self._reject(exc)
+            return
+        epoch = m["epoch"]
+        if epoch == self.last_epoch:
+            self.repeats += 1
+            self._cmd_pub.publish(String(data=self._cmd_text))
+            return
+        if epoch < self.last_epoch:
+            return  # an old decision point, answered already
+        pose = tuple(float(v) for v in m["pose"])
+        rel = np.asarray([s["rel"] for s in m["sensors"]], dtype=float).reshape(-1, 2)
+        beliefs = np.asarray([s["belief"] for s in m["sensors"]], dtype=float)
+        try:
+            decision = self.navigator.decide(pose, rel, beliefs, epoch=epoch)
+        except ValueError as exc:
+            self._reject(exc)
+            return
+        self.last_epoch = epoch
+        self.last_decision = decision
+        self._publish(epoch, decision)
+
+    def _publish(self, epoch: int, d: Decision) -> None:
+        stamp = self.get_clock().now().to_msg()
+        if d.state == "waiting":
+            cmd = {"epoch": epoch, "plan_id": self.navigator.decisions, "controls": [], "waypoint": None,
+                   "waypoint_belief": 0.0, "plan_exact": False}
+            status = {"epoch": epoch, "state": "waiting", "waypoint_belief": 0.0, "waypoint": None,
+                      "message": f"no positive belief among {d.heard} heard sensors"}
+        else:
+            wp = [float(d.waypoint[0]), float(d.waypoint[1])]
+            cmd = {"epoch": epoch, "plan_id": self.navigator.decisions,
+                   "controls": np.asarray(d.plan.controls, dtype=float).reshape(-1, 3).tolist(),
+                   "waypoint": wp, "waypoint_belief": float(d.waypoint_belief), "plan_exact": bool(d.plan.exact)}
+            status = {"epoch": epoch, "state": "navigating", "waypoint_belief": float(d.waypoint_belief),
+                      "waypoint": wp, "message": f"plan of {len(cmd['controls'])} controls, "
+                                                 f"{'exact' if d.plan.exact else 'approximate'}"}
+            self._wp_pub.publish(point_to_msg(wp[0], wp[1], frame_id="odom", stamp=stamp))
+            self._plan_pub.publish(path_to_msg(np.asarray(d.plan.states, dtype=float).reshape(-1, 3),
+                                               frame_id="odom", stamp=stamp))
+        self._cmd_text = encode("cmd", cmd)
+        self._cmd_pub.publish(String(data=self._cmd_text))
+        self._status_pub.publish(String(data=encode("status", status)))
+
+
+def main(args: list[str] | None = None) -> None:
+    """``ros2 run robot_navigator robot_navigator --ros-args -p seed:=0 -p bounds:=[0.,0.,500.,500.]``."""
+    from rclpy.experimental import EventsExecutor
+
+    try:
+        with rclpy.init(args=args):
+            try:
+                node = RobotNavigatorNode()
+            except ValueError as exc:
+                print(f"robot_navigator: {exc}", file=sys.stderr)
+                raise SystemExit(2) from None
+            executor = EventsExecutor()
+            executor.add_node(node)
+            executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,599 @@
+"""The world_sim ROS 2 node: radio, physics, ranging, robot motion and the end of the mission.
+
+It runs :func:`world_sim.mission.run_mission`'s loop as an event-driven state machine over ROS topics
+(``docs/DESIGN.md``, "ROS 2 topics and the lockstep protocol"):
+
+1. *discovery*: wait for every sensor's epoch-0 tx and for every rx/detect topic to have a subscriber;
+2. *decision point*: publish ``robot/neighbours`` (what :func:`~world_sim.ranging.hear_sensors` gives) and
+   wait for ``robot/cmd``; empty controls (no waypoint) → one epoch, otherwise
+   :func:`~world_sim.robot.drive` the controls and run ``leg.epochs`` epochs;
+3. *epoch k*: :meth:`World.step_epoch`, then to each sensor its ``rx`` (the beliefs of epoch k-1 of its
+   neighbours of epoch k) and ``detect``; the epoch closes when every sensor's tx of epoch k arrived
+   (lockstep) or at the next tick of a wall-clock timer (``epoch_rate_hz``);
+4. back to 2 until ``drive`` reports the target reached or ``max_epochs`` is passed.
+
+The sensors of failed sensors (``failure_fraction``) still get an empty rx and ``detected: false`` each
+epoch: the failure is in the radio (nobody hears them, they hear nobody), and their belief then decays
+exactly as in :func:`sensor_agent.gossip.gossip_step`, so the trace matches ``swarmnav run``.
+
+With ``lockstep`` and the same seed, results.json and the trace equal those of ``run_mission``: the same
+streams drive the world, the navigator gets bit-identical inputs (JSON carries floats as their repr) and
+the same bookkeeping (:mod:`world_sim.summary`) writes the results.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections import Counter
+from typing import Any, Callable
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
+
+from msgs_json import MessageError, decode, encode, mission_markers, pose_to_msg
+from sensor_agent.node import SENSOR_QOS, sensor_topic
+from world_sim.mission import Streams, resolve_scenario
+from world_sim.ranging import hear_sensors
+from world_sim.results import TraceWriter
+from world_sim.robot import Leg, drive
+from world_sim.scenario import KINDS, Scenario, from_mapping
+from world_sim.summary import finish_results, new_results, record_decision, record_leg
+from world_sim.world import World
+
+__all__ = ["WorldSimNode", "LATCHED_QOS", "declare_scenario_parameters", "scenario_from_parameters", "main"]
+
+#: One-per-event topics a late joiner wants the last value of (neighbours, cmd, status, epoch, markers).
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+_STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+_DISCOVERY, _DECIDING, _ADVANCING, _DONE = "discovery", "deciding", "advancing", "done"
+
+
+# ----------------------------------------------------------------------
+# Scenario <-> ROS parameters: one flat namespace, the scenario's own key names.
+
+def _param_type(kind: str) -> Parameter.Type:
+    return {"float": Parameter.Type.DOUBLE, "int": Parameter.Type.INTEGER, "bool": Parameter.Type.BOOL,
+            "str": Parameter.Type.STRING, "point": Parameter.Type.DOUBLE_ARRAY,
+            "circles": Parameter.Type.DOUBLE_ARRAY, "optional_int": Parameter.Type.INTEGER}[kind]
+
+
+def _to_param_value(kind: str, value: Any) -> Any:
+    if kind == "point":
+        return [float(v) for v in value]
+    if kind == "circles":
+        return [float(v) for circle in value for v in circle]
+    if kind == "optional_int":
+        return 0 if value is None else int(value)  # 0 = estimate d_bar
+    return value
+
+
+def declare_scenario_parameters(node: Node, scenario: Scenario | None = None, *,
+                                ignore_override: bool = False) -> dict[str, Any]:
+    """Declare every scenario key as a parameter of ``node``; return the values in scenario form.
+
+    Points are 2-float arrays, ``obstacles`` a flat float array ``[x, y, r, ...]`` and ``d_bar`` an
+    integer with 0 meaning "estimate".
+    """
+    scenario = scenario if scenario is not None else Scenario()
+    values: dict[str, Any] = {}
+    for key, kind in KINDS.items():
+        default = _to_param_value(kind, getattr(scenario, key))
+        if kind == "circles" and not default:
+            # An empty list has no ROS type of its own; declare the type, leave it unset.
+            p = node.declare_parameter(key, Parameter.Type.DOUBLE_ARRAY, ignore_override=ignore_override)
+            value = list(p.value) if p.value is not None else []
+        else:
+            p = node.declare_parameter(key, default, ignore_override=ignore_override)
+            value = p.value
+        values[key] = value
+    return values
+
+
+def scenario_from_parameters(values: dict[str, Any]) -> Scenario:
+    """The scenario described by :func:`declare_scenario_parameters`' values."""
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        kind = KINDS[key]
+        if kind == "circles":
+            flat = [float(v) for v in value]
+            if len(flat) % 3:
+                raise ValueError(f"obstacles: expected a flat list [x, y, r, ...], got {len(flat)} numbers")
+            value = [flat[i:i + 3] for i in range(0, len(flat), 3)]
+        elif kind == "point":
+            value = list(value)
+        elif kind == "optional_int":
+            value = None if int(value) == 0 else int(value)
+        out[key] = value
+    return from_mapping(out, source="parameters")
+
+
+def _stamp(seconds: float) -> Time:
+    sec = int(math.floor(seconds))
+    return Time(sec=sec, nanosec=int(round((seconds - sec) * 1e9)) % 1_000_000_000)
+
+
+# ----------------------------------------------------------------------
+class WorldSimNode(Node):
+    """The simulated world as a ROS 2 node.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Resolved (``d_bar`` set), e.g. by :func:`world_sim.mission.resolve_scenario`.
+    world : World
+        Built from ``scenario`` and ``streams`` (motion, detect, channel).
+    streams : Streams
+        Its ``ranging`` stream blurs what the robot hears.
+    lockstep : bool
+        Close an epoch when every sensor answered (deterministic) instead of on a wall-clock timer.
+    trace : TraceWriter, optional
+        Written one line per closed epoch; closed when the mission ends.
+    d_bar_stats : dict, optional
+        What :func:`resolve_scenario` returned, for results.json.
+    progress : callable, optional
+        Called after every epoch with ``epoch``, ``state``, ``waypoint_belief``, ``distance``.
+    context : rclpy.context.Context, optional
+    node_name : str
+    parameter_services : bool
+    epoch_rate_hz, latency, discovery_timeout, resend_period, marker_every, missing_tx
+        Defaults of the node parameters of the same names (see :meth:`_declare`); ``latency``
+        defaults to the scenario's.
+    """
+
+    def __init__(self, *, scenario: Scenario, world: World, streams: Streams, lockstep: bool = True,
+                 trace: TraceWriter | None = None, d_bar_stats: dict | None = None,
+                 progress: Callable[[dict], None] | None = None, context: Any = None,
+                 node_name: str = "world_sim", parameter_services: bool = True, epoch_rate_hz: float = 10.0,
+                 latency: float | None = None, discovery_timeout: float = 60.0, resend_period: float = 2.0,
+                 marker_every: int = 5, missing_tx: str = "drop") -> None:
+        if not isinstance(scenario, Scenario):
+            raise ValueError(f"scenario: expected a Scenario, got {type(scenario).__name__}")
+        if scenario.d_bar is None:
+            raise ValueError("scenario: d_bar must be resolved first (world_sim.mission.resolve_scenario)")
+        if not isinstance(world, World) or world.d_bar != scenario.d_bar \
+                or world.positions.shape[0] != scenario.n_sensors:
+            raise ValueError("world: expected a World built from this scenario")
+        if world.epoch != 0:
+            raise ValueError(f"world: expected a fresh World (epoch 0), got epoch {world.epoch}")
+        super().__init__(node_name, context=context, start_parameter_services=parameter_services)
+        self.scenario = s = scenario
+        self.world = world
+        self.streams = streams
+        self.trace = trace
+        self.progress = progress
+        self._d_bar_stats = dict(d_bar_stats) if d_bar_stats is not None else {"estimated": False}
+        declare_scenario_parameters(self, s, ignore_override=True)
+        self.lockstep = bool(self.declare_parameter("lockstep", bool(lockstep)).value)
+        self.epoch_rate_hz = float(self.declare_parameter("epoch_rate_hz", float(epoch_rate_hz)).value)
+        # "latency" is a scenario key, declared above; the keyword overrides the scenario's value.
+        self.latency = float(s.latency if latency is None else latency)
+        if self.latency != s.latency:
+            self.set_parameters([Parameter("latency", Parameter.Type.DOUBLE, self.latency)])
+        self.discovery_timeout = float(self.declare_parameter("discovery_timeout", float(discovery_timeout)).value)
+        self.resend_period = float(self.declare_parameter("resend_period", float(resend_period)).value)
+        self.marker_every = int(self.declare_parameter("marker_every", int(marker_every)).value)
+        self.missing_tx = str(self.declare_parameter("missing_tx", str(missing_tx)).value)
+        if not self.epoch_rate_hz > 0:
+            raise ValueError(f"epoch_rate_hz: must be > 0, got {self.epoch_rate_hz!r}")
+        if self.latency < 0:
+            raise ValueError(f"latency: must be >= 0, got {self.latency!r}")
+        if not self.resend_period > 0:
+            raise ValueError(f"resend_period: must be > 0, got {self.resend_period!r}")
+        if self.missing_tx not in ("drop", "last"):
+            raise ValueError(f"missing_tx: must be 'drop' or 'last', got {self.missing_tx!r}")
+
+        n = s.n_sensors
+        self.n = n
+        self.target = np.asarray(s.target, dtype=float)
+        self.pose = (float(s.robot_start[0]), float(s.robot_start[1]), float(s.robot_yaw))
+        self.results: dict[str, Any] | None = None
+        self.out = new_results(self.pose)
+        #: Set to the results dict when the mission ends.
+        self.done = Future()
+        self.phase = _DISCOVERY
+        self.robot_state = "waiting"
+        self.rejected: Counter[str] = Counter()
+        self.late_tx = 0  # tx that arrived after their epoch was closed (non-lockstep)
+        self.missed_tx = 0  # sensor-epochs closed without that sensor's tx
+        self.resent = 0  # rx/detect or neighbours sent again because no answer came
+        self.discovery_s: float | None = None
+
+        self.known = np.zeros(n)  # last belief heard from each sensor (nu_0 = 0)
+        self.known_epoch = np.full(n, -1, dtype=np.int64)
+        self.fresh = np.zeros(n, dtype=bool)  # tx of the last closed epoch arrived in time
+        self.belief = np.zeros(n)  # the world's view of nu after the last closed epoch
+        self._replied = np.zeros(n, dtype=bool)
+        self._n_replied = 0
+        self._open: Any = None  # the Epoch being gossiped, if any
+        self._open_k = 0
+        self._open_texts: list[tuple[str, str]] = []
+        self._opened_at = 0.0
+        self._epochs_left = 0
+        self._leg: tuple[np.ndarray, Leg] | None = None
+        self._leg_epoch = 0
+        self._cmd_epoch = -1
+        self._neigh_text = ""
+        self._neigh_sent_at = 0.0
+        self._last_wp: list[float] | None = None
+        self._last_nu_w = 0.0
+        self._t0 = time.perf_counter()
+        self._mission_t0 = 0.0
+        self._deliver_timer = None
+        self._sub_ok = np.zeros(n, dtype=bool)
+
+        self._rx = [self.create_publisher(String, sensor_topic(i, "rx"), SENSOR_QOS) for i in range(n)]
+        self._detect = [self.create_publisher(String, sensor_topic(i, "detect"), SENSOR_QOS) for i in range(n)]
+        self._subs = [self.create_subscription(String, sensor_topic(i, "tx"), self._tx_callback(i), SENSOR_QOS)
+                      for i in range(n)]
+        self._neigh_pub = self.create_publisher(String, "robot/neighbours", LATCHED_QOS)
+        self.create_subscription(String, "robot/cmd", self._on_cmd, LATCHED_QOS)
+        self._status_pub = self.create_publisher(String, "mission/status", LATCHED_QOS)
+        self._epoch_pub = self.create_publisher(String, "world/epoch", LATCHED_QOS)
+        self._clock_pub = self.create_publisher(Clock, "/clock", _STREAM_QOS)
+        self._pose_pub = self.create_publisher(PoseStamped, "world/robot_pose", _STREAM_QOS)
+        self._marker_pub = self.create_publisher(MarkerArray, "world/markers", LATCHED_QOS)
+        self._seen0 = np.zeros(n, dtype=bool)
+        self._discovery_timer = self.create_timer(0.05, self._check_discovery)
+        self._resend_timer = self.create_timer(self.resend_period / 2.0, self._resend)
+        self._tick_timer = None
+        if not self.lockstep:
+            self._tick_timer = self.create_timer(1.0 / self.epoch_rate_hz, self._tick)
+
+    # ------------------------------------------------------------------ discovery
+    def _check_discovery(self) -> None:
+        if self.phase != _DISCOVERY:
+            return
+        todo = np.flatnonzero(~self._sub_ok)
+        for i in todo:
+            if self._rx[i].get_subscription_count() > 0 and self._detect[i].get_subscription_count() > 0:
+                self._sub_ok[i] = True
+        if self._sub_ok.all() and self._seen0.all():
+            self.discovery_s = time.perf_counter() - self._t0
+            self.destroy_timer(self._discovery_timer)
+            self.get_logger().info(f"all {self.n} sensors discovered in {self.discovery_s:.1f} s; mission starts")
+            self._start()
+            return
+        if self.discovery_timeout > 0 and time.perf_counter() - self._t0 > self.discovery_timeout:
+            missing = np.flatnonzero(~(self._sub_ok & self._seen0))
+            shown = ", ".join(str(i) for i in missing[:10]) + (", ..." if missing.size > 10 else "")
+            self._finish(reason=f"discovery timeout: {missing.size} of {self.n} sensors not heard after "
+                                f"{self.discovery_timeout:g} s (ids {shown})")
+
+    def missing_sensors(self) -> np.ndarray:
+        """Ids of sensors not discovered yet (during discovery) or not answered the open epoch."""
+        if self.phase == _DISCOVERY:
+            return np.flatnonzero(~(self._sub_ok & self._seen0))
+        if self._open is not None:
+            return np.flatnonzero(~self._replied)
+        return np.empty(0, dtype=np.intp)
+
+    # ------------------------------------------------------------------ sensors
+    def _tx_callback(self, i: int) -> Callable[[String], None]:
+        def on_tx(msg: String) -> None:
+            try:
+                m = decode("belief", msg.data)
+            except MessageError as exc:
+                self._reject("tx", exc)
+                return
+            if m["sender"] != i:
+                self._reject("tx", MessageError(f"belief/1: sender: expected {i} on this topic, got {m['sender']}"))
+                return
+            self._on_tx(i, m["epoch"], m["belief"])
+
+        return on_tx
+
+    def _reject(self, kind: str, exc: Exception) -> None:
+        parts = str(exc).split(": ")
+        field = parts[1].split("[")[0].split(".")[0][:40] if len(parts) > 2 else "message"
+        self.rejected[f"{kind}:{field}"] += 1
+        self.get_logger().warning(f"dropped a {kind} message: {exc}", throttle_duration_sec=5.0)
+
+    def _on_tx(self, i: int, epoch: int, value: float) -> None:
+        if epoch == 0:
+            self._seen0[i] = True  # discovery; nu_0 = 0 is known already
+            return
+        if epoch <= self.known_epoch[i]:
+            return  # a repeat
+        if self._open is not None and epoch == self._open_k:
+            if not self._replied[i]:
+                self._replied[i] = True
+                self._n_replied += 1
+            self.known[i] = value
+            self.known_epoch[i] = epoch
+            if self.lockstep and self._n_replied == self.n:
+                self._close_epoch()
+        elif epoch <= self.world.epoch:
+            # Its epoch closed without it. With "last" it still is i's newest belief.
+            self.late_tx += 1
+            if self.missing_tx == "last":
+                self.known[i] = value
+                self.known_epoch[i] = epoch
+
+    # ------------------------------------------------------------------ mission flow
+    def _start(self) -> None:
+        self._mission_t0 = time.perf_counter()
+        self.fresh[:] = True
+        self.known_epoch[:] = 0
+        if self._dist() <= self.scenario.epsilon:
+            self.out.update(success=True, reason="reached")
+            self._finish()
+            return
+        self._decision_point()
+
+    def _dist(self) -> float:
+        return float(math.hypot(self.pose[0] - self.target[0], self.pose[1] - self.target[1]))
+
+    def _decision_point(self) -> None:
+        s = self.scenario
+        if self.world.epoch >= s.max_epochs:
+            self.out["reason"] = f"max_epochs ({s.max_epochs}) reached at distance {self._dist():.1f}"
+            self._finish()
+            return
+        heard = hear_sensors(self.world.positions, self.belief, self.world.alive, self.pose,
+                             robot_range=s.robot_range, noise=s.loc_noise, rng=self.streams.ranging)
+        self._cmd_epoch = self.world.epoch
+        self._neigh_text = encode("neighbours", {
+            "epoch": self.world.epoch, "pose": list(self.pose),
+            "sensors": [{"rel": [float(r[0]), float(r[1])], "belief": float(b)}
+                        for r, b in zip(heard.rel, heard.beliefs)]})
+        self.phase = _DECIDING
+        self._neigh_sent_at = time.perf_counter()
+        self._neigh_pub.publish(String(data=self._neigh_text))
+
+    def _on_cmd(self, msg: String) -> None:
+        try:
+            m = decode("cmd", msg.data)
+        except MessageError as exc:
+            self._reject("cmd", exc)
+            return
+        if self.phase != _DECIDING or m["epoch"] != self._cmd_epoch:
+            return  # a repeat, or the answer to an earlier decision point
+        controls = np.asarray(m["controls"], dtype=float).reshape(-1, 3)
+        waypoint = m.get("waypoint")
+        navigating = waypoint is not None if "waypoint" in m else controls.shape[0] > 0
+        if not navigating:
+            self.out["waiting_epochs"] += 1
+            self._leg = None
+            self._advance(1)
+            return
+        s = self.scenario
+        self.robot_state = "navigating"
+        self._last_nu_w = float(m.get("waypoint_belief", 0.0))
+        self._last_wp = [float(waypoint[0]), float(waypoint[1])]
+        record_decision(self.out, epoch=self.world.epoch, waypoint=np.asarray(waypoint, dtype=float),
+                        waypoint_belief=self._last_nu_w, plan_exact=bool(m.get("plan_exact", False)),
+                        target=self.target)
+        leg = drive(self.pose, controls, step=s.plan_step, epoch_duration=s.epoch_duration,
+                    target=(float(self.target[0]), float(self.target[1])), epsilon=s.epsilon)
+        self._leg = (controls, leg)
+        self._leg_epoch = 0
+        self._advance(leg.epochs)
+
+    def _advance(self, epochs: int) -> None:
+        self.phase = _ADVANCING
+        self._epochs_left = epochs
+        if self._tick_timer is not None:
+            self._tick_timer.reset()  # a full period for this first epoch
+        self._open_epoch()
+
+    def _open_epoch(self) -> None:
+        e = self.world.step_epoch()
+        k = e.index
+        a = e.adjacency
+        use_fresh = self.missing_tx == "drop"
+        texts = []
+        for i in range(self.n):
+            row = a.indices[a.indptr[i]:a.indptr[i + 1]]
+            msgs = [{"sender": int(j), "belief": float(self.known[j])} for j in row
+                    if not use_fresh or self.fresh[j]]
+            texts.append((encode("rx", {"epoch": k, "messages": msgs}),
+                          encode("detect", {"epoch": k, "detected": bool(e.detected[i])})))
+        self._open, self._open_k, self._open_texts = e, k, texts
+        self._replied[:] = False
+        self._n_replied = 0
+        self._opened_at = time.perf_counter()
+        if self.latency > 0:
+            self._deliver_timer = self.create_timer(self.latency, self._deliver_delayed)
+        else:
+            self._deliver(range(self.n))
+
+    def _deliver_delayed(self) -> None:
+        if self._deliver_timer is not None:
+            self.destroy_timer(self._deliver_timer)
+            self._deliver_timer = None
+        if self._open is not None:
+            self._deliver(range(self.n))
+
+    def _deliver(self, ids) -> None:
+        texts = self._open_texts
+        for i in ids:
+            rx, det = texts[i]
+            self._detect[i].publish(String(data=det))
+            self._rx[i].publish(String(data=rx))
+
+    def _tick(self) -> None:
+        if self.phase == _ADVANCING and self._open is not None:
+            self._close_epoch()
+
+    def _close_epoch(self) -> None:
+        e = self._open
+        self._open = None
+        if self._deliver_timer is not None:  # the epoch closed before its delayed delivery
+            self.destroy_timer(self._deliver_timer)
+            self._deliver_timer = None
+        missed = int(self.n - self._n_replied)
+        self.missed_tx += missed
+        self.fresh[:] = self._replied
+        self.belief = self.known.copy()
+        out = self.out
+        out["messages"] += int(np.count_nonzero(self.world.alive))
+        out["deliveries"] += int(e.adjacency.nnz)
+        if self.trace is not None:
+            self.trace.epoch(epoch=e.index, positions=e.positions, detected=e.detected,
+                             neighbours=e.neighbour_lists(), belief=self.belief)
+        if self.progress is not None:
+            self.progress({"epoch": e.index, "state": self.robot_state, "waypoint_belief": self._last_nu_w,
+                           "distance": self._dist()})
+        self._publish_epoch(e)
+        self._epochs_left -= 1
+        if self._leg is not None:
+            self._leg_epoch += 1
+        if self._epochs_left > 0:
+            self._open_epoch()
+            return
+        if self._leg is not None:
+            controls, leg = self._leg
+            self._leg = None
+            self.pose = record_leg(out, controls=controls, leg=leg)
+            if leg.reached:
+                self._finish()
+                return
+        self._decision_point()
+
+    def _publish_epoch(self, e: Any) -> None:
+        s = self.scenario
+        t = e.index * s.epoch_duration
+        stamp = _stamp(t)
+        self._clock_pub.publish(Clock(clock=stamp))
+        self._epoch_pub.publish(String(data=encode("epoch", {"epoch": e.index, "done": False, "reason": ""})))
+        pose = self.pose
+        if self._leg is not None:
+            # Where the robot is along the leg at this epoch's end (sampled trajectory).
+            _, leg = self._leg
+            frac = min(1.0, (self._leg_epoch + 1) * s.epoch_duration / max(leg.duration, 1e-12))
+            idx = int(round(frac * (leg.trajectory.shape[0] - 1)))
+            pose = tuple(float(v) for v in leg.trajectory[idx])
+        self._pose_pub.publish(pose_to_msg(*pose, frame_id="world", stamp=stamp))
+        if self.marker_every > 0 and e.index % self.marker_every == 0:
+            self._publish_markers(stamp)
+
+    def _publish_markers(self, stamp: Time) -> None:
+        s = self.scenario
+        wps = np.asarray(self.out["waypoints"], dtype=float).reshape(-1, 2)
+        self._marker_pub.publish(mission_markers(
+            sensor_positions=self.world.positions, beliefs=self.belief, target=self.target,
+            obstacles=np.asarray(s.obstacles, dtype=float).reshape(-1, 3),
+            trajectory=np.asarray(self.out["trajectory"], dtype=float), waypoints=wps, frame_id="world",
+            stamp=stamp))
+
+    # ------------------------------------------------------------------ robustness
+    def _resend(self) -> None:
+        now = time.perf_counter()
+        if self.phase == _DECIDING and now - self._neigh_sent_at > self.resend_period:
+            self.resent += 1
+            self._neigh_sent_at = now
+            self._neigh_pub.publish(String(data=self._neigh_text))
+        elif self.phase == _ADVANCING and self.lockstep and self._open is not None \
+                and self._deliver_timer is None and now - self._opened_at > self.resend_period:
+            # Sensors answer a repeated epoch by re-sending its tx; nothing steps twice.
+            ids = np.flatnonzero(~self._replied)
+            self.resent += int(ids.size)
+            self._opened_at = now
+            self._deliver(ids)
+
+    # ------------------------------------------------------------------ the end
+    def interrupt(self, reason: str = "interrupted") -> None:
+        """End the mission now with ``success: false`` and ``reason`` (a no-op once it ended)."""
+        if self.phase == _DONE:
+            return
+        self.out.update(success=False, reason=reason)
+        self._finish()
+
+    def _finish(self, reason: str | None = None) -> None:
+        if self.phase == _DONE:
+            return
+        if reason is not None:
+            self.out.update(success=False, reason=reason)
+        self.phase = _DONE
+        self._open = None
+        for timer in (self._tick_timer, self._resend_timer, self._deliver_timer):
+            if timer is not None:
+                self.destroy_timer(timer)
+        self._tick_timer = self._resend_timer = self._deliver_timer = None
+        if self.trace is not None:
+            self.trace.close()
+        started = self._mission_t0 or time.perf_counter()
+        out = finish_results(self.out, scenario=self.scenario, world=self.world, pose=self.pose,
+                             d_bar_stats=self._d_bar_stats, wall_s=time.perf_counter() - started)
+        out["transport"] = {
+            "kind": "ros2", "lockstep": self.lockstep,
+            "epoch_rate_hz": None if self.lockstep else self.epoch_rate_hz, "latency": self.latency,
+            "missing_tx": self.missing_tx, "discovery_s": self.discovery_s, "late_tx": self.late_tx,
+            "missed_tx": self.missed_tx, "resent": self.resent, "rejected": dict(self.rejected),
+        }
+        self.results = out
+        state = "reached" if out["success"] else "failed"
+        self._status_pub.publish(String(data=encode("status", {
+            "epoch": self.world.epoch, "state": state, "waypoint_belief": self._last_nu_w,
+            "waypoint": self._last_wp, "message": str(out["reason"])[:1000]})))
+        self._epoch_pub.publish(String(data=encode("epoch", {"epoch": self.world.epoch, "done": True,
+                                                             "reason": str(out["reason"])[:1000]})))
+        self._publish_markers(_stamp(self.world.epoch * self.scenario.epoch_duration))
+        level = self.get_logger().info if out["success"] else self.get_logger().warning
+        level(f"mission over after {self.world.epoch} epochs: {out['reason']}")
+        if not self.done.done():
+            self.done.set_result(out)
+
+
+# ----------------------------------------------------------------------
+def main(args: list[str] | None = None) -> None:
+    """``ros2 run world_sim world_sim --ros-args -p n_sensors:=150 -p lockstep:=true -p out:=results.json``.
+
+    The scenario comes from the node's parameters (every scenario key; ``d_bar`` 0 = estimate);
+    the sensors and the navigator run as their own nodes.
+    """
+    from rclpy.experimental import EventsExecutor
+
+    from world_sim.results import write_results
+
+    try:
+        with rclpy.init(args=args):
+            loader = rclpy.create_node("world_sim", start_parameter_services=False, enable_rosout=False)
+            try:
+                values = declare_scenario_parameters(loader)
+                out_path = loader.declare_parameter("out", "").value
+                trace_path = loader.declare_parameter("trace", "").value
+                scenario = scenario_from_parameters(values)
+            except ValueError as exc:
+                print(f"world_sim: {exc}", file=sys.stderr)
+                raise SystemExit(2) from None
+            finally:
+                loader.destroy_node()
+            streams = Streams.from_seed(scenario.seed)
+            scenario, stats = resolve_scenario(scenario, streams)
+            world = World(scenario=scenario, d_bar=scenario.d_bar, motion_rng=streams.motion,
+                          detect_rng=streams.detect, channel_rng=streams.channel)
+            trace = TraceWriter(trace_path, scenario.to_dict()) if trace_path else None
+            node = WorldSimNode(scenario=scenario, world=world, streams=streams, trace=trace, d_bar_stats=stats)
+            node.declare_parameter("out", out_path)
+            node.declare_parameter("trace", trace_path)
+            node.get_logger().info(f"d_bar = {scenario.d_bar}; waiting for {scenario.n_sensors} sensors")
+            executor = EventsExecutor()
+            executor.add_node(node)
+            try:
+                executor.spin_until_future_complete(node.done)
+            finally:
+                if node.results is None:
+                    node.interrupt()
+                if out_path:
+                    write_results(out_path, node.results)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+
+
+if __name__ == "__main__":
+    main()
