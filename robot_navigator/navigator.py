@@ -18,7 +18,38 @@ import numpy as np
 from robot_navigator.planner import Plan, plan_path
 from robot_navigator.surface import find_waypoint, ml_waypoint
 
-__all__ = ["NavigatorConfig", "Navigator", "Decision"]
+__all__ = ["NavigatorConfig", "Navigator", "Decision", "corroborated"]
+
+
+def corroborated(points: np.ndarray, beliefs: np.ndarray, *, theta: float, d_bar: int, sensor_range: float
+                 ) -> np.ndarray:
+    """Which heard beliefs their neighbourhood explains (the robot's side of the robust option).
+
+    Under biased gossip a sensor next to one of belief nu settles near ``rho* nu`` with
+    rho* = (1 - theta) beta / (theta + beta - theta beta), beta = 1/(d_bar + 1): honest high beliefs come
+    with neighbours of comparable belief (other detectors, their listeners). A positive belief is kept
+    only if another heard sensor within ``sensor_range`` of it holds at least half of ``rho* nu``; a lone
+    spike, such as an insider claiming 1.0 among sensors that do not believe it, is dropped.
+
+    Parameters
+    ----------
+    points : ndarray, shape (M, 2)
+    beliefs : ndarray, shape (M,)
+
+    Returns
+    -------
+    ndarray of bool, shape (M,)
+    """
+    from scipy.spatial import cKDTree
+
+    beta = 1.0 / (d_bar + 1)
+    rho = 0.5 * (1.0 - theta) * beta / (theta + beta - theta * beta)
+    keep = beliefs <= 0.0
+    tree = cKDTree(points)
+    for i in np.flatnonzero(~keep):
+        near = [j for j in tree.query_ball_point(points[i], sensor_range) if j != i]
+        keep[i] = bool(near) and float(np.max(beliefs[near])) >= rho * beliefs[i]
+    return keep
 
 
 @dataclass(frozen=True)
@@ -42,17 +73,24 @@ class NavigatorConfig:
     plan_min_steps: int = 1
     plan_max_steps: int = 10
     goal_tolerance: float = 5.0
+    # Network parameters the robot is told, for the robust option.
+    robust: bool = False
+    theta: float = 0.02
+    sensor_range: float = 50.0
+    d_bar: int = 10
 
     #: Scenario keys a navigator takes; ``target`` and sensor positions are not among them.
     KEYS = ("obstacles", "robot_range", "kernel", "rbf_sigma", "rbf_smoothing", "waypoint_grid",
             "loc_noise", "ml_samples", "v_min", "v_max", "omega_max", "plan_iterations", "plan_step",
-            "plan_min_steps", "plan_max_steps", "goal_tolerance")
+            "plan_min_steps", "plan_max_steps", "goal_tolerance", "robust", "theta", "sensor_range")
 
     @classmethod
     def from_scenario(cls, scenario: Any) -> "NavigatorConfig":
         """The robot's share of a scenario (anything with the scenario's attribute names)."""
         values = {k: getattr(scenario, k) for k in cls.KEYS}
         values["obstacles"] = tuple(tuple(float(v) for v in o) for o in values["obstacles"])
+        if getattr(scenario, "d_bar", None) is not None:
+            values["d_bar"] = int(scenario.d_bar)
         return cls(bounds=(0.0, 0.0, float(scenario.area_width), float(scenario.area_height)), **values)
 
 
@@ -133,6 +171,9 @@ class Navigator:
         beliefs = np.asarray(beliefs, dtype=float).reshape(-1)
         if rel.shape[0] != beliefs.shape[0]:
             raise ValueError(f"beliefs: expected {rel.shape[0]} values, got {beliefs.shape[0]}")
+        if c.robust and rel.shape[0]:
+            keep = corroborated(rel, beliefs, theta=c.theta, d_bar=c.d_bar, sensor_range=c.sensor_range)
+            rel, beliefs = rel[keep], beliefs[keep]
         if rel.shape[0] == 0 or not np.any(beliefs > 0.0):
             return Decision(state="waiting", waypoint=None, waypoint_belief=0.0, plan=None, heard=rel.shape[0])
         x, y, yaw = (float(v) for v in pose)

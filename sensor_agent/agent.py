@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from typing import Mapping
 
-from sensor_agent.gossip import beta_of
+from sensor_agent.gossip import PLAUSIBILITY_SLACK, beta_of
 
 __all__ = ["SensorBelief"]
 
@@ -29,10 +29,13 @@ class SensorBelief:
         Degree bound; at most ``d_bar`` neighbours are used per epoch.
     gossip : {"biased", "unbiased"}
     weighting : {"beta", "degree"}
+    robust : bool
+        Ignore neighbours' beliefs that this sensor's neighbourhood cannot explain (see
+        :func:`sensor_agent.gossip.plausible_links`); counted in ``rejected_implausible``.
     """
 
     def __init__(self, sensor_id: int, *, theta: float, d_bar: int, gossip: str = "biased",
-                 weighting: str = "beta") -> None:
+                 weighting: str = "beta", robust: bool = False) -> None:
         if not isinstance(sensor_id, int) or sensor_id < 0:
             raise ValueError(f"sensor_id: must be an integer >= 0, got {sensor_id!r}")
         if not 0.0 < theta < 1.0:
@@ -50,7 +53,10 @@ class SensorBelief:
         self.weighting = weighting
         self.belief = 0.0  # nu_0 = 0
         self.epoch = 0
+        self.robust = bool(robust)
         self.dropped_over_cap = 0  # neighbours ignored because more than d_bar were heard
+        self.credible_max = 0.0  # robust option: highest credible belief of the previous epoch
+        self.rejected_implausible = 0
 
     def step(self, detected: bool, received: Mapping[int, float]) -> float:
         """Advance one epoch and return the new belief.
@@ -72,6 +78,12 @@ class SensorBelief:
             self.dropped_over_cap += len(senders) - self.d_bar
             senders = senders[: self.d_bar]
         own = self.belief
+        if self.robust:
+            bound = ((1.0 - self.theta) * self.credible_max + self.theta) * (1.0 + PLAUSIBILITY_SLACK)
+            plausible = [s for s in senders if received[s] <= bound]
+            self.rejected_implausible += len(senders) - len(plausible)
+            senders = plausible
+            self.credible_max = max([own] + [float(received[s]) for s in senders])
         if self.gossip == "biased":
             used = [s for s in senders if received[s] > own]
         else:

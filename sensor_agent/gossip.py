@@ -24,7 +24,11 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg  # noqa: F401  (sp.linalg)
 
-__all__ = ["gossip_step", "interaction_matrix", "closed_form", "edge_weights", "beta_of"]
+__all__ = ["gossip_step", "interaction_matrix", "closed_form", "edge_weights", "beta_of", "plausible_links",
+           "PLAUSIBILITY_SLACK"]
+
+#: Relative slack of the plausibility bound, so that rounding never rejects an honest neighbour.
+PLAUSIBILITY_SLACK = 1e-9
 
 
 def beta_of(d_bar: int) -> float:
@@ -126,6 +130,50 @@ def gossip_step(belief: np.ndarray, detected: np.ndarray, adjacency: sp.csr_matr
     wsum = np.bincount(rows, weights=weights, minlength=n)
     chi = detected.astype(float)
     return (1.0 - theta) * ((1.0 - wsum) * belief + contrib) + theta * chi
+
+
+def plausible_links(belief: np.ndarray, adjacency: sp.csr_matrix, credible_max: np.ndarray, *, theta: float
+                    ) -> tuple[sp.csr_matrix, np.ndarray, int]:
+    """The robust option: drop the beliefs that a sensor's neighbourhood cannot explain.
+
+    Under Algorithm 1 a belief rises by at most theta per epoch above (1 - theta) times the highest belief
+    of its sender's previous neighbourhood. Sensor i approximates that neighbourhood by its own: with
+    ``credible_max[i]`` the highest of its own belief and the beliefs it accepted in the previous epoch, a
+    claim above ``(1 - theta) * credible_max[i] + theta`` is implausible and ignored this epoch. An
+    insider that claims 1.0 from nowhere is never accepted; an honest belief is held back at most while
+    it rises faster than anything the receiver can hear.
+
+    Parameters
+    ----------
+    belief : ndarray, shape (N,)
+        The claims: every sensor's previous belief as it broadcast it.
+    adjacency : csr_matrix, shape (N, N)
+    credible_max : ndarray, shape (N,)
+        Per receiver, from the previous epoch (zeros at the start).
+
+    Returns
+    -------
+    adjacency : csr_matrix
+        The links that pass.
+    credible_max : ndarray, shape (N,)
+        For the next epoch: max(own belief, accepted claims).
+    rejected : int
+        Links dropped.
+    """
+    belief = np.asarray(belief, dtype=float)
+    n = belief.shape[0]
+    adj = adjacency if adjacency.format == "csr" and adjacency.has_sorted_indices else sp.csr_matrix(adjacency)
+    rows = np.repeat(np.arange(n), np.diff(adj.indptr))
+    cols = adj.indices
+    bound = (1.0 - theta) * credible_max + theta
+    ok = belief[cols] <= bound[rows] * (1.0 + PLAUSIBILITY_SLACK)
+    kept_rows, kept_cols = rows[ok], cols[ok]
+    new_max = belief.copy()
+    np.maximum.at(new_max, kept_rows, belief[kept_cols])
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(kept_rows, minlength=n))])
+    out = sp.csr_matrix((np.ones(kept_rows.size, dtype=np.int8), kept_cols, indptr), shape=(n, n))
+    out.has_sorted_indices = True
+    return out, new_max, int(rows.size - kept_rows.size)
 
 
 def closed_form(pi: np.ndarray | sp.spmatrix, chi: np.ndarray, theta: float) -> np.ndarray:

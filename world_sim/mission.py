@@ -16,7 +16,7 @@ from typing import Any, Callable
 import numpy as np
 
 from robot_navigator.navigator import Navigator, NavigatorConfig
-from sensor_agent.gossip import gossip_step
+from sensor_agent.gossip import gossip_step, plausible_links
 from world_sim.ranging import hear_sensors
 from world_sim.results import TraceWriter
 from world_sim.robot import drive
@@ -82,10 +82,14 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None,
     navigator = Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed)
     target = np.asarray(s.target, dtype=float)
     belief = np.zeros(s.n_sensors)
+    # Insiders hold the key but lie: they always broadcast insider_belief, to sensors and robot alike.
+    belief[world.insider_ids] = s.insider_belief
+    credible_max = np.zeros(s.n_sensors)
     pose = (float(s.robot_start[0]), float(s.robot_start[1]), float(s.robot_yaw))
     trace = TraceWriter(trace_path, s.to_dict()) if trace_path else None
 
     out: dict[str, Any] = new_results(pose)
+    out["implausible_rejected"] = 0
     decisions: list[dict] = []
     beliefs_log: list[np.ndarray] = []
     state = "waiting"
@@ -95,12 +99,17 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None,
         return float(math.hypot(pose[0] - target[0], pose[1] - target[1]))
 
     def advance() -> Epoch:
-        nonlocal belief
+        nonlocal belief, credible_max
         if should_stop is not None and should_stop():
             raise Interrupted
         e = world.step_epoch()
-        belief = gossip_step(belief, e.detected, e.adjacency, theta=s.theta, d_bar=s.d_bar, gossip=s.gossip,
+        adjacency = e.adjacency
+        if s.robust:
+            adjacency, credible_max, rejected = plausible_links(belief, adjacency, credible_max, theta=s.theta)
+            out["implausible_rejected"] += rejected
+        belief = gossip_step(belief, e.detected, adjacency, theta=s.theta, d_bar=s.d_bar, gossip=s.gossip,
                              weighting=s.weighting)
+        belief[world.insider_ids] = s.insider_belief
         out["messages"] += int(np.count_nonzero(world.alive))
         out["deliveries"] += int(e.adjacency.nnz)
         if keep_decisions:

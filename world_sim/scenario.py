@@ -83,6 +83,10 @@ class Scenario:
     latency: float = 0.0  # seconds, ROS channel only
     failure_fraction: float = 0.0  # fraction of sensors that stop
     failure_epoch: int = 20  # epoch at which they stop
+    # --- intruders inside the swarm ---
+    insiders: int = 0  # sensors with the key that always claim insider_belief
+    insider_belief: float = 1.0
+    robust: bool = False  # ignore beliefs the neighbourhood cannot explain (sensors and robot)
     # --- mission ---
     max_epochs: int = 600
     seed: int = 0
@@ -183,6 +187,14 @@ def _coerce(key: str, value: Any) -> Any:
         if value is None or (isinstance(value, str) and value.strip().lower() in ("auto", "none", "null", "")):
             return None
         return _to_int(key, value)
+    if kind == "bool":
+        if isinstance(value, bool):
+            return value
+        if isinstance(value, str) and value.strip().lower() in ("true", "false", "1", "0", "yes", "no", "on", "off"):
+            return value.strip().lower() in ("true", "1", "yes", "on")
+        if isinstance(value, int) and value in (0, 1):
+            return bool(value)
+        raise ScenarioError(f"{key}: expected true or false, got {value!r}")
     if kind == "str":
         if not isinstance(value, str):
             raise ScenarioError(f"{key}: expected a string, got {value!r}")
@@ -249,6 +261,8 @@ def _validate(s: Scenario) -> None:
     for key in ("packet_loss", "failure_fraction"):
         _require(0 <= getattr(s, key) <= 1, key, "must be in [0, 1]", getattr(s, key))
     _require(s.failure_epoch >= 0, "failure_epoch", "must be >= 0", s.failure_epoch)
+    _require(0 <= s.insiders <= s.n_sensors, "insiders", "must be in [0, n_sensors]", s.insiders)
+    _require(0 <= s.insider_belief <= 1, "insider_belief", "must be in [0, 1]", s.insider_belief)
     _require(s.seed >= 0, "seed", "must be >= 0", s.seed)
     for key in ("target", "robot_start"):
         x, y = getattr(s, key)

@@ -144,12 +144,18 @@ class World:
         self.dropped_total = 0
         self.lost_total = 0
         self._failures = self._pick_failures()
+        self.insider_ids = self._pick_insiders()
 
     def _pick_failures(self) -> np.ndarray:
         s = self.scenario
         count = int(round(s.failure_fraction * s.n_sensors))
         # Drawn from the channel stream, so f = 0 leaves every other stream untouched.
         return np.sort(self._channel.choice(s.n_sensors, size=count, replace=False)) if count else \
+            np.empty(0, dtype=np.intp)
+
+    def _pick_insiders(self) -> np.ndarray:
+        k = self.scenario.insiders
+        return np.sort(self._channel.choice(self.scenario.n_sensors, size=k, replace=False)) if k else \
             np.empty(0, dtype=np.intp)
 
     @property

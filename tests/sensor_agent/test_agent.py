@@ -7,7 +7,7 @@ from hypothesis import given, settings, strategies as st
 from numpy.testing import assert_array_equal
 
 from sensor_agent.agent import SensorBelief
-from sensor_agent.gossip import gossip_step
+from sensor_agent.gossip import gossip_step, plausible_links
 
 
 def _network(rng, n, d_bar):
@@ -81,3 +81,52 @@ def test_bad_received_belief_is_rejected_and_state_kept(value):
     with pytest.raises(ValueError, match="received: belief of sender 2"):
         a.step(False, {2: value})
     assert (a.belief, a.epoch) == before
+
+
+@given(seed=st.integers(0, 100_000), theta=st.sampled_from([0.02, 0.2, 0.8]))
+@settings(max_examples=20, deadline=None)
+def test_robust_agents_equal_the_vectorised_filter_bit_for_bit(seed, theta):
+    rng = np.random.default_rng(seed)
+    n, d_bar = 40, 6
+    liar = 7
+    agents = [SensorBelief(i, theta=theta, d_bar=d_bar, robust=True) for i in range(n)]
+    belief = np.zeros(n)
+    belief[liar] = 1.0
+    cmax = np.zeros(n)
+    rejected = 0
+    for _ in range(25):
+        adj = _network(rng, n, d_bar)
+        chi = rng.random(n) < 0.08
+        kept, cmax, r = plausible_links(belief, adj, cmax, theta=theta)
+        rejected += r
+        new = gossip_step(belief, chi, kept, theta=theta, d_bar=d_bar)
+        for i, agent in enumerate(agents):
+            row = adj.indices[adj.indptr[i]:adj.indptr[i + 1]]
+            agent.step(bool(chi[i]), {int(j): float(belief[j]) for j in row})
+        new[liar] = 1.0
+        agents[liar].belief = 1.0
+        belief = new
+        honest = [i for i in range(n) if i != liar]
+        assert_array_equal([agents[i].belief for i in honest], belief[honest])
+    assert sum(a.rejected_implausible for i, a in enumerate(agents) if i != liar) <= rejected
+
+
+def test_robust_sensor_never_accepts_a_belief_from_nowhere():
+    a = SensorBelief(0, theta=0.02, d_bar=4, robust=True)
+    for _ in range(100):
+        a.step(False, {1: 1.0, 2: 0.0})
+    assert a.belief == 0.0
+    assert a.rejected_implausible == 100
+
+
+def test_robust_sensor_accepts_an_honest_rise():
+    # A neighbour that detects every epoch rises by at most theta per epoch above what we heard.
+    theta = 0.1
+    a = SensorBelief(0, theta=theta, d_bar=4, robust=True)
+    honest = SensorBelief(1, theta=theta, d_bar=4)
+    for _ in range(30):
+        claim = honest.belief
+        honest.step(True, {0: a.belief})
+        a.step(False, {1: claim})
+    assert a.rejected_implausible == 0
+    assert a.belief > 0.3
