@@ -16,6 +16,7 @@ random stream again and the mission would no longer be reproducible.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from collections import Counter
 from typing import Any
@@ -32,39 +33,36 @@ from std_msgs.msg import String
 
 from msgs_json import MessageError, decode, encode, path_to_msg, point_to_msg
 from robot_navigator.navigator import Decision, Navigator, NavigatorConfig
+from sensor_agent.node import spin_until
 
 __all__ = ["RobotNavigatorNode", "declare_navigator_parameters", "config_from_parameters", "main"]
 
 _LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
-_INT_FIELDS = ("ml_samples", "plan_iterations", "plan_min_steps", "plan_max_steps")
-_STR_FIELDS = ("kernel",)
-
-
 def declare_navigator_parameters(node: Node, config: NavigatorConfig, seed: int, *,
                                  ignore_override: bool = False) -> tuple[dict[str, Any], int]:
     """Declare ``seed`` and every :class:`NavigatorConfig` field on ``node``; return (values, seed).
 
-    ``bounds`` is 4 floats, ``obstacles`` a flat float array ``[x, y, r, ...]``.
+    ``bounds`` is 4 floats, ``obstacles`` a flat float array ``[x, y, r, ...]``; the other fields keep
+    the type of their value in ``config`` (bool, int, float or str).
     """
     values: dict[str, Any] = {}
     seed = int(node.declare_parameter("seed", int(seed), ignore_override=ignore_override).value)
-    values["bounds"] = list(node.declare_parameter("bounds", [float(v) for v in config.bounds],
-                                                   ignore_override=ignore_override).value)
-    flat = [float(v) for o in config.obstacles for v in o]
-    if flat:
-        p = node.declare_parameter("obstacles", flat, ignore_override=ignore_override)
-    else:
-        # An empty list has no ROS type of its own; declare the type, leave it unset.
-        p = node.declare_parameter("obstacles", Parameter.Type.DOUBLE_ARRAY, ignore_override=ignore_override)
-    values["obstacles"] = list(p.value) if p.value is not None else []
-    for key in NavigatorConfig.KEYS:
-        if key == "obstacles":
+    for f in dataclasses.fields(NavigatorConfig):
+        value = getattr(config, f.name)
+        if f.name == "obstacles":
+            flat = [float(v) for o in value for v in o]
+            # An empty list has no ROS type of its own; declare the type, leave it unset.
+            p = node.declare_parameter(f.name, flat if flat else Parameter.Type.DOUBLE_ARRAY,
+                                       ignore_override=ignore_override)
+            values[f.name] = list(p.value) if p.value is not None else []
             continue
-        default = getattr(config, key)
-        default = int(default) if key in _INT_FIELDS else str(default) if key in _STR_FIELDS else float(default)
-        values[key] = node.declare_parameter(key, default, ignore_override=ignore_override).value
+        if f.name == "bounds":
+            value = [float(v) for v in value]
+        elif isinstance(value, float):
+            value = float(value)
+        values[f.name] = node.declare_parameter(f.name, value, ignore_override=ignore_override).value
     return values, seed
 
 
@@ -185,7 +183,7 @@ def main(args: list[str] | None = None) -> None:
                 raise SystemExit(2) from None
             executor = EventsExecutor()
             executor.add_node(node)
-            executor.spin()
+            spin_until(executor, context=node.context)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
 

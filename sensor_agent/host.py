@@ -73,7 +73,8 @@ def _die_with_parent(parent_pid: int | None) -> None:
 
 
 def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain_id: int, *,
-                    parent_pid: int | None = None, discovery_period: float = 0.5) -> int:
+                    insiders: Sequence[int] = (), parent_pid: int | None = None,
+                    discovery_period: float = 0.5) -> int:
     """Host the sensors ``ids`` in one Context and spin until shutdown; return an exit status.
 
     Parameters
@@ -81,9 +82,12 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
     ids : sequence of int
         Sensor ids to host.
     scenario_dict : mapping
-        At least ``theta``, ``d_bar`` (resolved, >= 1), ``gossip``, ``weighting``.
+        At least ``theta``, ``d_bar`` (resolved, >= 1); also ``gossip``, ``weighting``, ``robust``,
+        ``insider_belief`` when not the defaults.
     domain_id : int
         ROS domain of the mission.
+    insiders : sequence of int
+        Which of the sensors are insiders (always claim ``insider_belief``); the world picks them.
     parent_pid : int, optional
         Die with this process.
     """
@@ -91,9 +95,10 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
     from rclpy.context import Context
     from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
+    from rclpy.signals import SignalHandlerOptions
 
     from sensor_agent.agent import SensorBelief
-    from sensor_agent.node import SensorAgentNode
+    from sensor_agent.node import SensorAgentNode, spin_until
 
     ids = [int(i) for i in ids]
     if not ids:
@@ -106,16 +111,26 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
     _die_with_parent(parent_pid)
     agents = [SensorBelief(i, theta=float(scenario_dict["theta"]), d_bar=int(scenario_dict["d_bar"]),
                            gossip=str(scenario_dict.get("gossip", "biased")),
-                           weighting=str(scenario_dict.get("weighting", "beta"))) for i in ids]
+                           weighting=str(scenario_dict.get("weighting", "beta")),
+                           robust=bool(scenario_dict.get("robust", False))) for i in ids]
+    liars = {int(i) for i in insiders}
+    lie = float(scenario_dict.get("insider_belief", 1.0))
+    stopped: list[int] = []
+
+    def on_signal(signum: int, frame: Any) -> None:  # noqa: ARG001
+        stopped.append(signum)
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, on_signal)
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain_id, args=[])
+    rclpy.init(context=ctx, domain_id=domain_id, args=[], signal_handler_options=SignalHandlerOptions.NO)
     try:
-        nodes = [SensorAgentNode(agent=a, context=ctx, parameter_services=False,
-                                 discovery_period=discovery_period) for a in agents]
+        nodes = [SensorAgentNode(agent=a, context=ctx, parameter_services=False, discovery_period=discovery_period,
+                                 insider_belief=lie if a.sensor_id in liars else None) for a in agents]
         executor = EventsExecutor(context=ctx)
         for node in nodes:
             executor.add_node(node)
-        executor.spin()
+        spin_until(executor, context=ctx, stop=lambda: bool(stopped))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -129,6 +144,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--ids", required=True, help="sensor ids, e.g. 0-74,80")
     parser.add_argument("--scenario-json", required=True, help="the resolved scenario as JSON")
     parser.add_argument("--domain-id", type=int, required=True)
+    parser.add_argument("--insiders", default="", help="ids of this host's insiders, e.g. 3,17")
     parser.add_argument("--parent-pid", type=int, default=None, help="exit when this process exits")
     args = parser.parse_args(argv)
     try:
@@ -136,7 +152,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         scenario = json.loads(args.scenario_json)
         if not isinstance(scenario, dict):
             raise ValueError("--scenario-json: expected a JSON object")
-        return run_sensor_host(ids, scenario, args.domain_id, parent_pid=args.parent_pid)
+        insiders = parse_ids(args.insiders) if args.insiders.strip() else []
+        return run_sensor_host(ids, scenario, args.domain_id, insiders=insiders, parent_pid=args.parent_pid)
     except (ValueError, json.JSONDecodeError) as exc:
         print(f"sensor_agent.host: error: {exc}", file=sys.stderr)
         return 2

@@ -32,7 +32,7 @@ from std_msgs.msg import String
 from msgs_json import MessageError, decode, encode
 from sensor_agent.agent import SensorBelief
 
-__all__ = ["SensorAgentNode", "SENSOR_QOS", "sensor_topic", "main"]
+__all__ = ["SensorAgentNode", "SENSOR_QOS", "sensor_topic", "spin_until", "main"]
 
 #: rx / detect / tx: every epoch's message matters and a burst of epochs may queue up.
 SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
@@ -45,6 +45,22 @@ _MAX_PENDING = 16
 def sensor_topic(sensor_id: int, leaf: str) -> str:
     """``sensors/s<id>/<leaf>`` (relative topic name)."""
     return f"sensors/s{int(sensor_id)}/{leaf}"
+
+
+def spin_until(executor: Any, *, context: Any = None, future: Any = None, stop: Any = None,
+               period: float = 0.2) -> None:
+    """Spin ``executor`` until ``future`` is done, ``stop()`` is true or ``context`` shuts down.
+
+    Always with a finite timeout: the EventsExecutor of these rclpy wheels busy-waits at 100 % CPU in
+    ``spin()`` and in ``spin_until_future_complete`` without one, and a finite timeout also hands control
+    back to Python regularly so signal handlers run.
+    """
+    from rclpy.task import Future
+
+    if future is None:
+        future = Future()  # never done: spin until stop() or shutdown
+    while not future.done() and (context is None or context.ok()) and not (stop is not None and stop()):
+        executor.spin_until_future_complete(future, timeout_sec=period)
 
 
 def _reason(kind: str, exc: Exception) -> str:
@@ -67,6 +83,9 @@ class SensorAgentNode(Node):
     context : rclpy.context.Context, optional
     node_name : str, optional
         Default ``sensor_<id>`` when ``agent`` is given, else ``sensor_agent``.
+    insider_belief : float, optional
+        Make this sensor an insider: it holds the key but always broadcasts this belief, whatever it
+        hears (the threat model of the robust option). Parameter ``insider_belief``, -1 = honest.
     parameter_services : bool
         Start the parameter services. A host of hundreds of sensors turns them off: six services per
         node would dominate DDS discovery.
@@ -75,7 +94,8 @@ class SensorAgentNode(Node):
     """
 
     def __init__(self, *, agent: SensorBelief | None = None, context: Any = None, node_name: str | None = None,
-                 parameter_services: bool = True, discovery_period: float = 0.5) -> None:
+                 insider_belief: float | None = None, parameter_services: bool = True,
+                 discovery_period: float = 0.5) -> None:
         if agent is not None and not isinstance(agent, SensorBelief):
             raise ValueError(f"agent: expected a SensorBelief, got {type(agent).__name__}")
         if not discovery_period > 0:
@@ -91,12 +111,19 @@ class SensorAgentNode(Node):
         d_bar = self.declare_parameter("d_bar", int(defaults.d_bar) if agent is not None else 0).value
         gossip = self.declare_parameter("gossip", str(defaults.gossip)).value
         weighting = self.declare_parameter("weighting", str(defaults.weighting)).value
+        robust = self.declare_parameter("robust", bool(defaults.robust)).value
+        insider = float(self.declare_parameter(
+            "insider_belief", -1.0 if insider_belief is None else float(insider_belief)).value)
         if agent is None:
             if d_bar == 0:
                 raise ValueError("d_bar: parameter must be set to the world's degree bound (>= 1)")
             agent = SensorBelief(int(sensor_id), theta=float(theta), d_bar=int(d_bar), gossip=str(gossip),
-                                 weighting=str(weighting))
+                                 weighting=str(weighting), robust=bool(robust))
+        if insider > 1.0 or (insider < 0.0 and insider != -1.0):
+            raise ValueError(f"insider_belief: must be in [0, 1] or -1 (honest), got {insider!r}")
         self.agent = agent
+        #: The belief this sensor claims regardless of the truth, or None for an honest sensor.
+        self.insider_belief = insider if insider >= 0.0 else None
         self.sensor_id = agent.sensor_id
         #: Dropped messages by reason, e.g. ``{"rx:messages": 2, "detect:message": 1}``.
         self.rejected: Counter[str] = Counter()
@@ -105,7 +132,7 @@ class SensorAgentNode(Node):
         self.skipped = 0  # incomplete epochs abandoned because a newer one completed
         self.last_epoch = 0
         self._pending: dict[int, list[dict | None]] = {}
-        self._tx_text = encode("belief", {"sender": agent.sensor_id, "epoch": 0, "belief": agent.belief})
+        self._tx_text = encode("belief", {"sender": agent.sensor_id, "epoch": 0, "belief": self._claim(agent.belief)})
         self._pub = self.create_publisher(String, sensor_topic(agent.sensor_id, "tx"), SENSOR_QOS)
         self.create_subscription(String, sensor_topic(agent.sensor_id, "rx"), self._on_rx, SENSOR_QOS)
         self.create_subscription(String, sensor_topic(agent.sensor_id, "detect"), self._on_detect, SENSOR_QOS)
@@ -113,6 +140,9 @@ class SensorAgentNode(Node):
         self._discovery = self.create_timer(discovery_period, self._publish_tx)
 
     # ------------------------------------------------------------------
+    def _claim(self, belief: float) -> float:
+        return belief if self.insider_belief is None else self.insider_belief
+
     def _publish_tx(self) -> None:
         self._pub.publish(String(data=self._tx_text))
 
@@ -168,7 +198,7 @@ class SensorAgentNode(Node):
                 self.skipped += 1
             del self._pending[k]
         self.last_epoch = epoch
-        self._tx_text = encode("belief", {"sender": self.sensor_id, "epoch": epoch, "belief": belief})
+        self._tx_text = encode("belief", {"sender": self.sensor_id, "epoch": epoch, "belief": self._claim(belief)})
         self._publish_tx()
 
 
@@ -185,7 +215,7 @@ def main(args: list[str] | None = None) -> None:
                 raise SystemExit(2) from None
             executor = EventsExecutor()
             executor.add_node(node)
-            executor.spin()
+            spin_until(executor, context=node.context)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
 

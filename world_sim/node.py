@@ -43,7 +43,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from msgs_json import MessageError, decode, encode, mission_markers, pose_to_msg
-from sensor_agent.node import SENSOR_QOS, sensor_topic
+from sensor_agent.node import SENSOR_QOS, sensor_topic, spin_until
 from world_sim.mission import Streams, resolve_scenario
 from world_sim.ranging import hear_sensors
 from world_sim.results import TraceWriter
@@ -202,6 +202,8 @@ class WorldSimNode(Node):
         self.pose = (float(s.robot_start[0]), float(s.robot_start[1]), float(s.robot_yaw))
         self.results: dict[str, Any] | None = None
         self.out = new_results(self.pose)
+        # Each sensor counts the beliefs it found implausible itself; the world never sees them.
+        self.out["implausible_rejected"] = None
         #: Set to the results dict when the mission ends.
         self.done = Future()
         self.phase = _DISCOVERY
@@ -304,7 +306,9 @@ class WorldSimNode(Node):
 
     def _on_tx(self, i: int, epoch: int, value: float) -> None:
         if epoch == 0:
-            self._seen0[i] = True  # discovery; nu_0 = 0 is known already
+            if self.phase == _DISCOVERY:
+                self._seen0[i] = True
+                self.known[i] = value  # nu_0: 0, or what an insider claims from the start
             return
         if epoch <= self.known_epoch[i]:
             return  # a repeat
@@ -328,6 +332,7 @@ class WorldSimNode(Node):
         self._mission_t0 = time.perf_counter()
         self.fresh[:] = True
         self.known_epoch[:] = 0
+        self.belief = self.known.copy()
         if self._dist() <= self.scenario.epsilon:
             self.out.update(success=True, reason="reached")
             self._finish()
@@ -585,7 +590,7 @@ def main(args: list[str] | None = None) -> None:
             executor = EventsExecutor()
             executor.add_node(node)
             try:
-                executor.spin_until_future_complete(node.done)
+                spin_until(executor, context=node.context, future=node.done)
             finally:
                 if node.results is None:
                     node.interrupt()

@@ -1,0 +1,327 @@
+"""``swarmnav launch``: the mission as a ROS 2 system.
+
+The main process hosts the world_sim and robot_navigator nodes (one rclpy Context, one EventsExecutor);
+``processes`` worker subprocesses (``python -m sensor_agent.host``) each host a contiguous share of the
+sensor_agent nodes in one Context of their own. Everything talks over DDS in a ROS domain of its own
+(picked from the seed and the pid unless given), so parallel launches do not hear each other.
+
+Workers die with the launcher: they ask the kernel for SIGTERM on their parent's death, run in their own
+process group, and the launcher kills those groups on every way out (normal end, exception, Ctrl-C,
+SIGTERM). A worker that exits during the mission ends it (``reason: "worker failed"``) unless
+``restart="on-failure"``, which starts it again: its sensors resume from belief 0, and in lockstep the
+world re-sends the open epoch to them, so the mission goes on.
+
+SIGINT/SIGTERM end the mission with ``success: false, reason: "interrupted"``; results.json is still
+written (atomically) and the trace holds whole lines only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable, TextIO
+
+import numpy as np
+
+from world_sim.scenario import Scenario
+
+__all__ = ["launch", "pick_domain_id", "split_ids", "add_launch_arguments", "run_launch", "LaunchError"]
+
+
+class LaunchError(RuntimeError):
+    """The ROS system could not be brought up (one line)."""
+
+
+def pick_domain_id(seed: int, pid: int | None = None) -> int:
+    """A ROS domain id in [100, 199] from the seed and the pid, away from the default domain 0."""
+    pid = os.getpid() if pid is None else pid
+    return 100 + (int(seed) * 7919 + int(pid)) % 100
+
+
+def split_ids(n: int, processes: int) -> list[list[int]]:
+    """Sensor ids 0..n-1 in ``processes`` contiguous, nearly equal shares (no empty share)."""
+    if n < 1:
+        raise ValueError(f"n: must be >= 1, got {n}")
+    if processes < 1:
+        raise ValueError(f"processes: must be >= 1, got {processes}")
+    return [part.tolist() for part in np.array_split(np.arange(n), min(processes, n))]
+
+
+class _Worker:
+    """One sensor host subprocess."""
+
+    def __init__(self, index: int, ids: list[int], argv: list[str], env: dict[str, str]) -> None:
+        self.index, self.ids, self.argv, self.env = index, ids, argv, env
+        self.proc: subprocess.Popen | None = None
+        self.restarts = 0
+        self.exits: list[int] = []
+
+    @property
+    def label(self) -> str:
+        from sensor_agent.host import format_ids
+
+        return f"worker {self.index} (sensors {format_ids(self.ids).replace(',', ', ')})"
+
+    def start(self) -> None:
+        # Own session: a Ctrl-C at the terminal reaches the launcher only, which then ends the workers.
+        self.proc = subprocess.Popen(self.argv, env=self.env, stdin=subprocess.DEVNULL, start_new_session=True)
+
+    def kill(self, grace: float = 3.0) -> None:
+        proc = self.proc
+        if proc is None or proc.poll() is not None:
+            return
+        for sig, wait in ((signal.SIGTERM, grace), (signal.SIGKILL, 5.0)):
+            try:
+                os.killpg(proc.pid, sig)
+            except ProcessLookupError:
+                pass
+            try:
+                proc.wait(timeout=wait)
+                return
+            except subprocess.TimeoutExpired:
+                continue
+
+
+def _progress_printer(stream: TextIO, every: int = 10) -> Callable[[dict], None]:
+    tty = stream.isatty()
+
+    def show(p: dict) -> None:
+        line = (f"epoch {p['epoch']:4d}  robot {p['state']:<10s}  nu_W {p['waypoint_belief']:.3g}  "
+                f"distance {p['distance']:7.1f}")
+        if tty:
+            stream.write("\r" + line)
+            stream.flush()
+        elif p["epoch"] % every == 0:
+            stream.write(line + "\n")
+            stream.flush()
+
+    return show
+
+
+def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out: str | None = None,
+           trace: str | None = None, figure: str | None = None, domain_id: int | None = None,
+           epoch_rate_hz: float = 10.0, discovery_timeout: float = 60.0, restart: str = "never",
+           max_restarts: int = 3, missing_tx: str = "drop", progress: bool | Callable[[dict], None] = False,
+           stream: TextIO | None = None) -> dict[str, Any]:
+    """Run one mission as a ROS 2 system and return its results (the content of results.json).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    lockstep : bool
+        Close each epoch when every sensor answered (reproduces ``swarmnav run`` bit for bit) rather
+        than at ``epoch_rate_hz``.
+    processes : int
+        Worker processes hosting the sensors (>= 1).
+    out, trace, figure : str, optional
+        results.json, trace.jsonl and mission figure paths.
+    domain_id : int, optional
+        ROS domain; default :func:`pick_domain_id`.
+    epoch_rate_hz : float
+        Epochs per second without lockstep.
+    discovery_timeout : float
+        Seconds to wait for every sensor's epoch-0 tx (0: forever).
+    restart : {"never", "on-failure"}
+        What to do when a worker exits during the mission.
+    max_restarts : int
+        Restarts allowed per worker with ``restart="on-failure"``.
+    missing_tx : {"drop", "last"}
+        Without lockstep, what the world sends for a sensor whose tx missed its epoch.
+    progress : bool or callable
+        True: a live line on ``stream`` (carriage-return updated on a tty, else every 10 epochs).
+    stream : file, optional
+        Where progress and worker failures are reported (default stderr).
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.experimental import EventsExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    import sensor_agent
+    from robot_navigator.navigator import Navigator, NavigatorConfig
+    from robot_navigator.node import RobotNavigatorNode
+    from sensor_agent.host import format_ids
+    from sensor_agent.node import spin_until
+    from world_sim.mission import Streams, resolve_scenario
+    from world_sim.node import WorldSimNode
+    from world_sim.results import TraceWriter, write_results
+    from world_sim.world import World
+
+    if not isinstance(scenario, Scenario):
+        raise ValueError(f"scenario: expected a Scenario, got {type(scenario).__name__}")
+    if not isinstance(processes, int) or processes < 1:
+        raise ValueError(f"processes: must be an integer >= 1, got {processes!r}")
+    if restart not in ("never", "on-failure"):
+        raise ValueError(f"restart: must be 'never' or 'on-failure', got {restart!r}")
+    if domain_id is not None and not (isinstance(domain_id, int) and 0 <= domain_id <= 232):
+        raise ValueError(f"domain_id: must be an integer in [0, 232], got {domain_id!r}")
+    stream = sys.stderr if stream is None else stream
+    t0 = time.perf_counter()
+    streams = Streams.from_seed(scenario.seed)
+    s, d_bar_stats = resolve_scenario(scenario, streams)
+    world = World(scenario=s, d_bar=s.d_bar, motion_rng=streams.motion, detect_rng=streams.detect,
+                  channel_rng=streams.channel)
+    domain = pick_domain_id(s.seed) if domain_id is None else domain_id
+
+    # Workers import the same code as this process (a working tree may shadow an installed copy).
+    code_root = str(Path(sensor_agent.__file__).resolve().parents[1])
+    env = dict(os.environ)
+    env["PYTHONPATH"] = code_root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    env["ROS_DOMAIN_ID"] = str(domain)
+    scenario_json = json.dumps(s.to_dict(), separators=(",", ":"))
+    liars = set(world.insider_ids.tolist())
+    workers = []
+    for w, ids in enumerate(split_ids(s.n_sensors, processes)):
+        argv = [sys.executable, "-m", "sensor_agent.host", "--ids", format_ids(ids), "--scenario-json",
+                scenario_json, "--domain-id", str(domain), "--parent-pid", str(os.getpid())]
+        mine = [i for i in ids if i in liars]
+        if mine:
+            argv += ["--insiders", format_ids(mine)]
+        workers.append(_Worker(w, ids, argv, env))
+
+    signalled: list[int] = []
+
+    def on_signal(signum: int, frame: Any) -> None:  # noqa: ARG001
+        signalled.append(signum)
+
+    old_handlers = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    trace_writer = TraceWriter(trace, s.to_dict()) if trace else None
+    ctx = Context()
+    show = progress if callable(progress) else _progress_printer(stream) if progress else None
+    failures: list[str] = []
+    node = nav = None
+    try:
+        for w in workers:
+            w.start()
+        rclpy.init(context=ctx, domain_id=domain, args=[], signal_handler_options=SignalHandlerOptions.NO)
+        node = WorldSimNode(scenario=s, world=world, streams=streams, lockstep=lockstep, trace=trace_writer,
+                            d_bar_stats=d_bar_stats, progress=show, context=ctx, epoch_rate_hz=epoch_rate_hz,
+                            discovery_timeout=discovery_timeout, missing_tx=missing_tx)
+        nav = RobotNavigatorNode(navigator=Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed),
+                                 seed=s.seed, context=ctx)
+
+        def watch() -> None:
+            if signalled:
+                node.interrupt("interrupted")
+                return
+            for w in workers:
+                code = w.proc.poll() if w.proc is not None else None
+                if code is None or node.results is not None:
+                    continue
+                w.exits.append(code)
+                line = f"{w.label} exited with code {code}"
+                if restart == "on-failure" and w.restarts < max_restarts:
+                    w.restarts += 1
+                    stream.write(("\n" if stream.isatty() else "") + f"{line}; restarting it "
+                                 f"({w.restarts}/{max_restarts}), its sensors resume from belief 0\n")
+                    stream.flush()
+                    w.start()
+                    continue
+                failures.append(line)
+                stream.write(("\n" if stream.isatty() else "") + line + "\n")
+                stream.flush()
+                node.interrupt("worker failed")
+                return
+
+        node.create_timer(0.1, watch)
+        executor = EventsExecutor(context=ctx)
+        executor.add_node(node)
+        executor.add_node(nav)
+        spin_until(executor, context=ctx, future=node.done)
+    finally:
+        if node is not None and node.results is None:
+            node.interrupt("interrupted" if signalled else "launcher error")
+        for w in workers:
+            w.kill()
+        if ctx.ok():
+            rclpy.shutdown(context=ctx)
+        if trace_writer is not None:
+            trace_writer.close()
+        for sig, handler in old_handlers.items():
+            signal.signal(sig, handler)
+        if show is not None and stream.isatty():
+            stream.write("\n")
+
+    results = node.results
+    results["launch"] = {
+        "processes": len(workers), "domain_id": domain, "lockstep": bool(lockstep),
+        "workers": [{"sensors": format_ids(w.ids), "exit_codes": w.exits, "restarts": w.restarts}
+                    for w in workers],
+        "failures": failures, "total_s": time.perf_counter() - t0,
+        "epoch_s": results["wall_s"] / results["epochs"] if results["epochs"] else None,
+    }
+    if results["reason"].startswith("discovery timeout"):
+        stream.write(f"swarmnav launch: {results['reason']}\n")
+    if out:
+        write_results(out, results)
+    if figure:
+        try:
+            from world_sim.figures import mission_figure
+        except ImportError:  # pragma: no cover - figures is part of the package
+            mission_figure = None
+        if mission_figure is not None:
+            mission_figure(results, figure, final_positions=world.positions, final_beliefs=node.belief)
+    return results
+
+
+# ----------------------------------------------------------------------
+def add_launch_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``swarmnav launch`` (besides --scenario/--set/--seed, added by the cli)."""
+    from world_sim.cli import add_scenario_arguments
+
+    add_scenario_arguments(p)
+    p.add_argument("--lockstep", action=argparse.BooleanOptionalAction, default=False,
+                   help="close each epoch when every sensor answered: reproduces `swarmnav run` exactly "
+                        "(default: wall-clock epochs at --epoch-rate)")
+    p.add_argument("--epoch-rate", type=float, default=10.0, metavar="HZ",
+                   help="epochs per second without --lockstep (default 10)")
+    p.add_argument("--processes", type=int, default=2, metavar="P",
+                   help="worker processes hosting the sensors (default 2)")
+    p.add_argument("--domain-id", type=int, default=None, metavar="D",
+                   help="ROS domain (default: picked in 100-199 from the seed and the pid)")
+    p.add_argument("--discovery-timeout", type=float, default=60.0, metavar="S",
+                   help="seconds to wait for every sensor to appear (default 60, 0 = forever)")
+    p.add_argument("--restart", choices=("never", "on-failure"), default="never",
+                   help="restart a worker that dies (its sensors resume from belief 0)")
+    p.add_argument("--missing-tx", choices=("drop", "last"), default="drop",
+                   help="without --lockstep, a tx that missed its epoch: drop the sender from the next rx, "
+                        "or send its last belief")
+    p.add_argument("--out", metavar="results.json", help="write the results here (atomically)")
+    p.add_argument("--trace", metavar="trace.jsonl", help="write the per-epoch trace here")
+    p.add_argument("--figure", metavar="mission.png", help="draw the mission")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+
+
+def run_launch(args: argparse.Namespace) -> int:
+    """``swarmnav launch``; exit status 0, 1 (worker failed / discovery timeout) or 130 (interrupted)."""
+    from world_sim.cli import CliError, scenario_from_args
+
+    scenario = scenario_from_args(args)
+    if args.processes < 1:
+        raise CliError(f"--processes: must be >= 1, got {args.processes}")
+    if not args.epoch_rate > 0:
+        raise CliError(f"--epoch-rate: must be > 0, got {args.epoch_rate}")
+    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
+        raise CliError(f"--domain-id: must be in [0, 232], got {args.domain_id}")
+    results = launch(scenario, lockstep=args.lockstep, processes=args.processes, out=args.out,
+                     trace=args.trace, figure=args.figure, domain_id=args.domain_id,
+                     epoch_rate_hz=args.epoch_rate, discovery_timeout=args.discovery_timeout,
+                     restart=args.restart, missing_tx=args.missing_tx, progress=not args.quiet)
+    ratio = results.get("path_ratio")
+    epoch_s = results["launch"]["epoch_s"]
+    print(f"success={results['success']} reason={results['reason']} epochs={results['epochs']} "
+          f"waypoints={len(results['waypoints'])} path_ratio={'n/a' if ratio is None else f'{ratio:.3f}'} "
+          f"final_distance={results['final_distance']:.1f} wall_s={results['wall_s']:.2f} "
+          f"epoch_ms={'n/a' if epoch_s is None else f'{1000 * epoch_s:.1f}'} "
+          f"processes={results['launch']['processes']} domain={results['launch']['domain_id']}")
+    if results["reason"] == "interrupted":
+        return 130
+    if results["reason"] == "worker failed" or results["reason"].startswith("discovery timeout"):
+        return 1
+    return 0
