@@ -33,7 +33,7 @@ from std_msgs.msg import String
 
 from msgs_json import MessageError, decode, encode, path_to_msg, point_to_msg
 from robot_navigator.navigator import Decision, Navigator, NavigatorConfig
-from sensor_agent.node import spin_until
+from sensor_agent.node import reject_reason, spin_until
 
 __all__ = ["RobotNavigatorNode", "declare_navigator_parameters", "config_from_parameters", "main"]
 
@@ -117,9 +117,7 @@ class RobotNavigatorNode(Node):
         self.create_subscription(String, "robot/neighbours", self._on_neighbours, _LATCHED)
 
     def _reject(self, exc: Exception) -> None:
-        parts = str(exc).split(": ")
-        field = parts[1].split("[")[0].split(".")[0][:40] if len(parts) > 2 else "message"
-        self.rejected[f"neighbours:{field}"] += 1
+        self.rejected[reject_reason("neighbours", exc)] += 1
         self.get_logger().warning(f"dropped a neighbours message: {exc}", throttle_duration_sec=5.0)
 
     def _on_neighbours(self, msg: String) -> None:

@@ -19,6 +19,7 @@ by reason; the callbacks never raise.
 
 from __future__ import annotations
 
+import re
 import sys
 from collections import Counter
 from typing import Any
@@ -32,7 +33,7 @@ from std_msgs.msg import String
 from msgs_json import MessageError, decode, encode
 from sensor_agent.agent import SensorBelief
 
-__all__ = ["SensorAgentNode", "SENSOR_QOS", "sensor_topic", "spin_until", "main"]
+__all__ = ["SensorAgentNode", "SENSOR_QOS", "sensor_topic", "spin_until", "reject_reason", "main"]
 
 #: rx / detect / tx: every epoch's message matters and a burst of epochs may queue up.
 SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
@@ -63,12 +64,16 @@ def spin_until(executor: Any, *, context: Any = None, future: Any = None, stop: 
         executor.spin_until_future_complete(future, timeout_sec=period)
 
 
-def _reason(kind: str, exc: Exception) -> str:
-    """A bounded counter key: the kind and the offending field's name, indices stripped."""
-    text = str(exc)
-    parts = text.split(": ")
-    field = parts[1] if len(parts) > 2 else "message"
-    field = field.split("[")[0].split(".")[0][:40]
+def reject_reason(kind: str, exc: Exception) -> str:
+    """A bounded counter key for a dropped message: ``"<kind>:<field>"``, or ``"<kind>:message"``.
+
+    The field is the first path element a :class:`MessageError` names (``"rx/1: messages[0].belief: ..."``
+    -> ``"rx:messages"``); unparsable text, duplicate keys and the like count as ``message``.
+    """
+    parts = str(exc).split(": ")
+    field = parts[1].split("[")[0].split(".")[0] if len(parts) > 2 else ""
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,39}", field):
+        field = "message"
     return f"{kind}:{field}"
 
 
@@ -147,7 +152,7 @@ class SensorAgentNode(Node):
         self._pub.publish(String(data=self._tx_text))
 
     def _reject(self, kind: str, exc: Exception) -> None:
-        self.rejected[_reason(kind, exc)] += 1
+        self.rejected[reject_reason(kind, exc)] += 1
         self.get_logger().warning(f"dropped a {kind} message: {exc}", throttle_duration_sec=5.0)
 
     def _on_rx(self, msg: String) -> None:

@@ -43,7 +43,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from msgs_json import MessageError, decode, encode, mission_markers, pose_to_msg
-from sensor_agent.node import SENSOR_QOS, sensor_topic, spin_until
+from sensor_agent.node import SENSOR_QOS, reject_reason, sensor_topic, spin_until
 from world_sim.mission import Streams, resolve_scenario
 from world_sim.ranging import hear_sensors
 from world_sim.results import TraceWriter
@@ -299,9 +299,7 @@ class WorldSimNode(Node):
         return on_tx
 
     def _reject(self, kind: str, exc: Exception) -> None:
-        parts = str(exc).split(": ")
-        field = parts[1].split("[")[0].split(".")[0][:40] if len(parts) > 2 else "message"
-        self.rejected[f"{kind}:{field}"] += 1
+        self.rejected[reject_reason(kind, exc)] += 1
         self.get_logger().warning(f"dropped a {kind} message: {exc}", throttle_duration_sec=5.0)
 
     def _on_tx(self, i: int, epoch: int, value: float) -> None:

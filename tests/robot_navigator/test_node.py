@@ -1,0 +1,113 @@
+"""The robot_navigator node over real DDS: neighbours in, the navigator's decision out."""
+
+import json
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PointStamped
+from nav_msgs.msg import Path
+from numpy.testing import assert_allclose
+from std_msgs.msg import String
+
+from msgs_json import MessageError, decode, encode, msg_to_path
+from robot_navigator.navigator import Navigator, NavigatorConfig
+from robot_navigator.node import RobotNavigatorNode, config_from_parameters
+from tests.ros_support import Inbox, Ros, fresh_domain_id, ros  # noqa: F401 (fixture)
+from world_sim.node import LATCHED_QOS
+
+CONFIG = NavigatorConfig(bounds=(0.0, 0.0, 500.0, 500.0), plan_iterations=500)
+POSE = (100.0, 120.0, 0.3)
+REL = np.array([[10.0, 0.0], [40.0, 20.0], [60.0, -30.0], [-20.0, 50.0], [80.0, 10.0]])
+BELIEFS = np.array([0.01, 0.05, 0.02, 0.0, 0.08])
+
+
+def _rig(ros):
+    node = ros.add(RobotNavigatorNode(navigator=Navigator(config=CONFIG, seed=4), seed=4, context=ros.context))
+    peer = ros.node("world")
+    pub = peer.create_publisher(String, "robot/neighbours", LATCHED_QOS)
+    boxes = {t: Inbox(ros, peer, t, LATCHED_QOS, m) for t, m in
+             (("robot/cmd", String), ("mission/status", String), ("robot/waypoint", PointStamped),
+              ("robot/plan", Path))}
+    assert ros.spin_until(lambda: pub.get_subscription_count() > 0)
+    return node, pub, boxes
+
+
+def _neighbours(epoch, rel, beliefs, pose=POSE):
+    return String(data=encode("neighbours", {"epoch": epoch, "pose": list(pose), "sensors": [
+        {"rel": list(map(float, r)), "belief": float(b)} for r, b in zip(rel, beliefs)]}))
+
+
+def test_decision_equals_navigator_and_repeats_do_not_decide_again(ros):
+    node, pub, boxes = _rig(ros)
+    pub.publish(_neighbours(7, REL, BELIEFS))
+    assert ros.spin_until(lambda: all(b.items for b in boxes.values()))
+    want = Navigator(config=CONFIG, seed=4).decide(POSE, REL, BELIEFS, epoch=7)
+    cmd = decode("cmd", boxes["robot/cmd"].items[-1])
+    assert cmd["epoch"] == 7 and cmd["plan_id"] == 1
+    assert cmd["controls"] == want.plan.controls.tolist()
+    assert cmd["waypoint"] == want.waypoint.tolist() and cmd["waypoint_belief"] == want.waypoint_belief
+    assert cmd["plan_exact"] == bool(want.plan.exact)
+    wp = boxes["robot/waypoint"].items[-1]
+    assert wp.header.frame_id == "odom"
+    assert_allclose([wp.point.x, wp.point.y], want.waypoint)
+    assert_allclose(msg_to_path(boxes["robot/plan"].items[-1])[:, :2], want.plan.states[:, :2])
+    status = decode("status", boxes["mission/status"].items[-1])
+    assert status["state"] == "navigating" and status["waypoint"] == want.waypoint.tolist()
+    pub.publish(_neighbours(7, REL, BELIEFS))  # the world asking again
+    assert ros.spin_until(lambda: len(boxes["robot/cmd"].items) == 2)
+    assert boxes["robot/cmd"].items[1] == boxes["robot/cmd"].items[0]
+    assert node.navigator.decisions == 1 and node.repeats == 1
+
+
+def test_no_positive_belief_waits_with_empty_controls(ros):
+    node, pub, boxes = _rig(ros)
+    pub.publish(_neighbours(0, REL, np.zeros(len(REL))))
+    assert ros.spin_until(lambda: boxes["robot/cmd"].items and boxes["mission/status"].items)
+    cmd = decode("cmd", boxes["robot/cmd"].items[-1])
+    assert cmd["controls"] == [] and cmd["waypoint"] is None
+    assert decode("status", boxes["mission/status"].items[-1])["state"] == "waiting"
+
+
+@pytest.mark.parametrize("text, reason", [
+    ("{", "neighbours:message"),
+    (json.dumps({"schema": "neighbours/1", "epoch": 1, "pose": [0, 0], "sensors": []}), "neighbours:pose"),
+    (json.dumps({"schema": "neighbours/1", "epoch": 1, "pose": [0, 0, 0],
+                 "sensors": [{"rel": [1, 2], "belief": float("nan")}]}), "neighbours:message"),
+])
+def test_malformed_neighbours_are_counted_not_answered(ros, text, reason):
+    node, pub, boxes = _rig(ros)
+    pub.publish(String(data=text))
+    assert ros.spin_until(lambda: sum(node.rejected.values()) == 1)
+    assert node.rejected[reason] == 1, dict(node.rejected)
+    ros.spin_for(0.2)
+    assert boxes["robot/cmd"].items == [] and node.navigator.decisions == 0
+
+
+def test_navigator_from_parameters():
+    r = Ros(fresh_domain_id(), args=["--ros-args", "-p", "seed:=9", "-p", "obstacles:=[50.0,60.0,5.0,80.0,90.0,7.5]",
+                                     "-p", "bounds:=[0.0,0.0,300.0,200.0]", "-p", "kernel:=gaussian",
+                                     "-p", "plan_iterations:=100"])
+    try:
+        node = r.add(RobotNavigatorNode(context=r.context))
+        c = node.navigator.config
+        assert c.obstacles == ((50.0, 60.0, 5.0), (80.0, 90.0, 7.5))
+        assert c.bounds == (0.0, 0.0, 300.0, 200.0) and c.kernel == "gaussian" and c.plan_iterations == 100
+        assert node.get_parameter("seed").value == 9
+    finally:
+        r.close()
+
+
+def test_config_from_parameters_checks_shapes():
+    with pytest.raises(ValueError, match=r"obstacles: expected a flat list"):
+        config_from_parameters({"bounds": [0, 0, 1, 1], "obstacles": [1.0, 2.0]})
+    with pytest.raises(ValueError, match=r"bounds: expected 4 numbers"):
+        config_from_parameters({"bounds": [0, 0, 1], "obstacles": []})
+
+
+def test_cmd_decision_fields_are_checked():
+    base = {"epoch": 1, "plan_id": 0, "controls": []}
+    assert decode("cmd", encode("cmd", base)) == {**base, "schema": "cmd/1"}
+    with pytest.raises(MessageError, match=r"cmd/1: waypoint_belief: must be >= 0"):
+        encode("cmd", {**base, "waypoint_belief": -0.1})
+    with pytest.raises(MessageError, match=r"cmd/1: waypoint: must be a list of 2 numbers"):
+        encode("cmd", {**base, "waypoint": [1.0]})

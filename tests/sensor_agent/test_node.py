@@ -1,0 +1,124 @@
+"""The sensor_agent node over real DDS: rx + detect in, tx out, equal to SensorBelief."""
+
+import json
+
+import pytest
+from numpy.testing import assert_allclose
+from std_msgs.msg import String
+
+from msgs_json import decode, encode
+from sensor_agent.agent import SensorBelief
+from sensor_agent.host import format_ids, parse_ids
+from sensor_agent.node import SENSOR_QOS, SensorAgentNode, sensor_topic
+from tests.ros_support import Inbox, Ros, fresh_domain_id, ros  # noqa: F401 (fixture)
+
+
+def _rig(ros, sensor_id=3, **kw):
+    agent = SensorBelief(sensor_id, theta=0.1, d_bar=4)
+    node = ros.add(SensorAgentNode(agent=agent, context=ros.context, parameter_services=False, **kw))
+    peer = ros.node("peer")
+    rx = peer.create_publisher(String, sensor_topic(sensor_id, "rx"), SENSOR_QOS)
+    det = peer.create_publisher(String, sensor_topic(sensor_id, "detect"), SENSOR_QOS)
+    tx = Inbox(ros, peer, sensor_topic(sensor_id, "tx"), SENSOR_QOS)
+    assert ros.spin_until(lambda: rx.get_subscription_count() and det.get_subscription_count() and tx.items)
+    return node, rx, det, tx
+
+
+def _send(pub, kind, payload):
+    pub.publish(String(data=encode(kind, payload)))
+
+
+def _epochs(tx):
+    return [decode("belief", t) for t in tx.items]
+
+
+def test_epoch_zero_tx_then_steps_equal_sensor_belief(ros):
+    node, rx, det, tx = _rig(ros)
+    first = decode("belief", tx.items[0])
+    assert (first["sender"], first["epoch"], first["belief"]) == (3, 0, 0.0)
+    twin = SensorBelief(3, theta=0.1, d_bar=4)
+    inputs = [(True, {1: 0.0, 5: 0.0}), (False, {1: 0.3, 5: 0.05, 7: 0.2}), (True, {})]
+    for k, (detected, received) in enumerate(inputs, start=1):
+        want = twin.step(detected, received)
+        # detect before rx on purpose: the node waits for both.
+        _send(det, "detect", {"epoch": k, "detected": detected})
+        _send(rx, "rx", {"epoch": k, "messages": [{"sender": s, "belief": b} for s, b in received.items()]})
+        assert ros.spin_until(lambda: any(m["epoch"] == k for m in _epochs(tx)))
+        got = [m for m in _epochs(tx) if m["epoch"] == k][0]["belief"]
+        assert got == want  # bit for bit, through JSON
+    assert node.agent.belief == twin.belief
+    assert node.last_epoch == 3
+
+
+def test_duplicates_resend_and_stale_epochs_drop(ros):
+    node, rx, det, tx = _rig(ros)
+    _send(det, "detect", {"epoch": 1, "detected": True})
+    _send(rx, "rx", {"epoch": 1, "messages": []})
+    assert ros.spin_until(lambda: any(m["epoch"] == 1 for m in _epochs(tx)))
+    belief = node.agent.belief
+    n = len(tx.items)
+    _send(rx, "rx", {"epoch": 1, "messages": [{"sender": 1, "belief": 0.9}]})  # a repeat: re-send, no step
+    assert ros.spin_until(lambda: len(tx.items) > n)
+    assert decode("belief", tx.items[-1])["belief"] == belief
+    assert node.duplicates == 1 and node.agent.belief == belief and node.agent.epoch == 1
+    _send(det, "detect", {"epoch": 3, "detected": False})
+    _send(rx, "rx", {"epoch": 3, "messages": []})  # epoch 2 never came: the node skips to 3
+    assert ros.spin_until(lambda: node.last_epoch == 3)
+    _send(rx, "rx", {"epoch": 2, "messages": []})
+    assert ros.spin_until(lambda: node.stale == 1)
+    assert node.last_epoch == 3 and node.agent.epoch == 2
+
+
+@pytest.mark.parametrize("topic, text, reason", [
+    ("rx", "not json", "rx:message"),
+    ("rx", json.dumps({"schema": "rx/1", "epoch": 1, "messages": [{"sender": 1, "belief": 1.5}]}), "rx:messages"),
+    ("rx", json.dumps({"schema": "detect/1", "epoch": 1, "detected": True}), "rx:schema"),
+    ("detect", json.dumps({"schema": "detect/1", "epoch": 1, "detected": 1}), "detect:detected"),
+    ("detect", json.dumps({"schema": "detect/1", "epoch": -1, "detected": True}), "detect:epoch"),
+    ("detect", '{"schema": "detect/1", "epoch": 1, "detected": true, "detected": false}', "detect:message"),
+])
+def test_malformed_messages_are_counted_and_change_nothing(ros, topic, text, reason):
+    node, rx, det, tx = _rig(ros)
+    pub = rx if topic == "rx" else det
+    pub.publish(String(data=text))
+    assert ros.spin_until(lambda: sum(node.rejected.values()) == 1)
+    assert node.rejected[reason] == 1, dict(node.rejected)
+    assert node.agent.belief == 0.0 and node.last_epoch == 0
+    # Still alive: a good epoch steps as usual.
+    _send(det, "detect", {"epoch": 1, "detected": True})
+    _send(rx, "rx", {"epoch": 1, "messages": []})
+    assert ros.spin_until(lambda: node.last_epoch == 1)
+    assert_allclose(node.agent.belief, 0.1)
+
+
+def test_insider_always_claims_its_belief(ros):
+    node, rx, det, tx = _rig(ros, insider_belief=1.0)
+    assert decode("belief", tx.items[0])["belief"] == 1.0
+    _send(det, "detect", {"epoch": 1, "detected": False})
+    _send(rx, "rx", {"epoch": 1, "messages": []})
+    assert ros.spin_until(lambda: any(m["epoch"] == 1 for m in _epochs(tx)))
+    assert [m["belief"] for m in _epochs(tx) if m["epoch"] == 1] == [1.0]
+
+
+def test_agent_from_parameters():
+    r = Ros(fresh_domain_id(), args=["--ros-args", "-p", "sensor_id:=7", "-p", "d_bar:=5", "-p", "theta:=0.05",
+                                     "-p", "gossip:=unbiased"])
+    try:
+        node = r.add(SensorAgentNode(context=r.context))
+        a = node.agent
+        assert (a.sensor_id, a.d_bar, a.theta, a.gossip, a.weighting) == (7, 5, 0.05, "unbiased", "beta")
+        assert node.get_name() == "sensor_agent"
+    finally:
+        r.close()
+
+
+def test_d_bar_parameter_is_required(ros):
+    with pytest.raises(ValueError, match=r"d_bar: parameter must be set"):
+        SensorAgentNode(context=ros.context)
+
+
+def test_id_ranges_round_trip():
+    assert parse_ids("0-3,7,9-10") == [0, 1, 2, 3, 7, 9, 10]
+    assert format_ids([10, 0, 1, 2, 3, 7, 9]) == "0-3,7,9-10"
+    with pytest.raises(ValueError, match=r"ids: bad range"):
+        parse_ids("5-2")
