@@ -33,7 +33,7 @@ from std_msgs.msg import String
 
 from msgs_json import MessageError, decode, encode, path_to_msg, point_to_msg
 from robot_navigator.navigator import Decision, Navigator, NavigatorConfig
-from sensor_agent.node import reject_reason, spin_until
+from sensor_agent.node import reject_reason, ros_session, spin_until
 
 __all__ = ["RobotNavigatorNode", "declare_navigator_parameters", "config_from_parameters", "main"]
 
@@ -173,7 +173,7 @@ def main(args: list[str] | None = None) -> None:
     from rclpy.experimental import EventsExecutor
 
     try:
-        with rclpy.init(args=args):
+        with ros_session(args):
             try:
                 node = RobotNavigatorNode()
             except ValueError as exc:

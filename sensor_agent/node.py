@@ -19,10 +19,11 @@ by reason; the callbacks never raise.
 
 from __future__ import annotations
 
+import contextlib
 import re
 import sys
 from collections import Counter
-from typing import Any
+from typing import Any, Iterator
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -33,7 +34,7 @@ from std_msgs.msg import String
 from msgs_json import MessageError, decode, encode
 from sensor_agent.agent import SensorBelief
 
-__all__ = ["SensorAgentNode", "SENSOR_QOS", "sensor_topic", "spin_until", "reject_reason", "main"]
+__all__ = ["SensorAgentNode", "SENSOR_QOS", "sensor_topic", "spin_until", "ros_session", "reject_reason", "main"]
 
 #: rx / detect / tx: every epoch's message matters and a burst of epochs may queue up.
 SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
@@ -46,6 +47,19 @@ _MAX_PENDING = 16
 def sensor_topic(sensor_id: int, leaf: str) -> str:
     """``sensors/s<id>/<leaf>`` (relative topic name)."""
     return f"sensors/s{int(sensor_id)}/{leaf}"
+
+
+@contextlib.contextmanager
+def ros_session(args: list[str] | None = None) -> Iterator[None]:
+    """``rclpy.init(args=args)`` ... ``rclpy.try_shutdown()``, the ros2/examples ``with rclpy.init()``.
+
+    Jazzy's ``rclpy.init`` returns None (it is a context manager only from Kilted on).
+    """
+    rclpy.init(args=args)
+    try:
+        yield
+    finally:
+        rclpy.try_shutdown()
 
 
 def spin_until(executor: Any, *, context: Any = None, future: Any = None, stop: Any = None,
@@ -212,7 +226,7 @@ def main(args: list[str] | None = None) -> None:
     from rclpy.experimental import EventsExecutor
 
     try:
-        with rclpy.init(args=args):
+        with ros_session(args):
             try:
                 node = SensorAgentNode()
             except ValueError as exc:

@@ -43,7 +43,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from msgs_json import MessageError, decode, encode, mission_markers, pose_to_msg
-from sensor_agent.node import SENSOR_QOS, reject_reason, sensor_topic, spin_until
+from sensor_agent.node import SENSOR_QOS, reject_reason, ros_session, sensor_topic, spin_until
 from world_sim.mission import Streams, resolve_scenario
 from world_sim.ranging import hear_sensors
 from world_sim.results import TraceWriter
@@ -539,6 +539,10 @@ class WorldSimNode(Node):
             "missed_tx": self.missed_tx, "resent": self.resent, "rejected": dict(self.rejected),
         }
         self.results = out
+        if not self.context.ok():  # shut down under us (Ctrl-C in ros2 run): nobody to tell
+            if not self.done.done():
+                self.done.set_result(out)
+            return
         state = "reached" if out["success"] else "failed"
         self._status_pub.publish(String(data=encode("status", {
             "epoch": self.world.epoch, "state": state, "waypoint_belief": self._last_nu_w,
@@ -564,7 +568,7 @@ def main(args: list[str] | None = None) -> None:
     from world_sim.results import write_results
 
     try:
-        with rclpy.init(args=args):
+        with ros_session(args):
             loader = rclpy.create_node("world_sim", start_parameter_services=False, enable_rosout=False)
             try:
                 values = declare_scenario_parameters(loader)
