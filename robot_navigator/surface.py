@@ -399,7 +399,9 @@ class _Batch:
 
     def grid_values(self, axis: np.ndarray, valid: np.ndarray) -> np.ndarray:
         """on_grid with -inf where not ``valid`` (P, P)."""
-        return np.where(valid, self.on_grid(axis), -np.inf)
+        out = self.on_grid(axis)
+        out[:, ~valid] = -np.inf
+        return out
 
 
 class _One:
@@ -425,6 +427,7 @@ class _One:
 class _Grid:
     axis: np.ndarray  # (P,)
     xy: np.ndarray  # (P*P, 2)
+    norms: np.ndarray  # (P*P,) distance from the robot
     valid: np.ndarray  # (P, P) inside the disc and free
 
 
@@ -437,15 +440,15 @@ def _make_grid(radius: float, grid: float, free) -> _Grid:
     axis = np.arange(-n, n + 1) * grid
     gx, gy = np.meshgrid(axis, axis, indexing="ij")
     xy = np.stack([gx.ravel(), gy.ravel()], axis=1)
-    valid = np.hypot(xy[:, 0], xy[:, 1]) <= radius
+    norms = np.hypot(xy[:, 0], xy[:, 1])
+    valid = norms <= radius
     valid[valid] = _free_mask(free, xy[valid])
-    return _Grid(axis=axis, xy=xy, valid=valid.reshape(len(axis), len(axis)))
+    return _Grid(axis=axis, xy=xy, norms=norms, valid=valid.reshape(len(axis), len(axis)))
 
 
-def _pick(values: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    """Index of the max of values (S, K) per row; ties -> nearest the origin, then first."""
+def _pick(values: np.ndarray, norms: np.ndarray) -> np.ndarray:
+    """Index of the max of values (S, K) per row; ties: smallest norms (K,) or (S, K), first."""
     top = values.max(axis=1, keepdims=True)
-    norms = np.broadcast_to(np.hypot(xy[..., 0], xy[..., 1]), values.shape)
     return np.where(values == top, norms, np.inf).argmin(axis=1)
 
 
@@ -458,7 +461,7 @@ def _search(ev, sensors: np.ndarray, grid: _Grid, *, radius: float, spacing: flo
     s = sensors.shape[0]
     rows = np.arange(s)
     vals = ev.grid_values(grid.axis, grid.valid).reshape(s, -1)
-    i = _pick(vals, grid.xy)
+    i = _pick(vals, grid.norms)
     best_xy, best_v = grid.xy[i], vals[rows, i]
 
     def offer(cand: np.ndarray) -> None:
@@ -469,7 +472,7 @@ def _search(ev, sensors: np.ndarray, grid: _Grid, *, radius: float, spacing: flo
         v = np.where(ok, ev.at(cand), -np.inf)
         allv = np.concatenate([best_v[:, None], v], axis=1)
         allxy = np.concatenate([best_xy[:, None], cand], axis=1)
-        j = _pick(allv, allxy)
+        j = _pick(allv, np.hypot(allxy[..., 0], allxy[..., 1]))
         best_xy, best_v = allxy[rows, j], allv[rows, j]
 
     # The sensors themselves, so a grid coarser than the surface's structure still sees the data.
@@ -662,7 +665,11 @@ class _Zero:
 # ----------------------------------------------------------------------
 
 def _bench() -> None:
-    """Time ml_waypoint on §5-like inputs: ``python -m robot_navigator.surface``."""
+    """Time ml_waypoint on §5-like inputs: ``python -m robot_navigator.surface``.
+
+    Prints the best of 3 wall and CPU (process) times; CPU time is the fairer
+    number on a shared machine.
+    """
     rng = np.random.default_rng(0)
     for kernel in KERNELS:
         for m in (15, 30):
@@ -670,17 +677,18 @@ def _bench() -> None:
             a = rng.random(m) * 2 * np.pi
             pts = np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
             bel = np.exp(-np.hypot(pts[:, 0] - 300, pts[:, 1] - 100) / 100) * 1e-20
-            best = math.inf
+            wall = cpu = math.inf
             for _ in range(3):
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 ml_waypoint(pts, bel, noise=10.0, samples=1000, rng=np.random.default_rng(1),
                             kernel=kernel, sigma=50.0, radius=150.0, grid=5.0)
-                best = min(best, time.perf_counter() - t0)
+                wall = min(wall, time.perf_counter() - t0)
+                cpu = min(cpu, time.process_time() - c0)
             t0 = time.perf_counter()
             find_waypoint(pts, bel, kernel=kernel, sigma=50.0, radius=150.0, grid=5.0)
             single = time.perf_counter() - t0
-            print(f"{kernel:8s} M={m:2d}  ml_waypoint(samples=1000) {best:.3f} s   "
-                  f"find_waypoint {single * 1e3:.1f} ms")
+            print(f"{kernel:8s} M={m:2d}  ml_waypoint(samples=1000) wall {wall:.3f} s "
+                  f"cpu {cpu:.3f} s   find_waypoint {single * 1e3:.1f} ms")
 
 
 if __name__ == "__main__":
