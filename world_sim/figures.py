@@ -16,6 +16,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
+from world_sim.results import default_file_mode  # noqa: E402
+
 __all__ = ["mission_figure", "save_figure", "draw_world"]
 
 
@@ -27,6 +29,7 @@ def save_figure(fig: "plt.Figure", path: str | Path, *, dpi: int = 120) -> None:
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format="png")
+        os.chmod(tmp, default_file_mode())
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -15,7 +15,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-__all__ = ["atomic_write_text", "write_results", "TraceWriter", "read_trace", "to_jsonable"]
+__all__ = ["atomic_write_text", "default_file_mode", "write_results", "TraceWriter", "read_trace", "to_jsonable"]
 
 TRACE_SCHEMA = "trace/1"
 
@@ -37,6 +37,13 @@ def to_jsonable(value: Any) -> Any:
     return value
 
 
+def default_file_mode() -> int:
+    """0o666 less the umask: what open() would have given (mkstemp gives 0o600)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def atomic_write_text(path: str | Path, text: str) -> None:
     """Write ``text`` to ``path`` via a temporary file and a rename."""
     path = Path(path)
@@ -47,6 +54,7 @@ def atomic_write_text(path: str | Path, text: str) -> None:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, default_file_mode())
         os.replace(tmp, path)
     except BaseException:
         try:
