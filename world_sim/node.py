@@ -213,6 +213,8 @@ class WorldSimNode(Node):
         self.missed_tx = 0  # sensor-epochs closed without that sensor's tx
         self.resent = 0  # rx/detect or neighbours sent again because no answer came
         self.discovery_s: float | None = None
+        #: Wall seconds from opening each epoch (rx/detect sent) to closing it (all tx in, or the tick).
+        self.epoch_wall: list[float] = []
 
         self.known = np.zeros(n)  # last belief heard from each sensor (nu_0 = 0)
         self.known_epoch = np.full(n, -1, dtype=np.int64)
@@ -224,6 +226,7 @@ class WorldSimNode(Node):
         self._open_k = 0
         self._open_texts: list[tuple[str, str]] = []
         self._opened_at = 0.0
+        self._opened_first = 0.0
         self._epochs_left = 0
         self._leg: tuple[np.ndarray, Leg] | None = None
         self._leg_epoch = 0
@@ -408,7 +411,7 @@ class WorldSimNode(Node):
         self._open, self._open_k, self._open_texts = e, k, texts
         self._replied[:] = False
         self._n_replied = 0
-        self._opened_at = time.perf_counter()
+        self._opened_at = self._opened_first = time.perf_counter()
         if self.latency > 0:
             self._deliver_timer = self.create_timer(self.latency, self._deliver_delayed)
         else:
@@ -438,6 +441,7 @@ class WorldSimNode(Node):
         if self._deliver_timer is not None:  # the epoch closed before its delayed delivery
             self.destroy_timer(self._deliver_timer)
             self._deliver_timer = None
+        self.epoch_wall.append(time.perf_counter() - self._opened_first)
         missed = int(self.n - self._n_replied)
         self.missed_tx += missed
         self.fresh[:] = self._replied
@@ -537,6 +541,8 @@ class WorldSimNode(Node):
             "epoch_rate_hz": None if self.lockstep else self.epoch_rate_hz, "latency": self.latency,
             "missing_tx": self.missing_tx, "discovery_s": self.discovery_s, "late_tx": self.late_tx,
             "missed_tx": self.missed_tx, "resent": self.resent, "rejected": dict(self.rejected),
+            "epoch_ms_median": 1000 * float(np.median(self.epoch_wall)) if self.epoch_wall else None,
+            "epoch_ms_p90": 1000 * float(np.percentile(self.epoch_wall, 90)) if self.epoch_wall else None,
         }
         self.results = out
         if not self.context.ok():  # shut down under us (Ctrl-C in ros2 run): nobody to tell
