@@ -5,6 +5,15 @@
 with constant (v, omega) over a control's duration. The planner propagates
 with this function and world_sim moves the robot with it, so a plan that the
 planner found valid is the motion the world executes.
+
+The displacement is written as the chord of the arc,
+
+    (dx, dy) = v d sinc(omega d / 2) (cos, sin)(phi + omega d / 2),
+
+with sinc(u) = sin(u) / u. Unlike the radius form ``(v / omega)(sin phi1 - sin phi0, ...)``,
+which subtracts nearly equal numbers and multiplies the error by a huge radius when
+omega is tiny, every factor here has full relative precision for every omega, and
+omega = 0 is the straight line exactly, with no threshold.
 """
 
 from __future__ import annotations
@@ -15,25 +24,39 @@ import numpy as np
 
 __all__ = ["propagate", "rollout", "wrap_angle"]
 
-# Below this |omega| the arc formula loses precision; the straight line is exact to O(omega).
-_STRAIGHT = 1e-9
-
 
 def wrap_angle(a: float) -> float:
     """Angle wrapped to (-pi, pi]."""
     return math.remainder(a, 2.0 * math.pi)
 
 
+def _sinc(u: float) -> float:
+    # sin(u) / u keeps full relative precision down to subnormal u; only u = 0 needs care.
+    return 1.0 if u == 0.0 else math.sin(u) / u
+
+
 def propagate(x: float, y: float, yaw: float, v: float, omega: float, duration: float
               ) -> tuple[float, float, float]:
-    """State after driving at (v, omega) for ``duration`` from (x, y, yaw)."""
-    if abs(omega) < _STRAIGHT:
-        return (x + v * duration * math.cos(yaw), y + v * duration * math.sin(yaw), wrap_angle(yaw))
-    yaw1 = yaw + omega * duration
-    r = v / omega
-    return (x + r * (math.sin(yaw1) - math.sin(yaw)),
-            y - r * (math.cos(yaw1) - math.cos(yaw)),
-            wrap_angle(yaw1))
+    """State after driving at (v, omega) for ``duration`` from (x, y, yaw).
+
+    Parameters
+    ----------
+    x, y, yaw : float
+        Start pose.
+    v, omega : float
+        Speed and turn rate, constant over the motion.
+    duration : float
+        Time driven.
+
+    Returns
+    -------
+    (x, y, yaw) : tuple of float
+        End pose, yaw wrapped to (-pi, pi].
+    """
+    half = 0.5 * omega * duration
+    chord = v * duration * _sinc(half)
+    mid = yaw + half
+    return (x + chord * math.cos(mid), y + chord * math.sin(mid), wrap_angle(yaw + 2.0 * half))
 
 
 def rollout(start: tuple[float, float, float], controls: np.ndarray, step: float) -> np.ndarray:

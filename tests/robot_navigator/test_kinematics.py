@@ -7,15 +7,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
+from scipy.integrate import solve_ivp
 
 from robot_navigator.kinematics import propagate, rollout, wrap_angle
 
 coord = st.floats(-100.0, 100.0)
 yaw_s = st.floats(-math.pi, math.pi)
 speed = st.floats(0.0, 10.0)
-# Turn rates away from the straight-line threshold, where v / omega is huge and the arc
-# formula loses digits (see test_composition_near_the_straight_threshold).
-rate = st.one_of(st.just(0.0), st.floats(1e-3, 1.0), st.floats(-1.0, -1e-3))
+# Every turn rate, with the tiny ones (radius v / omega up to 1e10 and beyond) drawn on purpose:
+# the chord form has no straight-line threshold.
+tiny = st.one_of(st.floats(1e-12, 1e-6), st.floats(-1e-6, -1e-12))
+rate = st.one_of(st.just(0.0), st.floats(-1.0, 1.0), tiny)
 dur = st.floats(0.0, 5.0)
 
 
@@ -50,13 +52,27 @@ def test_composition_of_durations(x, y, yaw, v, omega, d1, d2):
     assert _ang_diff(a[2], b[2]) < 1e-9
 
 
-@settings(max_examples=100, deadline=None)
-@given(yaw_s, speed, st.floats(1e-9, 1e-6), dur, dur)
-def test_composition_near_the_straight_threshold(yaw, v, omega, d1, d2):
-    # Rounding is amplified by the radius v / omega (up to 1e10 here): ~1e-6 absolute.
-    a = propagate(*propagate(0.0, 0.0, yaw, v, omega, d1), v, omega, d2)
-    b = propagate(0.0, 0.0, yaw, v, omega, d1 + d2)
-    assert_allclose(a[:2], b[:2], atol=1e-5)
+@settings(max_examples=200, deadline=None)
+@given(yaw_s, speed, tiny, dur)
+def test_tiny_turn_rates_match_the_taylor_series(yaw, v, omega, d):
+    # |omega d| <= 5e-6: four terms of the series of v * integral (cos, sin)(yaw + omega s) ds
+    # leave an error below 1e-20.
+    u = omega * d
+    c, s = math.cos(yaw), math.sin(yaw)
+    ref = (v * d * (c - u / 2 * s - u * u / 6 * c + u ** 3 / 24 * s),
+           v * d * (s + u / 2 * c - u * u / 6 * s - u ** 3 / 24 * c))
+    x, y, _ = propagate(0.0, 0.0, yaw, v, omega, d)
+    assert_allclose((x, y), ref, atol=1e-12, rtol=0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(yaw_s, speed, rate, dur)
+def test_matches_numerical_integration_of_eq9(yaw, v, omega, d):
+    sol = solve_ivp(lambda t, q: [v * math.cos(q[2]), v * math.sin(q[2]), omega], (0.0, d),
+                    [0.0, 0.0, yaw], method="DOP853", rtol=1e-13, atol=1e-13)
+    x, y, yaw1 = propagate(0.0, 0.0, yaw, v, omega, d)
+    assert_allclose((x, y), sol.y[:2, -1], atol=1e-9, rtol=0)
+    assert _ang_diff(yaw1, sol.y[2, -1]) < 1e-9
 
 
 @settings(max_examples=200, deadline=None)
@@ -69,10 +85,15 @@ def test_satisfies_the_ode(x, y, yaw, v, omega, d):
                     atol=1e-4)
 
 
-def test_continuous_at_the_straight_threshold():
+def test_continuous_as_omega_goes_to_zero():
+    # The end point moves by about v d^2 omega / 2 = 22.5 omega off the straight line.
     straight = propagate(0.0, 0.0, 0.4, 5.0, 0.0, 3.0)
-    for omega in (1e-10, 1e-8, -1e-8, 1e-7):
-        assert_allclose(propagate(0.0, 0.0, 0.4, 5.0, omega, 3.0), straight, atol=1e-5)
+    for omega in (1e-300, 1e-14, 1e-12, -1e-12, 1e-11):
+        assert_allclose(propagate(0.0, 0.0, 0.4, 5.0, omega, 3.0), straight, atol=1e-9, rtol=0)
+
+
+def test_straight_line_is_exact_for_zero_omega():
+    assert propagate(1.0, 2.0, 0.0, 3.0, 0.0, 2.0) == (7.0, 2.0, 0.0)
 
 
 @settings(max_examples=200, deadline=None)
