@@ -91,8 +91,8 @@ def bench_planning(legs: int = 40, *, seed: int = 0) -> dict[str, Any]:
 
     s = Scenario()
     rng = np.random.default_rng(seed)
-    times, ratios, exact = [], [], 0
-    radius = s.v_max / s.omega_max
+    times, ratios, rrt_ratios, exact = [], [], [], 0
+    radius = s.v_max / s.omega_max  # the shortcut steers at v_max, so this is its optimum
     for k in range(legs):
         start = (float(rng.uniform(100, 400)), float(rng.uniform(100, 400)), float(rng.uniform(-np.pi, np.pi)))
         ang = rng.uniform(-np.pi, np.pi)
@@ -111,9 +111,11 @@ def bench_planning(legs: int = 40, *, seed: int = 0) -> dict[str, Any]:
         optimal = dubins_length(start, (float(end[0]), float(end[1]), float(end[2])), radius)
         if optimal > 1e-6:
             ratios.append(length / optimal)
+            rrt_ratios.append(plan.rrt_length / optimal)
     return {"legs": legs, "median_plan_s": statistics.median(times), "max_plan_s": max(times),
             "median_length_over_dubins": statistics.median(ratios), "p90_length_over_dubins":
-            float(np.percentile(ratios, 90)), "exact_fraction": exact / legs, "turning_radius": radius}
+            float(np.percentile(ratios, 90)), "median_rrt_length_over_dubins": statistics.median(rrt_ratios),
+            "exact_fraction": exact / legs, "turning_radius": radius}
 
 
 def bench_ml_waypoint(repeats: int = 5, *, samples: int = 1000, seed: int = 0) -> dict[str, Any]:
@@ -154,6 +156,7 @@ def add_bench_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--only", choices=("gossip", "planning", "ml", "ros"), action="append",
                    help="run only these benchmarks (repeatable)")
     p.add_argument("--sizes", default="150,10000,100000", help="gossip sizes, comma separated")
+    p.add_argument("--budget", type=float, default=3.0, help="seconds of gossip epochs per size (default 3)")
 
 
 def run_bench(args: argparse.Namespace) -> int:
@@ -169,7 +172,7 @@ def run_bench(args: argparse.Namespace) -> int:
     say = (lambda *a: None) if args.json else (lambda *a: print(*a, flush=True))
     if "gossip" in only:
         say("gossip (world + biased gossip) vs bare kernel (one KD-tree query + one biased update):")
-        out["gossip"] = bench_gossip(sizes)
+        out["gossip"] = bench_gossip(sizes, budget_s=args.budget)
         for r in out["gossip"]:
             say(f"  N={r['n']:>7d}: {r['sensor_epochs_per_s']:>12,.0f} sensor-epochs/s "
                 f"(floor {r['floor_sensor_epochs_per_s']:>12,.0f}; ratio {r['ratio_to_floor']:.2f}); "
@@ -178,7 +181,8 @@ def run_bench(args: argparse.Namespace) -> int:
         out["planning"] = p = bench_planning()
         say(f"planning: median {1e3 * p['median_plan_s']:.1f} ms per waypoint (max {1e3 * p['max_plan_s']:.1f}); "
             f"length / Dubins optimum median {p['median_length_over_dubins']:.3f} "
-            f"(p90 {p['p90_length_over_dubins']:.3f}); exact {100 * p['exact_fraction']:.0f} %")
+            f"(p90 {p['p90_length_over_dubins']:.3f}; the RRT's own path before shortcutting "
+            f"{p['median_rrt_length_over_dubins']:.3f}); exact {100 * p['exact_fraction']:.0f} %")
     if "ml" in only:
         out["ml_waypoint"] = m = bench_ml_waypoint()
         say(f"ML waypoint: {m['samples']} samples, {m['neighbours']} neighbours: median {m['median_s']:.3f} s")

@@ -1,0 +1,30 @@
+"""The benchmark code runs and reports each figure beside its floor (no timing is asserted)."""
+
+import json
+
+from world_sim.bench import bench_gossip, bench_planning
+from world_sim.cli import main
+
+
+def test_gossip_bench_reports_figure_floor_and_ratio():
+    (row,) = bench_gossip((150,), budget_s=0.2)
+    assert row["n"] == 150 and row["epochs"] >= 3
+    assert row["sensor_epochs_per_s"] > 0 and row["floor_sensor_epochs_per_s"] > 0
+    assert abs(row["ratio_to_floor"] - row["floor_epoch_s"] / row["epoch_s"]) < 1e-12
+
+
+def test_planning_bench_compares_with_dubins():
+    p = bench_planning(legs=3)
+    assert p["legs"] == 3 and p["median_plan_s"] > 0
+    assert 0.9 < p["median_length_over_dubins"] <= p["median_rrt_length_over_dubins"] + 1e-9
+
+
+def test_bench_json_output(capsys):
+    assert main(["bench", "--only", "gossip", "--sizes", "150", "--budget", "0.2", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["machine"]["cpus"] >= 1 and doc["gossip"][0]["n"] == 150
+
+
+def test_bench_bad_sizes(capsys):
+    assert main(["bench", "--sizes", "a,b"]) == 2
+    assert "--sizes: expected integers" in capsys.readouterr().err
