@@ -31,7 +31,69 @@ import numpy as np
 
 from world_sim.scenario import Scenario
 
-__all__ = ["launch", "pick_domain_id", "split_ids", "add_launch_arguments", "run_launch", "LaunchError"]
+__all__ = ["launch", "pick_domain_id", "split_ids", "add_launch_arguments", "run_launch", "LaunchError",
+           "use_tuned_dds_profile", "DDS_PROFILE_ENV"]
+
+#: Fast DDS reads its default XML profiles from this file when a process creates its first participant.
+DDS_PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
+
+# Measured here at N = 1000 (2 worker processes, lockstep): with Fast DDS's defaults a burst of 2000
+# rx/detect samples overflows the 512 KiB shared-memory segments and the lost samples wait for the
+# next heartbeat (3 s) or the world's re-send (2 s): epoch median 1.96 s, p90 3.3 s. A 16 MiB segment
+# and a 100 ms heartbeat: median 0.64 s, p90 0.92 s, no re-sends.
+_TUNED_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <transport_descriptors>
+    <transport_descriptor>
+      <transport_id>swarmnav_shm</transport_id>
+      <type>SHM</type>
+      <segment_size>16777216</segment_size>
+    </transport_descriptor>
+    <transport_descriptor>
+      <transport_id>swarmnav_udp</transport_id>
+      <type>UDPv4</type>
+    </transport_descriptor>
+  </transport_descriptors>
+  <participant profile_name="swarmnav_participant" is_default_profile="true">
+    <rtps>
+      <userTransports>
+        <transport_id>swarmnav_shm</transport_id>
+        <transport_id>swarmnav_udp</transport_id>
+      </userTransports>
+      <useBuiltinTransports>false</useBuiltinTransports>
+    </rtps>
+  </participant>
+  <data_writer profile_name="swarmnav_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
+</profiles>
+"""
+_profile_path: str | None = None
+
+
+def use_tuned_dds_profile(env: dict[str, str] | None = None) -> str | None:
+    """Point ``env`` (default: this process's environment) at the tuned Fast DDS profile.
+
+    A profile the user set already (``FASTRTPS_DEFAULT_PROFILES_FILE``) is left alone. In this process
+    it only takes effect if no DDS participant exists yet. Returns the profile file in use, if any.
+    """
+    global _profile_path
+    import atexit
+    import tempfile
+
+    target = os.environ if env is None else env
+    if target.get(DDS_PROFILE_ENV):
+        return target[DDS_PROFILE_ENV]
+    if _profile_path is None or not os.path.exists(_profile_path):
+        fd, path = tempfile.mkstemp(prefix="swarmnav-fastdds-", suffix=".xml")
+        with os.fdopen(fd, "w") as fh:
+            fh.write(_TUNED_PROFILE)
+        atexit.register(lambda: os.path.exists(path) and os.unlink(path))
+        _profile_path = path
+    target[DDS_PROFILE_ENV] = _profile_path
+    return _profile_path
 
 
 class LaunchError(RuntimeError):
@@ -108,7 +170,7 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
            trace: str | None = None, figure: str | None = None, domain_id: int | None = None,
            epoch_rate_hz: float = 10.0, discovery_timeout: float = 60.0, restart: str = "never",
            max_restarts: int = 3, missing_tx: str = "drop", progress: bool | Callable[[dict], None] = False,
-           stream: TextIO | None = None) -> dict[str, Any]:
+           dds_profile: str = "tuned", stream: TextIO | None = None) -> dict[str, Any]:
     """Run one mission as a ROS 2 system and return its results (the content of results.json).
 
     Parameters
@@ -133,6 +195,9 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
         Restarts allowed per worker with ``restart="on-failure"``.
     missing_tx : {"drop", "last"}
         Without lockstep, what the world sends for a sensor whose tx missed its epoch.
+    dds_profile : {"tuned", "default"}
+        "tuned": larger shared-memory segments and a faster heartbeat for Fast DDS (see
+        :func:`use_tuned_dds_profile`), unless ``FASTRTPS_DEFAULT_PROFILES_FILE`` is set already.
     progress : bool or callable
         True: a live line on ``stream`` (carriage-return updated on a tty, else every 10 epochs).
     stream : file, optional
@@ -161,6 +226,9 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
         raise ValueError(f"restart: must be 'never' or 'on-failure', got {restart!r}")
     if domain_id is not None and not (isinstance(domain_id, int) and 0 <= domain_id <= 232):
         raise ValueError(f"domain_id: must be an integer in [0, 232], got {domain_id!r}")
+    if dds_profile not in ("tuned", "default"):
+        raise ValueError(f"dds_profile: must be 'tuned' or 'default', got {dds_profile!r}")
+    profile = use_tuned_dds_profile() if dds_profile == "tuned" else os.environ.get(DDS_PROFILE_ENV)
     stream = sys.stderr if stream is None else stream
     t0 = time.perf_counter()
     streams = Streams.from_seed(scenario.seed)
@@ -250,7 +318,7 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
 
     results = node.results
     results["launch"] = {
-        "processes": len(workers), "domain_id": domain, "lockstep": bool(lockstep),
+        "processes": len(workers), "domain_id": domain, "lockstep": bool(lockstep), "dds_profile": profile,
         "workers": [{"sensors": format_ids(w.ids), "exit_codes": w.exits, "restarts": w.restarts}
                     for w in workers],
         "failures": failures, "total_s": time.perf_counter() - t0,
@@ -292,6 +360,9 @@ def add_launch_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--missing-tx", choices=("drop", "last"), default="drop",
                    help="without --lockstep, a tx that missed its epoch: drop the sender from the next rx, "
                         "or send its last belief")
+    p.add_argument("--dds-profile", choices=("tuned", "default"), default="tuned",
+                   help="Fast DDS settings: tuned (big shared-memory segments, 100 ms heartbeat; default) or "
+                        "the library defaults; $FASTRTPS_DEFAULT_PROFILES_FILE wins over both")
     p.add_argument("--out", metavar="results.json", help="write the results here (atomically)")
     p.add_argument("--trace", metavar="trace.jsonl", help="write the per-epoch trace here")
     p.add_argument("--figure", metavar="mission.png", help="draw the mission")
@@ -312,7 +383,8 @@ def run_launch(args: argparse.Namespace) -> int:
     results = launch(scenario, lockstep=args.lockstep, processes=args.processes, out=args.out,
                      trace=args.trace, figure=args.figure, domain_id=args.domain_id,
                      epoch_rate_hz=args.epoch_rate, discovery_timeout=args.discovery_timeout,
-                     restart=args.restart, missing_tx=args.missing_tx, progress=not args.quiet)
+                     restart=args.restart, missing_tx=args.missing_tx, progress=not args.quiet,
+                     dds_profile=args.dds_profile)
     ratio = results.get("path_ratio")
     epoch_s = results["launch"]["epoch_s"]
     print(f"success={results['success']} reason={results['reason']} epochs={results['epochs']} "

@@ -176,14 +176,15 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int) -> dict[str, 
         ``mission_epoch_ms`` / ``floor_epoch_ms`` (medians), their p90s, ``ratio``, discovery times,
         ``mission_wall_s`` (whole mission incl. decisions), and the parameters.
     """
-    from world_sim.launcher import launch
+    from world_sim.launcher import launch, use_tuned_dds_profile
     from world_sim.scenario import Scenario
 
+    use_tuned_dds_profile()  # the floor runs with the mission's DDS settings (before any participant here)
     if n_sensors < 1 or epochs < 1 or processes < 1:
         raise ValueError(f"n_sensors, epochs, processes: must be >= 1, got {n_sensors}, {epochs}, {processes}")
     floor = measure_floor(n_sensors, epochs, processes)
     r = launch(Scenario(n_sensors=n_sensors, max_epochs=epochs), lockstep=True, processes=processes,
-               discovery_timeout=300.0)
+               discovery_timeout=300.0, dds_profile="tuned")
     t = r["transport"]
     return {
         "n_sensors": n_sensors, "epochs": r["epochs"], "processes": processes,
@@ -191,7 +192,7 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int) -> dict[str, 
         "floor_epoch_ms": floor["epoch_ms_median"], "floor_epoch_ms_p90": floor["epoch_ms_p90"],
         "ratio": t["epoch_ms_median"] / floor["epoch_ms_median"],
         "mission_discovery_s": t["discovery_s"], "floor_discovery_s": floor["discovery_s"],
-        "mission_wall_s": r["wall_s"], "mission_reason": r["reason"],
+        "mission_wall_s": r["wall_s"], "mission_reason": r["reason"], "dds_profile": r["launch"]["dds_profile"],
     }
 
 
