@@ -173,3 +173,27 @@ def test_split_and_domain():
     assert 100 <= pick_domain_id(7, pid=12345) <= 199
     with pytest.raises(ValueError, match=r"processes: must be >= 1"):
         split_ids(5, 0)
+
+
+def test_restart_on_failure_keeps_the_lockstep_mission_going(tmp_path):
+    cmd = [sys.executable, "-m", "world_sim.cli", "launch", "--lockstep", "--set", "n_sensors=20", "--set",
+           "max_epochs=40", "--set", "target=[499,499]", "--processes", "2", "--restart", "on-failure", "--out",
+           str(tmp_path / "results.json"), "--trace", str(tmp_path / "trace.jsonl"),
+           "--domain-id", str(fresh_domain_id()), "--quiet"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    trace = tmp_path / "trace.jsonl"
+    try:
+        assert _wait(lambda: trace.exists() and len(trace.read_text().splitlines()) >= 3, 60)
+        victim = [p for p in _children(proc.pid) if "--ids 10-19" in _cmdline(p)][0]
+        os.kill(victim, signal.SIGKILL)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert "worker 1 (sensors 10-19) exited with code -9; restarting it (1/3)" in err
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["epochs"] == 40 and results["reason"].startswith("max_epochs (40)")
+    assert results["launch"]["workers"][1] == {"sensors": "10-19", "exit_codes": [-9], "restarts": 1}
+    _, lines = read_trace(trace)
+    assert [ln["epoch"] for ln in lines] == list(range(1, 41))
