@@ -218,6 +218,7 @@ class WorldSimNode(Node):
 
         self.known = np.zeros(n)  # last belief heard from each sensor (nu_0 = 0)
         self.known_epoch = np.full(n, -1, dtype=np.int64)
+        self._late_epoch = np.full(n, -1, dtype=np.int64)
         self.fresh = np.zeros(n, dtype=bool)  # tx of the last closed epoch arrived in time
         self.belief = np.zeros(n)  # the world's view of nu after the last closed epoch
         self._replied = np.zeros(n, dtype=bool)
@@ -237,7 +238,7 @@ class WorldSimNode(Node):
         self._last_nu_w = 0.0
         self._t0 = time.perf_counter()
         self._mission_t0 = 0.0
-        self._deliver_timer = None
+        self._in_flight: list[list[Any]] = []  # [timer, epoch, texts] of deliveries held back by latency
         self._sub_ok = np.zeros(n, dtype=bool)
 
         self._rx = [self.create_publisher(String, sensor_topic(i, "rx"), SENSOR_QOS) for i in range(n)]
@@ -323,6 +324,9 @@ class WorldSimNode(Node):
                 self._close_epoch()
         elif epoch <= self.world.epoch:
             # Its epoch closed without it. With "last" it still is i's newest belief.
+            if epoch <= self._late_epoch[i]:
+                return  # a repeat of a late one
+            self._late_epoch[i] = epoch
             self.late_tx += 1
             if self.missing_tx == "last":
                 self.known[i] = value
@@ -413,19 +417,23 @@ class WorldSimNode(Node):
         self._n_replied = 0
         self._opened_at = self._opened_first = time.perf_counter()
         if self.latency > 0:
-            self._deliver_timer = self.create_timer(self.latency, self._deliver_delayed)
+            # The channel delays; it does not drop: an epoch that closes first still gets delivered, late.
+            entry: list[Any] = [None, k, texts]
+            entry[0] = self.create_timer(self.latency, lambda: self._deliver_delayed(entry))
+            self._in_flight.append(entry)
         else:
             self._deliver(range(self.n))
 
-    def _deliver_delayed(self) -> None:
-        if self._deliver_timer is not None:
-            self.destroy_timer(self._deliver_timer)
-            self._deliver_timer = None
-        if self._open is not None:
-            self._deliver(range(self.n))
+    def _deliver_delayed(self, entry: list[Any]) -> None:
+        timer, k, texts = entry
+        self.destroy_timer(timer)
+        if entry in self._in_flight:
+            self._in_flight.remove(entry)
+        if self.phase != _DONE:
+            self._deliver(range(self.n), texts)
 
-    def _deliver(self, ids) -> None:
-        texts = self._open_texts
+    def _deliver(self, ids, texts: list[tuple[str, str]] | None = None) -> None:
+        texts = self._open_texts if texts is None else texts
         for i in ids:
             rx, det = texts[i]
             self._detect[i].publish(String(data=det))
@@ -438,9 +446,6 @@ class WorldSimNode(Node):
     def _close_epoch(self) -> None:
         e = self._open
         self._open = None
-        if self._deliver_timer is not None:  # the epoch closed before its delayed delivery
-            self.destroy_timer(self._deliver_timer)
-            self._deliver_timer = None
         self.epoch_wall.append(time.perf_counter() - self._opened_first)
         missed = int(self.n - self._n_replied)
         self.missed_tx += missed
@@ -505,7 +510,8 @@ class WorldSimNode(Node):
             self._neigh_sent_at = now
             self._neigh_pub.publish(String(data=self._neigh_text))
         elif self.phase == _ADVANCING and self.lockstep and self._open is not None \
-                and self._deliver_timer is None and now - self._opened_at > self.resend_period:
+                and not any(k == self._open_k for _, k, _ in self._in_flight) \
+                and now - self._opened_at > self.resend_period:
             # Sensors answer a repeated epoch by re-sending its tx; nothing steps twice.
             ids = np.flatnonzero(~self._replied)
             self.resent += int(ids.size)
@@ -527,10 +533,11 @@ class WorldSimNode(Node):
             self.out.update(success=False, reason=reason)
         self.phase = _DONE
         self._open = None
-        for timer in (self._tick_timer, self._resend_timer, self._deliver_timer):
+        for timer in [self._tick_timer, self._resend_timer] + [entry[0] for entry in self._in_flight]:
             if timer is not None:
                 self.destroy_timer(timer)
-        self._tick_timer = self._resend_timer = self._deliver_timer = None
+        self._tick_timer = self._resend_timer = None
+        self._in_flight = []
         if self.trace is not None:
             self.trace.close()
         started = self._mission_t0 or time.perf_counter()

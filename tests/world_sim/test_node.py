@@ -36,10 +36,11 @@ def _system(ros, scenario, *, sensors=None, trace=None, **kw):
     return node
 
 
-def test_lockstep_equals_run_mission(ros, tmp_path):
+@pytest.mark.parametrize("latency", [0.0, 0.02])
+def test_lockstep_equals_run_mission(ros, tmp_path, latency):
     ref = run_mission(QUICK, trace_path=str(tmp_path / "ref.jsonl"))
     trace = TraceWriter(tmp_path / "ros.jsonl", QUICK.to_dict())
-    node = _system(ros, QUICK, trace=trace)
+    node = _system(ros, QUICK, trace=trace, latency=latency)
     assert ros.spin_until(node.done.done, timeout=60)
     got = node.results
     assert ref["success"] and got["success"] and got["reason"] == "reached"
@@ -49,6 +50,8 @@ def test_lockstep_equals_run_mission(ros, tmp_path):
         assert got[key] == ref[key], key
     assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
     assert got["transport"]["missed_tx"] == 0 and got["transport"]["rejected"] == {}
+    if latency:  # every epoch waited for its delayed delivery
+        assert got["transport"]["epoch_ms_median"] >= 1000 * latency
 
 
 def test_discovery_timeout_names_the_missing_sensors(ros):
