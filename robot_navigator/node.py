@@ -22,7 +22,6 @@ from collections import Counter
 from typing import Any
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PointStamped
 from nav_msgs.msg import Path
 from rclpy.executors import ExternalShutdownException

@@ -9,7 +9,6 @@ import time
 from pathlib import Path
 
 import pytest
-from std_msgs.msg import String
 
 from msgs_json import decode
 from sensor_agent.node import SENSOR_QOS, sensor_topic

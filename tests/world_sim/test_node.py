@@ -1,6 +1,5 @@
 """The world_sim node over real DDS, all nodes in one process: lockstep, wall-clock epochs, robustness."""
 
-import numpy as np
 import pytest
 from std_msgs.msg import String
 
@@ -11,7 +10,7 @@ from sensor_agent.agent import SensorBelief
 from sensor_agent.node import SENSOR_QOS, SensorAgentNode, sensor_topic
 from tests.ros_support import Inbox, ros  # noqa: F401 (fixture)
 from world_sim.mission import Streams, resolve_scenario, run_mission
-from world_sim.node import LATCHED_QOS, WorldSimNode, declare_scenario_parameters, scenario_from_parameters
+from world_sim.node import WorldSimNode, declare_scenario_parameters, scenario_from_parameters
 from world_sim.results import TraceWriter, read_trace
 from world_sim.scenario import Scenario
 from world_sim.world import World
