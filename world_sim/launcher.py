@@ -168,7 +168,7 @@ def _progress_printer(stream: TextIO, every: int = 10) -> Callable[[dict], None]
 
 def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out: str | None = None,
            trace: str | None = None, figure: str | None = None, domain_id: int | None = None,
-           epoch_rate_hz: float = 10.0, discovery_timeout: float = 60.0, restart: str = "never",
+           epoch_rate_hz: float = 10.0, discovery_timeout: float | None = None, restart: str = "never",
            max_restarts: int = 3, missing_tx: str = "drop", progress: bool | Callable[[dict], None] = False,
            dds_profile: str = "tuned", stream: TextIO | None = None) -> dict[str, Any]:
     """Run one mission as a ROS 2 system and return its results (the content of results.json).
@@ -187,8 +187,9 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
         ROS domain; default :func:`pick_domain_id`.
     epoch_rate_hz : float
         Epochs per second without lockstep.
-    discovery_timeout : float
-        Seconds to wait for every sensor's epoch-0 tx (0: forever).
+    discovery_timeout : float, optional
+        Seconds to wait for every sensor's epoch-0 tx (0: forever); default max(60, N / 10) (N = 1000
+        takes 35-40 s here).
     restart : {"never", "on-failure"}
         What to do when a worker exits during the mission.
     max_restarts : int
@@ -230,6 +231,8 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
         raise ValueError(f"dds_profile: must be 'tuned' or 'default', got {dds_profile!r}")
     profile = use_tuned_dds_profile() if dds_profile == "tuned" else os.environ.get(DDS_PROFILE_ENV)
     stream = sys.stderr if stream is None else stream
+    if discovery_timeout is None:
+        discovery_timeout = max(60.0, 0.1 * scenario.n_sensors)
     t0 = time.perf_counter()
     streams = Streams.from_seed(scenario.seed)
     s, d_bar_stats = resolve_scenario(scenario, streams)
@@ -353,8 +356,8 @@ def add_launch_arguments(p: argparse.ArgumentParser) -> None:
                    help="worker processes hosting the sensors (default 2)")
     p.add_argument("--domain-id", type=int, default=None, metavar="D",
                    help="ROS domain (default: picked in 100-199 from the seed and the pid)")
-    p.add_argument("--discovery-timeout", type=float, default=60.0, metavar="S",
-                   help="seconds to wait for every sensor to appear (default 60, 0 = forever)")
+    p.add_argument("--discovery-timeout", type=float, default=None, metavar="S",
+                   help="seconds to wait for every sensor to appear (default max(60, N/10), 0 = forever)")
     p.add_argument("--restart", choices=("never", "on-failure"), default="never",
                    help="restart a worker that dies (its sensors resume from belief 0)")
     p.add_argument("--missing-tx", choices=("drop", "last"), default="drop",
