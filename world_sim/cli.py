@@ -158,7 +158,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     for name, module, help_text in (
             ("launch", "world_sim.launcher", "run the mission as a ROS 2 system"),
-            ("inspect", "world_sim.inspect", "list the live ROS graph; echo a topic decoded"),
+            ("inspect", "world_sim.ros_inspect", "list the live ROS graph; echo a topic decoded"),
             ("figures", "world_sim.figures_cli", "regenerate the paper's figures"),
             ("sweep", "world_sim.sweep", "Monte Carlo over a parameter grid"),
             ("bench", "world_sim.bench", "benchmarks against their floors")):
