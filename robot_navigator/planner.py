@@ -26,9 +26,8 @@ by deterministic greedy *kinodynamic shortcutting* (``Plan.method ==
   RSL, RLR, LRL) of turns at ``v_max`` and ``+-omega_max`` (radius
   ``v_max / omega_max``) and straights at ``v_max``;
 - to the goal point, heading free: turn at ``v_max`` and ``+-omega_max`` until the
-  heading points at the goal, then straight (the shorter side first; turns at
-  ``v_min`` only if both ``v_max`` turns fail, e.g. a goal inside both turning
-  circles).
+  heading points at the goal, then straight; turns at ``v_min`` too, which are the
+  short way to a goal inside the ``v_max`` turning circle; the shortest valid one wins.
 
 From the current state (first the start) the goal is tried first, then the path's
 later states (every propagation step), farthest first; a steer is taken only if
@@ -483,8 +482,9 @@ class _Steer:
 
     def to_point(self, start: tuple[float, float, float], point: tuple[float, float]
                  ) -> list[tuple[float, list[tuple[float, float, float]], bool]]:
-        """(length, controls, fallback) candidates: v_max turns shortest first, then the
-        v_min turns (``fallback`` True), meant to be tried only if no v_max turn is valid."""
+        """(length, controls, slow) candidates, shortest first, turns at v_max and at v_min
+        (``slow`` True) alike: a slow turn is the short way to a point inside the fast
+        turning circle."""
         out = []
         for v_turn in ((self.v_max, self.v_min) if self.v_min < self.v_max else (self.v_max,)):
             cands = []
@@ -492,8 +492,8 @@ class _Steer:
                 length = v_turn * turn / self.omega_max + straight
                 segs = ((v_turn, side, turn / self.omega_max), (self.v_max, 0.0, straight / self.v_max))
                 cands.append((length, self._controls(segs), v_turn < self.v_max))
-            out.extend(sorted(cands, key=lambda c: c[0]))
-        return out
+            out.extend(cands)
+        return sorted(out, key=lambda c: c[0])
 
     def to_poses(self, start: tuple[float, float, float], ends: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray]:
@@ -519,8 +519,8 @@ def _shortcut(start: tuple[float, float, float], controls: np.ndarray, goal: tup
 
     1. turn-then-straight to the goal point (and, if the RRT path is exact, to the RRT path's
        end point), not longer than what remains of the path when the path is exact, and
-       ending where a full circle at v_min is free (see :func:`_escapable`); turns at v_min
-       only if neither v_max turn is valid;
+       ending where a full circle at v_min is free (see :func:`_escapable`); the shortest
+       valid one, turning at v_max or at v_min;
     2. a Dubins word to a later state of the path (every propagation step is a candidate),
        farthest first, each end's words shortest first, strictly shorter than the part of
        the path it replaces;
@@ -559,15 +559,11 @@ def _shortcut(start: tuple[float, float, float], controls: np.ndarray, goal: tup
         remaining = cum[last] - cum[i]
         taken = None
         for point in points:
-            direct_ok = False
-            for length, cand, fallback in steer.to_point(cur, point):
-                if fallback and direct_ok:
-                    break  # slow turns only where no v_max turn gets through
+            for length, cand, _slow in steer.to_point(cur, point):
                 end = _follow(cur, cand, bounds, obstacles)
                 if (end is None or not _near(end, point)
                         or not _escapable(end, steer.v_min, steer.omega_max, bounds, obstacles)):
                     continue
-                direct_ok = direct_ok or not fallback
                 if not rrt_exact or length <= remaining + 1e-9:
                     taken = (cand, end, last)
                     break

@@ -310,9 +310,10 @@ def test_open_field_plans_are_near_dubins():
         plan = plan_path(start, goal, seed=seed, **KW)
         assert plan.exact
         ratios.append(plan.length / dubins_length(start, tuple(plan.states[-1]), radius))
+        # Never below the optimum of the tightest turning radius the controls allow.
+        tightest = KW["v_min"] / KW["omega_max"]
+        assert plan.length >= dubins_length(start, tuple(plan.states[-1]), tightest) - 1e-9
     assert sum(r <= 1.05 for r in ratios) >= 7
-    # Never below the optimum of the turning radius used.
-    assert min(ratios) >= 1.0 - 1e-9
 
 
 # A row of discs across the whole straight route (gaps of 2 units between them).
