@@ -11,7 +11,15 @@ offsets with their beliefs) and publishes
 
 A neighbours message of the epoch already decided is answered with the same cmd again (the world
 re-sends when it hears nothing), never by deciding twice: a second decision would draw the planner's
-random stream again and the mission would no longer be reproducible.
+random stream again and the mission would no longer be reproducible. A neighbours message older than
+the last decision is counted in :attr:`RobotNavigatorNode.stale` and dropped.
+
+With a swarm key (``key``, the ``key_file`` parameter or ``$SWARMNAV_KEY``) every message is signed and
+verified per topic (:mod:`sensor_agent.wire`); unsigned, forged, replayed and malformed messages are
+counted in :attr:`RobotNavigatorNode.rejected` by reason and dropped, with rate-limited warnings.
+
+A node that starts in the middle of a mission (a restarted navigator) needs no state: it decides on the
+next neighbours message it receives (the world's latched last one, or its next re-send).
 """
 
 from __future__ import annotations
@@ -30,9 +38,10 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from msgs_json import MessageError, decode, encode, path_to_msg, point_to_msg
+from msgs_json import SwarmKey, path_to_msg, point_to_msg
 from robot_navigator.navigator import Decision, Navigator, NavigatorConfig
-from sensor_agent.node import reject_reason, ros_session, spin_until
+from sensor_agent.node import AUTO_KEY, resolve_key, ros_session, spin_until
+from sensor_agent.wire import Wire
 
 __all__ = ["RobotNavigatorNode", "declare_navigator_parameters", "config_from_parameters", "main"]
 
@@ -91,10 +100,13 @@ class RobotNavigatorNode(Node):
     context : rclpy.context.Context, optional
     node_name : str
     parameter_services : bool
+    key : SwarmKey, None or "auto"
+        The swarm key (:func:`sensor_agent.node.resolve_key`); None = unsigned messages.
     """
 
     def __init__(self, *, navigator: Navigator | None = None, seed: int = 0, context: Any = None,
-                 node_name: str = "robot_navigator", parameter_services: bool = True) -> None:
+                 node_name: str = "robot_navigator", parameter_services: bool = True,
+                 key: SwarmKey | str | None = AUTO_KEY) -> None:
         if navigator is not None and not isinstance(navigator, Navigator):
             raise ValueError(f"navigator: expected a Navigator, got {type(navigator).__name__}")
         super().__init__(node_name, context=context, start_parameter_services=parameter_services)
@@ -104,41 +116,46 @@ class RobotNavigatorNode(Node):
         if not given:
             navigator = Navigator(config=config_from_parameters(values), seed=seed)
         self.navigator = navigator
-        self.rejected: Counter[str] = Counter()
+        #: Signing and verification per topic; what was dropped and why.
+        self.wire = Wire(key=resolve_key(self, key), sender=node_name, log=self.get_logger().warning)
+        self.rejected: Counter[str] = self.wire.rejected
         self.repeats = 0
+        self.stale = 0
         self.last_epoch = -1
         self.last_decision: Decision | None = None
-        self._cmd_text = ""
+        self._cmd: dict[str, Any] | None = None
+        self._neigh_codec = self.wire.codec("robot/neighbours")
+        self._cmd_codec = self.wire.codec("robot/cmd")
+        self._status_codec = self.wire.codec("mission/status")
         self._cmd_pub = self.create_publisher(String, "robot/cmd", _LATCHED)
         self._wp_pub = self.create_publisher(PointStamped, "robot/waypoint", _LATCHED)
         self._plan_pub = self.create_publisher(Path, "robot/plan", _LATCHED)
         self._status_pub = self.create_publisher(String, "mission/status", _LATCHED)
         self.create_subscription(String, "robot/neighbours", self._on_neighbours, _LATCHED)
 
-    def _reject(self, exc: Exception) -> None:
-        self.rejected[reject_reason("neighbours", exc)] += 1
-        self.get_logger().warning(f"dropped a neighbours message: {exc}", throttle_duration_sec=5.0)
+    def _publish_cmd(self) -> None:
+        # Signed afresh every time: the world rejects a repeated nonce as a replay.
+        self._cmd_pub.publish(String(data=self.wire.encode(self._cmd_codec, "cmd", self._cmd)))
 
     def _on_neighbours(self, msg: String) -> None:
-        try:
-            m = decode("neighbours", msg.data)
-        except MessageError as exc:
-            self._reject(exc)
+        m = self.wire.decode(self._neigh_codec, "neighbours", msg.data)
+        if m is None:
             return
         epoch = m["epoch"]
         if epoch == self.last_epoch:
             self.repeats += 1
-            self._cmd_pub.publish(String(data=self._cmd_text))
+            self._publish_cmd()
             return
         if epoch < self.last_epoch:
-            return  # an old decision point, answered already
+            self.stale += 1  # an old decision point, answered already
+            return
         pose = tuple(float(v) for v in m["pose"])
         rel = np.asarray([s["rel"] for s in m["sensors"]], dtype=float).reshape(-1, 2)
         beliefs = np.asarray([s["belief"] for s in m["sensors"]], dtype=float)
         try:
             decision = self.navigator.decide(pose, rel, beliefs, epoch=epoch)
         except ValueError as exc:
-            self._reject(exc)
+            self.wire.reject("neighbours", exc, reason="neighbours:navigator")
             return
         self.last_epoch = epoch
         self.last_decision = decision
@@ -162,9 +179,9 @@ class RobotNavigatorNode(Node):
             self._wp_pub.publish(point_to_msg(wp[0], wp[1], frame_id="odom", stamp=stamp))
             self._plan_pub.publish(path_to_msg(np.asarray(d.plan.states, dtype=float).reshape(-1, 3),
                                                frame_id="odom", stamp=stamp))
-        self._cmd_text = encode("cmd", cmd)
-        self._cmd_pub.publish(String(data=self._cmd_text))
-        self._status_pub.publish(String(data=encode("status", status)))
+        self._cmd = cmd
+        self._publish_cmd()
+        self._status_pub.publish(String(data=self.wire.encode(self._status_codec, "status", status)))
 
 
 def main(args: list[str] | None = None) -> None:

@@ -2,11 +2,17 @@
 
 This is what the launcher's worker processes run::
 
-    python -m sensor_agent.host --ids 0-74 --scenario-json '{"theta": 0.02, "d_bar": 9, ...}' --domain-id 137
+    python -m sensor_agent.host --ids 0-74 --scenario-json '{"theta": 0.02, "d_bar": 9, ...}' --domain-id 137 \
+        --key-file /tmp/swarmnav-key-x/swarm.key --stats-file /tmp/w0.json
 
 A process per sensor would mean a DDS participant and an interpreter per sensor; a host holds a share
 of the sensors instead. It dies with its parent (``PR_SET_PDEATHSIG``) so a killed launcher leaves no
 orphans, and ends cleanly on SIGINT/SIGTERM (exit status 0).
+
+The swarm key comes from ``--key-file``, else ``$SWARMNAV_KEY``; ``--no-auth`` runs unsigned. On a clean
+exit the host writes what its sensors dropped (verifier outcomes summed, reasons) to ``--stats-file``.
+``--crash IDS --crash-epoch K`` injects a fault: those sensors go silent at epoch K and the host destroys
+their nodes, as if they had crashed.
 """
 
 from __future__ import annotations
@@ -74,7 +80,8 @@ def _die_with_parent(parent_pid: int | None) -> None:
 
 def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain_id: int, *,
                     insiders: Sequence[int] = (), parent_pid: int | None = None,
-                    discovery_period: float = 0.5) -> int:
+                    discovery_period: float = 0.5, key: Any = "auto", stats_file: str | None = None,
+                    crash: Sequence[int] = (), crash_epoch: int = 0) -> int:
     """Host the sensors ``ids`` in one Context and spin until shutdown; return an exit status.
 
     Parameters
@@ -90,6 +97,12 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
         Which of the sensors are insiders (always claim ``insider_belief``); the world picks them.
     parent_pid : int, optional
         Die with this process.
+    key : SwarmKey, None or "auto"
+        The swarm key; "auto" = ``$SWARMNAV_KEY`` if set; None = unsigned.
+    stats_file : str, optional
+        Where to write the sensors' rejection counters as JSON when the host ends.
+    crash, crash_epoch : sequence of int, int
+        Sensors that go silent at ``crash_epoch`` (their nodes are then destroyed).
     """
     import rclpy
     from rclpy.context import Context
@@ -97,17 +110,23 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
     from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
 
+    from msgs_json import load_key
     from sensor_agent.agent import SensorBelief
-    from sensor_agent.node import SensorAgentNode, spin_until
+    from sensor_agent.node import AUTO_KEY, SensorAgentNode, spin_until
 
     ids = [int(i) for i in ids]
     if not ids:
         raise ValueError("ids: expected at least one sensor id")
-    for key in ("theta", "d_bar"):
-        if scenario_dict.get(key) is None:
-            raise ValueError(f"scenario_dict: {key} must be set (a resolved scenario)")
+    for name in ("theta", "d_bar"):
+        if scenario_dict.get(name) is None:
+            raise ValueError(f"scenario_dict: {name} must be set (a resolved scenario)")
     if not isinstance(domain_id, int) or not 0 <= domain_id <= 232:
         raise ValueError(f"domain_id: must be an integer in [0, 232], got {domain_id!r}")
+    crash = {int(i) for i in crash}
+    if crash and not (isinstance(crash_epoch, int) and crash_epoch >= 1):
+        raise ValueError(f"crash_epoch: must be an integer >= 1 with crash ids, got {crash_epoch!r}")
+    if key == AUTO_KEY:
+        key = load_key()  # once for all the host's sensors
     _die_with_parent(parent_pid)
     agents = [SensorBelief(i, theta=float(scenario_dict["theta"]), d_bar=int(scenario_dict["d_bar"]),
                            gossip=str(scenario_dict.get("gossip", "biased")),
@@ -124,19 +143,54 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
         signal.signal(sig, on_signal)
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain_id, args=[], signal_handler_options=SignalHandlerOptions.NO)
+    nodes: list[Any] = []
+    crashed: list[Any] = []
     try:
         nodes = [SensorAgentNode(agent=a, context=ctx, parameter_services=False, discovery_period=discovery_period,
-                                 insider_belief=lie if a.sensor_id in liars else None) for a in agents]
+                                 insider_belief=lie if a.sensor_id in liars else None, key=key,
+                                 stop_epoch=crash_epoch if a.sensor_id in crash else 0) for a in agents]
         executor = EventsExecutor(context=ctx)
         for node in nodes:
             executor.add_node(node)
-        spin_until(executor, context=ctx, stop=lambda: bool(stopped))
+
+        def reap() -> bool:
+            # Outside the nodes' own callbacks: a node cannot destroy itself from within one.
+            for node in [n for n in nodes if n.stopped and n not in crashed]:
+                executor.remove_node(node)
+                node.destroy_node()
+                crashed.append(node)
+            return bool(stopped)
+
+        spin_until(executor, context=ctx, stop=reap if crash else lambda: bool(stopped))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if stats_file and nodes:
+            _write_stats(stats_file, nodes, crashed)
         if ctx.ok():
             rclpy.shutdown(context=ctx)
     return 0
+
+
+def _write_stats(path: str, nodes: Sequence[Any], crashed: Sequence[Any]) -> None:
+    from collections import Counter
+
+    from sensor_agent.wire import add_counters
+
+    reasons: Counter[str] = Counter()
+    for n in nodes:
+        reasons.update(n.rejected)
+    report = {
+        "sensors": format_ids([n.sensor_id for n in nodes]), **add_counters(*(n.wire.counters for n in nodes)),
+        "reasons": dict(sorted(reasons.items())), "warnings": sum(n.wire.warnings for n in nodes),
+        "warnings_suppressed": sum(n.wire.suppressed for n in nodes),
+        "stale": sum(n.stale for n in nodes), "duplicates": sum(n.duplicates for n in nodes),
+        "crashed": format_ids([n.sensor_id for n in crashed]) if crashed else "",
+    }
+    tmp = f"{path}.{os.getpid()}.tmp"
+    with open(tmp, "w") as fh:
+        json.dump(report, fh)
+    os.replace(tmp, path)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -146,6 +200,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--domain-id", type=int, required=True)
     parser.add_argument("--insiders", default="", help="ids of this host's insiders, e.g. 3,17")
     parser.add_argument("--parent-pid", type=int, default=None, help="exit when this process exits")
+    parser.add_argument("--key-file", default=None, help="swarm key file (default: $SWARMNAV_KEY, if set)")
+    parser.add_argument("--no-auth", action="store_true", help="unsigned messages, whatever key is configured")
+    parser.add_argument("--stats-file", default=None, help="write the sensors' rejection counters here at exit")
+    parser.add_argument("--crash", default="", help="ids of sensors that go silent at --crash-epoch")
+    parser.add_argument("--crash-epoch", type=int, default=0)
     args = parser.parse_args(argv)
     try:
         ids = parse_ids(args.ids)
@@ -153,7 +212,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not isinstance(scenario, dict):
             raise ValueError("--scenario-json: expected a JSON object")
         insiders = parse_ids(args.insiders) if args.insiders.strip() else []
-        return run_sensor_host(ids, scenario, args.domain_id, insiders=insiders, parent_pid=args.parent_pid)
+        crash = parse_ids(args.crash) if args.crash.strip() else []
+        if args.no_auth:
+            key = None
+        elif args.key_file:
+            from msgs_json import load_key
+
+            key = load_key(args.key_file)
+        else:
+            key = "auto"
+        return run_sensor_host(ids, scenario, args.domain_id, insiders=insiders, parent_pid=args.parent_pid,
+                               key=key, stats_file=args.stats_file, crash=crash, crash_epoch=args.crash_epoch)
     except (ValueError, json.JSONDecodeError) as exc:
         print(f"sensor_agent.host: error: {exc}", file=sys.stderr)
         return 2

@@ -13,14 +13,18 @@ epoch just stepped is answered by re-sending that epoch's tx (so a world that lo
 without the belief stepping twice). Until the world's first message arrives it re-sends its epoch-0 tx
 on a slow timer, so a world that starts later still hears it (discovery).
 
-Anything that fails :func:`msgs_json.decode` is dropped and counted in :attr:`SensorAgentNode.rejected`
-by reason; the callbacks never raise.
+Authentication: with a swarm key (constructor ``key``, else the ``key_file`` parameter, else
+``$SWARMNAV_KEY``) every message is signed and verified per topic (:mod:`sensor_agent.wire`); unsigned,
+forged and replayed messages are dropped like malformed ones. Anything the codec rejects is counted in
+:attr:`SensorAgentNode.rejected` by reason (warnings rate-limited); the callbacks never raise.
+
+Fault injection: with ``stop_epoch`` > 0 the sensor goes silent for good when the world's first message of
+that epoch arrives (it never answers it), as a crashed sensor would; a host then destroys the node.
 """
 
 from __future__ import annotations
 
 import contextlib
-import re
 import sys
 from collections import Counter
 from typing import Any, Iterator
@@ -31,10 +35,15 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from msgs_json import MessageError, decode, encode
+from msgs_json import SwarmKey, load_key
 from sensor_agent.agent import SensorBelief
+from sensor_agent.wire import Wire, reject_reason
 
-__all__ = ["SensorAgentNode", "SENSOR_QOS", "sensor_topic", "spin_until", "ros_session", "reject_reason", "main"]
+__all__ = ["SensorAgentNode", "SENSOR_QOS", "sensor_topic", "spin_until", "ros_session", "reject_reason",
+           "resolve_key", "AUTO_KEY", "main"]
+
+#: ``key=AUTO_KEY``: the ``key_file`` parameter, else ``$SWARMNAV_KEY``, else no authentication.
+AUTO_KEY = "auto"
 
 #: rx / detect / tx: every epoch's message matters and a burst of epochs may queue up.
 SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
@@ -78,17 +87,19 @@ def spin_until(executor: Any, *, context: Any = None, future: Any = None, stop: 
         executor.spin_until_future_complete(future, timeout_sec=period)
 
 
-def reject_reason(kind: str, exc: Exception) -> str:
-    """A bounded counter key for a dropped message: ``"<kind>:<field>"``, or ``"<kind>:message"``.
+def resolve_key(node: Node, key: SwarmKey | str | None) -> SwarmKey | None:
+    """Declare the ``key_file`` parameter on ``node`` and return the key the node uses.
 
-    The field is the first path element a :class:`MessageError` names (``"rx/1: messages[0].belief: ..."``
-    -> ``"rx:messages"``); unparsable text, duplicate keys and the like count as ``message``.
+    ``key`` a SwarmKey or None wins; :data:`AUTO_KEY` reads the ``key_file`` parameter, else
+    ``$SWARMNAV_KEY`` (:func:`msgs_json.load_key`). Raises :class:`msgs_json.AuthError` (a ValueError) for
+    an unreadable or malformed key.
     """
-    parts = str(exc).split(": ")
-    field = parts[1].split("[")[0].split(".")[0] if len(parts) > 2 else ""
-    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,39}", field):
-        field = "message"
-    return f"{kind}:{field}"
+    path = str(node.declare_parameter("key_file", "").value)
+    if isinstance(key, SwarmKey) or key is None:
+        return key
+    if key != AUTO_KEY:
+        raise ValueError(f"key: expected a SwarmKey, None or {AUTO_KEY!r}, got {key!r}")
+    return load_key(path) if path else load_key()
 
 
 class SensorAgentNode(Node):
@@ -110,11 +121,16 @@ class SensorAgentNode(Node):
         node would dominate DDS discovery.
     discovery_period : float
         Seconds between re-sends of the latest tx until the world's first message arrives.
+    key : SwarmKey, None or "auto"
+        The swarm key (see :func:`resolve_key`); None = unsigned messages.
+    stop_epoch : int
+        Go silent at this epoch (fault injection, parameter ``stop_epoch``); 0 = never.
     """
 
     def __init__(self, *, agent: SensorBelief | None = None, context: Any = None, node_name: str | None = None,
                  insider_belief: float | None = None, parameter_services: bool = True,
-                 discovery_period: float = 0.5) -> None:
+                 discovery_period: float = 0.5, key: SwarmKey | str | None = AUTO_KEY,
+                 stop_epoch: int = 0) -> None:
         if agent is not None and not isinstance(agent, SensorBelief):
             raise ValueError(f"agent: expected a SensorBelief, got {type(agent).__name__}")
         if not discovery_period > 0:
@@ -140,21 +156,33 @@ class SensorAgentNode(Node):
                                  weighting=str(weighting), robust=bool(robust))
         if insider > 1.0 or (insider < 0.0 and insider != -1.0):
             raise ValueError(f"insider_belief: must be in [0, 1] or -1 (honest), got {insider!r}")
+        self.stop_epoch = int(self.declare_parameter("stop_epoch", int(stop_epoch)).value)
+        if self.stop_epoch < 0:
+            raise ValueError(f"stop_epoch: must be >= 0 (0 = never), got {self.stop_epoch}")
+        #: Signing and verification, per topic; what was dropped and why.
+        self.wire = Wire(key=resolve_key(self, key), sender=f"sensor_{agent.sensor_id}",
+                         log=self.get_logger().warning)
+        #: True once the sensor went silent (``stop_epoch``).
+        self.stopped = False
         self.agent = agent
         #: The belief this sensor claims regardless of the truth, or None for an honest sensor.
         self.insider_belief = insider if insider >= 0.0 else None
         self.sensor_id = agent.sensor_id
-        #: Dropped messages by reason, e.g. ``{"rx:messages": 2, "detect:message": 1}``.
-        self.rejected: Counter[str] = Counter()
+        #: Dropped messages by reason, e.g. ``{"rx:messages": 2, "detect:unsigned": 1}`` (``wire.rejected``).
+        self.rejected: Counter[str] = self.wire.rejected
         self.stale = 0  # messages of an epoch older than the last one stepped
         self.duplicates = 0  # repeats of the last epoch, answered by re-sending its tx
         self.skipped = 0  # incomplete epochs abandoned because a newer one completed
         self.last_epoch = 0
         self._pending: dict[int, list[dict | None]] = {}
-        self._tx_text = encode("belief", {"sender": agent.sensor_id, "epoch": 0, "belief": self._claim(agent.belief)})
-        self._pub = self.create_publisher(String, sensor_topic(agent.sensor_id, "tx"), SENSOR_QOS)
-        self.create_subscription(String, sensor_topic(agent.sensor_id, "rx"), self._on_rx, SENSOR_QOS)
-        self.create_subscription(String, sensor_topic(agent.sensor_id, "detect"), self._on_detect, SENSOR_QOS)
+        topics = {leaf: sensor_topic(agent.sensor_id, leaf) for leaf in ("tx", "rx", "detect")}
+        self._tx_codec = self.wire.codec(topics["tx"])
+        self._rx_codec = self.wire.codec(topics["rx"])
+        self._detect_codec = self.wire.codec(topics["detect"])
+        self._tx_payload = {"sender": agent.sensor_id, "epoch": 0, "belief": self._claim(agent.belief)}
+        self._pub = self.create_publisher(String, topics["tx"], SENSOR_QOS)
+        self.create_subscription(String, topics["rx"], self._on_rx, SENSOR_QOS)
+        self.create_subscription(String, topics["detect"], self._on_detect, SENSOR_QOS)
         self._publish_tx()
         self._discovery = self.create_timer(discovery_period, self._publish_tx)
 
@@ -163,29 +191,34 @@ class SensorAgentNode(Node):
         return belief if self.insider_belief is None else self.insider_belief
 
     def _publish_tx(self) -> None:
-        self._pub.publish(String(data=self._tx_text))
-
-    def _reject(self, kind: str, exc: Exception) -> None:
-        self.rejected[reject_reason(kind, exc)] += 1
-        self.get_logger().warning(f"dropped a {kind} message: {exc}", throttle_duration_sec=5.0)
+        # Signed afresh every time: a re-sent text would carry a nonce the world has seen (a replay).
+        if not self.stopped:
+            self._pub.publish(String(data=self.wire.encode(self._tx_codec, "belief", self._tx_payload)))
 
     def _on_rx(self, msg: String) -> None:
-        try:
-            payload = decode("rx", msg.data)
-        except MessageError as exc:
-            self._reject("rx", exc)
-            return
-        self._offer(payload["epoch"], 0, payload)
+        payload = self.wire.decode(self._rx_codec, "rx", msg.data)
+        if payload is not None:
+            self._offer(payload["epoch"], 0, payload)
 
     def _on_detect(self, msg: String) -> None:
-        try:
-            payload = decode("detect", msg.data)
-        except MessageError as exc:
-            self._reject("detect", exc)
-            return
-        self._offer(payload["epoch"], 1, payload)
+        payload = self.wire.decode(self._detect_codec, "detect", msg.data)
+        if payload is not None:
+            self._offer(payload["epoch"], 1, payload)
+
+    def stop(self) -> None:
+        """Go silent for good: no tx any more, every input ignored (a crashed sensor)."""
+        self.stopped = True
+        self._pending.clear()
+        if self._discovery is not None:
+            self.destroy_timer(self._discovery)
+            self._discovery = None
 
     def _offer(self, epoch: int, slot: int, payload: dict) -> None:
+        if self.stopped:
+            return
+        if self.stop_epoch and epoch >= self.stop_epoch:
+            self.stop()
+            return
         if self._discovery is not None:
             # The world is talking to us, so it has heard our epoch-0 tx.
             self.destroy_timer(self._discovery)
@@ -210,14 +243,14 @@ class SensorAgentNode(Node):
             belief = self.agent.step(detect["detected"], received)
         except ValueError as exc:  # the schema already bounds beliefs; this is a last line of defence
             del self._pending[epoch]
-            self._reject("rx", exc)
+            self.wire.reject("rx", exc, reason="rx:agent")
             return
         for k in [k for k in self._pending if k <= epoch]:
             if k < epoch:
                 self.skipped += 1
             del self._pending[k]
         self.last_epoch = epoch
-        self._tx_text = encode("belief", {"sender": self.sensor_id, "epoch": epoch, "belief": self._claim(belief)})
+        self._tx_payload = {"sender": self.sensor_id, "epoch": epoch, "belief": self._claim(belief)}
         self._publish_tx()
 
 
@@ -234,7 +267,7 @@ def main(args: list[str] | None = None) -> None:
                 raise SystemExit(2) from None
             executor = EventsExecutor()
             executor.add_node(node)
-            spin_until(executor, context=node.context)
+            spin_until(executor, context=node.context, stop=lambda: node.stopped)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
 

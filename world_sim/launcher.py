@@ -13,6 +13,17 @@ world re-sends the open epoch to them, so the mission goes on.
 
 SIGINT/SIGTERM end the mission with ``success: false, reason: "interrupted"``; results.json is still
 written (atomically) and the trace holds whole lines only.
+
+Authentication is on by default: every run generates a fresh swarm key into a private temporary file
+(0600 in a 0700 directory, removed at the end) unless ``key_file`` names one; the in-process nodes get the
+key itself, the workers the file (``--key-file``). ``auth=False`` runs unsigned. results.json gets a
+``security`` block: what the world, the navigator and (reported by each worker at its exit) the sensors
+accepted and rejected (unsigned, forged, replayed, invalid), and their sum.
+
+Faults: ``worker_loss="continue"`` keeps the mission going when a worker exits for good (its sensors are
+marked dead at once); ``failures="crash"`` makes the scenario's ``failure_fraction`` of sensors really
+stop at ``failure_epoch`` (their hosts destroy their nodes; the world is not told and finds them silent
+after ``dead_after`` seconds) instead of the radio failure ``swarmnav run`` simulates.
 """
 
 from __future__ import annotations
@@ -20,9 +31,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any, Callable, TextIO
@@ -32,7 +45,7 @@ import numpy as np
 from world_sim.scenario import Scenario
 
 __all__ = ["launch", "pick_domain_id", "split_ids", "add_launch_arguments", "run_launch", "LaunchError",
-           "use_tuned_dds_profile", "DDS_PROFILE_ENV"]
+           "use_tuned_dds_profile", "DDS_PROFILE_ENV", "crash_ids"]
 
 #: Fast DDS reads its default XML profiles from this file when a process creates its first participant.
 DDS_PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
@@ -166,11 +179,45 @@ def _progress_printer(stream: TextIO, every: int = 10) -> Callable[[dict], None]
     return show
 
 
+def crash_ids(scenario: Scenario) -> list[int]:
+    """The sensors that crash with ``failures="crash"``: round(f N) of them, seeded by the scenario's seed."""
+    count = int(round(scenario.failure_fraction * scenario.n_sensors))
+    if not count:
+        return []
+    rng = np.random.default_rng(np.random.SeedSequence([int(scenario.seed), 0xC7A54]))
+    return sorted(int(i) for i in rng.choice(scenario.n_sensors, size=count, replace=False))
+
+
+def _sum_worker_stats(paths: list[str]) -> dict[str, Any]:
+    from collections import Counter
+
+    from sensor_agent.wire import COUNTER_KEYS
+
+    reports = []
+    for path in paths:
+        try:
+            with open(path) as fh:
+                reports.append(json.load(fh))
+        except (OSError, ValueError):
+            continue  # a worker killed outright reports nothing
+    reasons: Counter[str] = Counter()
+    for r in reports:
+        reasons.update(r.get("reasons", {}))
+    out: dict[str, Any] = {k: int(sum(int(r.get(k, 0)) for r in reports)) for k in COUNTER_KEYS}
+    out["reasons"] = dict(sorted(reasons.items()))
+    for k in ("warnings", "warnings_suppressed", "stale", "duplicates"):
+        out[k] = int(sum(int(r.get(k, 0)) for r in reports))
+    out["reported_by"] = f"{len(reports)} of {len(paths)} workers"
+    return out
+
+
 def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out: str | None = None,
            trace: str | None = None, figure: str | None = None, domain_id: int | None = None,
            epoch_rate_hz: float = 10.0, discovery_timeout: float | None = None, restart: str = "never",
            max_restarts: int = 3, missing_tx: str = "drop", progress: bool | Callable[[dict], None] = False,
-           dds_profile: str = "tuned", stream: TextIO | None = None) -> dict[str, Any]:
+           dds_profile: str = "tuned", stream: TextIO | None = None, auth: bool = True,
+           key_file: str | None = None, worker_loss: str = "fail", failures: str = "radio",
+           dead_after: float = 10.0) -> dict[str, Any]:
     """Run one mission as a ROS 2 system and return its results (the content of results.json).
 
     Parameters
@@ -203,6 +250,17 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
         True: a live line on ``stream`` (carriage-return updated on a tty, else every 10 epochs).
     stream : file, optional
         Where progress and worker failures are reported (default stderr).
+    auth : bool
+        Sign and verify every message (default). False: unsigned.
+    key_file : str, optional
+        The swarm key to use; default a fresh one per run in a temporary file removed at the end.
+    worker_loss : {"fail", "continue"}
+        A worker that exits for good (not restarted) ends the mission, or its sensors are marked dead.
+    failures : {"radio", "crash"}
+        How ``failure_fraction`` fails sensors: simulated by the world's radio (as ``swarmnav run``), or
+        for real (:func:`crash_ids` go silent at ``failure_epoch`` and their nodes are destroyed).
+    dead_after : float
+        Seconds a sensor may keep the world waiting before it is marked dead (0 = never).
     """
     import rclpy
     from rclpy.context import Context
@@ -229,6 +287,12 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
         raise ValueError(f"domain_id: must be an integer in [0, 232], got {domain_id!r}")
     if dds_profile not in ("tuned", "default"):
         raise ValueError(f"dds_profile: must be 'tuned' or 'default', got {dds_profile!r}")
+    if worker_loss not in ("fail", "continue"):
+        raise ValueError(f"worker_loss: must be 'fail' or 'continue', got {worker_loss!r}")
+    if failures not in ("radio", "crash"):
+        raise ValueError(f"failures: must be 'radio' or 'crash', got {failures!r}")
+    if key_file is not None and not auth:
+        raise ValueError("key_file: given with auth=False")
     profile = use_tuned_dds_profile() if dds_profile == "tuned" else os.environ.get(DDS_PROFILE_ENV)
     stream = sys.stderr if stream is None else stream
     if discovery_timeout is None:
@@ -236,24 +300,50 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
     t0 = time.perf_counter()
     streams = Streams.from_seed(scenario.seed)
     s, d_bar_stats = resolve_scenario(scenario, streams)
-    world = World(scenario=s, d_bar=s.d_bar, motion_rng=streams.motion, detect_rng=streams.detect,
-                  channel_rng=streams.channel)
+    crashing = crash_ids(s) if failures == "crash" else []
+    # With real crashes the world simulates no failure: it has to find the dead sensors itself.
+    world = World(scenario=s.replace(failure_fraction=0.0) if failures == "crash" else s, d_bar=s.d_bar,
+                  motion_rng=streams.motion, detect_rng=streams.detect, channel_rng=streams.channel)
     domain = pick_domain_id(s.seed) if domain_id is None else domain_id
+    from msgs_json import load_key, write_key
+
+    # Private to this run: the swarm key (unless given), and the workers' reports.
+    run_dir = tempfile.mkdtemp(prefix="swarmnav-run-")
+    try:
+        if not auth:
+            key, key_path, key_source = None, None, "none"
+        elif key_file is not None:
+            key, key_path, key_source = load_key(key_file), str(key_file), "file"
+        else:
+            key_path = os.path.join(run_dir, "swarm.key")
+            key, key_source = write_key(key_path), "generated"
+    except BaseException:
+        shutil.rmtree(run_dir, ignore_errors=True)
+        raise
 
     # Workers import the same code as this process (a working tree may shadow an installed copy).
     code_root = str(Path(sensor_agent.__file__).resolve().parents[1])
     env = dict(os.environ)
     env["PYTHONPATH"] = code_root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     env["ROS_DOMAIN_ID"] = str(domain)
+    env.pop("SWARMNAV_KEY", None)  # the workers get the key of this run explicitly
     scenario_json = json.dumps(s.to_dict(), separators=(",", ":"))
     liars = set(world.insider_ids.tolist())
+    crash_set = set(crashing)
     workers = []
+    stats_files = []
     for w, ids in enumerate(split_ids(s.n_sensors, processes)):
+        stats_files.append(os.path.join(run_dir, f"worker-{w}.json"))
         argv = [sys.executable, "-m", "sensor_agent.host", "--ids", format_ids(ids), "--scenario-json",
-                scenario_json, "--domain-id", str(domain), "--parent-pid", str(os.getpid())]
+                scenario_json, "--domain-id", str(domain), "--parent-pid", str(os.getpid()),
+                "--stats-file", stats_files[-1]]
+        argv += ["--key-file", key_path] if key is not None else ["--no-auth"]
         mine = [i for i in ids if i in liars]
         if mine:
             argv += ["--insiders", format_ids(mine)]
+        mine = [i for i in ids if i in crash_set]
+        if mine:
+            argv += ["--crash", format_ids(mine), "--crash-epoch", str(s.failure_epoch)]
         workers.append(_Worker(w, ids, argv, env))
 
     signalled: list[int] = []
@@ -262,25 +352,32 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
         signalled.append(signum)
 
     old_handlers = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-    trace_writer = TraceWriter(trace, s.to_dict()) if trace else None
+    trace_writer = None
     ctx = Context()
     show = progress if callable(progress) else _progress_printer(stream) if progress else None
-    failures: list[str] = []
+    failed: list[str] = []
     node = nav = None
+    worker_stats: dict[str, Any] = {}
     try:
+        trace_writer = TraceWriter(trace, s.to_dict()) if trace else None
         for w in workers:
             w.start()
         rclpy.init(context=ctx, domain_id=domain, args=[], signal_handler_options=SignalHandlerOptions.NO)
         node = WorldSimNode(scenario=s, world=world, streams=streams, lockstep=lockstep, trace=trace_writer,
                             d_bar_stats=d_bar_stats, progress=show, context=ctx, epoch_rate_hz=epoch_rate_hz,
-                            discovery_timeout=discovery_timeout, missing_tx=missing_tx)
+                            discovery_timeout=discovery_timeout, missing_tx=missing_tx, dead_after=dead_after,
+                            key=key)
         nav = RobotNavigatorNode(navigator=Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed),
-                                 seed=s.seed, context=ctx)
+                                 seed=s.seed, context=ctx, key=key)
 
         def watch() -> None:
             if signalled:
                 node.interrupt("interrupted")
                 return
+            if key_source == "generated" and restart == "never" and node.phase != "discovery" \
+                    and os.path.exists(key_path):
+                # Every worker has read it and none will start again: a SIGKILLed launcher leaves no key.
+                os.unlink(key_path)
             for w in workers:
                 code = w.proc.poll() if w.proc is not None else None
                 if code is None or node.results is not None:
@@ -294,7 +391,14 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
                     stream.flush()
                     w.start()
                     continue
-                failures.append(line)
+                failed.append(line)
+                if worker_loss == "continue":
+                    w.proc = None  # gone for good; its sensors are dead
+                    stream.write(("\n" if stream.isatty() else "") + f"{line}; the mission goes on without "
+                                 "its sensors\n")
+                    stream.flush()
+                    node.mark_dead(w.ids, f"{w.label} exited with code {code}")
+                    continue
                 stream.write(("\n" if stream.isatty() else "") + line + "\n")
                 stream.flush()
                 node.interrupt("worker failed")
@@ -310,6 +414,8 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
             node.interrupt("interrupted" if signalled else "launcher error")
         for w in workers:
             w.kill()
+        worker_stats = _sum_worker_stats(stats_files)
+        shutil.rmtree(run_dir, ignore_errors=True)  # the key file with it
         if ctx.ok():
             rclpy.shutdown(context=ctx)
         if trace_writer is not None:
@@ -319,12 +425,21 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
         if show is not None and stream.isatty():
             stream.write("\n")
 
+    from sensor_agent.wire import add_counters
+
     results = node.results
+    sec = results.setdefault("security", {})
+    sec["navigator"] = nav.wire.report() if nav is not None else None
+    sec["sensors"] = worker_stats
+    sec["total"] = add_counters(*(b for b in (sec.get("world"), sec["navigator"], worker_stats) if b))
+    sec["auth"] = key is not None
+    sec["key"] = {"source": key_source, "fingerprint": None if key is None else key.fingerprint}
     results["launch"] = {
         "processes": len(workers), "domain_id": domain, "lockstep": bool(lockstep), "dds_profile": profile,
         "workers": [{"sensors": format_ids(w.ids), "exit_codes": w.exits, "restarts": w.restarts}
                     for w in workers],
-        "failures": failures, "total_s": time.perf_counter() - t0,
+        "failures": failed, "worker_loss": worker_loss, "failure_mode": failures,
+        "crashed": format_ids(crashing) if crashing else "", "total_s": time.perf_counter() - t0,
         "epoch_s": results["wall_s"] / results["epochs"] if results["epochs"] else None,
     }
     if results["reason"].startswith("discovery timeout"):
@@ -366,10 +481,26 @@ def add_launch_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dds-profile", choices=("tuned", "default"), default="tuned",
                    help="Fast DDS settings: tuned (big shared-memory segments, 100 ms heartbeat; default) or "
                         "the library defaults; $FASTRTPS_DEFAULT_PROFILES_FILE wins over both")
+    p.add_argument("--key", metavar="FILE", default=None,
+                   help="swarm key file (`swarmnav keygen`); default: a fresh key for this run, removed at the end")
+    p.add_argument("--no-auth", action="store_true", help="unsigned messages (no HMAC)")
+    p.add_argument("--worker-loss", choices=("fail", "continue"), default="fail",
+                   help="a worker that exits for good (not restarted): end the mission (default), or go on "
+                        "with its sensors marked dead")
+    p.add_argument("--failures", choices=("radio", "crash"), default="radio",
+                   help="failure_fraction as the radio failure of `swarmnav run` (default), or real crashes: "
+                        "those sensors' nodes are destroyed at failure_epoch and the world must notice")
+    p.add_argument("--dead-after", type=float, default=10.0, metavar="S",
+                   help="seconds a sensor may keep the world waiting before it is marked dead (default 10, "
+                        "0 = never)")
     p.add_argument("--out", metavar="results.json", help="write the results here (atomically)")
     p.add_argument("--trace", metavar="trace.jsonl", help="write the per-epoch trace here")
     p.add_argument("--figure", metavar="mission.png", help="draw the mission")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+
+
+def _rejected(counters: dict[str, int]) -> int:
+    return int(sum(v for k, v in counters.items() if k.startswith("rejected_")))
 
 
 def run_launch(args: argparse.Namespace) -> int:
@@ -383,18 +514,32 @@ def run_launch(args: argparse.Namespace) -> int:
         raise CliError(f"--epoch-rate: must be > 0, got {args.epoch_rate}")
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         raise CliError(f"--domain-id: must be in [0, 232], got {args.domain_id}")
+    if args.key and args.no_auth:
+        raise CliError("--key: cannot be combined with --no-auth")
+    if not args.dead_after >= 0:
+        raise CliError(f"--dead-after: must be >= 0, got {args.dead_after}")
+    if args.key:
+        from msgs_json import AuthError, load_key
+
+        try:
+            load_key(args.key)  # a bad key is a one-line error here, not a traceback from a worker
+        except AuthError as exc:
+            raise CliError(str(exc)) from None
     results = launch(scenario, lockstep=args.lockstep, processes=args.processes, out=args.out,
                      trace=args.trace, figure=args.figure, domain_id=args.domain_id,
                      epoch_rate_hz=args.epoch_rate, discovery_timeout=args.discovery_timeout,
                      restart=args.restart, missing_tx=args.missing_tx, progress=not args.quiet,
-                     dds_profile=args.dds_profile)
+                     dds_profile=args.dds_profile, auth=not args.no_auth, key_file=args.key,
+                     worker_loss=args.worker_loss, failures=args.failures, dead_after=args.dead_after)
     ratio = results.get("path_ratio")
     epoch_s = results["launch"]["epoch_s"]
     print(f"success={results['success']} reason={results['reason']} epochs={results['epochs']} "
           f"waypoints={len(results['waypoints'])} path_ratio={'n/a' if ratio is None else f'{ratio:.3f}'} "
           f"final_distance={results['final_distance']:.1f} wall_s={results['wall_s']:.2f} "
           f"epoch_ms={'n/a' if epoch_s is None else f'{1000 * epoch_s:.1f}'} "
-          f"processes={results['launch']['processes']} domain={results['launch']['domain_id']}")
+          f"processes={results['launch']['processes']} domain={results['launch']['domain_id']} "
+          f"auth={'on' if results['security']['auth'] else 'off'} "
+          f"rejected={_rejected(results['security']['total'])} dead={results['transport']['dead_total']}")
     if results["reason"] == "interrupted":
         return 130
     if results["reason"] == "worker failed" or results["reason"].startswith("discovery timeout"):

@@ -19,6 +19,17 @@ exactly as in :func:`sensor_agent.gossip.gossip_step`, so the trace matches ``sw
 With ``lockstep`` and the same seed, results.json and the trace equal those of ``run_mission``: the same
 streams drive the world, the navigator gets bit-identical inputs (JSON carries floats as their repr) and
 the same bookkeeping (:mod:`world_sim.summary`) writes the results.
+
+Authentication: with a swarm key every message is signed and verified per topic
+(:mod:`sensor_agent.wire`); a re-send is signed again (a repeated nonce is a replay). What the world
+dropped goes into results.json: ``security`` (verifier outcomes, reasons, warnings) and
+``transport.rejected``.
+
+Dead sensors: a sensor silent for ``dead_after`` seconds while the world waits for it (lockstep or not) is
+marked dead (:meth:`WorldSimNode.mark_dead`, also called by a launcher that saw its process exit): the
+world stops waiting for it, it stops moving and talking (``World.alive``), the robot no longer hears it,
+and results.json lists it under ``transport.dead``. A mission with dead sensors goes on; in lockstep it
+no longer equals ``run_mission`` from that epoch on.
 """
 
 from __future__ import annotations
@@ -42,8 +53,9 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from msgs_json import MessageError, decode, encode, mission_markers, pose_to_msg
-from sensor_agent.node import SENSOR_QOS, reject_reason, ros_session, sensor_topic, spin_until
+from msgs_json import SwarmKey, mission_markers, pose_to_msg
+from sensor_agent.node import AUTO_KEY, SENSOR_QOS, resolve_key, ros_session, sensor_topic, spin_until
+from sensor_agent.wire import Wire
 from world_sim.mission import Streams, resolve_scenario
 from world_sim.ranging import hear_sensors
 from world_sim.results import TraceWriter
@@ -149,9 +161,12 @@ class WorldSimNode(Node):
     context : rclpy.context.Context, optional
     node_name : str
     parameter_services : bool
-    epoch_rate_hz, latency, discovery_timeout, resend_period, marker_every, missing_tx
-        Defaults of the node parameters of the same names (see :meth:`_declare`); ``latency``
-        defaults to the scenario's.
+    epoch_rate_hz, latency, discovery_timeout, resend_period, marker_every, missing_tx, dead_after
+        Defaults of the node parameters of the same names; ``latency`` defaults to the scenario's;
+        ``dead_after`` (seconds, 0 = never) is how long a sensor may keep the world waiting before it is
+        marked dead.
+    key : SwarmKey, None or "auto"
+        The swarm key (:func:`sensor_agent.node.resolve_key`); None = unsigned messages.
     """
 
     def __init__(self, *, scenario: Scenario, world: World, streams: Streams, lockstep: bool = True,
@@ -159,7 +174,8 @@ class WorldSimNode(Node):
                  progress: Callable[[dict], None] | None = None, context: Any = None,
                  node_name: str = "world_sim", parameter_services: bool = True, epoch_rate_hz: float = 10.0,
                  latency: float | None = None, discovery_timeout: float = 60.0, resend_period: float = 2.0,
-                 marker_every: int = 5, missing_tx: str = "drop") -> None:
+                 marker_every: int = 5, missing_tx: str = "drop", dead_after: float = 10.0,
+                 key: SwarmKey | str | None = AUTO_KEY) -> None:
         if not isinstance(scenario, Scenario):
             raise ValueError(f"scenario: expected a Scenario, got {type(scenario).__name__}")
         if scenario.d_bar is None:
@@ -187,6 +203,11 @@ class WorldSimNode(Node):
         self.resend_period = float(self.declare_parameter("resend_period", float(resend_period)).value)
         self.marker_every = int(self.declare_parameter("marker_every", int(marker_every)).value)
         self.missing_tx = str(self.declare_parameter("missing_tx", str(missing_tx)).value)
+        self.dead_after = float(self.declare_parameter("dead_after", float(dead_after)).value)
+        if not self.dead_after >= 0:
+            raise ValueError(f"dead_after: must be >= 0 (0 = never), got {self.dead_after!r}")
+        #: Signing and verification per topic; what was dropped and why.
+        self.wire = Wire(key=resolve_key(self, key), sender=node_name, log=self.get_logger().warning)
         if not self.epoch_rate_hz > 0:
             raise ValueError(f"epoch_rate_hz: must be > 0, got {self.epoch_rate_hz!r}")
         if self.latency < 0:
@@ -208,7 +229,9 @@ class WorldSimNode(Node):
         self.done = Future()
         self.phase = _DISCOVERY
         self.robot_state = "waiting"
-        self.rejected: Counter[str] = Counter()
+        self.rejected: Counter[str] = self.wire.rejected
+        #: Authentic, well-formed messages that came too late or too early to matter, by kind.
+        self.ignored: Counter[str] = Counter()
         self.late_tx = 0  # tx that arrived after their epoch was closed (non-lockstep)
         self.missed_tx = 0  # sensor-epochs closed without that sensor's tx
         self.resent = 0  # rx/detect or neighbours sent again because no answer came
@@ -225,14 +248,14 @@ class WorldSimNode(Node):
         self._n_replied = 0
         self._open: Any = None  # the Epoch being gossiped, if any
         self._open_k = 0
-        self._open_texts: list[tuple[str, str]] = []
+        self._open_payloads: list[tuple[dict, dict]] = []
         self._opened_at = 0.0
         self._opened_first = 0.0
         self._epochs_left = 0
         self._leg: tuple[np.ndarray, Leg] | None = None
         self._leg_epoch = 0
         self._cmd_epoch = -1
-        self._neigh_text = ""
+        self._neigh: dict[str, Any] = {}
         self._neigh_sent_at = 0.0
         self._last_wp: list[float] | None = None
         self._last_nu_w = 0.0
@@ -240,7 +263,20 @@ class WorldSimNode(Node):
         self._mission_t0 = 0.0
         self._in_flight: list[list[Any]] = []  # [timer, epoch, texts] of deliveries held back by latency
         self._sub_ok = np.zeros(n, dtype=bool)
+        #: Sensors marked dead (silent for dead_after seconds, or their host gone).
+        self.dead = np.zeros(n, dtype=bool)
+        self.dead_log: list[dict[str, Any]] = []
+        self._n_live = n
+        self._heard_at = np.zeros(n)  # perf_counter of each sensor's last authentic tx
 
+        w = self.wire
+        self._rx_codec = [w.codec(sensor_topic(i, "rx")) for i in range(n)]
+        self._detect_codec = [w.codec(sensor_topic(i, "detect")) for i in range(n)]
+        self._tx_codec = [w.codec(sensor_topic(i, "tx")) for i in range(n)]
+        self._cmd_codec = w.codec("robot/cmd")
+        self._neigh_codec = w.codec("robot/neighbours")
+        self._status_codec = w.codec("mission/status")
+        self._epoch_codec = w.codec("world/epoch")
         self._rx = [self.create_publisher(String, sensor_topic(i, "rx"), SENSOR_QOS) for i in range(n)]
         self._detect = [self.create_publisher(String, sensor_topic(i, "detect"), SENSOR_QOS) for i in range(n)]
         self._subs = [self.create_subscription(String, sensor_topic(i, "tx"), self._tx_callback(i), SENSOR_QOS)
@@ -289,40 +325,48 @@ class WorldSimNode(Node):
 
     # ------------------------------------------------------------------ sensors
     def _tx_callback(self, i: int) -> Callable[[String], None]:
+        codec = self._tx_codec[i]
+        wire = self.wire
+
         def on_tx(msg: String) -> None:
-            try:
-                m = decode("belief", msg.data)
-            except MessageError as exc:
-                self._reject("tx", exc)
+            m = wire.decode(codec, "belief", msg.data)
+            if m is None:
                 return
             if m["sender"] != i:
-                self._reject("tx", MessageError(f"belief/1: sender: expected {i} on this topic, got {m['sender']}"))
+                wire.reject("tx", f"belief/1: sender: expected {i} on this topic, got {m['sender']}",
+                            reason="tx:sender")
                 return
             self._on_tx(i, m["epoch"], m["belief"])
 
         return on_tx
-
-    def _reject(self, kind: str, exc: Exception) -> None:
-        self.rejected[reject_reason(kind, exc)] += 1
-        self.get_logger().warning(f"dropped a {kind} message: {exc}", throttle_duration_sec=5.0)
 
     def _on_tx(self, i: int, epoch: int, value: float) -> None:
         if epoch == 0:
             if self.phase == _DISCOVERY:
                 self._seen0[i] = True
                 self.known[i] = value  # nu_0: 0, or what an insider claims from the start
+            else:
+                self.ignored["tx:hello"] += 1
             return
         if epoch <= self.known_epoch[i]:
-            return  # a repeat
+            self.ignored["tx:repeat"] += 1
+            return
+        if epoch > self.world.epoch:
+            self.ignored["tx:future"] += 1  # no such epoch was sent: whoever signed it is confused
+            return
+        if self.dead[i]:
+            self.ignored["tx:dead"] += 1
+            return
+        self._heard_at[i] = time.perf_counter()
         if self._open is not None and epoch == self._open_k:
             if not self._replied[i]:
                 self._replied[i] = True
                 self._n_replied += 1
             self.known[i] = value
             self.known_epoch[i] = epoch
-            if self.lockstep and self._n_replied == self.n:
+            if self.lockstep and self._n_replied == self._n_live:
                 self._close_epoch()
-        elif epoch <= self.world.epoch:
+        else:
             # Its epoch closed without it. With "last" it still is i's newest belief.
             if epoch <= self._late_epoch[i]:
                 return  # a repeat of a late one
@@ -335,6 +379,7 @@ class WorldSimNode(Node):
     # ------------------------------------------------------------------ mission flow
     def _start(self) -> None:
         self._mission_t0 = time.perf_counter()
+        self._heard_at[:] = self._mission_t0
         self.fresh[:] = True
         self.known_epoch[:] = 0
         self.belief = self.known.copy()
@@ -356,22 +401,24 @@ class WorldSimNode(Node):
         heard = hear_sensors(self.world.positions, self.belief, self.world.alive, self.pose,
                              robot_range=s.robot_range, noise=s.loc_noise, rng=self.streams.ranging)
         self._cmd_epoch = self.world.epoch
-        self._neigh_text = encode("neighbours", {
+        self._neigh = {
             "epoch": self.world.epoch, "pose": list(self.pose),
             "sensors": [{"rel": [float(r[0]), float(r[1])], "belief": float(b)}
-                        for r, b in zip(heard.rel, heard.beliefs)]})
+                        for r, b in zip(heard.rel, heard.beliefs)]}
         self.phase = _DECIDING
+        self._publish_neighbours()
+
+    def _publish_neighbours(self) -> None:
         self._neigh_sent_at = time.perf_counter()
-        self._neigh_pub.publish(String(data=self._neigh_text))
+        self._neigh_pub.publish(String(data=self.wire.encode(self._neigh_codec, "neighbours", self._neigh)))
 
     def _on_cmd(self, msg: String) -> None:
-        try:
-            m = decode("cmd", msg.data)
-        except MessageError as exc:
-            self._reject("cmd", exc)
+        m = self.wire.decode(self._cmd_codec, "cmd", msg.data)
+        if m is None:
             return
         if self.phase != _DECIDING or m["epoch"] != self._cmd_epoch:
-            return  # a repeat, or the answer to an earlier decision point
+            self.ignored["cmd:stale"] += 1  # a repeat, or the answer to an earlier decision point
+            return
         controls = np.asarray(m["controls"], dtype=float).reshape(-1, 3)
         waypoint = m.get("waypoint")
         navigating = waypoint is not None if "waypoint" in m else controls.shape[0] > 0
@@ -395,6 +442,7 @@ class WorldSimNode(Node):
 
     def _advance(self, epochs: int) -> None:
         self.phase = _ADVANCING
+        self._heard_at[:] = time.perf_counter()  # the silence that counts starts when the world waits again
         self._epochs_left = epochs
         if self._tick_timer is not None:
             self._tick_timer.reset()  # a full period for this first epoch
@@ -405,39 +453,41 @@ class WorldSimNode(Node):
         k = e.index
         a = e.adjacency
         use_fresh = self.missing_tx == "drop"
-        texts = []
+        known, fresh, detected = self.known.tolist(), self.fresh.tolist(), e.detected.tolist()
+        indptr, indices = a.indptr.tolist(), a.indices.tolist()
+        payloads = []
         for i in range(self.n):
-            row = a.indices[a.indptr[i]:a.indptr[i + 1]]
-            msgs = [{"sender": int(j), "belief": float(self.known[j])} for j in row
-                    if not use_fresh or self.fresh[j]]
-            texts.append((encode("rx", {"epoch": k, "messages": msgs}),
-                          encode("detect", {"epoch": k, "detected": bool(e.detected[i])})))
-        self._open, self._open_k, self._open_texts = e, k, texts
+            row = indices[indptr[i]:indptr[i + 1]]
+            msgs = [{"sender": j, "belief": known[j]} for j in row if not use_fresh or fresh[j]]
+            payloads.append(({"epoch": k, "messages": msgs}, {"epoch": k, "detected": detected[i]}))
+        self._open, self._open_k, self._open_payloads = e, k, payloads
         self._replied[:] = False
         self._n_replied = 0
         self._opened_at = self._opened_first = time.perf_counter()
         if self.latency > 0:
             # The channel delays; it does not drop: an epoch that closes first still gets delivered, late.
-            entry: list[Any] = [None, k, texts]
+            entry: list[Any] = [None, k, payloads]
             entry[0] = self.create_timer(self.latency, lambda: self._deliver_delayed(entry))
             self._in_flight.append(entry)
         else:
             self._deliver(range(self.n))
 
     def _deliver_delayed(self, entry: list[Any]) -> None:
-        timer, k, texts = entry
+        timer, k, payloads = entry
         self.destroy_timer(timer)
         if entry in self._in_flight:
             self._in_flight.remove(entry)
         if self.phase != _DONE:
-            self._deliver(range(self.n), texts)
+            self._deliver(range(self.n), payloads)
 
-    def _deliver(self, ids, texts: list[tuple[str, str]] | None = None) -> None:
-        texts = self._open_texts if texts is None else texts
+    def _deliver(self, ids, payloads: list[tuple[dict, dict]] | None = None) -> None:
+        # Encoded (signed) at each delivery: a re-send needs a fresh nonce.
+        payloads = self._open_payloads if payloads is None else payloads
+        enc = self.wire.encode
         for i in ids:
-            rx, det = texts[i]
-            self._detect[i].publish(String(data=det))
-            self._rx[i].publish(String(data=rx))
+            rx, det = payloads[i]
+            self._detect[i].publish(String(data=enc(self._detect_codec[i], "detect", det)))
+            self._rx[i].publish(String(data=enc(self._rx_codec[i], "rx", rx)))
 
     def _tick(self) -> None:
         if self.phase == _ADVANCING and self._open is not None:
@@ -447,7 +497,7 @@ class WorldSimNode(Node):
         e = self._open
         self._open = None
         self.epoch_wall.append(time.perf_counter() - self._opened_first)
-        missed = int(self.n - self._n_replied)
+        missed = int(self._n_live - self._n_replied)  # the dead are not expected to answer
         self.missed_tx += missed
         self.fresh[:] = self._replied
         self.belief = self.known.copy()
@@ -481,7 +531,8 @@ class WorldSimNode(Node):
         t = e.index * s.epoch_duration
         stamp = _stamp(t)
         self._clock_pub.publish(Clock(clock=stamp))
-        self._epoch_pub.publish(String(data=encode("epoch", {"epoch": e.index, "done": False, "reason": ""})))
+        self._epoch_pub.publish(String(data=self.wire.encode(self._epoch_codec, "epoch",
+                                                             {"epoch": e.index, "done": False, "reason": ""})))
         pose = self.pose
         if self._leg is not None:
             # Where the robot is along the leg at this epoch's end (sampled trajectory).
@@ -507,16 +558,48 @@ class WorldSimNode(Node):
         now = time.perf_counter()
         if self.phase == _DECIDING and now - self._neigh_sent_at > self.resend_period:
             self.resent += 1
-            self._neigh_sent_at = now
-            self._neigh_pub.publish(String(data=self._neigh_text))
-        elif self.phase == _ADVANCING and self.lockstep and self._open is not None \
-                and not any(k == self._open_k for _, k, _ in self._in_flight) \
+            self._publish_neighbours()
+            return
+        if self.phase != _ADVANCING or self._open is None:
+            return
+        if self.dead_after > 0:
+            silent = np.flatnonzero(~self._replied & ~self.dead & (now - self._heard_at > self.dead_after))
+            if silent.size:
+                self.mark_dead(silent, f"silent for {self.dead_after:g} s")
+                if self._open is None or self.phase != _ADVANCING:
+                    return  # marking them closed the epoch
+        if self.lockstep and not any(k == self._open_k for _, k, _ in self._in_flight) \
                 and now - self._opened_at > self.resend_period:
             # Sensors answer a repeated epoch by re-sending its tx; nothing steps twice.
-            ids = np.flatnonzero(~self._replied)
+            ids = np.flatnonzero(~self._replied & ~self.dead)
             self.resent += int(ids.size)
             self._opened_at = now
             self._deliver(ids)
+
+    def mark_dead(self, ids: Any, reason: str) -> np.ndarray:
+        """Stop waiting for the sensors ``ids``: they are dead for the rest of the mission.
+
+        They stop moving and talking (``World.alive``), are dropped from rx messages and no longer heard
+        by the robot. In lockstep an epoch waiting only for them closes now. Returns the ids newly marked.
+        """
+        ids = np.unique(np.asarray(ids, dtype=np.intp).reshape(-1))
+        if ids.size and (ids.min() < 0 or ids.max() >= self.n):
+            raise ValueError(f"ids: sensor ids must be in [0, {self.n - 1}], got {ids.min()}..{ids.max()}")
+        new = ids[~self.dead[ids]]
+        if not new.size or self.phase == _DONE:
+            return new[:0]
+        self.dead[new] = True
+        self.world.alive[new] = False
+        self._n_live = int(self.n - np.count_nonzero(self.dead))
+        self._replied[new] = False
+        self._n_replied = int(np.count_nonzero(self._replied & ~self.dead))
+        self.dead_log.append({"epoch": int(self.world.epoch), "ids": new.tolist(), "reason": reason})
+        shown = ", ".join(str(i) for i in new[:10]) + (", ..." if new.size > 10 else "")
+        self.get_logger().warning(f"epoch {self.world.epoch}: {new.size} sensors marked dead ({reason}): ids "
+                                  f"{shown}; {self._n_live} of {self.n} left")
+        if self.lockstep and self._open is not None and self._n_replied == self._n_live:
+            self._close_epoch()
+        return new
 
     # ------------------------------------------------------------------ the end
     def interrupt(self, reason: str = "interrupted") -> None:
@@ -548,20 +631,23 @@ class WorldSimNode(Node):
             "epoch_rate_hz": None if self.lockstep else self.epoch_rate_hz, "latency": self.latency,
             "missing_tx": self.missing_tx, "discovery_s": self.discovery_s, "late_tx": self.late_tx,
             "missed_tx": self.missed_tx, "resent": self.resent, "rejected": dict(self.rejected),
+            "ignored": dict(sorted(self.ignored.items())), "dead_after": self.dead_after,
+            "dead": list(self.dead_log), "dead_total": int(np.count_nonzero(self.dead)),
             "epoch_ms_median": 1000 * float(np.median(self.epoch_wall)) if self.epoch_wall else None,
             "epoch_ms_p90": 1000 * float(np.percentile(self.epoch_wall, 90)) if self.epoch_wall else None,
         }
+        out["security"] = {"world": self.wire.report()}
         self.results = out
         if not self.context.ok():  # shut down under us (Ctrl-C in ros2 run): nobody to tell
             if not self.done.done():
                 self.done.set_result(out)
             return
         state = "reached" if out["success"] else "failed"
-        self._status_pub.publish(String(data=encode("status", {
+        self._status_pub.publish(String(data=self.wire.encode(self._status_codec, "status", {
             "epoch": self.world.epoch, "state": state, "waypoint_belief": self._last_nu_w,
             "waypoint": self._last_wp, "message": str(out["reason"])[:1000]})))
-        self._epoch_pub.publish(String(data=encode("epoch", {"epoch": self.world.epoch, "done": True,
-                                                             "reason": str(out["reason"])[:1000]})))
+        self._epoch_pub.publish(String(data=self.wire.encode(self._epoch_codec, "epoch", {
+            "epoch": self.world.epoch, "done": True, "reason": str(out["reason"])[:1000]})))
         self._publish_markers(_stamp(self.world.epoch * self.scenario.epoch_duration))
         level = self.get_logger().info if out["success"] else self.get_logger().warning
         level(f"mission over after {self.world.epoch} epochs: {out['reason']}")
