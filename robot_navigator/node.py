@@ -41,7 +41,7 @@ from std_msgs.msg import String
 from msgs_json import SwarmKey, path_to_msg, point_to_msg
 from robot_navigator.navigator import Decision, Navigator, NavigatorConfig
 from sensor_agent.node import AUTO_KEY, resolve_key, ros_session, spin_until
-from sensor_agent.wire import Wire
+from sensor_agent.wire import Wire, to_cdr
 
 __all__ = ["RobotNavigatorNode", "declare_navigator_parameters", "config_from_parameters", "main"]
 
@@ -124,21 +124,22 @@ class RobotNavigatorNode(Node):
         self.last_epoch = -1
         self.last_decision: Decision | None = None
         self._cmd: dict[str, Any] | None = None
-        self._neigh_codec = self.wire.codec("robot/neighbours")
-        self._cmd_codec = self.wire.codec("robot/cmd")
-        self._status_codec = self.wire.codec("mission/status")
+        self._neigh_topic = self.wire.topic("robot/neighbours")
+        self._cmd_topic = self.wire.topic("robot/cmd")
+        self._status_topic = self.wire.topic("mission/status")
         self._cmd_pub = self.create_publisher(String, "robot/cmd", _LATCHED)
         self._wp_pub = self.create_publisher(PointStamped, "robot/waypoint", _LATCHED)
         self._plan_pub = self.create_publisher(Path, "robot/plan", _LATCHED)
         self._status_pub = self.create_publisher(String, "mission/status", _LATCHED)
-        self.create_subscription(String, "robot/neighbours", self._on_neighbours, _LATCHED)
+        # raw=True: the callback gets the serialized String and decodes it itself (sensor_agent.wire).
+        self.create_subscription(String, "robot/neighbours", self._on_neighbours, _LATCHED, raw=True)
 
     def _publish_cmd(self) -> None:
         # Signed afresh every time: the world rejects a repeated nonce as a replay.
-        self._cmd_pub.publish(String(data=self.wire.encode(self._cmd_codec, "cmd", self._cmd)))
+        self._cmd_pub.publish(to_cdr(self.wire.encode(self._cmd_topic, "cmd", self._cmd)))
 
-    def _on_neighbours(self, msg: String) -> None:
-        m = self.wire.decode(self._neigh_codec, "neighbours", msg.data)
+    def _on_neighbours(self, msg: bytes | String) -> None:
+        m = self.wire.decode(self._neigh_topic, "neighbours", msg)
         if m is None:
             return
         epoch = m["epoch"]
@@ -181,7 +182,7 @@ class RobotNavigatorNode(Node):
                                                frame_id="odom", stamp=stamp))
         self._cmd = cmd
         self._publish_cmd()
-        self._status_pub.publish(String(data=self.wire.encode(self._status_codec, "status", status)))
+        self._status_pub.publish(to_cdr(self.wire.encode(self._status_topic, "status", status)))
 
 
 def main(args: list[str] | None = None) -> None:

@@ -37,7 +37,7 @@ from std_msgs.msg import String
 
 from msgs_json import SwarmKey, load_key
 from sensor_agent.agent import SensorBelief
-from sensor_agent.wire import Wire, reject_reason
+from sensor_agent.wire import Wire, reject_reason, to_cdr
 
 __all__ = ["SensorAgentNode", "SENSOR_QOS", "sensor_topic", "spin_until", "ros_session", "reject_reason",
            "resolve_key", "AUTO_KEY", "main"]
@@ -176,13 +176,14 @@ class SensorAgentNode(Node):
         self.last_epoch = 0
         self._pending: dict[int, list[dict | None]] = {}
         topics = {leaf: sensor_topic(agent.sensor_id, leaf) for leaf in ("tx", "rx", "detect")}
-        self._tx_codec = self.wire.codec(topics["tx"])
-        self._rx_codec = self.wire.codec(topics["rx"])
-        self._detect_codec = self.wire.codec(topics["detect"])
+        self._tx_topic = self.wire.topic(topics["tx"])
+        self._rx_topic = self.wire.topic(topics["rx"])
+        self._detect_topic = self.wire.topic(topics["detect"])
         self._tx_payload = {"sender": agent.sensor_id, "epoch": 0, "belief": self._claim(agent.belief)}
         self._pub = self.create_publisher(String, topics["tx"], SENSOR_QOS)
-        self.create_subscription(String, topics["rx"], self._on_rx, SENSOR_QOS)
-        self.create_subscription(String, topics["detect"], self._on_detect, SENSOR_QOS)
+        # raw=True: the callbacks get the serialized String and decode it themselves (sensor_agent.wire).
+        self.create_subscription(String, topics["rx"], self._on_rx, SENSOR_QOS, raw=True)
+        self.create_subscription(String, topics["detect"], self._on_detect, SENSOR_QOS, raw=True)
         self._publish_tx()
         self._discovery = self.create_timer(discovery_period, self._publish_tx)
 
@@ -193,15 +194,15 @@ class SensorAgentNode(Node):
     def _publish_tx(self) -> None:
         # Signed afresh every time: a re-sent text would carry a nonce the world has seen (a replay).
         if not self.stopped:
-            self._pub.publish(String(data=self.wire.encode(self._tx_codec, "belief", self._tx_payload)))
+            self._pub.publish(to_cdr(self.wire.encode(self._tx_topic, "belief", self._tx_payload)))
 
-    def _on_rx(self, msg: String) -> None:
-        payload = self.wire.decode(self._rx_codec, "rx", msg.data)
+    def _on_rx(self, msg: bytes | String) -> None:
+        payload = self.wire.decode(self._rx_topic, "rx", msg)
         if payload is not None:
             self._offer(payload["epoch"], 0, payload)
 
-    def _on_detect(self, msg: String) -> None:
-        payload = self.wire.decode(self._detect_codec, "detect", msg.data)
+    def _on_detect(self, msg: bytes | String) -> None:
+        payload = self.wire.decode(self._detect_topic, "detect", msg)
         if payload is not None:
             self._offer(payload["epoch"], 1, payload)
 

@@ -1,40 +1,78 @@
 """What the swarm's nodes put on the wire and take off it: per-topic keys, codecs, rejection bookkeeping.
 
-Every JSON topic of a node gets its own :class:`msgs_json.auth.Codec`. With a swarm key configured each
-codec signs and verifies with a *topic key* derived from the swarm key (:func:`topic_key`), so a message
-is authentic on the one topic it was signed for: a captured rx of sensor 3 re-published on sensor 5's rx
-topic fails its MAC like any forgery (the payload of rx and detect does not name its recipient, so the
-swarm key alone would let an outsider cross-replay them). Without a key the codecs are plain
-(:func:`msgs_json.decode`), as before.
+Every JSON topic of a node is a :class:`Topic` wrapping its own :class:`msgs_json.auth.Codec`. With a swarm
+key configured each topic signs and verifies with a *topic key* derived from the swarm key
+(:func:`topic_key`), so a message is authentic on the one topic it was signed for: a captured rx of sensor
+3 re-published on sensor 5's rx topic fails its MAC like any forgery (rx and detect payloads do not name
+their recipient, so the swarm key alone would let an outsider cross-replay them). Without a key the
+topics are plain (:func:`msgs_json.decode`).
 
-:class:`Wire` counts what it drops, by reason (``"rx:unsigned"``, ``"rx:forged"``, ``"rx:replayed"``,
-``"rx:messages"``, ...) and by the :class:`~msgs_json.auth.Verifier` outcome, and rate-limits its
-warnings: at most one per kind of message per ``warn_period`` seconds, the rest are only counted.
+The wire format is exactly that of :func:`msgs_json.auth.sign` / :func:`msgs_json.encode` (canonical JSON,
+``auth`` = sender, epoch, nonce, mac). What the nodes send every epoch takes a fast path:
+
+- *encode*: the payload is checked by a per-kind check (:func:`fast_valid`) and serialised once; the MAC is
+  spliced into the canonical text. Anything the check does not accept goes through the Codec (which raises
+  a one-line :class:`~msgs_json.MessageError`).
+- *decode*: a text is accepted on the fast path only if it is the canonical serialisation of what it
+  parses to (so no NaN, no duplicate keys, no re-formatting), carries a well-formed ``auth`` whose MAC
+  matches, passes :func:`fast_valid` and is not a replay. Everything else — garbage, forgeries,
+  unsigned or non-canonical messages, payloads the check is not sure about — goes through the strict
+  :meth:`Codec.decode <msgs_json.auth.Codec.decode>`, which classifies and words the rejection.
+
+:func:`fast_valid` only accepts what :func:`msgs_json.schemas.validate` accepts unchanged (property-tested),
+so both paths accept the same messages with the same payloads. Replay state (newest epoch per sender,
+nonces within the window, the rules of :class:`~msgs_json.auth.Verifier`) is kept by the :class:`Topic`
+for both paths, so a replay is caught whichever path its copy takes.
+
+:class:`Wire` counts every outcome (``accepted``, ``rejected_unsigned|forged|replayed|invalid``) and every
+dropped message by reason (``"rx:unsigned"``, ``"rx:forged"``, ``"rx:replayed"``, ``"rx:messages"``, ...),
+and rate-limits its warnings: at most one per kind of message per ``warn_period`` seconds.
+
+The nodes publish and subscribe their JSON topics *serialized* (``publish(bytes)``, ``raw=True``
+subscriptions): :func:`to_cdr` / :func:`from_cdr` are the CDR form of a std_msgs/String, which skips
+building a Python message object per sample (half the cost of a publish here). Other subscribers and
+publishers of these topics see and send ordinary std_msgs/String.
 
 Nothing here imports rclpy.
 """
 
 from __future__ import annotations
 
+import hmac
+import json
 import math
 import re
 import secrets
+import struct
 import time
 from collections import Counter
 from typing import Any, Callable, Mapping
 
-from msgs_json import MessageError, SwarmKey, canonical_json, encode, schema_id
+from msgs_json import MAX_LIST_LENGTH, MAX_MESSAGE_BYTES, MessageError, SwarmKey, schema_id
 from msgs_json.auth import Codec
 
-__all__ = ["Wire", "topic_key", "reject_reason", "COUNTER_KEYS", "add_counters"]
+__all__ = ["Wire", "Topic", "topic_key", "reject_reason", "fast_valid", "COUNTER_KEYS", "add_counters",
+           "to_cdr", "from_cdr"]
 
-#: The outcome counters of :attr:`msgs_json.auth.Codec.counters`.
+#: The outcome counters (the keys of :attr:`msgs_json.auth.Codec.counters`).
 COUNTER_KEYS = ("accepted", "rejected_unsigned", "rejected_forged", "rejected_replayed", "rejected_invalid")
+_REJECTED = COUNTER_KEYS[1:]
+_AUTH_REASONS = {"rejected_unsigned": "unsigned", "rejected_forged": "forged", "rejected_replayed": "replayed"}
 # Counter keys name the topic leaf: a belief message travels on sensors/s<id>/tx.
 _LABELS = {"belief": "tx"}
-_AUTH_REASONS = {"rejected_unsigned": "unsigned", "rejected_forged": "forged", "rejected_replayed": "replayed"}
 # Domain separation: a topic key is never equal to an HMAC the swarm key produces for a message.
 _TOPIC_LABEL = b"swarmnav topic key/1\x00"
+_INT_MAX = 2**63 - 1
+_MAX_SENDER = 128
+_NONCE = re.compile(r"[0-9a-fA-F]{1,64}")
+_MAC = re.compile(r"[0-9a-f]{64}")
+_AUTH_HEAD = '{"auth":{"epoch":'
+# The canonical form of msgs_json.schemas.canonical_json, as one encoder object.
+_dumps = json.JSONEncoder(sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False).encode
+
+
+def _topic_secret(key: SwarmKey, topic: str) -> bytes:
+    return bytes.fromhex(key.mac(_TOPIC_LABEL + topic.encode("utf-8")))
 
 
 def topic_key(key: SwarmKey, topic: str) -> SwarmKey:
@@ -47,7 +85,39 @@ def topic_key(key: SwarmKey, topic: str) -> SwarmKey:
         raise ValueError(f"key: expected a SwarmKey, got {type(key).__name__}")
     if not isinstance(topic, str) or not topic:
         raise ValueError(f"topic: expected a non-empty string, got {topic!r}")
-    return SwarmKey(bytes.fromhex(key.mac(_TOPIC_LABEL + topic.encode("utf-8"))))
+    return SwarmKey(_topic_secret(key, topic))
+
+
+# ----------------------------------------------------------------------------
+# std_msgs/String in CDR: encapsulation header, uint32 length (with the NUL), UTF-8 bytes, NUL.
+_CDR_LE = b"\x00\x01\x00\x00"
+_U32 = struct.Struct("<I")
+
+
+def to_cdr(text: str) -> bytes:
+    """``text`` as a serialized std_msgs/String (what ``rclpy.serialization.serialize_message`` gives)."""
+    data = text.encode("utf-8")
+    return b"".join((_CDR_LE, _U32.pack(len(data) + 1), data, b"\x00"))
+
+
+def from_cdr(raw: bytes) -> str:
+    """The ``data`` of a serialized std_msgs/String (XCDR1 or plain XCDR2, either byte order).
+
+    Raises
+    ------
+    msgs_json.MessageError
+        If ``raw`` is not one (bad header, length or terminator, not UTF-8).
+    """
+    if len(raw) < 9 or raw[0] != 0 or raw[1] not in (0, 1, 6, 7):
+        raise MessageError("message: not a serialized std_msgs/String (bad CDR header)")
+    n = int.from_bytes(raw[4:8], "little" if raw[1] & 1 else "big")
+    # A serializer may pad the end to a multiple of 4; nothing else may follow the string.
+    if n < 1 or 8 + n > len(raw) or len(raw) - (8 + n) > 3 or raw[7 + n] != 0:
+        raise MessageError("message: not a serialized std_msgs/String (bad string length)")
+    try:
+        return raw[8:7 + n].decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise MessageError(f"message: string is not valid UTF-8 at byte {exc.start}") from None
 
 
 def reject_reason(kind: str, exc: Exception) -> str:
@@ -68,8 +138,157 @@ def add_counters(*blocks: Mapping[str, int]) -> dict[str, int]:
     return {k: int(sum(int(b.get(k, 0)) for b in blocks)) for k in COUNTER_KEYS}
 
 
+# ----------------------------------------------------------------------------
+# Per-kind payload checks: True only for what msgs_json.schemas.validate returns unchanged. They are
+# deliberately narrower (floats must be JSON floats, ints JSON ints): an int belief is valid but
+# validate() turns it into a float, so it takes the strict path.
+def _int(v: Any) -> bool:
+    return type(v) is int and 0 <= v <= _INT_MAX
+
+
+def _prob(v: Any) -> bool:
+    return type(v) is float and 0.0 <= v <= 1.0
+
+
+def _num(v: Any) -> bool:
+    return type(v) is float and math.isfinite(v)
+
+
+def _xy(v: Any) -> bool:
+    return type(v) is list and len(v) == 2 and _num(v[0]) and _num(v[1])
+
+
+def _list(v: Any) -> bool:
+    return type(v) is list and len(v) <= MAX_LIST_LENGTH
+
+
+def _belief(p: dict) -> bool:
+    return len(p) == 4 and _int(p.get("sender")) and _int(p.get("epoch")) and _prob(p.get("belief"))
+
+
+def _rx(p: dict) -> bool:
+    msgs = p.get("messages")
+    return (len(p) == 3 and _int(p.get("epoch")) and _list(msgs)
+            and all(type(m) is dict and len(m) == 2 and _int(m.get("sender")) and _prob(m.get("belief"))
+                    for m in msgs))
+
+
+def _detect(p: dict) -> bool:
+    return len(p) == 3 and _int(p.get("epoch")) and type(p.get("detected")) is bool
+
+
+def _neighbours(p: dict) -> bool:
+    pose, sensors = p.get("pose"), p.get("sensors")
+    return (len(p) == 4 and _int(p.get("epoch")) and type(pose) is list and len(pose) == 3
+            and all(_num(v) for v in pose) and _list(sensors)
+            and all(type(s) is dict and len(s) == 2 and _xy(s.get("rel")) and _prob(s.get("belief"))
+                    for s in sensors))
+
+
+def _cmd(p: dict) -> bool:
+    controls = p.get("controls")
+    n = 4
+    if not (_int(p.get("epoch")) and _int(p.get("plan_id")) and _list(controls)
+            and all(type(c) is list and len(c) == 3 and _num(c[0]) and _num(c[1]) and _num(c[2]) and c[2] >= 0.0
+                    for c in controls)):
+        return False
+    if "waypoint" in p:
+        n += 1
+        if p["waypoint"] is not None and not _xy(p["waypoint"]):
+            return False
+    if "waypoint_belief" in p:
+        n += 1
+        if not (_num(p["waypoint_belief"]) and p["waypoint_belief"] >= 0.0):
+            return False
+    if "plan_exact" in p:
+        n += 1
+        if type(p["plan_exact"]) is not bool:
+            return False
+    return len(p) == n
+
+
+def _status(p: dict) -> bool:
+    wp, msg = p.get("waypoint"), p.get("message")
+    return (len(p) == 6 and _int(p.get("epoch")) and p.get("state") in ("waiting", "navigating", "reached", "failed")
+            and type(p.get("state")) is str and _num(p.get("waypoint_belief")) and p["waypoint_belief"] >= 0.0
+            and (wp is None or _xy(wp)) and type(msg) is str and len(msg) <= 1000)
+
+
+def _epoch(p: dict) -> bool:
+    reason = p.get("reason")
+    return (len(p) == 4 and _int(p.get("epoch")) and type(p.get("done")) is bool and type(reason) is str
+            and len(reason) <= 1000)
+
+
+_CHECKS: dict[str, Callable[[dict], bool]] = {
+    "belief": _belief, "rx": _rx, "detect": _detect, "neighbours": _neighbours, "cmd": _cmd,
+    "status": _status, "epoch": _epoch}
+_SCHEMA_IDS = {kind: schema_id(kind) for kind in _CHECKS}
+
+
+def fast_valid(kind: str, payload: Any) -> bool:
+    """Whether ``payload`` (a parsed message including ``"schema"``) surely passes its schema unchanged.
+
+    False means "not sure" as well as "invalid": the caller then asks :func:`msgs_json.schemas.validate`.
+    """
+    check = _CHECKS.get(kind)
+    return (check is not None and type(payload) is dict and payload.get("schema") == _SCHEMA_IDS[kind]
+            and check(payload))
+
+
+# ----------------------------------------------------------------------------
+class Topic:
+    """One JSON topic of a node: its :class:`~msgs_json.auth.Codec`, replay state and outcome counters.
+
+    Made by :meth:`Wire.topic`; pass it to :meth:`Wire.encode` / :meth:`Wire.decode`.
+    """
+
+    __slots__ = ("name", "codec", "key", "counters", "_newest", "_nonces", "_window", "_nonce_prefix",
+                 "_nonce_count", "_secret")
+
+    def __init__(self, name: str, key: SwarmKey | None, sender: str, window: int) -> None:
+        self.name = name
+        self._secret = None if key is None else _topic_secret(key, name)
+        self.key = None if key is None else SwarmKey(self._secret)
+        self.codec = Codec(key=self.key, sender=sender, window=window)
+        self.counters = dict.fromkeys(COUNTER_KEYS, 0)
+        self._window = window
+        self._newest: dict[str, int] = {}
+        self._nonces: dict[str, dict[str, int]] = {}
+        # 64 random bits per topic and process, then a counter: unique within any replay window.
+        self._nonce_prefix = secrets.token_hex(8)
+        self._nonce_count = 0
+
+    def mac(self, data: bytes) -> str:
+        """``self.key.mac(data)``, by the one-shot C HMAC."""
+        return hmac.digest(self._secret, data, "sha256").hex()
+
+    def next_nonce(self) -> str:
+        self._nonce_count += 1
+        return f"{self._nonce_prefix}{self._nonce_count:x}"
+
+    def replayed(self, sender: str, epoch: int, nonce: str) -> bool:
+        """The :class:`~msgs_json.auth.Verifier` rule; records the message when it is not a replay."""
+        newest = self._newest.get(sender)
+        if newest is not None and epoch < newest - self._window:
+            return True
+        seen = self._nonces.get(sender)
+        if seen is None:
+            seen = self._nonces[sender] = {}
+        elif nonce in seen:
+            return True
+        seen[nonce] = epoch
+        if newest is None or epoch > newest:
+            self._newest[sender] = epoch
+            floor = epoch - self._window
+            if len(seen) > 4 * (self._window + 1):  # prune now and then, not on every message
+                for old in [n for n, e in seen.items() if e < floor]:
+                    del seen[old]
+        return False
+
+
 class Wire:
-    """The codecs of one node (one per topic) and what the node dropped.
+    """The topics of one node and what the node dropped.
 
     Parameters
     ----------
@@ -82,7 +301,7 @@ class Wire:
     warn_period : float
         Seconds between two warnings about the same kind of message.
     window : int
-        Replay window of the verifiers, in epochs.
+        Replay window, in epochs.
 
     Attributes
     ----------
@@ -90,14 +309,20 @@ class Wire:
         Dropped messages by reason, e.g. ``{"rx:unsigned": 4, "detect:detected": 1}``.
     warnings, suppressed : int
         Warnings logged, and rejections not logged because of the rate limit.
+    fast, strict : int
+        Messages decoded on the fast path, and through the strict Codec.
     """
 
     def __init__(self, *, key: SwarmKey | None, sender: str, log: Callable[[str], None] | None = None,
                  warn_period: float = 5.0, window: int = 2) -> None:
         if key is not None and not isinstance(key, SwarmKey):
             raise ValueError(f"key: expected a SwarmKey or None, got {type(key).__name__}")
+        if not isinstance(sender, str) or not 1 <= len(sender) <= _MAX_SENDER:
+            raise ValueError(f"sender: expected 1 to {_MAX_SENDER} characters, got {sender!r}")
         if not warn_period >= 0:
             raise ValueError(f"warn_period: must be >= 0, got {warn_period!r}")
+        if isinstance(window, bool) or not isinstance(window, int) or window < 0:
+            raise ValueError(f"window: must be an integer >= 0, got {window!r}")
         self.key = key
         self.sender = sender
         self.window = window
@@ -106,9 +331,11 @@ class Wire:
         self.rejected: Counter[str] = Counter()
         self.warnings = 0
         self.suppressed = 0
-        self._codecs: dict[str, Codec] = {}
-        self._seen: dict[int, dict[str, int]] = {}  # id(codec) -> rejected_* counts already attributed
+        self.fast = 0
+        self.strict = 0
+        self._topics: dict[str, Topic] = {}
         self._last_warn: dict[str, float] = {}
+        self._auth_json = _dumps(sender)
 
     @property
     def signed(self) -> bool:
@@ -119,45 +346,149 @@ class Wire:
     def fingerprint(self) -> str | None:
         return None if self.key is None else self.key.fingerprint
 
-    def codec(self, topic: str) -> Codec:
-        """The codec of ``topic`` (made on first use)."""
-        c = self._codecs.get(topic)
-        if c is None:
-            key = None if self.key is None else topic_key(self.key, topic)
-            c = self._codecs[topic] = Codec(key=key, sender=self.sender, window=self.window)
-        return c
+    def topic(self, name: str) -> Topic:
+        """The :class:`Topic` ``name`` (made on first use)."""
+        t = self._topics.get(name)
+        if t is None:
+            t = self._topics[name] = Topic(name, self.key, self.sender, self.window)
+        return t
 
-    # ------------------------------------------------------------------
-    def encode(self, codec: Codec, kind: str, payload: Mapping[str, Any]) -> str:
-        """``payload`` as a ``kind`` message for ``codec``'s topic; a fresh nonce every call when signed.
+    # ------------------------------------------------------------------ sending
+    def encode(self, topic: Topic, kind: str, payload: Mapping[str, Any]) -> str:
+        """``payload`` as a ``kind`` message of ``topic``; a fresh nonce every call when signed.
 
-        A re-send must be encoded again: the receiver rejects a repeated nonce as a replay.
+        The same text as :meth:`Codec.encode <msgs_json.auth.Codec.encode>` (up to the nonce). A re-send
+        must be encoded again: the receiver rejects a repeated nonce as a replay.
+
+        Raises
+        ------
+        msgs_json.MessageError
+            If the payload fails its schema.
         """
-        return codec.encode(kind, payload)
+        obj = {"schema": _SCHEMA_IDS.get(kind), **payload} if "schema" not in payload else dict(payload)
+        if not fast_valid(kind, obj):
+            return topic.codec.encode(kind, payload)  # validates, raises a one-line error if invalid
+        key = topic.key
+        if key is None:
+            return _dumps(obj)
+        if "auth" in obj:
+            return topic.codec.encode(kind, payload)
+        epoch = obj["epoch"]
+        obj["auth"] = {"epoch": epoch, "nonce": topic.next_nonce(), "sender": self.sender}
+        text = _dumps(obj)  # the MAC input: canonical JSON of the message without auth.mac
+        mac = topic.mac(text.encode("ascii"))
+        head = f'{_AUTH_HEAD}{epoch},'
+        return f'{head}"mac":"{mac}",{text[len(head):]}'
 
-    def decode(self, codec: Codec, kind: str, text: Any) -> dict[str, Any] | None:
-        """The payload of an accepted message, or None (counted, maybe logged) for a rejected one."""
-        try:
-            return codec.decode(kind, text)
-        except MessageError as exc:
-            self._count(codec, _LABELS.get(kind, kind), exc)
+    # ------------------------------------------------------------------ receiving
+    def decode(self, topic: Topic, kind: str, msg: Any) -> dict[str, Any] | None:
+        """The payload of an accepted message (as :func:`msgs_json.decode` returns it), or None.
+
+        ``msg`` is what a subscription delivers: serialized bytes (``raw=True``, see :func:`from_cdr`), a
+        std_msgs/String, or its ``data`` text. A rejected message is counted (outcome and reason) and
+        maybe logged; nothing is raised.
+        """
+        if type(msg) is bytes:
+            try:
+                text = from_cdr(msg)
+            except MessageError as exc:
+                topic.counters["rejected_invalid"] += 1
+                label = _LABELS.get(kind, kind)
+                self.rejected[f"{label}:message"] += 1
+                self._warn(kind, f"{_SCHEMA_IDS.get(kind, kind)}: {exc}")
+                return None
+        else:
+            text = getattr(msg, "data", msg)
+        obj = None
+        if type(text) is str and len(text) <= MAX_MESSAGE_BYTES:
+            try:
+                obj = json.loads(text)
+            except (ValueError, RecursionError):
+                obj = None
+            if type(obj) is dict:
+                out = self._fast(topic, kind, text, obj)
+                if out is not None:
+                    return out if out is not _REPLAY else None
+        return self._strict(topic, kind, text, obj)
+
+    def _fast(self, topic: Topic, kind: str, text: str, obj: dict) -> Any:
+        """The payload, :data:`_REPLAY`, or None (not sure: take the strict path)."""
+        key = topic.key
+        if key is None:
+            if "auth" in obj or not fast_valid(kind, obj):
+                return None
+            try:
+                if _dumps(obj) != text:
+                    return None
+            except ValueError:  # NaN or infinity
+                return None
+            topic.counters["accepted"] += 1
+            self.fast += 1
+            return obj
+        auth = obj.get("auth")
+        if type(auth) is not dict or len(auth) != 4:
             return None
+        sender, epoch, nonce, mac = auth.get("sender"), auth.get("epoch"), auth.get("nonce"), auth.get("mac")
+        if not (type(sender) is str and 1 <= len(sender) <= _MAX_SENDER and _int(epoch)
+                and type(nonce) is str and _NONCE.fullmatch(nonce) and type(mac) is str and _MAC.fullmatch(mac)):
+            return None
+        payload = {k: v for k, v in obj.items() if k != "auth"}
+        if not fast_valid(kind, payload):
+            return None
+        try:
+            unsigned = _dumps({**payload, "auth": {"epoch": epoch, "nonce": nonce, "sender": sender}})
+        except ValueError:
+            return None
+        head = f'{_AUTH_HEAD}{epoch},'
+        # Canonical: the text is exactly what sign() makes of this object (auth sorts first).
+        if not (unsigned.startswith(head) and text == f'{head}"mac":"{mac}",{unsigned[len(head):]}'):
+            return None
+        if not hmac.compare_digest(topic.mac(unsigned.encode("ascii")), mac):
+            return None  # the strict path counts and words the forgery
+        if topic.replayed(sender, epoch, nonce):
+            topic.counters["rejected_replayed"] += 1
+            self.rejected[f"{_LABELS.get(kind, kind)}:replayed"] += 1
+            self._warn(kind, f"{_SCHEMA_IDS[kind]}: auth.nonce: {nonce} from {sender!r} at epoch {epoch}: replay")
+            return _REPLAY
+        topic.counters["accepted"] += 1
+        self.fast += 1
+        return payload
 
+    def _strict(self, topic: Topic, kind: str, text: Any, obj: dict | None) -> dict[str, Any] | None:
+        self.strict += 1
+        codec = topic.codec
+        before = codec.counters
+        try:
+            out = codec.decode(kind, text)
+        except MessageError as exc:
+            after = codec.counters
+            outcome = next((k for k in _REJECTED if after[k] != before[k]), "rejected_invalid")
+            topic.counters[outcome] += 1
+            label = _LABELS.get(kind, kind)
+            self.rejected[f"{label}:{_AUTH_REASONS[outcome]}" if outcome in _AUTH_REASONS
+                          else reject_reason(label, exc)] += 1
+            self._warn(kind, str(exc))
+            return None
+        if topic.key is not None:
+            # The codec saw only what came this way; the topic's replay state saw everything.
+            if obj is None:
+                try:
+                    obj = json.loads(text)
+                except (ValueError, TypeError):
+                    obj = None
+            auth = obj.get("auth") if isinstance(obj, dict) else None
+            if not isinstance(auth, dict) or topic.replayed(auth["sender"], auth["epoch"], auth["nonce"]):
+                topic.counters["rejected_replayed"] += 1
+                self.rejected[f"{_LABELS.get(kind, kind)}:replayed"] += 1
+                self._warn(kind, f"{_SCHEMA_IDS[kind]}: auth.nonce: replay (re-formatted copy)")
+                return None
+        topic.counters["accepted"] += 1
+        return out
+
+    # ------------------------------------------------------------------ bookkeeping
     def reject(self, kind: str, exc: Exception | str, reason: str | None = None) -> None:
         """Count (and maybe log) a message the node itself refuses after decoding it."""
         self.rejected[reason or reject_reason(kind, exc if isinstance(exc, Exception) else MessageError(exc))] += 1
-        self._warn(kind, str(exc))
-
-    def _count(self, codec: Codec, kind: str, exc: MessageError) -> None:
-        reason = None
-        if codec.signed:
-            now = codec.counters
-            seen = self._seen.setdefault(id(codec), {})
-            for name, label in _AUTH_REASONS.items():
-                if now[name] != seen.get(name, 0):
-                    reason = f"{kind}:{label}"
-                    seen[name] = now[name]
-        self.rejected[reason or reject_reason(kind, exc)] += 1
         self._warn(kind, str(exc))
 
     def _warn(self, kind: str, text: str) -> None:
@@ -169,16 +500,18 @@ class Wire:
         self._last_warn[kind] = now
         self.warnings += 1
         if self._log is not None:
-            self._log(f"dropped a {kind} message: {text[:300]}")
+            self._log(f"dropped a {_LABELS.get(kind, kind)} message: {text[:300]}")
 
-    # ------------------------------------------------------------------
     @property
     def counters(self) -> dict[str, int]:
-        """The verifier outcomes summed over this node's topics (keys :data:`COUNTER_KEYS`)."""
-        return add_counters(*(c.counters for c in self._codecs.values()))
+        """The outcomes summed over this node's topics (keys :data:`COUNTER_KEYS`)."""
+        return add_counters(*(t.counters for t in self._topics.values()))
 
     def report(self) -> dict[str, Any]:
         """Counters, reasons and warning counts as plain JSON values."""
         return {"auth": self.signed, "key_fingerprint": self.fingerprint, **self.counters,
                 "reasons": dict(sorted(self.rejected.items())), "warnings": self.warnings,
-                "warnings_suppressed": self.suppressed}
+                "warnings_suppressed": self.suppressed, "fast_path": self.fast, "strict_path": self.strict}
+
+
+_REPLAY = object()

@@ -55,7 +55,7 @@ from visualization_msgs.msg import MarkerArray
 
 from msgs_json import SwarmKey, mission_markers, pose_to_msg
 from sensor_agent.node import AUTO_KEY, SENSOR_QOS, resolve_key, ros_session, sensor_topic, spin_until
-from sensor_agent.wire import Wire
+from sensor_agent.wire import Wire, to_cdr
 from world_sim.mission import Streams, resolve_scenario
 from world_sim.ranging import hear_sensors
 from world_sim.results import TraceWriter
@@ -270,19 +270,20 @@ class WorldSimNode(Node):
         self._heard_at = np.zeros(n)  # perf_counter of each sensor's last authentic tx
 
         w = self.wire
-        self._rx_codec = [w.codec(sensor_topic(i, "rx")) for i in range(n)]
-        self._detect_codec = [w.codec(sensor_topic(i, "detect")) for i in range(n)]
-        self._tx_codec = [w.codec(sensor_topic(i, "tx")) for i in range(n)]
-        self._cmd_codec = w.codec("robot/cmd")
-        self._neigh_codec = w.codec("robot/neighbours")
-        self._status_codec = w.codec("mission/status")
-        self._epoch_codec = w.codec("world/epoch")
+        self._rx_topic = [w.topic(sensor_topic(i, "rx")) for i in range(n)]
+        self._detect_topic = [w.topic(sensor_topic(i, "detect")) for i in range(n)]
+        self._tx_topic = [w.topic(sensor_topic(i, "tx")) for i in range(n)]
+        self._cmd_topic = w.topic("robot/cmd")
+        self._neigh_topic = w.topic("robot/neighbours")
+        self._status_topic = w.topic("mission/status")
+        self._epoch_topic = w.topic("world/epoch")
         self._rx = [self.create_publisher(String, sensor_topic(i, "rx"), SENSOR_QOS) for i in range(n)]
         self._detect = [self.create_publisher(String, sensor_topic(i, "detect"), SENSOR_QOS) for i in range(n)]
-        self._subs = [self.create_subscription(String, sensor_topic(i, "tx"), self._tx_callback(i), SENSOR_QOS)
-                      for i in range(n)]
+        # raw=True: the callbacks get the serialized String and decode it themselves (sensor_agent.wire).
+        self._subs = [self.create_subscription(String, sensor_topic(i, "tx"), self._tx_callback(i), SENSOR_QOS,
+                                               raw=True) for i in range(n)]
         self._neigh_pub = self.create_publisher(String, "robot/neighbours", LATCHED_QOS)
-        self.create_subscription(String, "robot/cmd", self._on_cmd, LATCHED_QOS)
+        self.create_subscription(String, "robot/cmd", self._on_cmd, LATCHED_QOS, raw=True)
         self._status_pub = self.create_publisher(String, "mission/status", LATCHED_QOS)
         self._epoch_pub = self.create_publisher(String, "world/epoch", LATCHED_QOS)
         self._clock_pub = self.create_publisher(Clock, "/clock", _STREAM_QOS)
@@ -325,11 +326,11 @@ class WorldSimNode(Node):
 
     # ------------------------------------------------------------------ sensors
     def _tx_callback(self, i: int) -> Callable[[String], None]:
-        codec = self._tx_codec[i]
+        topic = self._tx_topic[i]
         wire = self.wire
 
-        def on_tx(msg: String) -> None:
-            m = wire.decode(codec, "belief", msg.data)
+        def on_tx(msg: bytes | String) -> None:
+            m = wire.decode(topic, "belief", msg)
             if m is None:
                 return
             if m["sender"] != i:
@@ -410,10 +411,10 @@ class WorldSimNode(Node):
 
     def _publish_neighbours(self) -> None:
         self._neigh_sent_at = time.perf_counter()
-        self._neigh_pub.publish(String(data=self.wire.encode(self._neigh_codec, "neighbours", self._neigh)))
+        self._neigh_pub.publish(to_cdr(self.wire.encode(self._neigh_topic, "neighbours", self._neigh)))
 
-    def _on_cmd(self, msg: String) -> None:
-        m = self.wire.decode(self._cmd_codec, "cmd", msg.data)
+    def _on_cmd(self, msg: bytes | String) -> None:
+        m = self.wire.decode(self._cmd_topic, "cmd", msg)
         if m is None:
             return
         if self.phase != _DECIDING or m["epoch"] != self._cmd_epoch:
@@ -486,8 +487,8 @@ class WorldSimNode(Node):
         enc = self.wire.encode
         for i in ids:
             rx, det = payloads[i]
-            self._detect[i].publish(String(data=enc(self._detect_codec[i], "detect", det)))
-            self._rx[i].publish(String(data=enc(self._rx_codec[i], "rx", rx)))
+            self._detect[i].publish(to_cdr(enc(self._detect_topic[i], "detect", det)))
+            self._rx[i].publish(to_cdr(enc(self._rx_topic[i], "rx", rx)))
 
     def _tick(self) -> None:
         if self.phase == _ADVANCING and self._open is not None:
@@ -530,18 +531,21 @@ class WorldSimNode(Node):
         s = self.scenario
         t = e.index * s.epoch_duration
         stamp = _stamp(t)
-        self._clock_pub.publish(Clock(clock=stamp))
-        self._epoch_pub.publish(String(data=self.wire.encode(self._epoch_codec, "epoch",
-                                                             {"epoch": e.index, "done": False, "reason": ""})))
-        pose = self.pose
-        if self._leg is not None:
-            # Where the robot is along the leg at this epoch's end (sampled trajectory).
-            _, leg = self._leg
-            frac = min(1.0, (self._leg_epoch + 1) * s.epoch_duration / max(leg.duration, 1e-12))
-            idx = int(round(frac * (leg.trajectory.shape[0] - 1)))
-            pose = tuple(float(v) for v in leg.trajectory[idx])
-        self._pose_pub.publish(pose_to_msg(*pose, frame_id="world", stamp=stamp))
-        if self.marker_every > 0 and e.index % self.marker_every == 0:
+        # Nobody listening (the usual headless run): skip building messages nobody reads.
+        if self._clock_pub.get_subscription_count():
+            self._clock_pub.publish(Clock(clock=stamp))
+        self._epoch_pub.publish(to_cdr(self.wire.encode(self._epoch_topic, "epoch",
+                                                        {"epoch": e.index, "done": False, "reason": ""})))
+        if self._pose_pub.get_subscription_count():
+            pose = self.pose
+            if self._leg is not None:
+                # Where the robot is along the leg at this epoch's end (sampled trajectory).
+                _, leg = self._leg
+                frac = min(1.0, (self._leg_epoch + 1) * s.epoch_duration / max(leg.duration, 1e-12))
+                idx = int(round(frac * (leg.trajectory.shape[0] - 1)))
+                pose = tuple(float(v) for v in leg.trajectory[idx])
+            self._pose_pub.publish(pose_to_msg(*pose, frame_id="world", stamp=stamp))
+        if self.marker_every > 0 and e.index % self.marker_every == 0 and self._marker_pub.get_subscription_count():
             self._publish_markers(stamp)
 
     def _publish_markers(self, stamp: Time) -> None:
@@ -643,10 +647,10 @@ class WorldSimNode(Node):
                 self.done.set_result(out)
             return
         state = "reached" if out["success"] else "failed"
-        self._status_pub.publish(String(data=self.wire.encode(self._status_codec, "status", {
+        self._status_pub.publish(to_cdr(self.wire.encode(self._status_topic, "status", {
             "epoch": self.world.epoch, "state": state, "waypoint_belief": self._last_nu_w,
             "waypoint": self._last_wp, "message": str(out["reason"])[:1000]})))
-        self._epoch_pub.publish(String(data=self.wire.encode(self._epoch_codec, "epoch", {
+        self._epoch_pub.publish(to_cdr(self.wire.encode(self._epoch_topic, "epoch", {
             "epoch": self.world.epoch, "done": True, "reason": str(out["reason"])[:1000]})))
         self._publish_markers(_stamp(self.world.epoch * self.scenario.epoch_duration))
         level = self.get_logger().info if out["success"] else self.get_logger().warning
