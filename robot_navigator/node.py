@@ -121,6 +121,7 @@ class RobotNavigatorNode(Node):
         self.rejected: Counter[str] = self.wire.rejected
         self.repeats = 0
         self.stale = 0
+        self._destroyed = False
         self.last_epoch = -1
         self.last_decision: Decision | None = None
         self._cmd: dict[str, Any] | None = None
@@ -138,7 +139,13 @@ class RobotNavigatorNode(Node):
         # Signed afresh every time: the world rejects a repeated nonce as a replay.
         self._cmd_pub.publish(to_cdr(self.wire.encode(self._cmd_topic, "cmd", self._cmd)))
 
+    def destroy_node(self) -> None:
+        self._destroyed = True  # an executor may still hand over samples queued before
+        super().destroy_node()
+
     def _on_neighbours(self, msg: bytes | String) -> None:
+        if self._destroyed:
+            return
         m = self.wire.decode(self._neigh_topic, "neighbours", msg)
         if m is None:
             return

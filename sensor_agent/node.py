@@ -214,6 +214,11 @@ class SensorAgentNode(Node):
             self.destroy_timer(self._discovery)
             self._discovery = None
 
+    def destroy_node(self) -> None:
+        # An executor may still hand this node samples that were queued before it went away.
+        self.stop()
+        super().destroy_node()
+
     def _offer(self, epoch: int, slot: int, payload: dict) -> None:
         if self.stopped:
             return

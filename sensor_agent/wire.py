@@ -62,6 +62,10 @@ _AUTH_REASONS = {"rejected_unsigned": "unsigned", "rejected_forged": "forged", "
 _LABELS = {"belief": "tx"}
 # Domain separation: a topic key is never equal to an HMAC the swarm key produces for a message.
 _TOPIC_LABEL = b"swarmnav topic key/1\x00"
+# Every field name of every schema (and the envelope's): the only names a reject reason may carry.
+_FIELDS = frozenset({"schema", "auth", "sender", "epoch", "belief", "messages", "detected", "pose", "sensors",
+                     "plan_id", "controls", "waypoint", "waypoint_belief", "plan_exact", "state", "message",
+                     "done", "reason"})
 _INT_MAX = 2**63 - 1
 _MAX_SENDER = 128
 _NONCE = re.compile(r"[0-9a-fA-F]{1,64}")
@@ -124,12 +128,15 @@ def reject_reason(kind: str, exc: Exception) -> str:
     """A bounded counter key for a dropped message: ``"<kind>:<field>"``, or ``"<kind>:message"``.
 
     The field is the first path element a :class:`MessageError` names (``"rx/1: messages[0].belief: ..."``
-    -> ``"rx:messages"``); unparsable text, duplicate keys and the like count as ``message``.
+    -> ``"rx:messages"``); unparsable text, duplicate keys and the like count as ``message``, a field no
+    schema has as ``unexpected`` (so a sender cannot grow the counter with made-up names).
     """
     parts = str(exc).split(": ")
     field = parts[1].split("[")[0].split(".")[0] if len(parts) > 2 else ""
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,39}", field):
         field = "message"
+    elif field not in _FIELDS:
+        field = "unexpected"  # a name the sender made up: never a counter key of its own
     return f"{kind}:{field}"
 
 
@@ -381,12 +388,17 @@ class Wire:
         return f'{head}"mac":"{mac}",{text[len(head):]}'
 
     # ------------------------------------------------------------------ receiving
-    def decode(self, topic: Topic, kind: str, msg: Any) -> dict[str, Any] | None:
+    def decode(self, topic: Topic, kind: str, msg: Any, *, max_epoch: int | None = None) -> dict[str, Any] | None:
         """The payload of an accepted message (as :func:`msgs_json.decode` returns it), or None.
 
         ``msg`` is what a subscription delivers: serialized bytes (``raw=True``, see :func:`from_cdr`), a
         std_msgs/String, or its ``data`` text. A rejected message is counted (outcome and reason) and
         maybe logged; nothing is raised.
+
+        ``max_epoch``: the newest epoch an honest sender can be at (the world knows it of every sender).
+        A signed message claiming a later one is rejected (``"<kind>:future"``, counted invalid) *before*
+        it enters the replay state: otherwise one such message from a key holder would make the real
+        sender's next messages look like replays.
         """
         if type(msg) is bytes:
             try:
@@ -406,13 +418,13 @@ class Wire:
             except (ValueError, RecursionError):
                 obj = None
             if type(obj) is dict:
-                out = self._fast(topic, kind, text, obj)
+                out = self._fast(topic, kind, text, obj, max_epoch)
                 if out is not None:
-                    return out if out is not _REPLAY else None
-        return self._strict(topic, kind, text, obj)
+                    return out if out is not _DROPPED else None
+        return self._strict(topic, kind, text, obj, max_epoch)
 
-    def _fast(self, topic: Topic, kind: str, text: str, obj: dict) -> Any:
-        """The payload, :data:`_REPLAY`, or None (not sure: take the strict path)."""
+    def _fast(self, topic: Topic, kind: str, text: str, obj: dict, max_epoch: int | None) -> Any:
+        """The payload, :data:`_DROPPED`, or None (not sure: take the strict path)."""
         key = topic.key
         if key is None:
             if "auth" in obj or not fast_valid(kind, obj):
@@ -445,16 +457,28 @@ class Wire:
             return None
         if not hmac.compare_digest(topic.mac(unsigned.encode("ascii")), mac):
             return None  # the strict path counts and words the forgery
+        if self._future(topic, kind, max_epoch, epoch, payload):
+            return _DROPPED
         if topic.replayed(sender, epoch, nonce):
             topic.counters["rejected_replayed"] += 1
             self.rejected[f"{_LABELS.get(kind, kind)}:replayed"] += 1
             self._warn(kind, f"{_SCHEMA_IDS[kind]}: auth.nonce: {nonce} from {sender!r} at epoch {epoch}: replay")
-            return _REPLAY
+            return _DROPPED
         topic.counters["accepted"] += 1
         self.fast += 1
         return payload
 
-    def _strict(self, topic: Topic, kind: str, text: Any, obj: dict | None) -> dict[str, Any] | None:
+    def _future(self, topic: Topic, kind: str, max_epoch: int | None, epoch: int, payload: dict) -> bool:
+        if max_epoch is None or max(epoch, payload.get("epoch", 0)) <= max_epoch:
+            return False
+        topic.counters["rejected_invalid"] += 1
+        self.rejected[f"{_LABELS.get(kind, kind)}:future"] += 1
+        self._warn(kind, f"{_SCHEMA_IDS[kind]}: epoch: {max(epoch, payload.get('epoch', 0))} is beyond the newest "
+                         f"possible, {max_epoch}")
+        return True
+
+    def _strict(self, topic: Topic, kind: str, text: Any, obj: dict | None,
+                max_epoch: int | None) -> dict[str, Any] | None:
         self.strict += 1
         codec = topic.codec
         before = codec.counters
@@ -477,6 +501,8 @@ class Wire:
                 except (ValueError, TypeError):
                     obj = None
             auth = obj.get("auth") if isinstance(obj, dict) else None
+            if isinstance(auth, dict) and self._future(topic, kind, max_epoch, auth["epoch"], out):
+                return None
             if not isinstance(auth, dict) or topic.replayed(auth["sender"], auth["epoch"], auth["nonce"]):
                 topic.counters["rejected_replayed"] += 1
                 self.rejected[f"{_LABELS.get(kind, kind)}:replayed"] += 1
@@ -514,4 +540,4 @@ class Wire:
                 "warnings_suppressed": self.suppressed, "fast_path": self.fast, "strict_path": self.strict}
 
 
-_REPLAY = object()
+_DROPPED = object()

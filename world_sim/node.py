@@ -330,7 +330,8 @@ class WorldSimNode(Node):
         wire = self.wire
 
         def on_tx(msg: bytes | String) -> None:
-            m = wire.decode(topic, "belief", msg)
+            # An honest sensor is never ahead of the world (see Wire.decode).
+            m = wire.decode(topic, "belief", msg, max_epoch=self.world.epoch if wire.signed else None)
             if m is None:
                 return
             if m["sender"] != i:
@@ -414,7 +415,7 @@ class WorldSimNode(Node):
         self._neigh_pub.publish(to_cdr(self.wire.encode(self._neigh_topic, "neighbours", self._neigh)))
 
     def _on_cmd(self, msg: bytes | String) -> None:
-        m = self.wire.decode(self._cmd_topic, "cmd", msg)
+        m = self.wire.decode(self._cmd_topic, "cmd", msg, max_epoch=self.world.epoch if self.wire.signed else None)
         if m is None:
             return
         if self.phase != _DECIDING or m["epoch"] != self._cmd_epoch:

@@ -111,3 +111,86 @@ def test_cmd_decision_fields_are_checked():
         encode("cmd", {**base, "waypoint_belief": -0.1})
     with pytest.raises(MessageError, match=r"cmd/1: waypoint: must be a list of 2 numbers"):
         encode("cmd", {**base, "waypoint": [1.0]})
+
+
+# ---------------------------------------------------------------------------- authentication and fuzzing
+import time  # noqa: E402
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from msgs_json import SwarmKey  # noqa: E402
+from sensor_agent.wire import Wire, to_cdr, topic_key  # noqa: E402
+from tests.ros_support import FUZZ, feed, garbage  # noqa: E402
+
+KEY = SwarmKey(bytes(range(32)))
+
+
+def _state(node):
+    return node.navigator.decisions, node.last_epoch, id(node.last_decision)
+
+
+def _handled(node):
+    return sum(node.rejected.values()) + node.stale + node.repeats
+
+
+def _neighbours_base(draw):
+    sensors = draw(st.lists(st.fixed_dictionaries({
+        "rel": st.lists(st.floats(-150, 150), min_size=2, max_size=2), "belief": st.floats(0, 1)}), max_size=6))
+    return {"schema": "neighbours/1", "epoch": draw(st.integers(0, 7)), "pose": [1.0, 2.0, 0.5], "sensors": sensors}
+
+
+@pytest.mark.parametrize("auth", [False, True], ids=["plain", "signed"])
+def test_fuzzed_neighbours_never_crash_nor_decide(ros, auth, capsys):
+    key = KEY if auth else None
+    node = ros.add(RobotNavigatorNode(navigator=Navigator(config=CONFIG, seed=4), context=ros.context,
+                                      parameter_services=False, key=key))
+    world = Wire(key=key, sender="world_sim")
+    (cb,) = [s.callback for s in node.subscriptions if s.topic_name.endswith("robot/neighbours")]
+    cb(to_cdr(world.encode(world.topic("robot/neighbours"), "neighbours", {
+        "epoch": 7, "pose": list(POSE), "sensors": [{"rel": list(map(float, r)), "belief": float(b)}
+                                                    for r, b in zip(REL, BELIEFS)]})))
+    assert node.navigator.decisions == 1 and node.last_epoch == 7
+    state = _state(node)
+    before_cases, before_crashes = FUZZ["cases"], FUZZ["crashes"]
+    t0 = time.monotonic()
+
+    @settings(max_examples=300, deadline=None, derandomize=True, database=None,
+              suppress_health_check=list(HealthCheck))
+    @given(garbage("neighbours", _neighbours_base, key=topic_key(KEY, "robot/neighbours") if auth else None,
+                   sender="world_sim"))
+    def run(case):
+        label, msg = case
+        handled = _handled(node)
+        assert not feed(cb, msg), label
+        assert _handled(node) == handled + 1, (label, msg)
+        assert _state(node) == state, label
+
+    run()
+    elapsed = time.monotonic() - t0
+    assert node.wire.warnings <= 1 + elapsed / node.wire.warn_period
+    assert FUZZ["crashes"] == before_crashes == 0
+    with capsys.disabled():
+        print(f"\nfuzz robot_navigator ({'signed' if auth else 'plain'}): {FUZZ['cases'] - before_cases} cases, "
+              f"{FUZZ['crashes'] - before_crashes} crashes, {node.wire.warnings} warnings logged, "
+              f"rejected {sum(node.rejected.values())}, stale {node.stale}, repeats {node.repeats}")
+
+
+def test_signed_navigator_answers_only_the_world(ros):
+    node = ros.add(RobotNavigatorNode(navigator=Navigator(config=CONFIG, seed=4), context=ros.context,
+                                      parameter_services=False, key=KEY))
+    peer = ros.node("world")
+    pub = peer.create_publisher(String, "robot/neighbours", LATCHED_QOS)
+    cmd = Inbox(ros, peer, "robot/cmd", LATCHED_QOS)
+    assert ros.spin_until(lambda: pub.get_subscription_count() > 0)
+    pub.publish(_neighbours(7, REL, BELIEFS))  # unsigned: an outsider
+    assert ros.spin_until(lambda: node.rejected["neighbours:unsigned"] == 1)
+    world = Wire(key=KEY, sender="world_sim")
+    text = world.encode(world.topic("robot/neighbours"), "neighbours", json.loads(_neighbours(7, REL, BELIEFS).data))
+    pub.publish(String(data=text))
+    assert ros.spin_until(lambda: cmd.items)
+    reply = Wire(key=KEY, sender="world_sim").decode(Wire(key=KEY, sender="w").topic("robot/cmd"), "cmd", cmd.items[0])
+    assert reply is not None and reply["epoch"] == 7 and node.navigator.decisions == 1
+    pub.publish(String(data=text))  # a replay of the world's message: not even a repeat
+    assert ros.spin_until(lambda: node.rejected["neighbours:replayed"] == 1)
+    assert node.repeats == 0 and len(cmd.items) == 1

@@ -122,3 +122,121 @@ def test_id_ranges_round_trip():
     assert format_ids([10, 0, 1, 2, 3, 7, 9]) == "0-3,7,9-10"
     with pytest.raises(ValueError, match=r"ids: bad range"):
         parse_ids("5-2")
+
+
+# ---------------------------------------------------------------------------- authentication and fuzzing
+import time  # noqa: E402
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from msgs_json import SwarmKey  # noqa: E402
+from sensor_agent.wire import Wire, to_cdr, topic_key  # noqa: E402
+from tests.ros_support import FUZZ, feed, garbage, sign_raw  # noqa: E402
+
+KEY = SwarmKey(bytes(range(32)))
+FUZZ_SETTINGS = settings(max_examples=250, deadline=None, derandomize=True, database=None,
+                         suppress_health_check=list(HealthCheck))
+
+
+def _callbacks(node):
+    return {s.topic_name.rsplit("/", 1)[-1]: s.callback for s in node.subscriptions}
+
+
+def _state(node):
+    return (node.agent.belief, node.agent.epoch, node.last_epoch, node.stopped,
+            repr(sorted(node._pending.items())))
+
+
+def _handled(node):
+    return sum(node.rejected.values()) + node.stale + node.duplicates
+
+
+def _stepped_sensor(ros, key, epochs=3):
+    """Sensor 3 after ``epochs`` good epochs fed straight into its callbacks."""
+    node = ros.add(SensorAgentNode(agent=SensorBelief(3, theta=0.1, d_bar=4), context=ros.context,
+                                   parameter_services=False, key=key))
+    world = Wire(key=key, sender="world_sim")
+    cb = _callbacks(node)
+    for k in range(1, epochs + 1):
+        cb["detect"](to_cdr(world.encode(world.topic(sensor_topic(3, "detect")), "detect",
+                                          {"epoch": k, "detected": k % 2 == 1})))
+        cb["rx"](to_cdr(world.encode(world.topic(sensor_topic(3, "rx")), "rx",
+                                     {"epoch": k, "messages": [{"sender": 1, "belief": 0.3 * k / epochs}]})))
+    assert node.last_epoch == epochs and sum(node.rejected.values()) == 0
+    return node, world, cb
+
+
+def _rx_base(draw):
+    msgs = draw(st.lists(st.fixed_dictionaries({"sender": st.integers(0, 50), "belief": st.floats(0, 1)}), max_size=6))
+    return {"schema": "rx/1", "epoch": draw(st.integers(1, 3)), "messages": msgs}
+
+
+def _detect_base(draw):
+    return {"schema": "detect/1", "epoch": draw(st.integers(1, 3)), "detected": draw(st.booleans())}
+
+
+@pytest.mark.parametrize("auth", [False, True], ids=["plain", "signed"])
+def test_fuzzed_rx_and_detect_never_crash_nor_change_the_sensor(ros, auth, capsys):
+    node, _, cb = _stepped_sensor(ros, KEY if auth else None)
+    state = _state(node)
+    before_cases, before_crashes = FUZZ["cases"], FUZZ["crashes"]
+    t0 = time.monotonic()
+    for leaf, base in (("rx", _rx_base), ("detect", _detect_base)):
+        tk = topic_key(KEY, sensor_topic(3, leaf)) if auth else None
+
+        @FUZZ_SETTINGS
+        @given(garbage(leaf, base, key=tk, sender="world_sim"))
+        def run(case):
+            label, msg = case
+            handled = _handled(node)
+            assert not feed(cb[leaf], msg), label
+            assert _handled(node) == handled + 1, (label, msg)  # rejected, stale or a duplicate: counted once
+            assert _state(node) == state, label
+
+        run()
+    elapsed = time.monotonic() - t0
+    cases = FUZZ["cases"] - before_cases
+    # At most one warning per message kind per warn_period; hundreds of rejections were counted.
+    assert node.wire.warnings <= 2 * (1 + elapsed / node.wire.warn_period)
+    assert node.wire.warnings + node.wire.suppressed == sum(node.rejected.values()) > 100
+    assert FUZZ["crashes"] == before_crashes == 0
+    with capsys.disabled():
+        print(f"\nfuzz sensor_agent ({'signed' if auth else 'plain'}): {cases} cases, "
+              f"{FUZZ['crashes'] - before_crashes} crashes, {node.wire.warnings} warnings logged, "
+              f"rejected {dict(node.rejected)}, stale {node.stale}, duplicates {node.duplicates}")
+
+
+def test_signed_sensor_rejects_unsigned_forged_replayed_and_cross_topic(ros):
+    node, world, cb = _stepped_sensor(ros, KEY)
+    rx4 = world.encode(world.topic(sensor_topic(3, "rx")), "rx", {"epoch": 4, "messages": []})
+    plain = encode("rx", {"epoch": 4, "messages": [{"sender": 1, "belief": 1.0}]})
+    forged = json.loads(rx4)
+    forged["messages"] = [{"sender": 1, "belief": 1.0}]  # the old MAC no longer fits
+    for_s5 = world.encode(world.topic(sensor_topic(5, "rx")), "rx", {"epoch": 4, "messages": []})
+    other_key = sign_raw(SwarmKey(b"\x01" * 32), {"schema": "rx/1", "epoch": 4, "messages": []},
+                         sender="world_sim", epoch=4)
+    state = _state(node)
+    for text in (plain, json.dumps(forged, sort_keys=True, separators=(",", ":")), for_s5, other_key):
+        cb["rx"](String(data=text))
+    assert dict(node.rejected) == {"rx:unsigned": 1, "rx:forged": 3} and _state(node) == state
+    cb["rx"](String(data=rx4))  # the genuine one
+    for copy in (rx4, json.dumps(json.loads(rx4), indent=1)):  # verbatim and re-formatted replays
+        cb["rx"](String(data=copy))
+    assert node.rejected["rx:replayed"] == 2 and node.wire.counters["accepted"] == 7
+    cb["detect"](to_cdr(world.encode(world.topic(sensor_topic(3, "detect")), "detect", {"epoch": 4, "detected": True})))
+    assert node.last_epoch == 4  # the replays did not stop the genuine epoch
+
+
+def test_garbage_over_dds_is_counted_and_changes_nothing(ros):
+    node, rx, det, tx = _rig(ros)
+    state = _state(node)
+    batch = ["", "{", "[1,2]", '{"schema":"rx/1"}', json.dumps({"schema": "rx/1", "epoch": 0, "messages": []}),
+             json.dumps({"schema": "rx/2", "epoch": 9, "messages": []}), '{"schema":"rx/1","epoch":9,"messages":NaN}',
+             "x" * 2_000_000]
+    for text in batch:
+        rx.publish(String(data=text))
+        det.publish(String(data=text.replace("rx/", "detect/")))
+    rx.publish(b"\x00\x01\x00\x00\xff\xff\xff\xffjunk")  # a sample that is not even a String
+    assert ros.spin_until(lambda: _handled(node) == 2 * len(batch) + 1, timeout=10), (dict(node.rejected), node.stale)
+    assert _state(node) == state

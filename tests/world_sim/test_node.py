@@ -10,7 +10,7 @@ from sensor_agent.agent import SensorBelief
 from sensor_agent.node import SENSOR_QOS, SensorAgentNode, sensor_topic
 from tests.ros_support import Inbox, ros  # noqa: F401 (fixture)
 from world_sim.mission import Streams, resolve_scenario, run_mission
-from world_sim.node import WorldSimNode, declare_scenario_parameters, scenario_from_parameters
+from world_sim.node import LATCHED_QOS, WorldSimNode, declare_scenario_parameters, scenario_from_parameters
 from world_sim.results import TraceWriter, read_trace
 from world_sim.scenario import Scenario
 from world_sim.world import World
@@ -19,19 +19,19 @@ QUICK = Scenario(n_sensors=40, area_width=200.0, area_height=200.0, target=(150.
                  plan_iterations=500, d_bar=6, robot_range=100.0, seed=3)
 
 
-def _system(ros, scenario, *, sensors=None, trace=None, **kw):
+def _system(ros, scenario, *, sensors=None, trace=None, key=None, **kw):
     streams = Streams.from_seed(scenario.seed)
     s, stats = resolve_scenario(scenario, streams)
     world = World(scenario=s, d_bar=s.d_bar, motion_rng=streams.motion, detect_rng=streams.detect,
                   channel_rng=streams.channel)
     node = ros.add(WorldSimNode(scenario=s, world=world, streams=streams, trace=trace, d_bar_stats=stats,
-                                context=ros.context, parameter_services=False, **kw))
+                                context=ros.context, parameter_services=False, key=key, **kw))
     ros.add(RobotNavigatorNode(navigator=Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed),
-                               context=ros.context, parameter_services=False))
+                               context=ros.context, parameter_services=False, key=key))
     for i in (range(s.n_sensors) if sensors is None else sensors):
         ros.add(SensorAgentNode(agent=SensorBelief(i, theta=s.theta, d_bar=s.d_bar, gossip=s.gossip,
                                                    weighting=s.weighting, robust=s.robust),
-                                context=ros.context, parameter_services=False))
+                                context=ros.context, parameter_services=False, key=key))
     return node
 
 
@@ -114,3 +114,194 @@ def test_needs_a_resolved_scenario(ros):
                   channel_rng=streams.channel)
     with pytest.raises(ValueError, match=r"scenario: d_bar must be resolved"):
         WorldSimNode(scenario=s, world=world, streams=streams, context=ros.context)
+
+
+# ---------------------------------------------------------------------------- authentication, faults, fuzzing
+import json  # noqa: E402
+import time  # noqa: E402
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from msgs_json import SwarmKey  # noqa: E402
+from sensor_agent.wire import topic_key  # noqa: E402
+from tests.ros_support import FUZZ, feed, garbage  # noqa: E402
+
+KEY = SwarmKey(bytes(range(32)))
+_SAME = ("success", "reason", "waypoints", "waypoint_beliefs", "distance_to_target", "trajectory", "controls",
+         "epochs", "first_aware_epoch", "messages", "deliveries", "waiting_epochs", "path_length", "plan_exact")
+
+
+def _same_as_reference(got, ref, got_trace=None, ref_trace=None):
+    for key in _SAME:
+        assert got[key] == ref[key], key
+    if got_trace is not None:
+        assert read_trace(got_trace) == read_trace(ref_trace)
+
+
+def test_signed_lockstep_with_packet_loss_equals_run_mission(ros, tmp_path):
+    lossy = QUICK.replace(packet_loss=0.3)
+    ref = run_mission(lossy, trace_path=str(tmp_path / "ref.jsonl"))
+    node = _system(ros, lossy, trace=TraceWriter(tmp_path / "ros.jsonl", lossy.to_dict()), key=KEY)
+    assert ros.spin_until(node.done.done, timeout=60)
+    _same_as_reference(node.results, ref, tmp_path / "ros.jsonl", tmp_path / "ref.jsonl")
+    assert node.world.lost_total > 0
+    sec = node.results["security"]["world"]
+    assert sec["auth"] and sec["accepted"] >= QUICK.n_sensors * ref["epochs"]
+    assert all(sec[k] == 0 for k in ("rejected_unsigned", "rejected_forged", "rejected_replayed", "rejected_invalid"))
+    assert sec["strict_path"] == 0  # every genuine message took the fast path
+
+
+def _tx_capture(ros, peer, sensor_id):
+    return Inbox(ros, peer, sensor_topic(sensor_id, "tx"), SENSOR_QOS)
+
+
+def test_replayed_and_forged_messages_are_all_rejected(ros):
+    """A listener without the key captures genuine signed messages and sends them again, as they are
+    (replays) or with the belief raised to 1.0 (forgeries): every one is rejected, the mission is unchanged."""
+    ref = run_mission(QUICK)
+    node = _system(ros, QUICK, key=KEY, resend_period=30.0)
+    peer = ros.node("eavesdropper")
+    tx0, rx3 = _tx_capture(ros, peer, 0), Inbox(ros, peer, sensor_topic(3, "rx"), SENSOR_QOS)
+    to_world = peer.create_publisher(String, sensor_topic(0, "tx"), SENSOR_QOS)
+    to_s3 = peer.create_publisher(String, sensor_topic(3, "rx"), SENSOR_QOS)
+    to_s5 = peer.create_publisher(String, sensor_topic(5, "rx"), SENSOR_QOS)
+    assert ros.spin_until(lambda: node.world.epoch >= 6 and len(tx0.items) >= 5, timeout=30)
+    sensors = {n.sensor_id: n for n in ros.nodes if isinstance(n, SensorAgentNode)}
+    sent = {"replayed": 0, "forged": 0}
+    for text in tx0.items[-4:] + rx3.items[-4:]:
+        forged = json.loads(text)
+        if "belief" in forged:
+            forged["belief"] = 1.0
+        else:
+            forged["messages"] = [{"sender": m["sender"], "belief": 1.0} for m in forged["messages"]] or \
+                [{"sender": 1, "belief": 1.0}]
+        forged = json.dumps(forged, sort_keys=True, separators=(",", ":"))
+        pub = to_world if "belief" in json.loads(text) else to_s3
+        pub.publish(String(data=text))
+        pub.publish(String(data=forged))
+        sent["replayed"] += 1
+        sent["forged"] += 1
+        if pub is to_s3:
+            to_s5.publish(String(data=text))  # sensor 3's rx on sensor 5's topic: a forgery there
+            sent["forged"] += 1
+    rejected = lambda: (node.wire.counters["rejected_replayed"] + sensors[3].wire.counters["rejected_replayed"],  # noqa: E731
+                        node.wire.counters["rejected_forged"] + sensors[3].wire.counters["rejected_forged"]
+                        + sensors[5].wire.counters["rejected_forged"])
+    assert ros.spin_until(lambda: rejected() == (sent["replayed"], sent["forged"]), timeout=20), (rejected(), sent)
+    assert ros.spin_until(node.done.done, timeout=60)
+    _same_as_reference(node.results, ref)
+    assert node.results["security"]["world"]["reasons"] == {"tx:forged": 4, "tx:replayed": 4}
+
+
+def test_restarted_navigator_resumes_and_the_mission_completes(ros):
+    node = _system(ros, QUICK, key=KEY, resend_period=0.5)
+    (nav,) = [n for n in ros.nodes if isinstance(n, RobotNavigatorNode)]
+    assert ros.spin_until(lambda: len(node.out["waypoints"]) >= 1 and node.phase == "advancing", timeout=30)
+    decided = node.out["waypoints"][:]
+    ros.executor.remove_node(nav)
+    ros.nodes.remove(nav)
+    nav.destroy_node()  # its state is gone: a crash
+    ros.spin_for(0.3)
+    s = node.scenario
+    fresh = ros.add(RobotNavigatorNode(navigator=Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed + 1),
+                                       context=ros.context, parameter_services=False, key=KEY))
+    assert ros.spin_until(node.done.done, timeout=60)
+    r = node.results
+    assert r["success"] and r["reason"] == "reached", r["reason"]
+    assert r["waypoints"][:len(decided)] == decided and fresh.navigator.decisions >= 1
+    assert r["security"]["world"]["rejected_replayed"] == 0
+
+
+def test_destroyed_sensors_are_marked_dead_and_the_mission_completes(ros):
+    """30 % of the sensors vanish mid-mission (their nodes destroyed); lockstep stops waiting for them."""
+    node = _system(ros, QUICK, key=KEY, dead_after=0.5, resend_period=0.2)
+    assert ros.spin_until(lambda: node.world.epoch >= 5, timeout=30)
+    sensors = [n for n in ros.nodes if isinstance(n, SensorAgentNode)]
+    victims = sensors[::3][:12]
+    for n in victims:
+        ros.executor.remove_node(n)
+        ros.nodes.remove(n)
+        n.destroy_node()
+    assert ros.spin_until(node.done.done, timeout=60)
+    r = node.results
+    ids = sorted(n.sensor_id for n in victims)
+    assert r["transport"]["dead_total"] == 12 and sorted(i for d in r["transport"]["dead"] for i in d["ids"]) == ids
+    assert all(d["reason"] == "silent for 0.5 s" for d in r["transport"]["dead"])
+    assert r["reason"] == "reached" or r["reason"].startswith("max_epochs"), r["reason"]
+    assert r["epochs"] > 6 and not node.world.alive[ids].any()
+
+
+def _world_state(node):
+    return (node.known.tobytes(), node.known_epoch.tobytes(), node._replied.tobytes(), node._n_replied, node.phase,
+            node.world.epoch, node._cmd_epoch, len(node.out["waypoints"]), node.dead.tobytes(), node.late_tx)
+
+
+def _world_handled(node):
+    return sum(node.rejected.values()) + sum(node.ignored.values())
+
+
+@pytest.mark.parametrize("auth", [False, True], ids=["plain", "signed"])
+def test_fuzzed_tx_and_cmd_never_crash_nor_change_the_world(ros, tmp_path, auth, capsys):
+    key = KEY if auth else None
+    ref = run_mission(QUICK, trace_path=str(tmp_path / "ref.jsonl"))
+    node = _system(ros, QUICK, key=key, trace=TraceWriter(tmp_path / "ros.jsonl", QUICK.to_dict()))
+    assert ros.spin_until(lambda: node.world.epoch >= 4, timeout=30)
+    state = _world_state(node)
+    cbs = {s.topic_name: s.callback for s in node.subscriptions}
+    k = node.world.epoch
+    before_cases, before_crashes = FUZZ["cases"], FUZZ["crashes"]
+    t0 = time.monotonic()
+
+    def fuzz(topic, kind, base, sender):
+        @settings(max_examples=150, deadline=None, derandomize=True, database=None,
+                  suppress_health_check=list(HealthCheck))
+        @given(garbage(kind, base, key=topic_key(KEY, topic) if auth else None, sender=sender))
+        def run(case):
+            label, msg = case
+            handled = _world_handled(node)
+            assert not feed(cbs["/" + topic], msg), label
+            assert _world_handled(node) == handled + 1, (label, msg)
+            assert _world_state(node) == state, label
+
+        run()
+
+    for i in (0, 17):
+        # Epochs the world must ignore: repeats of what it has, or epochs it never sent.
+        old = int(node.known_epoch[i])
+        epochs = st.integers(1, old) | st.integers(k + 1, k + 5)
+        fuzz(sensor_topic(i, "tx"), "belief", lambda draw, i=i, epochs=epochs: {
+            "schema": "belief/1", "sender": i, "epoch": draw(epochs), "belief": draw(st.floats(0, 1))}, f"sensor_{i}")
+    cmd_epochs = st.integers(0, max(0, node._cmd_epoch - 1)) | st.integers(k + 1, k + 5)
+    fuzz("robot/cmd", "cmd", lambda draw: {
+        "schema": "cmd/1", "epoch": draw(cmd_epochs), "plan_id": draw(st.integers(0, 9)),
+        "controls": draw(st.lists(st.lists(st.floats(0, 10), min_size=3, max_size=3), max_size=3))}, "robot_navigator")
+    elapsed = time.monotonic() - t0
+    cases = FUZZ["cases"] - before_cases
+    assert node.wire.warnings <= 2 * (1 + elapsed / node.wire.warn_period)
+    assert FUZZ["crashes"] == before_crashes == 0
+    # Still alive, and none of it changed the mission.
+    assert ros.spin_until(node.done.done, timeout=60)
+    _same_as_reference(node.results, ref, tmp_path / "ros.jsonl", tmp_path / "ref.jsonl")
+    with capsys.disabled():
+        print(f"\nfuzz world_sim ({'signed' if auth else 'plain'}): {cases} cases, "
+              f"{FUZZ['crashes'] - before_crashes} crashes, {node.wire.warnings} warnings logged, "
+              f"rejected {sum(node.rejected.values())}, ignored {dict(node.ignored)}")
+
+
+def test_garbage_tx_over_dds_is_counted(ros):
+    node = _system(ros, QUICK.replace(n_sensors=3), sensors=[], key=KEY, discovery_timeout=0)
+    peer = ros.node("noise")
+    pub = peer.create_publisher(String, sensor_topic(1, "tx"), SENSOR_QOS)
+    cmd = peer.create_publisher(String, "robot/cmd", LATCHED_QOS)
+    assert ros.spin_until(lambda: pub.get_subscription_count() and cmd.get_subscription_count())
+    batch = ["", "]", "{}", json.dumps({"schema": "belief/1", "sender": 1, "epoch": 0, "belief": 1.0}),
+             json.dumps({"schema": "belief/1", "sender": 1, "epoch": 0, "belief": 1.0,
+                         "auth": {"sender": "sensor_1", "epoch": 0, "nonce": "00", "mac": "0" * 64}})]
+    for text in batch:
+        pub.publish(String(data=text))
+    pub.publish(b"\x00\x01\x00\x00\x02\x00\x00\x00{")  # not a String sample at all
+    cmd.publish(String(data=json.dumps({"schema": "cmd/1", "epoch": 0, "plan_id": 1, "controls": [[9.0, 0.0, 5.0]]})))
+    assert ros.spin_until(lambda: sum(node.rejected.values()) == len(batch) + 2, timeout=10), dict(node.rejected)
+    assert dict(node.rejected) == {"tx:message": 3, "tx:unsigned": 2, "tx:forged": 1, "cmd:unsigned": 1}
+    assert not node._seen0.any() and node.phase == "discovery"
