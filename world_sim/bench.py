@@ -91,8 +91,9 @@ def bench_planning(legs: int = 40, *, seed: int = 0) -> dict[str, Any]:
 
     s = Scenario()
     rng = np.random.default_rng(seed)
-    times, ratios, rrt_ratios, exact = [], [], [], 0
-    radius = s.v_max / s.omega_max  # the shortcut steers at v_max, so this is its optimum
+    times, ratios, tight_ratios, rrt_ratios, exact = [], [], [], [], 0
+    radius = s.v_max / s.omega_max  # the car at full speed
+    tightest = s.v_min / s.omega_max  # the true lower bound for these controls
     for k in range(legs):
         start = (float(rng.uniform(100, 400)), float(rng.uniform(100, 400)), float(rng.uniform(-np.pi, np.pi)))
         ang = rng.uniform(-np.pi, np.pi)
@@ -112,9 +113,12 @@ def bench_planning(legs: int = 40, *, seed: int = 0) -> dict[str, Any]:
         if optimal > 1e-6:
             ratios.append(length / optimal)
             rrt_ratios.append(plan.rrt_length / optimal)
+            tight_ratios.append(length / dubins_length(start, (float(end[0]), float(end[1]), float(end[2])),
+                                                       tightest))
     return {"legs": legs, "median_plan_s": statistics.median(times), "max_plan_s": max(times),
             "median_length_over_dubins": statistics.median(ratios), "p90_length_over_dubins":
             float(np.percentile(ratios, 90)), "median_rrt_length_over_dubins": statistics.median(rrt_ratios),
+            "median_length_over_dubins_tightest": statistics.median(tight_ratios), "tightest_radius": tightest,
             "exact_fraction": exact / legs, "turning_radius": radius}
 
 
@@ -180,7 +184,9 @@ def run_bench(args: argparse.Namespace) -> int:
     if "planning" in only:
         out["planning"] = p = bench_planning()
         say(f"planning: median {1e3 * p['median_plan_s']:.1f} ms per waypoint (max {1e3 * p['max_plan_s']:.1f}); "
-            f"length / Dubins optimum median {p['median_length_over_dubins']:.3f} "
+            f"length / Dubins optimum (radius v_min/psi = {p['tightest_radius']:g}) median "
+            f"{p['median_length_over_dubins_tightest']:.3f}; at radius v_max/psi = {p['turning_radius']:g}: median "
+            f"{p['median_length_over_dubins']:.3f} "
             f"(p90 {p['p90_length_over_dubins']:.3f}; the RRT's own path before shortcutting "
             f"{p['median_rrt_length_over_dubins']:.3f}); exact {100 * p['exact_fraction']:.0f} %")
     if "ml" in only:

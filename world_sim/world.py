@@ -201,10 +201,12 @@ class World:
             keep = self._channel.random(rows.size) >= s.packet_loss
             lost = int(rows.size - np.count_nonzero(keep))
             rows, cols = rows[keep], cols[keep]
-        order = np.lexsort((cols, rows))
+        # Group by row with a stable integer sort, then let scipy sort each row's columns in C:
+        # several times cheaper than a two-key lexsort at N = 10^4 and beyond.
+        order = np.argsort(rows, kind="stable")
         indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n))])
         adjacency = sp.csr_matrix((np.ones(rows.size, dtype=np.int8), cols[order], indptr), shape=(n, n))
-        adjacency.has_sorted_indices = True
+        adjacency.sort_indices()
         distance = np.linalg.norm(self.positions - self.target, axis=1)
         p = detection_probability(distance, p_d_max=s.p_d_max, r_hs=s.r_hs)
         detected = (self._detect.random(n) < p) & self.alive

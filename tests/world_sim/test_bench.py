@@ -16,7 +16,9 @@ def test_gossip_bench_reports_figure_floor_and_ratio():
 def test_planning_bench_compares_with_dubins():
     p = bench_planning(legs=3)
     assert p["legs"] == 3 and p["median_plan_s"] > 0
-    assert 0.9 < p["median_length_over_dubins"] <= p["median_rrt_length_over_dubins"] + 1e-9
+    # Never shorter than the optimum of the tightest turn; never longer than the raw RRT path.
+    assert p["median_length_over_dubins_tightest"] >= 1.0 - 1e-9
+    assert p["median_length_over_dubins"] <= p["median_rrt_length_over_dubins"] + 1e-9
 
 
 def test_bench_json_output(capsys):
