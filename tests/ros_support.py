@@ -235,3 +235,122 @@ def feed(callback: Callable[[Any], None], msg: Any) -> bool:
         FUZZ["crashes"] += 1
         return True
     return False
+
+
+# ----------------------------------------------------------------------------
+# A rogue node without the key: python -m tests.ros_support --domain D --sensors N
+def rogue_main(argv: list[str] | None = None) -> int:
+    """Publish belief 1.0 everywhere (unsigned and with made-up MACs), detect true, fake cmd and neighbours,
+    and replay every genuine signed message it overhears, until the world announces the end of the mission;
+    then print what it sent as JSON and exit. Counts with the prefix ``mission_`` are of what it sent once
+    the world's first epoch was out (every receiver alive by then)."""
+    import argparse
+    import collections
+    import signal
+    import sys
+
+    from std_msgs.msg import String
+
+    from sensor_agent.node import SENSOR_QOS, sensor_topic, spin_until
+    from sensor_agent.wire import from_cdr
+    from world_sim.node import LATCHED_QOS
+
+    p = argparse.ArgumentParser()
+    p.add_argument("--domain", type=int, required=True)
+    p.add_argument("--sensors", type=int, required=True)
+    p.add_argument("--period", type=float, default=0.2)
+    p.add_argument("--seconds", type=float, default=120.0)
+    args = p.parse_args(argv)
+    stop: list[int] = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda s, f: stop.append(s))
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=args.domain, args=[], signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node("rogue", context=ctx, start_parameter_services=False, enable_rosout=False)
+    n = args.sensors
+    pubs: dict[str, Any] = {}
+    for i in range(n):
+        for leaf in ("tx", "rx", "detect"):
+            pubs[sensor_topic(i, leaf)] = node.create_publisher(String, sensor_topic(i, leaf), SENSOR_QOS)
+    for topic in ("robot/cmd", "robot/neighbours"):
+        pubs[topic] = node.create_publisher(String, topic, LATCHED_QOS)
+    sent: collections.Counter[str] = collections.Counter()
+    epoch = [0]
+    running = [False]  # the world's epochs are coming
+    heard: collections.deque = collections.deque(maxlen=4 * n)
+    replayed: set[bytes] = set()
+
+    def overhear(topic: str) -> Callable[[bytes], None]:
+        def cb(raw: bytes) -> None:
+            try:
+                obj = json.loads(from_cdr(raw))
+            except (ValueError, TypeError):
+                return
+            auth = obj.get("auth") if isinstance(obj, dict) else None
+            # Only genuine signed traffic; not its own forgeries (nonce "dead...") nor its own replays.
+            if isinstance(auth, dict) and not str(auth.get("nonce", "")).startswith("dead") and raw not in replayed:
+                heard.append((time.monotonic(), topic, raw))
+        return cb
+
+    for topic in pubs:
+        qos = LATCHED_QOS if topic.startswith("robot/") else SENSOR_QOS
+        node.create_subscription(String, topic, overhear(topic), qos, raw=True)
+
+    def on_epoch(msg: Any) -> None:
+        try:
+            m = json.loads(msg.data)
+            epoch[0] = int(m["epoch"])
+        except (ValueError, KeyError, TypeError):
+            return
+        running[0] = not m.get("done")
+        if m.get("done"):
+            stop.append(0)
+
+    node.create_subscription(String, "world/epoch", on_epoch, LATCHED_QOS)
+
+    def send(topic: str, obj: dict, sender: str, what: str) -> None:
+        pubs[topic].publish(String(data=json.dumps(obj)))
+        forged = {**obj, "auth": {"sender": sender, "epoch": obj["epoch"], "nonce": "dead" + _secrets.token_hex(6),
+                                  "mac": _secrets.token_hex(32)}}
+        pubs[topic].publish(String(data=json.dumps(forged)))
+        for prefix in ("", "mission_") if running[0] else ("",):
+            sent[f"{prefix}unsigned_{what}"] += 1
+            sent[f"{prefix}forged_{what}"] += 1
+
+    def attack() -> None:
+        k = epoch[0]
+        for i in range(n):
+            send(sensor_topic(i, "tx"), {"schema": "belief/1", "sender": i, "epoch": k + 1, "belief": 1.0},
+                 f"sensor_{i}", "tx")
+            send(sensor_topic(i, "rx"), {"schema": "rx/1", "epoch": k + 1, "messages": [
+                {"sender": j, "belief": 1.0} for j in range(n) if j != i][:6]}, "world_sim", "rx")
+            send(sensor_topic(i, "detect"), {"schema": "detect/1", "epoch": k + 1, "detected": True},
+                 "world_sim", "detect")
+        send("robot/cmd", {"schema": "cmd/1", "epoch": k, "plan_id": 99, "controls": [[10.0, 0.5, 5.0]],
+                           "waypoint": [0.0, 0.0], "waypoint_belief": 1.0, "plan_exact": True},
+             "robot_navigator", "cmd")
+        send("robot/neighbours", {"schema": "neighbours/1", "epoch": k, "pose": [0.0, 0.0, 0.0],
+                                  "sensors": [{"rel": [10.0, 0.0], "belief": 1.0}]}, "world_sim", "neighbours")
+        now = time.monotonic()
+        while heard and now - heard[0][0] > 0.3:  # replay what it heard a moment ago, once each
+            _, topic, raw = heard.popleft()
+            replayed.add(raw)
+            pubs[topic].publish(raw)
+            for prefix in ("", "mission_") if running[0] else ("",):
+                sent[prefix + "replayed_" + topic.rsplit("/", 1)[-1]] += 1
+
+    node.create_timer(args.period, attack)
+    executor = EventsExecutor(context=ctx)
+    executor.add_node(node)
+    print("ready", flush=True)
+    end = time.monotonic() + args.seconds
+    spin_until(executor, context=ctx, stop=lambda: bool(stop) or time.monotonic() > end)
+    print(json.dumps(dict(sent)), flush=True)
+    rclpy.shutdown(context=ctx)
+    return 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(rogue_main())

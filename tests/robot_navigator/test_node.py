@@ -141,7 +141,7 @@ def _neighbours_base(draw):
 
 
 @pytest.mark.parametrize("auth", [False, True], ids=["plain", "signed"])
-def test_fuzzed_neighbours_never_crash_nor_decide(ros, auth, capsys):
+def test_fuzzed_neighbours_never_crash_nor_decide(ros, auth, capfd):
     key = KEY if auth else None
     node = ros.add(RobotNavigatorNode(navigator=Navigator(config=CONFIG, seed=4), context=ros.context,
                                       parameter_services=False, key=key))
@@ -170,7 +170,7 @@ def test_fuzzed_neighbours_never_crash_nor_decide(ros, auth, capsys):
     elapsed = time.monotonic() - t0
     assert node.wire.warnings <= 1 + elapsed / node.wire.warn_period
     assert FUZZ["crashes"] == before_crashes == 0
-    with capsys.disabled():
+    with capfd.disabled():
         print(f"\nfuzz robot_navigator ({'signed' if auth else 'plain'}): {FUZZ['cases'] - before_cases} cases, "
               f"{FUZZ['crashes'] - before_crashes} crashes, {node.wire.warnings} warnings logged, "
               f"rejected {sum(node.rejected.values())}, stale {node.stale}, repeats {node.repeats}")

@@ -177,7 +177,7 @@ def _detect_base(draw):
 
 
 @pytest.mark.parametrize("auth", [False, True], ids=["plain", "signed"])
-def test_fuzzed_rx_and_detect_never_crash_nor_change_the_sensor(ros, auth, capsys):
+def test_fuzzed_rx_and_detect_never_crash_nor_change_the_sensor(ros, auth, capfd):
     node, _, cb = _stepped_sensor(ros, KEY if auth else None)
     state = _state(node)
     before_cases, before_crashes = FUZZ["cases"], FUZZ["crashes"]
@@ -201,7 +201,7 @@ def test_fuzzed_rx_and_detect_never_crash_nor_change_the_sensor(ros, auth, capsy
     assert node.wire.warnings <= 2 * (1 + elapsed / node.wire.warn_period)
     assert node.wire.warnings + node.wire.suppressed == sum(node.rejected.values()) > 100
     assert FUZZ["crashes"] == before_crashes == 0
-    with capsys.disabled():
+    with capfd.disabled():
         print(f"\nfuzz sensor_agent ({'signed' if auth else 'plain'}): {cases} cases, "
               f"{FUZZ['crashes'] - before_crashes} crashes, {node.wire.warnings} warnings logged, "
               f"rejected {dict(node.rejected)}, stale {node.stale}, duplicates {node.duplicates}")

@@ -10,10 +10,12 @@ from pathlib import Path
 
 import pytest
 
-from msgs_json import decode
+from msgs_json import decode, load_key
+from sensor_agent.host import parse_ids
 from sensor_agent.node import SENSOR_QOS, sensor_topic
 from tests.ros_support import Inbox, fresh_domain_id, ros  # noqa: F401 (fixture)
-from world_sim.launcher import launch, pick_domain_id, split_ids
+from world_sim.cli import main
+from world_sim.launcher import crash_ids, launch, pick_domain_id, split_ids
 from world_sim.mission import run_mission
 from world_sim.results import read_trace
 from world_sim.scenario import Scenario
@@ -70,21 +72,27 @@ def test_lockstep_launch_equals_run_mission_at_150_sensors(tmp_path):
     assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
     assert got["launch"]["processes"] == 2 and got["launch"]["failures"] == []
     assert [w["sensors"] for w in got["launch"]["workers"]] == ["0-74", "75-149"]
+    # With authentication on (the default): every message signed, verified, none rejected.
+    sec = got["security"]
+    assert sec["auth"] and sec["key"]["source"] == "generated" and sec["sensors"]["reported_by"] == "2 of 2 workers"
+    assert sec["sensors"]["accepted"] == 2 * 150 * got["epochs"]
+    assert sum(v for k, v in sec["total"].items() if k.startswith("rejected_")) == 0
 
 
-def _start_launcher(tmp_path, *extra):
+def _start_launcher(tmp_path, *extra, env=None):
     cmd = [sys.executable, "-m", "world_sim.cli", "launch", "--set", "n_sensors=20", "--set", "max_epochs=100000",
            "--set", "target=[499,499]", "--epoch-rate", "20", "--processes", "2", "--out",
            str(tmp_path / "results.json"), "--trace", str(tmp_path / "trace.jsonl"),
            "--domain-id", str(fresh_domain_id()), *extra]
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, **(env or {})})
     trace = tmp_path / "trace.jsonl"
     started = _wait(lambda: trace.exists() and len(trace.read_text().splitlines()) >= 3, 60)
     return proc, started
 
 
 def test_killed_worker_ends_the_mission_and_leaves_no_process(tmp_path):
-    proc, started = _start_launcher(tmp_path)
+    proc, started = _start_launcher(tmp_path, "--no-auth")
     try:
         assert started, proc.stderr.read() if proc.poll() is not None else "mission did not start"
         workers = _children(proc.pid)
@@ -100,16 +108,21 @@ def test_killed_worker_ends_the_mission_and_leaves_no_process(tmp_path):
     results = json.loads((tmp_path / "results.json").read_text())
     assert results["success"] is False and results["reason"] == "worker failed"
     assert results["launch"]["failures"] == ["worker 1 (sensors 10-19) exited with code -9"]
+    assert results["security"]["auth"] is False and results["security"]["world"]["rejected_unsigned"] == 0
     assert not any(_alive(p) for p in workers)
     read_trace(tmp_path / "trace.jsonl")  # whole lines only
 
 
-def test_sigterm_interrupts_and_writes_results(tmp_path):
-    proc, started = _start_launcher(tmp_path)
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_interrupts_and_writes_results(tmp_path, sig):
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    proc, started = _start_launcher(tmp_path, env={"TMPDIR": str(tmp)})
     try:
         assert started, proc.stderr.read() if proc.poll() is not None else "mission did not start"
         workers = _children(proc.pid)
-        proc.send_signal(signal.SIGTERM)
+        grandchildren = [c for w in workers for c in _children(w)]
+        proc.send_signal(sig)
         proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
@@ -117,13 +130,18 @@ def test_sigterm_interrupts_and_writes_results(tmp_path):
     assert proc.returncode == 130
     results = json.loads((tmp_path / "results.json").read_text())
     assert results["success"] is False and results["reason"] == "interrupted"
-    _, lines = read_trace(tmp_path / "trace.jsonl")
-    assert len(lines) >= 3
-    assert workers and not any(_alive(p) for p in workers)
+    assert results["security"]["auth"] and results["security"]["key"]["source"] == "generated"
+    assert results["security"]["sensors"]["reported_by"] == "2 of 2 workers"
+    header, lines = read_trace(tmp_path / "trace.jsonl")  # whole lines only, or this raises
+    assert len(lines) >= 3 and [ln["epoch"] for ln in lines] == list(range(1, len(lines) + 1))
+    assert len(workers) == 2 and not any(_alive(p) for p in workers + grandchildren)
+    assert list(tmp.iterdir()) == []  # the run's key and the DDS profile are gone
 
 
 def test_workers_die_with_a_killed_launcher(tmp_path):
-    proc, started = _start_launcher(tmp_path)
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    proc, started = _start_launcher(tmp_path, env={"TMPDIR": str(tmp)})
     try:
         assert started
         workers = _children(proc.pid)
@@ -131,6 +149,8 @@ def test_workers_die_with_a_killed_launcher(tmp_path):
         proc.kill()  # no cleanup code runs: PR_SET_PDEATHSIG has to do it
         proc.wait(timeout=10)
         assert _wait(lambda: not any(_alive(p) for p in workers), 10)
+        # The key was deleted once every worker had read it; only the workers' reports stay behind.
+        assert not list(tmp.glob("swarmnav-run-*/swarm.key"))
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -196,3 +216,96 @@ def test_restart_on_failure_keeps_the_lockstep_mission_going(tmp_path):
     assert results["launch"]["workers"][1] == {"sensors": "10-19", "exit_codes": [-9], "restarts": 1}
     _, lines = read_trace(trace)
     assert [ln["epoch"] for ln in lines] == list(range(1, 41))
+
+
+# ---------------------------------------------------------------------------- intruders and faults
+QUICK = Scenario(n_sensors=40, area_width=200.0, area_height=200.0, target=(150.0, 150.0), max_epochs=120,
+                 plan_iterations=500, d_bar=6, robot_range=100.0, seed=3)
+
+
+def test_a_rogue_without_the_key_changes_nothing(tmp_path, monkeypatch, capfd):
+    """An outsider floods every tx, rx and detect topic with belief 1.0 / detected (unsigned and with made-up
+    MACs), sends fake cmd and neighbours, and replays every genuine message it overhears: the mission is
+    bit for bit that of ``swarmnav run``, and everything it sent was rejected."""
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path))  # where the run's key goes
+    ref = run_mission(QUICK, trace_path=str(tmp_path / "ref.jsonl"))
+    domain = fresh_domain_id()
+    rogue = subprocess.Popen([sys.executable, "-m", "tests.ros_support", "--domain", str(domain), "--sensors",
+                              str(QUICK.n_sensors)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True)
+    try:
+        assert rogue.stdout.readline().strip() == "ready"
+        got = launch(QUICK, lockstep=True, processes=2, trace=str(tmp_path / "ros.jsonl"), domain_id=domain)
+        out, err = rogue.communicate(timeout=20)  # it stops when the world announces the end
+    finally:
+        if rogue.poll() is None:
+            rogue.kill()
+    sent = json.loads(out.strip().splitlines()[-1])
+    for key in ("success", "reason", "epochs", "waypoints", "waypoint_beliefs", "distance_to_target", "trajectory",
+                "controls", "first_aware_epoch", "messages", "deliveries", "path_length"):
+        assert got[key] == ref[key], key
+    assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
+    sec = got["security"]
+    for part in ("world", "navigator", "sensors"):
+        assert sec[part]["rejected_unsigned"] > 0 and sec[part]["rejected_forged"] > 0, part
+    assert sec["world"]["rejected_replayed"] > 0
+    forged = sum(v for k, v in sent.items() if k.startswith("forged_"))
+    replays = sum(v for k, v in sent.items() if k.startswith("replayed_"))
+    during = {w: sum(v for k, v in sent.items() if k.startswith(f"mission_{w}_")) for w in ("unsigned", "forged",
+                                                                                         "replayed")}
+    assert forged > 100 and replays > 0
+    # Each message it sent has one receiver; none was accepted (the mission is unchanged), a few may have been
+    # lost in the flood (KEEP_LAST queues) or arrived after the end.
+    assert sec["total"]["rejected_forged"] <= forged and sec["total"]["rejected_replayed"] <= replays
+    assert list(tmp_path.glob("swarmnav-run-*")) == []
+    with capfd.disabled():
+        print(f"\nrogue: sent {sum(v for k, v in sent.items() if k.startswith('unsigned_'))} unsigned, {forged} "
+              f"forged, {replays} replayed ({during} of them during the mission's epochs, the rest during "
+              f"discovery or while the system shut down); rejected {sec['total']['rejected_unsigned']} unsigned, "
+              f"{sec['total']['rejected_forged']} forged, {sec['total']['rejected_replayed']} replayed, accepted "
+              f"none (results and trace equal the reference)")
+
+
+def test_crashed_sensors_and_a_lost_worker_do_not_stop_the_mission(tmp_path):
+    """30 % of the sensors crash at epoch 5 (their nodes destroyed, the world not told), then a whole worker
+    is killed: the world marks them dead and the mission runs to its end."""
+    key_file = tmp_path / "swarm.key"
+    assert main(["keygen", "--out", str(key_file)]) == 0
+    cmd = [sys.executable, "-m", "world_sim.cli", "launch", "--lockstep", "--set", "n_sensors=20", "--set",
+           "max_epochs=40", "--set", "target=[499,499]", "--set", "failure_fraction=0.3", "--set",
+           "failure_epoch=5", "--failures", "crash", "--dead-after", "1", "--worker-loss", "continue",
+           "--key", str(key_file), "--processes", "2", "--out", str(tmp_path / "results.json"), "--trace",
+           str(tmp_path / "trace.jsonl"), "--domain-id", str(fresh_domain_id()), "--quiet"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    trace = tmp_path / "trace.jsonl"
+    try:
+        assert _wait(lambda: trace.exists() and len(trace.read_text().splitlines()) >= 12, 90)
+        victim = [p for p in _children(proc.pid) if "--ids 10-19" in _cmdline(p)][0]
+        os.kill(victim, signal.SIGKILL)
+        out, err = proc.communicate(timeout=90)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert "worker 1 (sensors 10-19) exited with code -9; the mission goes on without its sensors" in err
+    r = json.loads((tmp_path / "results.json").read_text())
+    assert r["epochs"] == 40 and r["reason"].startswith("max_epochs (40)")
+    crashed = parse_ids(r["launch"]["crashed"])
+    assert len(crashed) == 6 and crashed == crash_ids(Scenario(n_sensors=20, seed=0, failure_fraction=0.3))
+    dead = {d["reason"]: d["ids"] for d in r["transport"]["dead"]}
+    assert sorted(dead["silent for 1 s"]) == crashed
+    assert sorted(crashed + dead["worker 1 (sensors 10-19) exited with code -9"]) == sorted(set(crashed) | set(range(10, 20)))
+    assert r["transport"]["dead_total"] == len(set(crashed) | set(range(10, 20)))
+    assert r["security"]["key"] == {"source": "file", "fingerprint": load_key(key_file).fingerprint}
+    assert r["security"]["sensors"]["reported_by"] == "1 of 2 workers"  # the killed one could not report
+    _, lines = read_trace(trace)
+    assert [ln["epoch"] for ln in lines] == list(range(1, 41))
+
+
+def test_launch_key_options_are_checked(tmp_path, capsys):
+    bad = tmp_path / "bad.key"
+    bad.write_text("not hex\n")
+    assert main(["launch", "--key", str(bad)]) == 2
+    assert f"key file {bad}: expected hex digits" in capsys.readouterr().err
+    assert main(["launch", "--key", str(bad), "--no-auth"]) == 2
+    assert "--key: cannot be combined with --no-auth" in capsys.readouterr().err

@@ -242,7 +242,7 @@ def _world_handled(node):
 
 
 @pytest.mark.parametrize("auth", [False, True], ids=["plain", "signed"])
-def test_fuzzed_tx_and_cmd_never_crash_nor_change_the_world(ros, tmp_path, auth, capsys):
+def test_fuzzed_tx_and_cmd_never_crash_nor_change_the_world(ros, tmp_path, auth, capfd):
     key = KEY if auth else None
     ref = run_mission(QUICK, trace_path=str(tmp_path / "ref.jsonl"))
     node = _system(ros, QUICK, key=key, trace=TraceWriter(tmp_path / "ros.jsonl", QUICK.to_dict()))
@@ -283,7 +283,7 @@ def test_fuzzed_tx_and_cmd_never_crash_nor_change_the_world(ros, tmp_path, auth,
     # Still alive, and none of it changed the mission.
     assert ros.spin_until(node.done.done, timeout=60)
     _same_as_reference(node.results, ref, tmp_path / "ros.jsonl", tmp_path / "ref.jsonl")
-    with capsys.disabled():
+    with capfd.disabled():
         print(f"\nfuzz world_sim ({'signed' if auth else 'plain'}): {cases} cases, "
               f"{FUZZ['crashes'] - before_crashes} crashes, {node.wire.warnings} warnings logged, "
               f"rejected {sum(node.rejected.values())}, ignored {dict(node.ignored)}")

@@ -1,0 +1,187 @@
+"""sensor_agent.wire: the nodes' fast paths give exactly what msgs_json gives, and keep replay state whole."""
+
+import json
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from rclpy.serialization import serialize_message
+from std_msgs.msg import String
+
+from msgs_json import MessageError, SwarmKey, decode, encode, sign
+from msgs_json.auth import Codec
+from msgs_json.schemas import validate
+from sensor_agent.wire import Wire, fast_valid, from_cdr, reject_reason, to_cdr, topic_key
+from tests.ros_support import JSON, garbage
+
+KEY = SwarmKey(bytes(range(32)))
+SETTINGS = settings(max_examples=150, deadline=None, derandomize=True, database=None,
+                    suppress_health_check=list(HealthCheck))
+PAYLOADS = {
+    "belief": {"sender": 3, "epoch": 7, "belief": 0.25},
+    "rx": {"epoch": 7, "messages": [{"sender": 1, "belief": 0.5}, {"sender": 4, "belief": 1e-300}]},
+    "detect": {"epoch": 7, "detected": True},
+    "neighbours": {"epoch": 7, "pose": [1.0, -2.5, 3.0], "sensors": [{"rel": [3.0, -4.0], "belief": 0.75}]},
+    "cmd": {"epoch": 7, "plan_id": 2, "controls": [[2.0, 0.1, 1.5]], "waypoint": [5.0, 6.0],
+            "waypoint_belief": 0.5, "plan_exact": True},
+    "status": {"epoch": 7, "state": "navigating", "waypoint_belief": 0.5, "waypoint": None, "message": "ok"},
+    "epoch": {"epoch": 7, "done": False, "reason": ""},
+}
+
+
+def _pair(key=KEY, topic="sensors/s3/rx"):
+    tx, rx = Wire(key=key, sender="world_sim"), Wire(key=key, sender="sensor_3")
+    return tx, tx.topic(topic), rx, rx.topic(topic)
+
+
+@pytest.mark.parametrize("kind", sorted(PAYLOADS))
+def test_encode_is_sign_and_encode_byte_for_byte(kind):
+    payload = PAYLOADS[kind]
+    plain = Wire(key=None, sender="x")
+    assert plain.encode(plain.topic("t"), kind, payload) == encode(kind, payload)
+    w = Wire(key=KEY, sender="world_sim")
+    t = w.topic("robot/x")
+    text = w.encode(t, kind, payload)
+    nonce = json.loads(text)["auth"]["nonce"]
+    assert text == sign(topic_key(KEY, "robot/x"), kind, payload, sender="world_sim", epoch=7, nonce=nonce)
+    assert w.encode(t, kind, payload) != text  # a new nonce every time
+
+
+def test_encode_falls_back_to_the_codec_and_its_errors():
+    w = Wire(key=KEY, sender="world_sim")
+    t = w.topic("sensors/s3/tx")
+    import numpy as np
+
+    # numpy scalars are not on the fast path but are valid: the Codec normalises them.
+    text = w.encode(t, "belief", {"sender": np.int64(3), "epoch": 1, "belief": np.float64(0.5)})
+    assert Codec(key=topic_key(KEY, "sensors/s3/tx"), sender="r").decode("belief", text)["belief"] == 0.5
+    with pytest.raises(MessageError, match=r"^belief/1: belief: must be in \[0, 1\], got 1.5$"):
+        w.encode(t, "belief", {"sender": 3, "epoch": 1, "belief": 1.5})
+
+
+@pytest.mark.parametrize("kind", sorted(PAYLOADS))
+def test_decode_accepts_what_sign_makes_on_the_fast_path(kind):
+    tx, _, rx, t = _pair(topic="a/b")
+    text = sign(topic_key(KEY, "a/b"), kind, PAYLOADS[kind], sender="someone", epoch=7)
+    for msg in (text, String(data=text), to_cdr(text)):
+        rx2 = Wire(key=KEY, sender="me")
+        assert rx2.decode(rx2.topic("a/b"), kind, msg) == decode(kind, encode(kind, PAYLOADS[kind]))
+        assert rx2.fast == 1 and rx2.strict == 0
+
+
+def test_replays_are_caught_whichever_path_the_copy_takes():
+    tx, tt, rx, rt = _pair()
+    texts = [tx.encode(tt, "rx", {"epoch": k, "messages": []}) for k in range(1, 6)]
+    assert rx.decode(rt, "rx", texts[0]) is not None
+    assert rx.decode(rt, "rx", texts[0]) is None  # verbatim: fast path
+    assert rx.decode(rt, "rx", json.dumps(json.loads(texts[0]), indent=2)) is None  # re-formatted: strict path
+    for text in texts[1:]:
+        assert rx.decode(rt, "rx", text) is not None
+    # Epoch 1 is older than the newest (5) minus the window (2), even under a new nonce.
+    stale = json.loads(tx.encode(tt, "rx", {"epoch": 1, "messages": []}))
+    assert rx.decode(rt, "rx", json.dumps(stale)) is None
+    assert rx.counters == {"accepted": 5, "rejected_unsigned": 0, "rejected_forged": 0, "rejected_replayed": 3,
+                           "rejected_invalid": 0}
+    assert rx.rejected == {"rx:replayed": 3}
+
+
+def test_a_message_is_authentic_on_its_own_topic_only():
+    tx, tt, rx, _ = _pair(topic="sensors/s3/rx")
+    text = tx.encode(tt, "rx", {"epoch": 1, "messages": []})
+    assert rx.decode(rx.topic("sensors/s5/rx"), "rx", text) is None
+    assert rx.rejected == {"rx:forged": 1}
+    assert topic_key(KEY, "sensors/s3/rx") != topic_key(KEY, "sensors/s5/rx") != KEY
+    with pytest.raises(ValueError, match=r"topic: expected a non-empty string"):
+        topic_key(KEY, "")
+
+
+def test_signed_future_epochs_do_not_lock_the_sender_out():
+    tx, tt, rx, rt = _pair()
+    assert rx.decode(rt, "rx", tx.encode(tt, "rx", {"epoch": 50, "messages": []}), max_epoch=5) is None
+    assert rx.rejected == {"rx:future": 1}
+    assert rx.decode(rt, "rx", tx.encode(tt, "rx", {"epoch": 5, "messages": []}), max_epoch=5) is not None
+
+
+def test_warnings_are_rate_limited_and_the_rest_counted():
+    logged = []
+    rx = Wire(key=KEY, sender="me", log=logged.append, warn_period=60.0)
+    t = rx.topic("x")
+    for _ in range(50):
+        rx.decode(t, "rx", "nope")
+        rx.decode(t, "detect", "{}")
+    assert rx.warnings == 2 and rx.suppressed == 98 and len(logged) == 2
+    assert rx.rejected == {"rx:message": 50, "detect:unsigned": 50}
+
+
+def test_reject_reasons_stay_bounded():
+    assert reject_reason("rx", MessageError("rx/1: messages[0].belief: must be in [0, 1]")) == "rx:messages"
+    assert reject_reason("rx", MessageError("rx/1: invalid JSON: Expecting value at char 0")) == "rx:message"
+    assert reject_reason("rx", MessageError("rx/1: zzz_made_up: unexpected field")) == "rx:unexpected"
+
+
+@given(st.text(max_size=300).filter(lambda t: "\x00" not in t))  # JSON text never holds a raw NUL
+@SETTINGS
+def test_cdr_is_what_rclpy_serializes(text):
+    raw = to_cdr(text)
+    assert raw == serialize_message(String(data=text))
+    assert from_cdr(raw) == text
+
+
+@pytest.mark.parametrize("raw, match", [
+    (b"", r"bad CDR header"), (b"\x01\x01\x00\x00\x01\x00\x00\x00\x00", r"bad CDR header"),
+    (b"\x00\x01\x00\x00\x09\x00\x00\x00abc\x00", r"bad string length"),
+    (b"\x00\x01\x00\x00\x02\x00\x00\x00ab", r"bad string length"),
+    (b"\x00\x01\x00\x00\x02\x00\x00\x00\xff\x00", r"not valid UTF-8"),
+])
+def test_bad_cdr_is_a_message_error(raw, match):
+    with pytest.raises(MessageError, match=match):
+        from_cdr(raw)
+
+
+def _near(kind):
+    """Objects around the schema of ``kind``: valid ones, and ones with one thing wrong."""
+    base = {**PAYLOADS[kind], "schema": f"{kind}/1"}
+    return garbage(kind, lambda draw: json.loads(json.dumps(base)), key=None, sender="x").map(lambda c: c[1]) \
+        .map(lambda m: m if isinstance(m, bytes) else m.data)
+
+
+@pytest.mark.parametrize("kind", sorted(PAYLOADS))
+def test_fast_check_only_passes_what_validate_returns_unchanged(kind):
+    @SETTINGS
+    @given(_near(kind) | JSON.map(lambda v: json.dumps(v, allow_nan=True)))
+    def run(text):
+        if isinstance(text, bytes):
+            return
+        try:
+            obj = json.loads(text)
+        except ValueError:
+            return
+        if fast_valid(kind, obj):
+            assert validate(kind, obj) == obj
+
+    run()
+    assert fast_valid(kind, {**PAYLOADS[kind], "schema": f"{kind}/1"})
+
+
+@pytest.mark.parametrize("signed", [False, True], ids=["plain", "signed"])
+@pytest.mark.parametrize("kind", ["belief", "rx", "detect", "neighbours", "cmd"])
+def test_decode_agrees_with_the_codec(kind, signed):
+    """Whatever the text, a fresh Wire accepts it iff a fresh Codec does, with the same payload."""
+    key = topic_key(KEY, "t") if signed else None
+    base = {**PAYLOADS[kind], "schema": f"{kind}/1"}
+
+    @SETTINGS
+    @given(garbage(kind, lambda draw: json.loads(json.dumps(base)), key=key, sender="s"))
+    def run(case):
+        _, msg = case
+        w = Wire(key=KEY if signed else None, sender="me")
+        got = w.decode(w.topic("t"), kind, msg)
+        try:
+            text = from_cdr(msg) if isinstance(msg, bytes) else msg.data
+            want = Codec(key=key, sender="me").decode(kind, text)
+        except MessageError:
+            want = None
+        assert got == want
+        assert sum(w.counters.values()) == 1
+
+    run()
