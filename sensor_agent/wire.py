@@ -342,7 +342,6 @@ class Wire:
         self.strict = 0
         self._topics: dict[str, Topic] = {}
         self._last_warn: dict[str, float] = {}
-        self._auth_json = _dumps(sender)
 
     @property
     def signed(self) -> bool:

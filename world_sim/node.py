@@ -269,6 +269,10 @@ class WorldSimNode(Node):
         self._n_live = n
         self._heard_at = np.zeros(n)  # perf_counter of each sensor's last authentic tx
 
+        # Delivery order: ids by their bit-reversed value, so that every contiguous share of the sensors (a
+        # worker process's) gets its messages spread over the burst instead of all at its start or end.
+        bits = max(1, (n - 1).bit_length())
+        self._order = sorted(range(n), key=lambda i: int(format(i, f"0{bits}b")[::-1], 2))
         w = self.wire
         self._rx_topic = [w.topic(sensor_topic(i, "rx")) for i in range(n)]
         self._detect_topic = [w.topic(sensor_topic(i, "detect")) for i in range(n)]
@@ -472,7 +476,7 @@ class WorldSimNode(Node):
             entry[0] = self.create_timer(self.latency, lambda: self._deliver_delayed(entry))
             self._in_flight.append(entry)
         else:
-            self._deliver(range(self.n))
+            self._deliver(self._order)
 
     def _deliver_delayed(self, entry: list[Any]) -> None:
         timer, k, payloads = entry
@@ -480,7 +484,7 @@ class WorldSimNode(Node):
         if entry in self._in_flight:
             self._in_flight.remove(entry)
         if self.phase != _DONE:
-            self._deliver(range(self.n), payloads)
+            self._deliver(self._order, payloads)
 
     def _deliver(self, ids, payloads: list[tuple[dict, dict]] | None = None) -> None:
         # Encoded (signed) at each delivery: a re-send needs a fresh nonce.
