@@ -51,8 +51,8 @@ from typing import Any, Callable, Mapping
 from msgs_json import MAX_LIST_LENGTH, MAX_MESSAGE_BYTES, MessageError, SwarmKey, schema_id
 from msgs_json.auth import Codec
 
-__all__ = ["Wire", "Topic", "topic_key", "reject_reason", "fast_valid", "COUNTER_KEYS", "add_counters",
-           "to_cdr", "from_cdr"]
+__all__ = ["Wire", "Topic", "topic_key", "reject_reason", "fast_valid", "canonical_body", "COUNTER_KEYS",
+           "add_counters", "to_cdr", "from_cdr"]
 
 #: The outcome counters (the keys of :attr:`msgs_json.auth.Codec.counters`).
 COUNTER_KEYS = ("accepted", "rejected_unsigned", "rejected_forged", "rejected_replayed", "rejected_invalid")
@@ -70,7 +70,8 @@ _INT_MAX = 2**63 - 1
 _MAX_SENDER = 128
 _NONCE = re.compile(r"[0-9a-fA-F]{1,64}")
 _MAC = re.compile(r"[0-9a-f]{64}")
-_AUTH_HEAD = '{"auth":{"epoch":'
+# Senders whose JSON form is the name in quotes (no escaping): every name the swarm's nodes sign with.
+_PLAIN_NAME = re.compile(r"[A-Za-z0-9_./-]{1,128}")
 # The canonical form of msgs_json.schemas.canonical_json, as one encoder object.
 _dumps = json.JSONEncoder(sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False).encode
 
@@ -233,6 +234,31 @@ _CHECKS: dict[str, Callable[[dict], bool]] = {
 _SCHEMA_IDS = {kind: schema_id(kind) for kind in _CHECKS}
 
 
+# Canonical JSON (msgs_json.canonical_json) of a fast_valid payload, without the outer braces, built by
+# string formatting for the kinds every epoch carries. float repr is what json writes for a float, and
+# every key of every schema sorts after "auth", so a signed message is '{"auth":{...},' + body + '}'.
+def _body_belief(p: dict) -> str:
+    return f'"belief":{p["belief"]!r},"epoch":{p["epoch"]},"schema":"belief/1","sender":{p["sender"]}'
+
+
+def _body_rx(p: dict) -> str:
+    msgs = ",".join([f'{{"belief":{m["belief"]!r},"sender":{m["sender"]}}}' for m in p["messages"]])
+    return f'"epoch":{p["epoch"]},"messages":[{msgs}],"schema":"rx/1"'
+
+
+def _body_detect(p: dict) -> str:
+    return f'"detected":{"true" if p["detected"] else "false"},"epoch":{p["epoch"]},"schema":"detect/1"'
+
+
+_BODIES: dict[str, Callable[[dict], str]] = {"belief": _body_belief, "rx": _body_rx, "detect": _body_detect}
+
+
+def canonical_body(kind: str, payload: dict) -> str:
+    """``canonical_json(payload)`` without its braces, for a payload :func:`fast_valid` accepts."""
+    body = _BODIES.get(kind)
+    return body(payload) if body is not None else _dumps(payload)[1:-1]
+
+
 def fast_valid(kind: str, payload: Any) -> bool:
     """Whether ``payload`` (a parsed message including ``"schema"``) surely passes its schema unchanged.
 
@@ -342,6 +368,7 @@ class Wire:
         self.strict = 0
         self._topics: dict[str, Topic] = {}
         self._last_warn: dict[str, float] = {}
+        self._plain_name = _PLAIN_NAME.fullmatch(sender) is not None  # else encode through the Codec
 
     @property
     def signed(self) -> bool:
@@ -372,19 +399,15 @@ class Wire:
             If the payload fails its schema.
         """
         obj = {"schema": _SCHEMA_IDS.get(kind), **payload} if "schema" not in payload else dict(payload)
-        if not fast_valid(kind, obj):
+        if not fast_valid(kind, obj) or not self._plain_name:
             return topic.codec.encode(kind, payload)  # validates, raises a one-line error if invalid
-        key = topic.key
-        if key is None:
-            return _dumps(obj)
-        if "auth" in obj:
-            return topic.codec.encode(kind, payload)
-        epoch = obj["epoch"]
-        obj["auth"] = {"epoch": epoch, "nonce": topic.next_nonce(), "sender": self.sender}
-        text = _dumps(obj)  # the MAC input: canonical JSON of the message without auth.mac
-        mac = topic.mac(text.encode("ascii"))
-        head = f'{_AUTH_HEAD}{epoch},'
-        return f'{head}"mac":"{mac}",{text[len(head):]}'
+        body = canonical_body(kind, obj)
+        if topic.key is None:
+            return f"{{{body}}}"
+        epoch, nonce, sender = obj["epoch"], topic.next_nonce(), self.sender
+        # The MAC input is the canonical message without auth.mac; the message has it between epoch and nonce.
+        mac = topic.mac(f'{{"auth":{{"epoch":{epoch},"nonce":"{nonce}","sender":"{sender}"}},{body}}}'.encode("ascii"))
+        return f'{{"auth":{{"epoch":{epoch},"mac":"{mac}","nonce":"{nonce}","sender":"{sender}"}},{body}}}'
 
     # ------------------------------------------------------------------ receiving
     def decode(self, topic: Topic, kind: str, msg: Any, *, max_epoch: int | None = None) -> dict[str, Any] | None:
@@ -424,14 +447,10 @@ class Wire:
 
     def _fast(self, topic: Topic, kind: str, text: str, obj: dict, max_epoch: int | None) -> Any:
         """The payload, :data:`_DROPPED`, or None (not sure: take the strict path)."""
-        key = topic.key
-        if key is None:
-            if "auth" in obj or not fast_valid(kind, obj):
-                return None
-            try:
-                if _dumps(obj) != text:
-                    return None
-            except ValueError:  # NaN or infinity
+        if topic.key is None:
+            # fast_valid admits no NaN, no infinity, no extra key; equal to its canonical form = no re-formatting,
+            # no duplicate key.
+            if not fast_valid(kind, obj) or text != f"{{{canonical_body(kind, obj)}}}":
                 return None
             topic.counters["accepted"] += 1
             self.fast += 1
@@ -440,20 +459,17 @@ class Wire:
         if type(auth) is not dict or len(auth) != 4:
             return None
         sender, epoch, nonce, mac = auth.get("sender"), auth.get("epoch"), auth.get("nonce"), auth.get("mac")
-        if not (type(sender) is str and 1 <= len(sender) <= _MAX_SENDER and _int(epoch)
+        if not (type(sender) is str and _PLAIN_NAME.fullmatch(sender) and _int(epoch)
                 and type(nonce) is str and _NONCE.fullmatch(nonce) and type(mac) is str and _MAC.fullmatch(mac)):
             return None
         payload = {k: v for k, v in obj.items() if k != "auth"}
         if not fast_valid(kind, payload):
             return None
-        try:
-            unsigned = _dumps({**payload, "auth": {"epoch": epoch, "nonce": nonce, "sender": sender}})
-        except ValueError:
+        body = canonical_body(kind, payload)
+        # Canonical: the text is exactly what sign() makes of this object.
+        if text != f'{{"auth":{{"epoch":{epoch},"mac":"{mac}","nonce":"{nonce}","sender":"{sender}"}},{body}}}':
             return None
-        head = f'{_AUTH_HEAD}{epoch},'
-        # Canonical: the text is exactly what sign() makes of this object (auth sorts first).
-        if not (unsigned.startswith(head) and text == f'{head}"mac":"{mac}",{unsigned[len(head):]}'):
-            return None
+        unsigned = f'{{"auth":{{"epoch":{epoch},"nonce":"{nonce}","sender":"{sender}"}},{body}}}'
         if not hmac.compare_digest(topic.mac(unsigned.encode("ascii")), mac):
             return None  # the strict path counts and words the forgery
         if self._future(topic, kind, max_epoch, epoch, payload):

@@ -269,10 +269,9 @@ class WorldSimNode(Node):
         self._n_live = n
         self._heard_at = np.zeros(n)  # perf_counter of each sensor's last authentic tx
 
-        # Delivery order: ids by their bit-reversed value, so that every contiguous share of the sensors (a
-        # worker process's) gets its messages spread over the burst instead of all at its start or end.
-        bits = max(1, (n - 1).bit_length())
-        self._order = sorted(range(n), key=lambda i: int(format(i, f"0{bits}b")[::-1], 2))
+        # Delivery in id order. Measured (N=150, 2 workers, signed, 3 runs each): interleaving the workers'
+        # shares (bit-reversed ids) made the lockstep epoch slower, median 71 ms against 49 ms.
+        self._order = range(n)
         w = self.wire
         self._rx_topic = [w.topic(sensor_topic(i, "rx")) for i in range(n)]
         self._detect_topic = [w.topic(sensor_topic(i, "detect")) for i in range(n)]

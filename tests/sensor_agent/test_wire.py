@@ -8,10 +8,10 @@ from hypothesis import strategies as st
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
-from msgs_json import MessageError, SwarmKey, decode, encode, sign
+from msgs_json import MessageError, SwarmKey, canonical_json, decode, encode, sign
 from msgs_json.auth import Codec
 from msgs_json.schemas import validate
-from sensor_agent.wire import Wire, fast_valid, from_cdr, reject_reason, to_cdr, topic_key
+from sensor_agent.wire import Wire, canonical_body, fast_valid, from_cdr, reject_reason, to_cdr, topic_key
 from tests.ros_support import JSON, garbage
 
 KEY = SwarmKey(bytes(range(32)))
@@ -145,6 +145,26 @@ def _near(kind):
         .map(lambda m: m if isinstance(m, bytes) else m.data)
 
 
+@pytest.mark.parametrize("kind", ["belief", "rx", "detect"])
+def test_canonical_body_of_any_valid_payload(kind):
+    payloads = {
+        "belief": st.fixed_dictionaries({"sender": st.integers(0, 2**63 - 1), "epoch": st.integers(0, 2**63 - 1),
+                                         "belief": st.floats(0, 1)}),
+        "rx": st.fixed_dictionaries({"epoch": st.integers(0, 10**6), "messages": st.lists(st.fixed_dictionaries(
+            {"sender": st.integers(0, 10**6), "belief": st.floats(0, 1)}), max_size=12)}),
+        "detect": st.fixed_dictionaries({"epoch": st.integers(0, 10**6), "detected": st.booleans()}),
+    }[kind]
+
+    @SETTINGS
+    @given(payloads)
+    def run(payload):
+        obj = {**payload, "schema": f"{kind}/1"}
+        assert fast_valid(kind, obj)
+        assert canonical_body(kind, obj) == canonical_json(obj)[1:-1]
+
+    run()
+
+
 @pytest.mark.parametrize("kind", sorted(PAYLOADS))
 def test_fast_check_only_passes_what_validate_returns_unchanged(kind):
     @SETTINGS
@@ -158,6 +178,7 @@ def test_fast_check_only_passes_what_validate_returns_unchanged(kind):
             return
         if fast_valid(kind, obj):
             assert validate(kind, obj) == obj
+            assert canonical_body(kind, obj) == canonical_json(obj)[1:-1]
 
     run()
     assert fast_valid(kind, {**PAYLOADS[kind], "schema": f"{kind}/1"})
