@@ -38,6 +38,7 @@ Nothing here imports rclpy.
 
 from __future__ import annotations
 
+import hashlib
 import hmac
 import json
 import math
@@ -277,12 +278,19 @@ class Topic:
     """
 
     __slots__ = ("name", "codec", "key", "counters", "_newest", "_nonces", "_window", "_nonce_prefix",
-                 "_nonce_count", "_secret")
+                 "_nonce_count", "_inner", "_outer")
 
     def __init__(self, name: str, key: SwarmKey | None, sender: str, window: int) -> None:
         self.name = name
-        self._secret = None if key is None else _topic_secret(key, name)
-        self.key = None if key is None else SwarmKey(self._secret)
+        secret = None if key is None else _topic_secret(key, name)
+        self.key = None if secret is None else SwarmKey(secret)
+        # HMAC-SHA256 (RFC 2104) with the key's inner and outer pads hashed once: a message then costs two
+        # copies and two short hashes. OpenSSL's one-shot HMAC looks the digest up on every call, which
+        # measured several times slower inside the running swarm than on an idle core.
+        if secret is not None:
+            block = secret.ljust(64, b"\x00")
+            self._inner = hashlib.sha256(bytes(b ^ 0x36 for b in block))
+            self._outer = hashlib.sha256(bytes(b ^ 0x5C for b in block))
         self.codec = Codec(key=self.key, sender=sender, window=window)
         self.counters = dict.fromkeys(COUNTER_KEYS, 0)
         self._window = window
@@ -293,8 +301,12 @@ class Topic:
         self._nonce_count = 0
 
     def mac(self, data: bytes) -> str:
-        """``self.key.mac(data)``, by the one-shot C HMAC."""
-        return hmac.digest(self._secret, data, "sha256").hex()
+        """``self.key.mac(data)``: HMAC-SHA256 of ``data`` under this topic's key, lower-case hex."""
+        inner = self._inner.copy()
+        inner.update(data)
+        outer = self._outer.copy()
+        outer.update(inner.digest())
+        return outer.hexdigest()
 
     def next_nonce(self) -> str:
         self._nonce_count += 1

@@ -85,6 +85,13 @@ def test_replays_are_caught_whichever_path_the_copy_takes():
     assert rx.rejected == {"rx:replayed": 3}
 
 
+@given(st.binary(max_size=2000), st.text(min_size=1, max_size=30))
+@SETTINGS
+def test_topic_mac_is_the_topic_keys_hmac(data, name):
+    t = Wire(key=KEY, sender="me").topic(name)
+    assert t.mac(data) == t.key.mac(data) == topic_key(KEY, name).mac(data)
+
+
 def test_a_message_is_authentic_on_its_own_topic_only():
     tx, tt, rx, _ = _pair(topic="sensors/s3/rx")
     text = tx.encode(tt, "rx", {"epoch": 1, "messages": []})
