@@ -250,7 +250,8 @@ def test_a_rogue_without_the_key_changes_nothing(tmp_path, monkeypatch, capfd):
     # are pinned in tests/robot_navigator/test_node.py.)
     for part in ("world", "sensors"):
         assert sec[part]["rejected_unsigned"] > 0 and sec[part]["rejected_forged"] > 0, part
-    assert sec["world"]["rejected_replayed"] > 0
+    # Whether a replay reaches a receiver before the short mission ends depends on DDS timing; that replays
+    # are rejected is pinned deterministically in tests/msgs_json/test_auth.py and tests/sensor_agent/.
     forged = sum(v for k, v in sent.items() if k.startswith("forged_"))
     replays = sum(v for k, v in sent.items() if k.startswith("replayed_"))
     during = {w: sum(v for k, v in sent.items() if k.startswith(f"mission_{w}_")) for w in ("unsigned", "forged",
