@@ -71,7 +71,8 @@ class _StopFlag:
         self.signalled = signum
 
 
-def _progress_printer(stream=sys.stderr) -> Callable[[dict], None]:
+def progress_printer(stream=sys.stderr, every: int = 25) -> Callable[[dict], None]:
+    """The live progress line: rewritten in place on a terminal, one line every ``every`` epochs otherwise."""
     tty = stream.isatty()
 
     def show(p: dict) -> None:
@@ -80,8 +81,9 @@ def _progress_printer(stream=sys.stderr) -> Callable[[dict], None]:
         if tty:
             stream.write("\r" + line)
             stream.flush()
-        elif p["epoch"] % 25 == 0:
+        elif p["epoch"] % every == 0:
             stream.write(line + "\n")
+            stream.flush()
 
     return show
 
@@ -101,7 +103,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args)
     stop = _StopFlag()
     stop.install()
-    progress = None if args.quiet else _progress_printer()
+    progress = None if args.quiet else progress_printer()
     results = run_mission(scenario, trace_path=args.trace, progress=progress, should_stop=stop,
                           keep_decisions=bool(args.figure))
     if progress is not None and sys.stderr.isatty():

@@ -113,10 +113,19 @@ class LaunchError(RuntimeError):
     """The ROS system could not be brought up (one line)."""
 
 
-def pick_domain_id(seed: int, pid: int | None = None) -> int:
-    """A ROS domain id in [100, 199] from the seed and the pid, away from the default domain 0."""
+_launches = 0
+
+
+def pick_domain_id(seed: int, pid: int | None = None, serial: int | None = None) -> int:
+    """A ROS domain id in [100, 199] from the seed, the pid and how many launches this process made.
+
+    Away from the default domain 0; the serial number gives consecutive launches of one process (a
+    benchmark, a sweep) different domains, so none hears what an earlier one left behind (latched samples
+    of a participant not yet gone).
+    """
     pid = os.getpid() if pid is None else pid
-    return 100 + (int(seed) * 7919 + int(pid)) % 100
+    serial = _launches if serial is None else serial
+    return 100 + (int(seed) * 7919 + int(pid) + 37 * int(serial)) % 100
 
 
 def split_ids(n: int, processes: int) -> list[list[int]]:
@@ -164,19 +173,9 @@ class _Worker:
 
 
 def _progress_printer(stream: TextIO, every: int = 10) -> Callable[[dict], None]:
-    tty = stream.isatty()
+    from world_sim.cli import progress_printer
 
-    def show(p: dict) -> None:
-        line = (f"epoch {p['epoch']:4d}  robot {p['state']:<10s}  nu_W {p['waypoint_belief']:.3g}  "
-                f"distance {p['distance']:7.1f}")
-        if tty:
-            stream.write("\r" + line)
-            stream.flush()
-        elif p["epoch"] % every == 0:
-            stream.write(line + "\n")
-            stream.flush()
-
-    return show
+    return progress_printer(stream, every)
 
 
 def crash_ids(scenario: Scenario) -> list[int]:
@@ -304,7 +303,9 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
     # With real crashes the world simulates no failure: it has to find the dead sensors itself.
     world = World(scenario=s.replace(failure_fraction=0.0) if failures == "crash" else s, d_bar=s.d_bar,
                   motion_rng=streams.motion, detect_rng=streams.detect, channel_rng=streams.channel)
+    global _launches
     domain = pick_domain_id(s.seed) if domain_id is None else domain_id
+    _launches += 1
     from msgs_json import load_key, write_key
 
     # Private to this run: the swarm key (unless given), and the workers' reports.
@@ -416,6 +417,14 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
             w.kill()
         worker_stats = _sum_worker_stats(stats_files)
         shutil.rmtree(run_dir, ignore_errors=True)  # the key file with it
+        # Destroyed explicitly: a node left to the garbage collector keeps its DDS participant, and with it
+        # its latched (transient-local) cmd and neighbours, alive for whoever joins the domain next.
+        for n in (nav, node):
+            if n is not None:
+                try:
+                    n.destroy_node()
+                except Exception:  # noqa: BLE001 - already gone with a failed start-up
+                    pass
         if ctx.ok():
             rclpy.shutdown(context=ctx)
         if trace_writer is not None:
