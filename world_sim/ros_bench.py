@@ -129,6 +129,7 @@ def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int
              for ids in split_ids(n_sensors, processes)]
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain, args=[], signal_handler_options=SignalHandlerOptions.NO)
+    node = None
     try:
         node = rclpy.create_node("floor_world", context=ctx, start_parameter_services=False, enable_rosout=False)
         rx = [node.create_publisher(String, sensor_topic(i, "rx"), SENSOR_QOS) for i in range(n_sensors)]
@@ -183,6 +184,8 @@ def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int
                     os.killpg(p.pid, signal.SIGKILL)
                 except ProcessLookupError:
                     pass
+        if node is not None:
+            node.destroy_node()  # its participant goes now, not at some garbage collection
         if ctx.ok():
             rclpy.shutdown(context=ctx)
 
@@ -229,6 +232,8 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
         for mode in modes:
             r = launch(Scenario(n_sensors=n_sensors, max_epochs=epochs), lockstep=True, processes=processes,
                        discovery_timeout=300.0, dds_profile="tuned", auth=mode == "on")
+            if r["reason"] == "interrupted":  # Ctrl-C or SIGTERM reached the launcher: stop measuring
+                raise KeyboardInterrupt
             t = r["transport"]
             runs.append({"kind": f"auth_{mode}", "epoch_ms_median": t["epoch_ms_median"],
                          "epoch_ms_p90": t["epoch_ms_p90"], "discovery_s": t["discovery_s"],

@@ -312,3 +312,24 @@ def test_launch_key_options_are_checked(tmp_path, capsys):
     assert f"key file {bad}: expected hex digits" in capsys.readouterr().err
     assert main(["launch", "--key", str(bad), "--no-auth"]) == 2
     assert "--key: cannot be combined with --no-auth" in capsys.readouterr().err
+
+
+def test_consecutive_unsigned_launches_in_one_process_do_not_hear_each_other():
+    """Regression: a second launch on the same domain used to get the first one's latched neighbours (epoch
+    40), decide on them, and then take the new mission's epoch-0 neighbours for stale: the world waited
+    forever. Each launch now destroys its nodes and takes a domain of its own."""
+    import threading
+
+    s = QUICK.replace(max_epochs=40)
+    ref = run_mission(s)
+    # A hang shows as "interrupted" within a minute, not as the suite's timeout.
+    watchdog = threading.Timer(60.0, os.kill, (os.getpid(), signal.SIGINT))
+    watchdog.start()
+    try:
+        first = launch(s, lockstep=True, processes=1, auth=False, discovery_timeout=60)
+        second = launch(s, lockstep=True, processes=1, auth=False, discovery_timeout=60)
+    finally:
+        watchdog.cancel()
+    assert first["launch"]["domain_id"] != second["launch"]["domain_id"]
+    for r in (first, second):
+        assert r["epochs"] == ref["epochs"] and r["waypoints"] == ref["waypoints"], r["reason"]
