@@ -185,6 +185,7 @@ def _write_stats(path: str, nodes: Sequence[Any], crashed: Sequence[Any]) -> Non
         "reasons": dict(sorted(reasons.items())), "warnings": sum(n.wire.warnings for n in nodes),
         "warnings_suppressed": sum(n.wire.suppressed for n in nodes),
         "stale": sum(n.stale for n in nodes), "duplicates": sum(n.duplicates for n in nodes),
+        "fast_path": sum(n.wire.fast for n in nodes), "strict_path": sum(n.wire.strict for n in nodes),
         "crashed": format_ids([n.sensor_id for n in crashed]) if crashed else "",
     }
     tmp = f"{path}.{os.getpid()}.tmp"

@@ -52,8 +52,8 @@ from typing import Any, Callable, Mapping
 from msgs_json import MAX_LIST_LENGTH, MAX_MESSAGE_BYTES, MessageError, SwarmKey, schema_id
 from msgs_json.auth import Codec
 
-__all__ = ["Wire", "Topic", "topic_key", "reject_reason", "fast_valid", "canonical_body", "COUNTER_KEYS",
-           "add_counters", "to_cdr", "from_cdr"]
+__all__ = ["Wire", "Topic", "topic_key", "reject_reason", "fast_valid", "canonical_body", "rx_item", "rx_body",
+           "detect_body", "COUNTER_KEYS", "add_counters", "to_cdr", "from_cdr"]
 
 #: The outcome counters (the keys of :attr:`msgs_json.auth.Codec.counters`).
 COUNTER_KEYS = ("accepted", "rejected_unsigned", "rejected_forged", "rejected_replayed", "rejected_invalid")
@@ -242,13 +242,27 @@ def _body_belief(p: dict) -> str:
     return f'"belief":{p["belief"]!r},"epoch":{p["epoch"]},"schema":"belief/1","sender":{p["sender"]}'
 
 
+def rx_item(sender: int, belief: float) -> str:
+    """One entry of an rx message's ``messages``, canonical: ``{"belief":<float>,"sender":<int>}``."""
+    return f'{{"belief":{belief!r},"sender":{sender}}}'
+
+
+def rx_body(epoch: int, items: list[str]) -> str:
+    """The canonical body of an rx message whose ``messages`` are ``items`` (from :func:`rx_item`)."""
+    return f'"epoch":{epoch},"messages":[{",".join(items)}],"schema":"rx/1"'
+
+
+def detect_body(epoch: int, detected: bool) -> str:
+    """The canonical body of a detect message."""
+    return f'"detected":{"true" if detected else "false"},"epoch":{epoch},"schema":"detect/1"'
+
+
 def _body_rx(p: dict) -> str:
-    msgs = ",".join([f'{{"belief":{m["belief"]!r},"sender":{m["sender"]}}}' for m in p["messages"]])
-    return f'"epoch":{p["epoch"]},"messages":[{msgs}],"schema":"rx/1"'
+    return rx_body(p["epoch"], [rx_item(m["sender"], m["belief"]) for m in p["messages"]])
 
 
 def _body_detect(p: dict) -> str:
-    return f'"detected":{"true" if p["detected"] else "false"},"epoch":{p["epoch"]},"schema":"detect/1"'
+    return detect_body(p["epoch"], p["detected"])
 
 
 _BODIES: dict[str, Callable[[dict], str]] = {"belief": _body_belief, "rx": _body_rx, "detect": _body_detect}
@@ -418,6 +432,21 @@ class Wire:
             return f"{{{body}}}"
         epoch, nonce, sender = obj["epoch"], topic.next_nonce(), self.sender
         # The MAC input is the canonical message without auth.mac; the message has it between epoch and nonce.
+        mac = topic.mac(f'{{"auth":{{"epoch":{epoch},"nonce":"{nonce}","sender":"{sender}"}},{body}}}'.encode("ascii"))
+        return f'{{"auth":{{"epoch":{epoch},"mac":"{mac}","nonce":"{nonce}","sender":"{sender}"}},{body}}}'
+
+    def encode_body(self, topic: Topic, epoch: int, body: str) -> str:
+        """A message from its canonical body (:func:`canonical_body`, :func:`rx_body`, :func:`detect_body`).
+
+        The trusted path of a sender that builds its messages from values it has checked already (the
+        world's rx from beliefs it accepted, its detect from the simulation): nothing is validated here.
+        """
+        if topic.key is None:
+            return f"{{{body}}}"
+        if not self._plain_name:
+            obj = json.loads(f"{{{body}}}")
+            return topic.codec.encode(obj["schema"].split("/")[0], obj)
+        nonce, sender = topic.next_nonce(), self.sender
         mac = topic.mac(f'{{"auth":{{"epoch":{epoch},"nonce":"{nonce}","sender":"{sender}"}},{body}}}'.encode("ascii"))
         return f'{{"auth":{{"epoch":{epoch},"mac":"{mac}","nonce":"{nonce}","sender":"{sender}"}},{body}}}'
 

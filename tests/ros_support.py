@@ -308,16 +308,27 @@ def rogue_main(argv: list[str] | None = None) -> int:
 
     node.create_subscription(String, "world/epoch", on_epoch, LATCHED_QOS)
 
+    rounds = [0]
+
     def send(topic: str, obj: dict, sender: str, what: str) -> None:
-        pubs[topic].publish(String(data=json.dumps(obj)))
         forged = {**obj, "auth": {"sender": sender, "epoch": obj["epoch"], "nonce": "dead" + _secrets.token_hex(6),
                                   "mac": _secrets.token_hex(32)}}
-        pubs[topic].publish(String(data=json.dumps(forged)))
-        for prefix in ("", "mission_") if running[0] else ("",):
-            sent[f"{prefix}unsigned_{what}"] += 1
-            sent[f"{prefix}forged_{what}"] += 1
+        # A latched topic's reader keeps one sample: back to back, the second would replace the first.
+        kinds = (("unsigned", obj), ("forged", forged)) if not topic.startswith("robot/") else \
+            ((("unsigned", obj), ("forged", forged))[rounds[0] % 2],)
+        for label, o in kinds:
+            pubs[topic].publish(String(data=json.dumps(o)))
+            for prefix in ("", "mission_") if running[0] else ("",):
+                sent[f"{prefix}{label}_{what}"] += 1
+
+    matched = [False]
 
     def attack() -> None:
+        # Its own overhearing subscription counts one; the real subscriber makes two.
+        rounds[0] += 1
+        if not matched[0] and all(p.get_subscription_count() >= 2 for p in pubs.values()):
+            matched[0] = True
+            print("matched", flush=True)  # every topic it attacks has its real subscriber by now
         k = epoch[0]
         for i in range(n):
             send(sensor_topic(i, "tx"), {"schema": "belief/1", "sender": i, "epoch": k + 1, "belief": 1.0},

@@ -204,7 +204,7 @@ def _sum_worker_stats(paths: list[str]) -> dict[str, Any]:
         reasons.update(r.get("reasons", {}))
     out: dict[str, Any] = {k: int(sum(int(r.get(k, 0)) for r in reports)) for k in COUNTER_KEYS}
     out["reasons"] = dict(sorted(reasons.items()))
-    for k in ("warnings", "warnings_suppressed", "stale", "duplicates"):
+    for k in ("warnings", "warnings_suppressed", "stale", "duplicates", "fast_path", "strict_path"):
         out[k] = int(sum(int(r.get(k, 0)) for r in reports))
     out["reported_by"] = f"{len(reports)} of {len(paths)} workers"
     return out

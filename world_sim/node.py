@@ -55,7 +55,7 @@ from visualization_msgs.msg import MarkerArray
 
 from msgs_json import SwarmKey, mission_markers, pose_to_msg
 from sensor_agent.node import AUTO_KEY, SENSOR_QOS, resolve_key, ros_session, sensor_topic, spin_until
-from sensor_agent.wire import Wire, to_cdr
+from sensor_agent.wire import Wire, detect_body, rx_body, rx_item, to_cdr
 from world_sim.mission import Streams, resolve_scenario
 from world_sim.ranging import hear_sensors
 from world_sim.results import TraceWriter
@@ -248,7 +248,7 @@ class WorldSimNode(Node):
         self._n_replied = 0
         self._open: Any = None  # the Epoch being gossiped, if any
         self._open_k = 0
-        self._open_payloads: list[tuple[dict, dict]] = []
+        self._open_bodies: list[tuple[str, str]] = []  # canonical rx and detect bodies of the open epoch
         self._opened_at = 0.0
         self._opened_first = 0.0
         self._epochs_left = 0
@@ -458,41 +458,43 @@ class WorldSimNode(Node):
         k = e.index
         a = e.adjacency
         use_fresh = self.missing_tx == "drop"
-        known, fresh, detected = self.known.tolist(), self.fresh.tolist(), e.detected.tolist()
+        fresh, detected = self.fresh.tolist(), e.detected.tolist()
         indptr, indices = a.indptr.tolist(), a.indices.tolist()
-        payloads = []
+        # Each belief goes into every neighbour's rx: format it once (canonical JSON, see sensor_agent.wire).
+        items = [rx_item(j, b) for j, b in enumerate(self.known.tolist())]
+        det = (detect_body(k, False), detect_body(k, True))
+        bodies = []
         for i in range(self.n):
             row = indices[indptr[i]:indptr[i + 1]]
-            msgs = [{"sender": j, "belief": known[j]} for j in row if not use_fresh or fresh[j]]
-            payloads.append(({"epoch": k, "messages": msgs}, {"epoch": k, "detected": detected[i]}))
-        self._open, self._open_k, self._open_payloads = e, k, payloads
+            bodies.append((rx_body(k, [items[j] for j in row if not use_fresh or fresh[j]]), det[detected[i]]))
+        self._open, self._open_k, self._open_bodies = e, k, bodies
         self._replied[:] = False
         self._n_replied = 0
         self._opened_at = self._opened_first = time.perf_counter()
         if self.latency > 0:
             # The channel delays; it does not drop: an epoch that closes first still gets delivered, late.
-            entry: list[Any] = [None, k, payloads]
+            entry: list[Any] = [None, k, bodies]
             entry[0] = self.create_timer(self.latency, lambda: self._deliver_delayed(entry))
             self._in_flight.append(entry)
         else:
             self._deliver(self._order)
 
     def _deliver_delayed(self, entry: list[Any]) -> None:
-        timer, k, payloads = entry
+        timer, k, bodies = entry
         self.destroy_timer(timer)
         if entry in self._in_flight:
             self._in_flight.remove(entry)
         if self.phase != _DONE:
-            self._deliver(self._order, payloads)
+            self._deliver(self._order, bodies, k)
 
-    def _deliver(self, ids, payloads: list[tuple[dict, dict]] | None = None) -> None:
-        # Encoded (signed) at each delivery: a re-send needs a fresh nonce.
-        payloads = self._open_payloads if payloads is None else payloads
-        enc = self.wire.encode
+    def _deliver(self, ids, bodies: list[tuple[str, str]] | None = None, epoch: int | None = None) -> None:
+        # Signed at each delivery: a re-send needs a fresh nonce.
+        bodies, epoch = (self._open_bodies, self._open_k) if bodies is None else (bodies, epoch)
+        enc = self.wire.encode_body
         for i in ids:
-            rx, det = payloads[i]
-            self._detect[i].publish(to_cdr(enc(self._detect_topic[i], "detect", det)))
-            self._rx[i].publish(to_cdr(enc(self._rx_topic[i], "rx", rx)))
+            rx, det = bodies[i]
+            self._detect[i].publish(to_cdr(enc(self._detect_topic[i], epoch, det)))
+            self._rx[i].publish(to_cdr(enc(self._rx_topic[i], epoch, rx)))
 
     def _tick(self) -> None:
         if self.phase == _ADVANCING and self._open is not None:

@@ -76,6 +76,7 @@ def test_lockstep_launch_equals_run_mission_at_150_sensors(tmp_path):
     sec = got["security"]
     assert sec["auth"] and sec["key"]["source"] == "generated" and sec["sensors"]["reported_by"] == "2 of 2 workers"
     assert sec["sensors"]["accepted"] == 2 * 150 * got["epochs"]
+    assert sec["sensors"]["strict_path"] == sec["world"]["strict_path"] == 0  # all canonical: the fast path
     assert sum(v for k, v in sec["total"].items() if k.startswith("rejected_")) == 0
 
 
@@ -233,9 +234,17 @@ def test_a_rogue_without_the_key_changes_nothing(tmp_path, monkeypatch, capfd):
     rogue = subprocess.Popen([sys.executable, "-m", "tests.ros_support", "--domain", str(domain), "--sensors",
                               str(QUICK.n_sensors)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                              text=True)
+    def hold_until_matched(p):
+        # At the first epoch, wait (the world stalls, lockstep does not mind) until DDS has matched the rogue
+        # with every real subscriber, so the attack reaches them all however fast the mission is.
+        if p["epoch"] == 1:
+            assert rogue.stdout.readline().strip() == "matched"
+            time.sleep(0.5)
+
     try:
         assert rogue.stdout.readline().strip() == "ready"
-        got = launch(QUICK, lockstep=True, processes=2, trace=str(tmp_path / "ros.jsonl"), domain_id=domain)
+        got = launch(QUICK, lockstep=True, processes=2, trace=str(tmp_path / "ros.jsonl"), domain_id=domain,
+                     progress=hold_until_matched)
         out, err = rogue.communicate(timeout=20)  # it stops when the world announces the end
     finally:
         if rogue.poll() is None:
@@ -246,9 +255,7 @@ def test_a_rogue_without_the_key_changes_nothing(tmp_path, monkeypatch, capfd):
         assert got[key] == ref[key], key
     assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
     sec = got["security"]
-    # (The navigator only takes part if DDS matched it with the rogue within the short mission; its rejections
-    # are pinned in tests/robot_navigator/test_node.py.)
-    for part in ("world", "sensors"):
+    for part in ("world", "navigator", "sensors"):
         assert sec[part]["rejected_unsigned"] > 0 and sec[part]["rejected_forged"] > 0, part
     # Whether a replay reaches a receiver before the short mission ends depends on DDS timing; that replays
     # are rejected is pinned deterministically in tests/msgs_json/test_auth.py and tests/sensor_agent/.
