@@ -88,7 +88,8 @@ def _start_launcher(tmp_path, *extra, env=None):
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, **(env or {})})
     trace = tmp_path / "trace.jsonl"
-    started = _wait(lambda: trace.exists() and len(trace.read_text().splitlines()) >= 3, 60)
+    # The header plus three whole epochs: the signal test asks for at least three epoch lines.
+    started = _wait(lambda: trace.exists() and len(trace.read_text().splitlines()) >= 4, 60)
     return proc, started
 
 
