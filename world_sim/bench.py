@@ -122,22 +122,27 @@ def bench_planning(legs: int = 40, *, seed: int = 0) -> dict[str, Any]:
             "exact_fraction": exact / legs, "turning_radius": radius}
 
 
-def bench_ml_waypoint(repeats: int = 5, *, samples: int = 1000, seed: int = 0) -> dict[str, Any]:
-    """Time of one ML waypoint with ``samples`` position samples, ~20 neighbours."""
+def bench_ml_waypoint(repeats: int = 5, *, samples: int = 1000, seed: int = 0,
+                      kernels: tuple[str, ...] = ("imq", "gaussian", "tps")) -> dict[str, Any]:
+    """Time of one ML waypoint with ``samples`` position samples, ~20 neighbours, per RBF kernel."""
     from robot_navigator.surface import ml_waypoint
 
     rng = np.random.default_rng(seed)
     pts = rng.uniform(-150, 150, size=(60, 2))
     pts = pts[np.hypot(pts[:, 0], pts[:, 1]) <= 150][:20]
     beliefs = np.clip(0.3 + 0.001 * pts[:, 0] + 0.0005 * pts[:, 1], 0, 1)
-    times = []
-    for r in range(repeats):
-        t0 = time.perf_counter()
-        ml_waypoint(pts, beliefs, noise=10.0, samples=samples, rng=np.random.default_rng(r), kernel="imq",
-                    sigma=50.0, radius=150.0, grid=5.0)
-        times.append(time.perf_counter() - t0)
-    return {"samples": samples, "neighbours": int(len(pts)), "median_s": statistics.median(times),
-            "min_s": min(times)}
+    out: dict[str, Any] = {"samples": samples, "neighbours": int(len(pts)), "kernels": {}}
+    for kernel in kernels:
+        times = []
+        for r in range(repeats):
+            t0 = time.perf_counter()
+            ml_waypoint(pts, beliefs, noise=10.0, samples=samples, rng=np.random.default_rng(r), kernel=kernel,
+                        sigma=50.0, radius=150.0, grid=5.0)
+            times.append(time.perf_counter() - t0)
+        out["kernels"][kernel] = {"median_s": statistics.median(times), "min_s": min(times)}
+    # The paper's default kernel, as the headline figure.
+    out["median_s"] = out["kernels"].get("imq", next(iter(out["kernels"].values())))["median_s"]
+    return out
 
 
 def bench_ros(n: int = 150, epochs: int = 30) -> dict[str, Any] | None:
@@ -191,7 +196,8 @@ def run_bench(args: argparse.Namespace) -> int:
             f"{p['median_rrt_length_over_dubins']:.3f}); exact {100 * p['exact_fraction']:.0f} %")
     if "ml" in only:
         out["ml_waypoint"] = m = bench_ml_waypoint()
-        say(f"ML waypoint: {m['samples']} samples, {m['neighbours']} neighbours: median {m['median_s']:.3f} s")
+        per = ", ".join(f"{k} {v['median_s']:.3f} s" for k, v in m["kernels"].items())
+        say(f"ML waypoint: {m['samples']} samples, {m['neighbours']} neighbours: median per kernel {per}")
     if "ros" in only:
         out["ros"] = r = bench_ros()
         say(f"ROS lockstep at N=150: {json.dumps(r)}")

@@ -2,7 +2,7 @@
 
 import json
 
-from world_sim.bench import bench_gossip, bench_planning
+from world_sim.bench import bench_gossip, bench_ml_waypoint, bench_planning
 from world_sim.cli import main
 
 
@@ -19,6 +19,13 @@ def test_planning_bench_compares_with_dubins():
     # Never shorter than the optimum of the tightest turn; never longer than the raw RRT path.
     assert p["median_length_over_dubins_tightest"] >= 1.0 - 1e-9
     assert p["median_length_over_dubins"] <= p["median_rrt_length_over_dubins"] + 1e-9
+
+
+def test_ml_bench_times_every_kernel():
+    m = bench_ml_waypoint(1, samples=20)
+    assert set(m["kernels"]) == {"imq", "gaussian", "tps"} and m["neighbours"] == 20
+    assert all(v["median_s"] > 0 for v in m["kernels"].values())
+    assert m["median_s"] == m["kernels"]["imq"]["median_s"]
 
 
 def test_bench_json_output(capsys):
