@@ -186,6 +186,8 @@ def _write_stats(path: str, nodes: Sequence[Any], crashed: Sequence[Any]) -> Non
         "warnings_suppressed": sum(n.wire.suppressed for n in nodes),
         "stale": sum(n.stale for n in nodes), "duplicates": sum(n.duplicates for n in nodes),
         "fast_path": sum(n.wire.fast for n in nodes), "strict_path": sum(n.wire.strict for n in nodes),
+        # The robust option's rejections happen in the sensors only: the world never sees them.
+        "implausible_rejected": sum(n.agent.rejected_implausible for n in nodes),
         "crashed": format_ids([n.sensor_id for n in crashed]) if crashed else "",
     }
     tmp = f"{path}.{os.getpid()}.tmp"

@@ -168,6 +168,10 @@ class SensorAgentNode(Node):
         #: The belief this sensor claims regardless of the truth, or None for an honest sensor.
         self.insider_belief = insider if insider >= 0.0 else None
         self.sensor_id = agent.sensor_id
+        if self.insider_belief is not None:
+            # An insider's belief is its claim, as in world_sim.mission.run_mission: with the robust option
+            # its own plausibility bound then starts from the claim, so its rejection count is the same too.
+            agent.belief = self.insider_belief
         #: Dropped messages by reason, e.g. ``{"rx:messages": 2, "detect:unsigned": 1}`` (``wire.rejected``).
         self.rejected: Counter[str] = self.wire.rejected
         self.stale = 0  # messages of an epoch older than the last one stepped
@@ -256,6 +260,8 @@ class SensorAgentNode(Node):
                 self.skipped += 1
             del self._pending[k]
         self.last_epoch = epoch
+        if self.insider_belief is not None:
+            self.agent.belief = belief = self.insider_belief
         self._tx_payload = {"sender": self.sensor_id, "epoch": epoch, "belief": self._claim(belief)}
         self._publish_tx()
 

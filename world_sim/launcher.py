@@ -18,7 +18,9 @@ Authentication is on by default: every run generates a fresh swarm key into a pr
 (0600 in a 0700 directory, removed at the end) unless ``key_file`` names one; the in-process nodes get the
 key itself, the workers the file (``--key-file``). ``auth=False`` runs unsigned. results.json gets a
 ``security`` block: what the world, the navigator and (reported by each worker at its exit) the sensors
-accepted and rejected (unsigned, forged, replayed, invalid), and their sum.
+accepted and rejected (unsigned, forged, replayed, invalid), and their sum. ``implausible_rejected`` (the
+robust option) is the sum of the sensors' own counts, as the workers report them; None if one did not
+(killed, or restarted: a report covers the worker's last start only).
 
 Faults: ``worker_loss="continue"`` keeps the mission going when a worker exits for good (its sensors are
 marked dead at once); ``failures="crash"`` makes the scenario's ``failure_fraction`` of sensors really
@@ -204,9 +206,11 @@ def _sum_worker_stats(paths: list[str]) -> dict[str, Any]:
         reasons.update(r.get("reasons", {}))
     out: dict[str, Any] = {k: int(sum(int(r.get(k, 0)) for r in reports)) for k in COUNTER_KEYS}
     out["reasons"] = dict(sorted(reasons.items()))
-    for k in ("warnings", "warnings_suppressed", "stale", "duplicates", "fast_path", "strict_path"):
+    for k in ("warnings", "warnings_suppressed", "stale", "duplicates", "fast_path", "strict_path",
+              "implausible_rejected"):
         out[k] = int(sum(int(r.get(k, 0)) for r in reports))
     out["reported_by"] = f"{len(reports)} of {len(paths)} workers"
+    out["complete"] = len(reports) == len(paths)
     return out
 
 
@@ -437,6 +441,10 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
     from sensor_agent.wire import add_counters
 
     results = node.results
+    # run_mission counts the links plausible_links drops; here each sensor counted its own. A worker that
+    # could not report, or was restarted (its report is of the last start only), leaves the sum unknown.
+    complete = worker_stats["complete"] and not any(w.restarts for w in workers)
+    results["implausible_rejected"] = worker_stats["implausible_rejected"] if complete else None
     sec = results.setdefault("security", {})
     sec["navigator"] = nav.wire.report() if nav is not None else None
     sec["sensors"] = worker_stats

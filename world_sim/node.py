@@ -223,7 +223,8 @@ class WorldSimNode(Node):
         self.pose = (float(s.robot_start[0]), float(s.robot_start[1]), float(s.robot_yaw))
         self.results: dict[str, Any] | None = None
         self.out = new_results(self.pose)
-        # Each sensor counts the beliefs it found implausible itself; the world never sees them.
+        # Each sensor counts the beliefs it found implausible itself; the world never sees them (the
+        # launcher fills in the sum its workers report).
         self.out["implausible_rejected"] = None
         #: Set to the results dict when the mission ends.
         self.done = Future()

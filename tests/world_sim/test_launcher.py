@@ -341,3 +341,22 @@ def test_consecutive_unsigned_launches_in_one_process_do_not_hear_each_other():
     assert first["launch"]["domain_id"] != second["launch"]["domain_id"]
     for r in (first, second):
         assert r["epochs"] == ref["epochs"] and r["waypoints"] == ref["waypoints"], r["reason"]
+
+
+def test_robust_lockstep_launch_reports_the_implausible_rejections_of_run_mission(tmp_path):
+    """With ``robust`` each sensor drops the claims its neighbourhood cannot explain; the launcher sums the
+    sensors' counts into results.json exactly as ``run_mission`` counts the links ``plausible_links`` drops,
+    insiders' own counts included (an insider's belief is its claim, as in ``run_mission``)."""
+    s = QUICK.replace(robust=True, insiders=2, max_epochs=30)
+    ref = run_mission(s, trace_path=str(tmp_path / "ref.jsonl"))
+    got = launch(s, lockstep=True, processes=2, out=str(tmp_path / "results.json"),
+                 trace=str(tmp_path / "ros.jsonl"), domain_id=fresh_domain_id())
+    assert ref["implausible_rejected"] > 0 and ref["waypoints"], "the comparison must mean something"
+    on_disk = json.loads((tmp_path / "results.json").read_text())
+    for key in ("success", "reason", "epochs", "waypoints", "waypoint_beliefs", "trajectory", "messages",
+                "deliveries", "implausible_rejected"):
+        assert got[key] == ref[key], key
+        assert on_disk[key] == json.loads(json.dumps(ref[key])), key
+    assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
+    assert got["security"]["sensors"]["implausible_rejected"] == ref["implausible_rejected"]
+    assert got["security"]["sensors"]["reported_by"] == "2 of 2 workers"
