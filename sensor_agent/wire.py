@@ -13,14 +13,20 @@ The wire format is exactly that of :func:`msgs_json.auth.sign` / :func:`msgs_jso
 - *encode*: the payload is checked by a per-kind check (:func:`fast_valid`) and serialised once; the MAC is
   spliced into the canonical text. Anything the check does not accept goes through the Codec (which raises
   a one-line :class:`~msgs_json.MessageError`).
-- *decode*: a text is accepted on the fast path only if it is the canonical serialisation of what it
-  parses to (so no NaN, no duplicate keys, no re-formatting), carries a well-formed ``auth`` whose MAC
-  matches, passes :func:`fast_valid` and is not a replay. Everything else — garbage, forgeries,
-  unsigned or non-canonical messages, payloads the check is not sure about — goes through the strict
-  :meth:`Codec.decode <msgs_json.auth.Codec.decode>`, which classifies and words the rejection.
+- *decode*, signed: a text is accepted on the fast path only if it opens with the canonical ``auth``
+  object, the MAC matches the received text less its ``mac`` field, the payload passes :func:`fast_valid`
+  and it is not a replay. The MAC is checked over the bytes as received rather than over a re-formatted
+  payload: sign() MACs the canonical text and an honest sender's text *is* that text, so the two inputs
+  are the same bytes — and re-formatting every belief of an rx cost more than the hash. Only a key
+  holder can make a text whose own bytes verify but which is not canonical; the fast path accepts it
+  (the strict path would call it forged), which admits nothing such a sender could not sign canonically.
+- *decode*, plain (no key): accepted on the fast path only if the text is the canonical serialisation of
+  what it parses to (so no NaN, no duplicate keys, no re-formatting) and passes :func:`fast_valid`.
 
-:func:`fast_valid` only accepts what :func:`msgs_json.schemas.validate` accepts unchanged (property-tested),
-so both paths accept the same messages with the same payloads. Replay state (newest epoch per sender,
+Everything else — garbage, forgeries, unsigned or re-formatted messages, payloads the check is not sure
+about — goes through the strict :meth:`Codec.decode <msgs_json.auth.Codec.decode>`, which classifies and
+words the rejection. :func:`fast_valid` only accepts what :func:`msgs_json.schemas.validate` accepts
+unchanged (property-tested), so both paths give an honest sender's message the same payload. Replay state (newest epoch per sender,
 nonces within the window, the rules of :class:`~msgs_json.auth.Verifier`) is kept by the :class:`Topic`
 for both paths, so a replay is caught whichever path its copy takes.
 
@@ -49,6 +55,8 @@ import time
 from collections import Counter
 from typing import Any, Callable, Mapping
 
+import orjson
+
 from msgs_json import MAX_LIST_LENGTH, MAX_MESSAGE_BYTES, MessageError, SwarmKey, schema_id
 from msgs_json.auth import Codec
 
@@ -70,6 +78,9 @@ _FIELDS = frozenset({"schema", "auth", "sender", "epoch", "belief", "messages", 
 _INT_MAX = 2**63 - 1
 _MAX_SENDER = 128
 _NONCE = re.compile(r"[0-9a-fA-F]{1,64}")
+# The canonical auth object that opens every signed message (keys sorted; mac, then the rest of the message).
+_SIGNED_HEAD = re.compile(r'\{"auth":\{"epoch":(0|[1-9][0-9]{0,18}),"mac":"([0-9a-f]{64})",'
+                          r'"nonce":"([0-9a-fA-F]{1,64})","sender":"([A-Za-z0-9_./-]{1,128})"\},')
 _MAC = re.compile(r"[0-9a-f]{64}")
 # Senders whose JSON form is the name in quotes (no escaping): every name the swarm's nodes sign with.
 _PLAIN_NAME = re.compile(r"[A-Za-z0-9_./-]{1,128}")
@@ -477,8 +488,11 @@ class Wire:
         obj = None
         if type(text) is str and len(text) <= MAX_MESSAGE_BYTES:
             try:
-                obj = json.loads(text)
-            except (ValueError, RecursionError):
+                # orjson parses a message about four times faster than json; it refuses NaN, infinity
+                # and lone surrogates and turns integers beyond 64 bits into floats, all of which
+                # fast_valid then refuses, so such texts take the strict path, which parses with json.
+                obj = orjson.loads(text)
+            except ValueError:  # orjson.JSONDecodeError, also for nesting too deep
                 obj = None
             if type(obj) is dict:
                 out = self._fast(topic, kind, text, obj, max_epoch)
@@ -496,23 +510,23 @@ class Wire:
             topic.counters["accepted"] += 1
             self.fast += 1
             return obj
-        auth = obj.get("auth")
-        if type(auth) is not dict or len(auth) != 4:
+        head = _SIGNED_HEAD.match(text)
+        if head is None or not text.isascii():
             return None
-        sender, epoch, nonce, mac = auth.get("sender"), auth.get("epoch"), auth.get("nonce"), auth.get("mac")
-        if not (type(sender) is str and _PLAIN_NAME.fullmatch(sender) and _int(epoch)
-                and type(nonce) is str and _NONCE.fullmatch(nonce) and type(mac) is str and _MAC.fullmatch(mac)):
+        # The MAC covers the received text less its mac field; an honest sender's text is the canonical
+        # form sign() makes, so this is sign()'s MAC input without re-formatting the payload (which cost
+        # more than the hash). The header is the canonical auth object, so auth is exactly these fields.
+        epoch, mac, nonce, sender = int(head[1]), head[2], head[3], head[4]
+        if epoch > _INT_MAX:
             return None
-        payload = {k: v for k, v in obj.items() if k != "auth"}
-        if not fast_valid(kind, payload):
-            return None
-        body = canonical_body(kind, payload)
-        # Canonical: the text is exactly what sign() makes of this object.
-        if text != f'{{"auth":{{"epoch":{epoch},"mac":"{mac}","nonce":"{nonce}","sender":"{sender}"}},{body}}}':
-            return None
-        unsigned = f'{{"auth":{{"epoch":{epoch},"nonce":"{nonce}","sender":"{sender}"}},{body}}}'
+        unsigned = text[:head.start(2) - 7] + text[head.end(2) + 2:]
         if not hmac.compare_digest(topic.mac(unsigned.encode("ascii")), mac):
             return None  # the strict path counts and words the forgery
+        payload = dict(obj)  # obj stays whole for the strict path's replay bookkeeping
+        auth = payload.pop("auth", None)
+        if (type(auth) is not dict or len(auth) != 4 or auth.get("epoch") != epoch or auth.get("nonce") != nonce
+                or auth.get("sender") != sender or not fast_valid(kind, payload)):
+            return None  # a duplicate "auth" key, or a payload the check is not sure about
         if self._future(topic, kind, max_epoch, epoch, payload):
             return _DROPPED
         if topic.replayed(sender, epoch, nonce):

@@ -213,3 +213,25 @@ def test_decode_agrees_with_the_codec(kind, signed):
         assert sum(w.counters.values()) == 1
 
     run()
+
+
+@given(st.lists(st.tuples(st.integers(0, 10**6), st.floats(0, 1)), max_size=12), st.integers(0, 2**63 - 1))
+@SETTINGS
+def test_the_fast_path_parses_every_belief_exactly(items, epoch):
+    """orjson on the fast path reads each float back to the bit, as json does on the strict path."""
+    payload = {"epoch": epoch, "messages": [{"sender": s, "belief": b} for s, b in items]}
+    text = sign(topic_key(KEY, "t"), "rx", payload, sender="world_sim", epoch=epoch)
+    w = Wire(key=KEY, sender="me")
+    got = w.decode(w.topic("t"), "rx", to_cdr(text))
+    assert w.fast == 1 and w.strict == 0
+    assert got == decode("rx", encode("rx", payload))
+    assert [m["belief"].hex() for m in got["messages"]] == [float(b).hex() for _, b in items]
+
+
+def test_a_signed_text_whose_bytes_differ_from_what_was_signed_is_forged():
+    """The fast path MACs the received bytes: one changed digit anywhere takes it to the strict path."""
+    payload = {"epoch": 3, "messages": [{"sender": 1, "belief": 0.5}]}
+    text = sign(topic_key(KEY, "t"), "rx", payload, sender="world_sim", epoch=3)
+    w = Wire(key=KEY, sender="me")
+    assert w.decode(w.topic("t"), "rx", text.replace("0.5", "0.6")) is None
+    assert w.fast == 0 and w.strict == 1 and w.rejected == {"rx:forged": 1}
