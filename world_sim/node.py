@@ -239,6 +239,10 @@ class WorldSimNode(Node):
         self.discovery_s: float | None = None
         #: Wall seconds from opening each epoch (rx/detect sent) to closing it (all tx in, or the tick).
         self.epoch_wall: list[float] = []
+        # Start-to-start time of consecutive epochs within a leg: everything the world does per epoch
+        # (physics, gossip bookkeeping, formatting, signing, the trace) besides the transport span above.
+        self.epoch_cycle: list[float] = []
+        self._cycle_from: float | None = None
 
         self.known = np.zeros(n)  # last belief heard from each sensor (nu_0 = 0)
         self.known_epoch = np.full(n, -1, dtype=np.int64)
@@ -454,7 +458,11 @@ class WorldSimNode(Node):
             self._tick_timer.reset()  # a full period for this first epoch
         self._open_epoch()
 
-    def _open_epoch(self) -> None:
+    def _open_epoch(self, chained: bool = False) -> None:
+        now = time.perf_counter()
+        if chained and self._cycle_from is not None:
+            self.epoch_cycle.append(now - self._cycle_from)
+        self._cycle_from = now
         e = self.world.step_epoch()
         k = e.index
         a = e.adjacency
@@ -523,7 +531,7 @@ class WorldSimNode(Node):
         if self._leg is not None:
             self._leg_epoch += 1
         if self._epochs_left > 0:
-            self._open_epoch()
+            self._open_epoch(chained=True)
             return
         if self._leg is not None:
             controls, leg = self._leg
@@ -646,6 +654,7 @@ class WorldSimNode(Node):
             "dead": list(self.dead_log), "dead_total": int(np.count_nonzero(self.dead)),
             "epoch_ms_median": 1000 * float(np.median(self.epoch_wall)) if self.epoch_wall else None,
             "epoch_ms_p90": 1000 * float(np.percentile(self.epoch_wall, 90)) if self.epoch_wall else None,
+            "epoch_cycle_ms_median": 1000 * float(np.median(self.epoch_cycle)) if self.epoch_cycle else None,
         }
         out["security"] = {"world": self.wire.report()}
         self.results = out

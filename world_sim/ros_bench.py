@@ -12,7 +12,8 @@ plain rclpy idiom) or, like the mission's nodes, pre-serialized bytes with raw s
 Mission: ``swarmnav launch --lockstep`` of the same N for ``epochs`` epochs, with authentication on
 (signed, verified messages), off, or both; the epoch time is the world node's own measure from sending an
 epoch's rx/detect to receiving its last tx (decision points and start-up excluded), so both numbers time
-the same span. ``--repeat`` runs floors and missions that many times, interleaved, and reports every run
+the same span. Beside it, the *cycle*: start to start of consecutive epochs within a leg, which adds
+what the world does per epoch outside that span (physics, formatting the bodies, the trace). ``--repeat`` runs floors and missions that many times, interleaved, and reports every run
 and the median of the runs' medians (the machine's load varies between runs).
 
     python -m world_sim.ros_bench --sensors 150 --epochs 60 --processes 2 --auth both --floor both --repeat 3
@@ -236,18 +237,20 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
                 raise KeyboardInterrupt
             t = r["transport"]
             runs.append({"kind": f"auth_{mode}", "epoch_ms_median": t["epoch_ms_median"],
-                         "epoch_ms_p90": t["epoch_ms_p90"], "discovery_s": t["discovery_s"],
+                         "epoch_ms_p90": t["epoch_ms_p90"], "cycle_ms_median": t["epoch_cycle_ms_median"], "discovery_s": t["discovery_s"],
                          "epochs": r["epochs"], "wall_s": r["wall_s"], "reason": r["reason"],
                          "dds_profile": r["launch"]["dds_profile"]})
 
-    def median(kind: str) -> float:
-        return float(np.median([r["epoch_ms_median"] for r in runs if r["kind"] == kind]))
+    def median(kind: str, key: str = "epoch_ms_median") -> float:
+        return float(np.median([r[key] for r in runs if r["kind"] == kind]))
 
     out: dict[str, Any] = {"n_sensors": n_sensors, "epochs": epochs, "processes": processes, "repeat": repeat}
     for f in floors:
         out[f"floor_{f}_epoch_ms"] = median(f"floor_{f}")
     for mode in modes:
         out[f"mission_epoch_ms_auth_{mode}"] = median(f"auth_{mode}")
+        # Start to start of consecutive epochs: the span above plus the world's own work per epoch.
+        out[f"mission_cycle_ms_auth_{mode}"] = median(f"auth_{mode}", "cycle_ms_median")
         for f in floors:
             out[f"ratio_auth_{mode}_to_{f}"] = out[f"mission_epoch_ms_auth_{mode}"] / out[f"floor_{f}_epoch_ms"]
     # The keys of the single-mission report that world_sim.bench prints: the first mode of each.
