@@ -16,7 +16,10 @@ on a slow timer, so a world that starts later still hears it (discovery).
 Authentication: with a swarm key (constructor ``key``, else the ``key_file`` parameter, else
 ``$SWARMNAV_KEY``) every message is signed and verified per topic (:mod:`sensor_agent.wire`); unsigned,
 forged and replayed messages are dropped like malformed ones. Anything the codec rejects is counted in
-:attr:`SensorAgentNode.rejected` by reason (warnings rate-limited); the callbacks never raise.
+:attr:`SensorAgentNode.rejected` by reason (warnings rate-limited); the callbacks never raise. A node
+signs as ``sensor_<id>.<incarnation>`` (:func:`signer_name`, 32 random bits per node): a receiver keeps
+replay state per signer, so a restarted or re-created sensor, whose hello is of epoch 0 again, is not taken
+for a replay of its predecessor, while copies of the predecessor's messages still meet its replay state.
 
 Fault injection: with ``stop_epoch`` > 0 the sensor goes silent for good when the world's first message of
 that epoch arrives (it never answers it), as a crashed sensor would; a host then destroys the node.
@@ -25,6 +28,7 @@ that epoch arrives (it never answers it), as a crashed sensor would; a host then
 from __future__ import annotations
 
 import contextlib
+import secrets
 import sys
 from collections import Counter
 from typing import Any, Iterator
@@ -39,8 +43,8 @@ from msgs_json import SwarmKey, load_key
 from sensor_agent.agent import SensorBelief
 from sensor_agent.wire import Wire, reject_reason, to_cdr
 
-__all__ = ["SensorAgentNode", "SENSOR_QOS", "sensor_topic", "spin_until", "ros_session", "reject_reason",
-           "resolve_key", "AUTO_KEY", "main"]
+__all__ = ["SensorAgentNode", "SENSOR_QOS", "sensor_topic", "signer_name", "spin_until", "ros_session",
+           "reject_reason", "resolve_key", "AUTO_KEY", "main"]
 
 #: ``key=AUTO_KEY``: the ``key_file`` parameter, else ``$SWARMNAV_KEY``, else no authentication.
 AUTO_KEY = "auto"
@@ -56,6 +60,18 @@ _MAX_PENDING = 16
 def sensor_topic(sensor_id: int, leaf: str) -> str:
     """``sensors/s<id>/<leaf>`` (relative topic name)."""
     return f"sensors/s{int(sensor_id)}/{leaf}"
+
+
+def signer_name(sensor_id: int) -> str:
+    """The ``auth.sender`` a new sensor node signs with: ``sensor_<id>.<8 random hex digits>``.
+
+    Receivers keep replay state (newest epoch, nonces) per signer. A sensor that starts again has no memory
+    of its predecessor and starts at epoch 0; under the same name its hello would be older than the newest
+    epoch the world heard from that name and be rejected as a replay. A name of its own per incarnation
+    gives it fresh state everywhere, and verbatim copies of the predecessor's messages carry (under the MAC)
+    the predecessor's name, whose state still rejects them.
+    """
+    return f"sensor_{int(sensor_id)}.{secrets.token_hex(4)}"
 
 
 @contextlib.contextmanager
@@ -160,7 +176,7 @@ class SensorAgentNode(Node):
         if self.stop_epoch < 0:
             raise ValueError(f"stop_epoch: must be >= 0 (0 = never), got {self.stop_epoch}")
         #: Signing and verification, per topic; what was dropped and why.
-        self.wire = Wire(key=resolve_key(self, key), sender=f"sensor_{agent.sensor_id}",
+        self.wire = Wire(key=resolve_key(self, key), sender=signer_name(agent.sensor_id),
                          log=self.get_logger().warning)
         #: True once the sensor went silent (``stop_epoch``).
         self.stopped = False

@@ -204,7 +204,9 @@ def test_restart_on_failure_keeps_the_lockstep_mission_going(tmp_path):
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     trace = tmp_path / "trace.jsonl"
     try:
-        assert _wait(lambda: trace.exists() and len(trace.read_text().splitlines()) >= 3, 60)
+        # Header + 5 epochs: the world has heard the victims beyond the replay window (2 epochs) past 0, so
+        # their successors' epoch-0 hellos would look like replays under the same signer name.
+        assert _wait(lambda: trace.exists() and len(trace.read_text().splitlines()) >= 6, 60)
         victim = [p for p in _children(proc.pid) if "--ids 10-19" in _cmdline(p)][0]
         os.kill(victim, signal.SIGKILL)
         _, err = proc.communicate(timeout=120)
@@ -216,6 +218,8 @@ def test_restart_on_failure_keeps_the_lockstep_mission_going(tmp_path):
     results = json.loads((tmp_path / "results.json").read_text())
     assert results["epochs"] == 40 and results["reason"].startswith("max_epochs (40)")
     assert results["launch"]["workers"][1] == {"sensors": "10-19", "exit_codes": [-9], "restarts": 1}
+    # The restarted sensors' hellos (epoch 0 again, from new signers) are not taken for replays.
+    assert results["security"]["world"]["rejected_replayed"] == 0, results["security"]["world"]["reasons"]
     _, lines = read_trace(trace)
     assert [ln["epoch"] for ln in lines] == list(range(1, 41))
 

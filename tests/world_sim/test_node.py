@@ -305,3 +305,37 @@ def test_garbage_tx_over_dds_is_counted(ros):
     assert ros.spin_until(lambda: sum(node.rejected.values()) == len(batch) + 2, timeout=10), dict(node.rejected)
     assert dict(node.rejected) == {"tx:message": 3, "tx:unsigned": 2, "tx:forged": 1, "cmd:unsigned": 1}
     assert not node._seen0.any() and node.phase == "discovery"
+
+
+def test_a_restarted_sensor_is_heard_and_replays_of_its_old_messages_are_not(ros):
+    """Sensor 3's node is destroyed mid-mission and a fresh one takes its place (a restarted worker): its
+    hellos (epoch 0, signed afresh) are accepted and ignored as hellos, not counted as replays, although
+    the world heard sensor 3 at later epochs; verbatim copies of the old node's hello and tx, sent again
+    after the restart, are still rejected as replays; and the lockstep mission goes on."""
+    peer = ros.node("eavesdropper")
+    tx3 = _tx_capture(ros, peer, 3)  # before the sensors exist: it hears their hellos too
+    node = _system(ros, QUICK, key=KEY, resend_period=3.0)
+    to_world = peer.create_publisher(String, sensor_topic(3, "tx"), SENSOR_QOS)
+    assert ros.spin_until(lambda: node.world.epoch >= 6 and node.known_epoch[3] >= 5, timeout=30)
+    old = next(n for n in ros.nodes if isinstance(n, SensorAgentNode) and n.sensor_id == 3)
+    ros.executor.remove_node(old)
+    ros.nodes.remove(old)
+    old.destroy_node()  # a crash: its state is gone
+    captured = list(tx3.items)
+    old_hello = next(t for t in captured if json.loads(t)["epoch"] == 0)
+    old_tx = [t for t in captured if json.loads(t)["epoch"] > 0][-3:]
+    hellos_before = node.ignored["tx:hello"]
+    s = node.scenario
+    fresh = ros.add(SensorAgentNode(agent=SensorBelief(3, theta=s.theta, d_bar=s.d_bar), context=ros.context,
+                                    parameter_services=False, key=KEY))
+    # The world re-sends the open epoch to it after resend_period; until then it keeps saying hello.
+    assert ros.spin_until(lambda: fresh.last_epoch > 0, timeout=20)
+    assert node.ignored["tx:hello"] > hellos_before  # its hello was accepted (and is of no use after discovery)
+    for text in [old_hello] + old_tx:
+        to_world.publish(String(data=text))
+    assert ros.spin_until(lambda: node.wire.rejected["tx:replayed"] >= 1 + len(old_tx), timeout=10)
+    assert ros.spin_until(node.done.done, timeout=60)
+    r = node.results
+    assert r["reason"] == "reached" or r["reason"].startswith("max_epochs"), r["reason"]
+    assert r["security"]["world"]["reasons"] == {"tx:replayed": 1 + len(old_tx)}
+    assert r["security"]["world"]["rejected_replayed"] == 1 + len(old_tx)
