@@ -330,7 +330,8 @@ class _Batch:
             np.negative(sq, out=sq)
             return np.exp(sq, out=sq)
         # r^2 log r = sq log(sq) / 2; sq == 0 gives 0 * log(tiny) = 0, as scipy's r == 0 case.
-        out = np.log(np.maximum(sq, 1e-300))
+        out = np.maximum(sq, 1e-300)
+        np.log(out, out=out)
         out *= sq
         out *= 0.5
         return out
@@ -391,10 +392,12 @@ class _Batch:
                 sq = dx[i:i + block, None, :] + dy[None, :, :]
                 out[k, i:i + block] = self._phi(sq, plus_one=imq) @ w
         if self.c is not None:
-            gx, gy = np.meshgrid(axis, axis, indexing="ij")
-            grid_xy = np.broadcast_to(np.stack([gx, gy], axis=-1).reshape(1, p * p, 2),
-                                      (s, p * p, 2))
-            out += self._poly(grid_xy, slice(None)).reshape(s, p, p)
+            # The linear part of _poly on the grid from per-axis terms, (S, P, 1) + (S, 1, P): the same
+            # operations per point, in the same order, without S x P^2 x 2 coordinate arrays.
+            xh = (axis[None, :] - self.shift[:, None, 0]) / self.pscale[:, None, 0]
+            yh = (axis[None, :] - self.shift[:, None, 1]) / self.pscale[:, None, 1]
+            c = self.c
+            out += (c[:, None, None, 0] + c[:, None, None, 1] * xh[:, :, None]) + c[:, None, None, 2] * yh[:, None, :]
         return out
 
     def grid_values(self, axis: np.ndarray, valid: np.ndarray) -> np.ndarray:
