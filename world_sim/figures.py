@@ -169,7 +169,9 @@ def voronoi_figure(path: str | Path, *, scenario: dict, positions: np.ndarray, d
     """
     w, h = scenario["area_width"], scenario["area_height"]
     cells = voronoi_cells(positions, width=w, height=h)
-    fig, axes = plt.subplots(1, len(panels), figsize=(7.0 * len(panels), 6.6), squeeze=False)
+    # Constrained layout: two-line panel titles about as wide as their panels, a two-line suptitle and a
+    # colour-bar label next to the neighbour's y label overlapped at fixed margins.
+    fig, axes = plt.subplots(1, len(panels), figsize=(7.0 * len(panels), 6.6), squeeze=False, layout="constrained")
     cmap = matplotlib.colormaps["viridis"].with_extremes(bad="0.85")  # grey: ν = 0, not heard of the target
     det = np.asarray(detected, dtype=bool)
     colours = ["tab:orange", "tab:pink", "white", "tab:cyan"]
@@ -178,7 +180,9 @@ def voronoi_figure(path: str | Path, *, scenario: dict, positions: np.ndarray, d
         coll = PolyCollection(cells, array=np.ma.masked_less_equal(beliefs, 0.0), cmap=cmap,
                               norm=_belief_norm(beliefs), edgecolors="white", linewidths=0.4, zorder=1)
         ax.add_collection(coll)
-        _colorbar(ax, coll, "belief ν (log scale; grey = 0)")
+        # In axes coordinates: as tall as the equal-aspect axes, and inside their tight box, so the layout
+        # engine keeps the next panel's labels clear of this bar's label.
+        fig.colorbar(coll, cax=ax.inset_axes((1.02, 0.0, 0.04, 1.0)), label="belief ν (log scale; grey = 0)")
         ax.plot(positions[:, 0], positions[:, 1], ".", color="black", markersize=2, zorder=2)
         if det.any():
             ax.plot(positions[det, 0], positions[det, 1], "o", markerfacecolor="none", markeredgecolor="red",

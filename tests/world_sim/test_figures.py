@@ -172,3 +172,55 @@ def test_cli_adds_the_figure_options():
     assert isinstance(args, argparse.Namespace)
     assert (args.out, args.quick, args.only, args.overrides) == ("docs/figures", True, ["fig8_theta"],
                                                                    ["theta=0.1"])
+
+
+def test_fig2_texts_do_not_overlap(monkeypatch, tmp_path):
+    """Regression: in docs/figures/fig2_voronoi.png panel (a)'s second title line ran into panel (b)'s, and
+    (a)'s colour-bar label into (b)'s y label. No text of the figure (suptitle, panel titles, axis and
+    colour-bar labels, drawn tick labels) may come within 2 points of a text of another panel or of the
+    suptitle. The figure as ``swarmnav figures`` draws it (default scenario and settings, seed 0)."""
+    from world_sim import figures
+
+    drawn = []
+    monkeypatch.setattr(figures, "save_figure", lambda fig, path, **kw: drawn.append(fig))
+    make_figures(load_scenario(None, {}, seed=0), tmp_path, settings=FigureSettings(), only=["fig2_voronoi"])
+    (fig,) = drawn
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    main_axes = [ax for ax in fig.axes if ax.get_legend() is not None]
+    assert len(main_axes) == 2
+
+    def drawn_ticklabels(axis):
+        # Only ticks inside the view interval are drawn; get_ticklabels() also lists ones beyond it.
+        lo, hi = sorted(axis.get_view_interval())
+        out = []
+        for locs, ticks in ((axis.get_majorticklocs(), axis.get_major_ticks),
+                            (axis.get_minorticklocs(), axis.get_minor_ticks)):
+            for loc, tick in zip(locs, ticks(len(locs))):
+                if lo * (1 - 1e-9) - 1e-12 <= loc <= hi * (1 + 1e-9) + 1e-12:
+                    out += [tick.label1, tick.label2]
+        return out
+
+    def texts(ax):
+        out = [ax.title, ax.xaxis.label, ax.yaxis.label] + drawn_ticklabels(ax.xaxis) + drawn_ticklabels(ax.yaxis)
+        return [t for t in out if t.get_visible() and t.get_text()]
+
+    # The colour bars, figure-level or inset, each belongs to the panel on its left.
+    bars = [c for c in fig.axes if c not in main_axes] + [c for ax in main_axes for c in ax.child_axes]
+    x0 = {id(a): a.get_window_extent(renderer).x0 for a in main_axes + bars}
+    groups = [[fig._suptitle]]
+    for ax in main_axes:
+        mine = [c for c in bars if max((a for a in main_axes if x0[id(a)] < x0[id(c)]), key=lambda a: x0[id(a)]) is ax]
+        assert len(mine) == 1, "one colour bar right of each panel"
+        groups.append(texts(ax) + texts(mine[0]))
+    # Texts that merely touch read as one: keep 2 points between them.
+    pad = 2.0 * fig.dpi / 72.0
+    boxes = [[t.get_window_extent(renderer).padded(pad / 2) for t in g] for g in groups]
+    for i in range(len(groups)):
+        for j in range(i + 1, len(groups)):
+            for a, ta in zip(boxes[i], groups[i]):
+                for b, tb in zip(boxes[j], groups[j]):
+                    assert not a.overlaps(b), (ta.get_text()[:60], tb.get_text()[:60])
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
