@@ -36,6 +36,7 @@ from .schemas import MessageError, _show, canonical_json, decode, encode, kind_o
 __all__ = [
     "AuthError",
     "Codec",
+    "FutureEpochError",
     "KEY_ENV",
     "SwarmKey",
     "Verifier",
@@ -56,6 +57,10 @@ _HEX = re.compile(r"[0-9a-fA-F]*")
 _MAC_HEX = re.compile(r"[0-9a-f]{64}")
 _AUTH_FIELDS = ("sender", "epoch", "nonce", "mac")
 _EPOCH_MAX = 2**63 - 1
+
+
+class FutureEpochError(MessageError):
+    """An authentic message from an epoch its receiver knows no honest sender has reached."""
 
 
 class AuthError(MessageError):
@@ -321,8 +326,13 @@ class Verifier:
                 "rejected_forged": self.rejected_forged, "rejected_replayed": self.rejected_replayed,
                 "rejected_invalid": self.rejected_invalid}
 
-    def verify(self, kind: str, text: str | bytes) -> dict[str, Any]:
+    def verify(self, kind: str, text: str | bytes, *, max_epoch: int | None = None) -> dict[str, Any]:
         """Authenticate and validate a ``kind`` message.
+
+        ``max_epoch``: the newest epoch an honest sender can be at, when the receiver knows it. An
+        authentic message claiming a later one (in ``auth.epoch`` or the payload's ``epoch``) is refused
+        as :class:`FutureEpochError` *before* it enters the replay state: otherwise one such message
+        from a key holder would make the real sender's next messages look like replays.
 
         Returns
         -------
@@ -343,7 +353,7 @@ class Verifier:
         except MessageError:
             self.rejected_invalid += 1
             raise
-        return self._verify_obj(kind, obj)
+        return self._verify_obj(kind, obj, max_epoch)
 
     def verify_any(self, text: str | bytes) -> tuple[str, dict[str, Any]]:
         """Authenticate and validate a message of whatever kind its schema names."""
@@ -355,7 +365,7 @@ class Verifier:
             raise
         return kind, self._verify_obj(kind, obj)
 
-    def _verify_obj(self, kind: str, obj: dict[str, Any]) -> dict[str, Any]:
+    def _verify_obj(self, kind: str, obj: dict[str, Any], max_epoch: int | None = None) -> dict[str, Any]:
         sid = schema_id(kind)
         if "auth" not in obj:
             self.rejected_unsigned += 1
@@ -374,6 +384,10 @@ class Verifier:
         except MessageError:
             self.rejected_invalid += 1
             raise
+        claimed = max(epoch, out.get("epoch", 0))
+        if max_epoch is not None and claimed > max_epoch:
+            self.rejected_invalid += 1
+            raise FutureEpochError(f"{sid}: epoch: {claimed} is beyond the newest possible, {max_epoch}")
         newest = self._newest.get(sender)
         seen = self._nonces.setdefault(sender, {})
         if newest is not None and epoch < newest - self.window:
@@ -451,10 +465,13 @@ class Codec:
         epoch = payload.get("epoch") if isinstance(payload, Mapping) else None
         return sign(self.key, kind, payload, sender=self.sender, epoch=_check_epoch(epoch, f"{schema_id(kind)}: epoch"))
 
-    def decode(self, kind: str, text: str | bytes) -> dict[str, Any]:
-        """Parse, authenticate when keyed, and validate a ``kind`` message."""
+    def decode(self, kind: str, text: str | bytes, *, max_epoch: int | None = None) -> dict[str, Any]:
+        """Parse, authenticate when keyed, and validate a ``kind`` message.
+
+        ``max_epoch`` (keyed only): see :meth:`Verifier.verify`.
+        """
         if self._verifier is not None:
-            return self._verifier.verify(kind, text)
+            return self._verifier.verify(kind, text, max_epoch=max_epoch)
         try:
             out = decode(kind, text)
         except MessageError:

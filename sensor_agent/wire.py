@@ -58,7 +58,7 @@ from typing import Any, Callable, Mapping
 import orjson
 
 from msgs_json import MAX_LIST_LENGTH, MAX_MESSAGE_BYTES, MessageError, SwarmKey, schema_id
-from msgs_json.auth import Codec
+from msgs_json.auth import Codec, FutureEpochError
 
 __all__ = ["Wire", "Topic", "topic_key", "reject_reason", "fast_valid", "canonical_body", "rx_item", "rx_body",
            "detect_body", "COUNTER_KEYS", "add_counters", "to_cdr", "from_cdr"]
@@ -553,14 +553,20 @@ class Wire:
         codec = topic.codec
         before = codec.counters
         try:
-            out = codec.decode(kind, text)
+            # The codec refuses a future epoch before its own replay state records the message.
+            out = codec.decode(kind, text, max_epoch=max_epoch if topic.key is not None else None)
         except MessageError as exc:
             after = codec.counters
             outcome = next((k for k in _REJECTED if after[k] != before[k]), "rejected_invalid")
             topic.counters[outcome] += 1
             label = _LABELS.get(kind, kind)
-            self.rejected[f"{label}:{_AUTH_REASONS[outcome]}" if outcome in _AUTH_REASONS
-                          else reject_reason(label, exc)] += 1
+            if isinstance(exc, FutureEpochError):
+                reason = f"{label}:future"
+            elif outcome in _AUTH_REASONS:
+                reason = f"{label}:{_AUTH_REASONS[outcome]}"
+            else:
+                reason = reject_reason(label, exc)
+            self.rejected[reason] += 1
             self._warn(kind, str(exc))
             return None
         if topic.key is not None:
@@ -571,8 +577,6 @@ class Wire:
                 except (ValueError, TypeError):
                     obj = None
             auth = obj.get("auth") if isinstance(obj, dict) else None
-            if isinstance(auth, dict) and self._future(topic, kind, max_epoch, auth["epoch"], out):
-                return None
             if not isinstance(auth, dict) or topic.replayed(auth["sender"], auth["epoch"], auth["nonce"]):
                 topic.counters["rejected_replayed"] += 1
                 self.rejected[f"{_LABELS.get(kind, kind)}:replayed"] += 1

@@ -125,7 +125,10 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_keygen(args: argparse.Namespace) -> int:
     from msgs_json.auth import write_key
 
-    write_key(args.out)
+    try:
+        write_key(args.out, overwrite=args.force)
+    except FileExistsError:
+        raise CliError(f"--out: {args.out} exists (pass --force to replace it)") from None
     print(f"wrote a swarm key to {args.out}")
     return 0
 
@@ -156,6 +159,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("keygen", help="make a swarm key file for message authentication")
     p.add_argument("--out", default="swarm.key", metavar="FILE", help="key file to write (mode 0600)")
+    p.add_argument("--force", action="store_true", help="replace an existing key file")
     p.set_defaults(func=cmd_keygen)
 
     for name, module, help_text in (

@@ -13,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from msgs_json.auth import (
+    FutureEpochError,
     AuthError,
     Codec,
     SwarmKey,
@@ -364,3 +365,16 @@ def test_keyed_codec_signs_with_the_payload_epoch():
     assert rx.rejected == 2
     with pytest.raises(AuthError, match=r"^belief/1: epoch: must be an integer >= 0, got null$"):
         tx.encode("belief", {"sender": 3, "belief": 0.5})
+
+
+def test_a_future_epoch_is_refused_before_the_replay_state():
+    key = SwarmKey(bytes(range(32)))
+    v = Verifier(key)
+    ahead = sign(key, "rx", {"epoch": 9, "messages": []}, sender="w", epoch=9)
+    with pytest.raises(FutureEpochError, match=r"^rx/1: epoch: 9 is beyond the newest possible, 5$"):
+        v.verify("rx", ahead, max_epoch=5)
+    assert v.counters["rejected_invalid"] == 1
+    # Not recorded: the same text is accepted once the receiver has reached its epoch, then is a replay.
+    assert v.verify("rx", ahead, max_epoch=9)["epoch"] == 9
+    with pytest.raises(AuthError, match=r"already seen \(replay\)"):
+        v.verify("rx", ahead)

@@ -235,3 +235,14 @@ def test_a_signed_text_whose_bytes_differ_from_what_was_signed_is_forged():
     w = Wire(key=KEY, sender="me")
     assert w.decode(w.topic("t"), "rx", text.replace("0.5", "0.6")) is None
     assert w.fast == 0 and w.strict == 1 and w.rejected == {"rx:forged": 1}
+
+
+def test_a_future_epoch_on_the_strict_path_does_not_enter_the_replay_state():
+    """A re-formatted (strict-path) signed copy from the future is refused before any replay bookkeeping."""
+    tx, tt, rx, rt = _pair()
+    ahead = tx.encode(tt, "rx", {"epoch": 50, "messages": []})
+    assert rx.decode(rt, "rx", " " + ahead, max_epoch=5) is None  # leading space: the strict path
+    assert rx.rejected == {"rx:future": 1} and rx.strict == 1
+    for k in (4, 5):  # the sender's genuine messages, re-formatted too, are still accepted
+        assert rx.decode(rt, "rx", " " + tx.encode(tt, "rx", {"epoch": k, "messages": []}), max_epoch=5) is not None
+    assert rx.counters["accepted"] == 2 and rx.counters["rejected_replayed"] == 0

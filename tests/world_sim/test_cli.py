@@ -73,3 +73,13 @@ def test_sigterm_leaves_valid_trace_and_interrupted_results(tmp_path):
     for line in lines:
         json.loads(line)
     assert len(lines) == r["epochs"] + 1
+
+
+def test_keygen_refuses_to_replace_a_key_unless_forced(tmp_path, capsys):
+    key = tmp_path / "swarm.key"
+    assert main(["keygen", "--out", str(key)]) == 0
+    first = key.read_text()
+    assert main(["keygen", "--out", str(key)]) == 2
+    assert capsys.readouterr().err.strip().endswith(f"--out: {key} exists (pass --force to replace it)")
+    assert key.read_text() == first
+    assert main(["keygen", "--out", str(key), "--force"]) == 0 and key.read_text() != first
