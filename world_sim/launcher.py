@@ -310,6 +310,11 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
     global _launches
     domain = pick_domain_id(s.seed) if domain_id is None else domain_id
     _launches += 1
+    if progress:
+        # Said up front, so that another shell can watch the running swarm.
+        stream.write(f"launch: ROS domain {domain}, {s.n_sensors} sensors in {processes} worker processes "
+                     f"(watch with: swarmnav inspect --domain {domain})\n")
+        stream.flush()
     from msgs_json import load_key, write_key
 
     # Private to this run: the swarm key (unless given), and the workers' reports.

@@ -107,6 +107,7 @@ def test_killed_worker_ends_the_mission_and_leaves_no_process(tmp_path):
             proc.kill()
     assert proc.returncode == 1
     assert "worker 1 (sensors 10-19) exited with code -9" in err
+    assert err.startswith("launch: ROS domain ") and "(watch with: swarmnav inspect --domain " in err.splitlines()[0]
     results = json.loads((tmp_path / "results.json").read_text())
     assert results["success"] is False and results["reason"] == "worker failed"
     assert results["launch"]["failures"] == ["worker 1 (sensors 10-19) exited with code -9"]
