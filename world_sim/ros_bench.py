@@ -7,7 +7,8 @@ N detect messages of the sizes the mission sends, each node answers with one tx 
 it got both, and the epoch ends when all N tx are back. No JSON is parsed, nothing is validated, no
 gossip step, world physics or trace. The floor publishes std_msgs/String objects (``floor="string"``, the
 plain rclpy idiom) or, like the mission's nodes, pre-serialized bytes with raw subscriptions
-(``floor="serialized"``, the cheapest rclpy path; the fair floor for the mission's transport).
+(``floor="serialized"``, the cheapest rclpy path; the fair floor for the mission's transport). Beside
+signed missions it also runs at the signed messages' sizes (the auth object adds ~140 bytes a message).
 
 Mission: ``swarmnav launch --lockstep`` of the same N for ``epochs`` epochs, with authentication on
 (signed, verified messages), off, or both; the epoch time is the world node's own measure from sending an
@@ -42,13 +43,14 @@ import numpy as np
 
 __all__ = ["measure_ros_epoch", "measure_floor", "measure_faults", "main"]
 
-# Payload sizes of a typical mission message (a 150-sensor epoch: ~5 neighbours per rx).
-_RX_BYTES = 260
-_DETECT_BYTES = 50
-_TX_BYTES = 70
+# Sizes of typical mission messages (a 150-sensor epoch: ~5 neighbours per rx), unsigned and signed
+# (the auth object adds ~140 bytes: epoch, 64-digit mac, nonce, sender): (rx, detect, tx).
+_PLAIN_BYTES = (260, 50, 70)
+_SIGNED_BYTES = (400, 190, 220)
 
 
-def _floor_worker(ids: list[int], domain_id: int, parent_pid: int, serialized: bool = False) -> int:
+def _floor_worker(ids: list[int], domain_id: int, parent_pid: int, serialized: bool = False,
+                  tx_bytes: int = _PLAIN_BYTES[2]) -> int:
     import rclpy
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
@@ -67,7 +69,7 @@ def _floor_worker(ids: list[int], domain_id: int, parent_pid: int, serialized: b
     nodes = []
     pubs = []
     started = [False]
-    reply = String(data="x" * _TX_BYTES)
+    reply = String(data="x" * tx_bytes)
     if serialized:
         from sensor_agent.wire import to_cdr
 
@@ -106,8 +108,11 @@ def _floor_worker(ids: list[int], domain_id: int, parent_pid: int, serialized: b
 
 
 def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int | None = None,
-                  timeout: float = 120.0, serialized: bool = False) -> dict[str, Any]:
-    """Epoch time of bare rclpy in the mission's process layout (see the module docstring)."""
+                  timeout: float = 120.0, serialized: bool = False, signed_sizes: bool = False) -> dict[str, Any]:
+    """Epoch time of bare rclpy in the mission's process layout (see the module docstring).
+
+    ``signed_sizes``: messages of the sizes a signed mission sends, else of the unsigned ones.
+    """
     import rclpy
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
@@ -120,11 +125,13 @@ def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int
     from world_sim.launcher import pick_domain_id, split_ids
 
     domain = pick_domain_id(n_sensors + 17) if domain_id is None else domain_id
+    sizes = _SIGNED_BYTES if signed_sizes else _PLAIN_BYTES
     env = dict(os.environ)
     root = str(Path(sensor_agent.__file__).resolve().parents[1])
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     procs = [subprocess.Popen([sys.executable, "-m", "world_sim.ros_bench", "--floor-worker", format_ids(ids),
-                               "--domain-id", str(domain), "--parent-pid", str(os.getpid())]
+                               "--domain-id", str(domain), "--parent-pid", str(os.getpid()),
+                               "--tx-bytes", str(sizes[2])]
                               + (["--serialized"] if serialized else []), env=env,
                               stdin=subprocess.DEVNULL, start_new_session=True)
              for ids in split_ids(n_sensors, processes)]
@@ -156,7 +163,7 @@ def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int
             executor.spin_once(timeout_sec=0.05)
         discovery = time.perf_counter() - t0
         executor.spin_until_future_complete(rclpy.task.Future(), timeout_sec=0.5)  # drain the hellos
-        rx_msg, det_msg = String(data="x" * _RX_BYTES), String(data="x" * _DETECT_BYTES)
+        rx_msg, det_msg = String(data="x" * sizes[0]), String(data="x" * sizes[1])
         if serialized:
             from sensor_agent.wire import to_cdr
 
@@ -208,7 +215,9 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
     -------
     dict
         ``floor_<string|serialized>_epoch_ms``, ``mission_epoch_ms_auth_<on|off>`` (medians over the
-        repetitions of each run's median), ``ratio_auth_<on|off>_to_<floor>``, every run under ``runs``;
+        repetitions of each run's median), ``ratio_auth_<on|off>_to_<floor>``; with signed missions also
+        ``floor_<floor>_signed_epoch_ms`` (floors of the signed messages' sizes) and
+        ``ratio_auth_on_to_<floor>_signed``; ``mission_cycle_ms_auth_<on|off>``; every run under ``runs``;
         ``mission_epoch_ms`` / ``floor_epoch_ms`` / ``ratio`` are those of the first mode of each.
     """
     from world_sim.launcher import launch, use_tuned_dds_profile
@@ -225,10 +234,12 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
     modes = ["on", "off"] if auth == "both" else [auth]
     floors = ["string", "serialized"] if floor == "both" else [floor]
     runs: list[dict[str, Any]] = []
+    # Signed missions send bigger messages: beside them, floors of those sizes too ("floor_<f>_signed").
+    floor_kinds = [(f, False) for f in floors] + ([(f, True) for f in floors] if "on" in modes else [])
     for _ in range(repeat):
-        for f in floors:
-            r = measure_floor(n_sensors, epochs, processes, serialized=f == "serialized")
-            runs.append({"kind": f"floor_{f}", "epoch_ms_median": r["epoch_ms_median"],
+        for f, signed in floor_kinds:
+            r = measure_floor(n_sensors, epochs, processes, serialized=f == "serialized", signed_sizes=signed)
+            runs.append({"kind": f"floor_{f}" + ("_signed" if signed else ""), "epoch_ms_median": r["epoch_ms_median"],
                          "epoch_ms_p90": r["epoch_ms_p90"], "discovery_s": r["discovery_s"]})
         for mode in modes:
             r = launch(Scenario(n_sensors=n_sensors, max_epochs=epochs), lockstep=True, processes=processes,
@@ -241,18 +252,22 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
                          "epochs": r["epochs"], "wall_s": r["wall_s"], "reason": r["reason"],
                          "dds_profile": r["launch"]["dds_profile"]})
 
-    def median(kind: str, key: str = "epoch_ms_median") -> float:
-        return float(np.median([r[key] for r in runs if r["kind"] == kind]))
+    def median(kind: str, key: str = "epoch_ms_median") -> float | None:
+        values = [r[key] for r in runs if r["kind"] == kind and r[key] is not None]
+        return float(np.median(values)) if values else None  # no cycle in a mission without a leg
 
     out: dict[str, Any] = {"n_sensors": n_sensors, "epochs": epochs, "processes": processes, "repeat": repeat}
-    for f in floors:
-        out[f"floor_{f}_epoch_ms"] = median(f"floor_{f}")
+    for f, signed in floor_kinds:
+        kind = f"floor_{f}" + ("_signed" if signed else "")
+        out[f"{kind}_epoch_ms"] = median(kind)
     for mode in modes:
         out[f"mission_epoch_ms_auth_{mode}"] = median(f"auth_{mode}")
         # Start to start of consecutive epochs: the span above plus the world's own work per epoch.
         out[f"mission_cycle_ms_auth_{mode}"] = median(f"auth_{mode}", "cycle_ms_median")
         for f in floors:
             out[f"ratio_auth_{mode}_to_{f}"] = out[f"mission_epoch_ms_auth_{mode}"] / out[f"floor_{f}_epoch_ms"]
+            if mode == "on":  # the same messages, byte for byte in size
+                out[f"ratio_auth_on_to_{f}_signed"] = out["mission_epoch_ms_auth_on"] / out[f"floor_{f}_signed_epoch_ms"]
     # The keys of the single-mission report that world_sim.bench prints: the first mode of each.
     out["mission_epoch_ms"] = out[f"mission_epoch_ms_auth_{modes[0]}"]
     out["floor_epoch_ms"] = out[f"floor_{floors[0]}_epoch_ms"]
@@ -324,11 +339,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--floor-worker", metavar="IDS", help=argparse.SUPPRESS)
     p.add_argument("--domain-id", type=int, default=0, help=argparse.SUPPRESS)
     p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--tx-bytes", type=int, default=_PLAIN_BYTES[2], help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.floor_worker:
         from sensor_agent.host import parse_ids
 
-        return _floor_worker(parse_ids(args.floor_worker), args.domain_id, args.parent_pid, args.serialized)
+        return _floor_worker(parse_ids(args.floor_worker), args.domain_id, args.parent_pid, args.serialized,
+                             args.tx_bytes)
     if args.faults:
         r = measure_faults(range(args.seeds), _floats(args.loss), _floats(args.fail),
                            progress=lambda row: print(json.dumps(row), file=sys.stderr, flush=True))

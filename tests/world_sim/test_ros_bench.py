@@ -13,3 +13,14 @@ from world_sim.ros_bench import measure_ros_epoch
 def test_bad_arguments_are_one_line_errors(kw, match):
     with pytest.raises(ValueError, match=match):
         measure_ros_epoch(10, 5, 1, **kw)
+
+
+def test_a_small_measurement_reports_every_floor_and_ratio():
+    r = measure_ros_epoch(8, 5, 1, auth="on", floor="string")
+    for key in ("floor_string_epoch_ms", "floor_string_signed_epoch_ms", "mission_epoch_ms_auth_on"):
+        assert r[key] > 0, key
+    # 8 sensors rarely make the robot aware: without a leg there are no consecutive epochs to time.
+    assert r["mission_cycle_ms_auth_on"] is None or r["mission_cycle_ms_auth_on"] > 0
+    assert r["ratio_auth_on_to_string"] == r["mission_epoch_ms_auth_on"] / r["floor_string_epoch_ms"]
+    assert r["ratio_auth_on_to_string_signed"] == r["mission_epoch_ms_auth_on"] / r["floor_string_signed_epoch_ms"]
+    assert [run["kind"] for run in r["runs"]] == ["floor_string", "floor_string_signed", "auth_on"]
