@@ -20,12 +20,14 @@ ascending sender id, in the same order of operations.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg  # noqa: F401  (sp.linalg)
 
 __all__ = ["gossip_step", "interaction_matrix", "closed_form", "edge_weights", "beta_of", "plausible_links",
-           "PLAUSIBILITY_SLACK"]
+           "Links", "PLAUSIBILITY_SLACK"]
 
 #: Relative slack of the plausibility bound, so that rounding never rejects an honest neighbour.
 PLAUSIBILITY_SLACK = 1e-9
@@ -36,46 +38,151 @@ def beta_of(d_bar: int) -> float:
     return 1.0 / (d_bar + 1)
 
 
-def _check(belief: np.ndarray, adjacency: sp.csr_matrix, d_bar: int, gossip: str, weighting: str
-           ) -> tuple[np.ndarray, sp.csr_matrix]:
+class Links:
+    """One epoch's network in compressed-row form, without a scipy matrix around it.
+
+    Row i, ``indices[indptr[i]:indptr[i + 1]]``, lists in strictly ascending order the sensors whose
+    broadcast sensor i heard. ``rows`` holds the row of each entry and ``degree`` the row lengths. The world
+    has all of these at hand when it builds the network; passing them on as they are spares every epoch
+    scipy's csr_matrix construction and checks and the update's own ``np.repeat``, which at N = 150 cost
+    more than the update itself. Anything that takes an adjacency matrix here also takes a Links.
+
+    Parameters
+    ----------
+    indptr : ndarray of int, shape (N + 1,)
+    indices : ndarray of int, shape (nnz,)
+    rows, degree : ndarray of int, optional
+        Shapes (nnz,) and (N,); derived from ``indptr`` when not given.
+    check : bool
+        Validate the structure (the default). ``check=False`` trusts the caller to pass consistent arrays,
+        all four given, of a native integer type (the world does, and its tests check that it does).
+    """
+
+    __slots__ = ("indptr", "indices", "rows", "degree")
+
+    def __init__(self, indptr: np.ndarray, indices: np.ndarray, *, rows: np.ndarray | None = None,
+                 degree: np.ndarray | None = None, check: bool = True) -> None:
+        if check:
+            indptr, indices, rows, degree = _checked_links(indptr, indices, rows, degree)
+        self.indptr = indptr
+        self.indices = indices
+        self.rows = rows
+        self.degree = degree
+
+    @property
+    def n(self) -> int:
+        return self.degree.shape[0]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self.n, self.n)
+
+    @property
+    def nnz(self) -> int:
+        return int(self.indices.shape[0])
+
+    @classmethod
+    def from_matrix(cls, adjacency: sp.spmatrix) -> "Links":
+        """The links of a square sparse matrix's structure (its explicit entries; values are ignored)."""
+        if not sp.issparse(adjacency) or adjacency.shape[0] != adjacency.shape[1]:
+            raise ValueError(f"adjacency: expected a square scipy.sparse matrix, got "
+                             f"{getattr(adjacency, 'shape', type(adjacency).__name__)}")
+        adj = _sorted_csr(adjacency)
+        if not adj.has_canonical_format:
+            adj = adj.copy()
+            adj.sum_duplicates()
+        return cls(adj.indptr.astype(np.intp), adj.indices.astype(np.intp))
+
+    def tocsr(self) -> sp.csr_matrix:
+        """The same network as a scipy csr_matrix of int8 ones, indices sorted."""
+        n = self.n
+        out = sp.csr_matrix((np.ones(self.nnz, dtype=np.int8), self.indices, self.indptr), shape=(n, n))
+        out.has_sorted_indices = True
+        return out
+
+
+def _checked_links(indptr, indices, rows, degree):
+    indptr, indices = np.asarray(indptr), np.asarray(indices)
+    if indptr.ndim != 1 or indptr.size < 1 or indptr.dtype.kind not in "iu":
+        raise ValueError(f"indptr: expected a 1-D integer array of length N + 1, got {indptr.dtype} "
+                         f"shape {indptr.shape}")
+    if indices.ndim != 1 or (indices.dtype.kind not in "iu" and indices.size):
+        raise ValueError(f"indices: expected a 1-D integer array, got {indices.dtype} shape {indices.shape}")
+    n = indptr.size - 1
+    indptr, indices = indptr.astype(np.intp), indices.astype(np.intp)
+    if indptr[0] != 0 or indptr[-1] != indices.size:
+        raise ValueError(f"indptr: must run from 0 to len(indices) = {indices.size}, got {indptr[0]} ... "
+                         f"{indptr[-1]}")
+    if (np.diff(indptr) < 0).any():
+        raise ValueError("indptr: must not decrease")
+    if indices.size and (indices.min() < 0 or indices.max() >= n):
+        raise ValueError(f"indices: must be in [0, {n}), got {indices.min()} ... {indices.max()}")
+    derived_degree = np.diff(indptr)
+    derived_rows = np.repeat(np.arange(n), derived_degree)
+    # Within a row each step must rise; where a new row starts anything goes.
+    if indices.size > 1 and (np.diff(indices)[derived_rows[1:] == derived_rows[:-1]] <= 0).any():
+        raise ValueError("indices: each row must list its neighbours in strictly ascending order")
+    if rows is not None and not np.array_equal(rows, derived_rows):
+        raise ValueError("rows: must be the row of each entry of indices, as given by indptr")
+    if degree is not None and not np.array_equal(degree, derived_degree):
+        raise ValueError("degree: must be the row lengths given by indptr")
+    return indptr, indices, derived_rows, derived_degree
+
+
+def _sorted_csr(adjacency: sp.spmatrix) -> sp.csr_matrix:
+    if adjacency.format == "csr" and adjacency.has_sorted_indices:
+        return adjacency
+    # A copy only when needed: at N = 150 the conversion would cost more than the update itself.
+    adj = sp.csr_matrix(adjacency)
+    adj.sort_indices()
+    return adj
+
+
+def _check(belief: np.ndarray, adjacency: sp.csr_matrix | Links, d_bar: int, gossip: str, weighting: str
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Validate the arguments; the belief as floats and the links as (rows, cols, degree)."""
     belief = np.asarray(belief, dtype=float)
     if belief.ndim != 1:
         raise ValueError(f"belief: expected shape (N,), got {belief.shape}")
     n = belief.shape[0]
-    if not sp.issparse(adjacency):
-        raise ValueError(f"adjacency: expected a scipy.sparse matrix, got {type(adjacency).__name__}")
-    if adjacency.shape != (n, n):
-        raise ValueError(f"adjacency: expected shape ({n}, {n}), got {adjacency.shape}")
+    if isinstance(adjacency, Links):
+        # Validated when it was made (or built by the world, which guarantees it): nothing to convert.
+        rows, cols, degree = adjacency.rows, adjacency.indices, adjacency.degree
+        shape = adjacency.shape
+    elif sp.issparse(adjacency):
+        shape = adjacency.shape
+    else:
+        raise ValueError(f"adjacency: expected a scipy.sparse matrix or Links, got {type(adjacency).__name__}")
+    if shape != (n, n):
+        raise ValueError(f"adjacency: expected shape ({n}, {n}), got {shape}")
     if not isinstance(d_bar, (int, np.integer)) or d_bar < 1:
         raise ValueError(f"d_bar: must be an integer >= 1, got {d_bar!r}")
     if gossip not in ("biased", "unbiased"):
         raise ValueError(f"gossip: must be 'biased' or 'unbiased', got {gossip!r}")
     if weighting not in ("beta", "degree"):
         raise ValueError(f"weighting: must be 'beta' or 'degree', got {weighting!r}")
-    adj = adjacency
-    if adj.format != "csr" or not adj.has_sorted_indices:
-        # A copy only when needed: at N = 150 the conversion would cost more than the update itself.
-        adj = sp.csr_matrix(adjacency)
-        adj.sort_indices()
-    degree = np.diff(adj.indptr)
-    if degree.size and degree.max() > d_bar and weighting == "beta":
+    if not isinstance(adjacency, Links):
+        adj = _sorted_csr(adjacency)
+        degree = np.diff(adj.indptr)
+        rows = np.repeat(np.arange(n), degree)
+        cols = adj.indices.astype(np.intp)
+    if degree.size and weighting == "beta" and degree.max() > d_bar:
         raise ValueError(f"adjacency: a sensor has {degree.max()} neighbours, more than d_bar={d_bar}")
-    return belief, adj
+    return belief, rows, cols, degree
 
 
-def edge_weights(belief: np.ndarray, adjacency: sp.csr_matrix, *, d_bar: int, gossip: str = "biased",
+def edge_weights(belief: np.ndarray, adjacency: sp.csr_matrix | Links, *, d_bar: int, gossip: str = "biased",
                  weighting: str = "beta") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The off-diagonal entries of Pi_k as (rows, cols, weights), rows ascending, cols ascending per row.
 
     An edge i <- j survives when ``gossip == "unbiased"`` or when belief[j] > belief[i].
     """
-    belief, adj = _check(belief, adjacency, d_bar, gossip, weighting)
-    degree = np.diff(adj.indptr)
-    rows = np.repeat(np.arange(belief.shape[0]), degree)
-    cols = adj.indices.astype(np.intp)
+    belief, rows, cols, degree = _check(belief, adjacency, d_bar, gossip, weighting)
     if gossip == "biased":
         keep = belief[cols] > belief[rows]
         rows, cols = rows[keep], cols[keep]
+    else:
+        rows, cols = rows.copy(), cols.copy()  # never hand out a Links' own arrays
     if weighting == "beta":
         weights = np.full(rows.shape, beta_of(d_bar))
     else:
@@ -83,7 +190,7 @@ def edge_weights(belief: np.ndarray, adjacency: sp.csr_matrix, *, d_bar: int, go
     return rows, cols, weights
 
 
-def interaction_matrix(belief: np.ndarray, adjacency: sp.csr_matrix, *, d_bar: int,
+def interaction_matrix(belief: np.ndarray, adjacency: sp.csr_matrix | Links, *, d_bar: int,
                        gossip: str = "biased", weighting: str = "beta") -> sp.csr_matrix:
     """Pi_k as a sparse row-stochastic matrix, shape (N, N)."""
     rows, cols, weights = edge_weights(belief, adjacency, d_bar=d_bar, gossip=gossip, weighting=weighting)
@@ -95,7 +202,23 @@ def interaction_matrix(belief: np.ndarray, adjacency: sp.csr_matrix, *, d_bar: i
                          shape=(n, n))
 
 
-def gossip_step(belief: np.ndarray, detected: np.ndarray, adjacency: sp.csr_matrix, *, theta: float,
+@lru_cache(maxsize=64)
+def _beta_sums(d_bar: int) -> np.ndarray:
+    """sums[k] = beta + beta + ... (k terms, added left to right), for k = 0 .. d_bar.
+
+    Exactly what ``np.bincount(rows, weights=np.full(rows.size, beta))`` accumulates for a row of k
+    entries (it starts from 0.0 and adds in array order), looked up instead of summed every epoch.
+    """
+    beta = beta_of(d_bar)
+    sums = [0.0]
+    for _ in range(d_bar):
+        sums.append(sums[-1] + beta)
+    out = np.array(sums)
+    out.flags.writeable = False
+    return out
+
+
+def gossip_step(belief: np.ndarray, detected: np.ndarray, adjacency: sp.csr_matrix | Links, *, theta: float,
                 d_bar: int, gossip: str = "biased", weighting: str = "beta") -> np.ndarray:
     """One epoch of the generalised gossip for the whole network.
 
@@ -105,7 +228,7 @@ def gossip_step(belief: np.ndarray, detected: np.ndarray, adjacency: sp.csr_matr
         nu_{k-1}, each in [0, 1].
     detected : ndarray of bool, shape (N,)
         chi_k: which sensors detected the target this epoch.
-    adjacency : sparse matrix, shape (N, N)
+    adjacency : sparse matrix or Links, shape (N, N)
         Row i lists the neighbours sensor i heard this epoch (after the d_bar cap).
     theta : float
         The generalising parameter, in (0, 1).
@@ -123,17 +246,29 @@ def gossip_step(belief: np.ndarray, detected: np.ndarray, adjacency: sp.csr_matr
     detected = np.asarray(detected)
     if detected.shape != belief.shape:
         raise ValueError(f"detected: expected shape {belief.shape}, got {detected.shape}")
-    rows, cols, weights = edge_weights(belief, adjacency, d_bar=d_bar, gossip=gossip, weighting=weighting)
+    belief, rows, cols, degree = _check(belief, adjacency, d_bar, gossip, weighting)
     n = belief.shape[0]
+    # The terms are those of edge_weights, with the neighbours' beliefs gathered once.
+    heard = belief[cols]
+    if gossip == "biased":
+        keep = heard > belief[rows]
+        rows, heard = rows[keep], heard[keep]
     # bincount accumulates in array order, i.e. ascending sender id per row: the order SensorBelief uses.
-    contrib = np.bincount(rows, weights=weights * belief[cols], minlength=n)
-    wsum = np.bincount(rows, weights=weights, minlength=n)
+    if weighting == "beta":
+        # beta * heard[k] is the same product as weights[k] * heard[k] with weights all beta; every row
+        # holds at most d_bar used links (_check), so its weight sum is an entry of the table.
+        contrib = np.bincount(rows, weights=beta_of(d_bar) * heard, minlength=n)
+        wsum = _beta_sums(int(d_bar))[np.bincount(rows, minlength=n)]
+    else:
+        weights = 1.0 / degree[rows]
+        contrib = np.bincount(rows, weights=weights * heard, minlength=n)
+        wsum = np.bincount(rows, weights=weights, minlength=n)
     chi = detected.astype(float)
     return (1.0 - theta) * ((1.0 - wsum) * belief + contrib) + theta * chi
 
 
-def plausible_links(belief: np.ndarray, adjacency: sp.csr_matrix, credible_max: np.ndarray, *, theta: float
-                    ) -> tuple[sp.csr_matrix, np.ndarray, int]:
+def plausible_links(belief: np.ndarray, adjacency: sp.csr_matrix | Links, credible_max: np.ndarray, *,
+                    theta: float) -> tuple[sp.csr_matrix | Links, np.ndarray, int]:
     """The robust option: drop the beliefs that a sensor's neighbourhood cannot explain.
 
     Under Algorithm 1 a belief rises by at most theta per epoch above (1 - theta) times the highest belief
@@ -147,13 +282,13 @@ def plausible_links(belief: np.ndarray, adjacency: sp.csr_matrix, credible_max: 
     ----------
     belief : ndarray, shape (N,)
         The claims: every sensor's previous belief as it broadcast it.
-    adjacency : csr_matrix, shape (N, N)
+    adjacency : csr_matrix or Links, shape (N, N)
     credible_max : ndarray, shape (N,)
         Per receiver, from the previous epoch (zeros at the start).
 
     Returns
     -------
-    adjacency : csr_matrix
+    adjacency : csr_matrix or Links (the kind given)
         The links that pass.
     credible_max : ndarray, shape (N,)
         For the next epoch: max(own belief, accepted claims).
@@ -162,18 +297,26 @@ def plausible_links(belief: np.ndarray, adjacency: sp.csr_matrix, credible_max: 
     """
     belief = np.asarray(belief, dtype=float)
     n = belief.shape[0]
-    adj = adjacency if adjacency.format == "csr" and adjacency.has_sorted_indices else sp.csr_matrix(adjacency)
-    rows = np.repeat(np.arange(n), np.diff(adj.indptr))
-    cols = adj.indices
+    if isinstance(adjacency, Links):
+        rows, cols = adjacency.rows, adjacency.indices
+    else:
+        adj = _sorted_csr(adjacency)
+        rows = np.repeat(np.arange(n), np.diff(adj.indptr))
+        cols = adj.indices
     bound = (1.0 - theta) * credible_max + theta
     ok = belief[cols] <= bound[rows] * (1.0 + PLAUSIBILITY_SLACK)
     kept_rows, kept_cols = rows[ok], cols[ok]
     new_max = belief.copy()
     np.maximum.at(new_max, kept_rows, belief[kept_cols])
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(kept_rows, minlength=n))])
+    degree = np.bincount(kept_rows, minlength=n)
+    indptr = np.concatenate([[0], np.cumsum(degree)])
+    rejected = int(rows.size - kept_rows.size)
+    if isinstance(adjacency, Links):
+        # A subset of sorted rows stays sorted.
+        return Links(indptr, kept_cols, rows=kept_rows, degree=degree, check=False), new_max, rejected
     out = sp.csr_matrix((np.ones(kept_rows.size, dtype=np.int8), kept_cols, indptr), shape=(n, n))
     out.has_sorted_indices = True
-    return out, new_max, int(rows.size - kept_rows.size)
+    return out, new_max, rejected
 
 
 def closed_form(pi: np.ndarray | sp.spmatrix, chi: np.ndarray, theta: float) -> np.ndarray:

@@ -71,13 +71,13 @@ def bench_gossip(sizes=(150, 10_000, 100_000), *, seed: int = 0, budget_s: float
         # Calibrate the epoch count to the time budget on one epoch.
         t0 = time.perf_counter()
         e = world.step_epoch()
-        belief = gossip_step(belief, e.detected, e.adjacency, theta=s.theta, d_bar=d_bar)
+        belief = gossip_step(belief, e.detected, e.links, theta=s.theta, d_bar=d_bar)  # as the mission does
         one = time.perf_counter() - t0
         epochs = max(3, min(2000, int(budget_s / max(one, 1e-6))))
         t0 = time.perf_counter()
         for _ in range(epochs):
             e = world.step_epoch()
-            belief = gossip_step(belief, e.detected, e.adjacency, theta=s.theta, d_bar=d_bar)
+            belief = gossip_step(belief, e.detected, e.links, theta=s.theta, d_bar=d_bar)
         full = (time.perf_counter() - t0) / epochs
         floor = _floor_epochs(n, s.area_width, d_bar, epochs, seed)
         rows.append({"n": n, "epochs": epochs, "epoch_s": full, "sensor_epochs_per_s": n / full,

@@ -205,7 +205,7 @@ def frozen_network(scenario: Scenario, *, epochs_after: int) -> FrozenNetwork:
     first = None
     while world.epoch < s.max_epochs:
         e = world.step_epoch()
-        belief = gossip_step(belief, e.detected, e.adjacency, theta=s.theta, d_bar=s.d_bar, gossip=s.gossip,
+        belief = gossip_step(belief, e.detected, e.links, theta=s.theta, d_bar=s.d_bar, gossip=s.gossip,
                              weighting=s.weighting)
         if first is None and e.detected.any():
             first = e.index

@@ -103,15 +103,16 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None,
         if should_stop is not None and should_stop():
             raise Interrupted
         e = world.step_epoch()
-        adjacency = e.adjacency
+        # The world's Links, not e.adjacency: building a scipy matrix per epoch cost as much as the gossip.
+        links = e.links
         if s.robust:
-            adjacency, credible_max, rejected = plausible_links(belief, adjacency, credible_max, theta=s.theta)
+            links, credible_max, rejected = plausible_links(belief, links, credible_max, theta=s.theta)
             out["implausible_rejected"] += rejected
-        belief = gossip_step(belief, e.detected, adjacency, theta=s.theta, d_bar=s.d_bar, gossip=s.gossip,
+        belief = gossip_step(belief, e.detected, links, theta=s.theta, d_bar=s.d_bar, gossip=s.gossip,
                              weighting=s.weighting)
         belief[world.insider_ids] = s.insider_belief
         out["messages"] += int(np.count_nonzero(world.alive))
-        out["deliveries"] += int(e.adjacency.nnz)
+        out["deliveries"] += e.links.nnz
         if keep_decisions:
             beliefs_log.append(belief.copy())
         if trace is not None:

@@ -13,11 +13,14 @@ epoch (ties broken by lower id) — a radio keeps the strongest links. How often
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property, lru_cache
+from typing import Callable
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
+from sensor_agent.gossip import Links
 from world_sim.scenario import Scenario
 
 __all__ = ["World", "Epoch", "detection_probability", "estimate_d_bar", "random_walk_step"]
@@ -30,8 +33,14 @@ def detection_probability(distance: np.ndarray, *, p_d_max: float, r_hs: float) 
     ----------
     distance : ndarray, shape (N,)
     """
+    # np.maximum is what np.clip(..., 0.0, None) calls, without its Python wrapper.
+    return np.maximum(_p_d_line(np.asarray(distance, dtype=float), p_d_max, r_hs), 0.0)
+
+
+def _p_d_line(distance: np.ndarray, p_d_max: float, r_hs: float) -> np.ndarray:
+    """The line P_D lies on, not clipped at 0."""
     zero = r_hs * p_d_max / (p_d_max - 0.5)
-    return np.clip(p_d_max * (1.0 - np.asarray(distance, dtype=float) / zero), 0.0, None)
+    return p_d_max * (1.0 - distance / zero)
 
 
 def random_walk_step(positions: np.ndarray, rng: np.random.Generator, *, speed: float, dt: float,
@@ -41,14 +50,27 @@ def random_walk_step(positions: np.ndarray, rng: np.random.Generator, *, speed: 
     Each sensor draws a uniform heading and moves ``speed * dt`` along it.
     """
     heading = rng.uniform(0.0, 2.0 * np.pi, size=positions.shape[0])
-    moved = positions + speed * dt * np.column_stack([np.cos(heading), np.sin(heading)])
-    for axis, size in ((0, width), (1, height)):
-        # Mirror at both walls; one fold suffices because a step is shorter than the area.
-        col = moved[:, axis]
-        col = np.where(col < 0.0, -col, col)
-        col = np.where(col > size, 2.0 * size - col, col)
-        moved[:, axis] = np.clip(col, 0.0, size)
-    return moved
+    # cos and sin each of the whole contiguous heading array: a strided or split call may take another
+    # SIMD path, and the positions must not change in the last bit.
+    moved = positions + speed * dt * np.array((np.cos(heading), np.sin(heading))).T
+    size, twice = _area(float(width), float(height))
+    # Mirror at both walls; one fold suffices because a step is shorter than the area. Both axes at once
+    # and in place, in a third of the numpy calls of one axis at a time (at N = 150 the calls cost more
+    # than the arithmetic), with the same result: |x| is -x for x < 0, then 2 size - x beyond the far
+    # wall, then the clip to [0, size] as max and min.
+    np.abs(moved, out=moved)
+    np.subtract(twice, moved, out=moved, where=moved > size)
+    np.maximum(moved, 0.0, out=moved)
+    return np.minimum(moved, size, out=moved)
+
+
+@lru_cache(maxsize=16)
+def _area(width: float, height: float) -> tuple[np.ndarray, np.ndarray]:
+    """(width, height) and twice that, as arrays, made once (read-only: they are shared)."""
+    size = np.array((width, height))
+    twice = 2.0 * size
+    size.flags.writeable = twice.flags.writeable = False
+    return size, twice
 
 
 @dataclass(frozen=True)
@@ -63,8 +85,9 @@ class Epoch:
         Positions at the end of the epoch (world frame).
     detected : ndarray of bool, shape (N,)
         chi_k.
-    adjacency : csr_matrix, shape (N, N)
+    links : sensor_agent.gossip.Links
         Row i: the neighbours i uses this epoch, after the d_bar cap and the channel's losses.
+        ``adjacency`` is the same as a scipy csr_matrix, made when first asked for.
     capped : int
         Sensors that had more than d_bar candidate neighbours this epoch.
     dropped : int
@@ -76,37 +99,47 @@ class Epoch:
     index: int
     positions: np.ndarray
     detected: np.ndarray
-    adjacency: sp.csr_matrix
+    links: Links
     capped: int
     dropped: int
     lost: int
 
+    @cached_property
+    def adjacency(self) -> sp.csr_matrix:
+        """The links as a csr_matrix of int8 ones, shape (N, N), built on first use."""
+        return self.links.tocsr()
+
     def neighbour_lists(self) -> list[list[int]]:
         """Row i of the adjacency as a list of ints (for the trace)."""
-        a = self.adjacency
-        return [a.indices[a.indptr[i]:a.indptr[i + 1]].tolist() for i in range(a.shape[0])]
+        ptr, ind = self.links.indptr.tolist(), self.links.indices.tolist()
+        return [ind[ptr[i]:ptr[i + 1]] for i in range(len(ptr) - 1)]
 
 
-def _close_pairs(positions: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """Unordered pairs (i < j) within ``radius`` and their distances."""
+def _close_pairs(positions: np.ndarray, radius: float) -> np.ndarray:
+    """Unordered pairs (i < j) within ``radius``, shape (M, 2)."""
     pairs = cKDTree(positions).query_pairs(radius, output_type="ndarray")
-    if pairs.size == 0:
-        return np.empty((0, 2), dtype=np.intp), np.empty(0)
-    d = np.linalg.norm(positions[pairs[:, 0]] - positions[pairs[:, 1]], axis=1)
-    return pairs, d
+    return pairs if pairs.size else np.empty((0, 2), dtype=np.intp)
 
 
-def _cap(n: int, rows: np.ndarray, cols: np.ndarray, dist: np.ndarray, d_bar: int
-         ) -> tuple[np.ndarray, np.ndarray, int, int]:
-    """Keep, per row, the d_bar entries of smallest distance (ties: lower column)."""
-    counts = np.bincount(rows, minlength=n)
+def _distances(positions: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """|positions[i] - positions[j]|; the same bits either way round (negation is exact)."""
+    return np.linalg.norm(positions[i] - positions[j], axis=1)
+
+
+def _cap(n: int, rows: np.ndarray, cols: np.ndarray, counts: np.ndarray, d_bar: int,
+         distance: Callable[[np.ndarray], np.ndarray]) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """Keep, per row, the d_bar entries of smallest distance (ties: lower column).
+
+    ``counts`` are the row lengths; ``distance(sel)`` gives the distances of the entries ``sel``, asked
+    only when the cap bites and only for the rows over it.
+    """
     over = counts > d_bar
     capped = int(np.count_nonzero(over))
     if not capped:
         return rows, cols, 0, 0
     # Only the rows over the cap need ranking; sorting every link would dominate the epoch at large N.
     sel = np.flatnonzero(over[rows])
-    order = sel[np.lexsort((cols[sel], dist[sel], rows[sel]))]
+    order = sel[np.lexsort((cols[sel], distance(sel), rows[sel]))]
     r = rows[order]
     first = np.concatenate([[True], r[1:] != r[:-1]])
     start_of = np.maximum.accumulate(np.where(first, np.arange(r.size), 0))
@@ -169,52 +202,71 @@ class World:
         if self._failures.size and self.epoch == s.failure_epoch:
             self.alive[self._failures] = False
         n = s.n_sensors
-        pair_parts, dist_parts = [], []
+        all_alive = np.count_nonzero(self.alive) == n
+        steps = []  # (positions, pairs in range) after each fast step
         for _ in range(s.message_lifetime):
             moved = random_walk_step(self.positions, self._motion, speed=s.sensor_speed, dt=s.dt,
                                      width=s.area_width, height=s.area_height)
             # Failed sensors stop where they are and neither move nor talk.
-            self.positions = np.where(self.alive[:, None], moved, self.positions)
-            pairs, d = _close_pairs(self.positions, s.sensor_range)
-            pair_parts.append(pairs)
-            dist_parts.append(d)
-        pairs = np.concatenate(pair_parts) if len(pair_parts) > 1 else pair_parts[0]
-        dist = np.concatenate(dist_parts) if len(dist_parts) > 1 else dist_parts[0]
-        if pairs.size and not self.alive.all():
-            live = self.alive[pairs[:, 0]] & self.alive[pairs[:, 1]]
-            pairs, dist = pairs[live], dist[live]
-        if pairs.size and len(pair_parts) > 1:
-            # Closest approach per pair over the epoch's steps.
-            key = pairs[:, 0].astype(np.int64) * n + pairs[:, 1]
-            order = np.lexsort((dist, key))
-            key, dist = key[order], dist[order]
-            first = np.concatenate([[True], key[1:] != key[:-1]])
-            key, dist = key[first], dist[first]
-            pairs = np.column_stack([key // n, key % n])
-        rows = np.concatenate([pairs[:, 0], pairs[:, 1]]).astype(np.intp)
-        cols = np.concatenate([pairs[:, 1], pairs[:, 0]]).astype(np.intp)
-        dd = np.concatenate([dist, dist])
-        rows, cols, capped, dropped = _cap(n, rows, cols, dd, self.d_bar)
+            self.positions = moved if all_alive else np.where(self.alive[:, None], moved, self.positions)
+            pairs = _close_pairs(self.positions, s.sensor_range)
+            if not all_alive and pairs.size:
+                pairs = pairs[self.alive[pairs[:, 0]] & self.alive[pairs[:, 1]]]
+            steps.append((self.positions, pairs))
+        # Distances are needed only to rank the rows over the cap: the cap asks for them when it bites.
+        if len(steps) == 1:
+            positions, pairs = steps[0]
+            rows, cols = pairs.T.ravel(), pairs[:, ::-1].T.ravel()  # both directions of every pair
+
+            def distance(sel: np.ndarray) -> np.ndarray:
+                return _distances(positions, rows[sel], cols[sel])
+        else:
+            # The distinct pairs of the epoch's steps, in ascending key order.
+            key = np.concatenate([p[:, 0].astype(np.int64) * n + p[:, 1] for _, p in steps])
+            unique = np.unique(key)
+            pairs = np.column_stack([unique // n, unique % n])
+            rows = np.concatenate([pairs[:, 0], pairs[:, 1]]).astype(np.intp)
+            cols = np.concatenate([pairs[:, 1], pairs[:, 0]]).astype(np.intp)
+
+            def distance(sel: np.ndarray) -> np.ndarray:
+                # Closest approach per pair over the epoch's steps, in the order of ``unique``.
+                dist = np.concatenate([_distances(pos, p[:, 0], p[:, 1]) for pos, p in steps])
+                order = np.lexsort((dist, key))
+                k, dist = key[order], dist[order]
+                closest = dist[np.concatenate([[True], k[1:] != k[:-1]])]
+                return np.concatenate([closest, closest])[sel]
+        counts = np.bincount(rows, minlength=n)
+        rows, cols, capped, dropped = _cap(n, rows, cols, counts, self.d_bar, distance)
         lost = 0
         if s.packet_loss > 0 and rows.size:
-            # Each directed delivery j -> i is lost independently.
+            # Each directed delivery j -> i is lost independently. The draws follow the order of the pairs
+            # above (the KD-tree's), which is why the links are sorted only after this.
             keep = self._channel.random(rows.size) >= s.packet_loss
             lost = int(rows.size - np.count_nonzero(keep))
             rows, cols = rows[keep], cols[keep]
-        # Group by row with a stable integer sort, then let scipy sort each row's columns in C:
-        # several times cheaper than a two-key lexsort at N = 10^4 and beyond.
-        order = np.argsort(rows, kind="stable")
-        indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n))])
-        adjacency = sp.csr_matrix((np.ones(rows.size, dtype=np.int8), cols[order], indptr), shape=(n, n))
-        adjacency.sort_indices()
-        distance = np.linalg.norm(self.positions - self.target, axis=1)
-        p = detection_probability(distance, p_d_max=s.p_d_max, r_hs=s.r_hs)
-        detected = (self._detect.random(n) < p) & self.alive
+        if capped or lost:
+            counts = np.bincount(rows, minlength=n)
+        # One sort of the keys row * n + col orders the links by row and each row's columns ascending (the
+        # links are distinct): fewer, cheaper calls than an argsort by row plus scipy's per-row sort.
+        key = rows * n + cols
+        key.sort()
+        rows = key // n
+        cols = key - rows * n
+        indptr = np.zeros(n + 1, dtype=np.intp)
+        np.add.accumulate(counts, out=indptr[1:])  # np.cumsum without its Python wrapper
+        links = Links(indptr, cols, rows=rows, degree=counts, check=False)
+        # |positions - target| exactly as np.linalg.norm(..., axis=1) computes it, in fewer calls.
+        dx = self.positions[:, 0] - float(s.target[0])
+        dy = self.positions[:, 1] - float(s.target[1])
+        # P_D without its clip at 0: u < P_D for u in [0, 1) is the same either way.
+        detected = self._detect.random(n) < _p_d_line(np.sqrt(dx * dx + dy * dy), s.p_d_max, s.r_hs)
+        if not all_alive:
+            detected &= self.alive
         self.capped_total += capped
         self.dropped_total += dropped
         self.lost_total += lost
-        return Epoch(index=self.epoch, positions=self.positions.copy(), detected=detected,
-                     adjacency=adjacency, capped=capped, dropped=dropped, lost=lost)
+        return Epoch(index=self.epoch, positions=self.positions.copy(), detected=detected, links=links,
+                     capped=capped, dropped=dropped, lost=lost)
 
 
 def estimate_d_bar(scenario: Scenario, rng: np.random.Generator) -> tuple[int, dict]:
@@ -237,7 +289,7 @@ def estimate_d_bar(scenario: Scenario, rng: np.random.Generator) -> tuple[int, d
         for _ in range(s.message_lifetime):
             pos = random_walk_step(pos, rng, speed=s.sensor_speed, dt=s.dt, width=s.area_width,
                                    height=s.area_height)
-            pairs, _ = _close_pairs(pos, s.sensor_range)
+            pairs = _close_pairs(pos, s.sensor_range)
             adj.update(map(tuple, pairs.tolist()))
         deg = np.zeros(s.n_sensors, dtype=np.int64)
         if adj:

@@ -7,7 +7,7 @@ from hypothesis import given, settings, strategies as st
 from numpy.testing import assert_array_equal
 
 from sensor_agent.agent import SensorBelief
-from sensor_agent.gossip import gossip_step, plausible_links
+from sensor_agent.gossip import Links, gossip_step, plausible_links
 
 
 def _network(rng, n, d_bar):
@@ -31,6 +31,9 @@ def test_n_agents_reproduce_the_vectorised_update_bit_for_bit(seed, gossip, weig
         adj = _network(rng, n, d_bar)
         chi = rng.random(n) < 0.08
         new = gossip_step(belief, chi, adj, theta=theta, d_bar=d_bar, gossip=gossip, weighting=weighting)
+        # The world's path (Links, no scipy matrix) gives the same bits.
+        assert_array_equal(gossip_step(belief, chi, Links.from_matrix(adj), theta=theta, d_bar=d_bar,
+                                       gossip=gossip, weighting=weighting), new)
         for i, agent in enumerate(agents):
             row = adj.indices[adj.indptr[i]:adj.indptr[i + 1]]
             agent.step(bool(chi[i]), {int(j): float(belief[j]) for j in row})

@@ -6,7 +6,8 @@ import scipy.sparse as sp
 from hypothesis import given, settings, strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
-from sensor_agent.gossip import beta_of, closed_form, gossip_step, interaction_matrix
+from sensor_agent.gossip import (Links, _beta_sums, beta_of, closed_form, edge_weights, gossip_step,
+                                 interaction_matrix, plausible_links)
 
 
 def random_network(rng, n, p=0.15, d_bar=None, symmetric=True):
@@ -151,3 +152,112 @@ def test_shape_errors_are_named():
     with pytest.raises(ValueError, match="more than d_bar=1"):
         gossip_step(np.zeros(3), np.zeros(3, dtype=bool), sp.csr_matrix(np.ones((3, 3)) - np.eye(3)),
                     theta=0.5, d_bar=1)
+
+
+# ----------------------------------------------------------------------
+# Links: the world's CSR structure, handed to the update without a scipy matrix.
+
+@given(seed=st.integers(0, 10_000), gossip=st.sampled_from(["biased", "unbiased"]),
+       weighting=st.sampled_from(["beta", "degree"]), theta=st.sampled_from([0.02, 0.3]))
+@settings(max_examples=40, deadline=None)
+def test_links_give_the_update_of_the_matrix_bit_for_bit(seed, gossip, weighting, theta):
+    rng = np.random.default_rng(seed)
+    n, d_bar = 35, 6
+    adj = random_network(rng, n, p=rng.uniform(0.02, 0.3), d_bar=d_bar, symmetric=bool(seed % 2))
+    links = Links.from_matrix(adj)
+    # Quantised beliefs make ties (equal neighbours are not "higher") common.
+    belief = np.round(rng.random(n), 1) if seed % 3 == 0 else rng.random(n)
+    chi = rng.random(n) < 0.1
+    kw = dict(d_bar=d_bar, gossip=gossip, weighting=weighting)
+    assert_array_equal(gossip_step(belief, chi, links, theta=theta, **kw),
+                       gossip_step(belief, chi, adj, theta=theta, **kw))
+    for a, b in zip(edge_weights(belief, links, **kw), edge_weights(belief, adj, **kw)):
+        assert_array_equal(a, b)
+    assert_array_equal(interaction_matrix(belief, links, **kw).toarray(),
+                       interaction_matrix(belief, adj, **kw).toarray())
+
+
+@given(seed=st.integers(0, 10_000))
+@settings(max_examples=30, deadline=None)
+def test_plausible_links_keeps_the_kind_and_the_result(seed):
+    rng = np.random.default_rng(seed)
+    n = 30
+    adj = random_network(rng, n, p=0.2, d_bar=8)
+    belief, cmax = rng.random(n), rng.random(n) * 0.5
+    out_m, max_m, rej_m = plausible_links(belief, adj, cmax, theta=0.2)
+    out_l, max_l, rej_l = plausible_links(belief, Links.from_matrix(adj), cmax, theta=0.2)
+    assert isinstance(out_l, Links) and sp.issparse(out_m)
+    assert_array_equal(out_l.tocsr().toarray(), out_m.toarray())
+    assert_array_equal(max_l, max_m)
+    assert rej_l == rej_m
+    # The trusted Links it builds is consistent: re-validating it changes nothing.
+    again = Links(out_l.indptr, out_l.indices, rows=out_l.rows, degree=out_l.degree)
+    assert_array_equal(again.rows, out_l.rows)
+
+
+def test_links_round_trip_and_derived_arrays():
+    a = np.array([[0, 1, 1, 0], [1, 0, 0, 0], [0, 0, 0, 0], [1, 1, 1, 0]], dtype=np.int8)
+    links = Links.from_matrix(sp.csr_matrix(a))
+    assert links.shape == (4, 4) and links.nnz == 6 and links.n == 4
+    assert_array_equal(links.rows, [0, 0, 1, 3, 3, 3])
+    assert_array_equal(links.degree, [2, 1, 0, 3])
+    assert_array_equal(links.tocsr().toarray(), a)
+    assert links.tocsr().has_sorted_indices
+    # Unsorted and duplicated entries in the matrix: sorted, and a duplicate is one link.
+    messy = sp.csr_matrix((np.ones(4), np.array([1, 0, 1, 0]), np.array([0, 3, 4])), shape=(2, 2))
+    clean = Links.from_matrix(messy)
+    assert_array_equal(clean.indptr, [0, 2, 3])
+    assert_array_equal(clean.indices, [0, 1, 0])
+
+
+@pytest.mark.parametrize("indptr, indices, kw, match", [
+    ([0, 1], [0.5], {}, r"indices: expected a 1-D integer array"),
+    ([[0, 1]], [0], {}, r"indptr: expected a 1-D integer array"),
+    ([1, 1], [0], {}, r"indptr: must run from 0 to len\(indices\) = 1"),
+    ([0, 2], [0], {}, r"indptr: must run from 0 to len\(indices\) = 1"),
+    ([0, 2, 1, 2], [1, 2], {}, r"indptr: must not decrease"),
+    ([0, 1, 1], [2], {}, r"indices: must be in \[0, 2\)"),
+    ([0, 2, 2], [1, 1], {}, r"indices: each row must list its neighbours in strictly ascending order"),
+    ([0, 2, 2], [1, 0], {}, r"indices: each row must list its neighbours in strictly ascending order"),
+    ([0, 1, 2], [1, 0], {"rows": np.array([0, 0])}, r"rows: must be the row of each entry"),
+    ([0, 1, 2], [1, 0], {"degree": np.array([2, 0])}, r"degree: must be the row lengths"),
+])
+def test_bad_links_are_named(indptr, indices, kw, match):
+    with pytest.raises(ValueError, match=match):
+        Links(np.asarray(indptr), np.asarray(indices), **kw)
+
+
+def test_a_new_row_may_start_lower():
+    links = Links(np.array([0, 1, 2]), np.array([1, 0]))
+    assert_array_equal(links.rows, [0, 1])
+
+
+def test_links_errors_in_the_update_are_named():
+    links = Links(np.array([0, 2, 3, 4]), np.array([1, 2, 0, 0]))
+    with pytest.raises(ValueError, match=r"adjacency: expected shape \(4, 4\), got \(3, 3\)"):
+        gossip_step(np.zeros(4), np.zeros(4, dtype=bool), links, theta=0.5, d_bar=2)
+    with pytest.raises(ValueError, match="a sensor has 2 neighbours, more than d_bar=1"):
+        gossip_step(np.zeros(3), np.zeros(3, dtype=bool), links, theta=0.5, d_bar=1)
+    # Degree weighting has no bound to check.
+    gossip_step(np.zeros(3), np.zeros(3, dtype=bool), links, theta=0.5, d_bar=1, weighting="degree")
+    with pytest.raises(ValueError, match="adjacency: expected a scipy.sparse matrix or Links, got list"):
+        gossip_step(np.zeros(3), np.zeros(3, dtype=bool), [[0]], theta=0.5, d_bar=1)
+    with pytest.raises(ValueError, match=r"adjacency: expected a square scipy.sparse matrix"):
+        Links.from_matrix(sp.csr_matrix((2, 3)))
+
+
+@pytest.mark.parametrize("d_bar", [1, 2, 5, 11, 12, 40])
+def test_beta_sums_are_what_bincount_accumulates(d_bar):
+    counts = np.arange(d_bar + 1)
+    rows = np.repeat(counts, counts)
+    summed = np.bincount(rows, weights=np.full(rows.size, beta_of(d_bar)), minlength=d_bar + 1)
+    assert_array_equal(_beta_sums(d_bar), summed)
+
+
+def test_edge_weights_never_hand_out_the_links_arrays():
+    links = Links(np.array([0, 1, 2]), np.array([1, 0]))
+    rows, cols, _ = edge_weights(np.zeros(2), links, d_bar=2, gossip="unbiased")
+    rows[:] = 7
+    cols[:] = 7
+    assert_array_equal(links.rows, [0, 1])
+    assert_array_equal(links.indices, [1, 0])

@@ -2,9 +2,12 @@
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 from hypothesis import given, settings, strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
+from scipy.spatial import cKDTree
 
+from sensor_agent.gossip import Links
 from world_sim.scenario import Scenario
 from world_sim.world import World, detection_probability, estimate_d_bar, random_walk_step
 
@@ -111,3 +114,120 @@ def test_estimate_d_bar_is_the_tail_quantile():
     # One less would leave a heavier tail.
     smaller, _ = estimate_d_bar(s.replace(d_bar_tail=0.05), np.random.default_rng(0))
     assert smaller < d_bar
+
+
+# ----------------------------------------------------------------------
+# The vectorised epoch against the epoch as first written: the same bits, every stream.
+
+def _reference_walk(positions, rng, *, speed, dt, width, height):
+    """random_walk_step as first written, one axis at a time."""
+    heading = rng.uniform(0.0, 2.0 * np.pi, size=positions.shape[0])
+    moved = positions + speed * dt * np.column_stack([np.cos(heading), np.sin(heading)])
+    for axis, size in ((0, width), (1, height)):
+        col = moved[:, axis]
+        col = np.where(col < 0.0, -col, col)
+        col = np.where(col > size, 2.0 * size - col, col)
+        moved[:, axis] = np.clip(col, 0.0, size)
+    return moved
+
+
+def _reference_epoch(w):
+    """World.step_epoch as first written (scipy matrix, distances of every pair, cap by lexsort)."""
+    s = w.scenario
+    w.epoch += 1
+    if w._failures.size and w.epoch == s.failure_epoch:
+        w.alive[w._failures] = False
+    n = s.n_sensors
+    pair_parts, dist_parts = [], []
+    for _ in range(s.message_lifetime):
+        moved = _reference_walk(w.positions, w._motion, speed=s.sensor_speed, dt=s.dt, width=s.area_width,
+                                height=s.area_height)
+        w.positions = np.where(w.alive[:, None], moved, w.positions)
+        pairs = cKDTree(w.positions).query_pairs(s.sensor_range, output_type="ndarray")
+        if pairs.size == 0:
+            pairs = np.empty((0, 2), dtype=np.intp)
+        pair_parts.append(pairs)
+        dist_parts.append(np.linalg.norm(w.positions[pairs[:, 0]] - w.positions[pairs[:, 1]], axis=1))
+    pairs, dist = np.concatenate(pair_parts), np.concatenate(dist_parts)
+    if pairs.size and not w.alive.all():
+        live = w.alive[pairs[:, 0]] & w.alive[pairs[:, 1]]
+        pairs, dist = pairs[live], dist[live]
+    if pairs.size and len(pair_parts) > 1:
+        key = pairs[:, 0].astype(np.int64) * n + pairs[:, 1]
+        order = np.lexsort((dist, key))
+        key, dist = key[order], dist[order]
+        first = np.concatenate([[True], key[1:] != key[:-1]])
+        key, dist = key[first], dist[first]
+        pairs = np.column_stack([key // n, key % n])
+    rows = np.concatenate([pairs[:, 0], pairs[:, 1]]).astype(np.intp)
+    cols = np.concatenate([pairs[:, 1], pairs[:, 0]]).astype(np.intp)
+    dd = np.concatenate([dist, dist])
+    counts = np.bincount(rows, minlength=n)
+    capped = dropped = 0
+    if (counts > w.d_bar).any():
+        order = np.lexsort((cols, dd, rows))
+        r = rows[order]
+        rank = np.arange(r.size) - np.searchsorted(r, r)
+        keep = np.ones(rows.size, dtype=bool)
+        keep[order[rank >= w.d_bar]] = False
+        capped, dropped = int(np.count_nonzero(counts > w.d_bar)), int(rows.size - keep.sum())
+        rows, cols = rows[keep], cols[keep]
+    lost = 0
+    if s.packet_loss > 0 and rows.size:
+        keep = w._channel.random(rows.size) >= s.packet_loss
+        lost = int(rows.size - np.count_nonzero(keep))
+        rows, cols = rows[keep], cols[keep]
+    adjacency = sp.csr_matrix((np.ones(rows.size, dtype=np.int8), (rows, cols)), shape=(n, n))
+    p = detection_probability(np.linalg.norm(w.positions - w.target, axis=1), p_d_max=s.p_d_max, r_hs=s.r_hs)
+    detected = (w._detect.random(n) < p) & w.alive
+    return w.positions.copy(), detected, adjacency, capped, dropped, lost
+
+
+@pytest.mark.parametrize("kw", [
+    {},
+    {"message_lifetime": 3},
+    {"packet_loss": 0.3},
+    {"failure_fraction": 0.3, "failure_epoch": 4},
+    {"d_bar": 3},
+    {"d_bar": 2, "message_lifetime": 2, "packet_loss": 0.2, "failure_fraction": 0.2, "failure_epoch": 3},
+    {"n_sensors": 40, "sensor_range": 5.0},  # sparse: epochs without any link
+    {"n_sensors": 60, "area_width": 120.0, "area_height": 80.0, "target": (60.0, 40.0), "d_bar": 4},  # capped
+])
+def test_epoch_is_bit_identical_to_the_reference(kw):
+    new, ref = make_world(4, **kw), make_world(4, **kw)
+    for _ in range(12):
+        e = new.step_epoch()
+        positions, detected, adjacency, capped, dropped, lost = _reference_epoch(ref)
+        assert_array_equal(e.positions, positions)
+        assert_array_equal(e.detected, detected)
+        assert (e.capped, e.dropped, e.lost) == (capped, dropped, lost)
+        a = e.adjacency
+        assert_array_equal(a.indptr, adjacency.indptr)
+        assert_array_equal(a.indices, adjacency.indices)
+        assert a.dtype == np.int8 and a.has_sorted_indices
+        # The Links the world hands to the gossip pass full validation and match the matrix.
+        checked = Links(e.links.indptr, e.links.indices, rows=e.links.rows, degree=e.links.degree)
+        assert_array_equal(checked.indptr, a.indptr)
+        assert e.links.rows.dtype == e.links.indices.dtype == e.links.degree.dtype == np.intp
+        assert e.neighbour_lists() == [a.indices[a.indptr[i]:a.indptr[i + 1]].tolist() for i in range(a.shape[0])]
+    assert_array_equal(new.alive, ref.alive)
+
+
+def test_adjacency_is_built_once_on_demand():
+    e = make_world(0).step_epoch()
+    assert "adjacency" not in vars(e)
+    assert e.adjacency is e.adjacency
+    assert e.adjacency.nnz == e.links.nnz
+
+
+@given(seed=st.integers(0, 10_000), width=st.sampled_from([500.0, 37.5, 3.0]),
+       height=st.sampled_from([500.0, 80.0, 2.0]), speed=st.sampled_from([5.0, 0.001, 4.0]))
+@settings(max_examples=60, deadline=None)
+def test_random_walk_is_bit_identical_to_the_per_axis_reference(seed, width, height, speed):
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform((0.0, 0.0), (width, height), size=(50, 2))
+    pos[:4] = [[0.0, 0.0], [width, height], [0.0, height], [width, 0.0]]  # on the walls
+    a = random_walk_step(pos, np.random.default_rng([seed, 1]), speed=speed, dt=1.0, width=width, height=height)
+    b = _reference_walk(pos, np.random.default_rng([seed, 1]), speed=speed, dt=1.0, width=width, height=height)
+    assert_array_equal(a, b)
+    assert not np.signbit(a).any()
