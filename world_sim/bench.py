@@ -1,8 +1,8 @@
 """``swarmnav bench``: benchmarks that print figures, each beside a floor measured in the same run.
 
 * gossip: sensor-epochs per second of the world + gossip at N = 150, 10^4, 10^5 (area scaled to keep the
-  paper's density), against a bare vectorised kernel doing only one KD-tree neighbour query and one biased
-  update per epoch;
+  paper's density), against a bare vectorised kernel doing only one KD-tree neighbour query (on positions
+  that move every epoch, precomputed) and one biased update per epoch;
 * planning: median time per waypoint plan, and plan length over the optimal Dubins length for the same
   start and waypoint (turning radius v/psi);
 * ML waypoint with 1000 samples;
@@ -35,17 +35,29 @@ def _scaled(n: int) -> Scenario:
     return Scenario(n_sensors=n, area_width=side, area_height=side, target=(0.8 * side, 0.4 * side))
 
 
-def _floor_epochs(n: int, side: float, d_bar: int, epochs: int, seed: int) -> float:
-    """Seconds per epoch of the bare kernel: one neighbour query and one biased update."""
+def _floor_epochs(n: int, side: float, d_bar: int, epochs: int, seed: int, *, moving: bool = True) -> float:
+    """Seconds per epoch of the bare kernel: one neighbour query and one biased update.
+
+    ``moving``: the sensors' positions change every epoch, as in the world, but are computed before the
+    clock starts (a random walk at the paper's speed, cycling through at most 32 epochs). Querying one
+    fixed set of positions again and again (``moving=False``) measured 20-40 % faster at N = 150,
+    because the CPU learns the tree walk; it is reported beside, not used for the ratio.
+    """
+    from world_sim.world import random_walk_step
+
     rng = np.random.default_rng(seed)
     pos = rng.uniform(0, side, size=(n, 2))
+    ring = []
+    for _ in range(min(epochs, 32) if moving else 1):
+        pos = random_walk_step(pos, rng, speed=5.0, dt=1.0, width=side, height=side)
+        ring.append(pos)
     belief = rng.random(n) * 0.01
     chi = np.zeros(n)
     chi[0] = 1.0
     beta = 1.0 / (d_bar + 1)
     t0 = time.perf_counter()
-    for _ in range(epochs):
-        pairs = cKDTree(pos).query_pairs(50.0, output_type="ndarray")
+    for k in range(epochs):
+        pairs = cKDTree(ring[k % len(ring)]).query_pairs(50.0, output_type="ndarray")
         i = np.concatenate([pairs[:, 0], pairs[:, 1]])
         j = np.concatenate([pairs[:, 1], pairs[:, 0]])
         up = belief[j] > belief[i]
@@ -80,8 +92,10 @@ def bench_gossip(sizes=(150, 10_000, 100_000), *, seed: int = 0, budget_s: float
             belief = gossip_step(belief, e.detected, e.links, theta=s.theta, d_bar=d_bar)
         full = (time.perf_counter() - t0) / epochs
         floor = _floor_epochs(n, s.area_width, d_bar, epochs, seed)
+        fixed = _floor_epochs(n, s.area_width, d_bar, epochs, seed, moving=False)
         rows.append({"n": n, "epochs": epochs, "epoch_s": full, "sensor_epochs_per_s": n / full,
-                     "floor_epoch_s": floor, "floor_sensor_epochs_per_s": n / floor, "ratio_to_floor": floor / full})
+                     "floor_epoch_s": floor, "floor_sensor_epochs_per_s": n / floor, "ratio_to_floor": floor / full,
+                     "fixed_floor_epoch_s": fixed, "ratio_to_fixed_floor": fixed / full})
     return rows
 
 
@@ -185,7 +199,8 @@ def run_bench(args: argparse.Namespace) -> int:
         for r in out["gossip"]:
             say(f"  N={r['n']:>7d}: {r['sensor_epochs_per_s']:>12,.0f} sensor-epochs/s "
                 f"(floor {r['floor_sensor_epochs_per_s']:>12,.0f}; ratio {r['ratio_to_floor']:.2f}); "
-                f"epoch {1e3 * r['epoch_s']:.2f} ms")
+                f"epoch {1e3 * r['epoch_s']:.2f} ms; floor on fixed positions {1e3 * r['fixed_floor_epoch_s']:.3f} ms "
+                f"(ratio {r['ratio_to_fixed_floor']:.2f})")
     if "planning" in only:
         out["planning"] = p = bench_planning()
         say(f"planning: median {1e3 * p['median_plan_s']:.1f} ms per waypoint (max {1e3 * p['max_plan_s']:.1f}); "

@@ -11,6 +11,7 @@ def test_gossip_bench_reports_figure_floor_and_ratio():
     assert row["n"] == 150 and row["epochs"] >= 3
     assert row["sensor_epochs_per_s"] > 0 and row["floor_sensor_epochs_per_s"] > 0
     assert abs(row["ratio_to_floor"] - row["floor_epoch_s"] / row["epoch_s"]) < 1e-12
+    assert abs(row["ratio_to_fixed_floor"] - row["fixed_floor_epoch_s"] / row["epoch_s"]) < 1e-12
 
 
 def test_planning_bench_compares_with_dubins():
