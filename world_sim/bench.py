@@ -35,41 +35,57 @@ def _scaled(n: int) -> Scenario:
     return Scenario(n_sensors=n, area_width=side, area_height=side, target=(0.8 * side, 0.4 * side))
 
 
-def _floor_epochs(n: int, side: float, d_bar: int, epochs: int, seed: int, *, moving: bool = True) -> float:
-    """Seconds per epoch of the bare kernel: one neighbour query and one biased update.
+class _Floor:
+    """The bare kernel: per epoch one neighbour query and one biased update, nothing else.
 
     ``moving``: the sensors' positions change every epoch, as in the world, but are computed before the
-    clock starts (a random walk at the paper's speed, cycling through at most 32 epochs). Querying one
-    fixed set of positions again and again (``moving=False``) measured 20-40 % faster at N = 150,
-    because the CPU learns the tree walk; it is reported beside, not used for the ratio.
+    clock starts (a random walk at the paper's speed, cycling through 32 epochs). Querying one fixed set
+    of positions again and again (``moving=False``) measured 20-40 % faster at N = 150, because the CPU
+    learns the tree walk; it is reported beside, not used for the ratio.
     """
-    from world_sim.world import random_walk_step
 
-    rng = np.random.default_rng(seed)
-    pos = rng.uniform(0, side, size=(n, 2))
-    ring = []
-    for _ in range(min(epochs, 32) if moving else 1):
-        pos = random_walk_step(pos, rng, speed=5.0, dt=1.0, width=side, height=side)
-        ring.append(pos)
-    belief = rng.random(n) * 0.01
-    chi = np.zeros(n)
-    chi[0] = 1.0
-    beta = 1.0 / (d_bar + 1)
-    t0 = time.perf_counter()
-    for k in range(epochs):
-        pairs = cKDTree(ring[k % len(ring)]).query_pairs(50.0, output_type="ndarray")
-        i = np.concatenate([pairs[:, 0], pairs[:, 1]])
-        j = np.concatenate([pairs[:, 1], pairs[:, 0]])
-        up = belief[j] > belief[i]
-        i, j = i[up], j[up]
-        contrib = np.bincount(i, weights=beta * belief[j], minlength=n)
-        wsum = np.bincount(i, minlength=n) * beta
-        belief = 0.98 * ((1 - wsum) * belief + contrib) + 0.02 * chi
-    return (time.perf_counter() - t0) / epochs
+    def __init__(self, n: int, side: float, d_bar: int, seed: int, *, moving: bool = True) -> None:
+        from world_sim.world import random_walk_step
+
+        rng = np.random.default_rng(seed)
+        pos = rng.uniform(0, side, size=(n, 2))
+        self.ring = []
+        for _ in range(32 if moving else 1):
+            pos = random_walk_step(pos, rng, speed=5.0, dt=1.0, width=side, height=side)
+            self.ring.append(pos)
+        self.n, self.beta, self.k = n, 1.0 / (d_bar + 1), 0
+        self.belief = rng.random(n) * 0.01
+        self.chi = np.zeros(n)
+        self.chi[0] = 1.0
+
+    def run(self, epochs: int) -> float:
+        """Seconds per epoch over ``epochs`` more epochs."""
+        n, beta, chi, belief, ring = self.n, self.beta, self.chi, self.belief, self.ring
+        t0 = time.perf_counter()
+        for k in range(self.k, self.k + epochs):
+            pairs = cKDTree(ring[k % len(ring)]).query_pairs(50.0, output_type="ndarray")
+            i = np.concatenate([pairs[:, 0], pairs[:, 1]])
+            j = np.concatenate([pairs[:, 1], pairs[:, 0]])
+            up = belief[j] > belief[i]
+            i, j = i[up], j[up]
+            contrib = np.bincount(i, weights=beta * belief[j], minlength=n)
+            wsum = np.bincount(i, minlength=n) * beta
+            belief = 0.98 * ((1 - wsum) * belief + contrib) + 0.02 * chi
+        elapsed = time.perf_counter() - t0
+        self.k += epochs
+        self.belief = belief
+        return elapsed / epochs
 
 
-def bench_gossip(sizes=(150, 10_000, 100_000), *, seed: int = 0, budget_s: float = 3.0) -> list[dict[str, Any]]:
-    """World + gossip sensor-epochs/s beside the bare-kernel floor."""
+def bench_gossip(sizes=(150, 10_000, 100_000), *, seed: int = 0, budget_s: float = 3.0,
+                 rounds: int = 5) -> list[dict[str, Any]]:
+    """World + gossip sensor-epochs/s beside the bare-kernel floor.
+
+    The world, the floor and the fixed-position floor run in ``rounds`` interleaved blocks of the same
+    number of epochs, so that a machine whose speed drifts (this one's does, by tens of per cent within
+    minutes) slows all three alike; each figure is the median over the blocks, the ratio the median of
+    the blocks' ratios.
+    """
     from sensor_agent.gossip import gossip_step
     from world_sim.world import World
 
@@ -79,23 +95,32 @@ def bench_gossip(sizes=(150, 10_000, 100_000), *, seed: int = 0, budget_s: float
         d_bar = 12  # the paper density's d_bar (estimate_d_bar gives 10-12); fixed so sizes compare
         rngs = [np.random.default_rng([seed, k]) for k in range(3)]
         world = World(scenario=s, d_bar=d_bar, motion_rng=rngs[0], detect_rng=rngs[1], channel_rng=rngs[2])
-        belief = np.zeros(n)
-        # Calibrate the epoch count to the time budget on one epoch.
-        t0 = time.perf_counter()
-        e = world.step_epoch()
-        belief = gossip_step(belief, e.detected, e.links, theta=s.theta, d_bar=d_bar)  # as the mission does
-        one = time.perf_counter() - t0
-        epochs = max(3, min(2000, int(budget_s / max(one, 1e-6))))
-        t0 = time.perf_counter()
-        for _ in range(epochs):
-            e = world.step_epoch()
-            belief = gossip_step(belief, e.detected, e.links, theta=s.theta, d_bar=d_bar)
-        full = (time.perf_counter() - t0) / epochs
-        floor = _floor_epochs(n, s.area_width, d_bar, epochs, seed)
-        fixed = _floor_epochs(n, s.area_width, d_bar, epochs, seed, moving=False)
-        rows.append({"n": n, "epochs": epochs, "epoch_s": full, "sensor_epochs_per_s": n / full,
-                     "floor_epoch_s": floor, "floor_sensor_epochs_per_s": n / floor, "ratio_to_floor": floor / full,
-                     "fixed_floor_epoch_s": fixed, "ratio_to_fixed_floor": fixed / full})
+        state = {"belief": np.zeros(n)}
+
+        def run_world(epochs: int) -> float:
+            belief = state["belief"]
+            t0 = time.perf_counter()
+            for _ in range(epochs):
+                e = world.step_epoch()
+                belief = gossip_step(belief, e.detected, e.links, theta=s.theta, d_bar=d_bar)  # as the mission
+            state["belief"] = belief
+            return (time.perf_counter() - t0) / epochs
+
+        floor, fixed = _Floor(n, s.area_width, d_bar, seed), _Floor(n, s.area_width, d_bar, seed, moving=False)
+        # Calibrate the block length to the time budget on a few epochs (which also warm everything up).
+        one = max(run_world(3), floor.run(3), fixed.run(3), 1e-6)
+        block = max(3, min(20_000, int(budget_s / (3 * rounds * one))))
+        w, f, x = [], [], []
+        for _ in range(rounds):
+            w.append(run_world(block))
+            f.append(floor.run(block))
+            x.append(fixed.run(block))
+        full, fl, fx = statistics.median(w), statistics.median(f), statistics.median(x)
+        rows.append({"n": n, "epochs": block * rounds, "rounds": rounds, "epoch_s": full,
+                     "sensor_epochs_per_s": n / full, "floor_epoch_s": fl, "floor_sensor_epochs_per_s": n / fl,
+                     "ratio_to_floor": statistics.median(b / a for a, b in zip(w, f)),
+                     "ratio_range": [min(b / a for a, b in zip(w, f)), max(b / a for a, b in zip(w, f))],
+                     "fixed_floor_epoch_s": fx, "ratio_to_fixed_floor": statistics.median(c / a for a, c in zip(w, x))})
     return rows
 
 
@@ -198,7 +223,8 @@ def run_bench(args: argparse.Namespace) -> int:
         out["gossip"] = bench_gossip(sizes, budget_s=args.budget)
         for r in out["gossip"]:
             say(f"  N={r['n']:>7d}: {r['sensor_epochs_per_s']:>12,.0f} sensor-epochs/s "
-                f"(floor {r['floor_sensor_epochs_per_s']:>12,.0f}; ratio {r['ratio_to_floor']:.2f}); "
+                f"(floor {r['floor_sensor_epochs_per_s']:>12,.0f}; ratio {r['ratio_to_floor']:.2f}, "
+                f"{r['ratio_range'][0]:.2f}-{r['ratio_range'][1]:.2f} over {r['rounds']} blocks); "
                 f"epoch {1e3 * r['epoch_s']:.2f} ms; floor on fixed positions {1e3 * r['fixed_floor_epoch_s']:.3f} ms "
                 f"(ratio {r['ratio_to_fixed_floor']:.2f})")
     if "planning" in only:

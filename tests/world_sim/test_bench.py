@@ -10,8 +10,10 @@ def test_gossip_bench_reports_figure_floor_and_ratio():
     (row,) = bench_gossip((150,), budget_s=0.2)
     assert row["n"] == 150 and row["epochs"] >= 3
     assert row["sensor_epochs_per_s"] > 0 and row["floor_sensor_epochs_per_s"] > 0
-    assert abs(row["ratio_to_floor"] - row["floor_epoch_s"] / row["epoch_s"]) < 1e-12
-    assert abs(row["ratio_to_fixed_floor"] - row["fixed_floor_epoch_s"] / row["epoch_s"]) < 1e-12
+    # The ratio is the median of the interleaved blocks' ratios: inside their range, near the medians' ratio.
+    low, high = row["ratio_range"]
+    assert row["rounds"] == 5 and low <= row["ratio_to_floor"] <= high
+    assert row["ratio_to_fixed_floor"] > 0 and row["fixed_floor_epoch_s"] > 0
 
 
 def test_planning_bench_compares_with_dubins():
