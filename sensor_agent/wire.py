@@ -26,9 +26,9 @@ The wire format is exactly that of :func:`msgs_json.auth.sign` / :func:`msgs_jso
 Everything else — garbage, forgeries, unsigned or re-formatted messages, payloads the check is not sure
 about — goes through the strict :meth:`Codec.decode <msgs_json.auth.Codec.decode>`, which classifies and
 words the rejection. :func:`fast_valid` only accepts what :func:`msgs_json.schemas.validate` accepts
-unchanged (property-tested), so both paths give an honest sender's message the same payload. Replay state (newest epoch per sender,
-nonces within the window, the rules of :class:`~msgs_json.auth.Verifier`) is kept by the :class:`Topic`
-for both paths, so a replay is caught whichever path its copy takes.
+unchanged (property-tested), so both paths give an honest sender's message the same payload. Replay state
+(newest epoch per sender, nonces within the window, the rules of :class:`~msgs_json.auth.Verifier`) is
+kept by the :class:`Topic` for both paths, so a replay is caught whichever path its copy takes.
 
 :class:`Wire` counts every outcome (``accepted``, ``rejected_unsigned|forged|replayed|invalid``) and every
 dropped message by reason (``"rx:unsigned"``, ``"rx:forged"``, ``"rx:replayed"``, ``"rx:messages"``, ...),
@@ -77,11 +77,9 @@ _FIELDS = frozenset({"schema", "auth", "sender", "epoch", "belief", "messages", 
                      "done", "reason"})
 _INT_MAX = 2**63 - 1
 _MAX_SENDER = 128
-_NONCE = re.compile(r"[0-9a-fA-F]{1,64}")
 # The canonical auth object that opens every signed message (keys sorted; mac, then the rest of the message).
 _SIGNED_HEAD = re.compile(r'\{"auth":\{"epoch":(0|[1-9][0-9]{0,18}),"mac":"([0-9a-f]{64})",'
                           r'"nonce":"([0-9a-fA-F]{1,64})","sender":"([A-Za-z0-9_./-]{1,128})"\},')
-_MAC = re.compile(r"[0-9a-f]{64}")
 # Senders whose JSON form is the name in quotes (no escaping): every name the swarm's nodes sign with.
 _PLAIN_NAME = re.compile(r"[A-Za-z0-9_./-]{1,128}")
 # The canonical form of msgs_json.schemas.canonical_json, as one encoder object.
