@@ -56,18 +56,23 @@ class Links:
     check : bool
         Validate the structure (the default). ``check=False`` trusts the caller to pass consistent arrays,
         all four given, of a native integer type (the world does, and its tests check that it does).
+    degree_bound : int, optional
+        With ``check=False``: a bound the caller guarantees on every row's length (the world's d_bar cap),
+        so that the update need not look for the longest row. Ignored (recomputed) when checking.
     """
 
-    __slots__ = ("indptr", "indices", "rows", "degree")
+    __slots__ = ("indptr", "indices", "rows", "degree", "degree_bound")
 
     def __init__(self, indptr: np.ndarray, indices: np.ndarray, *, rows: np.ndarray | None = None,
-                 degree: np.ndarray | None = None, check: bool = True) -> None:
+                 degree: np.ndarray | None = None, check: bool = True, degree_bound: int | None = None) -> None:
         if check:
             indptr, indices, rows, degree = _checked_links(indptr, indices, rows, degree)
+            degree_bound = int(degree.max()) if degree.size else 0
         self.indptr = indptr
         self.indices = indices
         self.rows = rows
         self.degree = degree
+        self.degree_bound = degree_bound
 
     @property
     def n(self) -> int:
@@ -161,12 +166,15 @@ def _check(belief: np.ndarray, adjacency: sp.csr_matrix | Links, d_bar: int, gos
         raise ValueError(f"gossip: must be 'biased' or 'unbiased', got {gossip!r}")
     if weighting not in ("beta", "degree"):
         raise ValueError(f"weighting: must be 'beta' or 'degree', got {weighting!r}")
-    if not isinstance(adjacency, Links):
+    bound = None
+    if isinstance(adjacency, Links):
+        bound = adjacency.degree_bound
+    else:
         adj = _sorted_csr(adjacency)
         degree = np.diff(adj.indptr)
         rows = np.repeat(np.arange(n), degree)
         cols = adj.indices.astype(np.intp)
-    if degree.size and weighting == "beta" and degree.max() > d_bar:
+    if weighting == "beta" and degree.size and (bound is None or bound > d_bar) and degree.max() > d_bar:
         raise ValueError(f"adjacency: a sensor has {degree.max()} neighbours, more than d_bar={d_bar}")
     return belief, rows, cols, degree
 
@@ -312,8 +320,9 @@ def plausible_links(belief: np.ndarray, adjacency: sp.csr_matrix | Links, credib
     indptr = np.concatenate([[0], np.cumsum(degree)])
     rejected = int(rows.size - kept_rows.size)
     if isinstance(adjacency, Links):
-        # A subset of sorted rows stays sorted.
-        return Links(indptr, kept_cols, rows=kept_rows, degree=degree, check=False), new_max, rejected
+        # A subset of sorted rows stays sorted, and no longer than the rows it came from.
+        return (Links(indptr, kept_cols, rows=kept_rows, degree=degree, check=False,
+                      degree_bound=adjacency.degree_bound), new_max, rejected)
     out = sp.csr_matrix((np.ones(kept_rows.size, dtype=np.int8), kept_cols, indptr), shape=(n, n))
     out.has_sorted_indices = True
     return out, new_max, rejected

@@ -52,16 +52,23 @@ def random_walk_step(positions: np.ndarray, rng: np.random.Generator, *, speed: 
     heading = rng.uniform(0.0, 2.0 * np.pi, size=positions.shape[0])
     # cos and sin each of the whole contiguous heading array: a strided or split call may take another
     # SIMD path, and the positions must not change in the last bit.
-    moved = positions + speed * dt * np.array((np.cos(heading), np.sin(heading))).T
+    step = np.array((np.cos(heading), np.sin(heading)))
+    length = speed * dt
+    step *= length
+    moved = positions + step.T
     size, twice = _area(float(width), float(height))
-    # Mirror at both walls; one fold suffices because a step is shorter than the area. Both axes at once
-    # and in place, in a third of the numpy calls of one axis at a time (at N = 150 the calls cost more
-    # than the arithmetic), with the same result: |x| is -x for x < 0, then 2 size - x beyond the far
-    # wall, then the clip to [0, size] as max and min.
+    # Mirror at both walls. Both axes at once and in place, in a third of the numpy calls of one axis at
+    # a time (at N = 150 the calls cost more than the arithmetic), with the same result: |x| is -x for
+    # x < 0, then 2 size - x beyond the far wall.
     np.abs(moved, out=moved)
     np.subtract(twice, moved, out=moved, where=moved > size)
-    np.maximum(moved, 0.0, out=moved)
-    return np.minimum(moved, size, out=moved)
+    if length >= min(width, height):
+        # One fold suffices only for a step shorter than the area; a longer one is clipped to it. For a
+        # shorter one the clip is the identity: a folded x = 2 size - x' with size < x' <= size + step
+        # lies in [size - step, size] (the subtraction is exact, Sterbenz), so it is skipped.
+        np.maximum(moved, 0.0, out=moved)
+        np.minimum(moved, size, out=moved)
+    return moved
 
 
 @lru_cache(maxsize=16)
@@ -254,7 +261,7 @@ class World:
         cols = key - rows * n
         indptr = np.zeros(n + 1, dtype=np.intp)
         np.add.accumulate(counts, out=indptr[1:])  # np.cumsum without its Python wrapper
-        links = Links(indptr, cols, rows=rows, degree=counts, check=False)
+        links = Links(indptr, cols, rows=rows, degree=counts, check=False, degree_bound=self.d_bar)  # capped
         # |positions - target| exactly as np.linalg.norm(..., axis=1) computes it, in fewer calls.
         dx = self.positions[:, 0] - float(s.target[0])
         dy = self.positions[:, 1] - float(s.target[1])

@@ -261,3 +261,11 @@ def test_edge_weights_never_hand_out_the_links_arrays():
     cols[:] = 7
     assert_array_equal(links.rows, [0, 1])
     assert_array_equal(links.indices, [1, 0])
+
+
+def test_a_checked_links_bounds_its_rows_by_their_longest():
+    assert Links(np.array([0, 2, 3, 4]), np.array([1, 2, 0, 0])).degree_bound == 2
+    assert Links(np.array([0, 0]), np.array([], dtype=np.intp)).degree_bound == 0
+    # A bound given with check=True is not trusted: it is recomputed.
+    assert Links(np.array([0, 2, 3, 4]), np.array([1, 2, 0, 0]), degree_bound=1).degree_bound == 2
+

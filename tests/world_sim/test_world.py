@@ -7,7 +7,7 @@ from hypothesis import given, settings, strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 from scipy.spatial import cKDTree
 
-from sensor_agent.gossip import Links
+from sensor_agent.gossip import Links, gossip_step
 from world_sim.scenario import Scenario
 from world_sim.world import World, detection_probability, estimate_d_bar, random_walk_step
 
@@ -231,3 +231,15 @@ def test_random_walk_is_bit_identical_to_the_per_axis_reference(seed, width, hei
     b = _reference_walk(pos, np.random.default_rng([seed, 1]), speed=speed, dt=1.0, width=width, height=height)
     assert_array_equal(a, b)
     assert not np.signbit(a).any()
+
+
+def test_the_world_bounds_its_links_by_d_bar_and_the_update_trusts_that():
+    s = Scenario(n_sensors=400, d_bar=3, seed=2)
+    rngs = [np.random.default_rng([2, k]) for k in range(3)]
+    world = World(scenario=s, d_bar=3, motion_rng=rngs[0], detect_rng=rngs[1], channel_rng=rngs[2])
+    e = world.step_epoch()
+    assert e.links.degree_bound == 3 and e.links.degree.max() <= 3
+    # The same update as from the matrix, where the bound is checked.
+    b = np.random.default_rng(0).random(400)
+    assert_array_equal(gossip_step(b, e.detected, e.links, theta=0.1, d_bar=3),
+                       gossip_step(b, e.detected, e.adjacency, theta=0.1, d_bar=3))
