@@ -63,6 +63,14 @@ class FutureEpochError(MessageError):
     """An authentic message from an epoch its receiver knows no honest sender has reached."""
 
 
+def future_epoch(sid: str, epoch: int, payload: Mapping[str, Any], max_epoch: int | None) -> FutureEpochError | None:
+    """The error for a message whose ``auth.epoch`` or payload ``epoch`` is beyond ``max_epoch``, else None."""
+    claimed = max(epoch, payload.get("epoch", 0))
+    if max_epoch is None or claimed <= max_epoch:
+        return None
+    return FutureEpochError(f"{sid}: epoch: {claimed} is beyond the newest possible, {max_epoch}")
+
+
 class AuthError(MessageError):
     """A key cannot be loaded, or a message is unsigned, forged or replayed.
 
@@ -384,10 +392,10 @@ class Verifier:
         except MessageError:
             self.rejected_invalid += 1
             raise
-        claimed = max(epoch, out.get("epoch", 0))
-        if max_epoch is not None and claimed > max_epoch:
+        future = future_epoch(sid, epoch, out, max_epoch)
+        if future is not None:
             self.rejected_invalid += 1
-            raise FutureEpochError(f"{sid}: epoch: {claimed} is beyond the newest possible, {max_epoch}")
+            raise future
         newest = self._newest.get(sender)
         seen = self._nonces.setdefault(sender, {})
         if newest is not None and epoch < newest - self.window:

@@ -153,9 +153,9 @@ def _check(belief: np.ndarray, adjacency: sp.csr_matrix | Links, d_bar: int, gos
     if isinstance(adjacency, Links):
         # Validated when it was made (or built by the world, which guarantees it): nothing to convert.
         rows, cols, degree = adjacency.rows, adjacency.indices, adjacency.degree
-        shape = adjacency.shape
+        shape, bound = adjacency.shape, adjacency.degree_bound
     elif sp.issparse(adjacency):
-        shape = adjacency.shape
+        shape, bound = adjacency.shape, None
     else:
         raise ValueError(f"adjacency: expected a scipy.sparse matrix or Links, got {type(adjacency).__name__}")
     if shape != (n, n):
@@ -166,10 +166,7 @@ def _check(belief: np.ndarray, adjacency: sp.csr_matrix | Links, d_bar: int, gos
         raise ValueError(f"gossip: must be 'biased' or 'unbiased', got {gossip!r}")
     if weighting not in ("beta", "degree"):
         raise ValueError(f"weighting: must be 'beta' or 'degree', got {weighting!r}")
-    bound = None
-    if isinstance(adjacency, Links):
-        bound = adjacency.degree_bound
-    else:
+    if not isinstance(adjacency, Links):
         adj = _sorted_csr(adjacency)
         degree = np.diff(adj.indptr)
         rows = np.repeat(np.arange(n), degree)

@@ -58,7 +58,7 @@ from typing import Any, Callable, Mapping
 import orjson
 
 from msgs_json import MAX_LIST_LENGTH, MAX_MESSAGE_BYTES, MessageError, SwarmKey, schema_id
-from msgs_json.auth import Codec, FutureEpochError
+from msgs_json.auth import Codec, FutureEpochError, future_epoch
 
 __all__ = ["Wire", "Topic", "topic_key", "reject_reason", "fast_valid", "canonical_body", "rx_item", "rx_body",
            "detect_body", "COUNTER_KEYS", "add_counters", "to_cdr", "from_cdr"]
@@ -537,12 +537,12 @@ class Wire:
         return payload
 
     def _future(self, topic: Topic, kind: str, max_epoch: int | None, epoch: int, payload: dict) -> bool:
-        if max_epoch is None or max(epoch, payload.get("epoch", 0)) <= max_epoch:
+        future = future_epoch(_SCHEMA_IDS[kind], epoch, payload, max_epoch)
+        if future is None:
             return False
         topic.counters["rejected_invalid"] += 1
         self.rejected[f"{_LABELS.get(kind, kind)}:future"] += 1
-        self._warn(kind, f"{_SCHEMA_IDS[kind]}: epoch: {max(epoch, payload.get('epoch', 0))} is beyond the newest "
-                         f"possible, {max_epoch}")
+        self._warn(kind, str(future))
         return True
 
     def _strict(self, topic: Topic, kind: str, text: Any, obj: dict | None,
