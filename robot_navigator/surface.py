@@ -71,7 +71,7 @@ from scipy.stats import gaussian_kde
 __all__ = ["KERNELS", "Surface", "Waypoint", "MLWaypoint", "fit_surface", "find_waypoint",
            "ml_waypoint"]
 
-#: Kernel names of Table 1, as in ``world_sim.scenario.KERNELS``.
+#: Kernel names of Table 1, as in ``world_sim.sim.scenario.KERNELS``.
 KERNELS = ("imq", "gaussian", "tps")
 
 _SCIPY_KERNEL = {"imq": "inverse_multiquadric", "gaussian": "gaussian", "tps": "thin_plate_spline"}

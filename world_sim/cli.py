@@ -20,7 +20,7 @@ import signal
 import sys
 from typing import Callable, Sequence
 
-from world_sim.scenario import Scenario, ScenarioError, load_scenario, parse_overrides
+from world_sim.sim.scenario import Scenario, ScenarioError, load_scenario, parse_overrides
 
 __all__ = ["main", "scenario_from_args", "add_scenario_arguments"]
 
@@ -97,8 +97,8 @@ def _summary_line(r: dict) -> str:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from world_sim.mission import run_mission
-    from world_sim.results import write_results
+    from world_sim.mission.runner import run_mission
+    from world_sim.mission.results import write_results
 
     scenario = scenario_from_args(args)
     stop = _StopFlag()
@@ -112,7 +112,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.out:
         write_results(args.out, results)
     if args.figure:
-        from world_sim.figures import mission_figure
+        from world_sim.tools.drawing import mission_figure
 
         decisions = extras.get("_decisions") or []
         beliefs = extras.get("_beliefs") or []
@@ -163,11 +163,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_keygen)
 
     for name, module, help_text in (
-            ("launch", "world_sim.launcher", "run the mission as a ROS 2 system"),
-            ("inspect", "world_sim.ros_inspect", "list the live ROS graph; echo a topic decoded"),
-            ("figures", "world_sim.figures_cli", "regenerate the paper's figures"),
-            ("sweep", "world_sim.sweep", "Monte Carlo over a parameter grid"),
-            ("bench", "world_sim.bench", "benchmarks against their floors")):
+            ("launch", "world_sim.ros.launcher", "run the mission as a ROS 2 system"),
+            ("inspect", "world_sim.ros.inspect", "list the live ROS graph; echo a topic decoded"),
+            ("figures", "world_sim.tools.figures", "regenerate the paper's figures"),
+            ("sweep", "world_sim.tools.sweep", "Monte Carlo over a parameter grid"),
+            ("bench", "world_sim.tools.bench", "benchmarks against their floors")):
         p = sub.add_parser(name, help=help_text)
         try:
             add, run = _delegate(module, f"add_{name}_arguments", f"run_{name}")

@@ -4,9 +4,9 @@ It runs :func:`world_sim.mission.run_mission`'s loop as an event-driven state ma
 (``docs/DESIGN.md``, "ROS 2 topics and the lockstep protocol"):
 
 1. *discovery*: wait for every sensor's epoch-0 tx and for every rx/detect topic to have a subscriber;
-2. *decision point*: publish ``robot/neighbours`` (what :func:`~world_sim.ranging.hear_sensors` gives) and
+2. *decision point*: publish ``robot/neighbours`` (what :func:`~world_sim.sim.ranging.hear_sensors` gives) and
    wait for ``robot/cmd``; empty controls (no waypoint) → one epoch, otherwise
-   :func:`~world_sim.robot.drive` the controls and run ``leg.epochs`` epochs;
+   :func:`~world_sim.sim.robot.drive` the controls and run ``leg.epochs`` epochs;
 3. *epoch k*: :meth:`World.step_epoch`, then to each sensor its ``rx`` (the beliefs of epoch k-1 of its
    neighbours of epoch k) and ``detect``; the epoch closes when every sensor's tx of epoch k arrived
    (lockstep) or at the next tick of a wall-clock timer (``epoch_rate_hz``);
@@ -18,7 +18,7 @@ exactly as in :func:`sensor_agent.gossip.gossip_step`, so the trace matches ``sw
 
 With ``lockstep`` and the same seed, results.json and the trace equal those of ``run_mission``: the same
 streams drive the world, the navigator gets bit-identical inputs (JSON carries floats as their repr) and
-the same bookkeeping (:mod:`world_sim.summary`) writes the results.
+the same bookkeeping (:mod:`world_sim.mission.summary`) writes the results.
 
 Authentication: with a swarm key every message is signed and verified per topic
 (:mod:`sensor_agent.wire`); a re-send is signed again (a repeated nonce is a replay). What the world
@@ -56,13 +56,13 @@ from visualization_msgs.msg import MarkerArray
 from msgs_json import SwarmKey, mission_markers, pose_to_msg
 from sensor_agent.node import AUTO_KEY, SENSOR_QOS, resolve_key, ros_session, sensor_topic, spin_until
 from sensor_agent.wire import Wire, detect_body, rx_body, rx_item, to_cdr
-from world_sim.mission import Streams, resolve_scenario
-from world_sim.ranging import hear_sensors
-from world_sim.results import TraceWriter
-from world_sim.robot import Leg, drive
-from world_sim.scenario import KINDS, Scenario, from_mapping
-from world_sim.summary import finish_results, new_results, record_decision, record_leg
-from world_sim.world import World
+from world_sim.mission.runner import Streams, resolve_scenario
+from world_sim.sim.ranging import hear_sensors
+from world_sim.mission.results import TraceWriter
+from world_sim.sim.robot import Leg, drive
+from world_sim.sim.scenario import KINDS, Scenario, from_mapping
+from world_sim.mission.summary import finish_results, new_results, record_decision, record_leg
+from world_sim.sim.world import World
 
 __all__ = ["WorldSimNode", "LATCHED_QOS", "declare_scenario_parameters", "scenario_from_parameters", "main"]
 
@@ -684,7 +684,7 @@ def main(args: list[str] | None = None) -> None:
     """
     from rclpy.experimental import EventsExecutor
 
-    from world_sim.results import write_results
+    from world_sim.mission.results import write_results
 
     try:
         with ros_session(args):

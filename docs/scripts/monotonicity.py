@@ -7,8 +7,8 @@ import sys
 
 import numpy as np
 
-from world_sim.mission import run_mission
-from world_sim.scenario import Scenario
+from world_sim.mission.runner import run_mission
+from world_sim.sim.scenario import Scenario
 
 rows = [r for r in csv.DictReader(open(sys.argv[1])) if r.get("theta", "0.02") == "0.02"
         and r.get("kernel", "imq") == "imq" and r["monotone"] == "0"]

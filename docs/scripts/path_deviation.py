@@ -2,8 +2,8 @@
 import sys
 import numpy as np
 from scipy.spatial import cKDTree
-from world_sim.scenario import Scenario
-from world_sim.mission import run_mission
+from world_sim.sim.scenario import Scenario
+from world_sim.mission.runner import run_mission
 seeds = range(int(sys.argv[1]))
 for d in (5.0, 10.0, 20.0):
     means, maxes = [], []

@@ -60,7 +60,7 @@ def test_same_seed_same_plan():
 
 
 def test_config_from_scenario_carries_no_target():
-    from world_sim.scenario import Scenario
+    from world_sim.sim.scenario import Scenario
 
     cfg = NavigatorConfig.from_scenario(Scenario(d_bar=9, obstacles=((300.0, 300.0, 20.0),)))
     assert cfg.d_bar == 9 and cfg.obstacles == ((300.0, 300.0, 20.0),)

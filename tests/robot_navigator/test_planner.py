@@ -19,7 +19,7 @@ from robot_navigator.planner import Plan, dubins_length, plan_path
 
 REPO = Path(__file__).resolve().parents[2]
 
-# Scenario defaults (world_sim.scenario.Scenario).
+# Scenario defaults (world_sim.sim.scenario.Scenario).
 KW = dict(bounds=(0.0, 0.0, 500.0, 500.0), v_min=2.0, v_max=10.0, omega_max=0.5, step=0.5,
           min_steps=1, max_steps=10, iterations=3000, goal_tolerance=5.0)
 START = (100.0, 100.0, 0.3)

@@ -42,7 +42,7 @@ def data():
 # fit_surface
 
 def test_kernel_names_are_the_scenario_kernels():
-    from world_sim.scenario import KERNELS as SCENARIO_KERNELS
+    from world_sim.sim.scenario import KERNELS as SCENARIO_KERNELS
     assert KERNELS == SCENARIO_KERNELS
 
 

@@ -9,11 +9,11 @@ from robot_navigator.node import RobotNavigatorNode
 from sensor_agent.agent import SensorBelief
 from sensor_agent.node import SENSOR_QOS, SensorAgentNode, sensor_topic
 from tests.ros_support import Inbox, ros  # noqa: F401 (fixture)
-from world_sim.mission import Streams, resolve_scenario, run_mission
+from world_sim.mission.runner import Streams, resolve_scenario, run_mission
 from world_sim.node import LATCHED_QOS, WorldSimNode, declare_scenario_parameters, scenario_from_parameters
-from world_sim.results import TraceWriter, read_trace
-from world_sim.scenario import Scenario
-from world_sim.world import World
+from world_sim.mission.results import TraceWriter, read_trace
+from world_sim.sim.scenario import Scenario
+from world_sim.sim.world import World
 
 QUICK = Scenario(n_sensors=40, area_width=200.0, area_height=200.0, target=(150.0, 150.0), max_epochs=120,
                  plan_iterations=500, d_bar=6, robot_range=100.0, seed=3)

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from world_sim.scenario import Scenario
+from world_sim.sim.scenario import Scenario
 
 __all__ = ["bench_gossip", "bench_planning", "bench_ml_waypoint", "add_bench_arguments", "run_bench"]
 
@@ -45,7 +45,7 @@ class _Floor:
     """
 
     def __init__(self, n: int, side: float, d_bar: int, seed: int, *, moving: bool = True) -> None:
-        from world_sim.world import random_walk_step
+        from world_sim.sim.world import random_walk_step
 
         rng = np.random.default_rng(seed)
         pos = rng.uniform(0, side, size=(n, 2))
@@ -87,7 +87,7 @@ def bench_gossip(sizes=(150, 10_000, 100_000), *, seed: int = 0, budget_s: float
     the blocks' ratios.
     """
     from sensor_agent.gossip import gossip_step
-    from world_sim.world import World
+    from world_sim.sim.world import World
 
     rows = []
     for n in sizes:
@@ -186,7 +186,7 @@ def bench_ml_waypoint(repeats: int = 5, *, samples: int = 1000, seed: int = 0,
 
 def bench_ros(n: int = 150, epochs: int = 30) -> dict[str, Any] | None:
     try:
-        from world_sim.ros_bench import measure_ros_epoch
+        from world_sim.ros.bench import measure_ros_epoch
     except ImportError as exc:  # the ROS layer is optional for the core benchmarks
         return {"error": f"ROS benchmark unavailable: {exc}"}
     return measure_ros_epoch(n_sensors=n, epochs=epochs, processes=2)

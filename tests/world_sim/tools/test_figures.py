@@ -8,11 +8,11 @@ import pytest
 from numpy.testing import assert_allclose
 
 from world_sim.cli import build_parser, main
-from world_sim.figures import voronoi_cells
-from world_sim.figures_cli import (FIGURES, FigureSettings, best_neighbour_hops, frozen_network, make_figures,
+from world_sim.tools.drawing import voronoi_cells
+from world_sim.tools.figures import (FIGURES, FigureSettings, best_neighbour_hops, frozen_network, make_figures,
                                    progress_series, recording_plans)
-from world_sim.mission import run_mission
-from world_sim.scenario import load_scenario
+from world_sim.mission.runner import run_mission
+from world_sim.sim.scenario import load_scenario
 
 PNG = b"\x89PNG\r\n\x1a\n"
 # A lighter mission than the paper's (fewer RRT iterations, shorter budget); still reaches the target.
@@ -179,7 +179,7 @@ def test_fig2_texts_do_not_overlap(monkeypatch, tmp_path):
     (a)'s colour-bar label into (b)'s y label. No text of the figure (suptitle, panel titles, axis and
     colour-bar labels, drawn tick labels) may come within 2 points of a text of another panel or of the
     suptitle. The figure as ``swarmnav figures`` draws it (default scenario and settings, seed 0)."""
-    from world_sim import figures
+    from world_sim.tools import drawing as figures
 
     drawn = []
     monkeypatch.setattr(figures, "save_figure", lambda fig, path, **kw: drawn.append(fig))

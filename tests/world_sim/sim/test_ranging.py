@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
-from world_sim.ranging import hear_sensors
+from world_sim.sim.ranging import hear_sensors
 
 
 @given(seed=st.integers(0, 10_000), yaw=st.floats(-np.pi, np.pi))

@@ -8,9 +8,9 @@ import pytest
 from numpy.testing import assert_allclose
 
 from robot_navigator.navigator import Navigator, NavigatorConfig
-from world_sim.mission import run_mission
-from world_sim.results import read_trace
-from world_sim.scenario import Scenario
+from world_sim.mission.runner import run_mission
+from world_sim.mission.results import read_trace
+from world_sim.sim.scenario import Scenario
 
 
 @pytest.mark.parametrize("kernel", ["imq", "gaussian", "tps"])

@@ -2,7 +2,7 @@
 
 import json
 
-from world_sim.bench import bench_gossip, bench_ml_waypoint, bench_planning
+from world_sim.tools.bench import bench_gossip, bench_ml_waypoint, bench_planning
 from world_sim.cli import main
 
 

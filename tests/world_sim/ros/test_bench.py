@@ -1,8 +1,8 @@
-"""world_sim.ros_bench: argument checks (the measurement itself runs minutes; see docs for its numbers)."""
+"""world_sim.ros.bench: argument checks (the measurement itself runs minutes; see docs for its numbers)."""
 
 import pytest
 
-from world_sim.ros_bench import measure_ros_epoch
+from world_sim.ros.bench import measure_ros_epoch
 
 
 @pytest.mark.parametrize("kw, match", [

@@ -39,10 +39,10 @@ from robot_navigator.kinematics import rollout
 from robot_navigator.planner import Plan, plan_path
 from robot_navigator.surface import fit_surface
 from sensor_agent.gossip import closed_form, gossip_step, interaction_matrix
-from world_sim import figures
-from world_sim.mission import Streams, resolve_scenario, run_mission
-from world_sim.scenario import Scenario
-from world_sim.world import World
+from world_sim.tools import drawing as figures
+from world_sim.mission.runner import Streams, resolve_scenario, run_mission
+from world_sim.sim.scenario import Scenario
+from world_sim.sim.world import World
 
 __all__ = ["FIGURES", "DEFAULT_OBSTACLES", "THETAS", "FigureSettings", "FrozenNetwork", "PlanCall",
            "add_figures_arguments", "run_figures", "best_neighbour_hops", "frozen_network",
@@ -697,7 +697,7 @@ def add_figures_arguments(p: argparse.ArgumentParser) -> None:
 def run_figures(args: argparse.Namespace) -> int:
     """``swarmnav figures``: draw the figures; 0 on success."""
     from world_sim.cli import scenario_from_args
-    from world_sim.results import write_results
+    from world_sim.mission.results import write_results
 
     base = scenario_from_args(args)
     settings = FigureSettings.quick() if args.quick else FigureSettings()

@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
-from world_sim.results import default_file_mode  # noqa: E402
+from world_sim.mission.results import default_file_mode  # noqa: E402
 
 __all__ = ["mission_figure", "save_figure", "draw_world"]
 
@@ -101,7 +101,7 @@ def mission_figure(results: dict[str, Any], path: str | Path, *, decisions: Sequ
 
 # ----------------------------------------------------------------------
 # The paper's figures of §4-§5 (``swarmnav figures``). Each function draws data that
-# world_sim.figures_cli computed from seeded runs; nothing here runs a simulation.
+# world_sim.tools.figures computed from seeded runs; nothing here runs a simulation.
 
 from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402

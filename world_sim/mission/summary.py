@@ -14,9 +14,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from world_sim.robot import Leg
-from world_sim.scenario import Scenario
-from world_sim.world import World
+from world_sim.sim.robot import Leg
+from world_sim.sim.scenario import Scenario
+from world_sim.sim.world import World
 
 __all__ = ["new_results", "record_decision", "record_leg", "finish_results", "executed_controls"]
 

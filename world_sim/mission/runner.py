@@ -17,12 +17,12 @@ import numpy as np
 
 from robot_navigator.navigator import Navigator, NavigatorConfig
 from sensor_agent.gossip import gossip_step, plausible_links
-from world_sim.ranging import hear_sensors
-from world_sim.results import TraceWriter
-from world_sim.robot import drive
-from world_sim.scenario import Scenario
-from world_sim.summary import executed_controls, finish_results, new_results, record_decision, record_leg
-from world_sim.world import Epoch, World, estimate_d_bar
+from world_sim.sim.ranging import hear_sensors
+from world_sim.mission.results import TraceWriter
+from world_sim.sim.robot import drive
+from world_sim.sim.scenario import Scenario
+from world_sim.mission.summary import executed_controls, finish_results, new_results, record_decision, record_leg
+from world_sim.sim.world import Epoch, World, estimate_d_bar
 
 __all__ = ["Streams", "resolve_scenario", "run_mission", "Interrupted"]
 
@@ -164,5 +164,5 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None,
     return out
 
 
-#: Kept for callers of the old private name; the function lives in :mod:`world_sim.summary`.
+#: Kept for callers of the old private name; the function lives in :mod:`world_sim.mission.summary`.
 _executed_controls = executed_controls

@@ -5,8 +5,8 @@ import csv
 import pytest
 from numpy.testing import assert_allclose
 
-from world_sim.scenario import Scenario, ScenarioError
-from world_sim.sweep import grid_points, parse_params, summarise, sweep_grid, wilson_interval
+from world_sim.sim.scenario import Scenario, ScenarioError
+from world_sim.tools.sweep import grid_points, parse_params, summarise, sweep_grid, wilson_interval
 
 BASE = Scenario(max_epochs=250)
 

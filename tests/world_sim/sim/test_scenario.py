@@ -2,7 +2,7 @@
 
 import pytest
 
-from world_sim.scenario import Scenario, ScenarioError, load_scenario, parse_overrides
+from world_sim.sim.scenario import Scenario, ScenarioError, load_scenario, parse_overrides
 
 
 def test_defaults_are_the_papers():

@@ -10,7 +10,7 @@ from std_msgs.msg import String
 
 from msgs_json import encode, pose_to_msg
 from tests.ros_support import ros  # noqa: F401 (fixture)
-from world_sim.ros_inspect import add_inspect_arguments, fold_topics, message_to_plain, message_type, run_inspect
+from world_sim.ros.inspect import add_inspect_arguments, fold_topics, message_to_plain, message_type, run_inspect
 from world_sim.node import LATCHED_QOS
 
 

@@ -21,7 +21,7 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from sensor_agent.gossip import Links
-from world_sim.scenario import Scenario
+from world_sim.sim.scenario import Scenario
 
 __all__ = ["World", "Epoch", "detection_probability", "estimate_d_bar", "random_walk_step"]
 

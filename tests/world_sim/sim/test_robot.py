@@ -4,7 +4,7 @@ import numpy as np
 from numpy.testing import assert_allclose
 
 from robot_navigator.kinematics import propagate
-from world_sim.robot import drive
+from world_sim.sim.robot import drive
 
 
 def test_leg_ends_where_the_closed_form_says():

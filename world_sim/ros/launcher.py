@@ -44,7 +44,7 @@ from typing import Any, Callable, TextIO
 
 import numpy as np
 
-from world_sim.scenario import Scenario
+from world_sim.sim.scenario import Scenario
 
 __all__ = ["launch", "pick_domain_id", "split_ids", "add_launch_arguments", "run_launch", "LaunchError",
            "use_tuned_dds_profile", "DDS_PROFILE_ENV", "crash_ids"]
@@ -275,10 +275,10 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
     from robot_navigator.node import RobotNavigatorNode
     from sensor_agent.host import format_ids
     from sensor_agent.node import spin_until
-    from world_sim.mission import Streams, resolve_scenario
+    from world_sim.mission.runner import Streams, resolve_scenario
     from world_sim.node import WorldSimNode
-    from world_sim.results import TraceWriter, write_results
-    from world_sim.world import World
+    from world_sim.mission.results import TraceWriter, write_results
+    from world_sim.sim.world import World
 
     if not isinstance(scenario, Scenario):
         raise ValueError(f"scenario: expected a Scenario, got {type(scenario).__name__}")
@@ -470,7 +470,7 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
         write_results(out, results)
     if figure:
         try:
-            from world_sim.figures import mission_figure
+            from world_sim.tools.drawing import mission_figure
         except ImportError:  # pragma: no cover - figures is part of the package
             mission_figure = None
         if mission_figure is not None:

@@ -15,10 +15,10 @@ from sensor_agent.host import parse_ids
 from sensor_agent.node import SENSOR_QOS, sensor_topic
 from tests.ros_support import Inbox, fresh_domain_id, ros  # noqa: F401 (fixture)
 from world_sim.cli import main
-from world_sim.launcher import crash_ids, launch, pick_domain_id, split_ids
-from world_sim.mission import run_mission
-from world_sim.results import read_trace
-from world_sim.scenario import Scenario
+from world_sim.ros.launcher import crash_ids, launch, pick_domain_id, split_ids
+from world_sim.mission.runner import run_mission
+from world_sim.mission.results import read_trace
+from world_sim.sim.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -24,8 +24,8 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from world_sim.results import atomic_write_text
-from world_sim.scenario import Scenario, ScenarioError, from_mapping, parse_overrides
+from world_sim.mission.results import atomic_write_text
+from world_sim.sim.scenario import Scenario, ScenarioError, from_mapping, parse_overrides
 
 __all__ = ["parse_params", "grid_points", "sweep_grid", "summarise", "summary_table", "wilson_interval",
            "add_sweep_arguments", "run_sweep"]
@@ -81,7 +81,7 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tup
 def _one(args: tuple[dict[str, str], dict[str, Any], int]) -> dict[str, Any]:
     """Run one mission (in a worker process) and return its CSV row."""
     values, scenario_dict, seed = args
-    from world_sim.mission import run_mission
+    from world_sim.mission.runner import run_mission
 
     scenario = from_mapping({**scenario_dict, "seed": seed})
     r = run_mission(scenario)

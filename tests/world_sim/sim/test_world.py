@@ -8,8 +8,8 @@ from numpy.testing import assert_allclose, assert_array_equal
 from scipy.spatial import cKDTree
 
 from sensor_agent.gossip import Links, gossip_step
-from world_sim.scenario import Scenario
-from world_sim.world import World, detection_probability, estimate_d_bar, random_walk_step
+from world_sim.sim.scenario import Scenario
+from world_sim.sim.world import World, detection_probability, estimate_d_bar, random_walk_step
 
 
 def make_world(seed=0, **kw):

@@ -6,7 +6,7 @@ import os
 import numpy as np
 import pytest
 
-from world_sim.results import TraceWriter, atomic_write_text, read_trace, write_results
+from world_sim.mission.results import TraceWriter, atomic_write_text, read_trace, write_results
 
 
 def test_results_round_trip_numpy_values(tmp_path):

@@ -1,0 +1,124 @@
+"""Record (or compare) the reference missions a behaviour-preserving refactor must reproduce byte for byte.
+
+    PYTHONPATH=<tree> python docs/scripts/reference_missions.py record DIR [--jobs J]
+    PYTHONPATH=<tree> python docs/scripts/reference_missions.py launch DIR
+    python docs/scripts/reference_missions.py compare DIR_A DIR_B
+
+``record`` runs ``swarmnav run`` (through ``world_sim.cli.main``, the stable entry point) on a fixed set of
+settings x seeds -- the kernels, both gossips, both weightings, the ML waypoint, packet loss and radio
+failures, insiders with and without ``robust``, obstacles, a denser network, a larger theta, smoothing and a
+mission that runs out of epochs -- writing ``<name>.json`` (results, ``wall_s`` removed) and
+``<name>.jsonl`` (the trace). ``compare`` reports every file that differs.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+OBST = "obstacles=[[200,130,35],[300,190,30],[120,60,20]]"
+SETTINGS: list[tuple[str, list[str], range]] = [
+    ("imq", [], range(0, 20)),
+    ("gaussian", ["kernel=gaussian"], range(0, 8)),
+    ("tps", ["kernel=tps"], range(0, 8)),
+    ("unbiased", ["gossip=unbiased"], range(0, 8)),
+    ("degree", ["weighting=degree"], range(0, 5)),
+    ("ml", ["loc_noise=5", "ml_samples=200"], range(0, 8)),
+    ("faults", ["packet_loss=0.3", "failure_fraction=0.3"], range(0, 8)),
+    ("insiders", ["insiders=3"], range(0, 5)),
+    ("insiders_robust", ["insiders=3", "robust=true"], range(0, 5)),
+    ("robust", ["robust=true"], range(0, 4)),
+    ("obstacles", [OBST], range(0, 8)),
+    ("dense", ["n_sensors=600"], range(0, 4)),
+    ("theta", ["theta=0.2"], range(0, 4)),
+    ("smoothing", ["rbf_smoothing=0.01"], range(0, 3)),
+    ("short", ["max_epochs=30"], range(0, 3)),
+    ("fast_fail", ["failure_fraction=0.5", "failure_epoch=5"], range(0, 3)),
+]
+
+
+def _one(job: tuple[str, str, list[str], int]) -> str:
+    out_dir, name, sets, seed = job
+    from world_sim.cli import main
+
+    stem = Path(out_dir) / f"{name}_s{seed}"
+    argv = ["run", "--quiet", "--seed", str(seed), "--out", f"{stem}.json", "--trace", f"{stem}.jsonl"]
+    for s in sets:
+        argv += ["--set", s]
+    try:
+        main(argv)
+    except SystemExit as exc:
+        if exc.code not in (0, 1, None):
+            raise
+    res = json.loads(Path(f"{stem}.json").read_text())
+    res.pop("wall_s", None)
+    Path(f"{stem}.json").write_text(json.dumps(res, indent=1, sort_keys=True) + "\n")
+    return f"{name}_s{seed}: {res['reason']}"
+
+
+#: Lockstep ROS launches: results (less wall times, the transport's timings and the run's key and domain)
+#: and traces must equal the reference too.
+LAUNCHES: list[tuple[str, list[str], int]] = [
+    ("launch_imq", [], 0),
+    ("launch_faults_robust", ["packet_loss=0.2", "insiders=2", "robust=true", "n_sensors=60"], 1),
+    ("launch_obstacles", [OBST, "n_sensors=80", "kernel=tps"], 2),
+]
+_VOLATILE = {"wall_s", "launch", "security"}
+_VOLATILE_TRANSPORT = {"discovery_s", "epoch_ms_median", "epoch_ms_p90", "epoch_cycle_ms_median", "resent"}
+
+
+def record_launches(out_dir: str) -> None:
+    from world_sim.cli import main
+
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    for name, sets, seed in LAUNCHES:
+        stem = Path(out_dir) / name
+        argv = ["launch", "--lockstep", "--quiet", "--seed", str(seed), "--out", f"{stem}.json",
+                "--trace", f"{stem}.jsonl"]
+        for s in sets:
+            argv += ["--set", s]
+        try:
+            main(argv)
+        except SystemExit as exc:
+            if exc.code not in (0, 1, None):
+                raise
+        res = json.loads(Path(f"{stem}.json").read_text())
+        for k in _VOLATILE:
+            res.pop(k, None)
+        for k in _VOLATILE_TRANSPORT:
+            res.get("transport", {}).pop(k, None)
+        Path(f"{stem}.json").write_text(json.dumps(res, indent=1, sort_keys=True) + "\n")
+        print(f"{name}: {res['reason']}", flush=True)
+
+
+def record(out_dir: str, jobs: int) -> None:
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    work = [(out_dir, name, sets, seed) for name, sets, seeds in SETTINGS for seed in seeds]
+    with ProcessPoolExecutor(jobs) as pool:
+        for line in pool.map(_one, work):
+            print(line, flush=True)
+    print(f"{len(work)} missions recorded in {out_dir}")
+
+
+def compare(a: str, b: str) -> int:
+    names = sorted({p.name for p in Path(a).iterdir()} | {p.name for p in Path(b).iterdir()})
+    bad = [n for n in names if not (Path(a) / n).exists() or not (Path(b) / n).exists()
+           or (Path(a) / n).read_bytes() != (Path(b) / n).read_bytes()]
+    for n in bad:
+        print(f"differs: {n}")
+    print(f"{len(names) - len(bad)} of {len(names)} files byte-equal")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    if len(sys.argv) >= 3 and sys.argv[1] == "record":
+        jobs = int(sys.argv[sys.argv.index("--jobs") + 1]) if "--jobs" in sys.argv else 2
+        record(sys.argv[2], jobs)
+    elif len(sys.argv) == 3 and sys.argv[1] == "launch":
+        record_launches(sys.argv[2])
+    elif len(sys.argv) == 4 and sys.argv[1] == "compare":
+        raise SystemExit(compare(sys.argv[2], sys.argv[3]))
+    else:
+        raise SystemExit(__doc__)
