@@ -56,7 +56,7 @@ from visualization_msgs.msg import MarkerArray
 from msgs_json import SwarmKey, mission_markers, pose_to_msg
 from sensor_agent.node import AUTO_KEY, SENSOR_QOS, resolve_key, ros_session, sensor_topic, spin_until
 from sensor_agent.wire import Wire, detect_body, rx_body, rx_item, to_cdr
-from world_sim.mission.runner import Streams, resolve_scenario
+from world_sim.sim.setup import Streams, setup_mission
 from world_sim.sim.ranging import hear_sensors
 from world_sim.mission.results import TraceWriter
 from world_sim.sim.robot import Leg, drive
@@ -699,10 +699,8 @@ def main(args: list[str] | None = None) -> None:
                 raise SystemExit(2) from None
             finally:
                 loader.destroy_node()
-            streams = Streams.from_seed(scenario.seed)
-            scenario, stats = resolve_scenario(scenario, streams)
-            world = World(scenario=scenario, d_bar=scenario.d_bar, motion_rng=streams.motion,
-                          detect_rng=streams.detect, channel_rng=streams.channel)
+            setup = setup_mission(scenario)
+            scenario, streams, world, stats = setup.scenario, setup.streams, setup.world, setup.d_bar_stats
             trace = TraceWriter(trace_path, scenario.to_dict()) if trace_path else None
             node = WorldSimNode(scenario=scenario, world=world, streams=streams, trace=trace, d_bar_stats=stats)
             node.declare_parameter("out", out_path)

@@ -9,7 +9,8 @@ from robot_navigator.node import RobotNavigatorNode
 from sensor_agent.agent import SensorBelief
 from sensor_agent.node import SENSOR_QOS, SensorAgentNode, sensor_topic
 from tests.ros_support import Inbox, ros  # noqa: F401 (fixture)
-from world_sim.mission.runner import Streams, resolve_scenario, run_mission
+from world_sim.mission.runner import run_mission
+from world_sim.sim.setup import Streams, resolve_scenario
 from world_sim.node import LATCHED_QOS, WorldSimNode, declare_scenario_parameters, scenario_from_parameters
 from world_sim.mission.results import TraceWriter, read_trace
 from world_sim.sim.scenario import Scenario

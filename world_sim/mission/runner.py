@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
@@ -22,37 +21,14 @@ from world_sim.mission.results import TraceWriter
 from world_sim.sim.robot import drive
 from world_sim.sim.scenario import Scenario
 from world_sim.mission.summary import executed_controls, finish_results, new_results, record_decision, record_leg
-from world_sim.sim.world import Epoch, World, estimate_d_bar
+from world_sim.sim.setup import setup_mission
+from world_sim.sim.world import Epoch
 
-__all__ = ["Streams", "resolve_scenario", "run_mission", "Interrupted"]
+__all__ = ["run_mission", "Interrupted"]
 
 
 class Interrupted(Exception):
     """Raised inside the loop when the caller's ``should_stop`` says so."""
-
-
-@dataclass
-class Streams:
-    """Independent random streams of one mission, all from the scenario's seed."""
-
-    motion: np.random.Generator
-    detect: np.random.Generator
-    channel: np.random.Generator
-    ranging: np.random.Generator
-    d_bar: np.random.Generator
-
-    @classmethod
-    def from_seed(cls, seed: int) -> "Streams":
-        children = np.random.SeedSequence(int(seed)).spawn(5)
-        return cls(*(np.random.default_rng(c) for c in children))
-
-
-def resolve_scenario(scenario: Scenario, streams: Streams) -> tuple[Scenario, dict]:
-    """The scenario with d_bar filled in (estimated offline unless set) and the estimate's statistics."""
-    if scenario.d_bar is not None:
-        return scenario, {"estimated": False}
-    d_bar, stats = estimate_d_bar(scenario, streams.d_bar)
-    return scenario.replace(d_bar=d_bar), {"estimated": True, **stats}
 
 
 def run_mission(scenario: Scenario, *, trace_path: str | None = None,
@@ -74,11 +50,9 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None,
         Also return the navigator's decisions and per-epoch beliefs under ``"_decisions"`` (for figures).
     """
     t0 = time.perf_counter()
-    streams = Streams.from_seed(scenario.seed)
-    scenario, d_bar_stats = resolve_scenario(scenario, streams)
-    s = scenario
-    world = World(scenario=s, d_bar=s.d_bar, motion_rng=streams.motion, detect_rng=streams.detect,
-                  channel_rng=streams.channel)
+    setup = setup_mission(scenario)
+    s = scenario = setup.scenario
+    streams, world, d_bar_stats = setup.streams, setup.world, setup.d_bar_stats
     navigator = Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed)
     target = np.asarray(s.target, dtype=float)
     belief = np.zeros(s.n_sensors)

@@ -275,10 +275,9 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
     from robot_navigator.node import RobotNavigatorNode
     from sensor_agent.host import format_ids
     from sensor_agent.node import spin_until
-    from world_sim.mission.runner import Streams, resolve_scenario
+    from world_sim.sim.setup import setup_mission
     from world_sim.node import WorldSimNode
     from world_sim.mission.results import TraceWriter, write_results
-    from world_sim.sim.world import World
 
     if not isinstance(scenario, Scenario):
         raise ValueError(f"scenario: expected a Scenario, got {type(scenario).__name__}")
@@ -301,12 +300,10 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
     if discovery_timeout is None:
         discovery_timeout = max(60.0, 0.1 * scenario.n_sensors)
     t0 = time.perf_counter()
-    streams = Streams.from_seed(scenario.seed)
-    s, d_bar_stats = resolve_scenario(scenario, streams)
-    crashing = crash_ids(s) if failures == "crash" else []
     # With real crashes the world simulates no failure: it has to find the dead sensors itself.
-    world = World(scenario=s.replace(failure_fraction=0.0) if failures == "crash" else s, d_bar=s.d_bar,
-                  motion_rng=streams.motion, detect_rng=streams.detect, channel_rng=streams.channel)
+    setup = setup_mission(scenario, simulate_failures=failures != "crash")
+    s, streams, world, d_bar_stats = setup.scenario, setup.streams, setup.world, setup.d_bar_stats
+    crashing = crash_ids(s) if failures == "crash" else []
     global _launches
     domain = pick_domain_id(s.seed) if domain_id is None else domain_id
     _launches += 1

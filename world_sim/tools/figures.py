@@ -40,9 +40,9 @@ from robot_navigator.planner import Plan, plan_path
 from robot_navigator.surface import fit_surface
 from sensor_agent.gossip import closed_form, gossip_step, interaction_matrix
 from world_sim.tools import drawing as figures
-from world_sim.mission.runner import Streams, resolve_scenario, run_mission
+from world_sim.mission.runner import run_mission
+from world_sim.sim.setup import setup_mission
 from world_sim.sim.scenario import Scenario
-from world_sim.sim.world import World
 
 __all__ = ["FIGURES", "DEFAULT_OBSTACLES", "THETAS", "FigureSettings", "FrozenNetwork", "PlanCall",
            "add_figures_arguments", "run_figures", "best_neighbour_hops", "frozen_network",
@@ -197,10 +197,8 @@ def frozen_network(scenario: Scenario, *, epochs_after: int) -> FrozenNetwork:
     """
     if epochs_after < 0:
         raise ValueError(f"epochs_after: must be >= 0, got {epochs_after!r}")
-    streams = Streams.from_seed(scenario.seed)
-    s, _ = resolve_scenario(scenario, streams)
-    world = World(scenario=s, d_bar=s.d_bar, motion_rng=streams.motion, detect_rng=streams.detect,
-                  channel_rng=streams.channel)
+    setup = setup_mission(scenario)
+    s, world = setup.scenario, setup.world
     belief = np.zeros(s.n_sensors)
     first = None
     while world.epoch < s.max_epochs:

@@ -1,0 +1,73 @@
+"""One way to set a mission up from its scenario and seed: the random streams, d_bar, the World.
+
+Every driver of a mission (``swarmnav run``, the world node, ``swarmnav launch``, the figures) starts
+from :func:`setup_mission`, so the same seed gives the same world wherever the mission runs.
+
+Nothing here imports rclpy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from world_sim.sim.scenario import Scenario
+from world_sim.sim.world import World, estimate_d_bar
+
+__all__ = ["Streams", "MissionSetup", "resolve_scenario", "setup_mission"]
+
+
+@dataclass
+class Streams:
+    """Independent random streams of one mission, all from the scenario's seed."""
+
+    motion: np.random.Generator
+    detect: np.random.Generator
+    channel: np.random.Generator
+    ranging: np.random.Generator
+    d_bar: np.random.Generator
+
+    @classmethod
+    def from_seed(cls, seed: int) -> "Streams":
+        children = np.random.SeedSequence(int(seed)).spawn(5)
+        return cls(*(np.random.default_rng(c) for c in children))
+
+
+def resolve_scenario(scenario: Scenario, streams: Streams) -> tuple[Scenario, dict]:
+    """The scenario with d_bar filled in (estimated offline unless set) and the estimate's statistics."""
+    if scenario.d_bar is not None:
+        return scenario, {"estimated": False}
+    d_bar, stats = estimate_d_bar(scenario, streams.d_bar)
+    return scenario.replace(d_bar=d_bar), {"estimated": True, **stats}
+
+
+@dataclass(frozen=True)
+class MissionSetup:
+    """What a mission starts from: the resolved scenario, its streams, its world, d_bar's statistics."""
+
+    scenario: Scenario
+    streams: Streams
+    world: World
+    d_bar_stats: dict[str, Any]
+
+
+def setup_mission(scenario: Scenario, *, simulate_failures: bool = True) -> MissionSetup:
+    """Streams from ``scenario.seed``, d_bar resolved, and the World at epoch 0.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    simulate_failures : bool
+        False: the world simulates no radio failure (``failure_fraction`` 0), for a launch whose sensors
+        really crash and must be found dead; the returned scenario keeps the caller's value.
+    """
+    if not isinstance(scenario, Scenario):
+        raise ValueError(f"scenario: expected a Scenario, got {type(scenario).__name__}")
+    streams = Streams.from_seed(scenario.seed)
+    s, stats = resolve_scenario(scenario, streams)
+    world_scenario = s if simulate_failures else s.replace(failure_fraction=0.0)
+    world = World(scenario=world_scenario, d_bar=s.d_bar, motion_rng=streams.motion,
+                  detect_rng=streams.detect, channel_rng=streams.channel)
+    return MissionSetup(scenario=s, streams=streams, world=world, d_bar_stats=stats)
