@@ -8,12 +8,12 @@ run leaves whole lines only.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
+
+from msgs_json.files import atomic_write, default_file_mode
 
 __all__ = ["atomic_write_text", "default_file_mode", "write_results", "TraceWriter", "read_trace", "to_jsonable"]
 
@@ -37,31 +37,9 @@ def to_jsonable(value: Any) -> Any:
     return value
 
 
-def default_file_mode() -> int:
-    """0o666 less the umask: what open() would have given (mkstemp gives 0o600)."""
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
-
-
 def atomic_write_text(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file and a rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, default_file_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    """Write ``text`` to ``path`` atomically (:func:`msgs_json.files.atomic_write`)."""
+    atomic_write(path, text)
 
 
 def write_results(path: str | Path, results: Mapping[str, Any]) -> None:
