@@ -1,0 +1,341 @@
+"""The mission's rules as a sans-I/O state machine: events in, actions out.
+
+:class:`MissionCore` owns everything the mission decides -- when the robot asks the navigator, how a
+decision becomes a leg of epochs, when an epoch opens and closes, when the mission ends and why, and
+what results.json and the trace hold -- and does no I/O: no clock, no sockets, no rclpy, no files. Its
+drivers own those. :func:`world_sim.mission.runner.run_mission` drives it in a plain loop with the
+vectorised gossip; :class:`world_sim.node.WorldSimNode` drives it from DDS callbacks and timers. Both
+feed it the same events in the same order for the same seed, so ``launch --lockstep`` equals ``run``
+by construction. The shape follows h11 (an HTTP/1.1 state machine driven by whoever owns the socket);
+``docs/DESIGN.md`` ("The mission core") has the event/action table.
+
+Events (methods) and the actions they return:
+
+=====================================  ======================================================
+event                                  actions
+=====================================  ======================================================
+``start(beliefs)``                     ``[AskNavigator]`` or ``[Finish]`` (already at the target)
+``decided(waypoint=..., ...)``         ``[NextEpoch(first=True)]``: one epoch (no waypoint) or a leg
+``open_epoch()``                       ``Deliver``: the world stepped; gossip or deliver this epoch
+``epoch_closed(beliefs)``              ``[EpochRecord, NextEpoch | AskNavigator | Finish]``
+``sensors_dead(ids, reason)``          the ids newly dead (the world stops moving and hearing them)
+``interrupt(reason)``                  ``[Finish]`` (nothing once finished)
+=====================================  ======================================================
+
+``results(wall_s=...)`` gives results.json's content once the mission finished.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Union
+
+import numpy as np
+
+from world_sim.mission.summary import finish_results, new_results, record_decision, record_leg
+from world_sim.sim.ranging import Heard, hear_sensors
+from world_sim.sim.robot import Leg, drive
+from world_sim.sim.scenario import Scenario
+from world_sim.sim.world import Epoch, World
+
+__all__ = ["MissionCore", "MissionStateError", "AskNavigator", "NextEpoch", "Deliver", "EpochRecord",
+           "Finish", "Action"]
+
+Pose = tuple[float, float, float]
+
+
+class MissionStateError(RuntimeError):
+    """An event the mission cannot take in its current state (a driver's bug, not bad input)."""
+
+
+@dataclass(frozen=True)
+class AskNavigator:
+    """A decision point: send the navigator what the robot hears and wait for its decision.
+
+    Attributes
+    ----------
+    epoch : int
+        Epochs closed so far; the decision answers this epoch.
+    pose : (x, y, yaw)
+        The robot's pose (odometry frame = world frame in simulation).
+    heard : Heard
+        The sensors within range: body-frame offsets and beliefs (ids for the trace only).
+    """
+
+    epoch: int
+    pose: Pose
+    heard: Heard
+
+
+@dataclass(frozen=True)
+class NextEpoch:
+    """Open the next epoch (call :meth:`MissionCore.open_epoch` when ready to deliver it).
+
+    ``first`` marks the first epoch after a decision, where a driver restarts its epoch clock.
+    """
+
+    first: bool
+
+
+@dataclass(frozen=True)
+class Deliver:
+    """The world stepped ``epoch``: run its gossip (rx to every sensor, detect) and close it."""
+
+    epoch: Epoch
+
+
+@dataclass(frozen=True)
+class EpochRecord:
+    """An epoch closed: what the trace, the progress line and the live topics show of it.
+
+    Attributes
+    ----------
+    epoch : Epoch
+    belief : ndarray, shape (N,)
+        Every sensor's belief after the epoch.
+    robot_pose : (x, y, yaw)
+        Where the robot is at the end of the epoch (sampled along the leg being driven).
+    progress : dict
+        ``epoch``, ``state`` (waiting | navigating), ``waypoint_belief``, ``distance``.
+    """
+
+    epoch: Epoch
+    belief: np.ndarray
+    robot_pose: Pose
+    progress: dict[str, Any]
+
+    def trace_fields(self) -> dict[str, Any]:
+        """Keyword arguments of :meth:`world_sim.mission.results.TraceWriter.epoch` for this epoch."""
+        e = self.epoch
+        return {"epoch": e.index, "positions": e.positions, "detected": e.detected,
+                "neighbours": e.neighbour_lists(), "belief": self.belief}
+
+
+@dataclass(frozen=True)
+class Finish:
+    """The mission is over: ``success`` and the ``reason`` results.json gives."""
+
+    success: bool
+    reason: str
+
+
+Action = Union[AskNavigator, NextEpoch, Deliver, EpochRecord, Finish]
+
+_READY, _DECIDING, _ADVANCING, _OPEN, _DONE = "ready", "deciding", "advancing", "open", "done"
+
+
+class MissionCore:
+    """One mission's state and rules (see the module docstring for the events and actions).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Resolved (``d_bar`` set; :func:`world_sim.sim.setup.setup_mission`).
+    world : World
+        Fresh (epoch 0), built from ``scenario``; the core steps it.
+    ranging_rng : numpy.random.Generator
+        Blurs what the robot hears (``loc_noise``).
+    d_bar_stats : dict, optional
+        How d_bar was found, for results.json.
+    count_implausible : bool
+        results.json's ``implausible_rejected`` is the sum of the counts :meth:`epoch_closed` gets
+        (the in-process swarm knows them); False leaves it None for the driver to fill in.
+    """
+
+    def __init__(self, *, scenario: Scenario, world: World, ranging_rng: np.random.Generator,
+                 d_bar_stats: dict[str, Any] | None = None, count_implausible: bool = True) -> None:
+        if not isinstance(scenario, Scenario):
+            raise ValueError(f"scenario: expected a Scenario, got {type(scenario).__name__}")
+        if scenario.d_bar is None:
+            raise ValueError("scenario: d_bar must be resolved first (world_sim.sim.setup.setup_mission)")
+        if not isinstance(world, World) or world.d_bar != scenario.d_bar \
+                or world.positions.shape[0] != scenario.n_sensors:
+            raise ValueError("world: expected a World built from this scenario")
+        if world.epoch != 0:
+            raise ValueError(f"world: expected a fresh World (epoch 0), got epoch {world.epoch}")
+        self.scenario = s = scenario
+        self.world = world
+        self._ranging = ranging_rng
+        self._d_bar_stats = dict(d_bar_stats) if d_bar_stats is not None else {"estimated": False}
+        self.target = np.asarray(s.target, dtype=float)
+        self.pose: Pose = (float(s.robot_start[0]), float(s.robot_start[1]), float(s.robot_yaw))
+        self.out: dict[str, Any] = new_results(self.pose)
+        self.out["implausible_rejected"] = 0 if count_implausible else None
+        #: Every sensor's belief after the last closed epoch (nu_0 until the first).
+        self.belief = np.zeros(s.n_sensors)
+        #: waiting until the first waypoint, then navigating.
+        self.robot_state = "waiting"
+        self.waypoint_belief = 0.0
+        self.waypoint: list[float] | None = None
+        self.dead = np.zeros(s.n_sensors, dtype=bool)
+        #: One entry per :meth:`sensors_dead` that marked someone: epoch, ids, reason.
+        self.dead_log: list[dict[str, Any]] = []
+        self.phase = _READY
+        self._epochs_left = 0
+        self._leg: tuple[np.ndarray, Leg] | None = None
+        self._leg_epoch = 0
+        self._open: Epoch | None = None
+
+    # ------------------------------------------------------------------ queries
+    @property
+    def finished(self) -> bool:
+        return self.phase == _DONE
+
+    @property
+    def epoch(self) -> int:
+        """Epochs opened so far (the open one included)."""
+        return self.world.epoch
+
+    def distance(self) -> float:
+        """The robot's distance to the target (the world's truth; never sent to the navigator)."""
+        return float(math.hypot(self.pose[0] - self.target[0], self.pose[1] - self.target[1]))
+
+    # ------------------------------------------------------------------ events
+    def start(self, beliefs: np.ndarray) -> list[Action]:
+        """The swarm is up with beliefs nu_0, shape (N,) (0, or an insider's claim)."""
+        self._expect(_READY, "start")
+        self.belief = self._beliefs(beliefs)
+        if self.distance() <= self.scenario.epsilon:
+            self.out.update(success=True, reason="reached")
+            return [self._finish()]
+        return [self._decision_point()]
+
+    def decided(self, *, waypoint: Any, waypoint_belief: float = 0.0, plan_exact: bool = False,
+                controls: Any = ()) -> list[Action]:
+        """The navigator's answer to the last :class:`AskNavigator`.
+
+        Parameters
+        ----------
+        waypoint : array-like, shape (2,), or None
+            None: no waypoint yet (the robot waits one epoch).
+        waypoint_belief : float
+        plan_exact : bool
+        controls : array-like, shape (K, 3)
+            The plan's (v, omega, duration) rows, driven from the robot's pose.
+        """
+        self._expect(_DECIDING, "decided")
+        if waypoint is None:
+            self.out["waiting_epochs"] += 1
+            self._leg = None
+            return self._advance(1)
+        s = self.scenario
+        wp = np.asarray(waypoint, dtype=float).reshape(2)
+        controls = np.asarray(controls, dtype=float).reshape(-1, 3)
+        self.robot_state = "navigating"
+        self.waypoint_belief = float(waypoint_belief)
+        self.waypoint = [float(wp[0]), float(wp[1])]
+        record_decision(self.out, epoch=self.world.epoch, waypoint=wp, waypoint_belief=self.waypoint_belief,
+                        plan_exact=bool(plan_exact), target=self.target)
+        leg = drive(self.pose, controls, step=s.plan_step, epoch_duration=s.epoch_duration,
+                    target=(float(self.target[0]), float(self.target[1])), epsilon=s.epsilon)
+        self._leg = (controls, leg)
+        self._leg_epoch = 0
+        return self._advance(leg.epochs)
+
+    def open_epoch(self) -> Deliver:
+        """Step the world one epoch (after a :class:`NextEpoch`)."""
+        self._expect(_ADVANCING, "open_epoch")
+        self.phase = _OPEN
+        self._open = self.world.step_epoch()
+        return Deliver(self._open)
+
+    def epoch_closed(self, beliefs: np.ndarray, *, rejected: int | None = None) -> list[Action]:
+        """The open epoch's gossip is done: every sensor's belief after it, shape (N,).
+
+        ``rejected`` counts the beliefs the sensors dropped as implausible this epoch (``robust``).
+        The core keeps ``beliefs`` as its own: do not change the array afterwards.
+        """
+        self._expect(_OPEN, "epoch_closed")
+        e, self._open = self._open, None
+        self.belief = self._beliefs(beliefs)
+        out = self.out
+        if rejected is not None and out["implausible_rejected"] is not None:
+            out["implausible_rejected"] += int(rejected)
+        out["messages"] += int(np.count_nonzero(self.world.alive))
+        out["deliveries"] += int(e.links.nnz)
+        record = EpochRecord(epoch=e, belief=self.belief, robot_pose=self._pose_along_leg(), progress={
+            "epoch": e.index, "state": self.robot_state, "waypoint_belief": self.waypoint_belief,
+            "distance": self.distance()})
+        self._epochs_left -= 1
+        if self._leg is not None:
+            self._leg_epoch += 1
+        if self._epochs_left > 0:
+            self.phase = _ADVANCING
+            return [record, NextEpoch(first=False)]
+        if self._leg is not None:
+            controls, leg = self._leg
+            self._leg = None
+            self.pose = record_leg(out, controls=controls, leg=leg)
+            if leg.reached:
+                return [record, self._finish()]
+        return [record, self._decision_point()]
+
+    def sensors_dead(self, ids: Any, reason: str) -> np.ndarray:
+        """Sensors ``ids`` are dead for the rest of the mission; returns the ids newly marked.
+
+        They stop moving and talking in the world and the robot no longer hears them.
+        """
+        n = self.scenario.n_sensors
+        ids = np.unique(np.asarray(ids, dtype=np.intp).reshape(-1))
+        if ids.size and (ids.min() < 0 or ids.max() >= n):
+            raise ValueError(f"ids: sensor ids must be in [0, {n - 1}], got {ids.min()}..{ids.max()}")
+        new = ids[~self.dead[ids]]
+        if not new.size or self.finished:
+            return new[:0]
+        self.dead[new] = True
+        self.world.alive[new] = False
+        self.dead_log.append({"epoch": int(self.world.epoch), "ids": new.tolist(), "reason": reason})
+        return new
+
+    def interrupt(self, reason: str = "interrupted") -> list[Action]:
+        """End the mission now with ``success: false`` and ``reason``; nothing once it ended."""
+        if self.finished:
+            return []
+        self.out.update(success=False, reason=reason)
+        return [self._finish()]
+
+    def results(self, *, wall_s: float) -> dict[str, Any]:
+        """results.json's content (the summary fields filled in); only once finished."""
+        if not self.finished:
+            raise MissionStateError(f"results: the mission is still {self.phase}")
+        return finish_results(self.out, scenario=self.scenario, world=self.world, pose=self.pose,
+                              d_bar_stats=self._d_bar_stats, wall_s=wall_s)
+
+    # ------------------------------------------------------------------ rules
+    def _decision_point(self) -> Action:
+        s = self.scenario
+        if self.world.epoch >= s.max_epochs:
+            self.out["reason"] = f"max_epochs ({s.max_epochs}) reached at distance {self.distance():.1f}"
+            return self._finish()
+        heard = hear_sensors(self.world.positions, self.belief, self.world.alive, self.pose,
+                             robot_range=s.robot_range, noise=s.loc_noise, rng=self._ranging)
+        self.phase = _DECIDING
+        return AskNavigator(epoch=self.world.epoch, pose=self.pose, heard=heard)
+
+    def _advance(self, epochs: int) -> list[Action]:
+        self._epochs_left = epochs
+        self.phase = _ADVANCING
+        return [NextEpoch(first=True)]
+
+    def _pose_along_leg(self) -> Pose:
+        if self._leg is None:
+            return self.pose
+        _, leg = self._leg
+        frac = min(1.0, (self._leg_epoch + 1) * self.scenario.epoch_duration / max(leg.duration, 1e-12))
+        idx = int(round(frac * (leg.trajectory.shape[0] - 1)))
+        return tuple(float(v) for v in leg.trajectory[idx])
+
+    def _finish(self) -> Finish:
+        self.phase = _DONE
+        return Finish(success=bool(self.out["success"]), reason=str(self.out["reason"]))
+
+    def _beliefs(self, beliefs: np.ndarray) -> np.ndarray:
+        b = np.asarray(beliefs, dtype=float)
+        if b.shape != (self.scenario.n_sensors,):
+            raise ValueError(f"beliefs: expected shape ({self.scenario.n_sensors},), got {b.shape}")
+        return b
+
+    def _expect(self, phase: str, event: str) -> None:
+        if self.phase != phase:
+            raise MissionStateError(f"{event}: not expected while the mission is {self.phase}")
