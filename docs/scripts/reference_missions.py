@@ -89,6 +89,8 @@ def record_launches(out_dir: str) -> None:
             res.pop(k, None)
         for k in _VOLATILE_TRANSPORT:
             res.get("transport", {}).pop(k, None)
+        # Hellos repeat every 0.5 s until a sensor's first rx arrives: how many come after the start is timing.
+        res.get("transport", {}).get("ignored", {}).pop("tx:hello", None)
         Path(f"{stem}.json").write_text(json.dumps(res, indent=1, sort_keys=True) + "\n")
         print(f"{name}: {res['reason']}", flush=True)
 

@@ -1,5 +1,6 @@
 """The world_sim node over real DDS, all nodes in one process: lockstep, wall-clock epochs, robustness."""
 
+import numpy as np
 import pytest
 from std_msgs.msg import String
 
@@ -10,23 +11,26 @@ from sensor_agent.agent import SensorBelief
 from sensor_agent.node import SENSOR_QOS, SensorAgentNode, sensor_topic
 from tests.ros_support import Inbox, ros  # noqa: F401 (fixture)
 from world_sim.mission.runner import run_mission
-from world_sim.sim.setup import Streams, resolve_scenario
-from world_sim.node import LATCHED_QOS, WorldSimNode, declare_scenario_parameters, scenario_from_parameters
+from world_sim.sim.setup import setup_mission
+from world_sim.mission.core import MissionCore
+from world_sim.node import LATCHED_QOS, WorldSimNode
+from world_sim.ros.params import declare_scenario_parameters, scenario_from_parameters
 from world_sim.mission.results import TraceWriter, read_trace
 from world_sim.sim.scenario import Scenario
-from world_sim.sim.world import World
+
+pytestmark = pytest.mark.ros
 
 QUICK = Scenario(n_sensors=40, area_width=200.0, area_height=200.0, target=(150.0, 150.0), max_epochs=120,
                  plan_iterations=500, d_bar=6, robot_range=100.0, seed=3)
 
 
 def _system(ros, scenario, *, sensors=None, trace=None, key=None, **kw):
-    streams = Streams.from_seed(scenario.seed)
-    s, stats = resolve_scenario(scenario, streams)
-    world = World(scenario=s, d_bar=s.d_bar, motion_rng=streams.motion, detect_rng=streams.detect,
-                  channel_rng=streams.channel)
-    node = ros.add(WorldSimNode(scenario=s, world=world, streams=streams, trace=trace, d_bar_stats=stats,
-                                context=ros.context, parameter_services=False, key=key, **kw))
+    setup = setup_mission(scenario)
+    s = setup.scenario
+    core = MissionCore(scenario=s, world=setup.world, ranging_rng=setup.streams.ranging,
+                       d_bar_stats=setup.d_bar_stats, count_implausible=False)
+    node = ros.add(WorldSimNode(core=core, trace=trace, context=ros.context, parameter_services=False, key=key,
+                                **kw))
     ros.add(RobotNavigatorNode(navigator=Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed),
                                context=ros.context, parameter_services=False, key=key))
     for i in (range(s.n_sensors) if sensors is None else sensors):
@@ -108,13 +112,14 @@ def test_scenario_parameters_round_trip(ros):
     assert scenario_from_parameters(values) == s
 
 
-def test_needs_a_resolved_scenario(ros):
-    s = Scenario(n_sensors=5)
-    streams = Streams.from_seed(0)
-    world = World(scenario=s.replace(d_bar=3), d_bar=3, motion_rng=streams.motion, detect_rng=streams.detect,
-                  channel_rng=streams.channel)
-    with pytest.raises(ValueError, match=r"scenario: d_bar must be resolved"):
-        WorldSimNode(scenario=s, world=world, streams=streams, context=ros.context)
+def test_needs_a_core_not_started(ros):
+    setup = setup_mission(Scenario(n_sensors=5, d_bar=3))
+    with pytest.raises(ValueError, match=r"core: expected a MissionCore, got World"):
+        WorldSimNode(core=setup.world, context=ros.context)
+    core = MissionCore(scenario=setup.scenario, world=setup.world, ranging_rng=setup.streams.ranging)
+    core.start(np.zeros(5))
+    with pytest.raises(ValueError, match=r"core: expected a mission not started, got one deciding"):
+        WorldSimNode(core=core, context=ros.context)
 
 
 # ---------------------------------------------------------------------------- authentication, faults, fuzzing

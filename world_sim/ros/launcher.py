@@ -276,6 +276,7 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
     from sensor_agent.host import format_ids
     from sensor_agent.node import spin_until
     from world_sim.sim.setup import setup_mission
+    from world_sim.mission.core import MissionCore
     from world_sim.node import WorldSimNode
     from world_sim.mission.results import TraceWriter, write_results
 
@@ -370,8 +371,9 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
         for w in workers:
             w.start()
         rclpy.init(context=ctx, domain_id=domain, args=[], signal_handler_options=SignalHandlerOptions.NO)
-        node = WorldSimNode(scenario=s, world=world, streams=streams, lockstep=lockstep, trace=trace_writer,
-                            d_bar_stats=d_bar_stats, progress=show, context=ctx, epoch_rate_hz=epoch_rate_hz,
+        core = MissionCore(scenario=s, world=world, ranging_rng=streams.ranging, d_bar_stats=d_bar_stats,
+                           count_implausible=False)
+        node = WorldSimNode(core=core, lockstep=lockstep, trace=trace_writer, progress=show, context=ctx, epoch_rate_hz=epoch_rate_hz,
                             discovery_timeout=discovery_timeout, missing_tx=missing_tx, dead_after=dead_after,
                             key=key)
         nav = RobotNavigatorNode(navigator=Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed),
