@@ -15,6 +15,7 @@ $(PY):
 # A non-editable install, so the ament index entries land in the venv prefix
 # exactly as a ros2 run on a full ROS install expects them.
 install: $(PY)
+	rm -rf build  # a stale build/lib would be installed beside the current modules
 	$(PY) -m pip install -q '.[test]'
 
 run: install

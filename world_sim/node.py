@@ -31,9 +31,10 @@ from visualization_msgs.msg import MarkerArray
 
 from msgs_json import SwarmKey, mission_markers, pose_to_msg
 from sensor_agent.node import AUTO_KEY, SENSOR_QOS, resolve_key, ros_session, sensor_topic, spin_until
-from sensor_agent.wire import Wire, detect_body, rx_body, rx_item, to_cdr
+from sensor_agent.wire import Wire, to_cdr
 from world_sim.mission.core import AskNavigator, EpochRecord, Finish, MissionCore, NextEpoch
 from world_sim.mission.results import TraceWriter
+from world_sim.ros.ledger import TxLedger
 from world_sim.ros.params import declare_scenario_parameters, scenario_from_parameters
 
 __all__ = ["WorldSimNode", "LATCHED_QOS", "main"]
@@ -109,8 +110,8 @@ class WorldSimNode(Node):
             raise ValueError(f"latency: must be >= 0, got {self.latency!r}")
         if not self.resend_period > 0:
             raise ValueError(f"resend_period: must be > 0, got {self.resend_period!r}")
-        if self.missing_tx not in ("drop", "last"):
-            raise ValueError(f"missing_tx: must be 'drop' or 'last', got {self.missing_tx!r}")
+        #: What each sensor said and when; the rules of an epoch's tx.
+        self.ledger = TxLedger(s.n_sensors, missing_tx=self.missing_tx)
 
         self.n = n = s.n_sensors
         #: Set to the results dict when the mission ends.
@@ -119,9 +120,7 @@ class WorldSimNode(Node):
         self._started = False
         self.rejected: Counter[str] = self.wire.rejected
         #: Authentic, well-formed messages that came too late or too early to matter, by kind.
-        self.ignored: Counter[str] = Counter()
-        self.late_tx = 0  # tx that arrived after their epoch was closed (non-lockstep)
-        self.missed_tx = 0  # sensor-epochs closed without that sensor's tx
+        self.ignored: Counter[str] = self.ledger.ignored
         self.resent = 0  # rx/detect or neighbours sent again because no answer came
         self.discovery_s: float | None = None
         #: Wall seconds from opening each epoch (rx/detect sent) to closing it (all tx in, or the tick).
@@ -130,14 +129,7 @@ class WorldSimNode(Node):
         # (physics, formatting, signing, the trace) besides the transport span above.
         self.epoch_cycle: list[float] = []
         self._cycle_from: float | None = None
-        self.known = np.zeros(n)  # last belief heard from each sensor (nu_0 = 0)
-        self.known_epoch = np.full(n, -1, dtype=np.int64)
-        self._late_epoch = np.full(n, -1, dtype=np.int64)
-        self.fresh = np.zeros(n, dtype=bool)  # tx of the last closed epoch arrived in time
-        self._replied = np.zeros(n, dtype=bool)
-        self._n_replied = 0
         self._open: Any = None  # the Epoch being gossiped, if any
-        self._open_k = 0
         self._open_bodies: list[tuple[str, str]] = []  # canonical rx and detect bodies of the open epoch
         self._opened_at = self._opened_first = 0.0
         self._cmd_epoch = -1
@@ -147,9 +139,6 @@ class WorldSimNode(Node):
         self._mission_t0 = 0.0
         self._in_flight: list[list[Any]] = []  # [timer, epoch, bodies] of deliveries held back by latency
         self._sub_ok = np.zeros(n, dtype=bool)
-        self._seen0 = np.zeros(n, dtype=bool)
-        self._n_live = n
-        self._heard_at = np.zeros(n)  # perf_counter of each sensor's last authentic tx
         # Delivery in id order. Measured (N=150, 2 workers, signed, 3 runs each): interleaving the workers'
         # shares (bit-reversed ids) made the lockstep epoch slower, median 71 ms against 49 ms.
         self._order = range(n)
@@ -218,14 +207,14 @@ class WorldSimNode(Node):
         for i in np.flatnonzero(~self._sub_ok):
             if self._rx[i].get_subscription_count() > 0 and self._detect[i].get_subscription_count() > 0:
                 self._sub_ok[i] = True
-        if self._sub_ok.all() and self._seen0.all():
+        if self._sub_ok.all() and self.ledger.seen0.all():
             self.discovery_s = time.perf_counter() - self._t0
             self.destroy_timer(self._discovery_timer)
             self.get_logger().info(f"all {self.n} sensors discovered in {self.discovery_s:.1f} s; mission starts")
             self._start()
             return
         if self.discovery_timeout > 0 and time.perf_counter() - self._t0 > self.discovery_timeout:
-            missing = np.flatnonzero(~(self._sub_ok & self._seen0))
+            missing = self.missing_sensors()
             shown = ", ".join(str(i) for i in missing[:10]) + (", ..." if missing.size > 10 else "")
             self.interrupt(f"discovery timeout: {missing.size} of {self.n} sensors not heard after "
                            f"{self.discovery_timeout:g} s (ids {shown})")
@@ -233,18 +222,16 @@ class WorldSimNode(Node):
     def missing_sensors(self) -> np.ndarray:
         """Ids of sensors not discovered yet (during discovery) or not answered the open epoch."""
         if self.phase == "discovery":
-            return np.flatnonzero(~(self._sub_ok & self._seen0))
+            return np.flatnonzero(~(self._sub_ok & self.ledger.seen0))
         if self._open is not None:
-            return np.flatnonzero(~self._replied)
+            return np.flatnonzero(~self.ledger.replied)
         return np.empty(0, dtype=np.intp)
 
     def _start(self) -> None:
         self._started = True
         self._mission_t0 = time.perf_counter()
-        self._heard_at[:] = self._mission_t0
-        self.fresh[:] = True
-        self.known_epoch[:] = 0
-        self._do(self.core.start(self.known.copy()))
+        self.ledger.start(self._mission_t0)
+        self._do(self.core.start(self.ledger.known.copy()))
 
     # ------------------------------------------------------------------ sensors
     def _tx_callback(self, i: int) -> Callable[[bytes | String], None]:
@@ -266,36 +253,10 @@ class WorldSimNode(Node):
 
     def _on_tx(self, i: int, epoch: int, value: float) -> None:
         if epoch == 0:
-            if self.phase == "discovery":
-                self._seen0[i] = True
-                self.known[i] = value  # nu_0: 0, or what an insider claims from the start
-            else:
-                self.ignored["tx:hello"] += 1
-            return
-        if epoch <= self.known_epoch[i]:
-            self.ignored["tx:repeat"] += 1
-            return
-        if epoch > self.world.epoch:
-            self.ignored["tx:future"] += 1  # no such epoch was sent: whoever signed it is confused
-            return
-        if self.dead[i]:
-            self.ignored["tx:dead"] += 1
-            return
-        self._heard_at[i] = time.perf_counter()
-        if self._open is not None and epoch == self._open_k:
-            if not self._replied[i]:
-                self._replied[i] = True
-                self._n_replied += 1
-            self.known[i] = value
-            self.known_epoch[i] = epoch
-            if self.lockstep and self._n_replied == self._n_live:
-                self._close_epoch()
-        elif epoch > self._late_epoch[i]:  # its epoch closed without it; not a repeat of a late one
-            self._late_epoch[i] = epoch
-            self.late_tx += 1
-            if self.missing_tx == "last":  # then it still is i's newest belief
-                self.known[i] = value
-                self.known_epoch[i] = epoch
+            self.ledger.hello(i, value, discovering=self.phase == "discovery")
+        elif self.ledger.receive(i, epoch, value, world_epoch=self.world.epoch, dead=bool(self.dead[i]),
+                                 now=time.perf_counter()) and self.lockstep:
+            self._close_epoch()
 
     # ------------------------------------------------------------------ the core's actions
     def _do(self, actions: list) -> None:
@@ -338,27 +299,16 @@ class WorldSimNode(Node):
     def _open_epoch(self, first: bool) -> None:
         now = time.perf_counter()
         if first:
-            self._heard_at[:] = now  # the silence that counts starts when the world waits again
+            self.ledger.heard_at[:] = now  # the silence that counts starts when the world waits again
             if self._tick_timer is not None:
                 self._tick_timer.reset()  # a full period for this first epoch
         elif self._cycle_from is not None:
             self.epoch_cycle.append(now - self._cycle_from)
         self._cycle_from = now
         e = self.core.open_epoch().epoch
-        k, links = e.index, e.links
-        use_fresh = self.missing_tx == "drop"
-        fresh, detected = self.fresh.tolist(), e.detected.tolist()
-        indptr, indices = links.indptr.tolist(), links.indices.tolist()
-        # Each belief goes into every neighbour's rx: format it once (canonical JSON, see sensor_agent.wire).
-        items = [rx_item(j, b) for j, b in enumerate(self.known.tolist())]
-        det = (detect_body(k, False), detect_body(k, True))
-        bodies = []
-        for i in range(self.n):
-            row = indices[indptr[i]:indptr[i + 1]]
-            bodies.append((rx_body(k, [items[j] for j in row if not use_fresh or fresh[j]]), det[detected[i]]))
-        self._open, self._open_k, self._open_bodies = e, k, bodies
-        self._replied[:] = False
-        self._n_replied = 0
+        k = e.index
+        self._open, self._open_bodies = e, self.ledger.open(e)
+        bodies = self._open_bodies
         self._opened_at = self._opened_first = time.perf_counter()
         if self.latency > 0:
             # The channel delays; it does not drop: an epoch that closes first still gets delivered, late.
@@ -378,7 +328,7 @@ class WorldSimNode(Node):
 
     def _deliver(self, ids, bodies: list[tuple[str, str]] | None = None, epoch: int | None = None) -> None:
         # Signed at each delivery: a re-send needs a fresh nonce.
-        bodies, epoch = (self._open_bodies, self._open_k) if bodies is None else (bodies, epoch)
+        bodies, epoch = (self._open_bodies, self._open.index) if bodies is None else (bodies, epoch)
         enc = self.wire.encode_body
         for i in ids:
             rx, det = bodies[i]
@@ -392,9 +342,7 @@ class WorldSimNode(Node):
     def _close_epoch(self) -> None:
         self._open = None
         self.epoch_wall.append(time.perf_counter() - self._opened_first)
-        self.missed_tx += int(self._n_live - self._n_replied)  # the dead are not expected to answer
-        self.fresh[:] = self._replied
-        self._do(self.core.epoch_closed(self.known.copy()))
+        self._do(self.core.epoch_closed(self.ledger.close()))
 
     def _record(self, rec: EpochRecord) -> None:
         if self.trace is not None:
@@ -431,15 +379,15 @@ class WorldSimNode(Node):
         if self.phase != "advancing" or self._open is None:
             return
         if self.dead_after > 0:
-            silent = np.flatnonzero(~self._replied & ~self.dead & (now - self._heard_at > self.dead_after))
+            silent = self.ledger.silent(self.dead, now=now, longer_than=self.dead_after)
             if silent.size:
                 self.mark_dead(silent, f"silent for {self.dead_after:g} s")
                 if self._open is None or self.phase != "advancing":
                     return  # marking them closed the epoch
-        if self.lockstep and not any(k == self._open_k for _, k, _ in self._in_flight) \
+        if self.lockstep and not any(k == self._open.index for _, k, _ in self._in_flight) \
                 and now - self._opened_at > self.resend_period:
             # Sensors answer a repeated epoch by re-sending its tx; nothing steps twice.
-            ids = np.flatnonzero(~self._replied & ~self.dead)
+            ids = self.ledger.unanswered(self.dead)
             self.resent += int(ids.size)
             self._opened_at = now
             self._deliver(ids)
@@ -452,13 +400,11 @@ class WorldSimNode(Node):
         new = self.core.sensors_dead(ids, reason)
         if not new.size:
             return new
-        self._n_live = int(self.n - np.count_nonzero(self.dead))
-        self._replied[new] = False
-        self._n_replied = int(np.count_nonzero(self._replied & ~self.dead))
+        nobody_awaited = self.ledger.mark_dead(new, self.dead)
         shown = ", ".join(str(i) for i in new[:10]) + (", ..." if new.size > 10 else "")
         self.get_logger().warning(f"epoch {self.world.epoch}: {new.size} sensors marked dead ({reason}): ids "
-                                  f"{shown}; {self._n_live} of {self.n} left")
-        if self.lockstep and self._open is not None and self._n_replied == self._n_live:
+                                  f"{shown}; {self.ledger.n_live} of {self.n} left")
+        if self.lockstep and self._open is not None and nobody_awaited:
             self._close_epoch()
         return new
 
@@ -490,8 +436,8 @@ class WorldSimNode(Node):
         return {
             "kind": "ros2", "lockstep": self.lockstep,
             "epoch_rate_hz": None if self.lockstep else self.epoch_rate_hz, "latency": self.latency,
-            "missing_tx": self.missing_tx, "discovery_s": self.discovery_s, "late_tx": self.late_tx,
-            "missed_tx": self.missed_tx, "resent": self.resent, "rejected": dict(self.rejected),
+            "missing_tx": self.missing_tx, "discovery_s": self.discovery_s, "late_tx": self.ledger.late_tx,
+            "missed_tx": self.ledger.missed_tx, "resent": self.resent, "rejected": dict(self.rejected),
             "ignored": dict(sorted(self.ignored.items())), "dead_after": self.dead_after,
             "dead": list(self.core.dead_log), "dead_total": int(np.count_nonzero(self.dead)),
             "epoch_ms_median": 1000 * float(np.median(wall)) if wall else None,

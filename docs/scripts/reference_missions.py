@@ -66,7 +66,10 @@ LAUNCHES: list[tuple[str, list[str], int]] = [
     ("launch_obstacles", [OBST, "n_sensors=80", "kernel=tps"], 2),
 ]
 _VOLATILE = {"wall_s", "launch", "security"}
-_VOLATILE_TRANSPORT = {"discovery_s", "epoch_ms_median", "epoch_ms_p90", "epoch_cycle_ms_median", "resent"}
+# Timing, not the mission: hellos repeat every 0.5 s until a sensor's first rx arrives, and a re-send after
+# resend_period brings repeats (ignored tx:hello, tx:repeat, cmd:stale).
+_VOLATILE_TRANSPORT = {"discovery_s", "epoch_ms_median", "epoch_ms_p90", "epoch_cycle_ms_median", "resent",
+                       "ignored"}
 
 
 def record_launches(out_dir: str) -> None:
@@ -89,8 +92,6 @@ def record_launches(out_dir: str) -> None:
             res.pop(k, None)
         for k in _VOLATILE_TRANSPORT:
             res.get("transport", {}).pop(k, None)
-        # Hellos repeat every 0.5 s until a sensor's first rx arrives: how many come after the start is timing.
-        res.get("transport", {}).get("ignored", {}).pop("tx:hello", None)
         Path(f"{stem}.json").write_text(json.dumps(res, indent=1, sort_keys=True) + "\n")
         print(f"{name}: {res['reason']}", flush=True)
 

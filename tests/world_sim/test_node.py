@@ -239,8 +239,9 @@ def test_destroyed_sensors_are_marked_dead_and_the_mission_completes(ros):
 
 
 def _world_state(node):
-    return (node.known.tobytes(), node.known_epoch.tobytes(), node._replied.tobytes(), node._n_replied, node.phase,
-            node.world.epoch, node._cmd_epoch, len(node.out["waypoints"]), node.dead.tobytes(), node.late_tx)
+    led = node.ledger
+    return (led.known.tobytes(), led.known_epoch.tobytes(), led.replied.tobytes(), led.n_replied, node.phase,
+            node.world.epoch, node._cmd_epoch, len(node.out["waypoints"]), node.dead.tobytes(), led.late_tx)
 
 
 def _world_handled(node):
@@ -274,7 +275,7 @@ def test_fuzzed_tx_and_cmd_never_crash_nor_change_the_world(ros, tmp_path, auth,
 
     for i in (0, 17):
         # Epochs the world must ignore: repeats of what it has, or epochs it never sent.
-        old = int(node.known_epoch[i])
+        old = int(node.ledger.known_epoch[i])
         epochs = st.integers(1, old) | st.integers(k + 1, k + 5)
         fuzz(sensor_topic(i, "tx"), "belief", lambda draw, i=i, epochs=epochs: {
             "schema": "belief/1", "sender": i, "epoch": draw(epochs), "belief": draw(st.floats(0, 1))}, f"sensor_{i}")
@@ -310,7 +311,7 @@ def test_garbage_tx_over_dds_is_counted(ros):
     cmd.publish(String(data=json.dumps({"schema": "cmd/1", "epoch": 0, "plan_id": 1, "controls": [[9.0, 0.0, 5.0]]})))
     assert ros.spin_until(lambda: sum(node.rejected.values()) == len(batch) + 2, timeout=10), dict(node.rejected)
     assert dict(node.rejected) == {"tx:message": 3, "tx:unsigned": 2, "tx:forged": 1, "cmd:unsigned": 1}
-    assert not node._seen0.any() and node.phase == "discovery"
+    assert not node.ledger.seen0.any() and node.phase == "discovery"
 
 
 def test_a_restarted_sensor_is_heard_and_replays_of_its_old_messages_are_not(ros):
@@ -322,7 +323,7 @@ def test_a_restarted_sensor_is_heard_and_replays_of_its_old_messages_are_not(ros
     tx3 = _tx_capture(ros, peer, 3)  # before the sensors exist: it hears their hellos too
     node = _system(ros, QUICK, key=KEY, resend_period=3.0)
     to_world = peer.create_publisher(String, sensor_topic(3, "tx"), SENSOR_QOS)
-    assert ros.spin_until(lambda: node.world.epoch >= 6 and node.known_epoch[3] >= 5, timeout=30)
+    assert ros.spin_until(lambda: node.world.epoch >= 6 and node.ledger.known_epoch[3] >= 5, timeout=30)
     old = next(n for n in ros.nodes if isinstance(n, SensorAgentNode) and n.sensor_id == 3)
     ros.executor.remove_node(old)
     ros.nodes.remove(old)

@@ -1,0 +1,132 @@
+"""What the world heard from each sensor over ROS: the rules of an epoch's tx, without rclpy.
+
+The world node keeps one :class:`TxLedger`: each sensor's newest belief and its epoch, who answered the
+open epoch, and what came too early, too late or twice. From it the node builds the next epoch's rx
+bodies (a belief missed in its epoch is left out with ``missing_tx="drop"``, or its last value is
+delivered with ``"last"``) and decides when a lockstep epoch may close: when every live sensor answered.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+
+from sensor_agent.wire import detect_body, rx_body, rx_item
+from world_sim.sim.world import Epoch
+
+__all__ = ["TxLedger"]
+
+
+class TxLedger:
+    """Per-sensor tx bookkeeping of the world node.
+
+    Parameters
+    ----------
+    n : int
+        Number of sensors.
+    missing_tx : {"drop", "last"}
+        A tx that missed its epoch: leave the sender out of the next rx, or deliver its last belief.
+    """
+
+    def __init__(self, n: int, *, missing_tx: str = "drop") -> None:
+        if missing_tx not in ("drop", "last"):
+            raise ValueError(f"missing_tx: must be 'drop' or 'last', got {missing_tx!r}")
+        self.n = n
+        self.missing_tx = missing_tx
+        self.known = np.zeros(n)  # last belief heard from each sensor (nu_0 = 0)
+        self.known_epoch = np.full(n, -1, dtype=np.int64)
+        self._late_epoch = np.full(n, -1, dtype=np.int64)
+        self.fresh = np.zeros(n, dtype=bool)  # tx of the last closed epoch arrived in time
+        self.seen0 = np.zeros(n, dtype=bool)  # epoch-0 hello heard during discovery
+        self.replied = np.zeros(n, dtype=bool)
+        self.n_replied = 0
+        self.n_live = n
+        self.heard_at = np.zeros(n)  # clock time of each sensor's last authentic tx
+        #: The epoch whose tx are awaited, or None between epochs.
+        self.open_k: int | None = None
+        #: Authentic, well-formed tx that came too late or too early to matter, by kind.
+        self.ignored: Counter[str] = Counter()
+        self.late_tx = 0  # tx that arrived after their epoch was closed (non-lockstep)
+        self.missed_tx = 0  # sensor-epochs closed without that sensor's tx
+
+    def hello(self, i: int, value: float, *, discovering: bool) -> None:
+        """Sensor ``i``'s epoch-0 tx: its nu_0 (0, or an insider's claim) while discovering, else ignored."""
+        if discovering:
+            self.seen0[i] = True
+            self.known[i] = value
+        else:
+            self.ignored["tx:hello"] += 1
+
+    def start(self, now: float) -> None:
+        """The mission starts: every hello counts as the tx of epoch 0."""
+        self.heard_at[:] = now
+        self.fresh[:] = True
+        self.known_epoch[:] = 0
+
+    def receive(self, i: int, epoch: int, value: float, *, world_epoch: int, dead: bool, now: float) -> bool:
+        """Sensor ``i``'s tx of ``epoch`` >= 1; True when it was the last live answer the open epoch awaited."""
+        if epoch <= self.known_epoch[i]:
+            self.ignored["tx:repeat"] += 1
+            return False
+        if epoch > world_epoch:
+            self.ignored["tx:future"] += 1  # no such epoch was sent: whoever signed it is confused
+            return False
+        if dead:
+            self.ignored["tx:dead"] += 1
+            return False
+        self.heard_at[i] = now
+        if epoch == self.open_k:
+            if not self.replied[i]:
+                self.replied[i] = True
+                self.n_replied += 1
+            self.known[i] = value
+            self.known_epoch[i] = epoch
+            return self.n_replied == self.n_live
+        if epoch > self._late_epoch[i]:  # its epoch closed without it; not a repeat of a late one
+            self._late_epoch[i] = epoch
+            self.late_tx += 1
+            if self.missing_tx == "last":  # then it still is i's newest belief
+                self.known[i] = value
+                self.known_epoch[i] = epoch
+        return False
+
+    def open(self, e: Epoch) -> list[tuple[str, str]]:
+        """Await the tx of epoch ``e``; return each sensor's canonical (rx, detect) bodies for it."""
+        k, links = e.index, e.links
+        use_fresh = self.missing_tx == "drop"
+        fresh, detected = self.fresh.tolist(), e.detected.tolist()
+        indptr, indices = links.indptr.tolist(), links.indices.tolist()
+        # Each belief goes into every neighbour's rx: format it once (canonical JSON, see sensor_agent.wire).
+        items = [rx_item(j, b) for j, b in enumerate(self.known.tolist())]
+        det = (detect_body(k, False), detect_body(k, True))
+        bodies = []
+        for i in range(self.n):
+            row = indices[indptr[i]:indptr[i + 1]]
+            bodies.append((rx_body(k, [items[j] for j in row if not use_fresh or fresh[j]]), det[detected[i]]))
+        self.replied[:] = False
+        self.n_replied = 0
+        self.open_k = k
+        return bodies
+
+    def close(self) -> np.ndarray:
+        """Close the open epoch: the beliefs the world holds now, shape (N,) (a copy)."""
+        self.open_k = None
+        self.missed_tx += int(self.n_live - self.n_replied)  # the dead are not expected to answer
+        self.fresh[:] = self.replied
+        return self.known.copy()
+
+    def mark_dead(self, new: np.ndarray, dead: np.ndarray) -> bool:
+        """Sensors ``new`` died (``dead`` is the mask of all); True when the open epoch awaits nobody now."""
+        self.n_live = int(self.n - np.count_nonzero(dead))
+        self.replied[new] = False
+        self.n_replied = int(np.count_nonzero(self.replied & ~dead))
+        return self.open_k is not None and self.n_replied == self.n_live
+
+    def unanswered(self, dead: np.ndarray) -> np.ndarray:
+        """Live sensors that have not answered the open epoch."""
+        return np.flatnonzero(~self.replied & ~dead)
+
+    def silent(self, dead: np.ndarray, *, now: float, longer_than: float) -> np.ndarray:
+        """Live sensors that have not answered and were last heard more than ``longer_than`` ago."""
+        return np.flatnonzero(~self.replied & ~dead & (now - self.heard_at > longer_than))
