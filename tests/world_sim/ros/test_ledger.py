@@ -1,0 +1,76 @@
+"""The world node's tx rules, without DDS."""
+
+import json
+
+import numpy as np
+import pytest
+
+from sensor_agent.gossip import Links
+from world_sim.ros.ledger import TxLedger
+from world_sim.sim.world import Epoch
+
+
+def _epoch(k, rows, detected=None):
+    n = len(rows)
+    indptr = np.cumsum([0] + [len(r) for r in rows])
+    links = Links(indptr, np.asarray([j for r in rows for j in r], dtype=np.int64))
+    det = np.zeros(n, dtype=bool) if detected is None else np.asarray(detected)
+    return Epoch(index=k, positions=np.zeros((n, 2)), detected=det, links=links, capped=0, dropped=0, lost=0)
+
+
+def _started(n=3, **kw):
+    led = TxLedger(n, **kw)
+    for i in range(n):
+        led.hello(i, 0.1 * i, discovering=True)
+    led.start(now=0.0)
+    return led
+
+
+def test_the_last_live_answer_closes_the_epoch():
+    led = _started()
+    led.open(_epoch(1, [[1], [0], []]))
+    assert [led.receive(i, 1, 0.5, world_epoch=1, dead=False, now=1.0) for i in range(3)] == [False, False, True]
+    np.testing.assert_array_equal(led.close(), [0.5, 0.5, 0.5])
+    assert led.missed_tx == 0 and led.fresh.all()
+
+
+def test_repeats_futures_and_the_dead_are_ignored_and_counted():
+    led = _started()
+    led.open(_epoch(1, [[], [], []]))
+    assert not led.receive(0, 1, 0.5, world_epoch=1, dead=False, now=1.0)
+    assert not led.receive(0, 1, 0.9, world_epoch=1, dead=False, now=1.0)  # a repeat
+    assert not led.receive(1, 2, 0.9, world_epoch=1, dead=False, now=1.0)  # from the future
+    assert not led.receive(2, 1, 0.9, world_epoch=1, dead=True, now=1.0)
+    led.hello(1, 0.7, discovering=False)
+    assert dict(led.ignored) == {"tx:repeat": 1, "tx:future": 1, "tx:dead": 1, "tx:hello": 1}
+    assert led.known.tolist() == [0.5, 0.1, 0.2]
+
+
+@pytest.mark.parametrize("missing_tx, delivered", [("drop", [0]), ("last", [0, 1])])
+def test_a_late_tx_is_dropped_or_delivered_as_the_last_belief(missing_tx, delivered):
+    led = _started(missing_tx=missing_tx)
+    led.open(_epoch(1, [[], [], []]))
+    led.receive(0, 1, 0.5, world_epoch=1, dead=False, now=1.0)
+    led.receive(2, 1, 0.5, world_epoch=1, dead=False, now=1.0)
+    led.close()  # sensor 1 missed epoch 1
+    assert led.missed_tx == 1 and led.fresh.tolist() == [True, False, True]
+    led.receive(1, 1, 0.8, world_epoch=1, dead=False, now=2.0)
+    led.receive(1, 1, 0.8, world_epoch=1, dead=False, now=2.0)  # a repeat of the late one
+    assert led.late_tx == 1
+    rx, _ = led.open(_epoch(2, [[], [], [0, 1]]))[2]
+    assert [m["sender"] for m in json.loads("{" + rx + "}")["messages"]] == delivered  # a body: no braces
+
+
+def test_marking_the_awaited_dead_leaves_nobody_to_wait_for():
+    led = _started()
+    led.open(_epoch(1, [[], [], []]))
+    led.receive(0, 1, 0.5, world_epoch=1, dead=False, now=1.0)
+    dead = np.array([False, True, True])
+    assert led.unanswered(np.zeros(3, dtype=bool)).tolist() == [1, 2]
+    assert led.silent(np.zeros(3, dtype=bool), now=11.0, longer_than=10.0).tolist() == [1, 2]
+    assert led.mark_dead(np.array([1, 2]), dead) and led.n_live == 1
+
+
+def test_bad_missing_tx_is_named():
+    with pytest.raises(ValueError, match=r"missing_tx: must be 'drop' or 'last', got 'keep'"):
+        TxLedger(3, missing_tx="keep")
