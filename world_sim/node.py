@@ -22,7 +22,6 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
@@ -35,7 +34,8 @@ from sensor_agent.wire import Wire, to_cdr
 from world_sim.mission.core import AskNavigator, EpochRecord, Finish, MissionCore, NextEpoch
 from world_sim.mission.results import TraceWriter
 from world_sim.ros.ledger import TxLedger
-from world_sim.ros.params import declare_scenario_parameters, scenario_from_parameters
+from world_sim.ros.params import (WorldNodeOptions, declare_scenario_parameters, declare_world_parameters,
+                                  scenario_from_parameters)
 
 __all__ = ["WorldSimNode", "LATCHED_QOS", "main"]
 
@@ -58,58 +58,39 @@ class WorldSimNode(Node):
     core : MissionCore
         Fresh (not started); built from :func:`world_sim.sim.setup.setup_mission` with
         ``count_implausible=False`` (the sensors count what they drop; a launcher sums their reports).
-    lockstep : bool
-        Close an epoch when every live sensor answered (deterministic) instead of on a wall-clock timer.
     trace : TraceWriter, optional
         One line per closed epoch; closed when the mission ends.
     progress : callable, optional
         Called after every epoch with ``epoch``, ``state``, ``waypoint_belief``, ``distance``.
     context, node_name, parameter_services
         As for :class:`rclpy.node.Node`.
-    epoch_rate_hz, latency, discovery_timeout, resend_period, marker_every, missing_tx, dead_after
-        Defaults of the node parameters of the same names; ``latency`` defaults to the scenario's;
-        ``dead_after`` (seconds, 0 = never) is how long a sensor may keep the world waiting.
     key : SwarmKey, None or "auto"
         The swarm key (:func:`sensor_agent.node.resolve_key`); None = unsigned messages.
+    **options
+        :class:`~world_sim.ros.params.WorldNodeOptions` (lockstep, epoch_rate_hz, latency, ...): the
+        defaults of the node parameters of the same names.
     """
 
-    def __init__(self, *, core: MissionCore, lockstep: bool = True, trace: TraceWriter | None = None,
+    def __init__(self, *, core: MissionCore, trace: TraceWriter | None = None,
                  progress: Callable[[dict], None] | None = None, context: Any = None,
-                 node_name: str = "world_sim", parameter_services: bool = True, epoch_rate_hz: float = 10.0,
-                 latency: float | None = None, discovery_timeout: float = 60.0, resend_period: float = 2.0,
-                 marker_every: int = 5, missing_tx: str = "drop", dead_after: float = 10.0,
-                 key: SwarmKey | str | None = AUTO_KEY) -> None:
+                 node_name: str = "world_sim", parameter_services: bool = True,
+                 key: SwarmKey | str | None = AUTO_KEY, **options: Any) -> None:
         if not isinstance(core, MissionCore):
             raise ValueError(f"core: expected a MissionCore, got {type(core).__name__}")
         if core.phase != "ready":
             raise ValueError(f"core: expected a mission not started, got one {core.phase}")
+        defaults = WorldNodeOptions(**options)
         super().__init__(node_name, context=context, start_parameter_services=parameter_services)
         self.core = core
         s = core.scenario
         self.trace = trace
         self.progress = progress
-        declare_scenario_parameters(self, s, ignore_override=True)
-        self.lockstep = bool(self.declare_parameter("lockstep", bool(lockstep)).value)
-        self.epoch_rate_hz = float(self.declare_parameter("epoch_rate_hz", float(epoch_rate_hz)).value)
-        # "latency" is a scenario key, declared above; the keyword overrides the scenario's value.
-        self.latency = float(s.latency if latency is None else latency)
-        if self.latency != s.latency:
-            self.set_parameters([Parameter("latency", Parameter.Type.DOUBLE, self.latency)])
-        self.discovery_timeout = float(self.declare_parameter("discovery_timeout", float(discovery_timeout)).value)
-        self.resend_period = float(self.declare_parameter("resend_period", float(resend_period)).value)
-        self.marker_every = int(self.declare_parameter("marker_every", int(marker_every)).value)
-        self.missing_tx = str(self.declare_parameter("missing_tx", str(missing_tx)).value)
-        self.dead_after = float(self.declare_parameter("dead_after", float(dead_after)).value)
-        if not self.dead_after >= 0:
-            raise ValueError(f"dead_after: must be >= 0 (0 = never), got {self.dead_after!r}")
+        self.options = o = declare_world_parameters(self, s, defaults)
+        self.lockstep, self.epoch_rate_hz, self.latency = o.lockstep, o.epoch_rate_hz, o.latency
+        self.discovery_timeout, self.resend_period, self.dead_after = o.discovery_timeout, o.resend_period, o.dead_after
+        self.marker_every, self.missing_tx = o.marker_every, o.missing_tx
         #: Signing and verification per topic; what was dropped and why.
         self.wire = Wire(key=resolve_key(self, key), sender=node_name, log=self.get_logger().warning)
-        if not self.epoch_rate_hz > 0:
-            raise ValueError(f"epoch_rate_hz: must be > 0, got {self.epoch_rate_hz!r}")
-        if self.latency < 0:
-            raise ValueError(f"latency: must be >= 0, got {self.latency!r}")
-        if not self.resend_period > 0:
-            raise ValueError(f"resend_period: must be > 0, got {self.resend_period!r}")
         #: What each sensor said and when; the rules of an epoch's tx.
         self.ledger = TxLedger(s.n_sensors, missing_tx=self.missing_tx)
 

@@ -6,6 +6,7 @@ with 0 meaning "estimate".
 
 from __future__ import annotations
 
+from dataclasses import dataclass, fields
 from typing import Any
 
 from rclpy.node import Node
@@ -13,7 +14,7 @@ from rclpy.parameter import Parameter
 
 from world_sim.sim.scenario import KINDS, Scenario, from_mapping
 
-__all__ = ["declare_scenario_parameters", "scenario_from_parameters"]
+__all__ = ["declare_scenario_parameters", "scenario_from_parameters", "WorldNodeOptions", "declare_world_parameters"]
 
 
 def _to_param_value(kind: str, value: Any) -> Any:
@@ -64,3 +65,48 @@ def scenario_from_parameters(values: dict[str, Any]) -> Scenario:
             value = None if int(value) == 0 else int(value)
         out[key] = value
     return from_mapping(out, source="parameters")
+
+
+@dataclass(frozen=True)
+class WorldNodeOptions:
+    """How the world node runs the mission over ROS (the defaults of its node parameters).
+
+    ``latency`` None means the scenario's; ``dead_after`` (seconds, 0 = never) is how long a sensor may keep
+    the world waiting before it is marked dead.
+    """
+
+    lockstep: bool = True
+    epoch_rate_hz: float = 10.0
+    latency: float | None = None
+    discovery_timeout: float = 60.0
+    resend_period: float = 2.0
+    marker_every: int = 5
+    missing_tx: str = "drop"
+    dead_after: float = 10.0
+
+    def __post_init__(self) -> None:
+        if not self.dead_after >= 0:
+            raise ValueError(f"dead_after: must be >= 0 (0 = never), got {self.dead_after!r}")
+        if not self.epoch_rate_hz > 0:
+            raise ValueError(f"epoch_rate_hz: must be > 0, got {self.epoch_rate_hz!r}")
+        if self.latency is not None and self.latency < 0:
+            raise ValueError(f"latency: must be >= 0, got {self.latency!r}")
+        if not self.resend_period > 0:
+            raise ValueError(f"resend_period: must be > 0, got {self.resend_period!r}")
+        if self.missing_tx not in ("drop", "last"):
+            raise ValueError(f"missing_tx: must be 'drop' or 'last', got {self.missing_tx!r}")
+
+
+def declare_world_parameters(node: Node, scenario: Scenario, options: WorldNodeOptions) -> WorldNodeOptions:
+    """Declare the scenario's keys and the world node's options as ``node``'s parameters; return the options.
+
+    A value given on the command line (``-p lockstep:=false``) wins over ``options``; ``latency`` is a
+    scenario key, and an ``options.latency`` overrides the scenario's.
+    """
+    declare_scenario_parameters(node, scenario, ignore_override=True)
+    values = {f.name: node.declare_parameter(f.name, type(getattr(options, f.name))(getattr(options, f.name))).value
+              for f in fields(WorldNodeOptions) if f.name != "latency"}
+    latency = float(scenario.latency if options.latency is None else options.latency)
+    if latency != scenario.latency:
+        node.set_parameters([Parameter("latency", Parameter.Type.DOUBLE, latency)])
+    return WorldNodeOptions(**values, latency=latency)
