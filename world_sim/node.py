@@ -10,7 +10,6 @@ lockstep protocol and the dead-sensor rules.
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from collections import Counter
@@ -18,37 +17,22 @@ from typing import Any, Callable
 
 import numpy as np
 import rclpy
-from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PoseStamped
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
-from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
-from visualization_msgs.msg import MarkerArray
 
-from msgs_json import SwarmKey, mission_markers, pose_to_msg
+from msgs_json import SwarmKey
 from sensor_agent.node import AUTO_KEY, SENSOR_QOS, resolve_key, ros_session, sensor_topic, spin_until
 from sensor_agent.wire import Wire, to_cdr
 from world_sim.mission.core import AskNavigator, EpochRecord, Finish, MissionCore, NextEpoch
 from world_sim.mission.results import TraceWriter
 from world_sim.ros.ledger import TxLedger
+from world_sim.ros.live import LATCHED_QOS, LiveTopics
 from world_sim.ros.params import (WorldNodeOptions, declare_scenario_parameters, declare_world_parameters,
                                   scenario_from_parameters)
 
 __all__ = ["WorldSimNode", "LATCHED_QOS", "main"]
-
-#: One-per-event topics a late joiner wants the last value of (neighbours, cmd, status, epoch, markers).
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-_STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
-
-
-def _stamp(seconds: float) -> Time:
-    sec = int(math.floor(seconds))
-    return Time(sec=sec, nanosec=int(round((seconds - sec) * 1e9)) % 1_000_000_000)
-
 
 class WorldSimNode(Node):
     """The simulated world as a ROS 2 node, around a :class:`~world_sim.mission.core.MissionCore`.
@@ -88,7 +72,7 @@ class WorldSimNode(Node):
         self.options = o = declare_world_parameters(self, s, defaults)
         self.lockstep, self.epoch_rate_hz, self.latency = o.lockstep, o.epoch_rate_hz, o.latency
         self.discovery_timeout, self.resend_period, self.dead_after = o.discovery_timeout, o.resend_period, o.dead_after
-        self.marker_every, self.missing_tx = o.marker_every, o.missing_tx
+        self.missing_tx = o.missing_tx
         #: Signing and verification per topic; what was dropped and why.
         self.wire = Wire(key=resolve_key(self, key), sender=node_name, log=self.get_logger().warning)
         #: What each sensor said and when; the rules of an epoch's tx.
@@ -129,8 +113,6 @@ class WorldSimNode(Node):
         self._tx_topic = [w.topic(sensor_topic(i, "tx")) for i in range(n)]
         self._cmd_topic = w.topic("robot/cmd")
         self._neigh_topic = w.topic("robot/neighbours")
-        self._status_topic = w.topic("mission/status")
-        self._epoch_topic = w.topic("world/epoch")
         self._rx = [self.create_publisher(String, sensor_topic(i, "rx"), SENSOR_QOS) for i in range(n)]
         self._detect = [self.create_publisher(String, sensor_topic(i, "detect"), SENSOR_QOS) for i in range(n)]
         # raw=True: the callbacks get the serialized String and decode it themselves (sensor_agent.wire).
@@ -138,11 +120,7 @@ class WorldSimNode(Node):
                                                raw=True) for i in range(n)]
         self._neigh_pub = self.create_publisher(String, "robot/neighbours", LATCHED_QOS)
         self.create_subscription(String, "robot/cmd", self._on_cmd, LATCHED_QOS, raw=True)
-        self._status_pub = self.create_publisher(String, "mission/status", LATCHED_QOS)
-        self._epoch_pub = self.create_publisher(String, "world/epoch", LATCHED_QOS)
-        self._clock_pub = self.create_publisher(Clock, "/clock", _STREAM_QOS)
-        self._pose_pub = self.create_publisher(PoseStamped, "world/robot_pose", _STREAM_QOS)
-        self._marker_pub = self.create_publisher(MarkerArray, "world/markers", LATCHED_QOS)
+        self.live = LiveTopics(self, w, core, marker_every=o.marker_every)
         self._discovery_timer = self.create_timer(0.05, self._check_discovery)
         self._resend_timer = self.create_timer(self.resend_period / 2.0, self._resend)
         self._tick_timer = None
@@ -330,25 +308,7 @@ class WorldSimNode(Node):
             self.trace.epoch(**rec.trace_fields())
         if self.progress is not None:
             self.progress(rec.progress)
-        stamp = _stamp(rec.epoch.index * self.scenario.epoch_duration)
-        # Nobody listening (the usual headless run): skip building messages nobody reads.
-        if self._clock_pub.get_subscription_count():
-            self._clock_pub.publish(Clock(clock=stamp))
-        self._epoch_pub.publish(to_cdr(self.wire.encode(self._epoch_topic, "epoch",
-                                                        {"epoch": rec.epoch.index, "done": False, "reason": ""})))
-        if self._pose_pub.get_subscription_count():
-            self._pose_pub.publish(pose_to_msg(*rec.robot_pose, frame_id="world", stamp=stamp))
-        if self.marker_every > 0 and rec.epoch.index % self.marker_every == 0 \
-                and self._marker_pub.get_subscription_count():
-            self._publish_markers(stamp)
-
-    def _publish_markers(self, stamp: Time) -> None:
-        self._marker_pub.publish(mission_markers(
-            sensor_positions=self.world.positions, beliefs=self.belief, target=self.core.target,
-            obstacles=np.asarray(self.scenario.obstacles, dtype=float).reshape(-1, 3),
-            trajectory=np.asarray(self.out["trajectory"], dtype=float),
-            waypoints=np.asarray(self.out["waypoints"], dtype=float).reshape(-1, 2), frame_id="world",
-            stamp=stamp))
+        self.live.epoch(rec)
 
     # ------------------------------------------------------------------ supervision
     def _resend(self) -> None:
@@ -427,16 +387,9 @@ class WorldSimNode(Node):
         }
 
     def _announce_end(self, out: dict[str, Any]) -> None:
-        epoch, reason = self.world.epoch, str(out["reason"])[:1000]
-        state = "reached" if out["success"] else "failed"
-        self._status_pub.publish(to_cdr(self.wire.encode(self._status_topic, "status", {
-            "epoch": epoch, "state": state, "waypoint_belief": self.core.waypoint_belief,
-            "waypoint": self.core.waypoint, "message": reason})))
-        self._epoch_pub.publish(to_cdr(self.wire.encode(self._epoch_topic, "epoch", {
-            "epoch": epoch, "done": True, "reason": reason})))
-        self._publish_markers(_stamp(epoch * self.scenario.epoch_duration))
+        self.live.end(out)
         level = self.get_logger().info if out["success"] else self.get_logger().warning
-        level(f"mission over after {epoch} epochs: {out['reason']}")
+        level(f"mission over after {self.world.epoch} epochs: {out['reason']}")
 
 
 def main(args: list[str] | None = None) -> None:
