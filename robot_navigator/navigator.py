@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from robot_navigator.planner import Plan, plan_path
+from robot_navigator.planning import Plan, plan_path
 from robot_navigator.surface import find_waypoint, ml_waypoint
 
 __all__ = ["NavigatorConfig", "Navigator", "Decision", "corroborated"]

@@ -126,7 +126,7 @@ def bench_gossip(sizes=(150, 10_000, 100_000), *, seed: int = 0, budget_s: float
 
 def bench_planning(legs: int = 40, *, seed: int = 0) -> dict[str, Any]:
     """Median plan time per waypoint and plan length over the Dubins optimum, over random legs."""
-    from robot_navigator.planner import dubins_length, plan_path
+    from robot_navigator.planning import dubins_length, plan_path
 
     s = Scenario()
     rng = np.random.default_rng(seed)

@@ -95,10 +95,11 @@ def test_the_navigator_never_sees_the_target_or_absolute_sensor_positions():
     import ast
 
     import robot_navigator.navigator as nav
-    import robot_navigator.planner as pl
+    import robot_navigator.planning as pl
     import robot_navigator.surface as su
+    from robot_navigator.planning import dubins, geometry, plan, rrt, shortcut, validation
     # No identifier in the navigator's code names the target (docstrings may say it is absent).
-    for module in (nav, pl, su):
+    for module in (nav, pl, dubins, geometry, plan, rrt, shortcut, validation, su):
         tree = ast.parse(inspect.getsource(module))
         names = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)}
         names |= {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)}
