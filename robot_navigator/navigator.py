@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -130,10 +130,14 @@ class Navigator:
     config : NavigatorConfig
     seed : int
         Seeds the planner and the ML sampling; the same seed and inputs give the same decisions.
+    planner : callable
+        Plans each leg; called as ``plan_path`` is, ``planner(start, goal, **keywords) -> Plan``
+        (:func:`robot_navigator.planning.plan_path`, the default; the figures pass one that records its calls).
     """
 
-    def __init__(self, *, config: NavigatorConfig, seed: int) -> None:
+    def __init__(self, *, config: NavigatorConfig, seed: int, planner: Callable[..., Plan] = plan_path) -> None:
         self.config = config
+        self.planner = planner
         # Its own stream, independent of the world's, so the ROS node reproduces it from the seed alone.
         self._rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x6E6176]))
         self.decisions = 0
@@ -192,10 +196,10 @@ class Navigator:
             found = find_waypoint(offsets, beliefs, **common)
         waypoint = origin + found.xy
         seed = int(self._rng.integers(0, 2**31 - 1))
-        plan = plan_path((x, y, yaw), (float(waypoint[0]), float(waypoint[1])), bounds=c.bounds,
-                         obstacles=c.obstacles, v_min=c.v_min, v_max=c.v_max, omega_max=c.omega_max,
-                         step=c.plan_step, min_steps=c.plan_min_steps, max_steps=c.plan_max_steps,
-                         iterations=c.plan_iterations, goal_tolerance=c.goal_tolerance, seed=seed)
+        plan = self.planner((x, y, yaw), (float(waypoint[0]), float(waypoint[1])), bounds=c.bounds,
+                            obstacles=c.obstacles, v_min=c.v_min, v_max=c.v_max, omega_max=c.omega_max,
+                            step=c.plan_step, min_steps=c.plan_min_steps, max_steps=c.plan_max_steps,
+                            iterations=c.plan_iterations, goal_tolerance=c.goal_tolerance, seed=seed)
         self.decisions += 1
         return Decision(state="navigating", waypoint=waypoint, waypoint_belief=float(found.belief), plan=plan,
                         heard=rel.shape[0], ml_samples=ml, surface_points=offsets + origin)

@@ -87,3 +87,35 @@ def test_robust_navigator_ignores_the_lone_spike():
 def test_mismatched_lengths():
     with pytest.raises(ValueError, match="beliefs: expected 2 values, got 1"):
         Navigator(config=CFG, seed=0).decide((0.0, 0.0, 0.0), np.zeros((2, 2)), np.zeros(1))
+
+
+def test_injected_planner_plans_every_leg_with_the_default_arguments():
+    from robot_navigator.planning import plan_path
+
+    assert Navigator(config=CFG, seed=0).planner is plan_path
+    calls = []
+
+    def recording(start, goal, **kwargs):
+        calls.append((start, goal, kwargs))
+        return plan_path(start, goal, **kwargs)
+
+    pose = (200.0, 250.0, 1.0)
+    rel, b = ramp(1, np.array(pose))
+    want = Navigator(config=CFG, seed=3).decide(pose, rel, b)
+    got = Navigator(config=CFG, seed=3, planner=recording).decide(pose, rel, b)
+    (start, goal, kwargs), = calls
+    assert start == pose
+    assert_allclose(goal, want.waypoint, rtol=0, atol=0)
+    assert kwargs["bounds"] == CFG.bounds and kwargs["iterations"] == CFG.plan_iterations
+    assert isinstance(kwargs["seed"], int)
+    # The same seed from the navigator's stream: the recorded plan is the default navigator's.
+    assert np.array_equal(got.plan.controls, want.plan.controls)
+    assert np.array_equal(got.plan.states, want.plan.states)
+
+
+def test_injected_planner_result_is_the_decisions_plan():
+    sentinel = object()
+    pose = (200.0, 250.0, 1.0)
+    rel, b = ramp(1, np.array(pose))
+    d = Navigator(config=CFG, seed=0, planner=lambda start, goal, **kw: sentinel).decide(pose, rel, b)
+    assert d.state == "navigating" and d.plan is sentinel

@@ -15,6 +15,7 @@ from typing import Any, Callable
 import numpy as np
 
 from robot_navigator.navigator import Navigator, NavigatorConfig
+from robot_navigator.planning import Plan, plan_path
 from sensor_agent.gossip import gossip_step, plausible_links
 from world_sim.sim.ranging import hear_sensors
 from world_sim.mission.results import TraceWriter
@@ -34,7 +35,7 @@ class Interrupted(Exception):
 def run_mission(scenario: Scenario, *, trace_path: str | None = None,
                 progress: Callable[[dict], None] | None = None,
                 should_stop: Callable[[], bool] | None = None,
-                keep_decisions: bool = False) -> dict[str, Any]:
+                keep_decisions: bool = False, planner: Callable[..., Plan] = plan_path) -> dict[str, Any]:
     """Run one mission and return its results (the content of results.json).
 
     Parameters
@@ -48,12 +49,14 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None,
         Polled every epoch; when it returns True the mission ends with ``reason: "interrupted"``.
     keep_decisions : bool
         Also return the navigator's decisions and per-epoch beliefs under ``"_decisions"`` (for figures).
+    planner : callable
+        The navigator's planner (``Navigator(planner=...)``); the figures pass one that records its calls.
     """
     t0 = time.perf_counter()
     setup = setup_mission(scenario)
     s = scenario = setup.scenario
     streams, world, d_bar_stats = setup.streams, setup.world, setup.d_bar_stats
-    navigator = Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed)
+    navigator = Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed, planner=planner)
     target = np.asarray(s.target, dtype=float)
     belief = np.zeros(s.n_sensors)
     # Insiders hold the key but lie: they always broadcast insider_belief, to sensors and robot alike.
