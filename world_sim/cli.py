@@ -112,7 +112,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.out:
         write_results(args.out, results)
     if args.figure:
-        from world_sim.tools.drawing import mission_figure
+        from world_sim.tools.figures.drawing import mission_figure
 
         decisions = extras.get("_decisions") or []
         beliefs = extras.get("_beliefs") or []
@@ -165,7 +165,7 @@ def build_parser() -> argparse.ArgumentParser:
     for name, module, help_text in (
             ("launch", "world_sim.ros.launcher", "run the mission as a ROS 2 system"),
             ("inspect", "world_sim.ros.inspect", "list the live ROS graph; echo a topic decoded"),
-            ("figures", "world_sim.tools.figures", "regenerate the paper's figures"),
+            ("figures", "world_sim.tools.figures.cli", "regenerate the paper's figures"),
             ("sweep", "world_sim.tools.sweep", "Monte Carlo over a parameter grid"),
             ("bench", "world_sim.tools.bench", "benchmarks against their floors")):
         p = sub.add_parser(name, help=help_text)

@@ -467,7 +467,7 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
         write_results(out, results)
     if figure:
         try:
-            from world_sim.tools.drawing import mission_figure
+            from world_sim.tools.figures.drawing import mission_figure
         except ImportError:  # pragma: no cover - figures is part of the package
             mission_figure = None
         if mission_figure is not None:

@@ -1,11 +1,12 @@
-"""The mission figure (the paper's Fig. 4/6 view): sensors coloured by belief, target, obstacles,
-the robot's trajectory and its waypoints. Written atomically as PNG.
+"""Drawing (matplotlib, headless): the mission figure of ``swarmnav run --figure`` (the paper's Fig. 4/6
+view: sensors coloured by belief, target, obstacles, the robot's trajectory and its waypoints) and the
+paper's figures of §4-§5 of ``swarmnav figures``. Every PNG is written atomically
+(:func:`msgs_json.files.atomic_write`).
 """
 
 from __future__ import annotations
 
-import os
-import tempfile
+import io
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -14,29 +15,28 @@ import matplotlib
 matplotlib.use("Agg")  # headless: figures are files, never windows
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
+from matplotlib.colors import LogNorm  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
+from matplotlib.path import Path as _MplPath  # noqa: E402
+from matplotlib.transforms import Bbox  # noqa: E402
+from mpl_toolkits.axes_grid1 import make_axes_locatable  # noqa: E402
+from scipy.spatial import Voronoi  # noqa: E402
 
-from world_sim.mission.results import default_file_mode  # noqa: E402
+from msgs_json.files import atomic_write  # noqa: E402
 
-__all__ = ["mission_figure", "save_figure", "draw_world"]
+__all__ = ["mission_figure", "save_figure", "draw_world", "voronoi_cells", "voronoi_figure", "surfaces_figure",
+           "progress_figure", "rrt_figure", "theta_figure", "ml_paths_figure"]
 
 
 def save_figure(fig: "plt.Figure", path: str | Path, *, dpi: int = 120) -> None:
-    """Save ``fig`` as PNG via a temporary file and a rename, then close it."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".png", dir=path.parent)
-    os.close(fd)
+    """Save ``fig`` as PNG at ``path`` (atomically: a reader never sees half a file), then close it."""
+    png = io.BytesIO()
     try:
-        fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format="png")
-        os.chmod(tmp, default_file_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+        fig.savefig(png, dpi=dpi, bbox_inches="tight", format="png")
     finally:
         plt.close(fig)
+    atomic_write(path, png.getvalue())
 
 
 def draw_world(ax: "plt.Axes", scenario: dict, *, positions: np.ndarray | None = None,
@@ -101,17 +101,7 @@ def mission_figure(results: dict[str, Any], path: str | Path, *, decisions: Sequ
 
 # ----------------------------------------------------------------------
 # The paper's figures of §4-§5 (``swarmnav figures``). Each function draws data that
-# world_sim.tools.figures computed from seeded runs; nothing here runs a simulation.
-
-from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
-from matplotlib.colors import LogNorm  # noqa: E402
-from matplotlib.path import Path as _MplPath  # noqa: E402
-from matplotlib.transforms import Bbox  # noqa: E402
-from mpl_toolkits.axes_grid1 import make_axes_locatable  # noqa: E402
-from scipy.spatial import Voronoi  # noqa: E402
-
-__all__ += ["voronoi_cells", "voronoi_figure", "surfaces_figure", "progress_figure", "rrt_figure",
-            "theta_figure", "ml_paths_figure"]
+# world_sim.tools.figures.analyses computed from seeded runs; nothing here runs a simulation.
 
 
 def voronoi_cells(points: np.ndarray, *, width: float, height: float) -> list[np.ndarray]:

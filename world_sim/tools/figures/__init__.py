@@ -1,0 +1,26 @@
+"""``swarmnav figures``: the figures of §4-§5 of Jha et al. (2016), regenerated from seeded runs.
+
+=====================  =====================================================================
+file                   what it shows (paper figure)
+=====================  =====================================================================
+fig2_voronoi.png       frozen network: Voronoi cells by belief, best-neighbour hops (Fig. 2)
+fig4_surfaces.png      the robot's imq surface F at four successive waypoints (Fig. 4)
+fig5_progress.png      ν_W and the distance to the goal against T (Fig. 5)
+fig6_rrt.png           RRT and path of one leg over Gaussian-RBF contours (Fig. 6)
+fig7_rrt_obstacles.png the same with circular obstacles (Fig. 7)
+fig8_theta.png         ν_W against T for θ = 0.02, 0.2, 0.8 (Fig. 8)
+fig9_ml_paths.png      maximum-likely paths under localisation noise d, beside d = 0 (Fig. 9)
+=====================  =====================================================================
+
+Modules: :mod:`.analyses` (what each figure shows, computed; :func:`make_figures`), :mod:`.network`
+(Fig. 2's frozen network), :mod:`.missions` (the missions behind Figs. 4-9, their plan calls recorded),
+:mod:`.drawing` (matplotlib), :mod:`.cli` (the subcommand).
+"""
+
+from world_sim.tools.figures.analyses import DEFAULT_OBSTACLES, FIGURES, THETAS, FigureSettings, make_figures
+from world_sim.tools.figures.missions import PlanCall, PlanRecorder, progress_series, surface_grid
+from world_sim.tools.figures.network import FrozenNetwork, best_neighbour_hops, frozen_network
+
+__all__ = ["FIGURES", "DEFAULT_OBSTACLES", "THETAS", "FigureSettings", "FrozenNetwork", "PlanCall",
+           "PlanRecorder", "best_neighbour_hops", "frozen_network", "progress_series", "surface_grid",
+           "make_figures"]

@@ -1,0 +1,42 @@
+"""``swarmnav figures``: the arguments of the subcommand and its run function (world_sim.cli's table calls
+them by name)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from world_sim.tools.figures.analyses import FIGURES, FigureSettings, make_figures
+
+__all__ = ["add_figures_arguments", "run_figures"]
+
+
+def add_figures_arguments(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``swarmnav figures`` (the scenario arguments are added by world_sim.cli)."""
+    p.add_argument("--out", default="docs/figures", metavar="DIR", help="directory of the PNGs (default: "
+                   "docs/figures)")
+    p.add_argument("--quick", action="store_true",
+                   help="less work (fewer gossip epochs for Fig. 2, one ML seed with 60 samples, coarser "
+                        "contours) for tests and previews")
+    p.add_argument("--only", action="append", default=[], metavar="NAME", choices=FIGURES,
+                   help="draw only this figure (repeatable)")
+    p.add_argument("--data", metavar="FILE.json", help="also write the numbers behind the figures here")
+
+
+def run_figures(args: argparse.Namespace) -> int:
+    """``swarmnav figures``: draw the figures; 0 on success."""
+    from world_sim.cli import scenario_from_args
+    from world_sim.mission.results import write_results
+
+    base = scenario_from_args(args)
+    settings = FigureSettings.quick() if args.quick else FigureSettings()
+    t0 = time.perf_counter()
+    data = make_figures(base, args.out, settings=settings, only=args.only or None,
+                        log=lambda line: print(line, file=sys.stderr))
+    data["timings"]["total"] = round(time.perf_counter() - t0, 3)
+    if args.data:
+        write_results(args.data, data)
+    print(f"wrote {len([f for f in FIGURES if not args.only or f in args.only])} figures to {args.out} in "
+          f"{data['timings']['total']:.1f} s")
+    return 0
