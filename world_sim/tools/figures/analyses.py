@@ -166,22 +166,9 @@ def _rrt(out: Path, name: str, s: Scenario, st: FigureSettings, missions: Missio
     decisions = results["_decisions"]
     if len(calls) != len(decisions):
         raise RuntimeError(f"{name}: recorded {len(calls)} plan_path calls for {len(decisions)} decisions")
-    legs = [i for i, c in enumerate(calls) if len(c.plan.controls)]
-    if not legs:
+    if not any(len(c.plan.controls) for c in calls):
         raise RuntimeError(f"{name}: the mission planned no leg")
-
-    def straight(i: int) -> tuple[np.ndarray, np.ndarray]:
-        return np.asarray(calls[i].start[:2], dtype=float), np.asarray(calls[i].goal, dtype=float)
-
-    if with_obstacles:
-        # The leg whose straight line cuts deepest into an obstacle: the one where planning around matters.
-        pick = min(legs, key=lambda i: (_segment_clearance(*straight(i), s.obstacles), i))
-        why = ("the leg whose straight line cuts deepest into an obstacle"
-               if _segment_clearance(*straight(pick), s.obstacles) < 0 else
-               "no leg's straight line crosses an obstacle; the one passing closest")
-    else:
-        pick = _longest_leg(calls)
-        why = "the longest leg after the first" if pick > 0 else "the longest leg"
+    pick, why = _drawn_leg(calls, s.obstacles if with_obstacles else None)
     call = calls[pick]
     replan = plan_path(call.start, call.goal, **{**call.kwargs, "with_tree": True})
     same = np.array_equal(replan.controls, call.plan.controls)
@@ -192,11 +179,11 @@ def _rrt(out: Path, name: str, s: Scenario, st: FigureSettings, missions: Missio
     X, Y, F, _ = surface_grid(pts, b, d["pose"], scenario=s, kernel="gaussian", n=st.surface_points)
     used = d["decision"].plan
     path_xy = rollout(tuple(call.start), np.asarray(used.controls), s.plan_step)[:, :2]
-    clearance = _segment_clearance(*straight(pick), s.obstacles)
+    clearance = _segment_clearance(*_straight(call), s.obstacles)
     data[name] = {"leg": pick + 1, "legs": len(decisions), "tree_edges": int(len(replan.tree_edges)),
                   "iterations": int(replan.iterations), "exact": bool(used.exact),
                   "goal_distance": float(used.goal_distance), "path_length": float(used.length),
-                  "straight_length": float(np.linalg.norm(np.subtract(*straight(pick)))),
+                  "straight_length": float(np.linalg.norm(np.subtract(*_straight(call)))),
                   "straight_line_clearance": None if math.isinf(clearance) else clearance,
                   "outcome": outcome(results), "replan_identical": same,
                   "obstacles": [list(o) for o in s.obstacles]}
@@ -212,6 +199,25 @@ def _rrt(out: Path, name: str, s: Scenario, st: FigureSettings, missions: Missio
     drawing.rrt_figure(out / f"{name}.png", scenario=results["scenario"], X=X, Y=Y, F=F,
                        tree_edges=replan.tree_edges, path_xy=path_xy, start=call.start, waypoint=call.goal,
                        sensors=pts, title=title)
+
+
+def _straight(call: PlanCall) -> tuple[np.ndarray, np.ndarray]:
+    """The leg's straight line: start (2,) and goal (2,)."""
+    return np.asarray(call.start[:2], dtype=float), np.asarray(call.goal, dtype=float)
+
+
+def _drawn_leg(calls: Sequence[PlanCall], obstacles: Sequence[Sequence[float]] | None) -> tuple[int, str]:
+    """The leg Fig. 6 (``obstacles`` None) or Fig. 7 draws, and why it was chosen."""
+    if obstacles is None:
+        pick = _longest_leg(calls)
+        return pick, "the longest leg after the first" if pick > 0 else "the longest leg"
+    legs = [i for i, c in enumerate(calls) if len(c.plan.controls)]
+    # The leg whose straight line cuts deepest into an obstacle: the one where planning around matters.
+    pick = min(legs, key=lambda i: (_segment_clearance(*_straight(calls[i]), obstacles), i))
+    why = ("the leg whose straight line cuts deepest into an obstacle"
+           if _segment_clearance(*_straight(calls[pick]), obstacles) < 0 else
+           "no leg's straight line crosses an obstacle; the one passing closest")
+    return pick, why
 
 
 def _longest_leg(calls: Sequence[PlanCall]) -> int:
