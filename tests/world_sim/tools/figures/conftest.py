@@ -4,10 +4,8 @@ import json
 
 import pytest
 
+from tests.world_sim.tools.figures.cases import REDUCED
 from world_sim.cli import main
-
-# A lighter mission than the paper's (fewer RRT iterations, shorter budget); still reaches the target.
-REDUCED = ["plan_iterations=1500", "max_epochs=400"]
 
 
 @pytest.fixture(scope="package")

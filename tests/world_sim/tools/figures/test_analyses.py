@@ -7,7 +7,7 @@ from numpy.testing import assert_allclose
 from world_sim.mission.runner import run_mission
 from world_sim.sim.scenario import load_scenario
 from world_sim.tools.figures import FigureSettings, make_figures, progress_series
-from tests.world_sim.tools.figures.conftest import REDUCED
+from tests.world_sim.tools.figures.cases import REDUCED
 
 
 def test_fig5_data_is_the_missions_and_is_deterministic(drawn):
