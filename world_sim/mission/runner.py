@@ -15,6 +15,7 @@ from typing import Any, Callable
 import numpy as np
 
 from robot_navigator.navigator import Navigator, NavigatorConfig
+from robot_navigator.planning import Plan, plan_path
 from sensor_agent.gossip import gossip_step, plausible_links
 from world_sim.mission.core import AskNavigator, EpochRecord, MissionCore, NextEpoch
 from world_sim.mission.results import TraceWriter
@@ -57,7 +58,7 @@ class InProcessSwarm:
 def run_mission(scenario: Scenario, *, trace_path: str | None = None,
                 progress: Callable[[dict], None] | None = None,
                 should_stop: Callable[[], bool] | None = None,
-                keep_decisions: bool = False) -> dict[str, Any]:
+                keep_decisions: bool = False, planner: Callable[..., Plan] = plan_path) -> dict[str, Any]:
     """Run one mission and return its results (the content of results.json).
 
     Parameters
@@ -72,12 +73,14 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None,
     keep_decisions : bool
         Also return the navigator's decisions and per-epoch beliefs under ``"_decisions"`` and
         ``"_beliefs"`` (for figures).
+    planner : callable
+        The navigator's planner (``Navigator(planner=...)``); the figures pass one that records its calls.
     """
     t0 = time.perf_counter()
     setup = setup_mission(scenario)
     s, world = setup.scenario, setup.world
     core = MissionCore(scenario=s, world=world, ranging_rng=setup.streams.ranging, d_bar_stats=setup.d_bar_stats)
-    navigator = Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed)
+    navigator = Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed, planner=planner)
     swarm = InProcessSwarm(s, world)
     trace = TraceWriter(trace_path, s.to_dict()) if trace_path else None
     decisions: list[dict] = []
