@@ -16,76 +16,16 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import signal
 import sys
-from typing import Callable, Sequence
+from typing import Sequence
 
-from world_sim.sim.scenario import Scenario, ScenarioError, load_scenario, parse_overrides
+from world_sim.cli_common import (PROG, CliError, StopFlag, add_scenario_arguments, progress_printer,
+                                  scenario_from_args)
+from world_sim.sim.scenario import ScenarioError
 
-__all__ = ["main", "scenario_from_args", "add_scenario_arguments"]
-
-PROG = "swarmnav"
-
-
-class CliError(Exception):
-    """A one-line user error; exit status 2."""
-
-
-def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
-    """--scenario, --set and --seed, shared by every subcommand that runs missions."""
-    p.add_argument("--scenario", metavar="FILE", help="YAML scenario file (flat keys, or ROS params layout)")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override one scenario key (repeatable)")
-    p.add_argument("--seed", type=_nonneg_int, default=None, help="random seed (overrides the scenario's)")
-
-
-def _nonneg_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
-    return value
-
-
-def scenario_from_args(args: argparse.Namespace) -> Scenario:
-    """The scenario that --scenario, --set and --seed describe."""
-    return load_scenario(args.scenario, parse_overrides(args.overrides), seed=args.seed)
-
-
-class _StopFlag:
-    """SIGINT/SIGTERM set a flag that the mission loop polls, so results are still written."""
-
-    def __init__(self) -> None:
-        self.signalled: int | None = None
-
-    def __call__(self) -> bool:
-        return self.signalled is not None
-
-    def install(self) -> None:
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, self._handle)
-
-    def _handle(self, signum, frame) -> None:  # noqa: ARG002
-        self.signalled = signum
-
-
-def progress_printer(stream=sys.stderr, every: int = 25) -> Callable[[dict], None]:
-    """The live progress line: rewritten in place on a terminal, one line every ``every`` epochs otherwise."""
-    tty = stream.isatty()
-
-    def show(p: dict) -> None:
-        line = (f"epoch {p['epoch']:4d}  robot {p['state']:<10s}  nu_W {p['waypoint_belief']:.3g}  "
-                f"distance {p['distance']:7.1f}")
-        if tty:
-            stream.write("\r" + line)
-            stream.flush()
-        elif p["epoch"] % every == 0:
-            stream.write(line + "\n")
-            stream.flush()
-
-    return show
+# scenario_from_args and add_scenario_arguments stay importable from here (they were public here first);
+# subcommand modules import them from world_sim.cli_common, which imports no subcommand.
+__all__ = ["main", "build_parser", "scenario_from_args", "add_scenario_arguments"]
 
 
 def _summary_line(r: dict) -> str:
@@ -97,11 +37,13 @@ def _summary_line(r: dict) -> str:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    # Imported here, not at the top, for start-up speed: the mission pulls in scipy and OMPL, the figure
+    # matplotlib, and every other subcommand (and --help) needs neither.
     from world_sim.mission.runner import run_mission
     from world_sim.mission.results import write_results
 
     scenario = scenario_from_args(args)
-    stop = _StopFlag()
+    stop = StopFlag()
     stop.install()
     progress = None if args.quiet else progress_printer()
     results = run_mission(scenario, trace_path=args.trace, progress=progress, should_stop=stop,
@@ -123,6 +65,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_keygen(args: argparse.Namespace) -> int:
+    # Here for start-up speed: the msgs_json package loads the ROS message classes (~0.15 s).
     from msgs_json.auth import write_key
 
     try:

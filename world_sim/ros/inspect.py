@@ -22,6 +22,9 @@ import sys
 import time
 from typing import Any, TextIO
 
+from sensor_agent.host import format_ids
+from world_sim.cli_common import CliError
+
 __all__ = ["add_inspect_arguments", "run_inspect", "message_type", "message_to_plain", "fold_topics", "graph"]
 
 _SENSOR_TOPIC = re.compile(r"^/sensors/s(\d+)/(\w+)$")
@@ -78,8 +81,6 @@ def fold_topics(topics: list[tuple[str, list[str]]]) -> list[tuple[str, str]]:
         else:
             rows.append((name, ", ".join(types)))
     for (leaf, types), ids in folded.items():
-        from sensor_agent.host import format_ids
-
         rows.append((f"/sensors/s{{{format_ids(ids)}}}/{leaf}  [{len(ids)} topics]", types))
     return sorted(rows)
 
@@ -93,8 +94,6 @@ def graph(node: Any) -> dict[str, Any]:
 
 
 def _fold_nodes(nodes: list[str]) -> list[str]:
-    from sensor_agent.host import format_ids
-
     sensors = [int(m.group(1)) for n in nodes if (m := _SENSOR_NODE.match(n.rsplit("/", 1)[-1]))]
     rest = [n for n in nodes if not _SENSOR_NODE.match(n.rsplit("/", 1)[-1])]
     if sensors:
@@ -122,6 +121,7 @@ def _print_graph(g: dict[str, Any], out: TextIO, fold: bool) -> None:
 
 def _qos_for(node: Any, topic: str) -> Any:
     """A subscription QoS every publisher of ``topic`` can serve; transient_local if all offer it."""
+    # rclpy is imported where it is used, for start-up speed: the cli builds this parser for every command.
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     infos = node.get_publishers_info_by_topic(topic)
@@ -157,12 +157,11 @@ def add_inspect_arguments(p: argparse.ArgumentParser) -> None:
 
 def run_inspect(args: argparse.Namespace, *, out: TextIO | None = None) -> int:
     """``swarmnav inspect``; 0, or 1 when the topic or its messages did not show up in time."""
+    # Here rather than at the top for start-up speed (rclpy loads DDS); see _qos_for.
     import rclpy
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
-
-    from world_sim.cli import CliError
 
     out = sys.stdout if out is None else out
     domain = args.domain if args.domain is not None else int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)

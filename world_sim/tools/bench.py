@@ -25,7 +25,11 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
+from world_sim.cli_common import CliError
 from world_sim.sim.scenario import Scenario
+
+# Each benchmark imports what it measures (gossip, OMPL, the RBF surface, rclpy) inside its function, for
+# start-up speed: the cli builds this parser for every command.
 
 __all__ = ["bench_gossip", "bench_planning", "bench_ml_waypoint", "add_bench_arguments", "run_bench"]
 
@@ -213,8 +217,6 @@ def run_bench(args: argparse.Namespace) -> int:
     try:
         sizes = tuple(int(v) for v in args.sizes.split(",") if v.strip())
     except ValueError:
-        from world_sim.cli import CliError
-
         raise CliError(f"--sizes: expected integers separated by commas, got {args.sizes!r}") from None
     out: dict[str, Any] = {"machine": machine()}
     say = (lambda *a: None) if args.json else (lambda *a: print(*a, flush=True))

@@ -24,6 +24,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
+from world_sim.cli_common import add_scenario_arguments, scenario_from_args
 from world_sim.mission.results import atomic_write_text
 from world_sim.sim.scenario import Scenario, ScenarioError, from_mapping, parse_overrides
 
@@ -81,6 +82,7 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tup
 def _one(args: tuple[dict[str, str], dict[str, Any], int]) -> dict[str, Any]:
     """Run one mission (in a worker process) and return its CSV row."""
     values, scenario_dict, seed = args
+    # Imported in the worker, for start-up speed of the cli (the runner pulls in scipy and OMPL).
     from world_sim.mission.runner import run_mission
 
     scenario = from_mapping({**scenario_dict, "seed": seed})
@@ -233,8 +235,6 @@ def summary_table(summary: Sequence[Mapping[str, Any]], keys: Sequence[str]) -> 
 
 
 def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
-    from world_sim.cli import add_scenario_arguments
-
     add_scenario_arguments(p)
     p.add_argument("--param", action="append", default=[], metavar="KEY=V1,V2,...",
                    help="a scenario key and its values (repeatable; the grid is their product)")
@@ -247,8 +247,6 @@ def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
 
 def run_sweep(args: argparse.Namespace) -> int:
     """``swarmnav sweep``."""
-    from world_sim.cli import scenario_from_args
-
     if args.seeds < 1:
         raise ScenarioError(f"--seeds: must be >= 1, got {args.seeds}")
     if args.jobs < 1:

@@ -1,0 +1,90 @@
+"""What the ``swarmnav`` subcommands share: the user error, the scenario arguments, the signal flag and the
+progress line.
+
+``world_sim.cli`` (the parser table and ``main``) and the subcommand modules (``world_sim.ros.launcher``,
+``world_sim.ros.inspect``, ``world_sim.tools.sweep``, ...) import this module; it imports none of them, so
+there is no import cycle between the command line and its subcommands.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from typing import Any, Callable, TextIO
+
+from world_sim.sim.scenario import Scenario, load_scenario, parse_overrides
+
+__all__ = ["PROG", "CliError", "add_scenario_arguments", "nonneg_int", "scenario_from_args", "StopFlag",
+           "progress_printer"]
+
+PROG = "swarmnav"
+
+
+class CliError(Exception):
+    """A one-line user error; exit status 2."""
+
+
+def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
+    """--scenario, --set and --seed, shared by every subcommand that runs missions."""
+    p.add_argument("--scenario", metavar="FILE", help="YAML scenario file (flat keys, or ROS params layout)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one scenario key (repeatable)")
+    p.add_argument("--seed", type=nonneg_int, default=None, help="random seed (overrides the scenario's)")
+
+
+def nonneg_int(text: str) -> int:
+    """An argparse ``type``: a non-negative integer, else a usage error naming the text."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
+    return value
+
+
+def scenario_from_args(args: argparse.Namespace) -> Scenario:
+    """The scenario that --scenario, --set and --seed describe."""
+    return load_scenario(args.scenario, parse_overrides(args.overrides), seed=args.seed)
+
+
+class StopFlag:
+    """SIGINT/SIGTERM set a flag that the mission loop polls, so results are still written."""
+
+    def __init__(self) -> None:
+        self.signalled: int | None = None
+        self._previous: dict[int, Any] = {}
+
+    def __call__(self) -> bool:
+        return self.signalled is not None
+
+    def install(self) -> None:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._previous[sig] = signal.signal(sig, self._handle)
+
+    def restore(self) -> None:
+        """Put back the handlers :meth:`install` replaced (a launch inside a longer-lived process)."""
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous.clear()
+
+    def _handle(self, signum, frame) -> None:  # noqa: ARG002
+        self.signalled = signum
+
+
+def progress_printer(stream: TextIO = sys.stderr, every: int = 25) -> Callable[[dict], None]:
+    """The live progress line: rewritten in place on a terminal, one line every ``every`` epochs otherwise."""
+    tty = stream.isatty()
+
+    def show(p: dict) -> None:
+        line = (f"epoch {p['epoch']:4d}  robot {p['state']:<10s}  nu_W {p['waypoint_belief']:.3g}  "
+                f"distance {p['distance']:7.1f}")
+        if tty:
+            stream.write("\r" + line)
+            stream.flush()
+        elif p["epoch"] % every == 0:
+            stream.write(line + "\n")
+            stream.flush()
+
+    return show
