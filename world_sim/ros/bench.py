@@ -220,7 +220,7 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
         ``ratio_auth_on_to_<floor>_signed``; ``mission_cycle_ms_auth_<on|off>``; every run under ``runs``;
         ``mission_epoch_ms`` / ``floor_epoch_ms`` / ``ratio`` are those of the first mode of each.
     """
-    from world_sim.ros.launcher import launch, use_tuned_dds_profile
+    from world_sim.ros.launcher import LaunchOptions, launch, use_tuned_dds_profile
     from world_sim.sim.scenario import Scenario
 
     use_tuned_dds_profile()  # the floor runs with the mission's DDS settings (before any participant here)
@@ -242,8 +242,9 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
             runs.append({"kind": f"floor_{f}" + ("_signed" if signed else ""), "epoch_ms_median": r["epoch_ms_median"],
                          "epoch_ms_p90": r["epoch_ms_p90"], "discovery_s": r["discovery_s"]})
         for mode in modes:
-            r = launch(Scenario(n_sensors=n_sensors, max_epochs=epochs), lockstep=True, processes=processes,
-                       discovery_timeout=300.0, dds_profile="tuned", auth=mode == "on")
+            r = launch(Scenario(n_sensors=n_sensors, max_epochs=epochs),
+                       LaunchOptions(lockstep=True, processes=processes, discovery_timeout=300.0,
+                                     dds_profile="tuned", auth=mode == "on"))
             if r["reason"] == "interrupted":  # Ctrl-C or SIGTERM reached the launcher: stop measuring
                 raise KeyboardInterrupt
             t = r["transport"]
@@ -286,7 +287,7 @@ def measure_faults(seeds: Sequence[int], losses: Sequence[float], fails: Sequenc
         ``runs`` (one row per mission: p, f, seed, ROS and in-process outcome, epochs, dead sensors, wall
         seconds), ``summary`` (per (p, f): successes of each), ``total_s``.
     """
-    from world_sim.ros.launcher import launch
+    from world_sim.ros.launcher import LaunchOptions, launch
     from world_sim.mission.runner import run_mission
     from world_sim.sim.scenario import Scenario
 
@@ -299,7 +300,8 @@ def measure_faults(seeds: Sequence[int], losses: Sequence[float], fails: Sequenc
                              failure_epoch=failure_epoch)
                 ref = run_mission(s)
                 t0 = time.perf_counter()
-                r = launch(s, lockstep=True, processes=processes, failures="crash", dead_after=dead_after)
+                r = launch(s, LaunchOptions(lockstep=True, processes=processes, failures="crash",
+                                            dead_after=dead_after))
                 row = {"p": p, "f": f, "seed": int(seed), "ros_success": r["success"], "ros_reason": r["reason"],
                        "ros_epochs": r["epochs"], "ros_wall_s": time.perf_counter() - t0,
                        "dead": r["transport"]["dead_total"], "lost_deliveries": r["lost_deliveries"],

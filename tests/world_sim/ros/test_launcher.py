@@ -15,7 +15,7 @@ from sensor_agent.host import parse_ids
 from sensor_agent.node import SENSOR_QOS, sensor_topic
 from tests.ros_support import Inbox, fresh_domain_id, ros  # noqa: F401 (fixture)
 from world_sim.cli import main
-from world_sim.ros.launcher import crash_ids, launch, pick_domain_id, split_ids
+from world_sim.ros.launcher import LaunchOptions, crash_ids, launch, pick_domain_id, split_ids
 from world_sim.mission.runner import run_mission
 from world_sim.mission.results import read_trace
 from world_sim.sim.scenario import Scenario
@@ -61,8 +61,8 @@ def _wait(predicate, timeout: float) -> bool:
 def test_lockstep_launch_equals_run_mission_at_150_sensors(tmp_path):
     scenario = Scenario(n_sensors=150, max_epochs=60, seed=0)
     ref = run_mission(scenario, trace_path=str(tmp_path / "ref.jsonl"))
-    got = launch(scenario, lockstep=True, processes=2, out=str(tmp_path / "results.json"),
-                 trace=str(tmp_path / "ros.jsonl"), domain_id=fresh_domain_id())
+    got = launch(scenario, LaunchOptions(lockstep=True, processes=2, domain_id=fresh_domain_id()),
+                 out=str(tmp_path / "results.json"), trace=str(tmp_path / "ros.jsonl"))
     assert ref["waypoints"], "the scenario must reach a decision for the comparison to mean something"
     on_disk = json.loads((tmp_path / "results.json").read_text())
     for key in ("success", "reason", "epochs", "waypoints", "waypoint_beliefs", "distance_to_target",
@@ -249,8 +249,8 @@ def test_a_rogue_without_the_key_changes_nothing(tmp_path, monkeypatch, capfd):
 
     try:
         assert rogue.stdout.readline().strip() == "ready"
-        got = launch(QUICK, lockstep=True, processes=2, trace=str(tmp_path / "ros.jsonl"), domain_id=domain,
-                     progress=hold_until_matched)
+        got = launch(QUICK, LaunchOptions(lockstep=True, processes=2, domain_id=domain),
+                     trace=str(tmp_path / "ros.jsonl"), progress=hold_until_matched)
         out, err = rogue.communicate(timeout=20)  # it stops when the world announces the end
     finally:
         if rogue.poll() is None:
@@ -339,8 +339,9 @@ def test_consecutive_unsigned_launches_in_one_process_do_not_hear_each_other():
     watchdog = threading.Timer(60.0, os.kill, (os.getpid(), signal.SIGINT))
     watchdog.start()
     try:
-        first = launch(s, lockstep=True, processes=1, auth=False, discovery_timeout=60)
-        second = launch(s, lockstep=True, processes=1, auth=False, discovery_timeout=60)
+        options = LaunchOptions(lockstep=True, processes=1, auth=False, discovery_timeout=60)
+        first = launch(s, options)
+        second = launch(s, options)
     finally:
         watchdog.cancel()
     assert first["launch"]["domain_id"] != second["launch"]["domain_id"]
@@ -354,8 +355,8 @@ def test_robust_lockstep_launch_reports_the_implausible_rejections_of_run_missio
     insiders' own counts included (an insider's belief is its claim, as in ``run_mission``)."""
     s = QUICK.replace(robust=True, insiders=2, max_epochs=30)
     ref = run_mission(s, trace_path=str(tmp_path / "ref.jsonl"))
-    got = launch(s, lockstep=True, processes=2, out=str(tmp_path / "results.json"),
-                 trace=str(tmp_path / "ros.jsonl"), domain_id=fresh_domain_id())
+    got = launch(s, LaunchOptions(lockstep=True, processes=2, domain_id=fresh_domain_id()),
+                 out=str(tmp_path / "results.json"), trace=str(tmp_path / "ros.jsonl"))
     assert ref["implausible_rejected"] > 0 and ref["waypoints"], "the comparison must mean something"
     on_disk = json.loads((tmp_path / "results.json").read_text())
     for key in ("success", "reason", "epochs", "waypoints", "waypoint_beliefs", "trajectory", "messages",

@@ -1,0 +1,187 @@
+"""The options of one ``swarmnav launch``, checked once: :class:`LaunchOptions`.
+
+The command line builds them from its arguments (:meth:`LaunchOptions.from_args`, flags from
+:func:`add_launch_arguments`); :func:`world_sim.ros.launcher.launch` takes them as they are. A check that
+fails is a one-line :class:`LaunchOptionError` naming the field (``processes: ...``); the command line
+shows its ``cli_message``, which names the flag (``--processes: ...``).
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+
+from world_sim.cli_common import CliError, add_scenario_arguments
+
+__all__ = ["LaunchOptions", "LaunchOptionError", "add_launch_arguments"]
+
+
+class LaunchOptionError(ValueError):
+    """A launch option out of range (one line naming the field); ``cli_message`` names the flag instead."""
+
+    def __init__(self, message: str, cli_message: str | None = None) -> None:
+        super().__init__(message)
+        self.cli_message = message if cli_message is None else cli_message
+
+
+def _is_int(value: object) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+@dataclass(frozen=True, kw_only=True)
+class LaunchOptions:
+    """How to run a mission as a ROS 2 system (everything but the scenario and the output files).
+
+    Parameters
+    ----------
+    lockstep : bool
+        Close each epoch when every sensor answered (reproduces ``swarmnav run`` bit for bit) rather
+        than at ``epoch_rate_hz``.
+    epoch_rate_hz : float
+        Epochs per second without lockstep (> 0).
+    processes : int
+        Worker processes hosting the sensors (>= 1).
+    domain_id : int, optional
+        ROS domain in [0, 232]; default :func:`world_sim.ros.launcher.pick_domain_id`.
+    discovery_timeout : float, optional
+        Seconds to wait for every sensor's epoch-0 tx (0: forever); default max(60, N / 10) (N = 1000
+        takes 35-40 s here), see :meth:`discovery_timeout_for`.
+    restart : {"never", "on-failure"}
+        What to do when a worker exits during the mission.
+    max_restarts : int
+        Restarts allowed per worker with ``restart="on-failure"``.
+    missing_tx : {"drop", "last"}
+        Without lockstep, what the world sends for a sensor whose tx missed its epoch.
+    dds_profile : {"tuned", "default"}
+        "tuned": larger shared-memory segments and a faster heartbeat for Fast DDS (see
+        :func:`world_sim.ros.launcher.use_tuned_dds_profile`), unless ``FASTRTPS_DEFAULT_PROFILES_FILE``
+        is set already.
+    auth : bool
+        Sign and verify every message (default). False: unsigned.
+    key_file : str, optional
+        The swarm key to use (read here, so that a bad file is an error before anything starts); default
+        a fresh one per run in a temporary file removed at the end. Not with ``auth=False``.
+    worker_loss : {"fail", "continue"}
+        A worker that exits for good (not restarted) ends the mission, or its sensors are marked dead.
+    failures : {"radio", "crash"}
+        How ``failure_fraction`` fails sensors: simulated by the world's radio (as ``swarmnav run``), or
+        for real (:func:`world_sim.ros.workers.crash_ids` go silent at ``failure_epoch`` and their nodes
+        are destroyed).
+    dead_after : float
+        Seconds a sensor may keep the world waiting before it is marked dead (>= 0; 0 = never).
+
+    Raises
+    ------
+    LaunchOptionError
+        An option out of range.
+    msgs_json.AuthError
+        ``key_file`` cannot be read or holds no valid key.
+    """
+
+    lockstep: bool = True
+    epoch_rate_hz: float = 10.0
+    processes: int = 2
+    domain_id: int | None = None
+    discovery_timeout: float | None = None
+    restart: str = "never"
+    max_restarts: int = 3
+    missing_tx: str = "drop"
+    dds_profile: str = "tuned"
+    auth: bool = True
+    key_file: str | None = None
+    worker_loss: str = "fail"
+    failures: str = "radio"
+    dead_after: float = 10.0
+
+    def __post_init__(self) -> None:
+        # The order is that of the checks the command line made first, then those of launch() and the
+        # world node, so that each path reports the first bad option it always did.
+        if not _is_int(self.processes) or self.processes < 1:
+            raise LaunchOptionError(f"processes: must be an integer >= 1, got {self.processes!r}",
+                                    f"--processes: must be >= 1, got {self.processes}")
+        if not (isinstance(self.epoch_rate_hz, (int, float)) and self.epoch_rate_hz > 0):
+            raise LaunchOptionError(f"epoch_rate_hz: must be > 0, got {self.epoch_rate_hz!r}",
+                                    f"--epoch-rate: must be > 0, got {self.epoch_rate_hz}")
+        if self.restart not in ("never", "on-failure"):
+            raise LaunchOptionError(f"restart: must be 'never' or 'on-failure', got {self.restart!r}")
+        if self.domain_id is not None and not (_is_int(self.domain_id) and 0 <= self.domain_id <= 232):
+            raise LaunchOptionError(f"domain_id: must be an integer in [0, 232], got {self.domain_id!r}",
+                                    f"--domain-id: must be in [0, 232], got {self.domain_id}")
+        if self.dds_profile not in ("tuned", "default"):
+            raise LaunchOptionError(f"dds_profile: must be 'tuned' or 'default', got {self.dds_profile!r}")
+        if self.worker_loss not in ("fail", "continue"):
+            raise LaunchOptionError(f"worker_loss: must be 'fail' or 'continue', got {self.worker_loss!r}")
+        if self.failures not in ("radio", "crash"):
+            raise LaunchOptionError(f"failures: must be 'radio' or 'crash', got {self.failures!r}")
+        if self.key_file is not None and not self.auth:
+            raise LaunchOptionError("key_file: given with auth=False", "--key: cannot be combined with --no-auth")
+        if not (isinstance(self.dead_after, (int, float)) and self.dead_after >= 0):
+            raise LaunchOptionError(f"dead_after: must be >= 0 (0 = never), got {self.dead_after!r}",
+                                    f"--dead-after: must be >= 0, got {self.dead_after}")
+        if self.missing_tx not in ("drop", "last"):
+            raise LaunchOptionError(f"missing_tx: must be 'drop' or 'last', got {self.missing_tx!r}")
+        if self.key_file is not None:
+            # Imported here for start-up speed: the msgs_json package loads the ROS message classes.
+            from msgs_json import load_key
+
+            load_key(self.key_file)  # a bad key is a one-line error now, not a traceback from a worker
+
+    def discovery_timeout_for(self, n_sensors: int) -> float:
+        """Seconds to wait for ``n_sensors`` sensors to appear: ``discovery_timeout``, or max(60, N / 10)."""
+        return max(60.0, 0.1 * n_sensors) if self.discovery_timeout is None else self.discovery_timeout
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> LaunchOptions:
+        """The options that the flags of :func:`add_launch_arguments` describe; a bad one is a CliError."""
+        from msgs_json import AuthError  # start-up speed, as above
+
+        try:
+            return cls(lockstep=args.lockstep, epoch_rate_hz=args.epoch_rate, processes=args.processes,
+                       domain_id=args.domain_id, discovery_timeout=args.discovery_timeout, restart=args.restart,
+                       missing_tx=args.missing_tx, dds_profile=args.dds_profile, auth=not args.no_auth,
+                       key_file=args.key, worker_loss=args.worker_loss, failures=args.failures,
+                       dead_after=args.dead_after)
+        except LaunchOptionError as exc:
+            raise CliError(exc.cli_message) from None
+        except AuthError as exc:
+            raise CliError(str(exc)) from None
+
+
+def add_launch_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``swarmnav launch``: --scenario/--set/--seed, the :class:`LaunchOptions` and the outputs."""
+    add_scenario_arguments(p)
+    p.add_argument("--lockstep", action=argparse.BooleanOptionalAction, default=False,
+                   help="close each epoch when every sensor answered: reproduces `swarmnav run` exactly "
+                        "(default: wall-clock epochs at --epoch-rate)")
+    p.add_argument("--epoch-rate", type=float, default=10.0, metavar="HZ",
+                   help="epochs per second without --lockstep (default 10)")
+    p.add_argument("--processes", type=int, default=2, metavar="P",
+                   help="worker processes hosting the sensors (default 2)")
+    p.add_argument("--domain-id", type=int, default=None, metavar="D",
+                   help="ROS domain (default: picked in 100-199 from the seed and the pid)")
+    p.add_argument("--discovery-timeout", type=float, default=None, metavar="S",
+                   help="seconds to wait for every sensor to appear (default max(60, N/10), 0 = forever)")
+    p.add_argument("--restart", choices=("never", "on-failure"), default="never",
+                   help="restart a worker that dies (its sensors resume from belief 0)")
+    p.add_argument("--missing-tx", choices=("drop", "last"), default="drop",
+                   help="without --lockstep, a tx that missed its epoch: drop the sender from the next rx, "
+                        "or send its last belief")
+    p.add_argument("--dds-profile", choices=("tuned", "default"), default="tuned",
+                   help="Fast DDS settings: tuned (big shared-memory segments, 100 ms heartbeat; default) or "
+                        "the library defaults; $FASTRTPS_DEFAULT_PROFILES_FILE wins over both")
+    p.add_argument("--key", metavar="FILE", default=None,
+                   help="swarm key file (`swarmnav keygen`); default: a fresh key for this run, removed at the end")
+    p.add_argument("--no-auth", action="store_true", help="unsigned messages (no HMAC)")
+    p.add_argument("--worker-loss", choices=("fail", "continue"), default="fail",
+                   help="a worker that exits for good (not restarted): end the mission (default), or go on "
+                        "with its sensors marked dead")
+    p.add_argument("--failures", choices=("radio", "crash"), default="radio",
+                   help="failure_fraction as the radio failure of `swarmnav run` (default), or real crashes: "
+                        "those sensors' nodes are destroyed at failure_epoch and the world must notice")
+    p.add_argument("--dead-after", type=float, default=10.0, metavar="S",
+                   help="seconds a sensor may keep the world waiting before it is marked dead (default 10, "
+                        "0 = never)")
+    p.add_argument("--out", metavar="results.json", help="write the results here (atomically)")
+    p.add_argument("--trace", metavar="trace.jsonl", help="write the per-epoch trace here")
+    p.add_argument("--figure", metavar="mission.png", help="draw the mission")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
