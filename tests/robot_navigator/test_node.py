@@ -15,6 +15,9 @@ from robot_navigator.node import RobotNavigatorNode, config_from_parameters
 from tests.ros_support import Inbox, Ros, fresh_domain_id, ros  # noqa: F401 (fixture)
 from world_sim.node import LATCHED_QOS
 
+# Every test here runs real DDS (rclpy nodes on loopback).
+pytestmark = pytest.mark.ros
+
 CONFIG = NavigatorConfig(bounds=(0.0, 0.0, 500.0, 500.0), plan_iterations=500)
 POSE = (100.0, 120.0, 0.3)
 REL = np.array([[10.0, 0.0], [40.0, 20.0], [60.0, -30.0], [-20.0, 50.0], [80.0, 10.0]])

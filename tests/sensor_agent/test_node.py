@@ -12,6 +12,9 @@ from sensor_agent.host import format_ids, parse_ids
 from sensor_agent.node import SENSOR_QOS, SensorAgentNode, sensor_topic
 from tests.ros_support import Inbox, Ros, fresh_domain_id, ros  # noqa: F401 (fixture)
 
+# Every test here runs real DDS (rclpy nodes on loopback).
+pytestmark = pytest.mark.ros
+
 
 def _rig(ros, sensor_id=3, **kw):
     agent = SensorBelief(sensor_id, theta=0.1, d_bar=4)

@@ -5,14 +5,13 @@ import json
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
 from msgs_json import MessageError, SwarmKey, canonical_json, decode, encode, sign
 from msgs_json.auth import Codec
 from msgs_json.schemas import validate
 from sensor_agent.wire import Wire, canonical_body, fast_valid, from_cdr, reject_reason, to_cdr, topic_key
-from tests.ros_support import JSON, garbage
+from tests.support import JSON, garbage
 
 KEY = SwarmKey(bytes(range(32)))
 SETTINGS = settings(max_examples=150, deadline=None, derandomize=True, database=None,
@@ -126,9 +125,13 @@ def test_reject_reasons_stay_bounded():
     assert reject_reason("rx", MessageError("rx/1: zzz_made_up: unexpected field")) == "rx:unexpected"
 
 
+@pytest.mark.ros
 @given(st.text(max_size=300).filter(lambda t: "\x00" not in t))  # JSON text never holds a raw NUL
 @SETTINGS
 def test_cdr_is_what_rclpy_serializes(text):
+    # rclpy here, not at the top, so that the rest of this file runs in the pure suite without it.
+    from rclpy.serialization import serialize_message
+
     raw = to_cdr(text)
     assert raw == serialize_message(String(data=text))
     assert from_cdr(raw) == text

@@ -15,6 +15,7 @@ def test_bad_arguments_are_one_line_errors(kw, match):
         measure_ros_epoch(10, 5, 1, **kw)
 
 
+@pytest.mark.ros
 def test_a_small_measurement_reports_every_floor_and_ratio():
     r = measure_ros_epoch(8, 5, 1, auth="on", floor="string")
     for key in ("floor_string_epoch_ms", "floor_string_signed_epoch_ms", "mission_epoch_ms_auth_on"):

@@ -13,6 +13,9 @@ from tests.ros_support import ros  # noqa: F401 (fixture)
 from world_sim.ros.inspect import add_inspect_arguments, fold_topics, message_to_plain, message_type, run_inspect
 from world_sim.node import LATCHED_QOS
 
+# Every test here runs real DDS (rclpy nodes on loopback).
+pytestmark = pytest.mark.ros
+
 
 def _args(*argv):
     p = argparse.ArgumentParser()

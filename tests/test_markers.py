@@ -1,0 +1,34 @@
+"""The ros marker splits the suite: ``pytest -m "not ros"`` collects no file that needs ROS and never imports rclpy."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+from tests.conftest import _marked_ros_throughout
+
+ROOT = Path(__file__).resolve().parents[1]
+# TODO(lead): drop this once tests/world_sim/test_node.py (being rewritten) has pytestmark = pytest.mark.ros.
+_UNMARKED_YET = ["--ignore", str(ROOT / "tests" / "world_sim" / "test_node.py")]
+ROS_FILES = {"tests/world_sim/ros/test_launcher.py", "tests/world_sim/ros/test_inspect.py",
+             "tests/sensor_agent/test_node.py", "tests/robot_navigator/test_node.py"}
+
+
+def test_the_pure_run_collects_no_ros_file_and_never_imports_rclpy():
+    pure = subprocess.run([sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider", "-m",
+                           "not ros", *_UNMARKED_YET, str(ROOT / "tests")], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
+    # The conftest fails a run that deselects ros and still finds rclpy in sys.modules.
+    assert pure.returncode == 0, pure.stdout[-2000:] + pure.stderr[-2000:]
+    files = {line.split("::")[0] for line in pure.stdout.splitlines() if "::" in line}
+    assert not files & ROS_FILES
+    assert {"tests/world_sim/ros/test_options.py", "tests/world_sim/ros/test_workers.py",
+            "tests/sensor_agent/test_wire.py", "tests/world_sim/test_cli.py"} <= files
+
+
+def test_whole_files_are_marked_by_a_module_level_pytestmark():
+    marked = {str(p.relative_to(ROOT)) for p in (ROOT / "tests").rglob("test_*.py") if _marked_ros_throughout(p)}
+    assert ROS_FILES <= marked
+    assert "tests/world_sim/ros/test_options.py" not in marked
+    from tests.sensor_agent.test_wire import test_cdr_is_what_rclpy_serializes
+
+    assert "ros" in [m.name for m in test_cdr_is_what_rclpy_serializes.pytestmark]
