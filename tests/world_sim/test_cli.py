@@ -83,3 +83,16 @@ def test_keygen_refuses_to_replace_a_key_unless_forced(tmp_path, capsys):
     assert capsys.readouterr().err.strip().endswith(f"--out: {key} exists (pass --force to replace it)")
     assert key.read_text() == first
     assert main(["keygen", "--out", str(key), "--force"]) == 0 and key.read_text() != first
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["launch", "--processes", "0"], "swarmnav: error: --processes: must be >= 1, got 0"),
+    (["inspect", "--domain", "300"], "swarmnav: error: --domain: must be in [0, 232], got 300"),
+    (["bench", "--sizes", "a"], "swarmnav: error: --sizes: expected integers separated by commas, got 'a'"),
+])
+def test_python_m_cli_gives_subcommand_errors_in_one_line(argv, message):
+    """Regression: run as ``python -m world_sim.cli`` the cli is ``__main__``, and a subcommand that imported
+    CliError from world_sim.cli raised a second class of that name: a traceback and exit status 1."""
+    proc = subprocess.run([sys.executable, "-m", "world_sim.cli", *argv], cwd=ROOT, capture_output=True, text=True,
+                          env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=60)
+    assert (proc.returncode, proc.stderr) == (2, message + "\n")

@@ -15,12 +15,15 @@ from sensor_agent.host import parse_ids
 from sensor_agent.node import SENSOR_QOS, sensor_topic
 from tests.ros_support import Inbox, fresh_domain_id, ros  # noqa: F401 (fixture)
 from world_sim.cli import main
-from world_sim.ros.launcher import LaunchOptions, crash_ids, launch, pick_domain_id, split_ids
+from world_sim.ros.launcher import LaunchOptions, crash_ids, launch, pick_domain_id
 from world_sim.mission.runner import run_mission
 from world_sim.mission.results import read_trace
 from world_sim.sim.scenario import Scenario
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]  # the repository: subprocesses import this tree
+
+# Real multi-process ROS systems throughout (the options and the worker rules: test_options, test_workers).
+pytestmark = pytest.mark.ros
 
 
 def _children(pid: int) -> list[int]:
@@ -189,12 +192,10 @@ def test_ros2_run_style_sensor_agent_publishes_and_exits_cleanly(ros):
     assert proc.returncode == 0, err
 
 
-def test_split_and_domain():
-    assert split_ids(5, 2) == [[0, 1, 2], [3, 4]]
-    assert split_ids(2, 4) == [[0], [1]]
-    assert 100 <= pick_domain_id(7, pid=12345) <= 199
-    with pytest.raises(ValueError, match=r"processes: must be >= 1"):
-        split_ids(5, 0)
+def test_domain_ids_stay_in_100_199_and_differ_between_consecutive_launches():
+    ids = [pick_domain_id(7, pid=12345, serial=k) for k in range(3)]
+    assert all(100 <= d <= 199 for d in ids) and len(set(ids)) == 3
+    assert pick_domain_id(7, pid=12345, serial=0) == ids[0]  # the same seed, pid and serial: the same domain
 
 
 def test_restart_on_failure_keeps_the_lockstep_mission_going(tmp_path):
@@ -316,15 +317,6 @@ def test_crashed_sensors_and_a_lost_worker_do_not_stop_the_mission(tmp_path):
     assert r["security"]["sensors"]["reported_by"] == "1 of 2 workers"  # the killed one could not report
     _, lines = read_trace(trace)
     assert [ln["epoch"] for ln in lines] == list(range(1, 41))
-
-
-def test_launch_key_options_are_checked(tmp_path, capsys):
-    bad = tmp_path / "bad.key"
-    bad.write_text("not hex\n")
-    assert main(["launch", "--key", str(bad)]) == 2
-    assert f"key file {bad}: expected hex digits" in capsys.readouterr().err
-    assert main(["launch", "--key", str(bad), "--no-auth"]) == 2
-    assert "--key: cannot be combined with --no-auth" in capsys.readouterr().err
 
 
 def test_consecutive_unsigned_launches_in_one_process_do_not_hear_each_other():

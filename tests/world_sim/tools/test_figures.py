@@ -1,6 +1,5 @@
 """swarmnav figures: every PNG from seeded runs, deterministic data, and the pieces behind the figures."""
 
-import argparse
 import json
 
 import numpy as np
@@ -169,9 +168,11 @@ def test_only_and_unknown_figure(tmp_path):
 
 def test_cli_adds_the_figure_options():
     args = build_parser().parse_args(["figures", "--quick", "--only", "fig8_theta", "--set", "theta=0.1"])
-    assert isinstance(args, argparse.Namespace)
     assert (args.out, args.quick, args.only, args.overrides) == ("docs/figures", True, ["fig8_theta"],
                                                                    ["theta=0.1"])
+    with pytest.raises(SystemExit) as info:  # --only takes the figures' names only: a usage error
+        build_parser().parse_args(["figures", "--only", "fig3"])
+    assert info.value.code == 2
 
 
 def test_fig2_texts_do_not_overlap(monkeypatch, tmp_path):
