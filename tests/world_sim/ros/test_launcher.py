@@ -15,12 +15,15 @@ from sensor_agent.host import parse_ids
 from sensor_agent.node import SENSOR_QOS, sensor_topic
 from tests.ros_support import Inbox, fresh_domain_id, ros  # noqa: F401 (fixture)
 from world_sim.cli import main
-from world_sim.ros.launcher import crash_ids, launch, pick_domain_id, split_ids
+from world_sim.ros.launcher import LaunchOptions, crash_ids, launch, pick_domain_id
 from world_sim.mission.runner import run_mission
 from world_sim.mission.results import read_trace
 from world_sim.sim.scenario import Scenario
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = Path(__file__).resolve().parents[3]  # the repository: subprocesses import this tree
+
+# Real multi-process ROS systems throughout (the options and the worker rules: test_options, test_workers).
+pytestmark = pytest.mark.ros
 
 
 def _children(pid: int) -> list[int]:
@@ -61,8 +64,8 @@ def _wait(predicate, timeout: float) -> bool:
 def test_lockstep_launch_equals_run_mission_at_150_sensors(tmp_path):
     scenario = Scenario(n_sensors=150, max_epochs=60, seed=0)
     ref = run_mission(scenario, trace_path=str(tmp_path / "ref.jsonl"))
-    got = launch(scenario, lockstep=True, processes=2, out=str(tmp_path / "results.json"),
-                 trace=str(tmp_path / "ros.jsonl"), domain_id=fresh_domain_id())
+    got = launch(scenario, LaunchOptions(lockstep=True, processes=2, domain_id=fresh_domain_id()),
+                 out=str(tmp_path / "results.json"), trace=str(tmp_path / "ros.jsonl"))
     assert ref["waypoints"], "the scenario must reach a decision for the comparison to mean something"
     on_disk = json.loads((tmp_path / "results.json").read_text())
     for key in ("success", "reason", "epochs", "waypoints", "waypoint_beliefs", "distance_to_target",
@@ -189,12 +192,10 @@ def test_ros2_run_style_sensor_agent_publishes_and_exits_cleanly(ros):
     assert proc.returncode == 0, err
 
 
-def test_split_and_domain():
-    assert split_ids(5, 2) == [[0, 1, 2], [3, 4]]
-    assert split_ids(2, 4) == [[0], [1]]
-    assert 100 <= pick_domain_id(7, pid=12345) <= 199
-    with pytest.raises(ValueError, match=r"processes: must be >= 1"):
-        split_ids(5, 0)
+def test_domain_ids_stay_in_100_199_and_differ_between_consecutive_launches():
+    ids = [pick_domain_id(7, pid=12345, serial=k) for k in range(3)]
+    assert all(100 <= d <= 199 for d in ids) and len(set(ids)) == 3
+    assert pick_domain_id(7, pid=12345, serial=0) == ids[0]  # the same seed, pid and serial: the same domain
 
 
 def test_restart_on_failure_keeps_the_lockstep_mission_going(tmp_path):
@@ -249,8 +250,8 @@ def test_a_rogue_without_the_key_changes_nothing(tmp_path, monkeypatch, capfd):
 
     try:
         assert rogue.stdout.readline().strip() == "ready"
-        got = launch(QUICK, lockstep=True, processes=2, trace=str(tmp_path / "ros.jsonl"), domain_id=domain,
-                     progress=hold_until_matched)
+        got = launch(QUICK, LaunchOptions(lockstep=True, processes=2, domain_id=domain),
+                     trace=str(tmp_path / "ros.jsonl"), progress=hold_until_matched)
         out, err = rogue.communicate(timeout=20)  # it stops when the world announces the end
     finally:
         if rogue.poll() is None:
@@ -318,15 +319,6 @@ def test_crashed_sensors_and_a_lost_worker_do_not_stop_the_mission(tmp_path):
     assert [ln["epoch"] for ln in lines] == list(range(1, 41))
 
 
-def test_launch_key_options_are_checked(tmp_path, capsys):
-    bad = tmp_path / "bad.key"
-    bad.write_text("not hex\n")
-    assert main(["launch", "--key", str(bad)]) == 2
-    assert f"key file {bad}: expected hex digits" in capsys.readouterr().err
-    assert main(["launch", "--key", str(bad), "--no-auth"]) == 2
-    assert "--key: cannot be combined with --no-auth" in capsys.readouterr().err
-
-
 def test_consecutive_unsigned_launches_in_one_process_do_not_hear_each_other():
     """Regression: a second launch on the same domain used to get the first one's latched neighbours (epoch
     40), decide on them, and then take the new mission's epoch-0 neighbours for stale: the world waited
@@ -339,8 +331,9 @@ def test_consecutive_unsigned_launches_in_one_process_do_not_hear_each_other():
     watchdog = threading.Timer(60.0, os.kill, (os.getpid(), signal.SIGINT))
     watchdog.start()
     try:
-        first = launch(s, lockstep=True, processes=1, auth=False, discovery_timeout=60)
-        second = launch(s, lockstep=True, processes=1, auth=False, discovery_timeout=60)
+        options = LaunchOptions(lockstep=True, processes=1, auth=False, discovery_timeout=60)
+        first = launch(s, options)
+        second = launch(s, options)
     finally:
         watchdog.cancel()
     assert first["launch"]["domain_id"] != second["launch"]["domain_id"]
@@ -354,8 +347,8 @@ def test_robust_lockstep_launch_reports_the_implausible_rejections_of_run_missio
     insiders' own counts included (an insider's belief is its claim, as in ``run_mission``)."""
     s = QUICK.replace(robust=True, insiders=2, max_epochs=30)
     ref = run_mission(s, trace_path=str(tmp_path / "ref.jsonl"))
-    got = launch(s, lockstep=True, processes=2, out=str(tmp_path / "results.json"),
-                 trace=str(tmp_path / "ros.jsonl"), domain_id=fresh_domain_id())
+    got = launch(s, LaunchOptions(lockstep=True, processes=2, domain_id=fresh_domain_id()),
+                 out=str(tmp_path / "results.json"), trace=str(tmp_path / "ros.jsonl"))
     assert ref["implausible_rejected"] > 0 and ref["waypoints"], "the comparison must mean something"
     on_disk = json.loads((tmp_path / "results.json").read_text())
     for key in ("success", "reason", "epochs", "waypoints", "waypoint_beliefs", "trajectory", "messages",

@@ -7,6 +7,8 @@ import argparse
 import sys
 import time
 
+from world_sim.cli_common import scenario_from_args
+from world_sim.mission.results import write_results
 from world_sim.tools.figures.analyses import FIGURES, FigureSettings, make_figures
 
 __all__ = ["add_figures_arguments", "run_figures"]
@@ -26,9 +28,6 @@ def add_figures_arguments(p: argparse.ArgumentParser) -> None:
 
 def run_figures(args: argparse.Namespace) -> int:
     """``swarmnav figures``: draw the figures; 0 on success."""
-    from world_sim.cli import scenario_from_args
-    from world_sim.mission.results import write_results
-
     base = scenario_from_args(args)
     settings = FigureSettings.quick() if args.quick else FigureSettings()
     t0 = time.perf_counter()

@@ -1,6 +1,6 @@
 """swarmnav figures on the command line: every PNG written (atomically), the options parsed."""
 
-import argparse
+import pytest
 
 from world_sim.cli import build_parser
 from world_sim.tools.figures import FIGURES
@@ -17,10 +17,11 @@ def test_every_figure_is_a_png(drawn):
     assert not list(out.glob(".*.png")), "temporary files left behind"
 
 
-
 def test_cli_adds_the_figure_options():
     args = build_parser().parse_args(["figures", "--quick", "--only", "fig8_theta", "--set", "theta=0.1"])
-    assert isinstance(args, argparse.Namespace)
     assert (args.out, args.quick, args.only, args.overrides) == ("docs/figures", True, ["fig8_theta"],
                                                                    ["theta=0.1"])
+    with pytest.raises(SystemExit) as info:  # --only takes the figures' names only: a usage error
+        build_parser().parse_args(["figures", "--only", "fig3"])
+    assert info.value.code == 2
 
