@@ -1,22 +1,18 @@
-"""JSON messages of the swarm: versioned schemas, HMAC authentication, ROS type conversions.
+"""The swarm's messages: versioned JSON schemas, HMAC authentication, the wire, topic names, ROS glue.
 
-``schemas`` and ``auth`` need nothing beyond the standard library and numpy;
-``conversions`` imports the common_interfaces message classes (never rclpy).
+``import msgs_json`` loads neither rclpy nor any ROS message package. The modules:
+
+- ``schemas`` (the one table of every message's fields; ``encode``/``decode``), ``auth`` (keys, ``sign``,
+  ``Verifier``, ``Codec``, the replay rule), ``wire`` (per-topic keys, the nodes' fast and strict codecs,
+  reject counters), ``cdr`` (std_msgs/String as bytes), ``topics`` (topic names), ``files``
+  (``atomic_write``): standard library, numpy and orjson only;
+- ``conversions``: common_interfaces message classes <-> plain values, RViz markers (imports the message
+  packages, never rclpy);
+- ``ros``: QoS profiles, the rclpy session, spinning, key resolution, a node's ``main`` (the only module
+  that imports rclpy).
 """
 
 from .auth import AuthError, Codec, SwarmKey, Verifier, generate_key, load_key, sign, write_key
-from .conversions import (
-    belief_colors,
-    mission_markers,
-    msg_to_path,
-    msg_to_point,
-    msg_to_pose,
-    path_to_msg,
-    point_to_msg,
-    pose_to_msg,
-    quaternion_to_yaw,
-    yaw_to_quaternion,
-)
 from .schemas import (
     KINDS,
     MAX_LIST_LENGTH,
@@ -42,23 +38,13 @@ __all__ = [
     "STATES",
     "SwarmKey",
     "Verifier",
-    "belief_colors",
     "canonical_json",
     "decode",
     "decode_any",
     "encode",
     "generate_key",
     "load_key",
-    "mission_markers",
-    "msg_to_path",
-    "msg_to_point",
-    "msg_to_pose",
-    "path_to_msg",
-    "point_to_msg",
-    "pose_to_msg",
-    "quaternion_to_yaw",
     "schema_id",
     "sign",
     "write_key",
-    "yaw_to_quaternion",
 ]

@@ -27,10 +27,10 @@ import hmac
 import os
 import re
 import secrets
-import tempfile
 from pathlib import Path
 from typing import Any, Mapping
 
+from .files import atomic_write
 from .schemas import MessageError, _show, canonical_json, decode, encode, kind_of, parse, schema_id, validate
 
 __all__ = [
@@ -38,6 +38,7 @@ __all__ = [
     "Codec",
     "FutureEpochError",
     "KEY_ENV",
+    "ReplayState",
     "SwarmKey",
     "Verifier",
     "generate_key",
@@ -69,6 +70,58 @@ def future_epoch(sid: str, epoch: int, payload: Mapping[str, Any], max_epoch: in
     if max_epoch is None or claimed <= max_epoch:
         return None
     return FutureEpochError(f"{sid}: epoch: {claimed} is beyond the newest possible, {max_epoch}")
+
+
+class ReplayState:
+    """The replay rule, per sender: the newest epoch accepted and the nonces seen within the window.
+
+    Used by :class:`Verifier` and by every topic of :class:`msgs_json.wire.Wire`, so the rule is written
+    once. A message is a replay if its epoch is below the newest accepted from its sender minus
+    ``window``, or if its nonce was seen already. Nonces of older epochs are pruned now and then (the
+    epoch rule rejects them anyway), so the memory per sender stays bounded.
+
+    Parameters
+    ----------
+    window : int
+        Epochs of slack, >= 0.
+    """
+
+    __slots__ = ("window", "_newest", "_nonces")
+
+    def __init__(self, window: int) -> None:
+        if isinstance(window, bool) or not isinstance(window, int) or window < 0:
+            raise ValueError(f"window: must be an integer >= 0, got {window!r}")
+        self.window = window
+        self._newest: dict[str, int] = {}
+        # sender -> nonce -> epoch
+        self._nonces: dict[str, dict[str, int]] = {}
+
+    def newest(self, sender: str) -> int | None:
+        """The newest epoch accepted from ``sender``, None before the first."""
+        return self._newest.get(sender)
+
+    def remembered(self, sender: str) -> int:
+        """How many of ``sender``'s nonces are kept."""
+        return len(self._nonces.get(sender, ()))
+
+    def admit(self, sender: str, epoch: int, nonce: str) -> str | None:
+        """None, and the message is recorded, if it is no replay; else why: ``"epoch"`` or ``"nonce"``."""
+        newest = self._newest.get(sender)
+        if newest is not None and epoch < newest - self.window:
+            return "epoch"
+        seen = self._nonces.get(sender)
+        if seen is None:
+            seen = self._nonces[sender] = {}
+        elif nonce in seen:
+            return "nonce"
+        seen[nonce] = epoch
+        if newest is None or epoch > newest:
+            self._newest[sender] = epoch
+            floor = epoch - self.window
+            if len(seen) > 4 * (self.window + 1):  # prune now and then, not on every message
+                for old in [n for n, e in seen.items() if e < floor]:
+                    del seen[old]
+        return None
 
 
 class AuthError(MessageError):
@@ -187,9 +240,9 @@ def load_key(path: str | os.PathLike[str] | None = None, env: str | None = KEY_E
 def write_key(path: str | os.PathLike[str], *, overwrite: bool = False) -> SwarmKey:
     """Generate a key and write it as hex to ``path``, atomically, mode 0600.
 
-    The key is written to a temporary file in the same directory (created 0600 by
-    ``mkstemp``), flushed to disk and moved into place with ``os.replace``, so a
-    reader sees either no key or the whole key, never a partial one.
+    Through :func:`msgs_json.files.atomic_write` (a temporary file in the same directory,
+    created 0600, flushed and renamed into place), so a reader sees either no key or the
+    whole key, never a partial one.
 
     Parameters
     ----------
@@ -213,20 +266,7 @@ def write_key(path: str | os.PathLike[str], *, overwrite: bool = False) -> Swarm
     if target.exists() and not overwrite:
         raise FileExistsError(f"path: {target} exists (pass overwrite=True to replace it)")
     hex_key = generate_key()
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent or ".")
-    try:
-        with os.fdopen(fd, "w", encoding="ascii") as fh:
-            fh.write(hex_key + "\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o600)
-        os.replace(tmp, target)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    atomic_write(target, hex_key + "\n", mode=0o600, make_parents=False)
     return SwarmKey.from_hex(hex_key, source=str(target))
 
 
@@ -314,8 +354,8 @@ class Verifier:
     def __init__(self, key: SwarmKey, *, window: int = 2) -> None:
         if not isinstance(key, SwarmKey):
             raise AuthError(f"key: must be a SwarmKey, got {type(key).__name__}")
-        if isinstance(window, bool) or not isinstance(window, int) or window < 0:
-            raise ValueError(f"window: must be an integer >= 0, got {window!r}")
+        #: The replay state of what this verifier accepted.
+        self.replay = ReplayState(window)
         self._key = key
         self.window = window
         self.accepted = 0
@@ -323,9 +363,6 @@ class Verifier:
         self.rejected_forged = 0
         self.rejected_replayed = 0
         self.rejected_invalid = 0
-        self._newest: dict[str, int] = {}
-        # sender -> nonce -> epoch; pruned below newest - window, which the epoch rule rejects anyway.
-        self._nonces: dict[str, dict[str, int]] = {}
 
     @property
     def counters(self) -> dict[str, int]:
@@ -396,21 +433,13 @@ class Verifier:
         if future is not None:
             self.rejected_invalid += 1
             raise future
-        newest = self._newest.get(sender)
-        seen = self._nonces.setdefault(sender, {})
-        if newest is not None and epoch < newest - self.window:
+        why = self.replay.admit(sender, epoch, nonce)
+        if why is not None:
             self.rejected_replayed += 1
-            raise AuthError(f"{sid}: auth.epoch: {epoch} from {sender!r} is older than newest {newest} "
-                            f"minus window {self.window}")
-        if nonce in seen:
-            self.rejected_replayed += 1
+            if why == "epoch":
+                raise AuthError(f"{sid}: auth.epoch: {epoch} from {sender!r} is older than newest "
+                                f"{self.replay.newest(sender)} minus window {self.window}")
             raise AuthError(f"{sid}: auth.nonce: {nonce} from {sender!r} already seen (replay)")
-        seen[nonce] = epoch
-        if newest is None or epoch > newest:
-            self._newest[sender] = epoch
-            floor = epoch - self.window
-            for old in [n for n, e in seen.items() if e < floor]:
-                del seen[old]
         self.accepted += 1
         return out
 

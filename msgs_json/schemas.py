@@ -17,10 +17,11 @@ Nothing here imports rclpy.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import numbers
-from typing import Any, Mapping
+from typing import Any, Callable, Iterator, Mapping
 
 import numpy as np
 
@@ -30,11 +31,13 @@ __all__ = [
     "MAX_MESSAGE_BYTES",
     "MAX_TEXT_LENGTH",
     "STATES",
+    "TOP_LEVEL_FIELDS",
     "MessageError",
     "canonical_json",
     "decode",
     "decode_any",
     "encode",
+    "fast_valid",
     "kind_of",
     "parse",
     "schema_id",
@@ -103,6 +106,11 @@ class _Spec:
     def check(self, value: Any, path: str) -> Any:  # pragma: no cover - interface
         raise NotImplementedError
 
+    def emit(self, var: str, code: "_Code") -> None:  # pragma: no cover - interface
+        """Append to ``code`` the statements that return False unless ``var`` is what :meth:`check`
+        returns unchanged, as plain JSON types (see :func:`fast_valid`)."""
+        raise NotImplementedError
+
 
 def _is_bool(value: Any) -> bool:
     return isinstance(value, (bool, np.bool_))
@@ -121,6 +129,9 @@ class _Int(_Spec):
         if value > self.hi:
             raise _Invalid(path, f"must be <= {self.hi}, got {_show(value)}")
         return value
+
+    def emit(self, var: str, code: "_Code") -> None:
+        code.fail(f"type({var}) is not int or not {self.lo} <= {var} <= {self.hi}")
 
 
 class _Float(_Spec):
@@ -144,12 +155,22 @@ class _Float(_Spec):
             raise _Invalid(path, f"must be in [{_fmt(self.lo)}, {_fmt(self.hi)}], got {_show(value)}")
         return value
 
+    def emit(self, var: str, code: "_Code") -> None:
+        # A JSON float only (an int is valid but check() makes it a float); the chained comparison also
+        # refuses NaN, and with an infinite bound infinity.
+        lo = "-_inf <" if math.isinf(self.lo) else f"{self.lo!r} <="
+        hi = "< _inf" if math.isinf(self.hi) else f"<= {self.hi!r}"
+        code.fail(f"type({var}) is not float or not {lo} {var} {hi}")
+
 
 class _Bool(_Spec):
     def check(self, value: Any, path: str) -> bool:
         if not _is_bool(value):
             raise _Invalid(path, f"must be a boolean, got {_show(value)}")
         return bool(value)
+
+    def emit(self, var: str, code: "_Code") -> None:
+        code.fail(f"type({var}) is not bool")
 
 
 class _Str(_Spec):
@@ -163,6 +184,9 @@ class _Str(_Spec):
             raise _Invalid(path, f"must be at most {self.max_len} characters, got {len(value)}")
         return str(value)
 
+    def emit(self, var: str, code: "_Code") -> None:
+        code.fail(f"type({var}) is not str or len({var}) > {self.max_len}")
+
 
 class _Enum(_Spec):
     def __init__(self, values: tuple[str, ...]) -> None:
@@ -172,6 +196,9 @@ class _Enum(_Spec):
         if not isinstance(value, str) or value not in self.values:
             raise _Invalid(path, f"must be one of {'|'.join(self.values)}, got {_show(value)}")
         return str(value)
+
+    def emit(self, var: str, code: "_Code") -> None:
+        code.fail(f"type({var}) is not str or {var} not in {self.values!r}")
 
 
 def _as_sequence(value: Any, path: str, what: str) -> list | tuple | np.ndarray:
@@ -195,6 +222,13 @@ class _Tuple(_Spec):
             raise _Invalid(path, f"must be a list of {n} numbers, got {len(value)} entries")
         return [spec.check(v, f"{path}[{i}]") for i, (spec, v) in enumerate(zip(self.items, value))]
 
+    def emit(self, var: str, code: "_Code") -> None:
+        code.fail(f"type({var}) is not list or len({var}) != {len(self.items)}")
+        for i, spec in enumerate(self.items):
+            item = code.name()
+            code.line(f"{item} = {var}[{i}]")
+            spec.emit(item, code)
+
 
 class _List(_Spec):
     def __init__(self, item: _Spec, *, max_len: int = MAX_LIST_LENGTH) -> None:
@@ -207,6 +241,12 @@ class _List(_Spec):
         item = self.item
         return [item.check(v, f"{path}[{i}]") for i, v in enumerate(value)]
 
+    def emit(self, var: str, code: "_Code") -> None:
+        code.fail(f"type({var}) is not list or len({var}) > {self.max_len}")
+        item = code.name()
+        with code.block(f"for {item} in {var}:"):
+            self.item.emit(item, code)
+
 
 class _Nullable(_Spec):
     def __init__(self, inner: _Spec) -> None:
@@ -214,6 +254,10 @@ class _Nullable(_Spec):
 
     def check(self, value: Any, path: str) -> Any:
         return None if value is None else self.inner.check(value, path)
+
+    def emit(self, var: str, code: "_Code") -> None:
+        with code.block(f"if {var} is not None:"):
+            self.inner.emit(var, code)
 
 
 class _Object(_Spec):
@@ -246,6 +290,60 @@ class _Object(_Spec):
             if name in value:
                 out[name] = spec.check(value[name], _join(path, name))
         return out
+
+    def emit(self, var: str, code: "_Code", *, schema: str | None = None) -> None:
+        # A missing field reads as _absent, which every spec refuses (a null too: it is not None); the
+        # length check then leaves no room for an extra field. ``schema``: the top level's "schema" value.
+        n = len(self.fields) + (schema is not None)
+        if not self.optional:
+            code.fail(f"type({var}) is not dict or len({var}) != {n}")
+        else:
+            code.fail(f"type({var}) is not dict")
+        if schema is not None:
+            code.fail(f"{var}.get('schema') != {schema!r}")
+        for name, spec in self.fields.items():
+            field = code.name()
+            code.line(f"{field} = {var}.get({name!r}, _absent)")
+            spec.emit(field, code)
+        if self.optional:
+            count = code.name()
+            code.line(f"{count} = {n}")
+            for name, spec in self.optional.items():
+                field = code.name()
+                code.line(f"{field} = {var}.get({name!r}, _absent)")
+                with code.block(f"if {field} is not _absent:"):
+                    code.line(f"{count} += 1")
+                    spec.emit(field, code)
+            code.fail(f"len({var}) != {count}")
+
+
+class _Code:
+    """Source text of one generated check function (see :func:`_compile_fast_check`)."""
+
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+        self._indent = 1
+        self._names = 0
+
+    def name(self) -> str:
+        self._names += 1
+        return f"v{self._names}"
+
+    def line(self, text: str) -> None:
+        self.lines.append("    " * self._indent + text)
+
+    def fail(self, condition: str) -> None:
+        self.line(f"if {condition}:")
+        self.lines.append("    " * (self._indent + 1) + "return False")
+
+    @contextlib.contextmanager
+    def block(self, header: str) -> Iterator[None]:
+        self.line(header)
+        self._indent += 1
+        try:
+            yield
+        finally:
+            self._indent -= 1
 
 
 _EPOCH = _Int()
@@ -289,6 +387,44 @@ _SCHEMAS: dict[str, tuple[int, _Object]] = {
 #: Message kinds, in the order of the design document.
 KINDS: tuple[str, ...] = tuple(_SCHEMAS)
 _BY_SCHEMA = {f"{kind}/{version}": kind for kind, (version, _) in _SCHEMAS.items()}
+#: Every name a message's top level may hold: the fields of every kind, "schema", and "auth" (signed).
+TOP_LEVEL_FIELDS = frozenset({"schema", "auth"}.union(*(set(obj._all) for _, obj in _SCHEMAS.values())))
+
+
+# ----------------------------------------------------------------------------
+# The fast checks are generated from the same table as validate(): one description of every message.
+# Straight-line code rather than a walk of the spec objects, because it runs on every message the nodes
+# receive and send (an rx holds up to d_bar beliefs); the table is fixed, so this happens once, at import.
+_absent = object()
+
+
+def _compile_fast_check(kind: str) -> tuple[Callable[[Any], bool], str]:
+    version, obj = _SCHEMAS[kind]
+    code = _Code()
+    obj.emit("p", code, schema=f"{kind}/{version}")
+    code.line("return True")
+    source = "\n".join([f"def fast_{kind}(p, _absent=_absent, _inf=_inf):", *code.lines])
+    namespace: dict[str, Any] = {"_absent": _absent, "_inf": math.inf}
+    exec(compile(source, f"<msgs_json.schemas fast check of {kind}>", "exec"), namespace)  # noqa: S102
+    return namespace[f"fast_{kind}"], source
+
+
+_FAST = {kind: _compile_fast_check(kind) for kind in _SCHEMAS}
+_FAST_CHECKS: dict[str, Callable[[Any], bool]] = {kind: fn for kind, (fn, _) in _FAST.items()}
+#: The generated source of each kind's fast check (to read what it does).
+FAST_CHECK_SOURCE: dict[str, str] = {kind: src for kind, (_, src) in _FAST.items()}
+
+
+def fast_valid(kind: str, payload: Any) -> bool:
+    """Whether ``payload`` (a parsed message including ``"schema"``) surely passes :func:`validate` unchanged.
+
+    True only for plain JSON types that :func:`validate` returns as they are: a float field must hold a
+    float (an int is valid, but validate makes it a float), an int field an int (no bool), lists are
+    lists; no NaN, no infinity, no missing or extra field. False means "not sure" as well as "invalid":
+    the caller then asks :func:`validate`. Generated from the same field table as :func:`validate`.
+    """
+    check = _FAST_CHECKS.get(kind)
+    return check is not None and check(payload)
 
 
 def _check_kind(kind: Any) -> str:

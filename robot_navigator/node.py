@@ -15,7 +15,7 @@ random stream again and the mission would no longer be reproducible. A neighbour
 the last decision is counted in :attr:`RobotNavigatorNode.stale` and dropped.
 
 With a swarm key (``key``, the ``key_file`` parameter or ``$SWARMNAV_KEY``) every message is signed and
-verified per topic (:mod:`sensor_agent.wire`); unsigned, forged, replayed and malformed messages are
+verified per topic (:mod:`msgs_json.wire`); unsigned, forged, replayed and malformed messages are
 counted in :attr:`RobotNavigatorNode.rejected` by reason and dropped, with rate-limited warnings.
 
 A node that starts in the middle of a mission (a restarted navigator) needs no state: it decides on the
@@ -25,28 +25,26 @@ next neighbours message it receives (the world's latched last one, or its next r
 from __future__ import annotations
 
 import dataclasses
-import sys
 from collections import Counter
 from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import PointStamped
 from nav_msgs.msg import Path
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from msgs_json import SwarmKey, path_to_msg, point_to_msg
+from msgs_json import topics
+from msgs_json.auth import SwarmKey
+from msgs_json.cdr import to_cdr
+from msgs_json.conversions import path_to_msg, point_to_msg
+from msgs_json.ros import AUTO_KEY, LATCHED_QOS, resolve_key, run_node
+from msgs_json.wire import Wire
 from robot_navigator.navigator import Decision, Navigator, NavigatorConfig
-from sensor_agent.node import AUTO_KEY, resolve_key, ros_session, spin_until
-from sensor_agent.wire import Wire, to_cdr
 
 __all__ = ["RobotNavigatorNode", "declare_navigator_parameters", "config_from_parameters", "main"]
 
-_LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 def declare_navigator_parameters(node: Node, config: NavigatorConfig, seed: int, *,
                                  ignore_override: bool = False) -> tuple[dict[str, Any], int]:
@@ -101,7 +99,7 @@ class RobotNavigatorNode(Node):
     node_name : str
     parameter_services : bool
     key : SwarmKey, None or "auto"
-        The swarm key (:func:`sensor_agent.node.resolve_key`); None = unsigned messages.
+        The swarm key (:func:`msgs_json.ros.resolve_key`); None = unsigned messages.
     """
 
     def __init__(self, *, navigator: Navigator | None = None, seed: int = 0, context: Any = None,
@@ -125,15 +123,15 @@ class RobotNavigatorNode(Node):
         self.last_epoch = -1
         self.last_decision: Decision | None = None
         self._cmd: dict[str, Any] | None = None
-        self._neigh_topic = self.wire.topic("robot/neighbours")
-        self._cmd_topic = self.wire.topic("robot/cmd")
-        self._status_topic = self.wire.topic("mission/status")
-        self._cmd_pub = self.create_publisher(String, "robot/cmd", _LATCHED)
-        self._wp_pub = self.create_publisher(PointStamped, "robot/waypoint", _LATCHED)
-        self._plan_pub = self.create_publisher(Path, "robot/plan", _LATCHED)
-        self._status_pub = self.create_publisher(String, "mission/status", _LATCHED)
-        # raw=True: the callback gets the serialized String and decodes it itself (sensor_agent.wire).
-        self.create_subscription(String, "robot/neighbours", self._on_neighbours, _LATCHED, raw=True)
+        self._neigh_topic = self.wire.topic(topics.NEIGHBOURS)
+        self._cmd_topic = self.wire.topic(topics.CMD)
+        self._status_topic = self.wire.topic(topics.STATUS)
+        self._cmd_pub = self.create_publisher(String, topics.CMD, LATCHED_QOS)
+        self._wp_pub = self.create_publisher(PointStamped, topics.WAYPOINT, LATCHED_QOS)
+        self._plan_pub = self.create_publisher(Path, topics.PLAN, LATCHED_QOS)
+        self._status_pub = self.create_publisher(String, topics.STATUS, LATCHED_QOS)
+        # raw=True: the callback gets the serialized String and decodes it itself (msgs_json.wire).
+        self.create_subscription(String, topics.NEIGHBOURS, self._on_neighbours, LATCHED_QOS, raw=True)
 
     def _publish_cmd(self) -> None:
         # Signed afresh every time: the world rejects a repeated nonce as a replay.
@@ -194,20 +192,7 @@ class RobotNavigatorNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """``ros2 run robot_navigator robot_navigator --ros-args -p seed:=0 -p bounds:=[0.,0.,500.,500.]``."""
-    from rclpy.experimental import EventsExecutor
-
-    try:
-        with ros_session(args):
-            try:
-                node = RobotNavigatorNode()
-            except ValueError as exc:
-                print(f"robot_navigator: {exc}", file=sys.stderr)
-                raise SystemExit(2) from None
-            executor = EventsExecutor()
-            executor.add_node(node)
-            spin_until(executor, context=node.context)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+    run_node(RobotNavigatorNode, args, "robot_navigator")
 
 
 if __name__ == "__main__":

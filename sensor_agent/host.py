@@ -112,7 +112,8 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
 
     from msgs_json import load_key
     from sensor_agent.agent import SensorBelief
-    from sensor_agent.node import AUTO_KEY, SensorAgentNode, spin_until
+    from msgs_json.ros import AUTO_KEY, spin_until
+    from sensor_agent.node import SensorAgentNode
 
     ids = [int(i) for i in ids]
     if not ids:
@@ -175,7 +176,7 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
 def _write_stats(path: str, nodes: Sequence[Any], crashed: Sequence[Any]) -> None:
     from collections import Counter
 
-    from sensor_agent.wire import add_counters
+    from msgs_json.wire import add_counters
 
     reasons: Counter[str] = Counter()
     for n in nodes:

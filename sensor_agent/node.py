@@ -14,7 +14,7 @@ without the belief stepping twice). Until the world's first message arrives it r
 on a slow timer, so a world that starts later still hears it (discovery).
 
 Authentication: with a swarm key (constructor ``key``, else the ``key_file`` parameter, else
-``$SWARMNAV_KEY``) every message is signed and verified per topic (:mod:`sensor_agent.wire`); unsigned,
+``$SWARMNAV_KEY``) every message is signed and verified per topic (:mod:`msgs_json.wire`); unsigned,
 forged and replayed messages are dropped like malformed ones. Anything the codec rejects is counted in
 :attr:`SensorAgentNode.rejected` by reason (warnings rate-limited); the callbacks never raise. A node
 signs as ``sensor_<id>.<incarnation>`` (:func:`signer_name`, 32 random bits per node): a receiver keeps
@@ -27,39 +27,24 @@ that epoch arrives (it never answers it), as a crashed sensor would; a host then
 
 from __future__ import annotations
 
-import contextlib
 import secrets
-import sys
 from collections import Counter
-from typing import Any, Iterator
+from typing import Any
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from msgs_json import SwarmKey, load_key
+from msgs_json.auth import SwarmKey
+from msgs_json.cdr import to_cdr
+from msgs_json.ros import AUTO_KEY, SENSOR_QOS, resolve_key, run_node
+from msgs_json.topics import sensor_topic
+from msgs_json.wire import Wire
 from sensor_agent.agent import SensorBelief
-from sensor_agent.wire import Wire, reject_reason, to_cdr
 
-__all__ = ["SensorAgentNode", "SENSOR_QOS", "sensor_topic", "signer_name", "spin_until", "ros_session",
-           "reject_reason", "resolve_key", "AUTO_KEY", "main"]
-
-#: ``key=AUTO_KEY``: the ``key_file`` parameter, else ``$SWARMNAV_KEY``, else no authentication.
-AUTO_KEY = "auto"
-
-#: rx / detect / tx: every epoch's message matters and a burst of epochs may queue up.
-SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
+__all__ = ["SensorAgentNode", "signer_name", "main"]
 
 #: Pending (incomplete) epochs kept at most; more means the world is far ahead and old ones are useless.
 _MAX_PENDING = 16
-
-
-def sensor_topic(sensor_id: int, leaf: str) -> str:
-    """``sensors/s<id>/<leaf>`` (relative topic name)."""
-    return f"sensors/s{int(sensor_id)}/{leaf}"
 
 
 def signer_name(sensor_id: int) -> str:
@@ -72,50 +57,6 @@ def signer_name(sensor_id: int) -> str:
     the predecessor's name, whose state still rejects them.
     """
     return f"sensor_{int(sensor_id)}.{secrets.token_hex(4)}"
-
-
-@contextlib.contextmanager
-def ros_session(args: list[str] | None = None) -> Iterator[None]:
-    """``rclpy.init(args=args)`` ... ``rclpy.try_shutdown()``, the ros2/examples ``with rclpy.init()``.
-
-    Jazzy's ``rclpy.init`` returns None (it is a context manager only from Kilted on).
-    """
-    rclpy.init(args=args)
-    try:
-        yield
-    finally:
-        rclpy.try_shutdown()
-
-
-def spin_until(executor: Any, *, context: Any = None, future: Any = None, stop: Any = None,
-               period: float = 0.2) -> None:
-    """Spin ``executor`` until ``future`` is done, ``stop()`` is true or ``context`` shuts down.
-
-    Always with a finite timeout: the EventsExecutor of these rclpy wheels busy-waits at 100 % CPU in
-    ``spin()`` and in ``spin_until_future_complete`` without one, and a finite timeout also hands control
-    back to Python regularly so signal handlers run.
-    """
-    from rclpy.task import Future
-
-    if future is None:
-        future = Future()  # never done: spin until stop() or shutdown
-    while not future.done() and (context is None or context.ok()) and not (stop is not None and stop()):
-        executor.spin_until_future_complete(future, timeout_sec=period)
-
-
-def resolve_key(node: Node, key: SwarmKey | str | None) -> SwarmKey | None:
-    """Declare the ``key_file`` parameter on ``node`` and return the key the node uses.
-
-    ``key`` a SwarmKey or None wins; :data:`AUTO_KEY` reads the ``key_file`` parameter, else
-    ``$SWARMNAV_KEY`` (:func:`msgs_json.load_key`). Raises :class:`msgs_json.AuthError` (a ValueError) for
-    an unreadable or malformed key.
-    """
-    path = str(node.declare_parameter("key_file", "").value)
-    if isinstance(key, SwarmKey) or key is None:
-        return key
-    if key != AUTO_KEY:
-        raise ValueError(f"key: expected a SwarmKey, None or {AUTO_KEY!r}, got {key!r}")
-    return load_key(path) if path else load_key()
 
 
 class SensorAgentNode(Node):
@@ -138,7 +79,7 @@ class SensorAgentNode(Node):
     discovery_period : float
         Seconds between re-sends of the latest tx until the world's first message arrives.
     key : SwarmKey, None or "auto"
-        The swarm key (see :func:`resolve_key`); None = unsigned messages.
+        The swarm key (see :func:`msgs_json.ros.resolve_key`); None = unsigned messages.
     stop_epoch : int
         Go silent at this epoch (fault injection, parameter ``stop_epoch``); 0 = never.
     """
@@ -201,7 +142,7 @@ class SensorAgentNode(Node):
         self._detect_topic = self.wire.topic(topics["detect"])
         self._tx_payload = {"sender": agent.sensor_id, "epoch": 0, "belief": self._claim(agent.belief)}
         self._pub = self.create_publisher(String, topics["tx"], SENSOR_QOS)
-        # raw=True: the callbacks get the serialized String and decode it themselves (sensor_agent.wire).
+        # raw=True: the callbacks get the serialized String and decode it themselves (msgs_json.wire).
         self.create_subscription(String, topics["rx"], self._on_rx, SENSOR_QOS, raw=True)
         self.create_subscription(String, topics["detect"], self._on_detect, SENSOR_QOS, raw=True)
         self._publish_tx()
@@ -284,20 +225,7 @@ class SensorAgentNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """``ros2 run sensor_agent sensor_agent --ros-args -p sensor_id:=3 -p d_bar:=10``."""
-    from rclpy.experimental import EventsExecutor
-
-    try:
-        with ros_session(args):
-            try:
-                node = SensorAgentNode()
-            except ValueError as exc:
-                print(f"sensor_agent: {exc}", file=sys.stderr)
-                raise SystemExit(2) from None
-            executor = EventsExecutor()
-            executor.add_node(node)
-            spin_until(executor, context=node.context, stop=lambda: node.stopped)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+    run_node(SensorAgentNode, args, "sensor_agent", stop=lambda node: node.stopped)
 
 
 if __name__ == "__main__":

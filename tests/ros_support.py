@@ -191,7 +191,7 @@ def garbage(draw: Any, kind: str, base: Any, *, key: SwarmKey | None, sender: st
     """
     from std_msgs.msg import String
 
-    from sensor_agent.wire import to_cdr
+    from msgs_json.cdr import to_cdr
 
     case = draw(st.sampled_from(["text", "bytes", "cdr-garbage", "json", "oversized", "mutated", "mutated",
                                  "mutated", "wrong-epoch"]))
@@ -251,9 +251,9 @@ def rogue_main(argv: list[str] | None = None) -> int:
 
     from std_msgs.msg import String
 
-    from sensor_agent.node import SENSOR_QOS, sensor_topic, spin_until
-    from sensor_agent.wire import from_cdr
-    from world_sim.node import LATCHED_QOS
+    from msgs_json.cdr import from_cdr
+    from msgs_json.ros import LATCHED_QOS, SENSOR_QOS, spin_until
+    from msgs_json.topics import sensor_topic
 
     p = argparse.ArgumentParser()
     p.add_argument("--domain", type=int, required=True)

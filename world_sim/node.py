@@ -47,15 +47,17 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from msgs_json import SwarmKey, mission_markers, pose_to_msg
-from sensor_agent.node import AUTO_KEY, SENSOR_QOS, resolve_key, ros_session, sensor_topic, spin_until
-from sensor_agent.wire import Wire, detect_body, rx_body, rx_item, to_cdr
+from msgs_json.auth import SwarmKey
+from msgs_json.cdr import to_cdr
+from msgs_json.conversions import mission_markers, pose_to_msg
+from msgs_json.ros import AUTO_KEY, LATCHED_QOS, SENSOR_QOS, STREAM_QOS, resolve_key, ros_session, spin_until
+from msgs_json.topics import sensor_topic
+from msgs_json.wire import Wire, detect_body, rx_body, rx_item
 from world_sim.sim.setup import Streams, setup_mission
 from world_sim.sim.ranging import hear_sensors
 from world_sim.mission.results import TraceWriter
@@ -64,12 +66,7 @@ from world_sim.sim.scenario import KINDS, Scenario, from_mapping
 from world_sim.mission.summary import finish_results, new_results, record_decision, record_leg
 from world_sim.sim.world import World
 
-__all__ = ["WorldSimNode", "LATCHED_QOS", "declare_scenario_parameters", "scenario_from_parameters", "main"]
-
-#: One-per-event topics a late joiner wants the last value of (neighbours, cmd, status, epoch, markers).
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-_STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+__all__ = ["WorldSimNode", "declare_scenario_parameters", "scenario_from_parameters", "main"]
 
 _DISCOVERY, _DECIDING, _ADVANCING, _DONE = "discovery", "deciding", "advancing", "done"
 
@@ -294,8 +291,8 @@ class WorldSimNode(Node):
         self.create_subscription(String, "robot/cmd", self._on_cmd, LATCHED_QOS, raw=True)
         self._status_pub = self.create_publisher(String, "mission/status", LATCHED_QOS)
         self._epoch_pub = self.create_publisher(String, "world/epoch", LATCHED_QOS)
-        self._clock_pub = self.create_publisher(Clock, "/clock", _STREAM_QOS)
-        self._pose_pub = self.create_publisher(PoseStamped, "world/robot_pose", _STREAM_QOS)
+        self._clock_pub = self.create_publisher(Clock, "/clock", STREAM_QOS)
+        self._pose_pub = self.create_publisher(PoseStamped, "world/robot_pose", STREAM_QOS)
         self._marker_pub = self.create_publisher(MarkerArray, "world/markers", LATCHED_QOS)
         self._seen0 = np.zeros(n, dtype=bool)
         self._discovery_timer = self.create_timer(0.05, self._check_discovery)

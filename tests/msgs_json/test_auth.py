@@ -16,6 +16,7 @@ from msgs_json.auth import (
     FutureEpochError,
     AuthError,
     Codec,
+    ReplayState,
     SwarmKey,
     Verifier,
     generate_key,
@@ -289,7 +290,7 @@ def test_replay_memory_stays_bounded():
             v.verify("belief", _signed(epoch=epoch))
     assert v.accepted == 1000
     # only the nonces of epochs 197..199 can still be replayed inside the window
-    assert len(v._nonces["sensor_3"]) == 15
+    assert v.replay.remembered("sensor_3") == 15
 
 
 def test_verifier_arguments():
@@ -378,3 +379,16 @@ def test_a_future_epoch_is_refused_before_the_replay_state():
     assert v.verify("rx", ahead, max_epoch=9)["epoch"] == 9
     with pytest.raises(AuthError, match=r"already seen \(replay\)"):
         v.verify("rx", ahead)
+
+
+def test_replay_state_is_the_rule_of_verifier_and_wire():
+    r = ReplayState(2)
+    assert r.newest("a") is None and r.remembered("a") == 0
+    assert r.admit("a", 5, "01") is None and r.newest("a") == 5
+    assert r.admit("a", 5, "01") == "nonce"
+    assert r.admit("a", 3, "02") is None  # within the window
+    assert r.admit("a", 2, "03") == "epoch"
+    assert r.admit("b", 2, "01") is None  # per sender
+    assert r.remembered("a") == 2 and r.newest("a") == 5
+    with pytest.raises(ValueError, match=r"^window: must be an integer >= 0, got True$"):
+        ReplayState(True)

@@ -20,6 +20,7 @@ from msgs_json.schemas import (
     decode,
     decode_any,
     encode,
+    fast_valid,
     schema_id,
     validate,
 )
@@ -336,3 +337,45 @@ def test_any_float_belief_is_accepted_iff_in_unit_interval(x):
 def test_canonical_json_refuses_nan():
     with pytest.raises(ValueError, match="Out of range float values are not JSON compliant"):
         canonical_json({"x": math.nan})
+
+
+# ---------------------------------------------------------------------------- the fast check
+@settings(max_examples=200, deadline=None)
+@given(_any_kind_payload)
+def test_every_decoded_message_passes_the_fast_check(kind_payload):
+    """What decode returns (floats as floats, ints as ints) is exactly what the fast check admits."""
+    kind, payload = kind_payload
+    out = decode(kind, encode(kind, payload))
+    assert fast_valid(kind, out)
+    assert not any(fast_valid(other, out) for other in KINDS if other != kind)  # the schema field decides
+
+
+@settings(max_examples=300, deadline=None)
+@given(_any_kind_payload, st.data())
+def test_the_fast_check_passes_only_what_validate_returns_unchanged(kind_payload, data):
+    kind, payload = kind_payload
+    name = data.draw(st.sampled_from(sorted(payload)))
+    mutated = json.loads(json.dumps({"schema": f"{kind}/1", **payload, name: data.draw(_json)}))
+    if fast_valid(kind, mutated):
+        assert validate(kind, mutated) == mutated
+
+
+@pytest.mark.parametrize("kind, name", [(k, n) for k in KINDS for n in VALID[k]])
+def test_the_fast_check_refuses_a_missing_field_even_with_an_extra_one(kind, name):
+    # The count of fields matches; a null-able field (status waypoint) read as absent must not pass as null.
+    obj = {"schema": f"{kind}/1", **{k: v for k, v in VALID[kind].items() if k != name}, "zzz": None}
+    assert not fast_valid(kind, obj)
+    with pytest.raises(MessageError, match=rf"^{kind}/1: {name}: required field missing$"):
+        validate(kind, obj)
+    assert fast_valid(kind, {"schema": f"{kind}/1", **VALID[kind]})
+
+
+def test_the_fast_check_wants_json_types():
+    assert not fast_valid("belief", {"schema": "belief/1", "sender": 3, "epoch": 7, "belief": 1})  # int belief
+    assert not fast_valid("belief", {"schema": "belief/1", "sender": True, "epoch": 7, "belief": 0.5})
+    assert not fast_valid("detect", {"schema": "detect/1", "epoch": 7, "detected": 1})
+    assert not fast_valid("neighbours", {**VALID["neighbours"], "schema": "neighbours/1", "pose": (1.0, 2.0, 0.5)})
+    assert not fast_valid("cmd", {**VALID["cmd"], "schema": "cmd/1", "controls": [[2.0, 0.1, -0.5]]})
+    assert not fast_valid("cmd", {**VALID["cmd"], "schema": "cmd/1", "controls": [[math.inf, 0.1, 0.5]]})
+    assert not fast_valid("status", {**VALID["status"], "schema": "status/1", "waypoint_belief": math.nan})
+    assert not fast_valid("nope", {"schema": "nope/1"}) and not fast_valid("rx", [])

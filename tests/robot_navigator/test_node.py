@@ -9,11 +9,12 @@ from nav_msgs.msg import Path
 from numpy.testing import assert_allclose
 from std_msgs.msg import String
 
-from msgs_json import MessageError, decode, encode, msg_to_path
+from msgs_json import MessageError, decode, encode
+from msgs_json.conversions import msg_to_path
+from msgs_json.ros import LATCHED_QOS
 from robot_navigator.navigator import Navigator, NavigatorConfig
 from robot_navigator.node import RobotNavigatorNode, config_from_parameters
 from tests.ros_support import Inbox, Ros, fresh_domain_id, ros  # noqa: F401 (fixture)
-from world_sim.node import LATCHED_QOS
 
 CONFIG = NavigatorConfig(bounds=(0.0, 0.0, 500.0, 500.0), plan_iterations=500)
 POSE = (100.0, 120.0, 0.3)
@@ -120,7 +121,8 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from msgs_json import SwarmKey  # noqa: E402
-from sensor_agent.wire import Wire, to_cdr, topic_key  # noqa: E402
+from msgs_json.cdr import to_cdr  # noqa: E402
+from msgs_json.wire import Wire, topic_key  # noqa: E402
 from tests.ros_support import FUZZ, feed, garbage  # noqa: E402
 
 KEY = SwarmKey(bytes(range(32)))

@@ -7,9 +7,11 @@ from numpy.testing import assert_allclose
 from std_msgs.msg import String
 
 from msgs_json import decode, encode
+from msgs_json.ros import SENSOR_QOS
+from msgs_json.topics import sensor_topic
 from sensor_agent.agent import SensorBelief
 from sensor_agent.host import format_ids, parse_ids
-from sensor_agent.node import SENSOR_QOS, SensorAgentNode, sensor_topic
+from sensor_agent.node import SensorAgentNode
 from tests.ros_support import Inbox, Ros, fresh_domain_id, ros  # noqa: F401 (fixture)
 
 
@@ -131,7 +133,8 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from msgs_json import SwarmKey  # noqa: E402
-from sensor_agent.wire import Wire, to_cdr, topic_key  # noqa: E402
+from msgs_json.cdr import to_cdr  # noqa: E402
+from msgs_json.wire import Wire, topic_key  # noqa: E402
 from tests.ros_support import FUZZ, feed, garbage, sign_raw  # noqa: E402
 
 KEY = SwarmKey(bytes(range(32)))

@@ -4,14 +4,16 @@ import pytest
 from std_msgs.msg import String
 
 from msgs_json import decode, encode
+from msgs_json.ros import LATCHED_QOS, SENSOR_QOS
+from msgs_json.topics import sensor_topic
 from robot_navigator.navigator import Navigator, NavigatorConfig
 from robot_navigator.node import RobotNavigatorNode
 from sensor_agent.agent import SensorBelief
-from sensor_agent.node import SENSOR_QOS, SensorAgentNode, sensor_topic
+from sensor_agent.node import SensorAgentNode
 from tests.ros_support import Inbox, ros  # noqa: F401 (fixture)
 from world_sim.mission.runner import run_mission
 from world_sim.sim.setup import Streams, resolve_scenario
-from world_sim.node import LATCHED_QOS, WorldSimNode, declare_scenario_parameters, scenario_from_parameters
+from world_sim.node import WorldSimNode, declare_scenario_parameters, scenario_from_parameters
 from world_sim.mission.results import TraceWriter, read_trace
 from world_sim.sim.scenario import Scenario
 from world_sim.sim.world import World
@@ -125,7 +127,7 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from msgs_json import SwarmKey  # noqa: E402
-from sensor_agent.wire import topic_key  # noqa: E402
+from msgs_json.wire import topic_key  # noqa: E402
 from tests.ros_support import FUZZ, feed, garbage  # noqa: E402
 
 KEY = SwarmKey(bytes(range(32)))

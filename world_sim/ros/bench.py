@@ -58,7 +58,8 @@ def _floor_worker(ids: list[int], domain_id: int, parent_pid: int, serialized: b
     from std_msgs.msg import String
 
     from sensor_agent.host import _die_with_parent
-    from sensor_agent.node import SENSOR_QOS, sensor_topic, spin_until
+    from msgs_json.ros import SENSOR_QOS, spin_until
+    from msgs_json.topics import sensor_topic
 
     _die_with_parent(parent_pid)
     stopped: list[int] = []
@@ -71,7 +72,7 @@ def _floor_worker(ids: list[int], domain_id: int, parent_pid: int, serialized: b
     started = [False]
     reply = String(data="x" * tx_bytes)
     if serialized:
-        from sensor_agent.wire import to_cdr
+        from msgs_json.cdr import to_cdr
 
         reply = to_cdr(reply.data)
     for i in ids:
@@ -121,7 +122,8 @@ def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int
 
     import sensor_agent
     from sensor_agent.host import format_ids
-    from sensor_agent.node import SENSOR_QOS, sensor_topic
+    from msgs_json.ros import SENSOR_QOS
+    from msgs_json.topics import sensor_topic
     from world_sim.ros.launcher import pick_domain_id, split_ids
 
     domain = pick_domain_id(n_sensors + 17) if domain_id is None else domain_id
@@ -165,7 +167,7 @@ def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int
         executor.spin_until_future_complete(rclpy.task.Future(), timeout_sec=0.5)  # drain the hellos
         rx_msg, det_msg = String(data="x" * sizes[0]), String(data="x" * sizes[1])
         if serialized:
-            from sensor_agent.wire import to_cdr
+            from msgs_json.cdr import to_cdr
 
             rx_msg, det_msg = to_cdr(rx_msg.data), to_cdr(det_msg.data)
         times = []

@@ -192,7 +192,7 @@ def crash_ids(scenario: Scenario) -> list[int]:
 def _sum_worker_stats(paths: list[str]) -> dict[str, Any]:
     from collections import Counter
 
-    from sensor_agent.wire import COUNTER_KEYS
+    from msgs_json.wire import COUNTER_KEYS
 
     reports = []
     for path in paths:
@@ -274,7 +274,7 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
     from robot_navigator.navigator import Navigator, NavigatorConfig
     from robot_navigator.node import RobotNavigatorNode
     from sensor_agent.host import format_ids
-    from sensor_agent.node import spin_until
+    from msgs_json.ros import spin_until
     from world_sim.sim.setup import setup_mission
     from world_sim.node import WorldSimNode
     from world_sim.mission.results import TraceWriter, write_results
@@ -440,7 +440,7 @@ def launch(scenario: Scenario, *, lockstep: bool = True, processes: int = 2, out
         if show is not None and stream.isatty():
             stream.write("\n")
 
-    from sensor_agent.wire import add_counters
+    from msgs_json.wire import add_counters
 
     results = node.results
     # run_mission counts the links plausible_links drops; here each sensor counted its own. A worker that

@@ -8,10 +8,11 @@ import pytest
 from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import String
 
-from msgs_json import encode, pose_to_msg
+from msgs_json import encode
+from msgs_json.conversions import pose_to_msg
+from msgs_json.ros import LATCHED_QOS
 from tests.ros_support import ros  # noqa: F401 (fixture)
 from world_sim.ros.inspect import add_inspect_arguments, fold_topics, message_to_plain, message_type, run_inspect
-from world_sim.node import LATCHED_QOS
 
 
 def _args(*argv):

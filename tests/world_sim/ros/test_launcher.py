@@ -11,8 +11,9 @@ from pathlib import Path
 import pytest
 
 from msgs_json import decode, load_key
+from msgs_json.ros import SENSOR_QOS
+from msgs_json.topics import sensor_topic
 from sensor_agent.host import parse_ids
-from sensor_agent.node import SENSOR_QOS, sensor_topic
 from tests.ros_support import Inbox, fresh_domain_id, ros  # noqa: F401 (fixture)
 from world_sim.cli import main
 from world_sim.ros.launcher import crash_ids, launch, pick_domain_id, split_ids
@@ -20,7 +21,7 @@ from world_sim.mission.runner import run_mission
 from world_sim.mission.results import read_trace
 from world_sim.sim.scenario import Scenario
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 
 
 def _children(pid: int) -> list[int]:

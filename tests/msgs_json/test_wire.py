@@ -1,4 +1,4 @@
-"""sensor_agent.wire: the nodes' fast paths give exactly what msgs_json gives, and keep replay state whole."""
+"""msgs_json.wire: the nodes' fast paths give exactly what msgs_json gives, and keep replay state whole."""
 
 import json
 
@@ -10,8 +10,9 @@ from std_msgs.msg import String
 
 from msgs_json import MessageError, SwarmKey, canonical_json, decode, encode, sign
 from msgs_json.auth import Codec
-from msgs_json.schemas import validate
-from sensor_agent.wire import Wire, canonical_body, fast_valid, from_cdr, reject_reason, to_cdr, topic_key
+from msgs_json.cdr import from_cdr, to_cdr
+from msgs_json.schemas import fast_valid, validate
+from msgs_json.wire import Wire, canonical_body, reject_reason, topic_key
 from tests.ros_support import JSON, garbage
 
 KEY = SwarmKey(bytes(range(32)))

@@ -10,34 +10,33 @@ topics are plain (:func:`msgs_json.decode`).
 The wire format is exactly that of :func:`msgs_json.auth.sign` / :func:`msgs_json.encode` (canonical JSON,
 ``auth`` = sender, epoch, nonce, mac). What the nodes send every epoch takes a fast path:
 
-- *encode*: the payload is checked by a per-kind check (:func:`fast_valid`) and serialised once; the MAC is
-  spliced into the canonical text. Anything the check does not accept goes through the Codec (which raises
-  a one-line :class:`~msgs_json.MessageError`).
+- *encode*: the payload is checked by its kind's fast check (:func:`~msgs_json.schemas.fast_valid`,
+  generated from the schema table) and serialised once; the MAC is spliced into the canonical text.
+  Anything the check does not accept goes through the Codec (which raises a one-line
+  :class:`~msgs_json.MessageError`).
 - *decode*, signed: a text is accepted on the fast path only if it opens with the canonical ``auth``
-  object, the MAC matches the received text less its ``mac`` field, the payload passes :func:`fast_valid`
+  object, the MAC matches the received text less its ``mac`` field, the payload passes the fast check
   and it is not a replay. The MAC is checked over the bytes as received rather than over a re-formatted
   payload: sign() MACs the canonical text and an honest sender's text *is* that text, so the two inputs
   are the same bytes — and re-formatting every belief of an rx cost more than the hash. Only a key
   holder can make a text whose own bytes verify but which is not canonical; the fast path accepts it
   (the strict path would call it forged), which admits nothing such a sender could not sign canonically.
 - *decode*, plain (no key): accepted on the fast path only if the text is the canonical serialisation of
-  what it parses to (so no NaN, no duplicate keys, no re-formatting) and passes :func:`fast_valid`.
+  what it parses to (so no NaN, no duplicate keys, no re-formatting) and passes the fast check.
 
 Everything else — garbage, forgeries, unsigned or re-formatted messages, payloads the check is not sure
 about — goes through the strict :meth:`Codec.decode <msgs_json.auth.Codec.decode>`, which classifies and
-words the rejection. :func:`fast_valid` only accepts what :func:`msgs_json.schemas.validate` accepts
+words the rejection. The fast check only accepts what :func:`msgs_json.schemas.validate` accepts
 unchanged (property-tested), so both paths give an honest sender's message the same payload. Replay state
-(newest epoch per sender, nonces within the window, the rules of :class:`~msgs_json.auth.Verifier`) is
-kept by the :class:`Topic` for both paths, so a replay is caught whichever path its copy takes.
+(:class:`~msgs_json.auth.ReplayState`, the rule of the :class:`~msgs_json.auth.Verifier`) is kept by the
+:class:`Topic` for both paths, so a replay is caught whichever path its copy takes.
 
 :class:`Wire` counts every outcome (``accepted``, ``rejected_unsigned|forged|replayed|invalid``) and every
 dropped message by reason (``"rx:unsigned"``, ``"rx:forged"``, ``"rx:replayed"``, ``"rx:messages"``, ...),
 and rate-limits its warnings: at most one per kind of message per ``warn_period`` seconds.
 
 The nodes publish and subscribe their JSON topics *serialized* (``publish(bytes)``, ``raw=True``
-subscriptions): :func:`to_cdr` / :func:`from_cdr` are the CDR form of a std_msgs/String, which skips
-building a Python message object per sample (half the cost of a publish here). Other subscribers and
-publishers of these topics see and send ordinary std_msgs/String.
+subscriptions): :meth:`Wire.decode` takes the CDR bytes of a std_msgs/String (:mod:`msgs_json.cdr`).
 
 Nothing here imports rclpy.
 """
@@ -47,21 +46,20 @@ from __future__ import annotations
 import hashlib
 import hmac
 import json
-import math
 import re
 import secrets
-import struct
 import time
 from collections import Counter
 from typing import Any, Callable, Mapping
 
 import orjson
 
-from msgs_json import MAX_LIST_LENGTH, MAX_MESSAGE_BYTES, MessageError, SwarmKey, schema_id
-from msgs_json.auth import Codec, FutureEpochError, future_epoch
+from .auth import Codec, FutureEpochError, ReplayState, SwarmKey, future_epoch
+from .cdr import from_cdr
+from .schemas import KINDS, MAX_MESSAGE_BYTES, TOP_LEVEL_FIELDS, MessageError, fast_valid, schema_id
 
-__all__ = ["Wire", "Topic", "topic_key", "reject_reason", "fast_valid", "canonical_body", "rx_item", "rx_body",
-           "detect_body", "COUNTER_KEYS", "add_counters", "to_cdr", "from_cdr"]
+__all__ = ["Wire", "Topic", "topic_key", "reject_reason", "canonical_body", "rx_item", "rx_body",
+           "detect_body", "COUNTER_KEYS", "add_counters"]
 
 #: The outcome counters (the keys of :attr:`msgs_json.auth.Codec.counters`).
 COUNTER_KEYS = ("accepted", "rejected_unsigned", "rejected_forged", "rejected_replayed", "rejected_invalid")
@@ -71,10 +69,6 @@ _AUTH_REASONS = {"rejected_unsigned": "unsigned", "rejected_forged": "forged", "
 _LABELS = {"belief": "tx"}
 # Domain separation: a topic key is never equal to an HMAC the swarm key produces for a message.
 _TOPIC_LABEL = b"swarmnav topic key/1\x00"
-# Every field name of every schema (and the envelope's): the only names a reject reason may carry.
-_FIELDS = frozenset({"schema", "auth", "sender", "epoch", "belief", "messages", "detected", "pose", "sensors",
-                     "plan_id", "controls", "waypoint", "waypoint_belief", "plan_exact", "state", "message",
-                     "done", "reason"})
 _INT_MAX = 2**63 - 1
 _MAX_SENDER = 128
 # The canonical auth object that opens every signed message (keys sorted; mac, then the rest of the message).
@@ -103,38 +97,6 @@ def topic_key(key: SwarmKey, topic: str) -> SwarmKey:
     return SwarmKey(_topic_secret(key, topic))
 
 
-# ----------------------------------------------------------------------------
-# std_msgs/String in CDR: encapsulation header, uint32 length (with the NUL), UTF-8 bytes, NUL.
-_CDR_LE = b"\x00\x01\x00\x00"
-_U32 = struct.Struct("<I")
-
-
-def to_cdr(text: str) -> bytes:
-    """``text`` as a serialized std_msgs/String (what ``rclpy.serialization.serialize_message`` gives)."""
-    data = text.encode("utf-8")
-    return b"".join((_CDR_LE, _U32.pack(len(data) + 1), data, b"\x00"))
-
-
-def from_cdr(raw: bytes) -> str:
-    """The ``data`` of a serialized std_msgs/String (XCDR1 or plain XCDR2, either byte order).
-
-    Raises
-    ------
-    msgs_json.MessageError
-        If ``raw`` is not one (bad header, length or terminator, not UTF-8).
-    """
-    if len(raw) < 9 or raw[0] != 0 or raw[1] not in (0, 1, 6, 7):
-        raise MessageError("message: not a serialized std_msgs/String (bad CDR header)")
-    n = int.from_bytes(raw[4:8], "little" if raw[1] & 1 else "big")
-    # A serializer may pad the end to a multiple of 4; nothing else may follow the string.
-    if n < 1 or 8 + n > len(raw) or len(raw) - (8 + n) > 3 or raw[7 + n] != 0:
-        raise MessageError("message: not a serialized std_msgs/String (bad string length)")
-    try:
-        return raw[8:7 + n].decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise MessageError(f"message: string is not valid UTF-8 at byte {exc.start}") from None
-
-
 def reject_reason(kind: str, exc: Exception) -> str:
     """A bounded counter key for a dropped message: ``"<kind>:<field>"``, or ``"<kind>:message"``.
 
@@ -146,7 +108,7 @@ def reject_reason(kind: str, exc: Exception) -> str:
     field = parts[1].split("[")[0].split(".")[0] if len(parts) > 2 else ""
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,39}", field):
         field = "message"
-    elif field not in _FIELDS:
+    elif field not in TOP_LEVEL_FIELDS:
         field = "unexpected"  # a name the sender made up: never a counter key of its own
     return f"{kind}:{field}"
 
@@ -156,92 +118,7 @@ def add_counters(*blocks: Mapping[str, int]) -> dict[str, int]:
     return {k: int(sum(int(b.get(k, 0)) for b in blocks)) for k in COUNTER_KEYS}
 
 
-# ----------------------------------------------------------------------------
-# Per-kind payload checks: True only for what msgs_json.schemas.validate returns unchanged. They are
-# deliberately narrower (floats must be JSON floats, ints JSON ints): an int belief is valid but
-# validate() turns it into a float, so it takes the strict path.
-def _int(v: Any) -> bool:
-    return type(v) is int and 0 <= v <= _INT_MAX
-
-
-def _prob(v: Any) -> bool:
-    return type(v) is float and 0.0 <= v <= 1.0
-
-
-def _num(v: Any) -> bool:
-    return type(v) is float and math.isfinite(v)
-
-
-def _xy(v: Any) -> bool:
-    return type(v) is list and len(v) == 2 and _num(v[0]) and _num(v[1])
-
-
-def _list(v: Any) -> bool:
-    return type(v) is list and len(v) <= MAX_LIST_LENGTH
-
-
-def _belief(p: dict) -> bool:
-    return len(p) == 4 and _int(p.get("sender")) and _int(p.get("epoch")) and _prob(p.get("belief"))
-
-
-def _rx(p: dict) -> bool:
-    msgs = p.get("messages")
-    return (len(p) == 3 and _int(p.get("epoch")) and _list(msgs)
-            and all(type(m) is dict and len(m) == 2 and _int(m.get("sender")) and _prob(m.get("belief"))
-                    for m in msgs))
-
-
-def _detect(p: dict) -> bool:
-    return len(p) == 3 and _int(p.get("epoch")) and type(p.get("detected")) is bool
-
-
-def _neighbours(p: dict) -> bool:
-    pose, sensors = p.get("pose"), p.get("sensors")
-    return (len(p) == 4 and _int(p.get("epoch")) and type(pose) is list and len(pose) == 3
-            and all(_num(v) for v in pose) and _list(sensors)
-            and all(type(s) is dict and len(s) == 2 and _xy(s.get("rel")) and _prob(s.get("belief"))
-                    for s in sensors))
-
-
-def _cmd(p: dict) -> bool:
-    controls = p.get("controls")
-    n = 4
-    if not (_int(p.get("epoch")) and _int(p.get("plan_id")) and _list(controls)
-            and all(type(c) is list and len(c) == 3 and _num(c[0]) and _num(c[1]) and _num(c[2]) and c[2] >= 0.0
-                    for c in controls)):
-        return False
-    if "waypoint" in p:
-        n += 1
-        if p["waypoint"] is not None and not _xy(p["waypoint"]):
-            return False
-    if "waypoint_belief" in p:
-        n += 1
-        if not (_num(p["waypoint_belief"]) and p["waypoint_belief"] >= 0.0):
-            return False
-    if "plan_exact" in p:
-        n += 1
-        if type(p["plan_exact"]) is not bool:
-            return False
-    return len(p) == n
-
-
-def _status(p: dict) -> bool:
-    wp, msg = p.get("waypoint"), p.get("message")
-    return (len(p) == 6 and _int(p.get("epoch")) and p.get("state") in ("waiting", "navigating", "reached", "failed")
-            and type(p.get("state")) is str and _num(p.get("waypoint_belief")) and p["waypoint_belief"] >= 0.0
-            and (wp is None or _xy(wp)) and type(msg) is str and len(msg) <= 1000)
-
-
-def _epoch(p: dict) -> bool:
-    reason = p.get("reason")
-    return (len(p) == 4 and _int(p.get("epoch")) and type(p.get("done")) is bool and type(reason) is str
-            and len(reason) <= 1000)
-
-
-_CHECKS: dict[str, Callable[[dict], bool]] = {
-    "belief": _belief, "rx": _rx, "detect": _detect, "neighbours": _neighbours, "cmd": _cmd,
-    "status": _status, "epoch": _epoch}
-_SCHEMA_IDS = {kind: schema_id(kind) for kind in _CHECKS}
+_SCHEMA_IDS = {kind: schema_id(kind) for kind in KINDS}
 
 
 # Canonical JSON (msgs_json.canonical_json) of a fast_valid payload, without the outer braces, built by
@@ -278,19 +155,9 @@ _BODIES: dict[str, Callable[[dict], str]] = {"belief": _body_belief, "rx": _body
 
 
 def canonical_body(kind: str, payload: dict) -> str:
-    """``canonical_json(payload)`` without its braces, for a payload :func:`fast_valid` accepts."""
+    """``canonical_json(payload)`` without its braces, for a payload :func:`~msgs_json.schemas.fast_valid` accepts."""
     body = _BODIES.get(kind)
     return body(payload) if body is not None else _dumps(payload)[1:-1]
-
-
-def fast_valid(kind: str, payload: Any) -> bool:
-    """Whether ``payload`` (a parsed message including ``"schema"``) surely passes its schema unchanged.
-
-    False means "not sure" as well as "invalid": the caller then asks :func:`msgs_json.schemas.validate`.
-    """
-    check = _CHECKS.get(kind)
-    return (check is not None and type(payload) is dict and payload.get("schema") == _SCHEMA_IDS[kind]
-            and check(payload))
 
 
 # ----------------------------------------------------------------------------
@@ -300,25 +167,24 @@ class Topic:
     Made by :meth:`Wire.topic`; pass it to :meth:`Wire.encode` / :meth:`Wire.decode`.
     """
 
-    __slots__ = ("name", "codec", "key", "counters", "_newest", "_nonces", "_window", "_nonce_prefix",
-                 "_nonce_count", "_inner", "_outer")
+    __slots__ = ("name", "codec", "key", "counters", "replay", "_nonce_prefix", "_nonce_count", "_inner", "_outer")
 
     def __init__(self, name: str, key: SwarmKey | None, sender: str, window: int) -> None:
         self.name = name
         secret = None if key is None else _topic_secret(key, name)
         self.key = None if secret is None else SwarmKey(secret)
         # HMAC-SHA256 (RFC 2104) with the key's inner and outer pads hashed once: a message then costs two
-        # copies and two short hashes. OpenSSL's one-shot HMAC looks the digest up on every call, which
-        # measured several times slower inside the running swarm than on an idle core.
+        # hash copies and two short hashes. Measured against the standard library's own precomputed state,
+        # hmac.new(secret, digestmod=sha256).copy() per message: 1.18 us vs 0.73 us per MAC (150 bytes),
+        # +18-25 % on a signed belief or detect; the one-shot hmac.digest is slower still (1.6 us).
         if secret is not None:
             block = secret.ljust(64, b"\x00")
             self._inner = hashlib.sha256(bytes(b ^ 0x36 for b in block))
             self._outer = hashlib.sha256(bytes(b ^ 0x5C for b in block))
         self.codec = Codec(key=self.key, sender=sender, window=window)
         self.counters = dict.fromkeys(COUNTER_KEYS, 0)
-        self._window = window
-        self._newest: dict[str, int] = {}
-        self._nonces: dict[str, dict[str, int]] = {}
+        #: Newest epoch and recent nonces per sender, of what either path accepted.
+        self.replay = ReplayState(window)
         # 64 random bits per topic and process, then a counter: unique within any replay window.
         self._nonce_prefix = secrets.token_hex(8)
         self._nonce_count = 0
@@ -334,25 +200,6 @@ class Topic:
     def next_nonce(self) -> str:
         self._nonce_count += 1
         return f"{self._nonce_prefix}{self._nonce_count:x}"
-
-    def replayed(self, sender: str, epoch: int, nonce: str) -> bool:
-        """The :class:`~msgs_json.auth.Verifier` rule; records the message when it is not a replay."""
-        newest = self._newest.get(sender)
-        if newest is not None and epoch < newest - self._window:
-            return True
-        seen = self._nonces.get(sender)
-        if seen is None:
-            seen = self._nonces[sender] = {}
-        elif nonce in seen:
-            return True
-        seen[nonce] = epoch
-        if newest is None or epoch > newest:
-            self._newest[sender] = epoch
-            floor = epoch - self._window
-            if len(seen) > 4 * (self._window + 1):  # prune now and then, not on every message
-                for old in [n for n, e in seen.items() if e < floor]:
-                    del seen[old]
-        return False
 
 
 class Wire:
@@ -463,7 +310,7 @@ class Wire:
     def decode(self, topic: Topic, kind: str, msg: Any, *, max_epoch: int | None = None) -> dict[str, Any] | None:
         """The payload of an accepted message (as :func:`msgs_json.decode` returns it), or None.
 
-        ``msg`` is what a subscription delivers: serialized bytes (``raw=True``, see :func:`from_cdr`), a
+        ``msg`` is what a subscription delivers: serialized bytes (``raw=True``, see :func:`msgs_json.cdr.from_cdr`), a
         std_msgs/String, or its ``data`` text. A rejected message is counted (outcome and reason) and
         maybe logged; nothing is raised.
 
@@ -527,7 +374,7 @@ class Wire:
             return None  # a duplicate "auth" key, or a payload the check is not sure about
         if self._future(topic, kind, max_epoch, epoch, payload):
             return _DROPPED
-        if topic.replayed(sender, epoch, nonce):
+        if topic.replay.admit(sender, epoch, nonce) is not None:
             topic.counters["rejected_replayed"] += 1
             self.rejected[f"{_LABELS.get(kind, kind)}:replayed"] += 1
             self._warn(kind, f"{_SCHEMA_IDS[kind]}: auth.nonce: {nonce} from {sender!r} at epoch {epoch}: replay")
@@ -575,7 +422,8 @@ class Wire:
                 except (ValueError, TypeError):
                     obj = None
             auth = obj.get("auth") if isinstance(obj, dict) else None
-            if not isinstance(auth, dict) or topic.replayed(auth["sender"], auth["epoch"], auth["nonce"]):
+            if (not isinstance(auth, dict)
+                    or topic.replay.admit(auth["sender"], auth["epoch"], auth["nonce"]) is not None):
                 topic.counters["rejected_replayed"] += 1
                 self.rejected[f"{_LABELS.get(kind, kind)}:replayed"] += 1
                 self._warn(kind, f"{_SCHEMA_IDS[kind]}: auth.nonce: replay (re-formatted copy)")
