@@ -33,7 +33,7 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=R
 #: /clock, world/robot_pose: a stream where only the recent samples matter.
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
-N = TypeVar("N", bound=Node)
+_N = TypeVar("_N", bound=Node)
 
 
 @contextlib.contextmanager
@@ -80,9 +80,9 @@ def resolve_key(node: Node, key: SwarmKey | str | None) -> SwarmKey | None:
     return load_key(path) if path else load_key()
 
 
-def run_node(make_node: Callable[[], N], args: list[str] | None, name: str, *,
-             stop: Callable[[N], bool] | None = None, future: Callable[[N], Any] | None = None,
-             finish: Callable[[N], None] | None = None) -> None:
+def run_node(make_node: Callable[[], _N], args: list[str] | None, name: str, *,
+             stop: Callable[[_N], bool] | None = None, future: Callable[[_N], Any] | None = None,
+             finish: Callable[[_N], None] | None = None) -> None:
     """The body of every node's ``main``: init with ``args``, build the node, spin it, shut down.
 
     Parameters
