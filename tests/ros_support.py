@@ -100,9 +100,10 @@ def rogue_main(argv: list[str] | None = None) -> int:
 
     from std_msgs.msg import String
 
-    from sensor_agent.node import SENSOR_QOS, sensor_topic, spin_until
-    from sensor_agent.wire import from_cdr
-    from world_sim.node import LATCHED_QOS
+    from msgs_json.ros import SENSOR_QOS, spin_until
+    from msgs_json.topics import sensor_topic
+    from msgs_json.cdr import from_cdr
+    from msgs_json.ros import LATCHED_QOS
 
     p = argparse.ArgumentParser()
     p.add_argument("--domain", type=int, required=True)

@@ -118,7 +118,7 @@ def garbage(draw: Any, kind: str, base: Any, *, key: SwarmKey | None, sender: st
     """
     from std_msgs.msg import String
 
-    from sensor_agent.wire import to_cdr
+    from msgs_json.cdr import to_cdr
 
     case = draw(st.sampled_from(["text", "bytes", "cdr-garbage", "json", "oversized", "mutated", "mutated",
                                  "mutated", "wrong-epoch"]))

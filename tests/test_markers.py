@@ -9,7 +9,8 @@ from tests.conftest import _marked_ros_throughout
 ROOT = Path(__file__).resolve().parents[1]
 ROS_FILES = {"tests/world_sim/ros/test_launcher.py", "tests/world_sim/ros/test_inspect.py",
              "tests/sensor_agent/test_node.py", "tests/robot_navigator/test_node.py", "tests/world_sim/test_node.py",
-             "tests/world_sim/ros/test_params.py"}
+             "tests/world_sim/ros/test_params.py",
+             "tests/msgs_json/test_ros.py"}
 
 
 def test_the_pure_run_collects_no_ros_file_and_never_imports_rclpy():
@@ -21,13 +22,13 @@ def test_the_pure_run_collects_no_ros_file_and_never_imports_rclpy():
     files = {line.split("::")[0] for line in pure.stdout.splitlines() if "::" in line}
     assert not files & ROS_FILES
     assert {"tests/world_sim/ros/test_options.py", "tests/world_sim/ros/test_workers.py",
-            "tests/sensor_agent/test_wire.py", "tests/world_sim/test_cli.py"} <= files
+            "tests/msgs_json/test_wire.py", "tests/world_sim/test_cli.py"} <= files
 
 
 def test_whole_files_are_marked_by_a_module_level_pytestmark():
     marked = {str(p.relative_to(ROOT)) for p in (ROOT / "tests").rglob("test_*.py") if _marked_ros_throughout(p)}
     assert ROS_FILES <= marked
     assert "tests/world_sim/ros/test_options.py" not in marked
-    from tests.sensor_agent.test_wire import test_cdr_is_what_rclpy_serializes
+    from tests.msgs_json.test_wire import test_cdr_is_what_rclpy_serializes
 
     assert "ros" in [m.name for m in test_cdr_is_what_rclpy_serializes.pytestmark]

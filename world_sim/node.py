@@ -17,22 +17,24 @@ from typing import Any, Callable
 
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.task import Future
 from std_msgs.msg import String
 
-from msgs_json import SwarmKey
-from sensor_agent.node import AUTO_KEY, SENSOR_QOS, resolve_key, ros_session, sensor_topic, spin_until
-from sensor_agent.wire import Wire, to_cdr
+from msgs_json import SwarmKey, topics
+from msgs_json.cdr import to_cdr
+from msgs_json.ros import AUTO_KEY, LATCHED_QOS, SENSOR_QOS, resolve_key, run_node
+from msgs_json.topics import sensor_topic
+from msgs_json.wire import Wire
 from world_sim.mission.core import AskNavigator, EpochRecord, Finish, MissionCore, NextEpoch
-from world_sim.mission.results import TraceWriter
+from world_sim.mission.results import TraceWriter, write_results
 from world_sim.ros.ledger import TxLedger
-from world_sim.ros.live import LATCHED_QOS, LiveTopics
+from world_sim.ros.live import LiveTopics
 from world_sim.ros.params import (WorldNodeOptions, declare_scenario_parameters, declare_world_parameters,
                                   scenario_from_parameters)
+from world_sim.sim.setup import setup_mission
 
-__all__ = ["WorldSimNode", "LATCHED_QOS", "main"]
+__all__ = ["WorldSimNode", "main"]
 
 class WorldSimNode(Node):
     """The simulated world as a ROS 2 node, around a :class:`~world_sim.mission.core.MissionCore`.
@@ -49,7 +51,7 @@ class WorldSimNode(Node):
     context, node_name, parameter_services
         As for :class:`rclpy.node.Node`.
     key : SwarmKey, None or "auto"
-        The swarm key (:func:`sensor_agent.node.resolve_key`); None = unsigned messages.
+        The swarm key (:func:`msgs_json.ros.resolve_key`); None = unsigned messages.
     **options
         :class:`~world_sim.ros.params.WorldNodeOptions` (lockstep, epoch_rate_hz, latency, ...): the
         defaults of the node parameters of the same names.
@@ -111,15 +113,15 @@ class WorldSimNode(Node):
         self._rx_topic = [w.topic(sensor_topic(i, "rx")) for i in range(n)]
         self._detect_topic = [w.topic(sensor_topic(i, "detect")) for i in range(n)]
         self._tx_topic = [w.topic(sensor_topic(i, "tx")) for i in range(n)]
-        self._cmd_topic = w.topic("robot/cmd")
-        self._neigh_topic = w.topic("robot/neighbours")
+        self._cmd_topic = w.topic(topics.CMD)
+        self._neigh_topic = w.topic(topics.NEIGHBOURS)
         self._rx = [self.create_publisher(String, sensor_topic(i, "rx"), SENSOR_QOS) for i in range(n)]
         self._detect = [self.create_publisher(String, sensor_topic(i, "detect"), SENSOR_QOS) for i in range(n)]
-        # raw=True: the callbacks get the serialized String and decode it themselves (sensor_agent.wire).
+        # raw=True: the callbacks get the serialized String and decode it themselves (msgs_json.wire).
         self._subs = [self.create_subscription(String, sensor_topic(i, "tx"), self._tx_callback(i), SENSOR_QOS,
                                                raw=True) for i in range(n)]
-        self._neigh_pub = self.create_publisher(String, "robot/neighbours", LATCHED_QOS)
-        self.create_subscription(String, "robot/cmd", self._on_cmd, LATCHED_QOS, raw=True)
+        self._neigh_pub = self.create_publisher(String, topics.NEIGHBOURS, LATCHED_QOS)
+        self.create_subscription(String, topics.CMD, self._on_cmd, LATCHED_QOS, raw=True)
         self.live = LiveTopics(self, w, core, marker_every=o.marker_every)
         self._discovery_timer = self.create_timer(0.05, self._check_discovery)
         self._resend_timer = self.create_timer(self.resend_period / 2.0, self._resend)
@@ -396,46 +398,36 @@ def main(args: list[str] | None = None) -> None:
     """``ros2 run world_sim world_sim --ros-args -p n_sensors:=150 -p lockstep:=true -p out:=results.json``.
 
     The scenario comes from the node's parameters (every scenario key; ``d_bar`` 0 = estimate);
-    the sensors and the navigator run as their own nodes.
+    the sensors and the navigator run as their own nodes. results.json is written however the mission ends.
     """
-    from rclpy.experimental import EventsExecutor
+    run_node(_node_from_parameters, args, "world_sim", future=lambda node: node.done, finish=_write_results)
 
-    from world_sim.mission.results import write_results
-    from world_sim.sim.setup import setup_mission
 
+def _node_from_parameters() -> WorldSimNode:
+    loader = rclpy.create_node("world_sim", start_parameter_services=False, enable_rosout=False)
     try:
-        with ros_session(args):
-            loader = rclpy.create_node("world_sim", start_parameter_services=False, enable_rosout=False)
-            try:
-                values = declare_scenario_parameters(loader)
-                out_path = loader.declare_parameter("out", "").value
-                trace_path = loader.declare_parameter("trace", "").value
-                scenario = scenario_from_parameters(values)
-            except ValueError as exc:
-                print(f"world_sim: {exc}", file=sys.stderr)
-                raise SystemExit(2) from None
-            finally:
-                loader.destroy_node()
-            setup = setup_mission(scenario)
-            s = setup.scenario
-            core = MissionCore(scenario=s, world=setup.world, ranging_rng=setup.streams.ranging,
-                               d_bar_stats=setup.d_bar_stats, count_implausible=False)
-            trace = TraceWriter(trace_path, s.to_dict()) if trace_path else None
-            node = WorldSimNode(core=core, trace=trace)
-            node.declare_parameter("out", out_path)
-            node.declare_parameter("trace", trace_path)
-            node.get_logger().info(f"d_bar = {s.d_bar}; waiting for {s.n_sensors} sensors")
-            executor = EventsExecutor()
-            executor.add_node(node)
-            try:
-                spin_until(executor, context=node.context, future=node.done)
-            finally:
-                if node.results is None:
-                    node.interrupt()
-                if out_path:
-                    write_results(out_path, node.results)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        scenario = scenario_from_parameters(declare_scenario_parameters(loader))
+        out_path = loader.declare_parameter("out", "").value
+        trace_path = loader.declare_parameter("trace", "").value
+    finally:
+        loader.destroy_node()
+    setup = setup_mission(scenario)
+    s = setup.scenario
+    core = MissionCore(scenario=s, world=setup.world, ranging_rng=setup.streams.ranging,
+                       d_bar_stats=setup.d_bar_stats, count_implausible=False)
+    node = WorldSimNode(core=core, trace=TraceWriter(trace_path, s.to_dict()) if trace_path else None)
+    node.declare_parameter("out", out_path)
+    node.declare_parameter("trace", trace_path)
+    node.get_logger().info(f"d_bar = {s.d_bar}; waiting for {s.n_sensors} sensors")
+    return node
+
+
+def _write_results(node: WorldSimNode) -> None:
+    if node.results is None:
+        node.interrupt()
+    out_path = node.get_parameter("out").value
+    if out_path:
+        write_results(out_path, node.results)
 
 
 if __name__ == "__main__":

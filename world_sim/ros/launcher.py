@@ -264,7 +264,7 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
 
     from robot_navigator.navigator import Navigator, NavigatorConfig
     from robot_navigator.node import RobotNavigatorNode
-    from sensor_agent.node import spin_until
+    from msgs_json.ros import spin_until
     from world_sim.mission.core import MissionCore
     from world_sim.mission.results import TraceWriter
     from world_sim.node import WorldSimNode
@@ -327,7 +327,7 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
 
 def _add_security(results: dict[str, Any], *, nav: Any, worker_stats: dict[str, Any], files: _RunFiles) -> None:
     """results.json's ``security``: the world's block (there already), the navigator's, the sensors', their sum."""
-    from sensor_agent.wire import add_counters  # start-up speed: the wire pulls in the msgs_json package
+    from msgs_json.wire import add_counters  # start-up speed: the wire pulls in the msgs_json package
 
     sec = results.setdefault("security", {})
     sec["navigator"] = nav.wire.report() if nav is not None else None

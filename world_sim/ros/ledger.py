@@ -12,7 +12,7 @@ from collections import Counter
 
 import numpy as np
 
-from sensor_agent.wire import detect_body, rx_body, rx_item
+from msgs_json.wire import detect_body, rx_body, rx_item
 from world_sim.sim.world import Epoch
 
 __all__ = ["TxLedger"]

@@ -13,22 +13,18 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from msgs_json import mission_markers, pose_to_msg
-from sensor_agent.wire import Wire, to_cdr
+from msgs_json import topics
+from msgs_json.cdr import to_cdr
+from msgs_json.conversions import mission_markers, pose_to_msg
+from msgs_json.ros import LATCHED_QOS, STREAM_QOS
+from msgs_json.wire import Wire
 from world_sim.mission.core import EpochRecord, MissionCore
 
-__all__ = ["LiveTopics", "LATCHED_QOS", "STREAM_QOS", "stamp"]
-
-#: One-per-event topics a late joiner wants the last value of (neighbours, cmd, status, epoch, markers).
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
-
+__all__ = ["LiveTopics", "stamp"]
 
 def stamp(seconds: float) -> Time:
     """A builtin_interfaces/Time of ``seconds`` of sim time."""
@@ -43,13 +39,13 @@ class LiveTopics:
         self.core = core
         self.wire = wire
         self.marker_every = marker_every
-        self._status_topic = wire.topic("mission/status")
-        self._epoch_topic = wire.topic("world/epoch")
-        self._status_pub = node.create_publisher(String, "mission/status", LATCHED_QOS)
-        self._epoch_pub = node.create_publisher(String, "world/epoch", LATCHED_QOS)
-        self._clock_pub = node.create_publisher(Clock, "/clock", STREAM_QOS)
-        self._pose_pub = node.create_publisher(PoseStamped, "world/robot_pose", STREAM_QOS)
-        self._marker_pub = node.create_publisher(MarkerArray, "world/markers", LATCHED_QOS)
+        self._status_topic = wire.topic(topics.STATUS)
+        self._epoch_topic = wire.topic(topics.EPOCH)
+        self._status_pub = node.create_publisher(String, topics.STATUS, LATCHED_QOS)
+        self._epoch_pub = node.create_publisher(String, topics.EPOCH, LATCHED_QOS)
+        self._clock_pub = node.create_publisher(Clock, topics.CLOCK, STREAM_QOS)
+        self._pose_pub = node.create_publisher(PoseStamped, topics.ROBOT_POSE, STREAM_QOS)
+        self._marker_pub = node.create_publisher(MarkerArray, topics.MARKERS, LATCHED_QOS)
 
     def epoch(self, rec: EpochRecord) -> None:
         """A closed epoch: the tick always; sim time, the pose and (every ``marker_every``) the markers if heard."""

@@ -188,7 +188,7 @@ def sum_worker_stats(paths: list[str]) -> dict[str, Any]:
 
     A worker killed outright writes no file; ``complete`` says whether every one did.
     """
-    from sensor_agent.wire import COUNTER_KEYS  # start-up speed: the wire pulls in the msgs_json package
+    from msgs_json.wire import COUNTER_KEYS  # start-up speed: the wire pulls in the msgs_json package
 
     reports = []
     for path in paths:

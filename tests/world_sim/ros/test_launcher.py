@@ -12,7 +12,8 @@ import pytest
 
 from msgs_json import decode, load_key
 from sensor_agent.host import parse_ids
-from sensor_agent.node import SENSOR_QOS, sensor_topic
+from msgs_json.ros import SENSOR_QOS
+from msgs_json.topics import sensor_topic
 from tests.ros_support import Inbox, fresh_domain_id, ros  # noqa: F401 (fixture)
 from world_sim.cli import main
 from world_sim.ros.launcher import LaunchOptions, crash_ids, launch, pick_domain_id
