@@ -16,7 +16,8 @@ from typing import Any, Callable
 import numpy as np
 
 from robot_navigator.planning import Plan, plan_path
-from robot_navigator.surface import find_waypoint, ml_waypoint
+from robot_navigator.ml_waypoint import ml_waypoint
+from robot_navigator.waypoint import find_waypoint
 
 __all__ = ["NavigatorConfig", "Navigator", "Decision", "corroborated"]
 

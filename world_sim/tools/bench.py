@@ -168,7 +168,7 @@ def bench_planning(legs: int = 40, *, seed: int = 0) -> dict[str, Any]:
 def bench_ml_waypoint(repeats: int = 5, *, samples: int = 1000, seed: int = 0,
                       kernels: tuple[str, ...] = ("imq", "gaussian", "tps")) -> dict[str, Any]:
     """Time of one ML waypoint with ``samples`` position samples, ~20 neighbours, per RBF kernel."""
-    from robot_navigator.surface import ml_waypoint
+    from robot_navigator.ml_waypoint import ml_waypoint
 
     rng = np.random.default_rng(seed)
     pts = rng.uniform(-150, 150, size=(60, 2))

@@ -96,10 +96,12 @@ def test_the_navigator_never_sees_the_target_or_absolute_sensor_positions():
 
     import robot_navigator.navigator as nav
     import robot_navigator.planning as pl
+    import robot_navigator.ml_waypoint as ml
     import robot_navigator.surface as su
+    import robot_navigator.waypoint as wp
     from robot_navigator.planning import dubins, geometry, plan, rrt, shortcut, validation
     # No identifier in the navigator's code names the target (docstrings may say it is absent).
-    for module in (nav, pl, dubins, geometry, plan, rrt, shortcut, validation, su):
+    for module in (nav, pl, dubins, geometry, plan, rrt, shortcut, validation, su, wp, ml):
         tree = ast.parse(inspect.getsource(module))
         names = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)}
         names |= {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)}
