@@ -10,7 +10,6 @@ lockstep protocol and the dead-sensor rules.
 
 from __future__ import annotations
 
-import sys
 import time
 from collections import Counter
 from typing import Any, Callable
@@ -19,22 +18,22 @@ import numpy as np
 import rclpy
 from rclpy.node import Node
 from rclpy.task import Future
-from std_msgs.msg import String
 
-from msgs_json import SwarmKey, topics
-from msgs_json.cdr import to_cdr
-from msgs_json.ros import AUTO_KEY, LATCHED_QOS, SENSOR_QOS, resolve_key, run_node
-from msgs_json.topics import sensor_topic
+from msgs_json import SwarmKey
+from msgs_json.ros import AUTO_KEY, resolve_key, run_node
 from msgs_json.wire import Wire
 from world_sim.mission.core import AskNavigator, EpochRecord, Finish, MissionCore, NextEpoch
 from world_sim.mission.results import TraceWriter, write_results
 from world_sim.ros.ledger import TxLedger
 from world_sim.ros.live import LiveTopics
+from world_sim.ros.navigator_io import NavigatorLink, decision_of
 from world_sim.ros.params import (WorldNodeOptions, declare_scenario_parameters, declare_world_parameters,
                                   scenario_from_parameters)
+from world_sim.ros.sensor_io import SensorChannels
 from world_sim.sim.setup import setup_mission
 
 __all__ = ["WorldSimNode", "main"]
+
 
 class WorldSimNode(Node):
     """The simulated world as a ROS 2 node, around a :class:`~world_sim.mission.core.MissionCore`.
@@ -72,13 +71,11 @@ class WorldSimNode(Node):
         self.trace = trace
         self.progress = progress
         self.options = o = declare_world_parameters(self, s, defaults)
-        self.lockstep, self.epoch_rate_hz, self.latency = o.lockstep, o.epoch_rate_hz, o.latency
-        self.discovery_timeout, self.resend_period, self.dead_after = o.discovery_timeout, o.resend_period, o.dead_after
-        self.missing_tx = o.missing_tx
+        self.lockstep, self.latency, self.dead_after = o.lockstep, o.latency, o.dead_after
         #: Signing and verification per topic; what was dropped and why.
         self.wire = Wire(key=resolve_key(self, key), sender=node_name, log=self.get_logger().warning)
         #: What each sensor said and when; the rules of an epoch's tx.
-        self.ledger = TxLedger(s.n_sensors, missing_tx=self.missing_tx)
+        self.ledger = TxLedger(s.n_sensors, missing_tx=self.options.missing_tx)
 
         self.n = n = s.n_sensors
         #: Set to the results dict when the mission ends.
@@ -99,35 +96,18 @@ class WorldSimNode(Node):
         self._open: Any = None  # the Epoch being gossiped, if any
         self._open_bodies: list[tuple[str, str]] = []  # canonical rx and detect bodies of the open epoch
         self._opened_at = self._opened_first = 0.0
-        self._cmd_epoch = -1
-        self._neigh: dict[str, Any] = {}
-        self._neigh_sent_at = 0.0
         self._t0 = time.perf_counter()
         self._mission_t0 = 0.0
-        self._in_flight: list[list[Any]] = []  # [timer, epoch, bodies] of deliveries held back by latency
-        self._sub_ok = np.zeros(n, dtype=bool)
-        # Delivery in id order. Measured (N=150, 2 workers, signed, 3 runs each): interleaving the workers'
-        # shares (bit-reversed ids) made the lockstep epoch slower, median 71 ms against 49 ms.
-        self._order = range(n)
         w = self.wire
-        self._rx_topic = [w.topic(sensor_topic(i, "rx")) for i in range(n)]
-        self._detect_topic = [w.topic(sensor_topic(i, "detect")) for i in range(n)]
-        self._tx_topic = [w.topic(sensor_topic(i, "tx")) for i in range(n)]
-        self._cmd_topic = w.topic(topics.CMD)
-        self._neigh_topic = w.topic(topics.NEIGHBOURS)
-        self._rx = [self.create_publisher(String, sensor_topic(i, "rx"), SENSOR_QOS) for i in range(n)]
-        self._detect = [self.create_publisher(String, sensor_topic(i, "detect"), SENSOR_QOS) for i in range(n)]
-        # raw=True: the callbacks get the serialized String and decode it themselves (msgs_json.wire).
-        self._subs = [self.create_subscription(String, sensor_topic(i, "tx"), self._tx_callback(i), SENSOR_QOS,
-                                               raw=True) for i in range(n)]
-        self._neigh_pub = self.create_publisher(String, topics.NEIGHBOURS, LATCHED_QOS)
-        self.create_subscription(String, topics.CMD, self._on_cmd, LATCHED_QOS, raw=True)
+        self.sensors = SensorChannels(self, w, n, on_tx=self._on_tx, max_epoch=lambda: self.world.epoch,
+                                      latency=self.latency)
+        self.navigator = NavigatorLink(self, w, on_cmd=self._on_cmd, max_epoch=lambda: self.world.epoch)
         self.live = LiveTopics(self, w, core, marker_every=o.marker_every)
         self._discovery_timer = self.create_timer(0.05, self._check_discovery)
-        self._resend_timer = self.create_timer(self.resend_period / 2.0, self._resend)
+        self._resend_timer = self.create_timer(self.options.resend_period / 2.0, self._resend)
         self._tick_timer = None
         if not self.lockstep:
-            self._tick_timer = self.create_timer(1.0 / self.epoch_rate_hz, self._tick)
+            self._tick_timer = self.create_timer(1.0 / self.options.epoch_rate_hz, self._tick)
 
     # ------------------------------------------------------------------ views of the core
     @property
@@ -165,25 +145,22 @@ class WorldSimNode(Node):
     def _check_discovery(self) -> None:
         if self.phase != "discovery":
             return
-        for i in np.flatnonzero(~self._sub_ok):
-            if self._rx[i].get_subscription_count() > 0 and self._detect[i].get_subscription_count() > 0:
-                self._sub_ok[i] = True
-        if self._sub_ok.all() and self.ledger.seen0.all():
+        if self.sensors.check_subscribers() and self.ledger.seen0.all():
             self.discovery_s = time.perf_counter() - self._t0
             self.destroy_timer(self._discovery_timer)
             self.get_logger().info(f"all {self.n} sensors discovered in {self.discovery_s:.1f} s; mission starts")
             self._start()
             return
-        if self.discovery_timeout > 0 and time.perf_counter() - self._t0 > self.discovery_timeout:
+        if self.options.discovery_timeout > 0 and time.perf_counter() - self._t0 > self.options.discovery_timeout:
             missing = self.missing_sensors()
             shown = ", ".join(str(i) for i in missing[:10]) + (", ..." if missing.size > 10 else "")
             self.interrupt(f"discovery timeout: {missing.size} of {self.n} sensors not heard after "
-                           f"{self.discovery_timeout:g} s (ids {shown})")
+                           f"{self.options.discovery_timeout:g} s (ids {shown})")
 
     def missing_sensors(self) -> np.ndarray:
         """Ids of sensors not discovered yet (during discovery) or not answered the open epoch."""
         if self.phase == "discovery":
-            return np.flatnonzero(~(self._sub_ok & self.ledger.seen0))
+            return np.flatnonzero(~(self.sensors.subscribed & self.ledger.seen0))
         if self._open is not None:
             return np.flatnonzero(~self.ledger.replied)
         return np.empty(0, dtype=np.intp)
@@ -195,23 +172,6 @@ class WorldSimNode(Node):
         self._do(self.core.start(self.ledger.known.copy()))
 
     # ------------------------------------------------------------------ sensors
-    def _tx_callback(self, i: int) -> Callable[[bytes | String], None]:
-        topic = self._tx_topic[i]
-        wire = self.wire
-
-        def on_tx(msg: bytes | String) -> None:
-            # An honest sensor is never ahead of the world (see Wire.decode).
-            m = wire.decode(topic, "belief", msg, max_epoch=self.world.epoch if wire.signed else None)
-            if m is None:
-                return
-            if m["sender"] != i:
-                wire.reject("tx", f"belief/1: sender: expected {i} on this topic, got {m['sender']}",
-                            reason="tx:sender")
-                return
-            self._on_tx(i, m["epoch"], m["belief"])
-
-        return on_tx
-
     def _on_tx(self, i: int, epoch: int, value: float) -> None:
         if epoch == 0:
             self.ledger.hello(i, value, discovering=self.phase == "discovery")
@@ -227,35 +187,15 @@ class WorldSimNode(Node):
             elif isinstance(action, NextEpoch):
                 self._open_epoch(first=action.first)
             elif isinstance(action, AskNavigator):
-                self._ask_navigator(action)
+                self.navigator.ask(action)
             elif isinstance(action, Finish):
                 self._finish()
 
-    def _ask_navigator(self, a: AskNavigator) -> None:
-        self._cmd_epoch = a.epoch
-        self._neigh = {"epoch": a.epoch, "pose": list(a.pose),
-                       "sensors": [{"rel": [float(r[0]), float(r[1])], "belief": float(b)}
-                                   for r, b in zip(a.heard.rel, a.heard.beliefs)]}
-        self._publish_neighbours()
-
-    def _publish_neighbours(self) -> None:
-        self._neigh_sent_at = time.perf_counter()
-        self._neigh_pub.publish(to_cdr(self.wire.encode(self._neigh_topic, "neighbours", self._neigh)))
-
-    def _on_cmd(self, msg: bytes | String) -> None:
-        m = self.wire.decode(self._cmd_topic, "cmd", msg, max_epoch=self.world.epoch if self.wire.signed else None)
-        if m is None:
-            return
-        if self.phase != "deciding" or m["epoch"] != self._cmd_epoch:
+    def _on_cmd(self, m: dict[str, Any]) -> None:
+        if self.phase != "deciding" or m["epoch"] != self.navigator.cmd_epoch:
             self.ignored["cmd:stale"] += 1  # a repeat, or the answer to an earlier decision point
             return
-        controls = np.asarray(m["controls"], dtype=float).reshape(-1, 3)
-        waypoint = m.get("waypoint")  # absent or null: no waypoint, the robot waits one epoch
-        if waypoint is None:
-            self._do(self.core.decided(waypoint=None))
-        else:
-            self._do(self.core.decided(waypoint=waypoint, waypoint_belief=float(m.get("waypoint_belief", 0.0)),
-                                       plan_exact=bool(m.get("plan_exact", False)), controls=controls))
+        self._do(self.core.decided(**decision_of(m)))
 
     def _open_epoch(self, first: bool) -> None:
         now = time.perf_counter()
@@ -267,34 +207,9 @@ class WorldSimNode(Node):
             self.epoch_cycle.append(now - self._cycle_from)
         self._cycle_from = now
         e = self.core.open_epoch().epoch
-        k = e.index
         self._open, self._open_bodies = e, self.ledger.open(e)
-        bodies = self._open_bodies
         self._opened_at = self._opened_first = time.perf_counter()
-        if self.latency > 0:
-            # The channel delays; it does not drop: an epoch that closes first still gets delivered, late.
-            entry: list[Any] = [None, k, bodies]
-            entry[0] = self.create_timer(self.latency, lambda: self._deliver_delayed(entry))
-            self._in_flight.append(entry)
-        else:
-            self._deliver(self._order)
-
-    def _deliver_delayed(self, entry: list[Any]) -> None:
-        timer, k, bodies = entry
-        self.destroy_timer(timer)
-        if entry in self._in_flight:
-            self._in_flight.remove(entry)
-        if self.phase != "done":
-            self._deliver(self._order, bodies, k)
-
-    def _deliver(self, ids, bodies: list[tuple[str, str]] | None = None, epoch: int | None = None) -> None:
-        # Signed at each delivery: a re-send needs a fresh nonce.
-        bodies, epoch = (self._open_bodies, self._open.index) if bodies is None else (bodies, epoch)
-        enc = self.wire.encode_body
-        for i in ids:
-            rx, det = bodies[i]
-            self._detect[i].publish(to_cdr(enc(self._detect_topic[i], epoch, det)))
-            self._rx[i].publish(to_cdr(enc(self._rx_topic[i], epoch, rx)))
+        self.sensors.send_epoch(self._open_bodies, e.index)
 
     def _tick(self) -> None:
         if self.phase == "advancing" and self._open is not None:
@@ -315,9 +230,9 @@ class WorldSimNode(Node):
     # ------------------------------------------------------------------ supervision
     def _resend(self) -> None:
         now = time.perf_counter()
-        if self.phase == "deciding" and now - self._neigh_sent_at > self.resend_period:
+        if self.phase == "deciding" and now - self.navigator.sent_at > self.options.resend_period:
             self.resent += 1
-            self._publish_neighbours()
+            self.navigator.resend()
             return
         if self.phase != "advancing" or self._open is None:
             return
@@ -327,13 +242,13 @@ class WorldSimNode(Node):
                 self.mark_dead(silent, f"silent for {self.dead_after:g} s")
                 if self._open is None or self.phase != "advancing":
                     return  # marking them closed the epoch
-        if self.lockstep and not any(k == self._open.index for _, k, _ in self._in_flight) \
-                and now - self._opened_at > self.resend_period:
+        if self.lockstep and not self.sensors.in_flight(self._open.index) \
+                and now - self._opened_at > self.options.resend_period:
             # Sensors answer a repeated epoch by re-sending its tx; nothing steps twice.
             ids = self.ledger.unanswered(self.dead)
             self.resent += int(ids.size)
             self._opened_at = now
-            self._deliver(ids)
+            self.sensors.deliver(ids, self._open_bodies, self._open.index)
 
     def mark_dead(self, ids: Any, reason: str) -> np.ndarray:
         """Stop waiting for the sensors ``ids`` (:meth:`MissionCore.sensors_dead`); returns those newly marked.
@@ -358,11 +273,11 @@ class WorldSimNode(Node):
 
     def _finish(self) -> None:
         self._open = None
-        for timer in [self._tick_timer, self._resend_timer] + [entry[0] for entry in self._in_flight]:
+        for timer in (self._tick_timer, self._resend_timer):
             if timer is not None:
                 self.destroy_timer(timer)
         self._tick_timer = self._resend_timer = None
-        self._in_flight = []
+        self.sensors.cancel()
         if self.trace is not None:
             self.trace.close()
         out = self.core.results(wall_s=time.perf_counter() - (self._mission_t0 or time.perf_counter()))
@@ -378,8 +293,8 @@ class WorldSimNode(Node):
         wall, cycle = self.epoch_wall, self.epoch_cycle
         return {
             "kind": "ros2", "lockstep": self.lockstep,
-            "epoch_rate_hz": None if self.lockstep else self.epoch_rate_hz, "latency": self.latency,
-            "missing_tx": self.missing_tx, "discovery_s": self.discovery_s, "late_tx": self.ledger.late_tx,
+            "epoch_rate_hz": None if self.lockstep else self.options.epoch_rate_hz, "latency": self.latency,
+            "missing_tx": self.options.missing_tx, "discovery_s": self.discovery_s, "late_tx": self.ledger.late_tx,
             "missed_tx": self.ledger.missed_tx, "resent": self.resent, "rejected": dict(self.rejected),
             "ignored": dict(sorted(self.ignored.items())), "dead_after": self.dead_after,
             "dead": list(self.core.dead_log), "dead_total": int(np.count_nonzero(self.dead)),

@@ -243,7 +243,7 @@ def test_destroyed_sensors_are_marked_dead_and_the_mission_completes(ros):
 def _world_state(node):
     led = node.ledger
     return (led.known.tobytes(), led.known_epoch.tobytes(), led.replied.tobytes(), led.n_replied, node.phase,
-            node.world.epoch, node._cmd_epoch, len(node.out["waypoints"]), node.dead.tobytes(), led.late_tx)
+            node.world.epoch, node.navigator.cmd_epoch, len(node.out["waypoints"]), node.dead.tobytes(), led.late_tx)
 
 
 def _world_handled(node):
@@ -281,7 +281,7 @@ def test_fuzzed_tx_and_cmd_never_crash_nor_change_the_world(ros, tmp_path, auth,
         epochs = st.integers(1, old) | st.integers(k + 1, k + 5)
         fuzz(sensor_topic(i, "tx"), "belief", lambda draw, i=i, epochs=epochs: {
             "schema": "belief/1", "sender": i, "epoch": draw(epochs), "belief": draw(st.floats(0, 1))}, f"sensor_{i}")
-    cmd_epochs = st.integers(0, max(0, node._cmd_epoch - 1)) | st.integers(k + 1, k + 5)
+    cmd_epochs = st.integers(0, max(0, node.navigator.cmd_epoch - 1)) | st.integers(k + 1, k + 5)
     fuzz("robot/cmd", "cmd", lambda draw: {
         "schema": "cmd/1", "epoch": draw(cmd_epochs), "plan_id": draw(st.integers(0, 9)),
         "controls": draw(st.lists(st.lists(st.floats(0, 10), min_size=3, max_size=3), max_size=3))}, "robot_navigator")

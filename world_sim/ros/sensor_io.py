@@ -1,0 +1,109 @@
+"""The world's DDS ends of every sensor's topics: rx and detect out, tx in, signed per topic.
+
+:class:`SensorChannels` makes the publishers and subscriptions of N sensors, says which sensors' rx and
+detect topics have a subscriber yet (discovery), delivers an epoch's bodies and hands each authentic tx
+to a callback as ``(sensor id, epoch, belief)``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable, Iterable
+
+import numpy as np
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from msgs_json.cdr import to_cdr
+from msgs_json.ros import SENSOR_QOS
+from msgs_json.topics import sensor_topic
+from msgs_json.wire import Wire
+
+__all__ = ["SensorChannels"]
+
+
+class SensorChannels:
+    """rx/detect publishers and tx subscriptions of sensors 0..n-1 on ``node``.
+
+    ``on_tx(i, epoch, belief)`` gets every tx that decodes and verifies on sensor i's topic and names i as
+    its sender; ``max_epoch()`` bounds a signed tx's epoch (an honest sensor is never ahead of the world).
+    """
+
+    def __init__(self, node: Node, wire: Wire, n: int, *, on_tx: Callable[[int, int, float], None],
+                 max_epoch: Callable[[], int], latency: float = 0.0) -> None:
+        self.node = node
+        self.wire = wire
+        self.latency = latency
+        # Delivery in id order. Measured (N=150, 2 workers, signed, 3 runs each): interleaving the workers'
+        # shares (bit-reversed ids) made the lockstep epoch slower, median 71 ms against 49 ms.
+        self._order = range(n)
+        self._in_flight: list[list[Any]] = []  # [timer, epoch, bodies] of deliveries held back by latency
+        self._on_tx = on_tx
+        self._max_epoch = max_epoch
+        self._rx_topic = [wire.topic(sensor_topic(i, "rx")) for i in range(n)]
+        self._detect_topic = [wire.topic(sensor_topic(i, "detect")) for i in range(n)]
+        self._tx_topic = [wire.topic(sensor_topic(i, "tx")) for i in range(n)]
+        self._rx = [node.create_publisher(String, sensor_topic(i, "rx"), SENSOR_QOS) for i in range(n)]
+        self._detect = [node.create_publisher(String, sensor_topic(i, "detect"), SENSOR_QOS) for i in range(n)]
+        # raw=True: the callbacks get the serialized String and decode it themselves (msgs_json.wire).
+        self._subs = [node.create_subscription(String, sensor_topic(i, "tx"), self._tx_callback(i), SENSOR_QOS,
+                                               raw=True) for i in range(n)]
+        self.subscribed = np.zeros(n, dtype=bool)  # rx and detect both have a subscriber
+
+    def check_subscribers(self) -> bool:
+        """Note the sensors whose rx and detect have a subscriber now; True when all have."""
+        for i in np.flatnonzero(~self.subscribed):
+            if self._rx[i].get_subscription_count() > 0 and self._detect[i].get_subscription_count() > 0:
+                self.subscribed[i] = True
+        return bool(self.subscribed.all())
+
+    def send_epoch(self, bodies: list[tuple[str, str]], epoch: int) -> None:
+        """Deliver ``epoch`` to every sensor now, or after ``latency`` seconds."""
+        if self.latency <= 0:
+            self.deliver(self._order, bodies, epoch)
+            return
+        # The channel delays; it does not drop: an epoch that closes first still gets delivered, late.
+        entry: list[Any] = [None, epoch, bodies]
+        entry[0] = self.node.create_timer(self.latency, lambda: self._deliver_delayed(entry))
+        self._in_flight.append(entry)
+
+    def in_flight(self, epoch: int) -> bool:
+        """Whether a delivery of ``epoch`` is still held back by the latency."""
+        return any(k == epoch for _, k, _ in self._in_flight)
+
+    def cancel(self) -> None:
+        """Drop every delivery still held back (the mission is over)."""
+        for timer, _, _ in self._in_flight:
+            self.node.destroy_timer(timer)
+        self._in_flight = []
+
+    def _deliver_delayed(self, entry: list[Any]) -> None:
+        timer, epoch, bodies = entry
+        self.node.destroy_timer(timer)
+        if entry in self._in_flight:
+            self._in_flight.remove(entry)
+            self.deliver(self._order, bodies, epoch)
+
+    def deliver(self, ids: Iterable[int], bodies: list[tuple[str, str]], epoch: int) -> None:
+        """Publish sensor i's detect and rx bodies of ``epoch`` for each i in ``ids``, signed afresh."""
+        # Signed at each delivery: a re-send needs a fresh nonce.
+        enc = self.wire.encode_body
+        for i in ids:
+            rx, det = bodies[i]
+            self._detect[i].publish(to_cdr(enc(self._detect_topic[i], epoch, det)))
+            self._rx[i].publish(to_cdr(enc(self._rx_topic[i], epoch, rx)))
+
+    def _tx_callback(self, i: int) -> Callable[[bytes | String], None]:
+        topic = self._tx_topic[i]
+        wire = self.wire
+
+        def on_tx(msg: bytes | String) -> None:
+            m = wire.decode(topic, "belief", msg, max_epoch=self._max_epoch() if wire.signed else None)
+            if m is None:
+                return
+            if m["sender"] != i:
+                wire.reject("tx", f"belief/1: sender: expected {i} on this topic, got {m['sender']}",
+                            reason="tx:sender")
+                return
+            self._on_tx(i, m["epoch"], m["belief"])
+
+        return on_tx
