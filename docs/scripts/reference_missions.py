@@ -39,12 +39,11 @@ SETTINGS: list[tuple[str, list[str], range]] = [
 ]
 
 
-def _one(job: tuple[str, str, list[str], int]) -> str:
-    out_dir, name, sets, seed = job
+def _mission(command: list[str], stem: Path, seed: int, sets: list[str]) -> dict:
+    """Run ``swarmnav <command>`` writing ``stem``.json and ``stem``.jsonl; return the results."""
     from world_sim.cli import main
 
-    stem = Path(out_dir) / f"{name}_s{seed}"
-    argv = ["run", "--quiet", "--seed", str(seed), "--out", f"{stem}.json", "--trace", f"{stem}.jsonl"]
+    argv = [*command, "--quiet", "--seed", str(seed), "--out", f"{stem}.json", "--trace", f"{stem}.jsonl"]
     for s in sets:
         argv += ["--set", s]
     try:
@@ -52,7 +51,13 @@ def _one(job: tuple[str, str, list[str], int]) -> str:
     except SystemExit as exc:
         if exc.code not in (0, 1, None):
             raise
-    res = json.loads(Path(f"{stem}.json").read_text())
+    return json.loads(Path(f"{stem}.json").read_text())
+
+
+def _one(job: tuple[str, str, list[str], int]) -> str:
+    out_dir, name, sets, seed = job
+    stem = Path(out_dir) / f"{name}_s{seed}"
+    res = _mission(["run"], stem, seed, sets)
     res.pop("wall_s", None)
     Path(f"{stem}.json").write_text(json.dumps(res, indent=1, sort_keys=True) + "\n")
     return f"{name}_s{seed}: {res['reason']}"
@@ -73,21 +78,10 @@ _VOLATILE_TRANSPORT = {"discovery_s", "epoch_ms_median", "epoch_ms_p90", "epoch_
 
 
 def record_launches(out_dir: str) -> None:
-    from world_sim.cli import main
-
     Path(out_dir).mkdir(parents=True, exist_ok=True)
     for name, sets, seed in LAUNCHES:
         stem = Path(out_dir) / name
-        argv = ["launch", "--lockstep", "--quiet", "--seed", str(seed), "--out", f"{stem}.json",
-                "--trace", f"{stem}.jsonl"]
-        for s in sets:
-            argv += ["--set", s]
-        try:
-            main(argv)
-        except SystemExit as exc:
-            if exc.code not in (0, 1, None):
-                raise
-        res = json.loads(Path(f"{stem}.json").read_text())
+        res = _mission(["launch", "--lockstep"], stem, seed, sets)
         for k in _VOLATILE:
             res.pop(k, None)
         for k in _VOLATILE_TRANSPORT:
