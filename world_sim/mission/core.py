@@ -15,7 +15,7 @@ Events (methods) and the actions they return:
 event                                  actions
 =====================================  ======================================================
 ``start(beliefs)``                     ``[AskNavigator]`` or ``[Finish]`` (already at the target)
-``decided(waypoint=..., ...)``         ``[NextEpoch(first=True)]``: one epoch (no waypoint) or a leg
+``decided(waypoint=..., ...)``         ``[Decided, NextEpoch(first=True)]``: one epoch (no waypoint) or a leg
 ``open_epoch()``                       ``Deliver``: the world stepped; gossip or deliver this epoch
 ``epoch_closed(beliefs)``              ``[EpochRecord, NextEpoch | AskNavigator | Finish]``
 ``sensors_dead(ids, reason)``          the ids newly dead (the world stops moving and hearing them)
@@ -39,7 +39,7 @@ from world_sim.sim.robot import Leg, drive
 from world_sim.sim.scenario import Scenario
 from world_sim.sim.world import Epoch, World
 
-__all__ = ["MissionCore", "MissionStateError", "AskNavigator", "NextEpoch", "Deliver", "EpochRecord",
+__all__ = ["MissionCore", "MissionStateError", "AskNavigator", "Decided", "NextEpoch", "Deliver", "EpochRecord",
            "Finish", "Action"]
 
 Pose = tuple[float, float, float]
@@ -66,6 +66,31 @@ class AskNavigator:
     epoch: int
     pose: Pose
     heard: Heard
+
+
+@dataclass(frozen=True)
+class Decided:
+    """The decision the mission took at a decision point (for recorders and viewers; nothing to do).
+
+    Attributes
+    ----------
+    epoch : int
+    pose : (x, y, yaw)
+        Where the robot was when it decided (odometry frame = world frame in simulation).
+    waypoint : ndarray, shape (2,), or None
+        None: no waypoint, the robot waits one epoch.
+    waypoint_belief : float
+    plan_exact : bool
+    controls : ndarray, shape (K, 3)
+        The plan's (v, omega, duration) rows from ``pose``; (0, 3) while waiting.
+    """
+
+    epoch: int
+    pose: Pose
+    waypoint: np.ndarray | None
+    waypoint_belief: float
+    plan_exact: bool
+    controls: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -120,7 +145,7 @@ class Finish:
     reason: str
 
 
-Action = Union[AskNavigator, NextEpoch, Deliver, EpochRecord, Finish]
+Action = Union[AskNavigator, Decided, NextEpoch, Deliver, EpochRecord, Finish]
 
 _READY, _DECIDING, _ADVANCING, _OPEN, _DONE = "ready", "deciding", "advancing", "open", "done"
 
@@ -218,10 +243,13 @@ class MissionCore:
         if waypoint is None:
             self.out["waiting_epochs"] += 1
             self._leg = None
-            return self._advance(1)
+            return [Decided(epoch=self.world.epoch, pose=self.pose, waypoint=None, waypoint_belief=0.0,
+                            plan_exact=False, controls=np.zeros((0, 3))), *self._advance(1)]
         s = self.scenario
         wp = np.asarray(waypoint, dtype=float).reshape(2)
         controls = np.asarray(controls, dtype=float).reshape(-1, 3)
+        decided = Decided(epoch=self.world.epoch, pose=self.pose, waypoint=wp,
+                          waypoint_belief=float(waypoint_belief), plan_exact=bool(plan_exact), controls=controls)
         self.robot_state = "navigating"
         self.waypoint_belief = float(waypoint_belief)
         self.waypoint = [float(wp[0]), float(wp[1])]
@@ -231,7 +259,7 @@ class MissionCore:
                     target=(float(self.target[0]), float(self.target[1])), epsilon=s.epsilon)
         self._leg = (controls, leg)
         self._leg_epoch = 0
-        return self._advance(leg.epochs)
+        return [decided, *self._advance(leg.epochs)]
 
     def open_epoch(self) -> Deliver:
         """Step the world one epoch (after a :class:`NextEpoch`)."""

@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from world_sim.mission.core import (AskNavigator, Deliver, EpochRecord, Finish, MissionCore, MissionStateError,
-                                    NextEpoch)
+from world_sim.mission.core import (AskNavigator, Decided, Deliver, EpochRecord, Finish, MissionCore,
+                                    MissionStateError, NextEpoch)
 from world_sim.sim.scenario import Scenario
 from world_sim.sim.setup import setup_mission
 
@@ -65,6 +65,9 @@ def test_waiting_runs_one_epoch_per_decision_until_max_epochs():
     asks = [a for a in log if isinstance(a, AskNavigator)]
     records = [a for a in log if isinstance(a, EpochRecord)]
     assert [a.epoch for a in asks] == list(range(40))
+    waits = [a for a in log if isinstance(a, Decided)]
+    assert [d.epoch for d in waits] == list(range(40)) and all(d.waypoint is None for d in waits)
+    assert all(d.controls.shape == (0, 3) for d in waits)
     assert [r.epoch.index for r in records] == list(range(1, 41))
     assert all(isinstance(a, NextEpoch) and a.first for a in log if isinstance(a, NextEpoch))
     assert log[-1] == Finish(success=False, reason=f"max_epochs (40) reached at distance {core.distance():.1f}")
@@ -106,7 +109,11 @@ def test_navigating_records_the_decision_and_the_driven_leg():
     core = _core()
     ask = core.start(np.zeros(30))[0]
     actions = core.decided(waypoint=[10.0, 10.0], waypoint_belief=0.25, plan_exact=True, controls=_straight())
-    assert actions == [NextEpoch(first=True)]
+    decided, nxt = actions
+    assert nxt == NextEpoch(first=True)
+    assert (decided.epoch, decided.pose, decided.waypoint_belief, decided.plan_exact) == (0, ask.pose, 0.25, True)
+    np.testing.assert_array_equal(decided.waypoint, [10.0, 10.0])
+    np.testing.assert_array_equal(decided.controls, _straight())
     assert core.robot_state == "navigating" and core.waypoint == [10.0, 10.0]
     out = core.out
     assert out["first_aware_epoch"] == ask.epoch == 0
