@@ -12,18 +12,27 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Mapping
 
 import yaml
 
-__all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_overrides", "KERNELS"]
+from world_sim.sim.rules import Rule, at_least, interval, key, non_negative, one_of, positive
+
+__all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_overrides", "parameter_table", "KERNELS"]
 
 #: RBF kernels of Table 1, by their scenario name.
 KERNELS = ("imq", "gaussian", "tps")
 GOSSIPS = ("biased", "unbiased")
 WEIGHTINGS = ("beta", "degree")
+
+
+def _inside_area(point: tuple[float, float], s: "Scenario") -> bool:
+    return 0 <= point[0] <= s.area_width and 0 <= point[1] <= s.area_height
+
+
+_INSIDE_AREA = Rule("inside the area", "must lie inside the area", _inside_area)
 
 
 class ScenarioError(ValueError):
@@ -38,58 +47,73 @@ class Scenario:
     """Every parameter of a mission. Units: length in area units, time in time units."""
 
     # --- area and sensors (§5) ---
-    area_width: float = 500.0
-    area_height: float = 500.0
-    n_sensors: int = 150
-    sensor_range: float = 50.0  # R_s
-    sensor_speed: float = 5.0  # constant speed of the 2-D random walk
-    dt: float = 1.0  # one step of the fast time scale t
-    message_lifetime: int = 1  # L_m: fast steps per gossip epoch
+    area_width: float = key(500.0, "width of the rectangular area", positive())
+    area_height: float = key(500.0, "height of the rectangular area", positive())
+    n_sensors: int = key(150, "number of mobile sensors N", at_least(1))
+    sensor_range: float = key(50.0, "R_s: sensors within this distance talk to each other", positive())
+    sensor_speed: float = key(5.0, "constant speed of each sensor's 2-D random walk", positive())
+    dt: float = key(1.0, "one step of the fast time scale t", positive())
+    message_lifetime: int = key(1, "L_m: fast steps per gossip epoch", at_least(1))
     # --- target (§3, §5) ---
-    target: tuple[float, float] = (400.0, 200.0)
-    p_d_max: float = 0.9  # P_D at the target's centre
-    r_hs: float = 20.0  # P_D(r_hs) = 0.5, linear decay
+    target: tuple[float, float] = key((400.0, 200.0), "the target's position (never told to the robot)",
+                                      _INSIDE_AREA)
+    p_d_max: float = key(0.9, "detection probability P_D at the target's centre", interval(0.5, 1, closed="hi"))
+    r_hs: float = key(20.0, "P_D(r_hs) = 0.5; P_D decays linearly with distance", positive())
     # --- gossip (§2.2, Algorithm 1) ---
-    theta: float = 0.02
-    gossip: str = "biased"
-    weighting: str = "beta"
-    d_bar: int | None = None  # None: estimated offline from the degree distribution
-    d_bar_tail: float = 0.001  # Pr(d_i > d_bar) <= d_bar_tail
-    d_bar_epochs: int = 200  # epochs simulated to estimate the degree distribution
+    theta: float = key(0.02, "θ, the weight of a sensor's own detection against its neighbours' beliefs",
+                       interval(0, 1))
+    gossip: str = key("biased", "biased: neighbours weighted by their belief (Eq. 4); unbiased: equally",
+                      one_of(GOSSIPS))
+    weighting: str = key("beta", "how the interaction weights are normalised (beta of Eq. 4, or by degree)",
+                         one_of(WEIGHTINGS))
+    d_bar: int | None = key(None, "d̄, the most neighbours a sensor uses; auto: estimated offline from the "
+                            "degree distribution", Rule(">= 1 or auto", "must be >= 1 or auto",
+                                                        lambda v, s: v is None or v >= 1))
+    d_bar_tail: float = key(0.001, "the estimate of d̄ keeps Pr(d_i > d̄) at most this", interval(0, 1))
+    d_bar_epochs: int = key(200, "epochs simulated to estimate the degree distribution", at_least(1))
     # --- robot (§4, Eq. 9) ---
-    robot_start: tuple[float, float] = (1.0, 1.0)
-    robot_yaw: float = 0.7853981633974483  # facing into the area from the corner
-    robot_range: float = 150.0  # R_r
-    epsilon: float = 20.0  # mission ends within epsilon of the target (= r_hs)
-    v_min: float = 2.0
-    v_max: float = 10.0
-    omega_max: float = 0.5  # psi, rad per time unit
-    kernel: str = "imq"
-    rbf_sigma: float = 50.0  # sigma of Table 1 (imq, gaussian); = R_s
-    rbf_smoothing: float = 0.0
-    waypoint_grid: float = 5.0  # spacing of the grid over which argmax F is taken
-    loc_noise: float = 0.0  # d: sigma per axis of the relative positions
-    ml_samples: int = 1000  # M of the ML waypoint (Fig. 9), used when loc_noise > 0
+    robot_start: tuple[float, float] = key((1.0, 1.0), "the robot's start (its odometry origin)", _INSIDE_AREA)
+    robot_yaw: float = key(0.7853981633974483, "the robot's heading at the start, rad (into the area from the "
+                           "corner)")
+    robot_range: float = key(150.0, "R_r: the robot hears the sensors within this distance", positive())
+    epsilon: float = key(20.0, "ε: the mission succeeds within this distance of the target", positive())
+    v_min: float = key(2.0, "the robot's least forward speed", Rule("[0, v_max]", "must be in [0, v_max]",
+                                                                   lambda v, s: 0 <= v <= s.v_max))
+    v_max: float = key(10.0, "the robot's greatest forward speed", positive())
+    omega_max: float = key(0.5, "ψ: the robot's greatest turn rate, rad per time unit", positive())
+    kernel: str = key("imq", "the RBF kernel of the belief surface (Table 1)", one_of(KERNELS))
+    rbf_sigma: float = key(50.0, "σ of the imq and gaussian kernels", positive())
+    rbf_smoothing: float = key(0.0, "RBF smoothing (0: the surface interpolates the heard beliefs)",
+                               non_negative())
+    waypoint_grid: float = key(5.0, "spacing of the grid over which argmax F is taken", positive())
+    loc_noise: float = key(0.0, "d: σ per axis of the sensors' relative positions as the robot hears them; "
+                           "> 0 uses the ML waypoint", non_negative())
+    ml_samples: int = key(1000, "M: perturbed position sets of the ML waypoint (Fig. 9)", at_least(1))
     # --- planning (Algorithm 3) ---
-    plan_iterations: int = 3000  # K
-    plan_step: float = 0.5  # propagation step size
-    plan_min_steps: int = 1
-    plan_max_steps: int = 10
-    goal_tolerance: float = 5.0
+    plan_iterations: int = key(3000, "K: iterations of the kinodynamic RRT", at_least(1))
+    plan_step: float = key(0.5, "propagation step of the planner and of the robot's motion", positive())
+    plan_min_steps: int = key(1, "fewest steps one RRT control lasts", at_least(1))
+    plan_max_steps: int = key(10, "most steps one RRT control lasts", Rule(
+        ">= plan_min_steps", "must be >= plan_min_steps", lambda v, s: v >= s.plan_min_steps))
+    goal_tolerance: float = key(5.0, "the planner is done within this distance of the waypoint", positive())
     # --- obstacles: circles (x, y, radius) ---
-    obstacles: tuple[tuple[float, float, float], ...] = ()
+    obstacles: tuple[tuple[float, float, float], ...] = key(
+        (), "circles [[x, y, r], ...] the robot must not enter (its own map)",
+        Rule("r > 0, robot_start outside", "", lambda v, s: True))  # checked circle by circle in _validate
     # --- radio and faults ---
-    packet_loss: float = 0.0
-    latency: float = 0.0  # seconds, ROS channel only
-    failure_fraction: float = 0.0  # fraction of sensors that stop
-    failure_epoch: int = 20  # epoch at which they stop
+    packet_loss: float = key(0.0, "probability that one delivery of one epoch is lost",
+                             interval(0, 1, closed="both"))
+    latency: float = key(0.0, "seconds the radio delays each epoch's deliveries (ROS only)", non_negative())
+    failure_fraction: float = key(0.0, "fraction of sensors whose radio fails", interval(0, 1, closed="both"))
+    failure_epoch: int = key(20, "the epoch at which they fail", non_negative())
     # --- intruders inside the swarm ---
-    insiders: int = 0  # sensors with the key that always claim insider_belief
-    insider_belief: float = 1.0
-    robust: bool = False  # ignore beliefs the neighbourhood cannot explain (sensors and robot)
+    insiders: int = key(0, "sensors holding the key that always claim insider_belief", Rule(
+        "[0, n_sensors]", "must be in [0, n_sensors]", lambda v, s: 0 <= v <= s.n_sensors))
+    insider_belief: float = key(1.0, "what an insider claims", interval(0, 1, closed="both"))
+    robust: bool = key(False, "ignore beliefs the neighbourhood cannot explain (sensors and robot)")
     # --- mission ---
-    max_epochs: int = 600
-    seed: int = 0
+    max_epochs: int = key(600, "the mission fails after this many epochs", at_least(1))
+    seed: int = key(0, "seeds every random stream of the mission", non_negative())
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -238,36 +262,12 @@ def _require(cond: bool, key: str, what: str, value: Any) -> None:
 
 
 def _validate(s: Scenario) -> None:
-    pos = ("area_width", "area_height", "sensor_range", "sensor_speed", "dt", "r_hs", "robot_range",
-           "epsilon", "v_max", "omega_max", "rbf_sigma", "waypoint_grid", "plan_step", "goal_tolerance")
-    for key in pos:
-        _require(getattr(s, key) > 0, key, "must be > 0", getattr(s, key))
-    for key in ("n_sensors", "message_lifetime", "d_bar_epochs", "ml_samples", "plan_iterations",
-                "plan_min_steps", "max_epochs"):
-        _require(getattr(s, key) >= 1, key, "must be >= 1", getattr(s, key))
-    _require(s.plan_max_steps >= s.plan_min_steps, "plan_max_steps", "must be >= plan_min_steps",
-             s.plan_max_steps)
-    _require(0 < s.theta < 1, "theta", "must be in (0, 1)", s.theta)
-    _require(0.5 < s.p_d_max <= 1, "p_d_max", "must be in (0.5, 1]", s.p_d_max)
-    _require(0 < s.d_bar_tail < 1, "d_bar_tail", "must be in (0, 1)", s.d_bar_tail)
-    _require(s.d_bar is None or s.d_bar >= 1, "d_bar", "must be >= 1 or auto", s.d_bar)
-    _require(0 <= s.v_min <= s.v_max, "v_min", "must be in [0, v_max]", s.v_min)
-    _require(s.kernel in KERNELS, "kernel", f"must be one of {', '.join(KERNELS)}", s.kernel)
-    _require(s.gossip in GOSSIPS, "gossip", f"must be one of {', '.join(GOSSIPS)}", s.gossip)
-    _require(s.weighting in WEIGHTINGS, "weighting", f"must be one of {', '.join(WEIGHTINGS)}",
-             s.weighting)
-    for key in ("rbf_smoothing", "loc_noise", "latency"):
-        _require(getattr(s, key) >= 0, key, "must be >= 0", getattr(s, key))
-    for key in ("packet_loss", "failure_fraction"):
-        _require(0 <= getattr(s, key) <= 1, key, "must be in [0, 1]", getattr(s, key))
-    _require(s.failure_epoch >= 0, "failure_epoch", "must be >= 0", s.failure_epoch)
-    _require(0 <= s.insiders <= s.n_sensors, "insiders", "must be in [0, n_sensors]", s.insiders)
-    _require(0 <= s.insider_belief <= 1, "insider_belief", "must be in [0, 1]", s.insider_belief)
-    _require(s.seed >= 0, "seed", "must be >= 0", s.seed)
-    for key in ("target", "robot_start"):
-        x, y = getattr(s, key)
-        _require(0 <= x <= s.area_width and 0 <= y <= s.area_height, key, "must lie inside the area",
-                 list(getattr(s, key)))
+    for f in fields(s):
+        rule = f.metadata.get("rule")
+        value = getattr(s, f.name)
+        if rule is not None and rule.message:
+            shown = list(value) if isinstance(value, tuple) else value
+            _require(rule.test(value, s), f.name, rule.message, shown)
     for x, y, r in s.obstacles:
         _require(r > 0, "obstacles", "radius must be > 0", [x, y, r])
         _require(math.hypot(s.robot_start[0] - x, s.robot_start[1] - y) > r, "obstacles",
@@ -348,3 +348,28 @@ def load_scenario(path: str | Path | None = None, overrides: Mapping[str, Any] |
 def scenario_field_names() -> list[str]:
     """Every scenario key, in declaration order."""
     return [f.name for f in dataclasses.fields(Scenario)]
+
+
+def _default_text(value: Any) -> str:
+    if value is None:
+        return "auto"
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, tuple):
+        return "[" + ", ".join(_default_text(v) for v in value) + "]" if value else "[]"
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def parameter_table() -> str:
+    """Every scenario key as a Markdown table: key, default, allowed values, meaning (README's table)."""
+    rows = ["| key | default | allowed | meaning |", "|---|---|---|---|"]
+    for f in fields(Scenario):
+        rule = f.metadata.get("rule")
+        allowed = rule.text if rule is not None else {"float": "a number", "bool": "true \\| false"}[KINDS[f.name]]
+        rows.append(f"| `{f.name}` | {_default_text(f.default)} | {allowed} | {f.metadata['doc']} |")
+    return "\n".join(rows) + "\n"
+
+
+if __name__ == "__main__":
+    print(parameter_table(), end="")
+

@@ -76,3 +76,38 @@ def test_file_errors(tmp_path):
     typed.write_text("n_sensors: true\n")
     with pytest.raises(ScenarioError, match="n_sensors: expected an integer, got True"):
         load_scenario(typed)
+
+
+# ---------------------------------------------------------------------------- the parameter table
+import dataclasses  # noqa: E402
+import re  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from world_sim.sim.scenario import parameter_table  # noqa: E402
+
+
+def test_the_readme_table_is_the_scenario_definition():
+    readme = (Path(__file__).resolve().parents[3] / "README.md").read_text()
+    block = re.search(r"<!-- scenario-parameters:begin -->\n(.*?)<!-- scenario-parameters:end -->", readme, re.S)
+    assert block, "README.md lost its scenario-parameters block"
+    assert block.group(1) == parameter_table(), "stale README table: paste python -m world_sim.sim.scenario"
+
+
+def test_every_key_says_what_it_means_once():
+    names = [row.split("|")[1].strip(" `") for row in parameter_table().splitlines()[2:]]
+    assert names == [f.name for f in dataclasses.fields(Scenario)]
+    assert all(f.metadata["doc"] for f in dataclasses.fields(Scenario))
+
+
+@pytest.mark.parametrize("key, inside, outside", [
+    ("theta", [1e-9, 0.5, 1 - 1e-9], [0.0, 1.0]), ("p_d_max", [0.5 + 1e-9, 1.0], [0.5, 1.01]),
+    ("packet_loss", [0.0, 1.0], [-1e-9, 1 + 1e-9]), ("n_sensors", [1], [0]), ("area_width", [1000.0], [0.0]),
+    ("latency", [0.0], [-1e-9]), ("kernel", ["tps"], ["cubic"]), ("d_bar", [None, 1], [0]),
+])
+def test_the_documented_range_is_what_validation_takes(key, inside, outside):
+    """The table's "allowed" column comes from the same rule object that validates."""
+    for value in inside:
+        Scenario(**{key: value})
+    for value in outside:
+        with pytest.raises(ScenarioError, match=rf"^{key}: must be"):
+            Scenario(**{key: value})
