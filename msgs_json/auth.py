@@ -31,7 +31,9 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from .files import atomic_write
-from .schemas import MessageError, _show, canonical_json, decode, encode, kind_of, parse, schema_id, validate
+from .fields import _show
+from .jsontext import MessageError, canonical_json, parse
+from .schemas import decode, encode, kind_of, schema_id, validate
 
 __all__ = [
     "AuthError",

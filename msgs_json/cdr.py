@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import struct
 
-from .schemas import MessageError
+from .jsontext import MessageError
 
 __all__ = ["to_cdr", "from_cdr"]
 

@@ -56,7 +56,8 @@ import orjson
 
 from .auth import Codec, FutureEpochError, ReplayState, SwarmKey, future_epoch
 from .cdr import from_cdr
-from .schemas import KINDS, MAX_MESSAGE_BYTES, TOP_LEVEL_FIELDS, MessageError, fast_valid, schema_id
+from .jsontext import MAX_MESSAGE_BYTES, MessageError
+from .schemas import KINDS, TOP_LEVEL_FIELDS, fast_valid, schema_id
 
 __all__ = ["Wire", "Topic", "topic_key", "reject_reason", "canonical_body", "rx_item", "rx_body",
            "detect_body", "COUNTER_KEYS", "add_counters"]
@@ -76,7 +77,7 @@ _SIGNED_HEAD = re.compile(r'\{"auth":\{"epoch":(0|[1-9][0-9]{0,18}),"mac":"([0-9
                           r'"nonce":"([0-9a-fA-F]{1,64})","sender":"([A-Za-z0-9_./-]{1,128})"\},')
 # Senders whose JSON form is the name in quotes (no escaping): every name the swarm's nodes sign with.
 _PLAIN_NAME = re.compile(r"[A-Za-z0-9_./-]{1,128}")
-# The canonical form of msgs_json.schemas.canonical_json, as one encoder object.
+# The canonical form of msgs_json.jsontext.canonical_json, as one encoder object.
 _dumps = json.JSONEncoder(sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False).encode
 
 
