@@ -17,22 +17,23 @@ With no key configured (:class:`Codec` with ``key=None``) messages are plain and
 (``auth`` is an unexpected field) and a verifier rejects a plain one, so a swarm
 with mismatched configuration fails loudly instead of half-authenticating.
 
+The key (:class:`SwarmKey`, :func:`load_key`, :func:`write_key`) is defined in :mod:`msgs_json.keys`
+and the replay rule (:class:`ReplayState`) in :mod:`msgs_json.replay`; both are importable from here.
+
 Nothing here imports rclpy.
 """
 
 from __future__ import annotations
 
-import hashlib
 import hmac
-import os
 import re
 import secrets
-from pathlib import Path
 from typing import Any, Mapping
 
-from .files import atomic_write
 from .fields import _show
 from .jsontext import MessageError, canonical_json, parse
+from .keys import _HEX, KEY_ENV, AuthError, SwarmKey, generate_key, load_key, write_key
+from .replay import FutureEpochError, ReplayState, future_epoch
 from .schemas import decode, encode, kind_of, schema_id, validate
 
 __all__ = [
@@ -49,227 +50,11 @@ __all__ = [
     "write_key",
 ]
 
-#: Environment variable holding the hex key when no key file is given.
-KEY_ENV = "SWARMNAV_KEY"
-#: Shortest accepted key; HMAC-SHA256 gains nothing beyond 64 bytes.
-MIN_KEY_BYTES = 16
-MAX_KEY_BYTES = 64
 _MAX_SENDER = 128
 _MAX_NONCE_HEX = 64
-_HEX = re.compile(r"[0-9a-fA-F]*")
 _MAC_HEX = re.compile(r"[0-9a-f]{64}")
 _AUTH_FIELDS = ("sender", "epoch", "nonce", "mac")
 _EPOCH_MAX = 2**63 - 1
-
-
-class FutureEpochError(MessageError):
-    """An authentic message from an epoch its receiver knows no honest sender has reached."""
-
-
-def future_epoch(sid: str, epoch: int, payload: Mapping[str, Any], max_epoch: int | None) -> FutureEpochError | None:
-    """The error for a message whose ``auth.epoch`` or payload ``epoch`` is beyond ``max_epoch``, else None."""
-    claimed = max(epoch, payload.get("epoch", 0))
-    if max_epoch is None or claimed <= max_epoch:
-        return None
-    return FutureEpochError(f"{sid}: epoch: {claimed} is beyond the newest possible, {max_epoch}")
-
-
-class ReplayState:
-    """The replay rule, per sender: the newest epoch accepted and the nonces seen within the window.
-
-    Used by :class:`Verifier` and by every topic of :class:`msgs_json.wire.Wire`, so the rule is written
-    once. A message is a replay if its epoch is below the newest accepted from its sender minus
-    ``window``, or if its nonce was seen already. Nonces of older epochs are pruned now and then (the
-    epoch rule rejects them anyway), so the memory per sender stays bounded.
-
-    Parameters
-    ----------
-    window : int
-        Epochs of slack, >= 0.
-    """
-
-    __slots__ = ("window", "_newest", "_nonces")
-
-    def __init__(self, window: int) -> None:
-        if isinstance(window, bool) or not isinstance(window, int) or window < 0:
-            raise ValueError(f"window: must be an integer >= 0, got {window!r}")
-        self.window = window
-        self._newest: dict[str, int] = {}
-        # sender -> nonce -> epoch
-        self._nonces: dict[str, dict[str, int]] = {}
-
-    def newest(self, sender: str) -> int | None:
-        """The newest epoch accepted from ``sender``, None before the first."""
-        return self._newest.get(sender)
-
-    def remembered(self, sender: str) -> int:
-        """How many of ``sender``'s nonces are kept."""
-        return len(self._nonces.get(sender, ()))
-
-    def admit(self, sender: str, epoch: int, nonce: str) -> str | None:
-        """None, and the message is recorded, if it is no replay; else why: ``"epoch"`` or ``"nonce"``."""
-        newest = self._newest.get(sender)
-        if newest is not None and epoch < newest - self.window:
-            return "epoch"
-        seen = self._nonces.get(sender)
-        if seen is None:
-            seen = self._nonces[sender] = {}
-        elif nonce in seen:
-            return "nonce"
-        seen[nonce] = epoch
-        if newest is None or epoch > newest:
-            self._newest[sender] = epoch
-            floor = epoch - self.window
-            if len(seen) > 4 * (self.window + 1):  # prune now and then, not on every message
-                for old in [n for n, e in seen.items() if e < floor]:
-                    del seen[old]
-        return None
-
-
-class AuthError(MessageError):
-    """A key cannot be loaded, or a message is unsigned, forged or replayed.
-
-    One line, naming the key source or the message field. A subclass of
-    :class:`~msgs_json.schemas.MessageError` so one ``except`` drops any bad message.
-    """
-
-
-class SwarmKey:
-    """The swarm's shared HMAC key.
-
-    Parameters
-    ----------
-    secret : bytes
-        16 to 64 bytes.
-    """
-
-    __slots__ = ("_secret",)
-
-    def __init__(self, secret: bytes) -> None:
-        if not isinstance(secret, (bytes, bytearray)):
-            raise AuthError(f"secret: must be bytes, got {type(secret).__name__}")
-        if not MIN_KEY_BYTES <= len(secret) <= MAX_KEY_BYTES:
-            raise AuthError(f"secret: must be {MIN_KEY_BYTES} to {MAX_KEY_BYTES} bytes, got {len(secret)}")
-        self._secret = bytes(secret)
-
-    @classmethod
-    def from_hex(cls, text: str, *, source: str = "key") -> "SwarmKey":
-        """Key from its hex form (surrounding whitespace ignored).
-
-        Raises
-        ------
-        AuthError
-            Naming ``source``; the content itself is never echoed, it is a secret.
-        """
-        if not isinstance(text, str):
-            raise AuthError(f"{source}: expected hex text, got {type(text).__name__}")
-        text = text.strip()
-        if not text:
-            raise AuthError(f"{source}: is empty, expected hex digits")
-        if _HEX.fullmatch(text) is None:
-            raise AuthError(f"{source}: expected hex digits, got non-hex content ({len(text)} characters)")
-        if len(text) % 2:
-            raise AuthError(f"{source}: expected an even number of hex digits, got {len(text)}")
-        n = len(text) // 2
-        if not MIN_KEY_BYTES <= n <= MAX_KEY_BYTES:
-            raise AuthError(f"{source}: key must be {MIN_KEY_BYTES} to {MAX_KEY_BYTES} bytes, got {n}")
-        return cls(bytes.fromhex(text))
-
-    @property
-    def fingerprint(self) -> str:
-        """First 8 hex digits of SHA-256 of the key: tells keys apart without revealing them."""
-        return hashlib.sha256(self._secret).hexdigest()[:8]
-
-    def mac(self, data: bytes) -> str:
-        """HMAC-SHA256 of ``data``, lower-case hex."""
-        return hmac.new(self._secret, data, hashlib.sha256).hexdigest()
-
-    def __eq__(self, other: object) -> bool:
-        return isinstance(other, SwarmKey) and hmac.compare_digest(self._secret, other._secret)
-
-    def __hash__(self) -> int:
-        return hash(self.fingerprint)
-
-    def __repr__(self) -> str:
-        return f"SwarmKey(<{len(self._secret)} bytes, fingerprint {self.fingerprint}>)"
-
-
-def generate_key() -> str:
-    """A new random 32-byte key, as 64 hex digits."""
-    return secrets.token_hex(32)
-
-
-def load_key(path: str | os.PathLike[str] | None = None, env: str | None = KEY_ENV) -> SwarmKey | None:
-    """The configured swarm key, or None when none is configured.
-
-    Parameters
-    ----------
-    path : path-like, optional
-        File holding the key as hex. When given it is the only source consulted.
-    env : str, optional
-        Environment variable holding the key as hex, consulted when ``path`` is None;
-        unset or empty means no key. ``None`` disables it.
-
-    Returns
-    -------
-    SwarmKey or None
-
-    Raises
-    ------
-    AuthError
-        If the file cannot be read or either source does not hold a valid hex key.
-    """
-    if path is not None:
-        source = f"key file {os.fspath(path)}"
-        try:
-            with open(path, "rb") as fh:
-                raw = fh.read(4 * MAX_KEY_BYTES + 64)  # a key file is tiny; never slurp a huge one
-        except OSError as exc:
-            raise AuthError(f"{source}: cannot read: {exc.strerror or exc}") from None
-        try:
-            text = raw.decode("ascii")
-        except UnicodeDecodeError:
-            raise AuthError(f"{source}: expected hex digits, got non-ASCII content") from None
-        return SwarmKey.from_hex(text, source=source)
-    if env is None:
-        return None
-    value = os.environ.get(env, "")
-    if not value.strip():
-        return None
-    return SwarmKey.from_hex(value, source=f"environment variable {env}")
-
-
-def write_key(path: str | os.PathLike[str], *, overwrite: bool = False) -> SwarmKey:
-    """Generate a key and write it as hex to ``path``, atomically, mode 0600.
-
-    Through :func:`msgs_json.files.atomic_write` (a temporary file in the same directory,
-    created 0600, flushed and renamed into place), so a reader sees either no key or the
-    whole key, never a partial one.
-
-    Parameters
-    ----------
-    path : path-like
-        Destination file.
-    overwrite : bool
-        Replace an existing file. Off by default: replacing the key of a running
-        swarm locks every node out.
-
-    Returns
-    -------
-    SwarmKey
-        The key written.
-
-    Raises
-    ------
-    FileExistsError
-        If ``path`` exists and ``overwrite`` is False.
-    """
-    target = Path(path)
-    if target.exists() and not overwrite:
-        raise FileExistsError(f"path: {target} exists (pass overwrite=True to replace it)")
-    hex_key = generate_key()
-    atomic_write(target, hex_key + "\n", mode=0o600, make_parents=False)
-    return SwarmKey.from_hex(hex_key, source=str(target))
 
 
 # ----------------------------------------------------------------------------

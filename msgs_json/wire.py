@@ -28,7 +28,7 @@ Everything else — garbage, forgeries, unsigned or re-formatted messages, paylo
 about — goes through the strict :meth:`Codec.decode <msgs_json.auth.Codec.decode>`, which classifies and
 words the rejection. The fast check only accepts what :func:`msgs_json.schemas.validate` accepts
 unchanged (property-tested), so both paths give an honest sender's message the same payload. Replay state
-(:class:`~msgs_json.auth.ReplayState`, the rule of the :class:`~msgs_json.auth.Verifier`) is kept by the
+(:class:`~msgs_json.replay.ReplayState`, the rule of the :class:`~msgs_json.auth.Verifier`) is kept by the
 :class:`Topic` for both paths, so a replay is caught whichever path its copy takes.
 
 :class:`Wire` counts every outcome (``accepted``, ``rejected_unsigned|forged|replayed|invalid``) and every
@@ -54,7 +54,9 @@ from typing import Any, Callable, Mapping
 
 import orjson
 
-from .auth import Codec, FutureEpochError, ReplayState, SwarmKey, future_epoch
+from .auth import Codec
+from .keys import SwarmKey
+from .replay import FutureEpochError, ReplayState, future_epoch
 from .cdr import from_cdr
 from .jsontext import MAX_MESSAGE_BYTES, MessageError
 from .schemas import KINDS, TOP_LEVEL_FIELDS, fast_valid, schema_id

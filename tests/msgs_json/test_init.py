@@ -19,7 +19,8 @@ def _loaded(imports: str) -> list[str]:
 
 
 def test_the_message_layer_imports_no_ros_package():
-    assert _loaded("msgs_json, msgs_json.wire, msgs_json.files, msgs_json.cdr, msgs_json.topics") == []
+    assert _loaded("msgs_json, msgs_json.wire, msgs_json.files, msgs_json.cdr, msgs_json.topics, msgs_json.fields, "
+                   "msgs_json.fastcheck, msgs_json.jsontext, msgs_json.keys, msgs_json.replay") == []
 
 
 @pytest.mark.parametrize("module, expected", [("msgs_json.conversions", ["builtin_interfaces"]),
