@@ -14,28 +14,14 @@ from numpy.testing import assert_allclose
 from msgs_json.schemas import (
     KINDS,
     MAX_LIST_LENGTH,
-    MAX_MESSAGE_BYTES,
     MessageError,
-    canonical_json,
     decode,
     decode_any,
     encode,
-    fast_valid,
     schema_id,
     validate,
 )
-
-VALID = {
-    "belief": {"sender": 3, "epoch": 7, "belief": 0.25},
-    "rx": {"epoch": 7, "messages": [{"sender": 1, "belief": 0.5}, {"sender": 9, "belief": 1.0}]},
-    "detect": {"epoch": 0, "detected": True},
-    "neighbours": {"epoch": 2, "pose": [1.0, -2.0, 0.5],
-                   "sensors": [{"rel": [3.0, 4.0], "belief": 0.0}]},
-    "cmd": {"epoch": 4, "plan_id": 1, "controls": [[2.0, -0.1, 0.5], [10.0, 0.5, 0.0]]},
-    "status": {"epoch": 5, "state": "navigating", "waypoint_belief": 0.8, "waypoint": [10.0, 20.0],
-               "message": "leg 3"},
-    "epoch": {"epoch": 600, "done": True, "reason": "max_epochs"},
-}
+from tests.msgs_json.message_cases import VALID, _any_kind_payload, _decode_or_error, _json
 
 
 def _text(kind: str, **changes) -> str:
@@ -136,41 +122,6 @@ def test_every_missing_field_is_rejected(kind):
             decode(kind, json.dumps({"schema": f"{kind}/1", **payload}))
 
 
-@pytest.mark.parametrize(("text", "match"), [
-    ('{"sender": 3, "epoch": 7, "belief": 0.25}', r"^belief/1: schema: required field missing$"),
-    ('{"schema": "belief/2", "sender": 3, "epoch": 7, "belief": 0.25}', r"schema: expected 'belief/1', got 'belief/2'"),
-    ('{"schema": "rx/1", "sender": 3, "epoch": 7, "belief": 0.25}', r"schema: expected 'belief/1', got 'rx/1'"),
-    ('{"schema": 1, "sender": 3, "epoch": 7, "belief": 0.25}', r"schema: expected 'belief/1', got 1"),
-    ("", r"^belief/1: invalid JSON: Expecting value at char 0$"),
-    ("{", r"invalid JSON"),
-    ('{"schema": "belief/1"} trailing', r"invalid JSON: Extra data"),
-    ("[1, 2]", r"^belief/1: must be a JSON object, got array$"),
-    ('"belief"', r"must be a JSON object, got string"),
-    ("null", r"must be a JSON object, got null"),
-    ("0.5", r"must be a JSON object, got number"),
-    ('{"schema": "belief/1", "sender": 3, "epoch": 7, "belief": NaN}', r"invalid JSON: NaN is not allowed"),
-    ('{"schema": "belief/1", "sender": 3, "epoch": 7, "belief": Infinity}', r"Infinity is not allowed"),
-    ('{"schema": "belief/1", "sender": 3, "epoch": 7, "belief": -Infinity}', r"-Infinity is not allowed"),
-    ('{"schema": "belief/1", "sender": 3, "epoch": 7, "belief": 1e400}', r"number 1e400 overflows to infinity"),
-    ('{"schema": "belief/1", "sender": 3, "epoch": 7, "belief": 0.2, "belief": 0.3}', r"duplicate key 'belief'"),
-    ("[" * 100_000, r"nested too deeply"),
-    ('{"schema": "belief/1", "sender": ' + "9" * 5000 + "}", r"invalid JSON: Exceeds the limit"),
-    ("\ufeff{}", r"invalid JSON"),
-])
-def test_bad_documents_are_rejected(text, match):
-    with pytest.raises(MessageError, match=match):
-        decode("belief", text)
-
-
-def test_bytes_must_be_utf8_and_text_must_be_str_or_bytes():
-    with pytest.raises(MessageError, match=r"^belief/1: not valid UTF-8 at byte 1$"):
-        decode("belief", b'{\xff}')
-    for bad in (None, 5, ["{}"], {"schema": "belief/1"}):
-        with pytest.raises(MessageError, match=r"text must be str or bytes"):
-            decode("belief", bad)
-    with pytest.raises(MessageError, match=r"not encodable as UTF-8"):
-        decode("belief", '{"x": "\ud800"}')
-
 
 def test_unknown_kind_and_unknown_schema():
     with pytest.raises(MessageError, match=r"^kind: must be one of belief\|rx\|"):
@@ -196,26 +147,8 @@ def test_encode_rejects_non_finite_and_mismatched_schema():
         encode("belief", {**VALID["belief"], "epoch": np.bool_(True)})
 
 
+
 # ---------------------------------------------------------------------------- size limits
-def test_oversized_text_is_rejected_in_bytes_not_characters():
-    pad = "x" * (MAX_MESSAGE_BYTES - 100)
-    ok = json.dumps({"schema": "belief/1", "sender": 3, "epoch": 7, "belief": 0.25, "p": pad})
-    assert len(ok) < MAX_MESSAGE_BYTES
-    with pytest.raises(MessageError, match=r"p: unexpected field"):  # size passes, the schema does not
-        decode("belief", ok)
-    with pytest.raises(MessageError, match=rf"^belief/1: message is over {MAX_MESSAGE_BYTES} bytes"):
-        decode("belief", ok + " " * 200)
-    # 2-byte characters: fewer characters than the limit, more bytes
-    wide = '{"reason": "' + "\u00e9" * (MAX_MESSAGE_BYTES // 2 + 10) + '"}'
-    assert len(wide) < MAX_MESSAGE_BYTES
-    with pytest.raises(MessageError, match=rf"message is {len(wide.encode())} bytes, limit {MAX_MESSAGE_BYTES}"):
-        decode("epoch", wide)
-    with pytest.raises(MessageError, match=rf"message is {len(wide.encode())} bytes"):
-        decode("epoch", wide.encode("utf-8"))
-    with pytest.raises(MessageError, match=r"message is 31 bytes, limit 30"):
-        decode("epoch", b" " * 31, max_bytes=30)
-
-
 def test_list_length_cap():
     entries = [{"sender": i, "belief": 0.5} for i in range(MAX_LIST_LENGTH)]
     assert len(decode("rx", encode("rx", {"epoch": 1, "messages": entries}))["messages"]) == MAX_LIST_LENGTH
@@ -232,35 +165,6 @@ def test_encode_refuses_to_produce_an_oversized_message():
 
 
 # ---------------------------------------------------------------------------- properties
-_prob = st.floats(0.0, 1.0, allow_nan=False)
-_num = st.floats(-1e6, 1e6, allow_nan=False)
-_nat = st.integers(0, 2**63 - 1)
-_payloads = {
-    "belief": st.fixed_dictionaries({"sender": _nat, "epoch": _nat, "belief": _prob}),
-    "rx": st.fixed_dictionaries({"epoch": _nat, "messages": st.lists(
-        st.fixed_dictionaries({"sender": _nat, "belief": _prob}), max_size=20)}),
-    "detect": st.fixed_dictionaries({"epoch": _nat, "detected": st.booleans()}),
-    "neighbours": st.fixed_dictionaries({"epoch": _nat, "pose": st.lists(_num, min_size=3, max_size=3),
-                                         "sensors": st.lists(st.fixed_dictionaries(
-                                             {"rel": st.lists(_num, min_size=2, max_size=2), "belief": _prob}),
-                                             max_size=20)}),
-    "cmd": st.fixed_dictionaries({"epoch": _nat, "plan_id": _nat, "controls": st.lists(
-        st.tuples(_num, _num, st.floats(0.0, 1e3)).map(list), max_size=20)}),
-    "status": st.fixed_dictionaries({"epoch": _nat, "state": st.sampled_from(
-        ["waiting", "navigating", "reached", "failed"]), "waypoint_belief": st.floats(0.0, 1e6),
-        "waypoint": st.none() | st.lists(_num, min_size=2, max_size=2), "message": st.text(max_size=1000)}),
-    "epoch": st.fixed_dictionaries({"epoch": _nat, "done": st.booleans(), "reason": st.text(max_size=1000)}),
-}
-_any_kind_payload = st.sampled_from(KINDS).flatmap(lambda k: st.tuples(st.just(k), _payloads[k]))
-
-_json = st.recursive(
-    st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False, allow_infinity=False)
-    | st.text(max_size=20),
-    lambda inner: st.lists(inner, max_size=5) | st.dictionaries(st.text(max_size=10), inner, max_size=5),
-    max_leaves=30,
-)
-
-
 @settings(max_examples=200, deadline=None)
 @given(_any_kind_payload)
 def test_valid_payloads_round_trip_exactly(kind_payload):
@@ -270,26 +174,6 @@ def test_valid_payloads_round_trip_exactly(kind_payload):
     assert out == {"schema": f"{kind}/1", **payload}
     assert encode(kind, out) == text  # deterministic bytes
     assert decode_any(text.encode("utf-8")) == (kind, out)
-
-
-def _decode_or_error(kind, text):
-    try:
-        return decode(kind, text)
-    except MessageError as exc:
-        assert "\n" not in str(exc) and str(exc)
-        return None
-
-
-@settings(max_examples=300, deadline=None)
-@given(st.sampled_from(KINDS), st.text())
-def test_arbitrary_text_raises_only_message_error(kind, text):
-    _decode_or_error(kind, text)
-
-
-@settings(max_examples=300, deadline=None)
-@given(st.sampled_from(KINDS), st.binary())
-def test_arbitrary_bytes_raise_only_message_error(kind, data):
-    _decode_or_error(kind, data)
 
 
 @settings(max_examples=300, deadline=None)
@@ -313,15 +197,6 @@ def test_one_field_replaced_by_any_json_value(kind_payload, data):
         assert decode(kind, encode(kind, out)) == out
 
 
-@settings(max_examples=30, deadline=None)
-@given(st.sampled_from(KINDS), st.text(min_size=1, max_size=8), st.integers(50_000, 200_000))
-def test_huge_strings_raise_only_message_error(kind, chunk, repeat):
-    huge = chunk * repeat  # up to 1.6 M characters, often over the byte limit
-    _decode_or_error(kind, huge)
-    _decode_or_error(kind, json.dumps({"schema": f"{kind}/1", "reason": huge, "message": huge}))
-    _decode_or_error(kind, '{"schema": "' + huge + '"}')
-
-
 @settings(max_examples=100, deadline=None)
 @given(st.floats(allow_nan=True, allow_infinity=True))
 def test_any_float_belief_is_accepted_iff_in_unit_interval(x):
@@ -333,49 +208,3 @@ def test_any_float_belief_is_accepted_iff_in_unit_interval(x):
     else:
         assert out is None
 
-
-def test_canonical_json_refuses_nan():
-    with pytest.raises(ValueError, match="Out of range float values are not JSON compliant"):
-        canonical_json({"x": math.nan})
-
-
-# ---------------------------------------------------------------------------- the fast check
-@settings(max_examples=200, deadline=None)
-@given(_any_kind_payload)
-def test_every_decoded_message_passes_the_fast_check(kind_payload):
-    """What decode returns (floats as floats, ints as ints) is exactly what the fast check admits."""
-    kind, payload = kind_payload
-    out = decode(kind, encode(kind, payload))
-    assert fast_valid(kind, out)
-    assert not any(fast_valid(other, out) for other in KINDS if other != kind)  # the schema field decides
-
-
-@settings(max_examples=300, deadline=None)
-@given(_any_kind_payload, st.data())
-def test_the_fast_check_passes_only_what_validate_returns_unchanged(kind_payload, data):
-    kind, payload = kind_payload
-    name = data.draw(st.sampled_from(sorted(payload)))
-    mutated = json.loads(json.dumps({"schema": f"{kind}/1", **payload, name: data.draw(_json)}))
-    if fast_valid(kind, mutated):
-        assert validate(kind, mutated) == mutated
-
-
-@pytest.mark.parametrize("kind, name", [(k, n) for k in KINDS for n in VALID[k]])
-def test_the_fast_check_refuses_a_missing_field_even_with_an_extra_one(kind, name):
-    # The count of fields matches; a null-able field (status waypoint) read as absent must not pass as null.
-    obj = {"schema": f"{kind}/1", **{k: v for k, v in VALID[kind].items() if k != name}, "zzz": None}
-    assert not fast_valid(kind, obj)
-    with pytest.raises(MessageError, match=rf"^{kind}/1: {name}: required field missing$"):
-        validate(kind, obj)
-    assert fast_valid(kind, {"schema": f"{kind}/1", **VALID[kind]})
-
-
-def test_the_fast_check_wants_json_types():
-    assert not fast_valid("belief", {"schema": "belief/1", "sender": 3, "epoch": 7, "belief": 1})  # int belief
-    assert not fast_valid("belief", {"schema": "belief/1", "sender": True, "epoch": 7, "belief": 0.5})
-    assert not fast_valid("detect", {"schema": "detect/1", "epoch": 7, "detected": 1})
-    assert not fast_valid("neighbours", {**VALID["neighbours"], "schema": "neighbours/1", "pose": (1.0, 2.0, 0.5)})
-    assert not fast_valid("cmd", {**VALID["cmd"], "schema": "cmd/1", "controls": [[2.0, 0.1, -0.5]]})
-    assert not fast_valid("cmd", {**VALID["cmd"], "schema": "cmd/1", "controls": [[math.inf, 0.1, 0.5]]})
-    assert not fast_valid("status", {**VALID["status"], "schema": "status/1", "waypoint_belief": math.nan})
-    assert not fast_valid("nope", {"schema": "nope/1"}) and not fast_valid("rx", [])
