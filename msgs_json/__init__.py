@@ -2,10 +2,12 @@
 
 ``import msgs_json`` loads neither rclpy nor any ROS message package. The modules:
 
-- ``schemas`` (the one table of every message's fields; ``encode``/``decode``), ``auth`` (keys, ``sign``,
-  ``Verifier``, ``Codec``, the replay rule), ``wire`` (per-topic keys, the nodes' fast and strict codecs,
-  reject counters), ``cdr`` (std_msgs/String as bytes), ``topics`` (topic names), ``files``
-  (``atomic_write``): standard library, numpy and orjson only;
+- ``schemas`` (the one table of every message's fields; ``encode``/``decode``), ``fields`` (the field specs),
+  ``fastcheck`` (the fast checks generated from the table), ``jsontext`` (canonical JSON, the strict parser),
+  ``auth`` (``sign``, ``Verifier``, ``Codec``), ``keys`` (the swarm key, key files), ``replay`` (the replay
+  rule), ``wire`` (per-topic keys, the nodes' fast and strict codecs, reject counters), ``cdr``
+  (std_msgs/String as bytes), ``topics`` (topic names), ``files`` (``atomic_write``): standard library, numpy
+  and orjson only;
 - ``conversions``: common_interfaces message classes <-> plain values, RViz markers (imports the message
   packages, never rclpy);
 - ``ros``: QoS profiles, the rclpy session, spinning, key resolution, a node's ``main`` (the only module
