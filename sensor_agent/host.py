@@ -176,6 +176,7 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
 def _write_stats(path: str, nodes: Sequence[Any], crashed: Sequence[Any]) -> None:
     from collections import Counter
 
+    from msgs_json.files import atomic_write
     from msgs_json.wire import add_counters
 
     reasons: Counter[str] = Counter()
@@ -191,10 +192,7 @@ def _write_stats(path: str, nodes: Sequence[Any], crashed: Sequence[Any]) -> Non
         "implausible_rejected": sum(n.agent.rejected_implausible for n in nodes),
         "crashed": format_ids([n.sensor_id for n in crashed]) if crashed else "",
     }
-    tmp = f"{path}.{os.getpid()}.tmp"
-    with open(tmp, "w") as fh:
-        json.dump(report, fh)
-    os.replace(tmp, path)
+    atomic_write(path, json.dumps(report))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
