@@ -3,8 +3,12 @@
 The main process hosts the world_sim and robot_navigator nodes (one rclpy Context, one EventsExecutor);
 ``processes`` worker subprocesses (``python -m sensor_agent.host``, :mod:`world_sim.ros.workers`) each host a
 contiguous share of the sensor_agent nodes in one Context of their own. The options of a launch are one
-:class:`~world_sim.ros.options.LaunchOptions`, checked when it is made. Everything talks over DDS in a ROS domain of its own
-(picked from the seed and the pid unless given), so parallel launches do not hear each other.
+:class:`~world_sim.ros.options.LaunchOptions`, checked when it is made. Everything talks over DDS in one ROS
+domain: the one given (``swarmnav launch`` takes ``--domain-id``, else ``$ROS_DOMAIN_ID``), else one picked
+from the seed and the pid, so parallel launches do not hear each other. The user's discovery variables
+(``ROS_AUTOMATIC_DISCOVERY_RANGE``, ``ROS_STATIC_PEERS``, ``ROS_LOCALHOST_ONLY``) stay in the environment
+that rcl reads in this process and in every worker; they are checked before anything starts
+(:class:`~world_sim.ros.options.RosDiscovery`), printed on the start line and kept in results.json.
 
 Workers die with the launcher: they ask the kernel for SIGTERM on their parent's death, run in their own
 process group, and the launcher kills those groups on every way out (normal end, exception, Ctrl-C,
@@ -41,8 +45,8 @@ from dataclasses import dataclass
 from typing import Any, Callable, TextIO
 
 from sensor_agent.host import format_ids
-from world_sim.cli_common import StopFlag, progress_printer, scenario_from_args
-from world_sim.ros.options import LaunchOptions, add_launch_arguments
+from world_sim.cli_common import StopFlag, check_mission_outputs, progress_printer, scenario_from_args
+from world_sim.ros.options import DOMAIN_ENV, LaunchOptions, RosDiscovery, add_launch_arguments
 from world_sim.ros.workers import WorkerPool, crash_ids, make_workers, split_ids, sum_worker_stats, worker_env
 from world_sim.sim.scenario import Scenario
 
@@ -202,6 +206,7 @@ def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str
     from world_sim.mission.results import write_results
     from world_sim.sim.setup import setup_mission
 
+    discovery = RosDiscovery.from_env()  # a bad variable is one line now, not a warning in every worker
     profile = use_tuned_dds_profile() if options.dds_profile == "tuned" else os.environ.get(DDS_PROFILE_ENV)
     stream = sys.stderr if stream is None else stream
     t0 = time.perf_counter()
@@ -210,10 +215,13 @@ def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str
     s = setup.scenario
     crashing = crash_ids(s) if options.failures == "crash" else []
     domain = _take_domain(s.seed, options.domain_id)
+    source = options.resolved_domain_source
     if progress:
         # Said up front, so that another shell can watch the running swarm.
-        stream.write(f"launch: ROS domain {domain}, {s.n_sensors} sensors in {options.processes} worker "
-                     f"processes (watch with: swarmnav inspect --domain {domain})\n")
+        origin = {"option": "from --domain-id", DOMAIN_ENV: f"from {DOMAIN_ENV}",
+                  "picked": f"picked: neither --domain-id nor {DOMAIN_ENV} set"}[source]
+        stream.write(f"launch: ROS domain {domain} ({origin}), {discovery.describe()}; {s.n_sensors} sensors "
+                     f"in {options.processes} worker processes (watch with: swarmnav inspect --domain {domain})\n")
         stream.flush()
     files = _RunFiles.create(options)
     workers = make_workers(s, processes=options.processes, domain=domain, run_dir=files.path,
@@ -232,7 +240,8 @@ def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str
     results["implausible_rejected"] = worker_stats["implausible_rejected"] if complete else None
     _add_security(results, nav=nav, worker_stats=worker_stats, files=files)
     results["launch"] = {
-        "processes": len(workers), "domain_id": domain, "lockstep": bool(options.lockstep), "dds_profile": profile,
+        "processes": len(workers), "domain_id": domain, "domain_source": source,
+        "discovery": discovery.to_dict(), "lockstep": bool(options.lockstep), "dds_profile": profile,
         "workers": pool.report(), "failures": pool.failed, "worker_loss": options.worker_loss,
         "failure_mode": options.failures, "crashed": format_ids(crashing) if crashing else "",
         "total_s": time.perf_counter() - t0,
@@ -355,6 +364,7 @@ def run_launch(args: argparse.Namespace) -> int:
     """``swarmnav launch``; exit status 0, 1 (worker failed / discovery timeout) or 130 (interrupted)."""
     scenario = scenario_from_args(args)
     options = LaunchOptions.from_args(args)
+    check_mission_outputs(args)
     results = launch(scenario, options, out=args.out, trace=args.trace, figure=args.figure,
                      progress=not args.quiet)
     ratio = results.get("path_ratio")

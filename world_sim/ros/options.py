@@ -4,16 +4,38 @@ The command line builds them from its arguments (:meth:`LaunchOptions.from_args`
 :func:`add_launch_arguments`); :func:`world_sim.ros.launcher.launch` takes them as they are. A check that
 fails is a one-line :class:`LaunchOptionError` naming the field (``processes: ...``); the command line
 shows its ``cli_message``, which names the flag (``--processes: ...``).
+
+The ROS domain and discovery come from the user's environment as in any ROS 2 program: ``--domain-id``, else
+``$ROS_DOMAIN_ID`` (:func:`domain_from_env`), else one picked per launch. The discovery variables
+(``ROS_AUTOMATIC_DISCOVERY_RANGE``, ``ROS_STATIC_PEERS``, ``ROS_LOCALHOST_ONLY``) are not reimplemented: rcl
+reads them from the environment when each context starts (the launcher's and every worker's, which inherit
+it); :class:`RosDiscovery` only checks them up front, because rcl takes a misspelt range for LOCALHOST with
+a log warning, and describes them for the start line and results.json.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 from dataclasses import dataclass
+from typing import Any, Mapping
 
 from world_sim.cli_common import CliError, add_scenario_arguments
 
-__all__ = ["LaunchOptions", "LaunchOptionError", "add_launch_arguments"]
+__all__ = ["LaunchOptions", "LaunchOptionError", "add_launch_arguments", "RosDiscovery", "domain_from_env",
+           "DOMAIN_ENV", "DISCOVERY_ENV", "DISCOVERY_RANGES", "DOMAIN_SOURCES"]
+
+#: The variable rcl reads the domain from (when no domain id is given to ``rclpy.init``).
+DOMAIN_ENV = "ROS_DOMAIN_ID"
+#: The discovery variables rcl reads when a context starts (Jazzy).
+DISCOVERY_ENV = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY")
+#: The values rcl accepts for ROS_AUTOMATIC_DISCOVERY_RANGE; unset or empty means SUBNET in Jazzy.
+DISCOVERY_RANGES = ("SUBNET", "LOCALHOST", "OFF", "SYSTEM_DEFAULT")
+#: Where a launch's domain came from: the option (``--domain-id`` / ``domain_id``), the environment, or picked.
+DOMAIN_SOURCES = ("option", DOMAIN_ENV, "picked")
+# RMW_DISCOVERY_OPTIONS_STATIC_PEERS_MAX_LENGTH is 256 with the terminating NUL; rcl skips a longer peer
+# with a log warning.
+_MAX_PEER = 255
 
 
 class LaunchOptionError(ValueError):
@@ -26,6 +48,96 @@ class LaunchOptionError(ValueError):
 
 def _is_int(value: object) -> bool:
     return isinstance(value, int) and not isinstance(value, bool)
+
+
+def domain_from_env(env: Mapping[str, str] | None = None) -> int | None:
+    """``$ROS_DOMAIN_ID`` of ``env`` (default: this process's environment), or None if unset or empty.
+
+    Raises
+    ------
+    LaunchOptionError
+        Not an integer in [0, 232] (one line naming ROS_DOMAIN_ID).
+    """
+    env = os.environ if env is None else env
+    text = env.get(DOMAIN_ENV, "").strip()
+    if not text:
+        return None  # rcl too takes an empty ROS_DOMAIN_ID for unset
+    try:
+        value = int(text, 10)
+    except ValueError:
+        value = None
+    if value is None or not 0 <= value <= 232:
+        raise LaunchOptionError(f"{DOMAIN_ENV}: must be an integer in [0, 232], got {env[DOMAIN_ENV]!r}")
+    return value
+
+
+@dataclass(frozen=True, kw_only=True)
+class RosDiscovery:
+    """The discovery settings of an environment, as rcl will read them (checked, not applied: rcl applies them).
+
+    Parameters
+    ----------
+    range : str, optional
+        ``ROS_AUTOMATIC_DISCOVERY_RANGE``, one of :data:`DISCOVERY_RANGES`; None when unset (SUBNET).
+    static_peers : tuple of str
+        ``ROS_STATIC_PEERS`` split on ``;`` (empty entries dropped, as rcutils_split does).
+    localhost_only : bool, optional
+        ``ROS_LOCALHOST_ONLY`` (deprecated in Jazzy, still honoured: when 1, rcl ignores the range and the
+        static peers); None when unset.
+    """
+
+    range: str | None = None
+    static_peers: tuple[str, ...] = ()
+    localhost_only: bool | None = None
+
+    @classmethod
+    def from_env(cls, env: Mapping[str, str] | None = None) -> RosDiscovery:
+        """Read and check the discovery variables of ``env`` (default: this process's environment).
+
+        Raises
+        ------
+        LaunchOptionError
+            A value rcl would not take as meant (one line naming the variable).
+        """
+        env = os.environ if env is None else env
+        text = env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "")
+        if text and text not in DISCOVERY_RANGES:
+            raise LaunchOptionError(f"ROS_AUTOMATIC_DISCOVERY_RANGE: must be SUBNET, LOCALHOST, OFF or "
+                                    f"SYSTEM_DEFAULT, got {text!r}")
+        peers = tuple(p for p in env.get("ROS_STATIC_PEERS", "").split(";") if p)
+        for peer in peers:
+            if peer != peer.strip() or not peer.strip() or any(c.isspace() for c in peer) or len(peer) > _MAX_PEER:
+                raise LaunchOptionError(f"ROS_STATIC_PEERS: expected host names or addresses (at most {_MAX_PEER} "
+                                        f"characters, no spaces) separated by ';', got {peer!r}")
+        only = env.get("ROS_LOCALHOST_ONLY", "")
+        if only not in ("", "0", "1"):
+            raise LaunchOptionError(f"ROS_LOCALHOST_ONLY: must be 0 or 1, got {only!r}")
+        return cls(range=text or None, static_peers=peers, localhost_only=None if only == "" else only == "1")
+
+    @property
+    def effective_range(self) -> str:
+        """The range rcl uses: LOCALHOST under ROS_LOCALHOST_ONLY=1, else the variable's, else SUBNET."""
+        if self.localhost_only:
+            return "LOCALHOST"
+        return self.range or "SUBNET"
+
+    def describe(self) -> str:
+        """One phrase for the start line: ``discovery range LOCALHOST, static peers a;b``."""
+        if self.localhost_only:
+            ignored = [n for n, v in (("ROS_AUTOMATIC_DISCOVERY_RANGE", self.range),
+                                      ("ROS_STATIC_PEERS", self.static_peers)) if v]
+            return ("discovery localhost only (ROS_LOCALHOST_ONLY=1, deprecated"
+                    + (f"; {' and '.join(ignored)} ignored)" if ignored else ")"))
+        line = f"discovery range {self.range}" if self.range else "discovery range SUBNET (default)"
+        if self.static_peers:
+            peers = ";".join(self.static_peers)
+            line += f", static peers {peers}" + (" (ignored with range OFF)" if self.range == "OFF" else "")
+        return line
+
+    def to_dict(self) -> dict[str, Any]:
+        """results.json's ``launch.discovery``: the variables as read and the range in effect."""
+        return {"range": self.range, "static_peers": list(self.static_peers), "localhost_only": self.localhost_only,
+                "effective_range": self.effective_range}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -42,7 +154,11 @@ class LaunchOptions:
     processes : int
         Worker processes hosting the sensors (>= 1).
     domain_id : int, optional
-        ROS domain in [0, 232]; default :func:`world_sim.ros.launcher.pick_domain_id`.
+        ROS domain in [0, 232]; default :func:`world_sim.ros.launcher.pick_domain_id` (the API does not read
+        ``$ROS_DOMAIN_ID``: :meth:`from_args` does).
+    domain_source : {"option", "ROS_DOMAIN_ID"}
+        Where ``domain_id`` came from, for the start line and results.json (without a ``domain_id`` the
+        source is "picked").
     discovery_timeout : float, optional
         Seconds to wait for every sensor's epoch-0 tx (0: forever); default max(60, N / 10) (N = 1000
         takes 35-40 s here), see :meth:`discovery_timeout_for`.
@@ -82,6 +198,7 @@ class LaunchOptions:
     epoch_rate_hz: float = 10.0
     processes: int = 2
     domain_id: int | None = None
+    domain_source: str = "option"
     discovery_timeout: float | None = None
     restart: str = "never"
     max_restarts: int = 3
@@ -107,6 +224,8 @@ class LaunchOptions:
         if self.domain_id is not None and not (_is_int(self.domain_id) and 0 <= self.domain_id <= 232):
             raise LaunchOptionError(f"domain_id: must be an integer in [0, 232], got {self.domain_id!r}",
                                     f"--domain-id: must be in [0, 232], got {self.domain_id}")
+        if self.domain_source not in DOMAIN_SOURCES[:2]:
+            raise LaunchOptionError(f"domain_source: must be 'option' or {DOMAIN_ENV!r}, got {self.domain_source!r}")
         if self.dds_profile not in ("tuned", "default"):
             raise LaunchOptionError(f"dds_profile: must be 'tuned' or 'default', got {self.dds_profile!r}")
         if self.worker_loss not in ("fail", "continue"):
@@ -130,14 +249,28 @@ class LaunchOptions:
         """Seconds to wait for ``n_sensors`` sensors to appear: ``discovery_timeout``, or max(60, N / 10)."""
         return max(60.0, 0.1 * n_sensors) if self.discovery_timeout is None else self.discovery_timeout
 
+    @property
+    def resolved_domain_source(self) -> str:
+        """One of :data:`DOMAIN_SOURCES`: ``domain_source``, or "picked" without a ``domain_id``."""
+        return "picked" if self.domain_id is None else self.domain_source
+
     @classmethod
-    def from_args(cls, args: argparse.Namespace) -> LaunchOptions:
-        """The options that the flags of :func:`add_launch_arguments` describe; a bad one is a CliError."""
+    def from_args(cls, args: argparse.Namespace, env: Mapping[str, str] | None = None) -> LaunchOptions:
+        """The options that the flags of :func:`add_launch_arguments` describe; a bad one is a CliError.
+
+        Without ``--domain-id`` the domain is ``$ROS_DOMAIN_ID`` of ``env`` (default: this process's
+        environment), if set; the discovery variables of ``env`` are checked too.
+        """
         from msgs_json import AuthError  # start-up speed, as above
 
         try:
+            domain_id, source = args.domain_id, "option"
+            if domain_id is None:
+                domain_id, source = domain_from_env(env), DOMAIN_ENV
+            RosDiscovery.from_env(env)
             return cls(lockstep=args.lockstep, epoch_rate_hz=args.epoch_rate, processes=args.processes,
-                       domain_id=args.domain_id, discovery_timeout=args.discovery_timeout, restart=args.restart,
+                       domain_id=domain_id, domain_source=source if domain_id is not None else "option",
+                       discovery_timeout=args.discovery_timeout, restart=args.restart,
                        missing_tx=args.missing_tx, dds_profile=args.dds_profile, auth=not args.no_auth,
                        key_file=args.key, worker_loss=args.worker_loss, failures=args.failures,
                        dead_after=args.dead_after)
@@ -158,7 +291,9 @@ def add_launch_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--processes", type=int, default=2, metavar="P",
                    help="worker processes hosting the sensors (default 2)")
     p.add_argument("--domain-id", type=int, default=None, metavar="D",
-                   help="ROS domain (default: picked in 100-199 from the seed and the pid)")
+                   help="ROS domain (default: $ROS_DOMAIN_ID, else picked in 100-199 from the seed and the pid); "
+                        "$ROS_AUTOMATIC_DISCOVERY_RANGE, $ROS_STATIC_PEERS and $ROS_LOCALHOST_ONLY apply as in "
+                        "any ROS 2 program")
     p.add_argument("--discovery-timeout", type=float, default=None, metavar="S",
                    help="seconds to wait for every sensor to appear (default max(60, N/10), 0 = forever)")
     p.add_argument("--restart", choices=("never", "on-failure"), default="never",

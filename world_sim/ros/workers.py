@@ -16,7 +16,7 @@ import subprocess
 import sys
 from collections import Counter
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, Mapping, TextIO
 
 import numpy as np
 
@@ -80,11 +80,16 @@ class Worker:
                 continue
 
 
-def worker_env(domain: int) -> dict[str, str]:
-    """This process's environment for the workers, on ``domain``, importing the code this process runs."""
+def worker_env(domain: int, base: Mapping[str, str] | None = None) -> dict[str, str]:
+    """The environment of the workers: ``base`` (default: this process's) on ``domain``, importing this code.
+
+    Everything else of ``base`` passes through unchanged, the user's ROS discovery variables
+    (``ROS_AUTOMATIC_DISCOVERY_RANGE``, ``ROS_STATIC_PEERS``, ``ROS_LOCALHOST_ONLY``) and the DDS profile
+    among them: rcl reads them in each worker as it does in the launcher.
+    """
     # A working tree may shadow an installed copy: the workers import the same one as this process.
     code_root = str(Path(sensor_agent.__file__).resolve().parents[1])
-    env = dict(os.environ)
+    env = dict(os.environ if base is None else base)
     env["PYTHONPATH"] = code_root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     env["ROS_DOMAIN_ID"] = str(domain)
     env.pop("SWARMNAV_KEY", None)  # the workers get the key of this run explicitly

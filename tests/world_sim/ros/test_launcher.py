@@ -84,11 +84,13 @@ def test_lockstep_launch_equals_run_mission_at_150_sensors(tmp_path):
     assert sum(v for k, v in sec["total"].items() if k.startswith("rejected_")) == 0
 
 
-def _start_launcher(tmp_path, *extra, env=None):
+def _start_launcher(tmp_path, *extra, env=None, domain_flag=True):
+    """A launch in a subprocess on a fresh domain given with --domain-id (``domain_flag=False``: none given, so
+    it must come from ``env``); never the ROS_DOMAIN_ID of whoever runs the tests."""
     cmd = [sys.executable, "-m", "world_sim.cli", "launch", "--set", "n_sensors=20", "--set", "max_epochs=100000",
            "--set", "target=[499,499]", "--epoch-rate", "20", "--processes", "2", "--out",
            str(tmp_path / "results.json"), "--trace", str(tmp_path / "trace.jsonl"),
-           "--domain-id", str(fresh_domain_id()), *extra]
+           *(["--domain-id", str(fresh_domain_id())] if domain_flag else []), *extra]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, **(env or {})})
     trace = tmp_path / "trace.jsonl"
@@ -161,6 +163,64 @@ def test_workers_die_with_a_killed_launcher(tmp_path):
     finally:
         if proc.poll() is None:
             proc.kill()
+
+
+def _environ(pid: int) -> dict[str, str]:
+    raw = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+    return dict(item.decode().partition("=")[::2] for item in raw if b"=" in item)
+
+
+def test_launch_runs_on_the_users_ros_domain_id_with_their_discovery_settings(tmp_path):
+    """Regression: with ROS_DOMAIN_ID=143 set, launch ran on a domain of its own, so the user's tools (and
+    ``swarmnav inspect``, which reads ROS_DOMAIN_ID) saw nothing."""
+    domain = fresh_domain_id()
+    env = {"ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+           "ROS_STATIC_PEERS": "127.0.0.1", "ROS_LOCALHOST_ONLY": "0"}
+    proc, started = _start_launcher(tmp_path, "--no-auth", env=env, domain_flag=False)
+    try:
+        assert started, proc.stderr.read() if proc.poll() is not None else "mission did not start"
+        workers = _children(proc.pid)
+        assert len(workers) == 2
+        for pid in workers:  # what rcl reads in each worker
+            got = _environ(pid)
+            assert {k: got.get(k) for k in env} == env
+        # `swarmnav inspect` without --domain in the user's shell (the same variables): it sees the swarm.
+        seen = subprocess.run([sys.executable, "-m", "world_sim.cli", "inspect", "--wait", "2"], cwd=ROOT,
+                              capture_output=True, text=True, timeout=60, env={**os.environ, **env})
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130
+    assert err.splitlines()[0] == (f"launch: ROS domain {domain} (from ROS_DOMAIN_ID), discovery range LOCALHOST, "
+                                   f"static peers 127.0.0.1; 20 sensors in 2 worker processes (watch with: "
+                                   f"swarmnav inspect --domain {domain})")
+    graph = seen.stdout
+    assert seen.returncode == 0, seen.stderr
+    assert f"domain {domain}" in graph and "/world_sim" in graph and "/robot_navigator" in graph, graph
+    r = json.loads((tmp_path / "results.json").read_text())
+    assert (r["launch"]["domain_id"], r["launch"]["domain_source"]) == (domain, "ROS_DOMAIN_ID")
+    assert r["launch"]["discovery"] == {"range": "LOCALHOST", "static_peers": ["127.0.0.1"], "localhost_only": False,
+                                        "effective_range": "LOCALHOST"}
+
+
+def test_the_domain_flag_wins_over_ros_domain_id_and_without_either_one_is_picked(tmp_path):
+    other = fresh_domain_id()
+    r = launch(QUICK.replace(max_epochs=3), LaunchOptions(lockstep=True, processes=1, auth=False))
+    assert r["launch"]["domain_source"] == "picked" and 100 <= r["launch"]["domain_id"] <= 199
+    assert r["launch"]["discovery"]["effective_range"] in ("SUBNET", "LOCALHOST")  # whatever this shell has
+    proc, started = _start_launcher(tmp_path, "--no-auth", env={"ROS_DOMAIN_ID": str(other)})
+    try:
+        assert started, proc.stderr.read() if proc.poll() is not None else "mission did not start"
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    r = json.loads((tmp_path / "results.json").read_text())
+    assert r["launch"]["domain_source"] == "option" and r["launch"]["domain_id"] != other
+    assert f"launch: ROS domain {r['launch']['domain_id']} (from --domain-id), " in err.splitlines()[0]
 
 
 @pytest.mark.parametrize("package", ["sensor_agent", "robot_navigator", "world_sim"])

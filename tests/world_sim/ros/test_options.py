@@ -8,7 +8,8 @@ import pytest
 from msgs_json import AuthError, write_key
 from world_sim.cli import main
 from world_sim.ros.launcher import launch
-from world_sim.ros.options import LaunchOptionError, LaunchOptions, add_launch_arguments
+from world_sim.cli_common import CliError
+from world_sim.ros.options import LaunchOptionError, LaunchOptions, RosDiscovery, add_launch_arguments, domain_from_env
 from world_sim.sim.scenario import Scenario
 
 
@@ -68,11 +69,12 @@ def _parse(*argv):
 
 
 def test_cli_defaults_are_the_options_defaults_but_lockstep():
-    assert LaunchOptions.from_args(_parse()) == LaunchOptions(lockstep=False)
+    assert LaunchOptions.from_args(_parse(), env={}) == LaunchOptions(lockstep=False)
     got = LaunchOptions.from_args(_parse("--lockstep", "--epoch-rate", "4", "--processes", "3", "--domain-id", "7",
                                          "--discovery-timeout", "0", "--restart", "on-failure", "--missing-tx",
                                          "last", "--dds-profile", "default", "--no-auth", "--worker-loss",
-                                         "continue", "--failures", "crash", "--dead-after", "0"))
+                                         "continue", "--failures", "crash", "--dead-after", "0"),
+                                  env={"ROS_DOMAIN_ID": "143"})
     assert got == LaunchOptions(lockstep=True, epoch_rate_hz=4.0, processes=3, domain_id=7, discovery_timeout=0.0,
                                 restart="on-failure", missing_tx="last", dds_profile="default", auth=False,
                                 worker_loss="continue", failures="crash", dead_after=0.0)
@@ -91,3 +93,93 @@ def test_options_are_frozen_and_launch_takes_only_them():
         launch(Scenario(), {"lockstep": True})
     with pytest.raises(ValueError, match=r"^scenario: expected a Scenario, got dict$"):
         launch({}, LaunchOptions())
+
+
+# ---------------------------------------------------------------------------- the user's domain and discovery
+def test_domain_is_the_flag_else_ros_domain_id_else_picked():
+    assert LaunchOptions.from_args(_parse("--domain-id", "7"), env={"ROS_DOMAIN_ID": "143"}).domain_id == 7
+    got = LaunchOptions.from_args(_parse(), env={"ROS_DOMAIN_ID": "143"})
+    assert (got.domain_id, got.domain_source, got.resolved_domain_source) == (143, "ROS_DOMAIN_ID", "ROS_DOMAIN_ID")
+    flag = LaunchOptions.from_args(_parse("--domain-id", "0"), env={})
+    assert (flag.domain_id, flag.resolved_domain_source) == (0, "option")
+    for env in ({}, {"ROS_DOMAIN_ID": ""}, {"ROS_DOMAIN_ID": "  "}):  # rcl too takes empty for unset
+        got = LaunchOptions.from_args(_parse(), env=env)
+        assert (got.domain_id, got.resolved_domain_source) == (None, "picked")
+    assert domain_from_env({"ROS_DOMAIN_ID": "232"}) == 232 and domain_from_env({"ROS_DOMAIN_ID": " 0 "}) == 0
+
+
+@pytest.mark.parametrize("value", ["abc", "233", "-1", "1.5", "0x10"])
+def test_a_bad_ros_domain_id_is_one_line_naming_it(value):
+    message = f"ROS_DOMAIN_ID: must be an integer in [0, 232], got {value!r}"
+    with pytest.raises(LaunchOptionError, match=rf"^{_re(message)}$"):
+        domain_from_env({"ROS_DOMAIN_ID": value})
+    with pytest.raises(CliError, match=rf"^{_re(message)}$"):
+        LaunchOptions.from_args(_parse(), env={"ROS_DOMAIN_ID": value})
+    # Not read at all when --domain-id is given: rcl does not see it either (the domain is passed explicitly).
+    assert LaunchOptions.from_args(_parse("--domain-id", "5"), env={"ROS_DOMAIN_ID": value}).domain_id == 5
+
+
+def _re(text: str) -> str:
+    import re
+
+    return re.escape(text)
+
+
+def test_the_cli_names_a_bad_ros_domain_id(monkeypatch, capsys):
+    monkeypatch.setenv("ROS_DOMAIN_ID", "300")
+    assert main(["launch"]) == 2
+    assert capsys.readouterr().err == "swarmnav: error: ROS_DOMAIN_ID: must be an integer in [0, 232], got '300'\n"
+
+
+def test_domain_source_is_checked():
+    with pytest.raises(LaunchOptionError, match=r"^domain_source: must be 'option' or 'ROS_DOMAIN_ID', got 'env'$"):
+        LaunchOptions(domain_id=3, domain_source="env")
+    assert LaunchOptions().resolved_domain_source == "picked"
+    assert LaunchOptions(domain_id=3).resolved_domain_source == "option"
+
+
+def test_discovery_variables_are_read_as_rcl_reads_them():
+    assert RosDiscovery.from_env({}) == RosDiscovery()
+    got = RosDiscovery.from_env({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+                                 "ROS_STATIC_PEERS": "192.168.0.1;remote.example;", "ROS_LOCALHOST_ONLY": "0"})
+    assert got == RosDiscovery(range="LOCALHOST", static_peers=("192.168.0.1", "remote.example"), localhost_only=False)
+    assert got.describe() == "discovery range LOCALHOST, static peers 192.168.0.1;remote.example"
+    assert got.to_dict() == {"range": "LOCALHOST", "static_peers": ["192.168.0.1", "remote.example"],
+                             "localhost_only": False, "effective_range": "LOCALHOST"}
+    assert RosDiscovery().describe() == "discovery range SUBNET (default)"
+    assert RosDiscovery().effective_range == "SUBNET"
+    off = RosDiscovery.from_env({"ROS_AUTOMATIC_DISCOVERY_RANGE": "OFF", "ROS_STATIC_PEERS": "10.0.0.2"})
+    assert off.describe() == "discovery range OFF, static peers 10.0.0.2 (ignored with range OFF)"
+    # ROS_LOCALHOST_ONLY=1 wins over the other two in Jazzy's rcl (with a deprecation warning).
+    only = RosDiscovery.from_env({"ROS_LOCALHOST_ONLY": "1", "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"})
+    assert only.effective_range == "LOCALHOST"
+    assert only.describe() == ("discovery localhost only (ROS_LOCALHOST_ONLY=1, deprecated; "
+                               "ROS_AUTOMATIC_DISCOVERY_RANGE ignored)")
+    assert RosDiscovery(localhost_only=True).describe() == "discovery localhost only (ROS_LOCALHOST_ONLY=1, deprecated)"
+
+
+@pytest.mark.parametrize("env, message", [
+    ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "localhost"},
+     "ROS_AUTOMATIC_DISCOVERY_RANGE: must be SUBNET, LOCALHOST, OFF or SYSTEM_DEFAULT, got 'localhost'"),
+    ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET "},
+     "ROS_AUTOMATIC_DISCOVERY_RANGE: must be SUBNET, LOCALHOST, OFF or SYSTEM_DEFAULT, got 'SUBNET '"),
+    ({"ROS_STATIC_PEERS": "10.0.0.1;host a"},
+     "ROS_STATIC_PEERS: expected host names or addresses (at most 255 characters, no spaces) separated by ';', "
+     "got 'host a'"),
+    ({"ROS_STATIC_PEERS": "a" * 256},
+     f"ROS_STATIC_PEERS: expected host names or addresses (at most 255 characters, no spaces) separated by ';', "
+     f"got '{'a' * 256}'"),
+    ({"ROS_LOCALHOST_ONLY": "true"}, "ROS_LOCALHOST_ONLY: must be 0 or 1, got 'true'"),
+])
+def test_a_bad_discovery_variable_is_one_line_naming_it(env, message, monkeypatch, capsys):
+    with pytest.raises(LaunchOptionError, match=rf"^{_re(message)}$"):
+        RosDiscovery.from_env(env)
+    with pytest.raises(CliError, match=rf"^{_re(message)}$"):
+        LaunchOptions.from_args(_parse("--domain-id", "5"), env=env)
+    for name, value in env.items():
+        monkeypatch.setenv(name, value)
+    assert main(["launch", "--domain-id", "5"]) == 2
+    assert capsys.readouterr().err == f"swarmnav: error: {message}\n"
+    # The API checks them too, before anything starts.
+    with pytest.raises(LaunchOptionError, match=rf"^{_re(message)}$"):
+        launch(Scenario(), LaunchOptions(domain_id=5))

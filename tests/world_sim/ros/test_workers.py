@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from world_sim.ros.workers import Worker, WorkerPool, crash_ids, split_ids, sum_worker_stats
+from world_sim.ros.workers import Worker, WorkerPool, crash_ids, split_ids, sum_worker_stats, worker_env
 from world_sim.sim.scenario import Scenario
 
 
@@ -122,3 +122,16 @@ def test_exits_after_the_mission_ended_are_ignored_and_kill_ends_a_running_worke
     sleeper.start()
     sleeper.kill(grace=5.0)
     assert sleeper.proc.poll() is not None
+
+
+def test_worker_env_sets_the_domain_and_passes_the_users_discovery_settings_through():
+    base = {"ROS_DOMAIN_ID": "7", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_STATIC_PEERS": "10.0.0.2;h.lan",
+            "ROS_LOCALHOST_ONLY": "0", "FASTRTPS_DEFAULT_PROFILES_FILE": "/tmp/p.xml", "SWARMNAV_KEY": "ab" * 16,
+            "PYTHONPATH": "/elsewhere"}
+    env = worker_env(143, base)
+    assert env["ROS_DOMAIN_ID"] == "143"
+    for name in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY",
+                 "FASTRTPS_DEFAULT_PROFILES_FILE"):
+        assert env[name] == base[name], name
+    assert "SWARMNAV_KEY" not in env  # the workers get this run's key explicitly
+    assert env["PYTHONPATH"].endswith(":/elsewhere") and base["ROS_DOMAIN_ID"] == "7"  # base left alone
