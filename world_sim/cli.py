@@ -19,13 +19,13 @@ import importlib
 import sys
 from typing import Sequence
 
-from world_sim.cli_common import (PROG, CliError, StopFlag, add_scenario_arguments, progress_printer,
-                                  scenario_from_args)
+from world_sim.cli_common import (PROG, CliError, StopFlag, add_scenario_arguments, check_mission_outputs,
+                                  check_output_path, progress_printer, scenario_from_args)
 from world_sim.sim.scenario import ScenarioError
 
 # scenario_from_args and add_scenario_arguments stay importable from here (they were public here first);
 # subcommand modules import them from world_sim.cli_common, which imports no subcommand.
-__all__ = ["main", "build_parser", "scenario_from_args", "add_scenario_arguments"]
+__all__ = ["main", "build_parser", "scenario_from_args", "add_scenario_arguments", "version"]
 
 
 def _summary_line(r: dict) -> str:
@@ -43,6 +43,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from world_sim.mission.results import write_results
 
     scenario = scenario_from_args(args)
+    check_mission_outputs(args)
     stop = StopFlag()
     stop.install()
     progress = None if args.quiet else progress_printer()
@@ -68,6 +69,7 @@ def cmd_keygen(args: argparse.Namespace) -> int:
     # Here for start-up speed: the msgs_json package loads the ROS message classes (~0.15 s).
     from msgs_json.auth import write_key
 
+    check_output_path(args.out, "--out")
     try:
         write_key(args.out, overwrite=args.force)
     except FileExistsError:
@@ -88,8 +90,37 @@ def _delegate(module: str, adder: str, runner: str):
     return add, run
 
 
+_DESCRIPTION = """\
+GPS-denied path planning by a mobile sensor network (Jha et al. 2016), on ROS 2.
+
+Bad input (an unknown scenario key, a value of the wrong type or out of range, an unreadable file, an
+output path that cannot be written) is a one-line error and exit status 2.
+"""
+
+
+def version() -> str:
+    """The installed distribution's version, else the source tree's ``pyproject.toml`` (not installed)."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as dist_version
+
+    try:
+        return dist_version("swarmnav")
+    except PackageNotFoundError:
+        import tomllib
+        from pathlib import Path
+
+        pyproject = Path(__file__).resolve().parents[1] / "pyproject.toml"
+        try:
+            return tomllib.loads(pyproject.read_text())["project"]["version"]
+        except (OSError, KeyError, ValueError):
+            return "unknown"
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
+    # The module docstring is markup for the API docs; --help gets plain text with its line breaks kept.
+    parser = argparse.ArgumentParser(prog=PROG, description=_DESCRIPTION,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"{PROG} {version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     p = sub.add_parser("run", help="run the mission in one process")

@@ -1,5 +1,5 @@
-"""What the ``swarmnav`` subcommands share: the user error, the scenario arguments, the signal flag and the
-progress line.
+"""What the ``swarmnav`` subcommands share: the user error, the scenario arguments, the check of an output
+path, the signal flag and the progress line.
 
 ``world_sim.cli`` (the parser table and ``main``) and the subcommand modules (``world_sim.ros.launcher``,
 ``world_sim.ros.inspect``, ``world_sim.tools.sweep``, ...) import this module; it imports none of them, so
@@ -9,14 +9,16 @@ there is no import cycle between the command line and its subcommands.
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
+from pathlib import Path
 from typing import Any, Callable, TextIO
 
 from world_sim.sim.scenario import Scenario, load_scenario, parse_overrides
 
 __all__ = ["PROG", "CliError", "add_scenario_arguments", "nonneg_int", "scenario_from_args", "StopFlag",
-           "progress_printer"]
+           "progress_printer", "check_output_path", "check_mission_outputs"]
 
 PROG = "swarmnav"
 
@@ -47,6 +49,59 @@ def nonneg_int(text: str) -> int:
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
     """The scenario that --scenario, --set and --seed describe."""
     return load_scenario(args.scenario, parse_overrides(args.overrides), seed=args.seed)
+
+
+def check_output_path(path: str | os.PathLike | None, option: str, *, directory: bool = False,
+                      figure: bool = False) -> None:
+    """Check, before any work, that ``path`` can be written; create nothing.
+
+    Parameters
+    ----------
+    path : str or path-like, optional
+        The output (None: not asked for, nothing to check).
+    option : str
+        The flag that named it (``--out``), for the message.
+    directory : bool
+        ``path`` is an output directory (created if missing): it must not be a file. Otherwise ``path`` is
+        a file: it must not be a directory.
+    figure : bool
+        A figure file: its suffix must be a format matplotlib writes.
+
+    Raises
+    ------
+    CliError
+        One line naming ``option``: the parent directory is missing (or not a directory, or not writable),
+        the path is a directory (a file, with ``directory``), or the figure format is unknown.
+    """
+    if path is None:
+        return
+    p = Path(path)
+    if directory:
+        if p.exists() and not p.is_dir():
+            raise CliError(f"{option}: {path} is not a directory")
+    elif p.is_dir():
+        raise CliError(f"{option}: {path} is a directory")
+    parent = p.parent
+    if not parent.is_dir():
+        what = "is not a directory" if parent.exists() else "does not exist"
+        raise CliError(f"{option}: {path}: directory {parent} {what}")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise CliError(f"{option}: {path}: directory {parent} is not writable")
+    if figure:
+        # Imported here for start-up speed (matplotlib), and only when a figure is asked for.
+        from world_sim.tools.figures.drawing import figure_format
+
+        try:
+            figure_format(p)
+        except ValueError as exc:
+            raise CliError(f"{option}: {exc}") from None
+
+
+def check_mission_outputs(args: argparse.Namespace) -> None:
+    """``--out``, ``--trace`` and ``--figure`` of ``run`` and ``launch``, checked before the mission starts."""
+    check_output_path(args.out, "--out")
+    check_output_path(args.trace, "--trace")
+    check_output_path(args.figure, "--figure", figure=True)
 
 
 class StopFlag:

@@ -96,3 +96,87 @@ def test_python_m_cli_gives_subcommand_errors_in_one_line(argv, message):
     proc = subprocess.run([sys.executable, "-m", "world_sim.cli", *argv], cwd=ROOT, capture_output=True, text=True,
                           env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=60)
     assert (proc.returncode, proc.stderr) == (2, message + "\n")
+
+
+# ---------------------------------------------------------------------------- output paths, checked first
+def _output_cases(tmp):
+    missing = tmp / "missing" / "r.json"
+    a_file = tmp / "a_file"
+    a_file.write_text("x")
+    sweep_dir = tmp / "s.csv.summary.md"
+    sweep_dir.mkdir()
+    return [
+        (["run", "--out", str(missing)], f"--out: {missing}: directory {missing.parent} does not exist"),
+        (["run", "--out", str(tmp)], f"--out: {tmp} is a directory"),
+        (["run", "--trace", str(tmp / "missing" / "t.jsonl")],
+         f"--trace: {tmp / 'missing' / 't.jsonl'}: directory {tmp / 'missing'} does not exist"),
+        (["run", "--trace", str(a_file / "t.jsonl")],
+         f"--trace: {a_file / 't.jsonl'}: directory {a_file} is not a directory"),
+        (["run", "--figure", str(tmp)], f"--figure: {tmp} is a directory"),
+        (["run", "--figure", str(tmp / "f.pdfx")],
+         f"--figure: {tmp / 'f.pdfx'}: matplotlib cannot write '.pdfx' files (use one of "),
+        (["run", "--figure", str(tmp / "mission")], f"--figure: {tmp / 'mission'}: no file suffix to name the format"),
+        (["launch", "--out", str(missing)], f"--out: {missing}: directory {missing.parent} does not exist"),
+        (["launch", "--trace", str(tmp)], f"--trace: {tmp} is a directory"),
+        (["launch", "--figure", str(tmp / "f.pdfx")], f"--figure: {tmp / 'f.pdfx'}: matplotlib cannot write"),
+        (["sweep", "--param", "theta=0.2", "--out", str(tmp / "missing" / "s.csv")],
+         f"--out: {tmp / 'missing' / 's.csv'}: directory {tmp / 'missing'} does not exist"),
+        (["sweep", "--param", "theta=0.2", "--out", str(tmp)], f"--out: {tmp} is a directory"),
+        (["sweep", "--param", "theta=0.2", "--out", str(tmp / "s.csv")], f"--out: {sweep_dir} is a directory"),
+        (["figures", "--out", str(tmp / "missing" / "figs")],
+         f"--out: {tmp / 'missing' / 'figs'}: directory {tmp / 'missing'} does not exist"),
+        (["figures", "--out", str(a_file)], f"--out: {a_file} is not a directory"),
+        (["figures", "--out", str(tmp / "figs"), "--data", str(tmp / "missing" / "n.json")],
+         f"--data: {tmp / 'missing' / 'n.json'}: directory {tmp / 'missing'} does not exist"),
+        (["keygen", "--out", str(tmp / "missing" / "swarm.key")],
+         f"--out: {tmp / 'missing' / 'swarm.key'}: directory {tmp / 'missing'} does not exist"),
+    ]
+
+
+def test_every_output_path_is_checked_before_any_work_and_nothing_is_created(tmp_path, capsys):
+    """Regression: ``--out /nonexistent/dir/r.json`` created the directory; ``--out /tmp`` ran the whole mission
+    and then failed on a temporary file; ``--figure f.pdfx`` wrote a PNG under that name."""
+    for argv, message in _output_cases(tmp_path):
+        before = sorted(tmp_path.rglob("*"))
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.startswith(f"swarmnav: error: {message}") and err.count("\n") == 1, (argv, err)
+        assert sorted(tmp_path.rglob("*")) == before, argv  # nothing created, not even the figures' --out
+
+
+def test_a_figure_is_written_in_the_format_its_suffix_names(tmp_path, capsys):
+    fig = tmp_path / "mission.pdf"
+    assert main(["run", "--quiet", "--seed", "1", "--set", "max_epochs=20", "--figure", str(fig)]) == 0
+    assert fig.read_bytes()[:5] == b"%PDF-"
+    assert "success=" in capsys.readouterr().out
+
+
+# ---------------------------------------------------------------------------- --version and --help
+def test_version_is_the_distributions_else_the_source_trees(capsys, monkeypatch):
+    import importlib.metadata
+    import tomllib
+
+    from world_sim.cli import version
+
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0
+    assert capsys.readouterr().out == f"swarmnav {importlib.metadata.version('swarmnav')}\n"
+
+    def not_installed(name):
+        raise importlib.metadata.PackageNotFoundError(name)
+
+    monkeypatch.setattr(importlib.metadata, "version", not_installed)
+    assert version() == tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+
+
+def test_help_is_plain_text():
+    """Regression: --help started with the module docstring's markup (````swarmnav``: the command line.``)."""
+    proc = subprocess.run([sys.executable, "-m", "world_sim.cli", "--help"], cwd=ROOT, capture_output=True,
+                          text=True, env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=60)
+    assert proc.returncode == 0
+    description = proc.stdout.split("\n\n")[1]
+    assert description == "GPS-denied path planning by a mobile sensor network (Jha et al. 2016), on ROS 2."
+    assert "``" not in proc.stdout and ":class:" not in proc.stdout
+    # Its paragraphs keep their line breaks (RawDescriptionHelpFormatter).
+    assert "exit status 2.\n" in proc.stdout and "--version" in proc.stdout

@@ -7,7 +7,7 @@ import argparse
 import sys
 import time
 
-from world_sim.cli_common import scenario_from_args
+from world_sim.cli_common import check_output_path, scenario_from_args
 from world_sim.mission.results import write_results
 from world_sim.tools.figures.analyses import FIGURES, FigureSettings, make_figures
 
@@ -29,6 +29,8 @@ def add_figures_arguments(p: argparse.ArgumentParser) -> None:
 def run_figures(args: argparse.Namespace) -> int:
     """``swarmnav figures``: draw the figures; 0 on success."""
     base = scenario_from_args(args)
+    check_output_path(args.out, "--out", directory=True)  # created if missing; its parent must exist
+    check_output_path(args.data, "--data")
     settings = FigureSettings.quick() if args.quick else FigureSettings()
     t0 = time.perf_counter()
     data = make_figures(base, args.out, settings=settings, only=args.only or None,

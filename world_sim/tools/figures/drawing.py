@@ -1,7 +1,7 @@
 """Drawing (matplotlib, headless): the mission figure of ``swarmnav run --figure`` (the paper's Fig. 4/6
 view: sensors coloured by belief, target, obstacles, the robot's trajectory and its waypoints) and the
-paper's figures of §4-§5 of ``swarmnav figures``. Every PNG is written atomically
-(:func:`msgs_json.files.atomic_write`).
+paper's figures of §4-§5 of ``swarmnav figures``. Every figure is written atomically
+(:func:`msgs_json.files.atomic_write`), in the format its suffix names (:func:`figure_format`).
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from typing import Any, Sequence
 import matplotlib
 
 matplotlib.use("Agg")  # headless: figures are files, never windows
+import matplotlib.figure  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
@@ -25,18 +26,46 @@ from scipy.spatial import Voronoi  # noqa: E402
 
 from msgs_json.files import atomic_write  # noqa: E402
 
-__all__ = ["mission_figure", "save_figure", "draw_world", "voronoi_cells", "voronoi_figure", "surfaces_figure",
+__all__ = ["mission_figure", "save_figure", "figure_format", "FIGURE_FORMATS", "draw_world", "voronoi_cells", "voronoi_figure", "surfaces_figure",
            "progress_figure", "rrt_figure", "theta_figure", "ml_paths_figure"]
 
 
+#: The file formats this matplotlib writes (suffix without the dot: description).
+FIGURE_FORMATS: dict[str, str] = matplotlib.figure.Figure().canvas.get_supported_filetypes()
+
+
+def figure_format(path: str | Path) -> str:
+    """The format ``path``'s suffix names (``mission.pdf`` -> ``pdf``), one of :data:`FIGURE_FORMATS`.
+
+    Raises
+    ------
+    ValueError
+        No suffix, or one matplotlib cannot write (one line listing those it can).
+    """
+    suffix = Path(path).suffix
+    fmt = suffix[1:].lower()
+    if fmt not in FIGURE_FORMATS:
+        known = ", ".join(f".{k}" for k in sorted(FIGURE_FORMATS))
+        what = f"matplotlib cannot write {suffix!r} files" if suffix else "no file suffix to name the format"
+        raise ValueError(f"{path}: {what} (use one of {known})")
+    return fmt
+
+
 def save_figure(fig: "plt.Figure", path: str | Path, *, dpi: int = 120) -> None:
-    """Save ``fig`` as PNG at ``path`` (atomically: a reader never sees half a file), then close it."""
-    png = io.BytesIO()
+    """Save ``fig`` at ``path`` in the format of its suffix (atomically: a reader never sees half a file),
+    then close it.
+
+    Raises
+    ------
+    ValueError
+        A suffix matplotlib cannot write (:func:`figure_format`); nothing is written.
+    """
+    buf = io.BytesIO()
     try:
-        fig.savefig(png, dpi=dpi, bbox_inches="tight", format="png")
+        fig.savefig(buf, dpi=dpi, bbox_inches="tight", format=figure_format(path))
     finally:
         plt.close(fig)
-    atomic_write(path, png.getvalue())
+    atomic_write(path, buf.getvalue())
 
 
 def draw_world(ax: "plt.Axes", scenario: dict, *, positions: np.ndarray | None = None,
@@ -61,7 +90,7 @@ def draw_world(ax: "plt.Axes", scenario: dict, *, positions: np.ndarray | None =
 
 def mission_figure(results: dict[str, Any], path: str | Path, *, decisions: Sequence[dict] = (),
                    final_positions: np.ndarray | None = None, final_beliefs: np.ndarray | None = None) -> None:
-    """Draw a finished mission to ``path`` (PNG).
+    """Draw a finished mission to ``path`` (in the format of its suffix, see :func:`figure_format`).
 
     Parameters
     ----------

@@ -116,3 +116,35 @@ def test_save_figure_writes_the_png_atomically_and_closes_the_figure(tmp_path):
     assert path.read_bytes() == before
     assert not plt.fignum_exists(fig.number)
     assert [p.name for p in path.parent.iterdir()] == ["line.png"]
+
+
+@pytest.mark.parametrize("name, magic", [("m.pdf", b"%PDF"), ("m.SVG", b"<?xml"), ("m.png", b"\x89PNG"),
+                                         ("m.jpg", b"\xff\xd8\xff")])
+def test_save_figure_writes_the_format_its_suffix_names(tmp_path, name, magic):
+    """Regression: every figure was written as PNG whatever its name (``f.pdf`` a PNG)."""
+    import matplotlib.pyplot as plt
+
+    from world_sim.tools.figures.drawing import save_figure
+
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, 1])
+    save_figure(fig, tmp_path / name)
+    assert (tmp_path / name).read_bytes()[:len(magic)] == magic
+
+
+@pytest.mark.parametrize("name, message", [
+    ("f.pdfx", r"f\.pdfx: matplotlib cannot write '\.pdfx' files \(use one of .*\.pdf, .*\.png, .*\.svg"),
+    ("f", r"f: no file suffix to name the format \(use one of "),
+])
+def test_a_suffix_matplotlib_cannot_write_is_refused_and_nothing_is_written(tmp_path, name, message):
+    import matplotlib.pyplot as plt
+
+    from world_sim.tools.figures.drawing import FIGURE_FORMATS, figure_format, save_figure
+
+    with pytest.raises(ValueError, match=message):
+        figure_format(name)
+    fig, _ = plt.subplots()
+    with pytest.raises(ValueError, match=message):  # the message after the directory part of the path
+        save_figure(fig, tmp_path / name)
+    assert list(tmp_path.iterdir()) == [] and not plt.fignum_exists(fig.number)
+    assert {"png", "pdf", "svg"} <= set(FIGURE_FORMATS) and figure_format("a/b.PDF") == "pdf"
