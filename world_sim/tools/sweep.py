@@ -6,6 +6,10 @@ finish, one whole line per write, so a killed sweep run again keeps the rows alr
 line is dropped) and runs only the rest. The summary per grid point — success rate with a 95 % Wilson
 interval, median path ratio, epochs to first awareness and to the goal — is printed and written beside the
 CSV as ``<out>.summary.csv`` and ``<out>.summary.md``.
+
+Ctrl-C or SIGTERM end a sweep cleanly: the missions under way are abandoned (their pool workers, which
+ignore the terminal's SIGINT, are terminated), the rows already written stay, and ``swarmnav sweep`` says
+how far it got and exits with status 130; the same command resumes it.
 """
 
 from __future__ import annotations
@@ -15,16 +19,18 @@ import csv
 import io
 import itertools
 import math
+import multiprocessing
 import os
+import signal
 import sys
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from world_sim.cli_common import add_scenario_arguments, scenario_from_args
+from world_sim.cli_common import StopFlag, add_scenario_arguments, check_output_path, scenario_from_args
 from world_sim.mission.results import atomic_write_text
 from world_sim.sim.scenario import Scenario, ScenarioError, from_mapping, parse_overrides
 
@@ -79,14 +85,24 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tup
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
-def _one(args: tuple[dict[str, str], dict[str, Any], int]) -> dict[str, Any]:
-    """Run one mission (in a worker process) and return its CSV row."""
+def _worker_signals() -> None:
+    """Pool worker initializer: the terminal's Ctrl-C reaches the whole process group, and the parent decides;
+    SIGTERM ends the worker (a forked worker would otherwise inherit the parent's flag-setting handler)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _one(args: tuple[dict[str, str], dict[str, Any], int],
+         should_stop: Callable[[], bool] | None = None) -> dict[str, Any] | None:
+    """Run one mission (in a worker process) and return its CSV row; None if ``should_stop`` ended it."""
     values, scenario_dict, seed = args
     # Imported in the worker, for start-up speed of the cli (the runner pulls in scipy and OMPL).
     from world_sim.mission.runner import run_mission
 
     scenario = from_mapping({**scenario_dict, "seed": seed})
-    r = run_mission(scenario)
+    r = run_mission(scenario, should_stop=should_stop)
+    if should_stop is not None and should_stop():
+        return None  # cut short: not a row, or a resumed sweep would take it for done
     return {**values, "seed": seed, "success": int(r["success"]), "reason": r["reason"], "epochs": r["epochs"],
             "first_aware_epoch": "" if r["first_aware_epoch"] is None else r["first_aware_epoch"],
             "waypoints": len(r["waypoints"]), "path_length": f"{r['path_length']:.3f}",
@@ -144,8 +160,13 @@ def _progress(done: int, total: int, started: float, stream=sys.stderr) -> None:
 
 
 def sweep_grid(base: Scenario, params: Mapping[str, Sequence[str]], *, seeds: Iterable[int], out: str | Path,
-              jobs: int = 1, progress: bool = True) -> list[dict[str, str]]:
-    """Run (or resume) a sweep and return every row of the CSV."""
+               jobs: int = 1, progress: bool = True,
+               should_stop: Callable[[], bool] | None = None) -> list[dict[str, str]]:
+    """Run (or resume) a sweep and return every row of the CSV.
+
+    ``should_stop`` (polled; e.g. a :class:`~world_sim.cli_common.StopFlag`) ends it early: missions under
+    way are abandoned (pool workers terminated) and only finished rows are in the CSV.
+    """
     points = grid_points(base, params)
     seeds = list(seeds)
     out = Path(out)
@@ -155,7 +176,7 @@ def sweep_grid(base: Scenario, params: Mapping[str, Sequence[str]], *, seeds: It
     todo = [(values, scenario.to_dict(), seed) for values, scenario in points for seed in seeds
             if tuple(values[k] for k in params) + (str(seed),) not in done]
     total = len(points) * len(seeds)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    stopped = should_stop if should_stop is not None else (lambda: False)
     if not out.exists() or out.stat().st_size == 0:
         atomic_write_text(out, _csv_line(dict(zip(header, header)), header))
     started = time.perf_counter()
@@ -171,20 +192,47 @@ def sweep_grid(base: Scenario, params: Mapping[str, Sequence[str]], *, seeds: It
 
         if jobs <= 1:
             for task in todo:
-                write(_one(task))
+                row = _one(task, should_stop)
+                if row is None or stopped():
+                    break
+                write(row)
         else:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
-                pending = set()
-                queue = iter(todo)
-                for task in itertools.islice(queue, jobs * 2):
-                    pending.add(pool.submit(_one, task))
-                while pending:
-                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                    for f in finished:
-                        write(f.result())
-                    for task in itertools.islice(queue, len(finished)):
-                        pending.add(pool.submit(_one, task))
+            _run_pool(todo, jobs, write, stopped)
     return _read_done(out, header)
+
+
+def _run_pool(todo: list, jobs: int, write: Callable[[dict], None], stopped: Callable[[], bool]) -> None:
+    """The missions of ``todo`` over ``jobs`` processes, each row to ``write`` as it finishes, until ``stopped``."""
+    others = set(multiprocessing.active_children())  # children that are not this pool's
+    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_signals)
+    abandon = True  # on any way out but a normal end (an exception, KeyboardInterrupt, the stop flag)
+    try:
+        pending = set()
+        queue = iter(todo)
+        for task in itertools.islice(queue, jobs * 2):
+            pending.add(pool.submit(_one, task))
+        while pending and not stopped():
+            # A timeout, so that a signal's flag is seen while every worker is busy.
+            finished, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+            for f in finished:
+                write(f.result())
+            for task in itertools.islice(queue, len(finished)):
+                pending.add(pool.submit(_one, task))
+        abandon = stopped()
+    finally:
+        if abandon:
+            pool.shutdown(wait=False, cancel_futures=True)
+            # The executor has no public way to end running tasks; its workers are multiprocessing children
+            # of this process, ended here so that none outlives the sweep.
+            mine = [c for c in multiprocessing.active_children() if c not in others]
+            for child in mine:
+                child.terminate()
+            for child in mine:
+                child.join(timeout=5)
+                if child.is_alive():
+                    child.kill()
+                    child.join(timeout=5)
+        pool.shutdown(wait=True)
 
 
 def summarise(rows: Sequence[Mapping[str, str]], keys: Sequence[str]) -> list[dict[str, Any]]:
@@ -253,19 +301,32 @@ def run_sweep(args: argparse.Namespace) -> int:
         raise ScenarioError(f"--jobs: must be >= 1, got {args.jobs}")
     base = scenario_from_args(args)
     params = parse_params(args.param)
-    rows = sweep_grid(base, params, seeds=range(args.seed_start, args.seed_start + args.seeds), out=args.out,
-                     jobs=args.jobs, progress=not args.no_progress)
+    out = Path(args.out)
+    summary_md, summary_csv = (out.with_suffix(out.suffix + ext) for ext in (".summary.md", ".summary.csv"))
+    for path in (out, summary_md, summary_csv):
+        check_output_path(path, "--out")
+    stop = StopFlag()
+    stop.install()
+    try:
+        rows = sweep_grid(base, params, seeds=range(args.seed_start, args.seed_start + args.seeds), out=out,
+                          jobs=args.jobs, progress=not args.no_progress, should_stop=stop)
+    finally:
+        stop.restore()
+    if stop():
+        total = len(grid_points(base, params)) * args.seeds
+        sys.stderr.write(f"{'' if not sys.stderr.isatty() else chr(10)}sweep: interrupted; {len(rows)} of {total} "
+                         f"missions in {out} (run the same command again to resume)\n")
+        return 130
     keys = list(params)
     summary = summarise(rows, keys)
     table = summary_table(summary, keys)
-    out = Path(args.out)
-    atomic_write_text(out.with_suffix(out.suffix + ".summary.md"), table)
+    atomic_write_text(summary_md, table)
     buf = io.StringIO()
     if summary:
         w = csv.DictWriter(buf, fieldnames=list(summary[0]), lineterminator="\n")
         w.writeheader()
         w.writerows(summary)
-    atomic_write_text(out.with_suffix(out.suffix + ".summary.csv"), buf.getvalue())
+    atomic_write_text(summary_csv, buf.getvalue())
     print(table, end="")
     return 0
 

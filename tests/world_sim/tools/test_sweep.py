@@ -1,6 +1,12 @@
 """Sweeps: the grid, resumption after a kill, the summary statistics."""
 
 import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 from numpy.testing import assert_allclose
@@ -9,6 +15,7 @@ from world_sim.sim.scenario import Scenario, ScenarioError
 from world_sim.tools.sweep import grid_points, parse_params, summarise, sweep_grid, wilson_interval
 
 BASE = Scenario(max_epochs=250)
+ROOT = Path(__file__).resolve().parents[3]  # the repository: subprocesses import this tree
 
 
 def test_parse_params_and_grid():
@@ -79,3 +86,67 @@ def test_summary_counts():
              "monotone": "0"}]
     (s,) = summarise(rows, ["theta"])
     assert (s["n"], s["success_rate"], s["median_path_ratio"], s["median_epochs_to_goal"]) == (2, 0.5, 1.2, 100)
+
+
+# ---------------------------------------------------------------------------- Ctrl-C and SIGTERM
+def _children(pid: int) -> list[int]:
+    """Live (not zombie) child pids of ``pid``, from /proc."""
+    from pathlib import Path
+
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid and fields[0] != "Z":
+                out.append(int(entry.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    from pathlib import Path
+
+    try:
+        return (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.parametrize("sig, group, jobs", [(signal.SIGINT, True, 2), (signal.SIGTERM, False, 2),
+                                              (signal.SIGTERM, False, 1)],
+                         ids=["ctrl-c-to-the-group", "sigterm-jobs-2", "sigterm-jobs-1"])
+def test_a_signal_ends_the_sweep_without_traceback_or_process_and_keeps_its_rows(tmp_path, sig, group, jobs):
+    """Regression: Ctrl-C printed a KeyboardInterrupt traceback; SIGTERM left the pool workers running."""
+    out = tmp_path / "s.csv"
+    # Three quick missions (5 epochs), then three that would run for hours: 20 sensors never detect a target in
+    # the far corner, so the robot never gets a waypoint.
+    cmd = [sys.executable, "-m", "world_sim.cli", "sweep", "--set", "n_sensors=20", "--set", "target=[499,499]",
+           "--param", "max_epochs=5,100000000", "--seeds", "3",
+           "--jobs", str(jobs), "--no-progress", "--out", str(out)]
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT)), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and (not out.exists() or len(out.read_text().splitlines()) < 4):
+            time.sleep(0.1)
+        assert len(out.read_text().splitlines()) == 4, "the quick missions did not finish"
+        workers = _children(proc.pid)
+        assert len(workers) == (2 if jobs == 2 else 0)
+        if group:
+            os.killpg(proc.pid, sig)  # what a terminal's Ctrl-C does: the whole foreground group
+        else:
+            proc.send_signal(sig)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and err.endswith(f"sweep: interrupted; 3 of 6 missions in {out} (run the same "
+                                                   "command again to resume)\n"), err
+    assert not any(_alive(p) for p in workers)
+    with open(out) as fh:
+        rows = list(csv.DictReader(fh))
+    assert sorted((r["max_epochs"], r["seed"], r["epochs"]) for r in rows) == [("5", str(s), "5") for s in range(3)]
+    assert not (tmp_path / "s.csv.summary.md").exists()  # no summary of a sweep cut short
