@@ -40,7 +40,8 @@ def figure_format(path: str | Path) -> str:
     Raises
     ------
     ValueError
-        No suffix, or one matplotlib cannot write (one line listing those it can).
+        No suffix, or one matplotlib cannot write (one line listing those it can), or ``.pgf`` without the
+        TeX program it needs.
     """
     suffix = Path(path).suffix
     fmt = suffix[1:].lower()
@@ -48,6 +49,13 @@ def figure_format(path: str | Path) -> str:
         known = ", ".join(f".{k}" for k in sorted(FIGURE_FORMATS))
         what = f"matplotlib cannot write {suffix!r} files" if suffix else "no file suffix to name the format"
         raise ValueError(f"{path}: {what} (use one of {known})")
+    if fmt == "pgf":
+        import shutil
+
+        # Listed whatever the machine has, but drawn by a TeX program: found out now, not after a mission.
+        tex = matplotlib.rcParams["pgf.texsystem"]
+        if shutil.which(tex) is None:
+            raise ValueError(f"{path}: matplotlib writes .pgf with {tex}, which is not installed")
     return fmt
 
 

@@ -148,3 +148,15 @@ def test_a_suffix_matplotlib_cannot_write_is_refused_and_nothing_is_written(tmp_
         save_figure(fig, tmp_path / name)
     assert list(tmp_path.iterdir()) == [] and not plt.fignum_exists(fig.number)
     assert {"png", "pdf", "svg"} <= set(FIGURE_FORMATS) and figure_format("a/b.PDF") == "pdf"
+
+
+def test_pgf_is_refused_without_the_tex_program_that_draws_it(monkeypatch):
+    import shutil
+
+    from world_sim.tools.figures.drawing import figure_format
+
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    with pytest.raises(ValueError, match=r"^m\.pgf: matplotlib writes \.pgf with xelatex, which is not installed$"):
+        figure_format("m.pgf")
+    monkeypatch.setattr(shutil, "which", lambda name: f"/usr/bin/{name}")
+    assert figure_format("m.pgf") == "pgf"
