@@ -107,3 +107,15 @@ def test_the_navigator_never_sees_the_target_or_absolute_sensor_positions():
         names |= {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)}
         names |= {n.arg for n in ast.walk(tree) if isinstance(n, ast.arg)}
         assert not [n for n in names if "target" in n.lower().split("_")], module.__name__
+
+
+def test_the_readme_lists_every_field_of_results_json():
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[3] / "README.md").read_text()
+    block = re.search(r"<!-- results-fields:begin -->\n(.*?)<!-- results-fields:end -->", readme, re.S).group(1)
+    documented = [row.split("|")[1].strip(" `") for row in block.strip().splitlines()[2:]]
+    r = run_mission(Scenario(n_sensors=30, area_width=200.0, area_height=200.0, target=(150.0, 150.0),
+                             max_epochs=20, d_bar=5, seed=1))
+    assert documented == list(r), "README's results.json table and run_mission's fields differ"
