@@ -19,8 +19,8 @@ import importlib
 import sys
 from typing import Sequence
 
-from world_sim.cli_common import (PROG, CliError, StopFlag, add_scenario_arguments, progress_printer,
-                                  scenario_from_args)
+from world_sim.cli_common import (PROG, CliError, StopFlag, add_bag_argument, add_scenario_arguments,
+                                  check_bag_argument, progress_printer, scenario_from_args)
 from world_sim.sim.scenario import ScenarioError
 
 # scenario_from_args and add_scenario_arguments stay importable from here (they were public here first);
@@ -43,10 +43,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     from world_sim.mission.results import write_results
 
     scenario = scenario_from_args(args)
+    check_bag_argument(args)
     stop = StopFlag()
     stop.install()
     progress = None if args.quiet else progress_printer()
-    results = run_mission(scenario, trace_path=args.trace, progress=progress, should_stop=stop,
+    results = run_mission(scenario, trace_path=args.trace, bag_path=args.bag, progress=progress, should_stop=stop,
                           keep_decisions=bool(args.figure))
     if progress is not None and sys.stderr.isatty():
         sys.stderr.write("\n")
@@ -97,6 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="results.json", help="write the results here (atomically)")
     p.add_argument("--trace", metavar="trace.jsonl", help="write the per-epoch trace here")
     p.add_argument("--figure", metavar="mission.png", help="draw the mission (Fig. 4/6 view)")
+    add_bag_argument(p)
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.set_defaults(func=cmd_run)
 
@@ -110,7 +112,8 @@ def build_parser() -> argparse.ArgumentParser:
             ("inspect", "world_sim.ros.inspect", "list the live ROS graph; echo a topic decoded"),
             ("figures", "world_sim.tools.figures.cli", "regenerate the paper's figures"),
             ("sweep", "world_sim.tools.sweep", "Monte Carlo over a parameter grid"),
-            ("bench", "world_sim.tools.bench", "benchmarks against their floors")):
+            ("bench", "world_sim.tools.bench", "benchmarks against their floors"),
+            ("replay", "world_sim.record.replay", "results and the mission figure from a bag alone")):
         p = sub.add_parser(name, help=help_text)
         try:
             add, run = _delegate(module, f"add_{name}_arguments", f"run_{name}")

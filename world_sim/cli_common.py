@@ -16,7 +16,7 @@ from typing import Any, Callable, TextIO
 from world_sim.sim.scenario import Scenario, load_scenario, parse_overrides
 
 __all__ = ["PROG", "CliError", "add_scenario_arguments", "nonneg_int", "scenario_from_args", "StopFlag",
-           "progress_printer"]
+           "progress_printer", "add_bag_argument", "check_bag_argument"]
 
 PROG = "swarmnav"
 
@@ -47,6 +47,23 @@ def nonneg_int(text: str) -> int:
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
     """The scenario that --scenario, --set and --seed describe."""
     return load_scenario(args.scenario, parse_overrides(args.overrides), seed=args.seed)
+
+
+def add_bag_argument(p: argparse.ArgumentParser) -> None:
+    """--bag DIR, shared by run and launch."""
+    p.add_argument("--bag", metavar="DIR", help="record the mission as a rosbag2 directory (MCAP, sim time); "
+                                                "must not exist")
+
+
+def check_bag_argument(args: argparse.Namespace) -> None:
+    """--bag names a directory yet to be made (else a one-line error before any work)."""
+    from world_sim.record import check_new_bag  # standard library only
+
+    if getattr(args, "bag", None):
+        try:
+            check_new_bag(args.bag)
+        except ValueError as exc:
+            raise CliError(f"--bag: {exc}") from None
 
 
 class StopFlag:

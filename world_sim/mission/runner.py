@@ -55,7 +55,7 @@ class InProcessSwarm:
         return belief, rejected
 
 
-def run_mission(scenario: Scenario, *, trace_path: str | None = None,
+def run_mission(scenario: Scenario, *, trace_path: str | None = None, bag_path: str | None = None,
                 progress: Callable[[dict], None] | None = None,
                 should_stop: Callable[[], bool] | None = None,
                 keep_decisions: bool = False, planner: Callable[..., Plan] = plan_path) -> dict[str, Any]:
@@ -66,6 +66,8 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None,
     scenario : Scenario
     trace_path : str, optional
         Where to write trace.jsonl.
+    bag_path : str, optional
+        A rosbag2 directory to create (:class:`world_sim.record.bag.BagRecorder`); must not exist.
     progress : callable, optional
         Called after every epoch with a small dict (epoch, state, waypoint_belief, distance).
     should_stop : callable, optional
@@ -82,6 +84,11 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None,
     core = MissionCore(scenario=s, world=world, ranging_rng=setup.streams.ranging, d_bar_stats=setup.d_bar_stats)
     navigator = Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed, planner=planner)
     swarm = InProcessSwarm(s, world)
+    bag = None
+    if bag_path:
+        from world_sim.record.bag import BagRecorder  # here: rosbags loads only for a bag
+
+        bag = BagRecorder(bag_path, s)
     trace = TraceWriter(trace_path, s.to_dict()) if trace_path else None
     decisions: list[dict] = []
     beliefs_log: list[np.ndarray] = []
@@ -89,6 +96,8 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None,
         actions = deque(core.start(swarm.belief))
         while actions:
             action = actions.popleft()
+            if bag is not None:
+                bag.see(action)
             if isinstance(action, AskNavigator):
                 heard = action.heard
                 decision = navigator.decide(action.pose, heard.rel, heard.beliefs, epoch=action.epoch)
@@ -117,7 +126,11 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None,
     finally:
         if trace is not None:
             trace.close()
+        if bag is not None and not core.finished:
+            bag.close()  # broken off by an exception: keep what was recorded
     out = core.results(wall_s=time.perf_counter() - t0)
+    if bag is not None:
+        bag.close(out)
     if keep_decisions:
         out["_decisions"] = decisions
         out["_beliefs"] = beliefs_log
