@@ -43,8 +43,8 @@ class WorldSimNode(Node):
     core : MissionCore
         Fresh (not started); built from :func:`world_sim.sim.setup.setup_mission` with
         ``count_implausible=False`` (the sensors count what they drop; a launcher sums their reports).
-    trace : TraceWriter, optional
-        One line per closed epoch; closed when the mission ends.
+    trace, recorder : TraceWriter, world_sim.record.bag.BagRecorder, optional
+        One line per closed epoch, closed when the mission ends; a bag fed every action (its owner closes it).
     progress : callable, optional
         Called after every epoch with ``epoch``, ``state``, ``waypoint_belief``, ``distance``.
     context, node_name, parameter_services
@@ -56,7 +56,7 @@ class WorldSimNode(Node):
         defaults of the node parameters of the same names.
     """
 
-    def __init__(self, *, core: MissionCore, trace: TraceWriter | None = None,
+    def __init__(self, *, core: MissionCore, trace: TraceWriter | None = None, recorder: Any = None,
                  progress: Callable[[dict], None] | None = None, context: Any = None,
                  node_name: str = "world_sim", parameter_services: bool = True,
                  key: SwarmKey | str | None = AUTO_KEY, **options: Any) -> None:
@@ -68,8 +68,7 @@ class WorldSimNode(Node):
         super().__init__(node_name, context=context, start_parameter_services=parameter_services)
         self.core = core
         s = core.scenario
-        self.trace = trace
-        self.progress = progress
+        self.trace, self.recorder, self.progress = trace, recorder, progress
         self.options = o = declare_world_parameters(self, s, defaults)
         self.lockstep, self.latency, self.dead_after = o.lockstep, o.latency, o.dead_after
         #: Signing and verification per topic; what was dropped and why.
@@ -182,6 +181,8 @@ class WorldSimNode(Node):
     # ------------------------------------------------------------------ the core's actions
     def _do(self, actions: list) -> None:
         for action in actions:
+            if self.recorder is not None:
+                self.recorder.see(action)
             if isinstance(action, EpochRecord):
                 self._record(action)
             elif isinstance(action, NextEpoch):

@@ -41,7 +41,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, TextIO
 
 from sensor_agent.host import format_ids
-from world_sim.cli_common import StopFlag, progress_printer, scenario_from_args
+from world_sim.cli_common import StopFlag, check_bag_argument, progress_printer, scenario_from_args
 from world_sim.ros.options import LaunchOptions, add_launch_arguments
 from world_sim.ros.workers import WorkerPool, crash_ids, make_workers, split_ids, sum_worker_stats, worker_env
 from world_sim.sim.scenario import Scenario
@@ -176,8 +176,8 @@ class _RunFiles:
 
 
 def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str | None = None,
-           trace: str | None = None, figure: str | None = None, progress: bool | Callable[[dict], None] = False,
-           stream: TextIO | None = None) -> dict[str, Any]:
+           trace: str | None = None, figure: str | None = None, bag: str | None = None,
+           progress: bool | Callable[[dict], None] = False, stream: TextIO | None = None) -> dict[str, Any]:
     """Run one mission as a ROS 2 system and return its results (the content of results.json).
 
     Parameters
@@ -187,6 +187,8 @@ def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str
         How to run it (lockstep, processes, authentication, faults, DDS, ...); default ``LaunchOptions()``.
     out, trace, figure : str, optional
         results.json, trace.jsonl and mission figure paths.
+    bag : str, optional
+        A rosbag2 directory to create (:class:`world_sim.record.bag.BagRecorder`); must not exist.
     progress : bool or callable
         True: a live line on ``stream`` (carriage-return updated on a tty, else every 10 epochs); a
         callable gets each epoch's progress dict instead.
@@ -208,6 +210,10 @@ def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str
     # With real crashes the world simulates no failure: it has to find the dead sensors itself.
     setup = setup_mission(scenario, simulate_failures=options.failures != "crash")
     s = setup.scenario
+    if bag:
+        from world_sim.record import check_new_bag
+
+        check_new_bag(bag)  # before any work: a bag is a new directory
     crashing = crash_ids(s) if options.failures == "crash" else []
     domain = _take_domain(s.seed, options.domain_id)
     if progress:
@@ -223,7 +229,7 @@ def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str
                       worker_loss=options.worker_loss, stream=stream)
     show = progress if callable(progress) else progress_printer(stream, 10) if progress else None
     node, nav, worker_stats = _run_nodes(setup, options, files, pool, domain=domain, trace=trace, show=show,
-                                         stream=stream)
+                                         stream=stream, bag=bag)
 
     results = node.results
     # run_mission counts the links plausible_links drops; here each sensor counted its own. A worker that
@@ -248,7 +254,8 @@ def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str
 
 
 def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: WorkerPool, *, domain: int,
-               trace: str | None, show: Callable[[dict], None] | None, stream: TextIO) -> tuple[Any, Any, dict]:
+               trace: str | None, show: Callable[[dict], None] | None, stream: TextIO,
+               bag: str | None = None) -> tuple[Any, Any, dict]:
     """Start the workers and the world and navigator nodes, spin until the mission ends, tear it all down.
 
     Returns the world node (its ``results`` and ``belief``), the navigator node and the workers' summed
@@ -272,16 +279,21 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
     s = setup.scenario
     stop = StopFlag()
     stop.install()
-    trace_writer = None
+    trace_writer = recorder = None
     ctx = Context()
     node = nav = None
     try:
         trace_writer = TraceWriter(trace, s.to_dict()) if trace else None
+        if bag:
+            from world_sim.record.bag import BagRecorder  # here: rosbags loads only for a bag
+
+            recorder = BagRecorder(bag, s)
         pool.start()
         rclpy.init(context=ctx, domain_id=domain, args=[], signal_handler_options=SignalHandlerOptions.NO)
         core = MissionCore(scenario=s, world=setup.world, ranging_rng=setup.streams.ranging,
                            d_bar_stats=setup.d_bar_stats, count_implausible=False)
-        node = WorldSimNode(core=core, lockstep=options.lockstep, trace=trace_writer, progress=show, context=ctx,
+        node = WorldSimNode(core=core, lockstep=options.lockstep, trace=trace_writer, recorder=recorder,
+                            progress=show, context=ctx,
                             epoch_rate_hz=options.epoch_rate_hz,
                             discovery_timeout=options.discovery_timeout_for(s.n_sensors),
                             missing_tx=options.missing_tx, dead_after=options.dead_after, key=files.key)
@@ -319,6 +331,8 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
             rclpy.shutdown(context=ctx)
         if trace_writer is not None:
             trace_writer.close()
+        if recorder is not None:  # with the end of the mission, however it ended; else what was recorded
+            recorder.close(node.results if node is not None else None)
         stop.restore()
         if show is not None and stream.isatty():
             stream.write("\n")
@@ -355,7 +369,8 @@ def run_launch(args: argparse.Namespace) -> int:
     """``swarmnav launch``; exit status 0, 1 (worker failed / discovery timeout) or 130 (interrupted)."""
     scenario = scenario_from_args(args)
     options = LaunchOptions.from_args(args)
-    results = launch(scenario, options, out=args.out, trace=args.trace, figure=args.figure,
+    check_bag_argument(args)
+    results = launch(scenario, options, out=args.out, trace=args.trace, figure=args.figure, bag=args.bag,
                      progress=not args.quiet)
     ratio = results.get("path_ratio")
     epoch_s = results["launch"]["epoch_s"]

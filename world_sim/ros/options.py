@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass
 
-from world_sim.cli_common import CliError, add_scenario_arguments
+from world_sim.cli_common import CliError, add_bag_argument, add_scenario_arguments
 
 __all__ = ["LaunchOptions", "LaunchOptionError", "add_launch_arguments"]
 
@@ -184,4 +184,5 @@ def add_launch_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="results.json", help="write the results here (atomically)")
     p.add_argument("--trace", metavar="trace.jsonl", help="write the per-epoch trace here")
     p.add_argument("--figure", metavar="mission.png", help="draw the mission")
+    add_bag_argument(p)
     p.add_argument("--quiet", action="store_true", help="no progress line")
