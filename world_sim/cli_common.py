@@ -18,7 +18,8 @@ from typing import Any, Callable, TextIO
 from world_sim.sim.scenario import Scenario, load_scenario, parse_overrides
 
 __all__ = ["PROG", "CliError", "add_scenario_arguments", "nonneg_int", "scenario_from_args", "StopFlag",
-           "progress_printer", "check_output_path", "check_mission_outputs"]
+           "progress_printer", "check_output_path", "check_mission_outputs", "add_bag_argument",
+           "check_bag_argument"]
 
 PROG = "swarmnav"
 
@@ -102,6 +103,24 @@ def check_mission_outputs(args: argparse.Namespace) -> None:
     check_output_path(args.out, "--out")
     check_output_path(args.trace, "--trace")
     check_output_path(args.figure, "--figure", figure=True)
+    check_bag_argument(args)
+
+
+def add_bag_argument(p: argparse.ArgumentParser) -> None:
+    """--bag DIR, shared by run and launch."""
+    p.add_argument("--bag", metavar="DIR", help="record the mission as a rosbag2 directory (MCAP, sim time); "
+                                                "must not exist")
+
+
+def check_bag_argument(args: argparse.Namespace) -> None:
+    """--bag names a directory yet to be made (else a one-line error before any work)."""
+    from world_sim.record import check_new_bag  # standard library only
+
+    if getattr(args, "bag", None):
+        try:
+            check_new_bag(args.bag)
+        except ValueError as exc:
+            raise CliError(f"--bag: {exc}") from None
 
 
 class StopFlag:
