@@ -18,7 +18,7 @@ from world_sim.sim.robot import Leg
 from world_sim.sim.scenario import Scenario
 from world_sim.sim.world import World
 
-__all__ = ["new_results", "record_decision", "record_leg", "finish_results", "executed_controls"]
+__all__ = ["new_results", "record_decision", "record_leg", "path_metrics", "finish_results", "executed_controls"]
 
 
 def new_results(pose: tuple[float, float, float]) -> dict[str, Any]:
@@ -64,17 +64,28 @@ def record_leg(out: dict[str, Any], *, controls: np.ndarray, leg: Leg) -> tuple[
     return tuple(float(v) for v in leg.trajectory[-1])
 
 
+def path_metrics(trajectory: Any, *, robot_start: Any, target: Any, epsilon: float) -> dict[str, Any]:
+    """``path_length``, ``straight_line`` (start to the ε circle) and ``path_ratio`` of a trajectory.
+
+    Parameters
+    ----------
+    trajectory : array-like, shape (P, 2) or (P, 3)
+        World-frame poses, the start first (a yaw column is ignored).
+    """
+    traj = np.asarray(trajectory, dtype=float)[:, :2]
+    length = float(np.sum(np.linalg.norm(np.diff(traj, axis=0), axis=1))) if len(traj) > 1 else 0.0
+    straight = float(max(np.linalg.norm(np.asarray(target, dtype=float) - np.asarray(robot_start, dtype=float))
+                         - epsilon, 0.0))
+    return {"path_length": length, "straight_line": straight, "path_ratio": length / straight if straight > 0 else None}
+
+
 def finish_results(out: dict[str, Any], *, scenario: Scenario, world: World, pose: tuple[float, float, float],
                    d_bar_stats: Mapping[str, Any], wall_s: float) -> dict[str, Any]:
     """Fill in the summary fields of ``out`` (in place) and return it."""
     s = scenario
     target = np.asarray(s.target, dtype=float)
-    traj = np.asarray(out["trajectory"])[:, :2]
-    start = np.asarray(s.robot_start, dtype=float)
     out["epochs"] = world.epoch
-    out["path_length"] = float(np.sum(np.linalg.norm(np.diff(traj, axis=0), axis=1))) if len(traj) > 1 else 0.0
-    out["straight_line"] = float(max(np.linalg.norm(target - start) - s.epsilon, 0.0))
-    out["path_ratio"] = out["path_length"] / out["straight_line"] if out["straight_line"] > 0 else None
+    out.update(path_metrics(out["trajectory"], robot_start=s.robot_start, target=target, epsilon=s.epsilon))
     out["final_distance"] = float(math.hypot(pose[0] - target[0], pose[1] - target[1]))
     out["waypoint_beliefs_monotone"] = bool(np.all(np.diff(out["waypoint_beliefs"]) >= 0))
     out["d_bar"] = s.d_bar

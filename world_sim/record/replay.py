@@ -19,6 +19,7 @@ import numpy as np
 import yaml
 
 from world_sim.cli_common import CliError
+from world_sim.mission.summary import path_metrics
 
 __all__ = ["read_bag", "replay_results", "add_replay_arguments", "run_replay", "BagError"]
 
@@ -97,9 +98,7 @@ def replay_results(scenario: dict[str, Any], by_topic: dict[str, list]) -> dict[
     markers = by_topic["/world/markers"]
     traj = _trajectory(scenario, by_topic, markers[-1][1] if final is not None and markers else None)
     target = np.asarray(scenario["target"], dtype=float)
-    start = np.asarray(scenario["robot_start"], dtype=float)
-    path_length = float(np.sum(np.linalg.norm(np.diff(traj[:, :2], axis=0), axis=1)))
-    straight = float(max(np.linalg.norm(target - start) - scenario["epsilon"], 0.0))
+    metrics = path_metrics(traj, robot_start=scenario["robot_start"], target=target, epsilon=scenario["epsilon"])
     return {
         "success": bool(final is not None and final["state"] == "reached"),
         "reason": final["message"] if final is not None else "bag ends before the mission did",
@@ -110,9 +109,7 @@ def replay_results(scenario: dict[str, Any], by_topic: dict[str, list]) -> dict[
         "plan_exact": [st["message"].endswith(" exact") for st in navigating],
         "waiting_epochs": len(decisions) - len(navigating),
         "trajectory": traj.tolist(),
-        "path_length": path_length,
-        "straight_line": straight,
-        "path_ratio": path_length / straight if straight > 0 else None,
+        **metrics,
         "final_distance": float(math.hypot(traj[-1, 0] - target[0], traj[-1, 1] - target[1])),
         "bag": {topic: len(msgs) for topic, msgs in by_topic.items()},
         "scenario": scenario,
