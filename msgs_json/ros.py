@@ -7,19 +7,27 @@ durability silently connects nothing).
 
 from __future__ import annotations
 
+import array
 import contextlib
+import os
+import re
 import sys
+import tempfile
 from typing import Any, Callable, Iterator, TypeVar
 
 import rclpy
+import yaml
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from .auth import SwarmKey, load_key
 
-__all__ = ["AUTO_KEY", "SENSOR_QOS", "LATCHED_QOS", "STREAM_QOS", "ros_session", "spin_until", "resolve_key",
-           "run_node"]
+__all__ = ["AUTO_KEY", "SENSOR_QOS", "LATCHED_QOS", "STREAM_QOS", "RosArgumentError", "ros_session", "spin_until",
+           "declare_checked", "resolve_key", "run_node"]
 
 #: ``key=AUTO_KEY``: the ``key_file`` parameter, else ``$SWARMNAV_KEY``, else no authentication.
 AUTO_KEY = "auto"
@@ -36,13 +44,104 @@ STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=R
 _N = TypeVar("_N", bound=Node)
 
 
+class RosArgumentError(ValueError):
+    """The ROS command line (``--ros-args ...``) cannot be used: a params file or an override rule. One line."""
+
+
+def _params_files(args: list[str]) -> list[str]:
+    """The ``--params-file`` paths of the ``--ros-args`` parts of ``args``."""
+    out, inside = [], False
+    for i, arg in enumerate(args):
+        if arg == "--ros-args":
+            inside = True
+        elif arg == "--":
+            inside = False
+        elif inside and arg == "--params-file" and i + 1 < len(args):
+            out.append(args[i + 1])
+    return out
+
+
+def check_params_file(path: str) -> None:
+    """Raise :class:`RosArgumentError` unless ``path`` is a readable YAML mapping (what rcl can parse further).
+
+    The messages are the scenario file's (:func:`world_sim.sim.scenario.load_scenario`), with
+    ``--params-file`` for ``--scenario``.
+    """
+    try:
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+    except OSError as exc:
+        raise RosArgumentError(f"--params-file {path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise RosArgumentError(f"--params-file {path}: not UTF-8 text") from None
+    try:
+        loaded = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise RosArgumentError(f"--params-file {path}: not valid YAML{where}") from None
+    if not isinstance(loaded, dict):
+        raise RosArgumentError(f"--params-file {path}: expected a mapping of node names to "
+                               "{ros__parameters: {...}}")
+
+
+def _rcl_message(exc: Exception) -> str:
+    """rcl's argument error in one line: without the prefix, the C source locations and line breaks."""
+    text = str(exc).replace("failed to initialize rcl: ", "", 1)
+    text = re.sub(r",? at /[^,]*:\d+", "", text)
+    return " ".join(text.split())
+
+
+@contextlib.contextmanager
+def _quiet_stderr(keep: Callable[[], bool]) -> Iterator[None]:
+    """Hold what C code writes on file descriptor 2; write it out afterwards only if ``keep()``.
+
+    rcl logs "Failed to parse global arguments" on stderr beside the error it raises; the caller words
+    that error in one line itself.
+    """
+    try:
+        saved = os.dup(2)
+    except OSError:  # no stderr at all: nothing to hold
+        yield
+        return
+    with tempfile.TemporaryFile() as held:
+        sys.stderr.flush()
+        os.dup2(held.fileno(), 2)
+        try:
+            yield
+        finally:
+            sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+            if keep():
+                held.seek(0)
+                data = held.read()
+                if data:
+                    os.write(2, data)
+
+
 @contextlib.contextmanager
 def ros_session(args: list[str] | None = None) -> Iterator[None]:
     """``rclpy.init(args=args)`` ... ``rclpy.try_shutdown()``, the ros2/examples ``with rclpy.init()``.
 
     Jazzy's ``rclpy.init`` returns None (it is a context manager only from Kilted on).
+
+    Raises
+    ------
+    RosArgumentError
+        A ``--params-file`` that cannot be read or is not YAML, or any other ROS argument rcl refuses
+        (one line; rcl's own log lines about it are held back).
     """
-    rclpy.init(args=args)
+    for path in _params_files(sys.argv if args is None else args):
+        check_params_file(path)
+    failed: list[Exception] = []
+    with _quiet_stderr(keep=lambda: not failed):
+        try:
+            rclpy.init(args=args)
+        except RuntimeError as exc:  # rclpy._rclpy_pybind11.RCLError
+            failed.append(exc)
+    if failed:
+        raise RosArgumentError(_rcl_message(failed[0])) from None
     try:
         yield
     finally:
@@ -65,6 +164,51 @@ def spin_until(executor: Any, *, context: Any = None, future: Any = None, stop: 
         executor.spin_until_future_complete(future, timeout_sec=period)
 
 
+#: How each parameter type is named when a value of another type was given (the scenario's words).
+_EXPECTED = {
+    Parameter.Type.BOOL: "true or false", Parameter.Type.INTEGER: "an integer", Parameter.Type.DOUBLE: "a number",
+    Parameter.Type.STRING: "a string", Parameter.Type.INTEGER_ARRAY: "a list of integers",
+    Parameter.Type.DOUBLE_ARRAY: "a list of numbers", Parameter.Type.STRING_ARRAY: "a list of strings",
+    Parameter.Type.BOOL_ARRAY: "a list of true or false",
+}
+
+
+def _coerce(name: str, kind: Parameter.Type, value: Any) -> Any:
+    """``value`` as a ``kind`` parameter: an integer is taken for a double (and a whole double for an
+    integer, as a scenario file takes it); anything else of another type is a ValueError."""
+    if kind == Parameter.Type.DOUBLE and type(value) is int:
+        return float(value)
+    if kind == Parameter.Type.INTEGER and type(value) is float and value.is_integer():
+        return int(value)
+    if kind == Parameter.Type.DOUBLE_ARRAY and value is not None and not isinstance(value, (str, bytes)) \
+            and all(type(v) in (int, float) for v in value):
+        return [float(v) for v in value]
+    shown = list(value) if isinstance(value, (list, tuple, array.array)) else value
+    raise ValueError(f"{name}: expected {_EXPECTED.get(kind, kind.name.lower())}, got {shown!r}")
+
+
+def declare_checked(node: Node, name: str, default: Any, *, ignore_override: bool = False) -> Any:
+    """``node.declare_parameter(name, default).value``, with a one-line ValueError for a value of a wrong type.
+
+    The parameter's type is that of ``default`` (or ``default`` itself, a :class:`rclpy.parameter.Parameter.Type`,
+    for an array that has no value by default). rclpy refuses a given value of another type with an
+    :class:`~rclpy.exceptions.InvalidParameterTypeException` (and a traceback); here an integer given for a
+    double (``-p theta:=1``, a YAML ``1``) is taken as that number, an integral double for an integer, and
+    anything else is ``"<name>: expected <type>, got <value>"``. The parameter stays statically typed: the
+    given value is read once through a dynamically typed declaration, then the parameter is declared again
+    with its own type and the converted value.
+    """
+    try:
+        return node.declare_parameter(name, default, ignore_override=ignore_override).value
+    except InvalidParameterTypeException:
+        pass
+    kind = default if isinstance(default, Parameter.Type) else Parameter.Type.from_parameter_value(default)
+    given = node.declare_parameter(name, None, ParameterDescriptor(dynamic_typing=True)).value
+    node.undeclare_parameter(name)
+    value = _coerce(name, kind, given)
+    return node.declare_parameter(name, value, ignore_override=True).value
+
+
 def resolve_key(node: Node, key: SwarmKey | str | None) -> SwarmKey | None:
     """Declare the ``key_file`` parameter on ``node`` and return the key the node uses.
 
@@ -72,7 +216,7 @@ def resolve_key(node: Node, key: SwarmKey | str | None) -> SwarmKey | None:
     ``$SWARMNAV_KEY`` (:func:`msgs_json.load_key`). Raises :class:`msgs_json.AuthError` (a ValueError) for
     an unreadable or malformed key.
     """
-    path = str(node.declare_parameter("key_file", "").value)
+    path = str(declare_checked(node, "key_file", ""))
     if isinstance(key, SwarmKey) or key is None:
         return key
     if key != AUTO_KEY:
@@ -106,13 +250,15 @@ def run_node(make_node: Callable[[], _N], args: list[str] | None, name: str, *,
     Raises
     ------
     SystemExit
-        Status 2 when ``make_node`` raises ValueError (a bad parameter or key).
+        Status 2 when the ROS arguments cannot be used (:func:`ros_session`) or ``make_node`` raises
+        ValueError (a bad parameter or key): ``"<name>: <message>"``, one line, no traceback.
     """
     from rclpy.experimental import EventsExecutor
 
     try:
-        with ros_session(args):
+        with contextlib.ExitStack() as session:
             try:
+                session.enter_context(ros_session(args))
                 node = make_node()
             except ValueError as exc:
                 print(f"{name}: {exc}", file=sys.stderr)

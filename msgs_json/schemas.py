@@ -68,7 +68,10 @@ _XY = _Tuple(_NUM, _NUM)
 
 # kind -> (version, payload fields other than "schema").
 _SCHEMAS: dict[str, tuple[int, _Object]] = {
-    "belief": (1, _Object({"sender": _Int(), "epoch": _EPOCH, "belief": _PROB})),
+    "belief": (1, _Object({"sender": _Int(), "epoch": _EPOCH, "belief": _PROB}, optional={
+        # In the hello (epoch 0): the sensor's degree bound, so a world using another one can refuse it.
+        "d_bar": _Int(lo=1),
+    })),
     "rx": (1, _Object({
         "epoch": _EPOCH,
         "messages": _List(_Object({"sender": _Int(), "belief": _PROB})),

@@ -128,7 +128,8 @@ _SCHEMA_IDS = {kind: schema_id(kind) for kind in KINDS}
 # string formatting for the kinds every epoch carries. float repr is what json writes for a float, and
 # every key of every schema sorts after "auth", so a signed message is '{"auth":{...},' + body + '}'.
 def _body_belief(p: dict) -> str:
-    return f'"belief":{p["belief"]!r},"epoch":{p["epoch"]},"schema":"belief/1","sender":{p["sender"]}'
+    d_bar = f'"d_bar":{p["d_bar"]},' if "d_bar" in p else ""  # the hello's
+    return f'"belief":{p["belief"]!r},{d_bar}"epoch":{p["epoch"]},"schema":"belief/1","sender":{p["sender"]}'
 
 
 def rx_item(sender: int, belief: float) -> str:

@@ -20,11 +20,15 @@ counted in :attr:`RobotNavigatorNode.rejected` by reason and dropped, with rate-
 
 A node that starts in the middle of a mission (a restarted navigator) needs no state: it decides on the
 next neighbours message it receives (the world's latched last one, or its next re-send).
+
+Every parameter is checked at start-up (:func:`config_from_parameters`): a value of the wrong type or out
+of range ends :func:`main` with one line naming it (exit status 2), in the words of the scenario's rules.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections import Counter
 from typing import Any
 
@@ -39,9 +43,10 @@ from msgs_json import topics
 from msgs_json.auth import SwarmKey
 from msgs_json.cdr import to_cdr
 from msgs_json.conversions import path_to_msg, point_to_msg
-from msgs_json.ros import AUTO_KEY, LATCHED_QOS, resolve_key, run_node
+from msgs_json.ros import AUTO_KEY, LATCHED_QOS, declare_checked, resolve_key, run_node
 from msgs_json.wire import Wire
 from robot_navigator.navigator import Decision, Navigator, NavigatorConfig
+from robot_navigator.surface import KERNELS
 
 __all__ = ["RobotNavigatorNode", "declare_navigator_parameters", "config_from_parameters", "main"]
 
@@ -54,32 +59,66 @@ def declare_navigator_parameters(node: Node, config: NavigatorConfig, seed: int,
     the type of their value in ``config`` (bool, int, float or str).
     """
     values: dict[str, Any] = {}
-    seed = int(node.declare_parameter("seed", int(seed), ignore_override=ignore_override).value)
+    seed = int(declare_checked(node, "seed", int(seed), ignore_override=ignore_override))
     for f in dataclasses.fields(NavigatorConfig):
         value = getattr(config, f.name)
         if f.name == "obstacles":
             flat = [float(v) for o in value for v in o]
             # An empty list has no ROS type of its own; declare the type, leave it unset.
-            p = node.declare_parameter(f.name, flat if flat else Parameter.Type.DOUBLE_ARRAY,
-                                       ignore_override=ignore_override)
-            values[f.name] = list(p.value) if p.value is not None else []
+            given = declare_checked(node, f.name, flat if flat else Parameter.Type.DOUBLE_ARRAY,
+                                    ignore_override=ignore_override)
+            values[f.name] = list(given) if given is not None else []
             continue
         if f.name == "bounds":
             value = [float(v) for v in value]
         elif isinstance(value, float):
             value = float(value)
-        values[f.name] = node.declare_parameter(f.name, value, ignore_override=ignore_override).value
+        values[f.name] = declare_checked(node, f.name, value, ignore_override=ignore_override)
     return values, seed
 
 
+_POSITIVE = ("must be > 0", lambda v, c: v > 0)
+_NON_NEGATIVE = ("must be >= 0", lambda v, c: v >= 0)
+_AT_LEAST_1 = ("must be >= 1", lambda v, c: v >= 1)
+#: What each NavigatorConfig field may hold: the rule of the scenario key of the same name, same words
+#: (world_sim.sim.scenario; tests/robot_navigator/test_node.py holds the two to the same messages).
+_RULES: dict[str, tuple[str, Any]] = {
+    "robot_range": _POSITIVE, "kernel": (f"must be one of {', '.join(KERNELS)}", lambda v, c: v in KERNELS),
+    "rbf_sigma": _POSITIVE, "rbf_smoothing": _NON_NEGATIVE, "waypoint_grid": _POSITIVE, "loc_noise": _NON_NEGATIVE,
+    "ml_samples": _AT_LEAST_1, "v_min": ("must be in [0, v_max]", lambda v, c: 0 <= v <= c["v_max"]),
+    "v_max": _POSITIVE, "omega_max": _POSITIVE, "plan_iterations": _AT_LEAST_1, "plan_step": _POSITIVE,
+    "plan_min_steps": _AT_LEAST_1,
+    "plan_max_steps": ("must be >= plan_min_steps", lambda v, c: v >= c["plan_min_steps"]),
+    "goal_tolerance": _POSITIVE, "theta": ("must be in (0, 1)", lambda v, c: 0 < v < 1),
+    "sensor_range": _POSITIVE, "d_bar": _AT_LEAST_1,
+}
+
+
 def config_from_parameters(values: dict[str, Any]) -> NavigatorConfig:
-    """The :class:`NavigatorConfig` of :func:`declare_navigator_parameters`' values."""
+    """The :class:`NavigatorConfig` of :func:`declare_navigator_parameters`' values.
+
+    Raises
+    ------
+    ValueError
+        One line naming the first value out of range (``"kernel: must be one of imq, gaussian, tps, got
+        'foo'"``), a number that is not finite, or ``bounds`` / ``obstacles`` of the wrong shape.
+    """
     bounds = [float(v) for v in values["bounds"]]
     if len(bounds) != 4:
         raise ValueError(f"bounds: expected 4 numbers xmin, ymin, xmax, ymax, got {len(bounds)}")
+    if not all(math.isfinite(v) for v in bounds) or not (bounds[0] < bounds[2] and bounds[1] < bounds[3]):
+        raise ValueError(f"bounds: expected finite xmin < xmax and ymin < ymax, got {bounds!r}")
     flat = [float(v) for v in values["obstacles"]]
     if len(flat) % 3:
         raise ValueError(f"obstacles: expected a flat list [x, y, r, ...], got {len(flat)} numbers")
+    for i in range(0, len(flat), 3):
+        if not all(math.isfinite(v) for v in flat[i:i + 3]) or not flat[i + 2] > 0:
+            raise ValueError(f"obstacles: radius must be > 0, got {flat[i:i + 3]!r}")
+    for name, value in values.items():
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ValueError(f"{name}: must be finite, got {value!r}")
+        if name in _RULES and not _RULES[name][1](value, values):
+            raise ValueError(f"{name}: {_RULES[name][0]}, got {value!r}")
     rest = {k: v for k, v in values.items() if k not in ("bounds", "obstacles")}
     return NavigatorConfig(bounds=tuple(bounds), obstacles=tuple(tuple(flat[i:i + 3]) for i in range(0, len(flat), 3)),
                            **rest)

@@ -21,6 +21,14 @@ signs as ``sensor_<id>.<incarnation>`` (:func:`signer_name`, 32 random bits per 
 replay state per signer, so a restarted or re-created sensor, whose hello is of epoch 0 again, is not taken
 for a replay of its predecessor, while copies of the predecessor's messages still meet its replay state.
 
+The epoch-0 tx (the hello) also says the sensor's ``d_bar``, so a world that uses another one can refuse
+the sensor and say which to use; the later tx do not repeat it.
+
+Run on its own (:func:`main`, ``ros2 run``), the node is named ``sensor_<id>`` after its ``sensor_id``
+parameter, unless a ``__node:=`` remap names it; its parameters are those given to the name it was started
+as (``-p``, ``--params-file`` sections ``sensor_agent:`` and ``/**``). A parameter of the wrong type or
+value ends it at start-up with one line (exit status 2).
+
 Fault injection: with ``stop_epoch`` > 0 the sensor goes silent for good when the world's first message of
 that epoch arrives (it never answers it), as a crashed sensor would; a host then destroys the node.
 """
@@ -31,12 +39,13 @@ import secrets
 from collections import Counter
 from typing import Any
 
+import rclpy
 from rclpy.node import Node
 from std_msgs.msg import String
 
 from msgs_json.auth import SwarmKey
 from msgs_json.cdr import to_cdr
-from msgs_json.ros import AUTO_KEY, SENSOR_QOS, resolve_key, run_node
+from msgs_json.ros import AUTO_KEY, SENSOR_QOS, declare_checked, resolve_key, run_node
 from msgs_json.topics import sensor_topic
 from msgs_json.wire import Wire
 from sensor_agent.agent import SensorBelief
@@ -82,12 +91,14 @@ class SensorAgentNode(Node):
         The swarm key (see :func:`msgs_json.ros.resolve_key`); None = unsigned messages.
     stop_epoch : int
         Go silent at this epoch (fault injection, parameter ``stop_epoch``); 0 = never.
+    parameter_overrides : list of rclpy.parameter.Parameter, optional
+        As for :class:`rclpy.node.Node`: values that win over the command line's for this node's name.
     """
 
     def __init__(self, *, agent: SensorBelief | None = None, context: Any = None, node_name: str | None = None,
                  insider_belief: float | None = None, parameter_services: bool = True,
                  discovery_period: float = 0.5, key: SwarmKey | str | None = AUTO_KEY,
-                 stop_epoch: int = 0) -> None:
+                 stop_epoch: int = 0, parameter_overrides: list | None = None) -> None:
         if agent is not None and not isinstance(agent, SensorBelief):
             raise ValueError(f"agent: expected a SensorBelief, got {type(agent).__name__}")
         if not discovery_period > 0:
@@ -95,17 +106,17 @@ class SensorAgentNode(Node):
         if node_name is None:
             node_name = f"sensor_{agent.sensor_id}" if agent is not None else "sensor_agent"
         super().__init__(node_name, context=context, start_parameter_services=parameter_services,
-                         enable_rosout=parameter_services)
+                         enable_rosout=parameter_services, parameter_overrides=parameter_overrides)
         defaults = agent if agent is not None else SensorBelief(0, theta=0.02, d_bar=1)
-        sensor_id = self.declare_parameter("sensor_id", int(defaults.sensor_id)).value
-        theta = self.declare_parameter("theta", float(defaults.theta)).value
+        sensor_id = declare_checked(self, "sensor_id", int(defaults.sensor_id))
+        theta = declare_checked(self, "theta", float(defaults.theta))
         # 0 = not given: a sensor must use the world's d_bar, there is no sensible default.
-        d_bar = self.declare_parameter("d_bar", int(defaults.d_bar) if agent is not None else 0).value
-        gossip = self.declare_parameter("gossip", str(defaults.gossip)).value
-        weighting = self.declare_parameter("weighting", str(defaults.weighting)).value
-        robust = self.declare_parameter("robust", bool(defaults.robust)).value
-        insider = float(self.declare_parameter(
-            "insider_belief", -1.0 if insider_belief is None else float(insider_belief)).value)
+        d_bar = declare_checked(self, "d_bar", int(defaults.d_bar) if agent is not None else 0)
+        gossip = declare_checked(self, "gossip", str(defaults.gossip))
+        weighting = declare_checked(self, "weighting", str(defaults.weighting))
+        robust = declare_checked(self, "robust", bool(defaults.robust))
+        insider = float(declare_checked(self, "insider_belief",
+                                        -1.0 if insider_belief is None else float(insider_belief)))
         if agent is None:
             if d_bar == 0:
                 raise ValueError("d_bar: parameter must be set to the world's degree bound (>= 1)")
@@ -113,7 +124,7 @@ class SensorAgentNode(Node):
                                  weighting=str(weighting), robust=bool(robust))
         if insider > 1.0 or (insider < 0.0 and insider != -1.0):
             raise ValueError(f"insider_belief: must be in [0, 1] or -1 (honest), got {insider!r}")
-        self.stop_epoch = int(self.declare_parameter("stop_epoch", int(stop_epoch)).value)
+        self.stop_epoch = int(declare_checked(self, "stop_epoch", int(stop_epoch)))
         if self.stop_epoch < 0:
             raise ValueError(f"stop_epoch: must be >= 0 (0 = never), got {self.stop_epoch}")
         #: Signing and verification, per topic; what was dropped and why.
@@ -140,7 +151,9 @@ class SensorAgentNode(Node):
         self._tx_topic = self.wire.topic(topics["tx"])
         self._rx_topic = self.wire.topic(topics["rx"])
         self._detect_topic = self.wire.topic(topics["detect"])
-        self._tx_payload = {"sender": agent.sensor_id, "epoch": 0, "belief": self._claim(agent.belief)}
+        # The hello says this sensor's d_bar: the world refuses a sensor that caps its neighbours otherwise.
+        self._tx_payload = {"sender": agent.sensor_id, "epoch": 0, "belief": self._claim(agent.belief),
+                            "d_bar": int(agent.d_bar)}
         self._pub = self.create_publisher(String, topics["tx"], SENSOR_QOS)
         # raw=True: the callbacks get the serialized String and decode it themselves (msgs_json.wire).
         self.create_subscription(String, topics["rx"], self._on_rx, SENSOR_QOS, raw=True)
@@ -224,8 +237,27 @@ class SensorAgentNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    """``ros2 run sensor_agent sensor_agent --ros-args -p sensor_id:=3 -p d_bar:=10``."""
-    run_node(SensorAgentNode, args, "sensor_agent", stop=lambda node: node.stopped)
+    """``ros2 run sensor_agent sensor_agent --ros-args -p sensor_id:=3 -p d_bar:=10``: node ``sensor_3``."""
+    run_node(_node_from_parameters, args, "sensor_agent", stop=lambda node: node.stopped)
+
+
+def _node_from_parameters() -> SensorAgentNode:
+    # The name comes from a parameter, and a node's parameters come with its name: a loader node under
+    # the name the sensor was started as reads them (world_sim's main does the same for its scenario), and
+    # hands them on to the sensor named after its id. A ``__node:=`` remap renames both: it wins.
+    loader = rclpy.create_node("sensor_agent", start_parameter_services=False, enable_rosout=False,
+                               automatically_declare_parameters_from_overrides=True)
+    try:
+        given = [p for name, p in loader.get_parameters_by_prefix("").items() if name != "use_sim_time" or p.value]
+        if loader.has_parameter("sensor_id"):
+            loader.undeclare_parameter("sensor_id")
+        sensor_id = declare_checked(loader, "sensor_id", 0)
+        renamed = loader.get_name() != "sensor_agent"
+    finally:
+        loader.destroy_node()
+    if sensor_id < 0:
+        raise ValueError(f"sensor_id: must be an integer >= 0, got {sensor_id!r}")
+    return SensorAgentNode(node_name="sensor_agent" if renamed else f"sensor_{sensor_id}", parameter_overrides=given)
 
 
 if __name__ == "__main__":

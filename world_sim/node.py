@@ -20,7 +20,7 @@ from rclpy.node import Node
 from rclpy.task import Future
 
 from msgs_json import SwarmKey
-from msgs_json.ros import AUTO_KEY, resolve_key, run_node
+from msgs_json.ros import AUTO_KEY, declare_checked, resolve_key, run_node
 from msgs_json.wire import Wire
 from world_sim.mission.core import AskNavigator, EpochRecord, Finish, MissionCore, NextEpoch
 from world_sim.mission.results import TraceWriter, write_results
@@ -152,10 +152,7 @@ class WorldSimNode(Node):
             self._start()
             return
         if self.options.discovery_timeout > 0 and time.perf_counter() - self._t0 > self.options.discovery_timeout:
-            missing = self.missing_sensors()
-            shown = ", ".join(str(i) for i in missing[:10]) + (", ..." if missing.size > 10 else "")
-            self.interrupt(f"discovery timeout: {missing.size} of {self.n} sensors not heard after "
-                           f"{self.options.discovery_timeout:g} s (ids {shown})")
+            self.interrupt(self.ledger.discovery_timeout(self.missing_sensors(), self.options.discovery_timeout))
 
     def missing_sensors(self) -> np.ndarray:
         """Ids of sensors not discovered yet (during discovery) or not answered the open epoch."""
@@ -172,9 +169,10 @@ class WorldSimNode(Node):
         self._do(self.core.start(self.ledger.known.copy()))
 
     # ------------------------------------------------------------------ sensors
-    def _on_tx(self, i: int, epoch: int, value: float) -> None:
-        if epoch == 0:
-            self.ledger.hello(i, value, discovering=self.phase == "discovery")
+    def _on_tx(self, i: int, epoch: int, value: float, d_bar: int | None = None) -> None:
+        if epoch == 0:  # a hello saying another d_bar is refused, and the reason logged once
+            self.ledger.hello(i, value, discovering=self.phase == "discovery", d_bar=d_bar,
+                              world_d_bar=self.scenario.d_bar, log=self.get_logger().error)
         elif self.ledger.receive(i, epoch, value, world_epoch=self.world.epoch, dead=bool(self.dead[i]),
                                  now=time.perf_counter()) and self.lockstep:
             self._close_epoch()
@@ -322,8 +320,7 @@ def _node_from_parameters() -> WorldSimNode:
     loader = rclpy.create_node("world_sim", start_parameter_services=False, enable_rosout=False)
     try:
         scenario = scenario_from_parameters(declare_scenario_parameters(loader))
-        out_path = loader.declare_parameter("out", "").value
-        trace_path = loader.declare_parameter("trace", "").value
+        out_path, trace_path = declare_checked(loader, "out", ""), declare_checked(loader, "trace", "")
     finally:
         loader.destroy_node()
     setup = setup_mission(scenario)

@@ -4,11 +4,14 @@ The world node keeps one :class:`TxLedger`: each sensor's newest belief and its 
 open epoch, and what came too early, too late or twice. From it the node builds the next epoch's rx
 bodies (a belief missed in its epoch is left out with ``missing_tx="drop"``, or its last value is
 delivered with ``"last"``) and decides when a lockstep epoch may close: when every live sensor answered.
+A hello that says another ``d_bar`` than the world's is refused, with the reason kept for the discovery
+timeout.
 """
 
 from __future__ import annotations
 
 from collections import Counter
+from typing import Callable
 
 import numpy as np
 
@@ -49,14 +52,42 @@ class TxLedger:
         self.ignored: Counter[str] = Counter()
         self.late_tx = 0  # tx that arrived after their epoch was closed (non-lockstep)
         self.missed_tx = 0  # sensor-epochs closed without that sensor's tx
+        #: Why each refused sensor's latest hello was refused (a d_bar other than the world's).
+        self.refused: dict[int, str] = {}
 
-    def hello(self, i: int, value: float, *, discovering: bool) -> None:
-        """Sensor ``i``'s epoch-0 tx: its nu_0 (0, or an insider's claim) while discovering, else ignored."""
+    def hello(self, i: int, value: float, *, discovering: bool, d_bar: int | None = None,
+              world_d_bar: int | None = None, log: Callable[[str], None] | None = None) -> None:
+        """Sensor ``i``'s epoch-0 tx: its nu_0 (0, or an insider's claim) while discovering, else ignored.
+
+        A hello whose ``d_bar`` (the sensor's degree bound, when it says one) is not ``world_d_bar`` is
+        refused: sensor ``i`` stays undiscovered, and the reason goes to ``log`` once (hellos repeat every
+        half second) and into :attr:`refused`. An agreeing hello (a sensor started again right) clears it.
+        """
+        if d_bar is not None and world_d_bar is not None and d_bar != world_d_bar:
+            reason = (f"sensor {i}: d_bar {d_bar} disagrees with the world's {world_d_bar} "
+                      f"(run it with -p d_bar:={world_d_bar})")
+            if self.refused.get(i) != reason and log is not None:
+                log(reason)
+            self.refused[i] = reason
+            self.ignored["tx:d_bar"] += 1
+            return
+        self.refused.pop(i, None)
         if discovering:
             self.seen0[i] = True
             self.known[i] = value
         else:
             self.ignored["tx:hello"] += 1
+
+    def discovery_timeout(self, missing: np.ndarray, timeout: float) -> str:
+        """The mission's end reason when sensors ``missing`` were not discovered within ``timeout`` s."""
+        shown = ", ".join(str(i) for i in missing[:10]) + (", ..." if missing.size > 10 else "")
+        reason = f"discovery timeout: {missing.size} of {self.n} sensors not heard after {timeout:g} s (ids {shown})"
+        unheard = set(missing.tolist())
+        refused = [self.refused[i] for i in sorted(self.refused) if i in unheard]
+        if refused:
+            more = f" (and {len(refused) - 3} more refused)" if len(refused) > 3 else ""
+            reason += "; " + "; ".join(refused[:3]) + more
+        return reason
 
     def start(self, now: float) -> None:
         """The mission starts: every hello counts as the tx of epoch 0."""

@@ -1,7 +1,9 @@
 """Scenario <-> ROS parameters: one flat namespace, the scenario's own key names.
 
 Points are 2-float arrays, ``obstacles`` a flat float array ``[x, y, r, ...]`` and ``d_bar`` an integer
-with 0 meaning "estimate".
+with 0 meaning "estimate". Every parameter is declared through :func:`msgs_json.ros.declare_checked`: a
+value of the wrong type is a one-line ValueError naming it (an integer is taken for a double), and the
+values then pass the scenario's own rules (:func:`world_sim.sim.scenario.from_mapping`).
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from typing import Any
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from msgs_json.ros import declare_checked
 from world_sim.sim.scenario import KINDS, Scenario, from_mapping
 
 __all__ = ["declare_scenario_parameters", "scenario_from_parameters", "WorldNodeOptions", "declare_world_parameters"]
@@ -40,11 +43,10 @@ def declare_scenario_parameters(node: Node, scenario: Scenario | None = None, *,
         default = _to_param_value(kind, getattr(scenario, key))
         if kind == "circles" and not default:
             # An empty list has no ROS type of its own; declare the type, leave it unset.
-            p = node.declare_parameter(key, Parameter.Type.DOUBLE_ARRAY, ignore_override=ignore_override)
-            value = list(p.value) if p.value is not None else []
+            value = declare_checked(node, key, Parameter.Type.DOUBLE_ARRAY, ignore_override=ignore_override)
+            value = list(value) if value is not None else []
         else:
-            p = node.declare_parameter(key, default, ignore_override=ignore_override)
-            value = p.value
+            value = declare_checked(node, key, default, ignore_override=ignore_override)
         values[key] = value
     return values
 
@@ -95,6 +97,10 @@ class WorldNodeOptions:
             raise ValueError(f"resend_period: must be > 0, got {self.resend_period!r}")
         if self.missing_tx not in ("drop", "last"):
             raise ValueError(f"missing_tx: must be 'drop' or 'last', got {self.missing_tx!r}")
+        if not self.discovery_timeout >= 0:
+            raise ValueError(f"discovery_timeout: must be >= 0 (0 = never), got {self.discovery_timeout!r}")
+        if not self.marker_every >= 0:
+            raise ValueError(f"marker_every: must be >= 0 (0 = never), got {self.marker_every!r}")
 
 
 def declare_world_parameters(node: Node, scenario: Scenario, options: WorldNodeOptions) -> WorldNodeOptions:
@@ -104,7 +110,7 @@ def declare_world_parameters(node: Node, scenario: Scenario, options: WorldNodeO
     scenario key, and an ``options.latency`` overrides the scenario's.
     """
     declare_scenario_parameters(node, scenario, ignore_override=True)
-    values = {f.name: node.declare_parameter(f.name, type(getattr(options, f.name))(getattr(options, f.name))).value
+    values = {f.name: declare_checked(node, f.name, type(getattr(options, f.name))(getattr(options, f.name)))
               for f in fields(WorldNodeOptions) if f.name != "latency"}
     latency = float(scenario.latency if options.latency is None else options.latency)
     if latency != scenario.latency:

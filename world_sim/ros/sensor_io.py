@@ -2,7 +2,7 @@
 
 :class:`SensorChannels` makes the publishers and subscriptions of N sensors, says which sensors' rx and
 detect topics have a subscriber yet (discovery), delivers an epoch's bodies and hands each authentic tx
-to a callback as ``(sensor id, epoch, belief)``.
+to a callback as ``(sensor id, epoch, belief, d_bar)`` (``d_bar``: what a hello says, else None).
 """
 
 from __future__ import annotations
@@ -24,11 +24,11 @@ __all__ = ["SensorChannels"]
 class SensorChannels:
     """rx/detect publishers and tx subscriptions of sensors 0..n-1 on ``node``.
 
-    ``on_tx(i, epoch, belief)`` gets every tx that decodes and verifies on sensor i's topic and names i as
+    ``on_tx(i, epoch, belief, d_bar)`` gets every tx that decodes and verifies on sensor i's topic and names i as
     its sender; ``max_epoch()`` bounds a signed tx's epoch (an honest sensor is never ahead of the world).
     """
 
-    def __init__(self, node: Node, wire: Wire, n: int, *, on_tx: Callable[[int, int, float], None],
+    def __init__(self, node: Node, wire: Wire, n: int, *, on_tx: Callable[[int, int, float, int | None], None],
                  max_epoch: Callable[[], int], latency: float = 0.0) -> None:
         self.node = node
         self.wire = wire
@@ -104,6 +104,6 @@ class SensorChannels:
                 wire.reject("tx", f"belief/1: sender: expected {i} on this topic, got {m['sender']}",
                             reason="tx:sender")
                 return
-            self._on_tx(i, m["epoch"], m["belief"])
+            self._on_tx(i, m["epoch"], m["belief"], m.get("d_bar"))
 
         return on_tx

@@ -309,12 +309,43 @@ def parse_overrides(items: list[str] | tuple[str, ...]) -> dict[str, Any]:
     return out
 
 
+#: Parameters of the world node (world_sim.ros.params.WorldNodeOptions, out, trace, key_file, and rclpy's
+#: use_sim_time) that are not scenario keys: a ROS parameters file may give them beside the scenario's.
+NODE_PARAMETERS = frozenset({"lockstep", "epoch_rate_hz", "discovery_timeout", "resend_period", "marker_every",
+                             "missing_tx", "dead_after", "out", "trace", "key_file", "use_sim_time"})
+#: The sections of a ROS parameters file the world node named ``world_sim`` reads, as rcl matches them.
+_WORLD_SECTIONS = ("/**", "/*", "world_sim", "/world_sim", "/**/world_sim")
+
+
+def _world_section(loaded: dict, source: str) -> dict[str, Any]:
+    """The scenario keys the world node reads from a ROS parameters file (``<node>: {ros__parameters: ...}``).
+
+    As rcl does for a node named ``world_sim``: the sections ``world_sim`` and the wildcards ``/**``, ``/*``,
+    later sections winning; a file of one section is the world's whatever its name. A wildcard's keys
+    that are no scenario keys belong to other nodes and are skipped; so are the world node's own
+    parameters (:data:`NODE_PARAMETERS`) in its section, where any other key is unknown.
+    """
+    sections = [(name, body) for name, body in loaded.items() if len(loaded) == 1 or name in _WORLD_SECTIONS]
+    if not sections:
+        raise ScenarioError(f"{source}: no world_sim or /** section (sections: {', '.join(map(str, loaded))})")
+    out: dict[str, Any] = {}
+    for name, body in sections:
+        params = body.get("ros__parameters") if isinstance(body, dict) else None
+        if not isinstance(params, (dict, type(None))):
+            raise ScenarioError(f"{source}: section {name}: expected {{ros__parameters: {{...}}}}")
+        wildcard = len(loaded) > 1 and str(name).lstrip("/").startswith("*")
+        out.update({k: v for k, v in (params or {}).items()
+                    if k in _DEFAULTS or not (wildcard or k in NODE_PARAMETERS)})
+    return out
+
+
 def load_scenario(path: str | Path | None = None, overrides: Mapping[str, Any] | None = None,
                   *, seed: int | None = None) -> Scenario:
     """Load a YAML scenario file (or the defaults), then apply overrides and seed.
 
-    The YAML file is either a flat mapping of scenario keys or, for ROS
-    parameter files, ``<node>: {ros__parameters: {...}}``.
+    The YAML file is either a flat mapping of scenario keys or a ROS parameters file,
+    ``<node>: {ros__parameters: {...}}``, possibly with sections for several nodes: the world's are read
+    (``world_sim`` and ``/**``, see :func:`_world_section`).
     """
     values: dict[str, Any] = {}
     if path is not None:
@@ -333,10 +364,8 @@ def load_scenario(path: str | Path | None = None, overrides: Mapping[str, Any] |
             loaded = {}
         if not isinstance(loaded, dict):
             raise ScenarioError(f"--scenario {p}: expected a mapping of scenario keys")
-        if len(loaded) == 1:
-            only = next(iter(loaded.values()))
-            if isinstance(only, dict) and "ros__parameters" in only:
-                loaded = only["ros__parameters"] or {}
+        if any(isinstance(v, dict) and "ros__parameters" in v for v in loaded.values()):
+            loaded = _world_section(loaded, f"--scenario {p}")
         values.update(loaded)
     if overrides:
         values.update(overrides)
