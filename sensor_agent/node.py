@@ -50,7 +50,7 @@ from msgs_json.topics import sensor_topic
 from msgs_json.wire import Wire
 from sensor_agent.agent import SensorBelief
 
-__all__ = ["SensorAgentNode", "signer_name", "main"]
+__all__ = ["SensorAgentNode", "signer_name", "node_from_parameters", "main"]
 
 #: Pending (incomplete) epochs kept at most; more means the world is far ahead and old ones are useless.
 _MAX_PENDING = 16
@@ -238,15 +238,19 @@ class SensorAgentNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """``ros2 run sensor_agent sensor_agent --ros-args -p sensor_id:=3 -p d_bar:=10``: node ``sensor_3``."""
-    run_node(_node_from_parameters, args, "sensor_agent", stop=lambda node: node.stopped)
+    run_node(node_from_parameters, args, "sensor_agent", stop=lambda node: node.stopped)
 
 
-def _node_from_parameters() -> SensorAgentNode:
-    # The name comes from a parameter, and a node's parameters come with its name: a loader node under
-    # the name the sensor was started as reads them (world_sim's main does the same for its scenario), and
-    # hands them on to the sensor named after its id. A ``__node:=`` remap renames both: it wins.
-    loader = rclpy.create_node("sensor_agent", start_parameter_services=False, enable_rosout=False,
-                               automatically_declare_parameters_from_overrides=True)
+def node_from_parameters(context: Any = None) -> SensorAgentNode:
+    """The sensor of :func:`main`: built from the parameters given to ``sensor_agent``, named ``sensor_<id>``.
+
+    The name comes from a parameter, and a node's parameters come with its name: a loader node under the
+    name the sensor was started as reads them (world_sim's main does the same for its scenario) and hands
+    them on, as explicit overrides, to the sensor named after its ``sensor_id``. A ``__node:=`` remap
+    renames both: then the remapped name is kept.
+    """
+    loader = rclpy.create_node("sensor_agent", context=context, start_parameter_services=False,
+                               enable_rosout=False, automatically_declare_parameters_from_overrides=True)
     try:
         given = [p for name, p in loader.get_parameters_by_prefix("").items() if name != "use_sim_time" or p.value]
         if loader.has_parameter("sensor_id"):
@@ -257,7 +261,8 @@ def _node_from_parameters() -> SensorAgentNode:
         loader.destroy_node()
     if sensor_id < 0:
         raise ValueError(f"sensor_id: must be an integer >= 0, got {sensor_id!r}")
-    return SensorAgentNode(node_name="sensor_agent" if renamed else f"sensor_{sensor_id}", parameter_overrides=given)
+    return SensorAgentNode(node_name="sensor_agent" if renamed else f"sensor_{sensor_id}", context=context,
+                           parameter_overrides=given)
 
 
 if __name__ == "__main__":

@@ -1,16 +1,19 @@
 """msgs_json.ros: the QoS profiles both ends use, and run_node, the body of every node's main."""
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
-from msgs_json.ros import LATCHED_QOS, SENSOR_QOS, STREAM_QOS, run_node
-from tests.support import fresh_domain_id
+from msgs_json.ros import (LATCHED_QOS, SENSOR_QOS, STREAM_QOS, RosArgumentError, declare_checked, ros_session,
+                           run_node)
+from tests.ros_support import Ros, fresh_domain_id
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -57,8 +60,25 @@ def test_run_node_reports_a_bad_parameter_in_one_line(capsys):
 
 @pytest.mark.parametrize("module, params, message", [
     ("sensor_agent.node", [], "sensor_agent: d_bar: parameter must be set to the world's degree bound (>= 1)"),
+    ("sensor_agent.node", ["-p", "sensor_id:=abc", "-p", "d_bar:=3"],
+     "sensor_agent: sensor_id: expected an integer, got 'abc'"),
+    ("sensor_agent.node", ["-p", "sensor_id:=3", "-p", "d_bar:=3", "-p", "theta:=1"],
+     "sensor_agent: theta: must be in (0, 1), got 1.0"),  # the integer taken as the number it is
+    ("sensor_agent.node", ["--params-file", "/nonexistent/params.yaml"],
+     "sensor_agent: --params-file /nonexistent/params.yaml: cannot read (No such file or directory)"),
     ("robot_navigator.node", ["-p", "bounds:=[0.0,0.0,1.0]"],
      "robot_navigator: bounds: expected 4 numbers xmin, ymin, xmax, ymax, got 3"),
+    ("robot_navigator.node", ["-p", "kernel:=foo"],
+     "robot_navigator: kernel: must be one of imq, gaussian, tps, got 'foo'"),
+    ("robot_navigator.node", ["-p", "rbf_sigma:=0"], "robot_navigator: rbf_sigma: must be > 0, got 0.0"),
+    ("robot_navigator.node", ["-p", "robust:=1"], "robot_navigator: robust: expected true or false, got 1"),
+    ("robot_navigator.node", ["-p", "obstacles:=[1, 2.5]"],
+     "robot_navigator: Couldn't parse parameter override rule: '-p obstacles:=[1, 2.5]'. Error: Sequence should "
+     "be of same type. Value type 'double' do not belong at line_num 1"),
+    ("world_sim.node", ["-p", "theta:=abc"], "world_sim: theta: expected a number, got 'abc'"),
+    ("world_sim.node", ["-p", "kernel:=foo"], "world_sim: kernel: must be one of imq, gaussian, tps, got 'foo'"),
+    ("world_sim.node", ["-p", "n_sensors:=5", "-p", "lockstep:=2"],
+     "world_sim: lockstep: expected true or false, got 2"),
 ])
 def test_node_mains_exit_2_on_a_bad_parameter(module, params, message):
     env = {**os.environ, "PYTHONPATH": str(ROOT), "ROS_DOMAIN_ID": str(fresh_domain_id())}
@@ -66,4 +86,46 @@ def test_node_mains_exit_2_on_a_bad_parameter(module, params, message):
     out = subprocess.run([sys.executable, "-m", module, "--ros-args", *params], capture_output=True, text=True,
                          env=env, cwd=ROOT, timeout=60)
     assert out.returncode == 2
-    assert out.stderr.splitlines()[-1] == message  # one line, after whatever rcl itself may warn about
+    assert out.stderr == message + "\n"  # one line: no traceback, no rcl log lines
+    assert out.stdout == ""
+
+
+def test_declare_checked_takes_an_integer_for_a_double_and_names_a_wrong_type():
+    r = Ros(fresh_domain_id(), args=["--ros-args", "-p", "theta:=1", "-p", "count:=3.0", "-p", "xs:=[1, 2]",
+                                     "-p", "name:=7", "-p", "flag:=1", "-p", "half:=2.5", "-p", "kept:=2.5", "-p", "ok:=0.5"])
+    try:
+        node = r.node("checked")
+        assert declare_checked(node, "theta", 0.5) == 1.0
+        assert node.get_parameter("theta").type_ == Parameter.Type.DOUBLE  # still statically a double
+        assert declare_checked(node, "count", 0) == 3
+        assert declare_checked(node, "xs", Parameter.Type.DOUBLE_ARRAY) == [1.0, 2.0]
+        assert declare_checked(node, "ok", 0.1) == 0.5 and declare_checked(node, "unset", 0.1) == 0.1
+        assert declare_checked(node, "kept", 7.0, ignore_override=True) == 7.0
+        for name, default, message in [("name", "x", "name: expected a string, got 7"),
+                                       ("flag", False, "flag: expected true or false, got 1"),
+                                       ("half", 0, "half: expected an integer, got 2.5")]:
+            with pytest.raises(ValueError, match=f"^{message}$"):
+                declare_checked(node, name, default)
+            assert not node.has_parameter(name)
+    finally:
+        r.close()
+
+
+def test_a_params_file_that_cannot_be_used_is_one_line(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("a: [1,\n")
+    flat = tmp_path / "flat.yaml"
+    flat.write_text("theta: 0.1\n")
+    listed = tmp_path / "list.yaml"
+    listed.write_text("- 1\n")
+    for path, message in [(tmp_path / "missing.yaml", "cannot read (No such file or directory)"),
+                          (bad, "not valid YAML at line 2"),
+                          (listed, "expected a mapping of node names to {ros__parameters: {...}}")]:
+        with pytest.raises(RosArgumentError, match=f"^--params-file {path}: {re.escape(message)}$"):
+            with ros_session(["--ros-args", "--params-file", str(path)]):
+                pass
+    # What rcl itself refuses comes in its words, on one line, without its source locations.
+    with pytest.raises(RosArgumentError, match=r"^Couldn't parse params file: '--params-file .*flat.yaml'\. Error: "
+                                               r"Cannot have a value before ros__parameters at line 1$"):
+        with ros_session(["--ros-args", "--params-file", str(flat)]):
+            pass

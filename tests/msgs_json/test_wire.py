@@ -249,3 +249,17 @@ def test_a_future_epoch_on_the_strict_path_does_not_enter_the_replay_state():
     for k in (4, 5):  # the sender's genuine messages, re-formatted too, are still accepted
         assert rx.decode(rt, "rx", " " + tx.encode(tt, "rx", {"epoch": k, "messages": []}), max_epoch=5) is not None
     assert rx.counters["accepted"] == 2 and rx.counters["rejected_replayed"] == 0
+
+
+@pytest.mark.parametrize("key", [None, KEY])
+def test_the_hello_says_d_bar_on_the_fast_path_as_the_codec_would(key):
+    hello = {"sender": 3, "epoch": 0, "belief": 0.0, "d_bar": 7}
+    w = Wire(key=key, sender="sensor_3.00000000")
+    text = w.encode(w.topic("sensors/s3/tx"), "belief", hello)
+    body = canonical_body("belief", {"schema": "belief/1", **hello})
+    assert body == canonical_json({"schema": "belief/1", **hello})[1:-1]
+    assert text.endswith(body + "}")
+    reader = Wire(key=key, sender="world_sim")
+    assert reader.decode(reader.topic("sensors/s3/tx"), "belief", to_cdr(text)) == {"schema": "belief/1", **hello}
+    with pytest.raises(MessageError, match=r"^belief/1: d_bar: must be >= 1, got 0$"):
+        w.encode(w.topic("sensors/s3/tx"), "belief", {**hello, "d_bar": 0})

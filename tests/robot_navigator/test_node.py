@@ -1,6 +1,8 @@
 """The robot_navigator node over real DDS: neighbours in, the navigator's decision out."""
 
+import dataclasses
 import json
+import re
 
 import numpy as np
 import pytest
@@ -14,6 +16,7 @@ from msgs_json.conversions import msg_to_path
 from msgs_json.ros import LATCHED_QOS
 from robot_navigator.navigator import Navigator, NavigatorConfig
 from robot_navigator.node import RobotNavigatorNode, config_from_parameters
+from world_sim.sim.scenario import Scenario, ScenarioError
 from tests.ros_support import Inbox, Ros, fresh_domain_id, ros  # noqa: F401 (fixture)
 
 # Every test here runs real DDS (rclpy nodes on loopback).
@@ -106,6 +109,46 @@ def test_config_from_parameters_checks_shapes():
         config_from_parameters({"bounds": [0, 0, 1, 1], "obstacles": [1.0, 2.0]})
     with pytest.raises(ValueError, match=r"bounds: expected 4 numbers"):
         config_from_parameters({"bounds": [0, 0, 1], "obstacles": []})
+
+
+def test_integers_are_taken_for_doubles():
+    r = Ros(fresh_domain_id(), args=["--ros-args", "-p", "bounds:=[0, 0, 300, 200]", "-p", "plan_step:=1",
+                                     "-p", "obstacles:=[50, 60, 5]"])
+    try:
+        c = r.add(RobotNavigatorNode(context=r.context)).navigator.config
+        assert c.bounds == (0.0, 0.0, 300.0, 200.0) and c.plan_step == 1.0 and c.obstacles == ((50.0, 60.0, 5.0),)
+        assert isinstance(c.plan_step, float)
+    finally:
+        r.close()
+
+
+def _values(**changes):
+    config = {f.name: getattr(CONFIG, f.name) for f in dataclasses.fields(NavigatorConfig)}
+    return {**config, "bounds": list(CONFIG.bounds), "obstacles": [], **changes}
+
+
+@pytest.mark.parametrize("key, bad", [
+    ("kernel", "foo"), ("robot_range", 0.0), ("rbf_sigma", -1.0), ("rbf_smoothing", -0.5), ("waypoint_grid", 0.0),
+    ("loc_noise", -1.0), ("ml_samples", 0), ("v_min", 20.0), ("v_max", 0.0), ("omega_max", 0.0),
+    ("plan_iterations", 0), ("plan_step", 0.0), ("plan_min_steps", 0), ("plan_max_steps", 0),
+    ("goal_tolerance", 0.0), ("theta", 1.0), ("sensor_range", 0.0),
+])
+def test_values_are_checked_in_the_scenarios_words(key, bad):
+    with pytest.raises(ScenarioError) as expected:
+        Scenario(**{key: bad})
+    with pytest.raises(ValueError, match=f"^{re.escape(str(expected.value))}$"):
+        config_from_parameters(_values(**{key: bad}))
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"d_bar": 0}, "d_bar: must be >= 1, got 0"),
+    ({"rbf_sigma": float("nan")}, "rbf_sigma: must be finite, got nan"),
+    ({"bounds": [0.0, 0.0, -1.0, 5.0]}, "bounds: expected finite xmin < xmax and ymin < ymax, got [0.0, 0.0, -1.0, 5.0]"),
+    ({"obstacles": [1.0, 2.0, 0.0]}, "obstacles: radius must be > 0, got [1.0, 2.0, 0.0]"),
+])
+def test_values_the_scenario_does_not_share_are_checked(changes, message):
+    with pytest.raises(ValueError, match=f"^{re.escape(message)}$"):
+        config_from_parameters(_values(**changes))
 
 
 def test_cmd_decision_fields_are_checked():

@@ -11,7 +11,7 @@ from msgs_json.ros import SENSOR_QOS
 from msgs_json.topics import sensor_topic
 from sensor_agent.agent import SensorBelief
 from sensor_agent.host import format_ids, parse_ids
-from sensor_agent.node import SensorAgentNode
+from sensor_agent.node import SensorAgentNode, node_from_parameters
 from tests.ros_support import Inbox, Ros, fresh_domain_id, ros  # noqa: F401 (fixture)
 
 # Every test here runs real DDS (rclpy nodes on loopback).
@@ -40,7 +40,7 @@ def _epochs(tx):
 def test_epoch_zero_tx_then_steps_equal_sensor_belief(ros):
     node, rx, det, tx = _rig(ros)
     first = decode("belief", tx.items[0])
-    assert (first["sender"], first["epoch"], first["belief"]) == (3, 0, 0.0)
+    assert first == {"schema": "belief/1", "sender": 3, "epoch": 0, "belief": 0.0, "d_bar": 4}  # the hello's d_bar
     twin = SensorBelief(3, theta=0.1, d_bar=4)
     inputs = [(True, {1: 0.0, 5: 0.0}), (False, {1: 0.3, 5: 0.05, 7: 0.2}), (True, {})]
     for k, (detected, received) in enumerate(inputs, start=1):
@@ -53,6 +53,7 @@ def test_epoch_zero_tx_then_steps_equal_sensor_belief(ros):
         assert got == want  # bit for bit, through JSON
     assert node.agent.belief == twin.belief
     assert node.last_epoch == 3
+    assert all("d_bar" not in m for m in _epochs(tx) if m["epoch"] > 0)  # only the hello says it
 
 
 def test_duplicates_resend_and_stale_epochs_drop(ros):
@@ -113,6 +114,36 @@ def test_agent_from_parameters():
         a = node.agent
         assert (a.sensor_id, a.d_bar, a.theta, a.gossip, a.weighting) == (7, 5, 0.05, "unbiased", "beta")
         assert node.get_name() == "sensor_agent"
+    finally:
+        r.close()
+
+
+@pytest.mark.parametrize("extra, name, d_bar, gossip", [
+    ([], "sensor_3", 5, "unbiased"),
+    (["-r", "__node:=my_sensor"], "my_sensor", 7, "biased"),  # renamed: the sensor_agent section is not its own
+])
+def test_a_sensor_on_its_own_is_named_after_its_id_unless_remapped(tmp_path, extra, name, d_bar, gossip):
+    params = tmp_path / "swarm.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    theta: 0.05\n    d_bar: 7\n"
+                      "sensor_agent:\n  ros__parameters:\n    gossip: unbiased\n    d_bar: 5\n"
+                      "world_sim:\n  ros__parameters:\n    n_sensors: 9\n")
+    r = Ros(fresh_domain_id(), args=["--ros-args", "--params-file", str(params), "-p", "sensor_id:=3", *extra])
+    try:
+        node = r.add(node_from_parameters(r.context))
+        a = node.agent
+        assert node.get_name() == name
+        # Its own section and /**, later winning, as rcl reads them for the name it was started as.
+        assert (a.sensor_id, a.theta, a.d_bar, a.gossip) == (3, 0.05, d_bar, gossip)
+        assert node.get_parameter("d_bar").value == d_bar
+    finally:
+        r.close()
+
+
+def test_a_sensor_id_that_names_no_node_is_refused():
+    r = Ros(fresh_domain_id(), args=["--ros-args", "-p", "sensor_id:=-1", "-p", "d_bar:=5"])
+    try:
+        with pytest.raises(ValueError, match=r"^sensor_id: must be an integer >= 0, got -1$"):
+            node_from_parameters(r.context)
     finally:
         r.close()
 

@@ -67,6 +67,17 @@ def test_discovery_timeout_names_the_missing_sensors(ros):
     assert node.results["reason"].startswith("discovery timeout: 2 of 3 sensors not heard after 0.5 s (ids 0, 2)")
 
 
+def test_a_sensor_with_another_d_bar_is_refused_with_the_value_to_use(ros):
+    node = _system(ros, QUICK.replace(n_sensors=2), sensors=[0], discovery_timeout=1.0)
+    ros.add(SensorAgentNode(agent=SensorBelief(1, theta=QUICK.theta, d_bar=9), context=ros.context,
+                            parameter_services=False, key=None))
+    assert ros.spin_until(node.done.done, timeout=10)
+    assert node.results["success"] is False
+    assert node.results["reason"] == ("discovery timeout: 1 of 2 sensors not heard after 1 s (ids 1); sensor 1: "
+                                      "d_bar 9 disagrees with the world's 6 (run it with -p d_bar:=6)")
+    assert node.results["transport"]["ignored"]["tx:d_bar"] >= 1
+
+
 def test_wall_clock_epochs_drop_a_silent_sensor(ros):
     tiny = Scenario(n_sensors=3, area_width=60.0, area_height=60.0, target=(30.0, 30.0), robot_start=(1.0, 1.0),
                     d_bar=2, max_epochs=8, plan_iterations=200, v_min=0.5, v_max=1.0, seed=1)

@@ -74,3 +74,30 @@ def test_marking_the_awaited_dead_leaves_nobody_to_wait_for():
 def test_bad_missing_tx_is_named():
     with pytest.raises(ValueError, match=r"missing_tx: must be 'drop' or 'last', got 'keep'"):
         TxLedger(3, missing_tx="keep")
+
+
+def test_a_hello_with_another_d_bar_is_refused_logged_once_and_cleared_by_a_right_one():
+    led = TxLedger(3)
+    logged = []
+    for _ in range(3):  # hellos repeat every half second
+        led.hello(1, 0.0, discovering=True, d_bar=10, world_d_bar=7, log=logged.append)
+    led.hello(0, 0.0, discovering=True, d_bar=7, world_d_bar=7, log=logged.append)
+    led.hello(2, 0.0, discovering=True, log=logged.append)  # a hello that says no d_bar is taken as before
+    assert logged == ["sensor 1: d_bar 10 disagrees with the world's 7 (run it with -p d_bar:=7)"]
+    assert led.seen0.tolist() == [True, False, True] and led.ignored["tx:d_bar"] == 3
+    assert led.discovery_timeout(np.array([1]), 5.0) == (
+        "discovery timeout: 1 of 3 sensors not heard after 5 s (ids 1); "
+        "sensor 1: d_bar 10 disagrees with the world's 7 (run it with -p d_bar:=7)")
+    led.hello(1, 0.0, discovering=True, d_bar=7, world_d_bar=7, log=logged.append)  # started again, right
+    assert led.seen0.all() and led.refused == {} and len(logged) == 1
+
+
+def test_the_discovery_timeout_lists_ten_ids_and_three_refusals():
+    led = TxLedger(12)
+    for i in range(5):
+        led.hello(i, 0.0, discovering=True, d_bar=3, world_d_bar=6)
+    reason = led.discovery_timeout(np.arange(12), 60.0)
+    assert reason.startswith("discovery timeout: 12 of 12 sensors not heard after 60 s (ids 0, 1, 2, 3, 4, 5, 6, "
+                             "7, 8, 9, ...); sensor 0: d_bar 3 disagrees")
+    assert reason.endswith("sensor 2: d_bar 3 disagrees with the world's 6 (run it with -p d_bar:=6) "
+                           "(and 2 more refused)")

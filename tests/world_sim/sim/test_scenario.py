@@ -111,3 +111,37 @@ def test_the_documented_range_is_what_validation_takes(key, inside, outside):
     for value in outside:
         with pytest.raises(ScenarioError, match=rf"^{key}: must be"):
             Scenario(**{key: value})
+
+
+def test_a_params_file_of_several_nodes_gives_the_worlds_sections(tmp_path):
+    f = tmp_path / "swarm.yaml"
+    f.write_text("""
+/**:
+  ros__parameters: {theta: 0.05, d_bar: 7, sensor_id: 3, bounds: [0.0, 0.0, 9.0, 9.0]}
+world_sim:
+  ros__parameters: {n_sensors: 40, d_bar: 9, lockstep: false, out: r.json, key_file: k}
+robot_navigator:
+  ros__parameters: {seed: 5, kernel: tps}
+sensor_agent:
+  ros__parameters: {gossip: unbiased}
+/**/world_sim:
+  ros__parameters: {theta: 0.1}
+""")
+    s = load_scenario(f)  # later sections win, as rcl has it; other nodes' keys and the node's own are skipped
+    assert (s.n_sensors, s.d_bar, s.theta, s.kernel, s.gossip, s.seed) == (40, 9, 0.1, "imq", "biased", 0)
+
+
+def test_a_params_file_without_the_worlds_section_or_with_a_typo_in_it_is_refused(tmp_path):
+    none = tmp_path / "none.yaml"
+    none.write_text("robot_navigator:\n  ros__parameters: {seed: 1}\nsensor_agent:\n  ros__parameters: {d_bar: 3}\n")
+    with pytest.raises(ScenarioError, match=r"^--scenario .*none.yaml: no world_sim or /\*\* section "
+                                            r"\(sections: robot_navigator, sensor_agent\)$"):
+        load_scenario(none)
+    typo = tmp_path / "typo.yaml"
+    typo.write_text("world_sim:\n  ros__parameters: {n_sensor: 3}\n/**:\n  ros__parameters: {d_bar: 3}\n")
+    with pytest.raises(ScenarioError, match=r"^n_sensor: unknown scenario key"):
+        load_scenario(typo)
+    shaped = tmp_path / "shaped.yaml"
+    shaped.write_text("world_sim:\n  ros__parameters: [1]\n/**:\n  ros__parameters: {d_bar: 3}\n")
+    with pytest.raises(ScenarioError, match=r"section world_sim: expected \{ros__parameters: \{\.\.\.\}\}$"):
+        load_scenario(shaped)
