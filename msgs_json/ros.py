@@ -20,14 +20,15 @@ import yaml
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from .auth import SwarmKey, load_key
 
-__all__ = ["AUTO_KEY", "SENSOR_QOS", "LATCHED_QOS", "STREAM_QOS", "RosArgumentError", "ros_session", "spin_until",
-           "declare_checked", "resolve_key", "run_node"]
+__all__ = ["AUTO_KEY", "SENSOR_QOS", "LATCHED_QOS", "STREAM_QOS", "RosArgumentError", "check_params_file",
+           "ros_session", "spin_until", "declare_checked", "resolve_key", "run_node"]
 
 #: ``key=AUTO_KEY``: the ``key_file`` parameter, else ``$SWARMNAV_KEY``, else no authentication.
 AUTO_KEY = "auto"
@@ -138,7 +139,7 @@ def ros_session(args: list[str] | None = None) -> Iterator[None]:
     with _quiet_stderr(keep=lambda: not failed):
         try:
             rclpy.init(args=args)
-        except RuntimeError as exc:  # rclpy._rclpy_pybind11.RCLError
+        except _rclpy.RCLError as exc:  # rcl refused the arguments
             failed.append(exc)
     if failed:
         raise RosArgumentError(_rcl_message(failed[0])) from None
