@@ -44,11 +44,20 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     scenario = scenario_from_args(args)
     check_mission_outputs(args)
+    if args.epoch_rate is not None and (args.foxglove is None or args.epoch_rate <= 0):
+        raise CliError(f"--epoch-rate: must be > 0, got {args.epoch_rate:g}" if args.foxglove is not None
+                       else "--epoch-rate: paces a watched run; give it with --foxglove PORT")
+    observers = []
+    if args.foxglove is not None:
+        from world_sim.live.foxglove import open_view
+
+        rate = 10.0 if args.epoch_rate is None else args.epoch_rate
+        observers.append(open_view(args.foxglove, scenario, epoch_rate_hz=rate))
     stop = StopFlag()
     stop.install()
     progress = None if args.quiet else progress_printer()
     results = run_mission(scenario, trace_path=args.trace, progress=progress, should_stop=stop,
-                          keep_decisions=bool(args.figure))
+                          keep_decisions=bool(args.figure), observers=observers)
     if progress is not None and sys.stderr.isatty():
         sys.stderr.write("\n")
     extras = {k: results.pop(k) for k in ("_decisions", "_beliefs") if k in results}
@@ -129,6 +138,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--trace", metavar="trace.jsonl", help="write the per-epoch trace here")
     p.add_argument("--figure", metavar="mission.png", help="draw the mission (Fig. 4/6 view)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--foxglove", type=int, metavar="PORT", default=None,
+                   help="serve the mission live on ws://127.0.0.1:PORT (Foxglove WebSocket; 0 = any free port)")
+    p.add_argument("--epoch-rate", type=float, metavar="HZ", default=None,
+                   help="with --foxglove: epochs per second, so that a person can watch (default 10)")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("keygen", help="make a swarm key file for message authentication")

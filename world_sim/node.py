@@ -1,18 +1,17 @@
 """The world_sim ROS 2 node: the mission core (:mod:`world_sim.mission.core`) driven over DDS.
 
-The core decides; this node does the I/O: it discovers the sensors, turns the core's actions into
-messages (``robot/neighbours`` at a decision point, each sensor's ``rx`` and ``detect`` for an epoch),
-turns messages into the core's events (``robot/cmd`` → a decision, every sensor's ``tx`` → the epoch
-closed), runs the timers (wall-clock epochs without lockstep, re-sends, latency) and supervises the
-sensors (one silent for ``dead_after`` seconds is marked dead). docs/DESIGN.md has the topics, the
-lockstep protocol and the dead-sensor rules.
+The core decides; this node does the I/O: it discovers the sensors, turns the core's actions into messages
+(``robot/neighbours`` at a decision point, each sensor's ``rx`` and ``detect`` for an epoch), turns messages into
+the core's events (``robot/cmd`` → a decision, every sensor's ``tx`` → the epoch closed), runs the timers
+(wall-clock epochs without lockstep, re-sends, latency) and supervises the sensors (one silent for ``dead_after``
+seconds is marked dead). docs/DESIGN.md has the topics, the lockstep protocol and the dead-sensor rules.
 """
 
 from __future__ import annotations
 
 import time
 from collections import Counter
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 import rclpy
@@ -43,10 +42,8 @@ class WorldSimNode(Node):
     core : MissionCore
         Fresh (not started); built from :func:`world_sim.sim.setup.setup_mission` with
         ``count_implausible=False`` (the sensors count what they drop; a launcher sums their reports).
-    trace : TraceWriter, optional
-        One line per closed epoch; closed when the mission ends.
-    progress : callable, optional
-        Called after every epoch with ``epoch``, ``state``, ``waypoint_belief``, ``distance``.
+    trace, progress, observers : optional
+        trace.jsonl; ``progress(dict)`` each epoch; ``see(action)`` each core action, ``close(results)`` at the end.
     context, node_name, parameter_services
         As for :class:`rclpy.node.Node`.
     key : SwarmKey, None or "auto"
@@ -57,7 +54,7 @@ class WorldSimNode(Node):
     """
 
     def __init__(self, *, core: MissionCore, trace: TraceWriter | None = None,
-                 progress: Callable[[dict], None] | None = None, context: Any = None,
+                 progress: Callable[[dict], None] | None = None, context: Any = None, observers: Sequence = (),
                  node_name: str = "world_sim", parameter_services: bool = True,
                  key: SwarmKey | str | None = AUTO_KEY, **options: Any) -> None:
         if not isinstance(core, MissionCore):
@@ -68,7 +65,7 @@ class WorldSimNode(Node):
         super().__init__(node_name, context=context, start_parameter_services=parameter_services)
         self.core = core
         s = core.scenario
-        self.trace = trace
+        self.trace, self.observers = trace, tuple(observers)
         self.progress = progress
         self.options = o = declare_world_parameters(self, s, defaults)
         self.lockstep, self.latency, self.dead_after = o.lockstep, o.latency, o.dead_after
@@ -182,6 +179,8 @@ class WorldSimNode(Node):
     # ------------------------------------------------------------------ the core's actions
     def _do(self, actions: list) -> None:
         for action in actions:
+            for observer in self.observers:
+                observer.see(action)
             if isinstance(action, EpochRecord):
                 self._record(action)
             elif isinstance(action, NextEpoch):
@@ -284,6 +283,8 @@ class WorldSimNode(Node):
         out["transport"] = self._transport_report()
         out["security"] = {"world": self.wire.report()}
         self.results = out
+        for observer in self.observers:
+            observer.close(out)
         if self.context.ok():  # else shut down under us (Ctrl-C in ros2 run): nobody to tell
             self._announce_end(out)
         if not self.done.done():

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -58,7 +58,8 @@ class InProcessSwarm:
 def run_mission(scenario: Scenario, *, trace_path: str | None = None,
                 progress: Callable[[dict], None] | None = None,
                 should_stop: Callable[[], bool] | None = None,
-                keep_decisions: bool = False, planner: Callable[..., Plan] = plan_path) -> dict[str, Any]:
+                keep_decisions: bool = False, planner: Callable[..., Plan] = plan_path,
+                observers: Sequence[Any] = ()) -> dict[str, Any]:
     """Run one mission and return its results (the content of results.json).
 
     Parameters
@@ -75,6 +76,10 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None,
         ``"_beliefs"`` (for figures).
     planner : callable
         The navigator's planner (``Navigator(planner=...)``); the figures pass one that records its calls.
+    observers : sequence
+        Objects with ``see(action)``, given every action of the core in order, and ``close(results)``,
+        called once at the end (``results`` None when the mission raised), e.g.
+        :class:`world_sim.live.foxglove.FoxgloveView`.
     """
     t0 = time.perf_counter()
     setup = setup_mission(scenario)
@@ -85,10 +90,13 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None,
     trace = TraceWriter(trace_path, s.to_dict()) if trace_path else None
     decisions: list[dict] = []
     beliefs_log: list[np.ndarray] = []
+    out: dict[str, Any] | None = None
     try:
         actions = deque(core.start(swarm.belief))
         while actions:
             action = actions.popleft()
+            for observer in observers:
+                observer.see(action)
             if isinstance(action, AskNavigator):
                 heard = action.heard
                 decision = navigator.decide(action.pose, heard.rel, heard.beliefs, epoch=action.epoch)
@@ -114,10 +122,12 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None,
                     trace.epoch(**action.trace_fields())
                 if progress is not None:
                     progress(action.progress)
+        out = core.results(wall_s=time.perf_counter() - t0)
     finally:
         if trace is not None:
             trace.close()
-    out = core.results(wall_s=time.perf_counter() - t0)
+        for observer in observers:
+            observer.close(out)
     if keep_decisions:
         out["_decisions"] = decisions
         out["_beliefs"] = beliefs_log
