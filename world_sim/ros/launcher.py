@@ -42,7 +42,7 @@ import sys
 import tempfile
 import time
 from dataclasses import dataclass
-from typing import Any, Callable, TextIO
+from typing import Any, Callable, Sequence, TextIO
 
 from sensor_agent.host import format_ids
 from world_sim.cli_common import StopFlag, check_mission_outputs, progress_printer, scenario_from_args
@@ -181,7 +181,7 @@ class _RunFiles:
 
 def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str | None = None,
            trace: str | None = None, figure: str | None = None, progress: bool | Callable[[dict], None] = False,
-           stream: TextIO | None = None) -> dict[str, Any]:
+           stream: TextIO | None = None, observers: Sequence[Any] = ()) -> dict[str, Any]:
     """Run one mission as a ROS 2 system and return its results (the content of results.json).
 
     Parameters
@@ -196,6 +196,9 @@ def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str
         callable gets each epoch's progress dict instead.
     stream : file, optional
         Where progress and worker failures are reported (default stderr).
+    observers : sequence
+        Given to the world node: ``see(action)`` of every action of the mission core, ``close(results)`` at
+        the end (e.g. :class:`world_sim.live.foxglove.FoxgloveView`; closed here if the node never started).
     """
     if not isinstance(scenario, Scenario):
         raise ValueError(f"scenario: expected a Scenario, got {type(scenario).__name__}")
@@ -231,7 +234,7 @@ def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str
                       worker_loss=options.worker_loss, stream=stream)
     show = progress if callable(progress) else progress_printer(stream, 10) if progress else None
     node, nav, worker_stats = _run_nodes(setup, options, files, pool, domain=domain, trace=trace, show=show,
-                                         stream=stream)
+                                         stream=stream, observers=tuple(observers))
 
     results = node.results
     # run_mission counts the links plausible_links drops; here each sensor counted its own. A worker that
@@ -257,7 +260,8 @@ def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str
 
 
 def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: WorkerPool, *, domain: int,
-               trace: str | None, show: Callable[[dict], None] | None, stream: TextIO) -> tuple[Any, Any, dict]:
+               trace: str | None, show: Callable[[dict], None] | None, stream: TextIO,
+               observers: tuple = ()) -> tuple[Any, Any, dict]:
     """Start the workers and the world and navigator nodes, spin until the mission ends, tear it all down.
 
     Returns the world node (its ``results`` and ``belief``), the navigator node and the workers' summed
@@ -291,6 +295,7 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
         core = MissionCore(scenario=s, world=setup.world, ranging_rng=setup.streams.ranging,
                            d_bar_stats=setup.d_bar_stats, count_implausible=False)
         node = WorldSimNode(core=core, lockstep=options.lockstep, trace=trace_writer, progress=show, context=ctx,
+                            observers=observers,
                             epoch_rate_hz=options.epoch_rate_hz,
                             discovery_timeout=options.discovery_timeout_for(s.n_sensors),
                             missing_tx=options.missing_tx, dead_after=options.dead_after, key=files.key)
@@ -313,6 +318,9 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
     finally:
         if node is not None and node.results is None:
             node.interrupt("interrupted" if stop() else "launcher error")
+        if node is None:  # else the node closed them when its mission ended
+            for observer in observers:
+                observer.close(None)
         pool.kill()
         worker_stats = sum_worker_stats([w.stats_file for w in pool.workers])
         files.remove()
@@ -365,8 +373,18 @@ def run_launch(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args)
     options = LaunchOptions.from_args(args)
     check_mission_outputs(args)
-    results = launch(scenario, options, out=args.out, trace=args.trace, figure=args.figure,
-                     progress=not args.quiet)
+    observers = []
+    if args.foxglove is not None:
+        from world_sim.live.foxglove import open_view  # start-up speed: only when asked for
+
+        # Paced by the world's own epoch clock (--epoch-rate), or as fast as the sensors answer (--lockstep).
+        observers.append(open_view(args.foxglove, scenario))
+    try:
+        results = launch(scenario, options, out=args.out, trace=args.trace, figure=args.figure,
+                         progress=not args.quiet, observers=observers)
+    finally:
+        for view in observers:
+            view.close(None)  # a no-op once the mission closed it
     ratio = results.get("path_ratio")
     epoch_s = results["launch"]["epoch_s"]
     print(f"success={results['success']} reason={results['reason']} epochs={results['epochs']} "
