@@ -40,7 +40,7 @@ from robot_navigator.kinematics import rollout
 from world_sim.mission.core import Decided, EpochRecord, Finish
 from world_sim.sim.scenario import Scenario
 
-__all__ = ["FoxgloveView", "ViewError", "TOPICS", "check_port", "open_view"]
+__all__ = ["FoxgloveView", "ViewError", "TOPICS", "POINT_FIELDS", "check_port", "open_view"]
 
 #: topic -> schema name of every channel the view serves.
 TOPICS = {
@@ -53,8 +53,10 @@ TOPICS = {
     "/mission/status": "foxglove.Log",
 }
 
+#: The float32 fields of each point of ``/world/swarm``, in order.
+POINT_FIELDS = ("x", "y", "z", "belief")
 _POINT_FIELDS = [fm.PackedElementField(name=name, offset=4 * i, type=fm.PackedElementFieldNumericType.Float32)
-                 for i, name in enumerate(("x", "y", "z", "belief"))]
+                 for i, name in enumerate(POINT_FIELDS)]
 _RED = fm.Color(r=0.85, g=0.1, b=0.1, a=1.0)
 _GREY = fm.Color(r=0.5, g=0.5, b=0.5, a=0.8)
 _BLACK = fm.Color(r=0.1, g=0.1, b=0.1, a=1.0)
@@ -233,12 +235,12 @@ class FoxgloveView:
         ts = _stamp(t)
         self.server.broadcast_time(ns)
         if self._swarm.has_sinks():
-            pts = np.zeros((e.positions.shape[0], 4), dtype="<f4")
+            pts = np.zeros((e.positions.shape[0], len(POINT_FIELDS)), dtype="<f4")
             pts[:, :2] = e.positions
             pts[:, 3] = rec.belief
             self._publish(self._swarm, "/world/swarm", ns, fm.PointCloud(
-                timestamp=ts, frame_id="world", pose=_pose(0.0, 0.0), point_stride=16, fields=_POINT_FIELDS,
-                data=pts.tobytes()))
+                timestamp=ts, frame_id="world", pose=_pose(0.0, 0.0), point_stride=pts.itemsize * pts.shape[1],
+                fields=_POINT_FIELDS, data=pts.tobytes()))
         self._publish(self._pose, "/world/robot_pose", ns,
                       fm.PoseInFrame(timestamp=ts, frame_id="world", pose=_pose(x, y, yaw)))
         self._publish(self._tf, "/tf", ns, fm.FrameTransforms(transforms=[

@@ -14,7 +14,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from tests.world_sim.live.foxglove_client import SUBPROTOCOL, FoxgloveClient
-from world_sim.live.foxglove import TOPICS, FoxgloveView, ViewError, check_port
+from world_sim.live.foxglove import POINT_FIELDS, TOPICS, FoxgloveView, ViewError, check_port
 from world_sim.mission.runner import run_mission
 from world_sim.sim.scenario import Scenario
 
@@ -70,7 +70,7 @@ def test_a_run_watched_over_websocket():
     assert len(clouds) >= 3
     for _, cloud in clouds:
         assert cloud["frame_id"] == "world"
-        assert [f["name"] for f in cloud["fields"]] == ["x", "y", "z", "belief"]
+        assert [f["name"] for f in cloud["fields"]] == list(POINT_FIELDS) == ["x", "y", "z", "belief"]
         assert cloud["point_stride"] == 16
         pts = np.frombuffer(cloud["data"], dtype="<f4").reshape(-1, 4)
         assert pts.shape[0] == SMALL["n_sensors"]
