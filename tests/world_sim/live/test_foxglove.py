@@ -191,3 +191,19 @@ def test_run_mission_gives_observers_every_action_then_the_results():
     assert rec.actions[0] == "AskNavigator" and rec.actions[-1] == "Finish"
     assert rec.actions.count("EpochRecord") == out["epochs"]
     assert rec.actions.count("Decided") == out["waiting_epochs"] + len(out["waypoints"])
+
+
+def test_server_speaks_foxglove_sdk_v1_only():
+    # What the README says of the viewers: one that offers only the old name is refused at the handshake.
+    from websockets.exceptions import InvalidStatus
+    from websockets.sync.client import connect
+
+    view = FoxgloveView(port=0, scenario=Scenario(), linger_s=0)
+    try:
+        with pytest.raises(InvalidStatus, match="HTTP 400"):
+            with connect(view.url, subprotocols=["foxglove.websocket.v1"], open_timeout=10):
+                pass
+        with connect(view.url, subprotocols=["foxglove.websocket.v1", SUBPROTOCOL], open_timeout=10) as ws:
+            assert ws.subprotocol == SUBPROTOCOL
+    finally:
+        view.close()
