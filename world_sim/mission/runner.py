@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -58,7 +58,8 @@ class InProcessSwarm:
 def run_mission(scenario: Scenario, *, trace_path: str | None = None, bag_path: str | None = None,
                 progress: Callable[[dict], None] | None = None,
                 should_stop: Callable[[], bool] | None = None,
-                keep_decisions: bool = False, planner: Callable[..., Plan] = plan_path) -> dict[str, Any]:
+                keep_decisions: bool = False, planner: Callable[..., Plan] = plan_path,
+                observers: Sequence[Any] = ()) -> dict[str, Any]:
     """Run one mission and return its results (the content of results.json).
 
     Parameters
@@ -77,6 +78,10 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None, bag_path: 
         ``"_beliefs"`` (for figures).
     planner : callable
         The navigator's planner (``Navigator(planner=...)``); the figures pass one that records its calls.
+    observers : sequence
+        Objects with ``see(action)``, given every action of the core in order, and ``close(results)``,
+        called once at the end (``results`` None when the mission raised: a bag keeps what it recorded),
+        e.g. :class:`world_sim.live.foxglove.FoxgloveView`.
     """
     t0 = time.perf_counter()
     setup = setup_mission(scenario)
@@ -84,20 +89,21 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None, bag_path: 
     core = MissionCore(scenario=s, world=world, ranging_rng=setup.streams.ranging, d_bar_stats=setup.d_bar_stats)
     navigator = Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed, planner=planner)
     swarm = InProcessSwarm(s, world)
-    bag = None
+    observers = list(observers)
     if bag_path:
         from world_sim.record.bag import BagRecorder  # here: rosbags loads only for a bag
 
-        bag = BagRecorder(bag_path, s)
+        observers.append(BagRecorder(bag_path, s))
     trace = TraceWriter(trace_path, s.to_dict()) if trace_path else None
     decisions: list[dict] = []
     beliefs_log: list[np.ndarray] = []
+    out: dict[str, Any] | None = None
     try:
         actions = deque(core.start(swarm.belief))
         while actions:
             action = actions.popleft()
-            if bag is not None:
-                bag.see(action)
+            for observer in observers:
+                observer.see(action)
             if isinstance(action, AskNavigator):
                 heard = action.heard
                 decision = navigator.decide(action.pose, heard.rel, heard.beliefs, epoch=action.epoch)
@@ -123,14 +129,12 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None, bag_path: 
                     trace.epoch(**action.trace_fields())
                 if progress is not None:
                     progress(action.progress)
+        out = core.results(wall_s=time.perf_counter() - t0)
     finally:
         if trace is not None:
             trace.close()
-        if bag is not None and not core.finished:
-            bag.close()  # broken off by an exception: keep what was recorded
-    out = core.results(wall_s=time.perf_counter() - t0)
-    if bag is not None:
-        bag.close(out)
+        for observer in observers:
+            observer.close(out)
     if keep_decisions:
         out["_decisions"] = decisions
         out["_beliefs"] = beliefs_log
