@@ -1,6 +1,7 @@
 """The world node's options: one validated object, and the node parameters that override it."""
 
 import json
+import sys
 import tomllib
 from pathlib import Path
 
@@ -63,7 +64,9 @@ def test_the_node_parameters_a_params_file_may_give_are_the_world_nodes_own(ros)
 
 def test_the_example_params_file_is_installed():
     data_files = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["data-files"]
-    assert data_files["share/world_sim/config"] == ["resource/world_sim/config/swarm.yaml"]
+    assert "resource/world_sim/config/swarm.yaml" in data_files["share/world_sim/config"]
+    installed = Path(sys.prefix) / "share" / "world_sim" / "config" / "swarm.yaml"  # make test installs first
+    assert installed.read_text() == SWARM.read_text()
 
 
 def test_every_node_reads_its_own_section_of_the_example_params_file():
