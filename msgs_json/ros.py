@@ -11,6 +11,7 @@ import array
 import contextlib
 import os
 import re
+import signal
 import sys
 import tempfile
 from typing import Any, Callable, Iterator, TypeVar
@@ -24,6 +25,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from .auth import SwarmKey, load_key
 
@@ -122,7 +124,7 @@ def _quiet_stderr(keep: Callable[[], bool]) -> Iterator[None]:
 
 
 @contextlib.contextmanager
-def ros_session(args: list[str] | None = None) -> Iterator[None]:
+def ros_session(args: list[str] | None = None, *, own_signals: bool = False) -> Iterator[None]:
     """``rclpy.init(args=args)`` ... ``rclpy.try_shutdown()``, the ros2/examples ``with rclpy.init()``.
 
     Jazzy's ``rclpy.init`` returns None (it is a context manager only from Kilted on).
@@ -138,7 +140,10 @@ def ros_session(args: list[str] | None = None) -> Iterator[None]:
     failed: list[Exception] = []
     with _quiet_stderr(keep=lambda: not failed):
         try:
-            rclpy.init(args=args)
+            # own_signals: the caller handles SIGINT/SIGTERM itself (rclpy's handler would raise
+            # KeyboardInterrupt wherever the executor happens to be, even inside its C++ callbacks).
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO if own_signals
+                       else SignalHandlerOptions.ALL)
         except _rclpy.RCLError as exc:  # rcl refused the arguments
             failed.append(exc)
     if failed:
@@ -246,7 +251,9 @@ def run_node(make_node: Callable[[], _N], args: list[str] | None, name: str, *,
         ``finish(node)`` once the spin is over however it ended (also on Ctrl-C), still inside the session:
         write results, say.
 
-    Ctrl-C and an external shutdown end the program quietly.
+    Ctrl-C (SIGINT), SIGTERM and an external shutdown end the spin quietly: the signals only set a flag
+    that the spin loop reads (at most ``spin_until``'s period later), so no KeyboardInterrupt is ever raised
+    inside the executor; ``finish`` still runs.
 
     Raises
     ------
@@ -256,10 +263,13 @@ def run_node(make_node: Callable[[], _N], args: list[str] | None, name: str, *,
     """
     from rclpy.experimental import EventsExecutor
 
+    signalled: list[int] = []
+    previous = {sig: signal.signal(sig, lambda signum, frame: signalled.append(signum))
+                for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         with contextlib.ExitStack() as session:
             try:
-                session.enter_context(ros_session(args))
+                session.enter_context(ros_session(args, own_signals=True))
                 node = make_node()
             except ValueError as exc:
                 print(f"{name}: {exc}", file=sys.stderr)
@@ -267,10 +277,14 @@ def run_node(make_node: Callable[[], _N], args: list[str] | None, name: str, *,
             executor = EventsExecutor()
             executor.add_node(node)
             try:
-                spin_until(executor, context=node.context, stop=None if stop is None else (lambda: stop(node)),
+                spin_until(executor, context=node.context,
+                           stop=lambda: bool(signalled) or (stop is not None and stop(node)),
                            future=None if future is None else future(node))
             finally:
                 if finish is not None:
                     finish(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)

@@ -234,7 +234,8 @@ def test_ament_index_finds_the_executables(monkeypatch, package):
     assert (Path(get_package_share_directory(package)) / "package.xml").is_file()
 
 
-def test_ros2_run_style_sensor_agent_publishes_and_exits_cleanly(ros):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_ros2_run_style_sensor_agent_publishes_and_exits_cleanly(ros, sig):
     exe = Path(sys.prefix) / "lib" / "sensor_agent" / "sensor_agent"
     env = {**os.environ, "ROS_DOMAIN_ID": str(ros.domain_id)}
     peer = ros.node("listener")
@@ -245,12 +246,13 @@ def test_ros2_run_style_sensor_agent_publishes_and_exits_cleanly(ros):
         assert ros.spin_until(lambda: tx.items, timeout=20)
         msg = decode("belief", tx.items[0])
         assert (msg["sender"], msg["epoch"], msg["belief"]) == (0, 0, 0.0)
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(sig)
         _, err = proc.communicate(timeout=10)
     finally:
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 0, err
+    assert "Traceback" not in err
 
 
 def test_domain_ids_stay_in_100_199_and_differ_between_consecutive_launches():
