@@ -185,8 +185,12 @@ def test_launch_runs_on_the_users_ros_domain_id_with_their_discovery_settings(tm
             got = _environ(pid)
             assert {k: got.get(k) for k in env} == env
         # `swarmnav inspect` without --domain in the user's shell (the same variables): it sees the swarm.
-        seen = subprocess.run([sys.executable, "-m", "world_sim.cli", "inspect", "--wait", "2"], cwd=ROOT,
-                              capture_output=True, text=True, timeout=60, env={**os.environ, **env})
+        # Node names are discovered after endpoints: on a loaded machine a short --wait lists topics only.
+        for _ in range(4):
+            seen = subprocess.run([sys.executable, "-m", "world_sim.cli", "inspect", "--wait", "3"], cwd=ROOT,
+                                  capture_output=True, text=True, timeout=60, env={**os.environ, **env})
+            if "/world_sim" in seen.stdout and "/robot_navigator" in seen.stdout:
+                break
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=30)
     finally:
