@@ -24,7 +24,7 @@ from msgs_json.wire import Wire
 from world_sim.mission.core import AskNavigator, EpochRecord, Finish, MissionCore, NextEpoch
 from world_sim.mission.results import TraceWriter, write_results
 from world_sim.ros.ledger import TxLedger
-from world_sim.ros.live import LiveTopics
+from world_sim.ros.watched import WatchedTopics
 from world_sim.ros.navigator_io import NavigatorLink, decision_of
 from world_sim.ros.params import (WorldNodeOptions, declare_scenario_parameters, declare_world_parameters,
                                   scenario_from_parameters)
@@ -99,7 +99,7 @@ class WorldSimNode(Node):
         self.sensors = SensorChannels(self, w, n, on_tx=self._on_tx, max_epoch=lambda: self.world.epoch,
                                       latency=self.latency)
         self.navigator = NavigatorLink(self, w, on_cmd=self._on_cmd, max_epoch=lambda: self.world.epoch)
-        self.live = LiveTopics(self, w, core, marker_every=o.marker_every)
+        self.watched = WatchedTopics(self, w, core, marker_every=o.marker_every)
         self._discovery_timer = self.create_timer(0.05, self._check_discovery)
         self._resend_timer = self.create_timer(self.options.resend_period / 2.0, self._resend)
         self._tick_timer = None
@@ -222,7 +222,7 @@ class WorldSimNode(Node):
             self.trace.epoch(**rec.trace_fields())
         if self.progress is not None:
             self.progress(rec.progress)
-        self.live.epoch(rec)
+        self.watched.epoch(rec)
 
     # ------------------------------------------------------------------ supervision
     def _resend(self) -> None:
@@ -303,7 +303,7 @@ class WorldSimNode(Node):
         }
 
     def _announce_end(self, out: dict[str, Any]) -> None:
-        self.live.end(out)
+        self.watched.end(out)
         level = self.get_logger().info if out["success"] else self.get_logger().warning
         level(f"mission over after {self.world.epoch} epochs: {out['reason']}")
 

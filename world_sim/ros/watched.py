@@ -1,6 +1,6 @@
 """The world's topics for people and their tools: the epoch tick, sim time, the true pose, the markers.
 
-:class:`LiveTopics` publishes what a closed epoch and the mission's end show (``world/epoch``, ``/clock``,
+:class:`WatchedTopics` publishes what a closed epoch and the mission's end show (``world/epoch``, ``/clock``,
 ``world/robot_pose``, ``world/markers``, ``mission/status``); a message nobody subscribes to is not built.
 """
 
@@ -24,7 +24,7 @@ from msgs_json.ros import LATCHED_QOS, STREAM_QOS
 from msgs_json.wire import Wire
 from world_sim.mission.core import EpochRecord, MissionCore
 
-__all__ = ["LiveTopics", "stamp"]
+__all__ = ["WatchedTopics", "stamp"]
 
 def stamp(seconds: float) -> Time:
     """A builtin_interfaces/Time of ``seconds`` of sim time."""
@@ -32,7 +32,7 @@ def stamp(seconds: float) -> Time:
     return Time(sec=sec, nanosec=int(round((seconds - sec) * 1e9)) % 1_000_000_000)
 
 
-class LiveTopics:
+class WatchedTopics:
     """The world node's publishers of what people watch; ``marker_every`` epochs between marker updates."""
 
     def __init__(self, node: Node, wire: Wire, core: MissionCore, *, marker_every: int) -> None:
