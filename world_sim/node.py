@@ -24,11 +24,11 @@ from msgs_json.wire import Wire
 from world_sim.mission.core import AskNavigator, EpochRecord, Finish, MissionCore, NextEpoch
 from world_sim.mission.results import TraceWriter, write_results
 from world_sim.ros.ledger import TxLedger
-from world_sim.ros.watched import WatchedTopics
 from world_sim.ros.navigator_io import NavigatorLink, decision_of
 from world_sim.ros.params import (WorldNodeOptions, declare_scenario_parameters, declare_world_parameters,
                                   scenario_from_parameters)
 from world_sim.ros.sensor_io import SensorChannels
+from world_sim.ros.watched import WatchedTopics
 from world_sim.sim.setup import setup_mission
 
 __all__ = ["WorldSimNode", "main"]
