@@ -10,8 +10,9 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
+from typing import Any
 
-__all__ = ["atomic_write", "default_file_mode"]
+__all__ = ["atomic_write", "default_file_mode", "read_yaml"]
 
 
 def default_file_mode() -> int:
@@ -53,3 +54,25 @@ def atomic_write(path: str | os.PathLike[str], data: str | bytes, *, mode: int |
         except OSError:
             pass
         raise
+
+
+def read_yaml(path: str | os.PathLike[str], option: str) -> Any:
+    """The YAML document in ``path``; a ValueError of one line naming ``option`` and the file otherwise.
+
+    The wording is shared by ``--scenario`` files and ROS ``--params-file`` files.
+    """
+    import yaml  # here: the message layer needs YAML only for files
+
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ValueError(f"{option} {path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{option} {path}: not UTF-8 text") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise ValueError(f"{option} {path}: not valid YAML{where}") from None
+

@@ -17,7 +17,6 @@ import tempfile
 from typing import Any, Callable, Iterator, TypeVar
 
 import rclpy
-import yaml
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException
@@ -28,6 +27,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from .auth import SwarmKey, load_key
+from .files import read_yaml
 
 __all__ = ["AUTO_KEY", "SENSOR_QOS", "LATCHED_QOS", "STREAM_QOS", "RosArgumentError", "check_params_file",
            "ros_session", "spin_until", "declare_checked", "resolve_key", "run_node"]
@@ -71,18 +71,9 @@ def check_params_file(path: str) -> None:
     ``--params-file`` for ``--scenario``.
     """
     try:
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
-    except OSError as exc:
-        raise RosArgumentError(f"--params-file {path}: cannot read ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise RosArgumentError(f"--params-file {path}: not UTF-8 text") from None
-    try:
-        loaded = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise RosArgumentError(f"--params-file {path}: not valid YAML{where}") from None
+        loaded = read_yaml(path, "--params-file")
+    except ValueError as exc:
+        raise RosArgumentError(str(exc)) from None
     if not isinstance(loaded, dict):
         raise RosArgumentError(f"--params-file {path}: expected a mapping of node names to "
                                "{ros__parameters: {...}}")

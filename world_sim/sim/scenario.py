@@ -18,6 +18,8 @@ from typing import Any, Mapping
 
 import yaml
 
+from msgs_json.files import read_yaml
+
 from world_sim.sim.rules import Rule, at_least, interval, key, non_negative, one_of, positive
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_overrides", "parameter_table", "KERNELS"]
@@ -352,15 +354,9 @@ def load_scenario(path: str | Path | None = None, overrides: Mapping[str, Any] |
     if path is not None:
         p = Path(path)
         try:
-            text = p.read_text()
-        except OSError as exc:
-            raise ScenarioError(f"--scenario {p}: cannot read ({exc.strerror})") from None
-        try:
-            loaded = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            where = f" at line {mark.line + 1}" if mark is not None else ""
-            raise ScenarioError(f"--scenario {p}: not valid YAML{where}") from None
+            loaded = read_yaml(p, "--scenario")
+        except ValueError as exc:
+            raise ScenarioError(str(exc)) from None
         if loaded is None:
             loaded = {}
         if not isinstance(loaded, dict):
