@@ -19,8 +19,9 @@ import importlib
 import sys
 from typing import Sequence
 
-from world_sim.cli_common import (PROG, CliError, StopFlag, add_bag_argument, add_scenario_arguments,
-                                  check_mission_outputs, check_output_path, progress_printer, scenario_from_args)
+from world_sim.cli_common import (PROG, CliError, StopFlag, add_mission_output_arguments,
+                                  add_scenario_arguments, check_mission_outputs, check_output_path,
+                                  progress_printer, scenario_from_args)
 from world_sim.sim.scenario import ScenarioError
 
 # scenario_from_args and add_scenario_arguments stay importable from here (they were public here first);
@@ -134,13 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("run", help="run the mission in one process")
     add_scenario_arguments(p)
-    p.add_argument("--out", metavar="results.json", help="write the results here (atomically)")
-    p.add_argument("--trace", metavar="trace.jsonl", help="write the per-epoch trace here")
-    p.add_argument("--figure", metavar="mission.png", help="draw the mission (Fig. 4/6 view)")
-    add_bag_argument(p)
-    p.add_argument("--quiet", action="store_true", help="no progress line")
-    p.add_argument("--foxglove", type=int, metavar="PORT", default=None,
-                   help="serve the mission live on ws://127.0.0.1:PORT (Foxglove WebSocket; 0 = any free port)")
+    add_mission_output_arguments(p)
     p.add_argument("--epoch-rate", type=float, metavar="HZ", default=None,
                    help="with --foxglove: epochs per second, so that a person can watch (default 10)")
     p.set_defaults(func=cmd_run)

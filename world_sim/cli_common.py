@@ -19,7 +19,7 @@ from world_sim.sim.scenario import Scenario, load_scenario, parse_overrides
 
 __all__ = ["PROG", "CliError", "add_scenario_arguments", "nonneg_int", "scenario_from_args", "StopFlag",
            "progress_printer", "check_output_path", "check_mission_outputs", "add_bag_argument",
-           "check_bag_argument"]
+           "check_bag_argument", "add_mission_output_arguments"]
 
 PROG = "swarmnav"
 
@@ -104,6 +104,17 @@ def check_mission_outputs(args: argparse.Namespace) -> None:
     check_output_path(args.trace, "--trace")
     check_output_path(args.figure, "--figure", figure=True)
     check_bag_argument(args)
+
+
+def add_mission_output_arguments(p: argparse.ArgumentParser) -> None:
+    """--out, --trace, --figure, --bag, --quiet and --foxglove: what run and launch write and show."""
+    p.add_argument("--out", metavar="results.json", help="write the results here (atomically)")
+    p.add_argument("--trace", metavar="trace.jsonl", help="write the per-epoch trace here")
+    p.add_argument("--figure", metavar="mission.png", help="draw the mission (Fig. 4/6 view)")
+    add_bag_argument(p)
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--foxglove", type=int, metavar="PORT", default=None,
+                   help="serve the mission live on ws://127.0.0.1:PORT (Foxglove WebSocket; 0 = any free port)")
 
 
 def add_bag_argument(p: argparse.ArgumentParser) -> None:

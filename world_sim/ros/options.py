@@ -20,7 +20,7 @@ import os
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from world_sim.cli_common import CliError, add_bag_argument, add_scenario_arguments
+from world_sim.cli_common import CliError, add_mission_output_arguments, add_scenario_arguments
 
 __all__ = ["LaunchOptions", "LaunchOptionError", "add_launch_arguments", "RosDiscovery", "domain_from_env",
            "DOMAIN_ENV", "DISCOVERY_ENV", "DISCOVERY_RANGES", "DOMAIN_SOURCES"]
@@ -316,10 +316,4 @@ def add_launch_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dead-after", type=float, default=10.0, metavar="S",
                    help="seconds a sensor may keep the world waiting before it is marked dead (default 10, "
                         "0 = never)")
-    p.add_argument("--out", metavar="results.json", help="write the results here (atomically)")
-    p.add_argument("--trace", metavar="trace.jsonl", help="write the per-epoch trace here")
-    p.add_argument("--figure", metavar="mission.png", help="draw the mission")
-    add_bag_argument(p)
-    p.add_argument("--quiet", action="store_true", help="no progress line")
-    p.add_argument("--foxglove", type=int, metavar="PORT", default=None,
-                   help="serve the mission live on ws://127.0.0.1:PORT (Foxglove WebSocket; 0 = any free port)")
+    add_mission_output_arguments(p)
