@@ -6,7 +6,9 @@ This is what the launcher's worker processes run::
         --key-file /tmp/swarmnav-key-x/swarm.key --stats-file /tmp/w0.json
 
 A process per sensor would mean a DDS participant and an interpreter per sensor; a host holds a share
-of the sensors instead. It dies with its parent (``PR_SET_PDEATHSIG``) so a killed launcher leaves no
+of the sensors instead. Its sensor nodes are ``swarm_only``: each announces its tx writer and its rx and
+detect readers and nothing else (no parameter services, ``/parameter_events``, ``~/get_type_description`` or
+``/rosout``), since every endpoint is one more for each remote participant to discover. It dies with its parent (``PR_SET_PDEATHSIG``) so a killed launcher leaves no
 orphans, and ends cleanly on SIGINT/SIGTERM (exit status 0).
 
 The swarm key comes from ``--key-file``, else ``$SWARMNAV_KEY``; ``--no-auth`` runs unsigned. On a clean
@@ -147,7 +149,7 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
     nodes: list[Any] = []
     crashed: list[Any] = []
     try:
-        nodes = [SensorAgentNode(agent=a, context=ctx, parameter_services=False, discovery_period=discovery_period,
+        nodes = [SensorAgentNode(agent=a, context=ctx, swarm_only=True, discovery_period=discovery_period,
                                  insider_belief=lie if a.sensor_id in liars else None, key=key,
                                  stop_epoch=crash_epoch if a.sensor_id in crash else 0) for a in agents]
         executor = EventsExecutor(context=ctx)

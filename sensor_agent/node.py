@@ -41,6 +41,7 @@ from typing import Any
 
 import rclpy
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
 from msgs_json.auth import SwarmKey
@@ -68,6 +69,14 @@ def signer_name(sensor_id: int) -> str:
     return f"sensor_{int(sensor_id)}.{secrets.token_hex(4)}"
 
 
+class _Unannounced:
+    """Stands in for the ``/parameter_events`` writer of a ``swarm_only`` node: rclpy publishes to it on
+    every parameter declaration, and the events go nowhere."""
+
+    def publish(self, msg: Any) -> None:  # noqa: ARG002
+        return None
+
+
 class SensorAgentNode(Node):
     """A ROS 2 node wrapping one :class:`SensorBelief`.
 
@@ -83,8 +92,13 @@ class SensorAgentNode(Node):
         Make this sensor an insider: it holds the key but always broadcasts this belief, whatever it
         hears (the threat model of the robust option). Parameter ``insider_belief``, -1 = honest.
     parameter_services : bool
-        Start the parameter services. A host of hundreds of sensors turns them off: six services per
-        node would dominate DDS discovery.
+        Start the parameter services and log to ``/rosout``.
+    swarm_only : bool
+        Announce only the swarm's endpoints (the tx writer, the rx and detect readers): no parameter
+        services, no ``/rosout``, no ``/parameter_events`` writer, no ``~/get_type_description`` service,
+        whatever ``parameter_services`` says. A host of hundreds of sensors sets it: every node's extras
+        are endpoints each remote participant must discover (150 sensors: 451 DDS writers instead of 150).
+        Parameter events are then not published at all (nobody could change a parameter anyway).
     discovery_period : float
         Seconds between re-sends of the latest tx until the world's first message arrives.
     key : SwarmKey, None or "auto"
@@ -98,15 +112,24 @@ class SensorAgentNode(Node):
     def __init__(self, *, agent: SensorBelief | None = None, context: Any = None, node_name: str | None = None,
                  insider_belief: float | None = None, parameter_services: bool = True,
                  discovery_period: float = 0.5, key: SwarmKey | str | None = AUTO_KEY,
-                 stop_epoch: int = 0, parameter_overrides: list | None = None) -> None:
+                 stop_epoch: int = 0, parameter_overrides: list | None = None, swarm_only: bool = False) -> None:
         if agent is not None and not isinstance(agent, SensorBelief):
             raise ValueError(f"agent: expected a SensorBelief, got {type(agent).__name__}")
         if not discovery_period > 0:
             raise ValueError(f"discovery_period: must be > 0, got {discovery_period!r}")
         if node_name is None:
             node_name = f"sensor_{agent.sensor_id}" if agent is not None else "sensor_agent"
-        super().__init__(node_name, context=context, start_parameter_services=parameter_services,
-                         enable_rosout=parameter_services, parameter_overrides=parameter_overrides)
+        overrides = list(parameter_overrides or [])
+        if swarm_only:
+            # rclpy's own switch for the service; last, so it wins over any other override.
+            overrides.append(Parameter("start_type_description_service", value=False))
+        extras = bool(parameter_services) and not swarm_only
+        self._mute_parameter_events = bool(swarm_only)  # read by create_publisher during Node.__init__
+        try:
+            super().__init__(node_name, context=context, start_parameter_services=extras, enable_rosout=extras,
+                             parameter_overrides=overrides)
+        finally:
+            self._mute_parameter_events = False
         defaults = agent if agent is not None else SensorBelief(0, theta=0.02, d_bar=1)
         sensor_id = declare_checked(self, "sensor_id", int(defaults.sensor_id))
         theta = declare_checked(self, "theta", float(defaults.theta))
@@ -160,6 +183,16 @@ class SensorAgentNode(Node):
         self.create_subscription(String, topics["detect"], self._on_detect, SENSOR_QOS, raw=True)
         self._publish_tx()
         self._discovery = self.create_timer(discovery_period, self._publish_tx)
+
+    def create_publisher(self, msg_type: Any, topic: str, *args: Any, **kwargs: Any) -> Any:
+        """As :meth:`rclpy.node.Node.create_publisher`; a ``swarm_only`` node gets no ``/parameter_events`` writer.
+
+        rclpy has no option against the writer it creates for every node; intercepting its creation (rather
+        than destroying it afterwards) means the writer is never announced at all.
+        """
+        if self._mute_parameter_events and topic == "/parameter_events":
+            return _Unannounced()
+        return super().create_publisher(msg_type, topic, *args, **kwargs)
 
     # ------------------------------------------------------------------
     def _claim(self, belief: float) -> float:
