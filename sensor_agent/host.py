@@ -8,8 +8,9 @@ This is what the launcher's worker processes run::
 A process per sensor would mean a DDS participant and an interpreter per sensor; a host holds a share
 of the sensors instead. Its sensor nodes are ``swarm_only``: each announces its tx writer and its rx and
 detect readers and nothing else (no parameter services, ``/parameter_events``, ``~/get_type_description`` or
-``/rosout``), since every endpoint is one more for each remote participant to discover. It dies with its parent (``PR_SET_PDEATHSIG``) so a killed launcher leaves no
-orphans, and ends cleanly on SIGINT/SIGTERM (exit status 0).
+``/rosout``), since every endpoint is one more for each remote participant to discover. It dies with its
+parent (``PR_SET_PDEATHSIG``) so a killed launcher leaves no orphans, and ends cleanly on SIGINT/SIGTERM
+(exit status 0).
 
 The swarm key comes from ``--key-file``, else ``$SWARMNAV_KEY``; ``--no-auth`` runs unsigned. On a clean
 exit the host writes what its sensors dropped (verifier outcomes summed, reasons) to ``--stats-file``.
