@@ -265,10 +265,13 @@ def signed_mutant(draw: Any, kind: str, base: Any, *, key: SwarmKey, sender: str
     label = draw(st.sampled_from(MUTANT_KINDS))
     obj = base(draw)
     epoch = obj["epoch"]
+    # The nonce is drawn, not random: the text is then a function of the draws, which hypothesis requires
+    # of the draws that follow (the mutations depend on the text).
+    nonce = draw(st.binary(min_size=16, max_size=16)).hex()
     if label == "payload:resigned":
-        text = sign_raw(key, draw(mutated_payload(obj)), sender=sender, epoch=epoch)
+        text = sign_raw(key, draw(mutated_payload(obj)), sender=sender, epoch=epoch, nonce=nonce)
     else:
-        text = draw(mutate_text(sign_raw(key, obj, sender=sender, epoch=epoch)))
+        text = draw(mutate_text(sign_raw(key, obj, sender=sender, epoch=epoch, nonce=nonce)))
         if label == "text:resigned":
             text = resign(key, text)
     if draw(st.booleans()):
