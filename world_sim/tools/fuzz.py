@@ -357,7 +357,7 @@ def _fuzz_target(t: _Target, path: str, cases: int, seed: int) -> dict[str, Any]
 
 
 def run_fuzz(*, cases: int, kinds: Sequence[str] = KINDS, paths: Sequence[str] = PATHS, seed: int = 0,
-             domain_id: int | None = None) -> dict[str, dict[str, dict[str, Any]]]:
+             domain_id: int | None = None, check_only: bool = False) -> dict[str, dict[str, dict[str, Any]]]:
     """Fuzz ``kinds`` on ``paths``, ``cases`` cases each; ``{kind: {path: figures}}``.
 
     Figures: ``cases``, ``crashes``, ``accepted_forgeries``, ``accepted_invalid``, ``fast_not_unchanged``,
@@ -369,10 +369,13 @@ only if genuine, i.e. the mutation re-formatted the text and nothing else), ``se
     """
     if isinstance(cases, bool) or not isinstance(cases, int) or cases < 1:
         raise ValueError(f"cases: expected an integer >= 1, got {cases!r}")
+    # check_only: validate the arguments and return {} (the command tells usage errors from failures so).
     if not kinds or any(k not in KINDS for k in kinds):
         raise ValueError(f"kinds: expected some of {', '.join(KINDS)}, got {list(kinds)!r}")
     if not paths or any(p not in PATHS for p in paths):
         raise ValueError(f"paths: expected some of {', '.join(PATHS)}, got {list(paths)!r}")
+    if check_only:  # the arguments only: a failure of the run itself is not a usage error
+        return {}
     domain_id = 100 + os.getpid() % 100 if domain_id is None else domain_id
     results: dict[str, dict[str, dict[str, Any]]] = {k: {} for k in kinds}
     for keyed in (False, True):
@@ -424,12 +427,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     args = p.parse_args(argv)
     paths = {"no": ("plain",), "yes": ("signed", "structured"), "both": PATHS}[args.signed]
+    kinds = [k for k in args.kinds.split(",") if k]
     try:
-        results = run_fuzz(cases=args.cases, kinds=[k for k in args.kinds.split(",") if k], paths=paths,
-                           seed=args.seed, domain_id=args.domain)
+        run_fuzz(cases=args.cases, kinds=kinds, paths=paths, seed=args.seed, domain_id=args.domain, check_only=True)
     except ValueError as exc:
         print(f"fuzz: {exc}", file=sys.stderr)
         return 2
+    results = run_fuzz(cases=args.cases, kinds=kinds, paths=paths, seed=args.seed, domain_id=args.domain)
     print(json.dumps(results, indent=1) if args.json else _table(results))
     bad = sum(r["crashes"] + r["accepted_forgeries"] + r["accepted_invalid"] + r["fast_not_unchanged"]
               for paths_ in results.values() for r in paths_.values())

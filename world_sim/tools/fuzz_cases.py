@@ -232,7 +232,7 @@ def mutate_text(draw: Any, text: str) -> str:
             j = min(n, i + draw(st.integers(1, 40)))
             text = text[:j] + text[i:j] + text[j:]
         elif op == "digit":
-            digits = [k for k, c in enumerate(text) if c.isdigit()]
+            digits = [k for k, c in enumerate(text) if c in "0123456789"]  # not isdigit: "³" is one
             if digits:
                 k = draw(st.sampled_from(digits))
                 text = text[:k] + str((int(text[k]) + draw(st.integers(1, 9))) % 10) + text[k + 1:]

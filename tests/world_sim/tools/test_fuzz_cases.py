@@ -126,3 +126,10 @@ def test_run_fuzz_checks_its_arguments_before_any_ros(kw, match):
 
     with pytest.raises(ValueError, match=match):
         run_fuzz(**kw)
+
+
+@SETTINGS
+@given(mutate_text("\u00b3\u0663 1 \u00b2"))
+def test_digit_bumps_only_ascii_digits(text):
+    """Regression: str.isdigit() is true of "³" and "٣", which int() refuses; the fuzzer itself crashed."""
+    assert isinstance(text, str)
