@@ -133,3 +133,18 @@ def test_run_fuzz_checks_its_arguments_before_any_ros(kw, match):
 def test_digit_bumps_only_ascii_digits(text):
     """Regression: str.isdigit() is true of "³" and "٣", which int() refuses; the fuzzer itself crashed."""
     assert isinstance(text, str)
+
+
+def test_a_key_holder_s_duplicate_keys_take_the_fast_path_as_orjson_reads_them():
+    """Found by the fuzz at 10^4 cases (detect, text:resigned): duplicate keys whose MAC the key holder made
+    over those bytes are accepted, the last value winning; the strict parser would refuse the text. Only a
+    key holder can make one, and what it admits he could sign canonically (docs/DESIGN.md, Security)."""
+    tk = topic_key(KEY, "sensors/s3/detect")
+    genuine = sign(tk, "detect", {"epoch": 3, "detected": True}, sender="world_sim", epoch=3)
+    dup = resign(tk, genuine.replace('"schema":"detect/1"', '"schema":true,"epoch":3,"schema":"detect/1"'))
+    w = Wire(key=KEY, sender="me")
+    got = w.decode(w.topic("sensors/s3/detect"), "detect", dup)
+    assert got == {"schema": "detect/1", "epoch": 3, "detected": True} and w.fast == 1
+    assert schema_verdict("detect", dup) == "invalid" and schema_verdict("detect", json.dumps(got)) == "unchanged"
+    w2 = Wire(key=KEY, sender="me")  # the same bytes under another key holder's MAC: a forgery
+    assert w2.decode(w2.topic("sensors/s3/detect"), "detect", resign(WRONG_KEY, dup)) is None
