@@ -14,6 +14,7 @@ import re
 import signal
 import sys
 import tempfile
+import time
 from typing import Any, Callable, Iterator, TypeVar
 
 import rclpy
@@ -29,7 +30,7 @@ from rclpy.signals import SignalHandlerOptions
 from .auth import SwarmKey, load_key
 from .files import read_yaml
 
-__all__ = ["AUTO_KEY", "SENSOR_QOS", "LATCHED_QOS", "STREAM_QOS", "RosArgumentError", "check_params_file",
+__all__ = ["PrivateRos", "AUTO_KEY", "SENSOR_QOS", "LATCHED_QOS", "STREAM_QOS", "RosArgumentError", "check_params_file",
            "ros_session", "spin_until", "declare_checked", "resolve_key", "run_node"]
 
 #: ``key=AUTO_KEY``: the ``key_file`` parameter, else ``$SWARMNAV_KEY``, else no authentication.
@@ -279,3 +280,47 @@ def run_node(make_node: Callable[[], _N], args: list[str] | None, name: str, *,
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+
+
+class PrivateRos:
+    """A Context of its own on ``domain_id`` (no signal handlers) with an EventsExecutor over its nodes.
+
+    What a tool or a test needs to run nodes in process, isolated from every other ROS system on the machine.
+    """
+
+    def __init__(self, domain_id: int, args: list[str] | None = None) -> None:
+        from rclpy.context import Context
+        from rclpy.experimental import EventsExecutor
+
+        self.domain_id = domain_id
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id, args=args or [],
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.executor = EventsExecutor(context=self.context)
+        self.nodes: list[Any] = []
+
+    def add(self, node: Any) -> Any:
+        """Spin ``node`` with the others; it is destroyed by :meth:`close`."""
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def spin_until(self, predicate: Callable[[], bool], timeout: float = 10.0) -> bool:
+        """Spin until ``predicate()`` is true; False on timeout."""
+        end = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > end:
+                return False
+            self.executor.spin_once(timeout_sec=0.02)
+        return True
+
+    def close(self) -> None:
+        for node in self.nodes:
+            try:
+                node.destroy_node()
+            except Exception:  # noqa: BLE001 - already destroyed with its context
+                pass
+        self.executor.shutdown()
+        if self.context.ok():
+            rclpy.shutdown(context=self.context)
+

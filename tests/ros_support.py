@@ -17,51 +17,23 @@ from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from msgs_json.ros import PrivateRos
+
 # The pure helpers, re-exported for the ROS tests that import them from here.
 from tests.support import FUZZ, JSON, WRONG_KEY, feed, fresh_domain_id, garbage, sign_raw  # noqa: F401
 
-class Ros:
-    """A Context on a fresh domain with an EventsExecutor; :meth:`spin_until` drives it."""
 
-    def __init__(self, domain_id: int, args: list[str] | None = None) -> None:
-        self.domain_id = domain_id
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id, args=args or [],
-                   signal_handler_options=SignalHandlerOptions.NO)
-        self.executor = EventsExecutor(context=self.context)
-        self.nodes: list[Any] = []
-
-    def add(self, node: Any) -> Any:
-        self.nodes.append(node)
-        self.executor.add_node(node)
-        return node
+class Ros(PrivateRos):
+    """A :class:`msgs_json.ros.PrivateRos` for tests: helper nodes and spinning for a while."""
 
     def node(self, name: str) -> Any:
         """A bare helper node in this context."""
         return self.add(rclpy.create_node(name, context=self.context, start_parameter_services=False))
 
-    def spin_until(self, predicate: Callable[[], bool], timeout: float = 10.0) -> bool:
-        """Spin until ``predicate()`` is true; False on timeout."""
-        end = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > end:
-                return False
-            self.executor.spin_once(timeout_sec=0.02)
-        return True
-
     def spin_for(self, seconds: float) -> None:
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             self.executor.spin_once(timeout_sec=0.02)
-
-    def close(self) -> None:
-        for node in self.nodes:
-            try:
-                node.destroy_node()
-            except Exception:  # noqa: BLE001 - already destroyed with its context
-                pass
-        if self.context.ok():
-            rclpy.shutdown(context=self.context)
 
 
 @pytest.fixture

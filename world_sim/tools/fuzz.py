@@ -38,7 +38,7 @@ import sys
 import time
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 from hypothesis import HealthCheck, Phase, given, seed as hseed, settings
 from hypothesis import strategies as st
@@ -50,6 +50,9 @@ from msgs_json.jsontext import MessageError
 from msgs_json.topics import sensor_topic
 from msgs_json.wire import Wire, topic_key
 from world_sim.tools.fuzz_cases import garbage, genuinely_signed, signed_mutant
+
+if TYPE_CHECKING:
+    from msgs_json.ros import PrivateRos
 
 __all__ = ["KINDS", "PATHS", "FUZZ_KEY", "schema_verdict", "run_fuzz", "main"]
 
@@ -138,47 +141,11 @@ def _spy(wire: Wire, out: list) -> None:
     wire.decode = spied  # type: ignore[method-assign]
 
 
-class _Rig:
-    """A private Context on its own domain, the nodes made in it, and an executor to start the world."""
-
-    def __init__(self, domain_id: int) -> None:
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.experimental import EventsExecutor
-        from rclpy.signals import SignalHandlerOptions
-
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id, args=[], signal_handler_options=SignalHandlerOptions.NO)
-        self.executor = EventsExecutor(context=self.context)
-        self.nodes: list[Any] = []
-
-    def add(self, node: Any) -> Any:
-        self.nodes.append(node)
-        self.executor.add_node(node)
-        return node
-
-    def spin_until(self, predicate: Callable[[], bool], timeout: float) -> bool:
-        end = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > end:
-                return False
-            self.executor.spin_once(timeout_sec=0.02)
-        return True
-
-    def close(self) -> None:
-        import rclpy
-
-        for node in self.nodes:
-            node.destroy_node()
-        self.executor.shutdown()
-        rclpy.try_shutdown(context=self.context)
-
-
 def _callbacks(node: Any) -> dict[str, Callable[[Any], None]]:
     return {s.topic_name.lstrip("/"): s.callback for s in node.subscriptions}
 
 
-def _sensor_targets(rig: _Rig, key: SwarmKey | None) -> list[_Target]:
+def _sensor_targets(rig: PrivateRos, key: SwarmKey | None) -> list[_Target]:
     from sensor_agent.agent import SensorBelief
     from sensor_agent.node import SensorAgentNode
 
@@ -213,7 +180,7 @@ def _sensor_targets(rig: _Rig, key: SwarmKey | None) -> list[_Target]:
             _Target("detect", det, "world_sim", cbs[det], detect_base, state, node, ignored, decoded)]
 
 
-def _navigator_targets(rig: _Rig, key: SwarmKey | None) -> list[_Target]:
+def _navigator_targets(rig: PrivateRos, key: SwarmKey | None) -> list[_Target]:
     from robot_navigator.navigator import Navigator, NavigatorConfig
     from robot_navigator.node import RobotNavigatorNode
 
@@ -244,7 +211,7 @@ def _navigator_targets(rig: _Rig, key: SwarmKey | None) -> list[_Target]:
                     lambda: {"stale": node.stale, "repeats": node.repeats}, decoded)]
 
 
-def _world_targets(rig: _Rig, key: SwarmKey | None) -> list[_Target]:
+def _world_targets(rig: PrivateRos, key: SwarmKey | None) -> list[_Target]:
     from robot_navigator.navigator import Navigator, NavigatorConfig
     from robot_navigator.node import RobotNavigatorNode
     from sensor_agent.agent import SensorBelief
@@ -398,6 +365,8 @@ only if genuine, i.e. the mutation re-formatted the text and nothing else), ``se
         if not wanted:
             continue
         key = FUZZ_KEY if keyed else None
+        from msgs_json.ros import PrivateRos  # here, not at the top: rclpy loads DDS
+
         makers = [(("rx", "detect"), _sensor_targets), (("neighbours",), _navigator_targets),
                   (("tx", "cmd"), _world_targets)]
         for which, make in makers:
@@ -405,7 +374,7 @@ only if genuine, i.e. the mutation re-formatted the text and nothing else), ``se
                 continue
             # A fresh rig per node and path: one path's accepted cases do not move the next one's state.
             for path in wanted:
-                rig = _Rig(domain_id)
+                rig = PrivateRos(domain_id)
                 try:
                     for t in make(rig, key):
                         if t.kind in kinds:
