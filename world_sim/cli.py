@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from typing import Sequence
 
@@ -172,7 +173,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        status = int(args.func(args) or 0)
+        sys.stdout.flush()  # inside the try: a reader gone away is met here, not at interpreter exit
+        return status
+    except BrokenPipeError:
+        # `swarmnav inspect --echo T --count 0 | head`: the reader took what it wanted. Point stdout at
+        # /dev/null so the interpreter's own last flush does not raise again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except (ScenarioError, CliError) as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2

@@ -180,3 +180,15 @@ def test_help_is_plain_text():
     assert "``" not in proc.stdout and ":class:" not in proc.stdout
     # Its paragraphs keep their line breaks (RawDescriptionHelpFormatter).
     assert "exit status 2.\n" in proc.stdout and "--version" in proc.stdout
+
+
+def test_a_reader_that_goes_away_is_no_error(tmp_path):
+    """`swarmnav run | head -0`: the closed pipe gives exit 0 and no traceback, not 'Broken pipe' or 120."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([sys.executable, "-m", "world_sim.cli", "run", "--set", "max_epochs=3",
+                             "--out", str(tmp_path / "r.json")], cwd=ROOT, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader is gone before the summary line is written
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err.decode()
+    assert b"Traceback" not in err and b"Broken pipe" not in err and b"Exception ignored" not in err
