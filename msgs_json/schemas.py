@@ -91,6 +91,8 @@ _SCHEMAS: dict[str, tuple[int, _Object]] = {
         "waypoint": _Nullable(_XY),
         "waypoint_belief": _Float(lo=0.0),
         "plan_exact": _Bool(),
+        # The surface's smoothing when the navigator chose it (rbf_smoothing auto), for results.json.
+        "smoothing": _Float(lo=0.0),
     })),
     "status": (1, _Object({
         "epoch": _EPOCH,

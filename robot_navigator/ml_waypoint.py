@@ -50,11 +50,14 @@ class MLWaypoint:
         F of the unperturbed fit at xy.
     samples : ndarray, shape (S, 2)
         The waypoint of each perturbed position set.
+    smoothing : float
+        The smoothing of every fit (with ``smoothing="auto"``, the one chosen for the unperturbed fit).
     """
 
     xy: np.ndarray
     belief: float
     samples: np.ndarray
+    smoothing: float = 0.0
 
 
 # ----------------------------------------------------------------------
@@ -214,7 +217,7 @@ def _kde_mode(w: np.ndarray) -> np.ndarray:
 
 
 def ml_waypoint(points: ArrayLike, beliefs: ArrayLike, *, noise: float, samples: int,
-                rng: np.random.Generator, kernel: str, sigma: float, smoothing: float = 0.0,
+                rng: np.random.Generator, kernel: str, sigma: float, smoothing: float | str = 0.0,
                 radius: float, grid: float,
                 free: Optional[Callable[[np.ndarray], np.ndarray]] = None) -> MLWaypoint:
     """Maximum-likely waypoint under Gaussian localisation noise (§5, Fig. 9).
@@ -277,4 +280,5 @@ def ml_waypoint(points: ArrayLike, beliefs: ArrayLike, *, noise: float, samples:
                             smoothing=surface.smoothing)
             waypoints[sel], _ = _search(ev, sets[sel], g, radius=radius, spacing=grid, free=free)
     mode = _kde_mode(waypoints)
-    return MLWaypoint(xy=mode, belief=float(surface(mode[None])[0]), samples=waypoints)
+    return MLWaypoint(xy=mode, belief=float(surface(mode[None])[0]), samples=waypoints,
+                      smoothing=surface.smoothing)

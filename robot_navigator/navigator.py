@@ -62,7 +62,7 @@ class NavigatorConfig:
     robot_range: float = 150.0
     kernel: str = "imq"
     rbf_sigma: float = 50.0
-    rbf_smoothing: float = 0.0
+    rbf_smoothing: float | str = 0.0  # or "auto": leave-one-out cross-validation at each decision
     waypoint_grid: float = 5.0
     loc_noise: float = 0.0
     ml_samples: int = 1000
@@ -112,6 +112,8 @@ class Decision:
         Number of sensors the decision used.
     ml_samples : ndarray, shape (S, 2) or None
         Odometry-frame waypoints of the ML samples, when loc_noise > 0.
+    smoothing : float or None
+        The surface's smoothing when ``rbf_smoothing`` is "auto" (the one chosen); None otherwise.
     """
 
     state: str
@@ -121,6 +123,7 @@ class Decision:
     heard: int
     ml_samples: np.ndarray | None = None
     surface_points: np.ndarray | None = field(default=None, repr=False)  # odometry frame, for figures
+    smoothing: float | None = None
 
 
 class Navigator:
@@ -203,4 +206,5 @@ class Navigator:
                             iterations=c.plan_iterations, goal_tolerance=c.goal_tolerance, seed=seed)
         self.decisions += 1
         return Decision(state="navigating", waypoint=waypoint, waypoint_belief=float(found.belief), plan=plan,
-                        heard=rel.shape[0], ml_samples=ml, surface_points=offsets + origin)
+                        heard=rel.shape[0], ml_samples=ml, surface_points=offsets + origin,
+                        smoothing=found.smoothing if c.rbf_smoothing == "auto" else None)

@@ -46,6 +46,7 @@ from msgs_json.conversions import path_to_msg, point_to_msg
 from msgs_json.ros import AUTO_KEY, LATCHED_QOS, declare_checked, resolve_key, run_node
 from msgs_json.wire import Wire
 from robot_navigator.navigator import Decision, Navigator, NavigatorConfig
+from robot_navigator.smoothing import AUTO, AUTO_PARAMETER
 from robot_navigator.surface import KERNELS
 
 __all__ = ["RobotNavigatorNode", "declare_navigator_parameters", "config_from_parameters", "main"]
@@ -55,8 +56,9 @@ def declare_navigator_parameters(node: Node, config: NavigatorConfig, seed: int,
                                  ignore_override: bool = False) -> tuple[dict[str, Any], int]:
     """Declare ``seed`` and every :class:`NavigatorConfig` field on ``node``; return (values, seed).
 
-    ``bounds`` is 4 floats, ``obstacles`` a flat float array ``[x, y, r, ...]``; the other fields keep
-    the type of their value in ``config`` (bool, int, float or str).
+    ``bounds`` is 4 floats, ``obstacles`` a flat float array ``[x, y, r, ...]``, ``rbf_smoothing`` a float
+    with -1 for "auto" (:data:`~robot_navigator.smoothing.AUTO_PARAMETER`); the other fields keep the type of
+    their value in ``config`` (bool, int, float or str).
     """
     values: dict[str, Any] = {}
     seed = int(declare_checked(node, "seed", int(seed), ignore_override=ignore_override))
@@ -71,9 +73,16 @@ def declare_navigator_parameters(node: Node, config: NavigatorConfig, seed: int,
             continue
         if f.name == "bounds":
             value = [float(v) for v in value]
+        elif f.name == "rbf_smoothing":
+            value = AUTO_PARAMETER if value == AUTO else float(value)
         elif isinstance(value, float):
             value = float(value)
-        values[f.name] = declare_checked(node, f.name, value, ignore_override=ignore_override)
+        try:
+            values[f.name] = declare_checked(node, f.name, value, ignore_override=ignore_override)
+        except ValueError as exc:
+            if f.name == "rbf_smoothing":  # e.g. -p rbf_smoothing:=auto, a string
+                raise ValueError(f"{exc} (auto is -1 as a ROS parameter)") from None
+            raise
     return values, seed
 
 
@@ -84,7 +93,8 @@ _AT_LEAST_1 = ("must be >= 1", lambda v, c: v >= 1)
 #: (world_sim.sim.scenario; tests/robot_navigator/test_node.py holds the two to the same messages).
 _RULES: dict[str, tuple[str, Any]] = {
     "robot_range": _POSITIVE, "kernel": (f"must be one of {', '.join(KERNELS)}", lambda v, c: v in KERNELS),
-    "rbf_sigma": _POSITIVE, "rbf_smoothing": _NON_NEGATIVE, "waypoint_grid": _POSITIVE, "loc_noise": _NON_NEGATIVE,
+    "rbf_sigma": _POSITIVE,
+    "rbf_smoothing": ("must be >= 0 or auto (-1 as a ROS parameter)", lambda v, c: v == AUTO_PARAMETER or v >= 0), "waypoint_grid": _POSITIVE, "loc_noise": _NON_NEGATIVE,
     "ml_samples": _AT_LEAST_1, "v_min": ("must be in [0, v_max]", lambda v, c: 0 <= v <= c["v_max"]),
     "v_max": _POSITIVE, "omega_max": _POSITIVE, "plan_iterations": _AT_LEAST_1, "plan_step": _POSITIVE,
     "plan_min_steps": _AT_LEAST_1,
@@ -120,6 +130,8 @@ def config_from_parameters(values: dict[str, Any]) -> NavigatorConfig:
         if name in _RULES and not _RULES[name][1](value, values):
             raise ValueError(f"{name}: {_RULES[name][0]}, got {value!r}")
     rest = {k: v for k, v in values.items() if k not in ("bounds", "obstacles")}
+    if rest.get("rbf_smoothing") == AUTO_PARAMETER:
+        rest["rbf_smoothing"] = AUTO
     return NavigatorConfig(bounds=tuple(bounds), obstacles=tuple(tuple(flat[i:i + 3]) for i in range(0, len(flat), 3)),
                            **rest)
 
@@ -218,6 +230,8 @@ class RobotNavigatorNode(Node):
             cmd = {"epoch": epoch, "plan_id": self.navigator.decisions,
                    "controls": np.asarray(d.plan.controls, dtype=float).reshape(-1, 3).tolist(),
                    "waypoint": wp, "waypoint_belief": float(d.waypoint_belief), "plan_exact": bool(d.plan.exact)}
+            if d.smoothing is not None:
+                cmd["smoothing"] = float(d.smoothing)
             status = {"epoch": epoch, "state": "navigating", "waypoint_belief": float(d.waypoint_belief),
                       "waypoint": wp, "message": f"plan of {len(cmd['controls'])} controls, "
                                                  f"{'exact' if d.plan.exact else 'approximate'}"}

@@ -40,6 +40,10 @@ Well-posedness rules:
   so the solve sees values in [0, 1] whatever the magnitude (beliefs are
   ~1e-30 early in a mission). ``smoothing`` acts on that normalised problem.
   All-zero beliefs give F = 0 everywhere.
+* ``smoothing="auto"`` picks the smoothing of that normalised problem, after
+  merging and the tps fallback, by leave-one-out cross-validation
+  (:func:`robot_navigator.smoothing.loocv_smoothing`); ``Surface.smoothing``
+  is the value chosen (0 with all-zero beliefs, where there is nothing to fit).
 
 The argument checks here (``_points_beliefs``, ``_kernel``, ``_positive``,
 ``_non_negative``) and the well-posedness helpers are shared with the waypoint
@@ -57,6 +61,8 @@ from scipy.interpolate import RBFInterpolator
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
+
+from robot_navigator.smoothing import AUTO, loocv_smoothing
 
 __all__ = ["KERNELS", "Surface", "fit_surface"]
 
@@ -109,6 +115,15 @@ def _positive(name: str, value: float) -> float:
     if not math.isfinite(v) or v <= 0:
         raise ValueError(f"{name}: must be finite and > 0, got {value!r}")
     return v
+
+
+def _smoothing(value: float | str) -> float | str:
+    """A smoothing >= 0, or ``"auto"``."""
+    if isinstance(value, str) and value.strip().lower() == AUTO:
+        return AUTO
+    if isinstance(value, str):
+        raise ValueError(f"smoothing: expected a number >= 0 or {AUTO!r}, got {value!r}")
+    return _non_negative("smoothing", value)
 
 
 def _non_negative(name: str, value: float) -> float:
@@ -181,8 +196,9 @@ class Surface:
     kernel : {'imq', 'gaussian', 'tps'}
     sigma : float
         sigma of Table 1 (also the length scale of the merge tolerance).
-    smoothing : float
-        RBFInterpolator smoothing of the normalised problem; 0 interpolates.
+    smoothing : float or "auto"
+        RBFInterpolator smoothing of the normalised problem; 0 interpolates; "auto" chooses it by
+        leave-one-out cross-validation.
 
     Attributes
     ----------
@@ -192,20 +208,27 @@ class Surface:
         The kernel actually used ('imq' if 'tps' was not well posed).
     scale : float
         max(beliefs); F is fitted to beliefs / scale and multiplied back.
+    smoothing : float
+        The smoothing used (the one chosen, with "auto").
+    auto : bool
+        Whether it was chosen by cross-validation.
     """
 
     def __init__(self, *, points: ArrayLike, beliefs: ArrayLike, kernel: str, sigma: float,
-                 smoothing: float = 0.0) -> None:
+                 smoothing: float | str = 0.0) -> None:
         p, b = _points_beliefs(points, beliefs)
         kernel = _kernel(kernel)
         sigma = _positive("sigma", sigma)
-        smoothing = _non_negative("smoothing", smoothing)
+        smoothing = _smoothing(smoothing)
         p, b = _merge(p, b, sigma)
         if kernel == "tps" and not _tps_posed(p[None])[0]:
             kernel = "imq"
         self.points, self.beliefs, self.kernel = p, b, kernel
-        self.sigma, self.smoothing = sigma, smoothing
         self.scale = float(b.max())
+        self.auto = smoothing == AUTO
+        if self.auto:
+            smoothing = loocv_smoothing(p, b / self.scale, kernel=kernel, sigma=sigma) if self.scale > 0 else 0.0
+        self.sigma, self.smoothing = sigma, float(smoothing)
         self._rbf: Optional[RBFInterpolator] = None
         if self.scale > 0:
             self._rbf = RBFInterpolator(p, b / self.scale, kernel=_SCIPY_KERNEL[kernel],
@@ -223,7 +246,7 @@ class Surface:
 
 
 def fit_surface(points: ArrayLike, beliefs: ArrayLike, *, kernel: str, sigma: float,
-                smoothing: float = 0.0) -> Surface:
+                smoothing: float | str = 0.0) -> Surface:
     """Fit F of Eq. 6 with ``scipy.interpolate.RBFInterpolator``.
 
     Parameters
@@ -237,8 +260,9 @@ def fit_surface(points: ArrayLike, beliefs: ArrayLike, *, kernel: str, sigma: fl
         the tps fallback.
     sigma : float
         sigma of Table 1, > 0.
-    smoothing : float, optional
-        >= 0; 0 interpolates, F(x_i) = nu_i.
+    smoothing : float or "auto", optional
+        >= 0; 0 interpolates, F(x_i) = nu_i; "auto": chosen by leave-one-out cross-validation
+        (:func:`robot_navigator.smoothing.loocv_smoothing`), reported as ``Surface.smoothing``.
 
     Returns
     -------

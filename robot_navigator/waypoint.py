@@ -146,10 +146,13 @@ class Waypoint:
         Relative to the robot (same frame as the points).
     belief : float
         F there (nu_W of Eq. 7).
+    smoothing : float
+        The surface's smoothing (the one chosen, with ``smoothing="auto"``).
     """
 
     xy: np.ndarray
     belief: float
+    smoothing: float = 0.0
 
 
 def _search_args(radius: float, grid: float) -> tuple[float, float]:
@@ -157,7 +160,7 @@ def _search_args(radius: float, grid: float) -> tuple[float, float]:
 
 
 def find_waypoint(points: ArrayLike, beliefs: ArrayLike, *, kernel: str, sigma: float,
-                  smoothing: float = 0.0, radius: float, grid: float,
+                  smoothing: float | str = 0.0, radius: float, grid: float,
                   free: Optional[Callable[[np.ndarray], np.ndarray]] = None) -> Waypoint:
     """argmax of F over the free part of the disc of ``radius`` around the robot (Eq. 7).
 
@@ -194,4 +197,4 @@ def find_waypoint(points: ArrayLike, beliefs: ArrayLike, *, kernel: str, sigma: 
     radius, grid = _search_args(radius, grid)
     g = _make_grid(radius, grid, free)
     xy, v = _search(_One(surface), surface.points[None], g, radius=radius, spacing=grid, free=free)
-    return Waypoint(xy=xy[0].copy(), belief=float(v[0]))
+    return Waypoint(xy=xy[0].copy(), belief=float(v[0]), smoothing=surface.smoothing)

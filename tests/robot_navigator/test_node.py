@@ -104,6 +104,37 @@ def test_navigator_from_parameters():
         r.close()
 
 
+def test_rbf_smoothing_auto_is_minus_one_and_the_cmd_carries_the_choice(ros):
+    r = Ros(fresh_domain_id(), args=["--ros-args", "-p", "rbf_smoothing:=-1.0", "-p", "plan_iterations:=500"])
+    try:
+        node = r.add(RobotNavigatorNode(context=r.context, seed=4))
+        assert node.navigator.config.rbf_smoothing == "auto"
+        peer = r.node("world")
+        pub = peer.create_publisher(String, "robot/neighbours", LATCHED_QOS)
+        cmds = Inbox(r, peer, "robot/cmd", LATCHED_QOS, String)
+        assert r.spin_until(lambda: pub.get_subscription_count() > 0)
+        pub.publish(_neighbours(3, REL, BELIEFS))
+        assert r.spin_until(lambda: cmds.items)
+        want = Navigator(config=dataclasses.replace(node.navigator.config), seed=4).decide(POSE, REL, BELIEFS)
+        assert decode("cmd", cmds.items[-1])["smoothing"] == want.smoothing > 0
+    finally:
+        r.close()
+    node, pub, boxes = _rig(ros)  # a fixed smoothing: no choice to report
+    pub.publish(_neighbours(7, REL, BELIEFS))
+    assert ros.spin_until(lambda: boxes["robot/cmd"].items)
+    assert "smoothing" not in decode("cmd", boxes["robot/cmd"].items[-1])
+
+
+def test_a_string_for_rbf_smoothing_is_refused_with_the_parameters_type():
+    r = Ros(fresh_domain_id(), args=["--ros-args", "-p", "rbf_smoothing:=auto"])
+    try:
+        with pytest.raises(ValueError, match=r"^rbf_smoothing: expected a number, got 'auto' "
+                                             r"\(auto is -1 as a ROS parameter\)$"):
+            RobotNavigatorNode(context=r.context)
+    finally:
+        r.close()
+
+
 def test_config_from_parameters_checks_shapes():
     with pytest.raises(ValueError, match=r"obstacles: expected a flat list"):
         config_from_parameters({"bounds": [0, 0, 1, 1], "obstacles": [1.0, 2.0]})
@@ -158,6 +189,9 @@ def test_cmd_decision_fields_are_checked():
         encode("cmd", {**base, "waypoint_belief": -0.1})
     with pytest.raises(MessageError, match=r"cmd/1: waypoint: must be a list of 2 numbers"):
         encode("cmd", {**base, "waypoint": [1.0]})
+    with pytest.raises(MessageError, match=r"cmd/1: smoothing: must be >= 0"):
+        encode("cmd", {**base, "smoothing": -1.0})
+    assert decode("cmd", encode("cmd", {**base, "smoothing": 0.02}))["smoothing"] == 0.02
 
 
 # ---------------------------------------------------------------------------- authentication and fuzzing

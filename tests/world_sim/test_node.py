@@ -125,6 +125,16 @@ def test_scenario_parameters_round_trip(ros):
     assert scenario_from_parameters(values) == s
 
 
+def test_rbf_smoothing_auto_is_the_double_parameter_minus_one(ros):
+    s = Scenario(rbf_smoothing="auto")
+    node = ros.node("params_auto")
+    values = declare_scenario_parameters(node, s)
+    assert node.get_parameter("rbf_smoothing").value == -1.0
+    assert scenario_from_parameters(values) == s
+    with pytest.raises(ValueError, match=r"^rbf_smoothing: must be >= 0 or auto \(-1 as a ROS parameter\), got -0.5$"):
+        scenario_from_parameters({**values, "rbf_smoothing": -0.5})
+
+
 def test_needs_a_core_not_started(ros):
     setup = setup_mission(Scenario(n_sensors=5, d_bar=3))
     with pytest.raises(ValueError, match=r"core: expected a MissionCore, got World"):

@@ -187,6 +187,8 @@ class MissionCore:
         self.pose: Pose = (float(s.robot_start[0]), float(s.robot_start[1]), float(s.robot_yaw))
         self.out: dict[str, Any] = new_results(self.pose)
         self.out["implausible_rejected"] = 0 if count_implausible else None
+        if s.rbf_smoothing == "auto":
+            self.out["rbf_smoothing_chosen"] = []  # one per navigating decision, as the navigator reports it
         #: Every sensor's belief after the last closed epoch (nu_0 until the first).
         self.belief = np.zeros(s.n_sensors)
         #: waiting until the first waypoint, then navigating.
@@ -227,7 +229,7 @@ class MissionCore:
         return [self._decision_point()]
 
     def decided(self, *, waypoint: Any, waypoint_belief: float = 0.0, plan_exact: bool = False,
-                controls: Any = ()) -> list[Action]:
+                controls: Any = (), smoothing: float | None = None) -> list[Action]:
         """The navigator's answer to the last :class:`AskNavigator`.
 
         Parameters
@@ -238,6 +240,9 @@ class MissionCore:
         plan_exact : bool
         controls : array-like, shape (K, 3)
             The plan's (v, omega, duration) rows, driven from the robot's pose.
+        smoothing : float, optional
+            The smoothing the navigator chose (``rbf_smoothing`` auto), for results.json's
+            ``rbf_smoothing_chosen``.
         """
         self._expect(_DECIDING, "decided")
         if waypoint is None:
@@ -255,6 +260,8 @@ class MissionCore:
         self.waypoint = [float(wp[0]), float(wp[1])]
         record_decision(self.out, epoch=self.world.epoch, waypoint=wp, waypoint_belief=self.waypoint_belief,
                         plan_exact=bool(plan_exact), target=self.target)
+        if "rbf_smoothing_chosen" in self.out:
+            self.out["rbf_smoothing_chosen"].append(None if smoothing is None else float(smoothing))
         leg = drive(self.pose, controls, step=s.plan_step, epoch_duration=s.epoch_duration,
                     target=(float(self.target[0]), float(self.target[1])), epsilon=s.epsilon)
         self._leg = (controls, leg)

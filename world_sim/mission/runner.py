@@ -115,7 +115,8 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None, bag_path: 
                     actions.extend(core.decided(waypoint=None))
                 else:
                     actions.extend(core.decided(waypoint=decision.waypoint, waypoint_belief=decision.waypoint_belief,
-                                                plan_exact=decision.plan.exact, controls=decision.plan.controls))
+                                                plan_exact=decision.plan.exact, controls=decision.plan.controls,
+                                                smoothing=decision.smoothing))
             elif isinstance(action, NextEpoch):
                 if should_stop is not None and should_stop():
                     actions = deque(core.interrupt())

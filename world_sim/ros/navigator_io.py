@@ -31,9 +31,11 @@ def decision_of(cmd: dict[str, Any]) -> dict[str, Any]:
     waypoint = cmd.get("waypoint")
     if waypoint is None:
         return {"waypoint": None}
+    smoothing = cmd.get("smoothing")
     return {"waypoint": waypoint, "waypoint_belief": float(cmd.get("waypoint_belief", 0.0)),
             "plan_exact": bool(cmd.get("plan_exact", False)),
-            "controls": np.asarray(cmd["controls"], dtype=float).reshape(-1, 3)}
+            "controls": np.asarray(cmd["controls"], dtype=float).reshape(-1, 3),
+            "smoothing": None if smoothing is None else float(smoothing)}
 
 
 class NavigatorLink:

@@ -1,9 +1,10 @@
 """Scenario <-> ROS parameters: one flat namespace, the scenario's own key names.
 
-Points are 2-float arrays, ``obstacles`` a flat float array ``[x, y, r, ...]`` and ``d_bar`` an integer
-with 0 meaning "estimate". Every parameter is declared through :func:`msgs_json.ros.declare_checked`: a
-value of the wrong type is a one-line ValueError naming it (an integer is taken for a double), and the
-values then pass the scenario's own rules (:func:`world_sim.sim.scenario.from_mapping`).
+Points are 2-float arrays, ``obstacles`` a flat float array ``[x, y, r, ...]``, ``d_bar`` an integer
+with 0 meaning "estimate" and ``rbf_smoothing`` a double with -1 meaning "auto" (a ROS parameter has one
+type, so it cannot be a number or a string; the navigator's parameter says the same). Every parameter is
+declared through :func:`msgs_json.ros.declare_checked`: a value of the wrong type is a one-line ValueError
+naming it (an integer is taken for a double), and the values then pass the scenario's own rules (:func:`world_sim.sim.scenario.from_mapping`).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from msgs_json.ros import declare_checked
+from robot_navigator.smoothing import AUTO_PARAMETER as AUTO_SMOOTHING
 from world_sim.sim.scenario import KINDS, Scenario, from_mapping
 
 __all__ = ["declare_scenario_parameters", "scenario_from_parameters", "WorldNodeOptions", "declare_world_parameters"]
@@ -27,6 +29,8 @@ def _to_param_value(kind: str, value: Any) -> Any:
         return [float(v) for circle in value for v in circle]
     if kind == "optional_int":
         return 0 if value is None else int(value)  # 0 = estimate d_bar
+    if kind == "float_or_auto":
+        return AUTO_SMOOTHING if value == "auto" else float(value)
     return value
 
 
@@ -34,8 +38,8 @@ def declare_scenario_parameters(node: Node, scenario: Scenario | None = None, *,
                                 ignore_override: bool = False) -> dict[str, Any]:
     """Declare every scenario key as a parameter of ``node``; return the values in scenario form.
 
-    Points are 2-float arrays, ``obstacles`` a flat float array ``[x, y, r, ...]`` and ``d_bar`` an
-    integer with 0 meaning "estimate".
+    Points are 2-float arrays, ``obstacles`` a flat float array ``[x, y, r, ...]``, ``d_bar`` an
+    integer with 0 meaning "estimate" and ``rbf_smoothing`` a double with -1 meaning "auto".
     """
     scenario = scenario if scenario is not None else Scenario()
     values: dict[str, Any] = {}
@@ -46,7 +50,12 @@ def declare_scenario_parameters(node: Node, scenario: Scenario | None = None, *,
             value = declare_checked(node, key, Parameter.Type.DOUBLE_ARRAY, ignore_override=ignore_override)
             value = list(value) if value is not None else []
         else:
-            value = declare_checked(node, key, default, ignore_override=ignore_override)
+            try:
+                value = declare_checked(node, key, default, ignore_override=ignore_override)
+            except ValueError as exc:
+                if kind == "float_or_auto":  # e.g. -p rbf_smoothing:=auto, a string
+                    raise ValueError(f"{exc} (auto is -1 as a ROS parameter)") from None
+                raise
         values[key] = value
     return values
 
@@ -65,6 +74,8 @@ def scenario_from_parameters(values: dict[str, Any]) -> Scenario:
             value = list(value)
         elif kind == "optional_int":
             value = None if int(value) == 0 else int(value)
+        elif kind == "float_or_auto":
+            value = "auto" if value == AUTO_SMOOTHING else value
         out[key] = value
     return from_mapping(out, source="parameters")
 

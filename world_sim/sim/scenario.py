@@ -35,6 +35,9 @@ def _inside_area(point: tuple[float, float], s: "Scenario") -> bool:
 
 
 _INSIDE_AREA = Rule("inside the area", "must lie inside the area", _inside_area)
+#: A ROS parameter is of one type: there rbf_smoothing is a double, and -1 stands for auto.
+_SMOOTHING = Rule(">= 0 or auto", "must be >= 0 or auto (-1 as a ROS parameter)",
+                  lambda v, s: v == "auto" or (isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0))
 
 
 class ScenarioError(ValueError):
@@ -85,8 +88,9 @@ class Scenario:
     omega_max: float = key(0.5, "ψ: the robot's greatest turn rate, rad per time unit", positive())
     kernel: str = key("imq", "the RBF kernel of the belief surface (Table 1)", one_of(KERNELS))
     rbf_sigma: float = key(50.0, "σ of the imq and gaussian kernels", positive())
-    rbf_smoothing: float = key(0.0, "RBF smoothing (0: the surface interpolates the heard beliefs)",
-                               non_negative())
+    rbf_smoothing: float | str = key(0.0, "RBF smoothing (0: the surface interpolates the heard beliefs); auto: "
+                                     "chosen at each decision by leave-one-out cross-validation (Rippa)",
+                                     _SMOOTHING)
     waypoint_grid: float = key(5.0, "spacing of the grid over which argmax F is taken", positive())
     loc_noise: float = key(0.0, "d: σ per axis of the sensors' relative positions as the robot hears them; "
                            "> 0 uses the ML waypoint", non_negative())
@@ -157,6 +161,7 @@ _FIELD_TYPES: dict[str, str] = {
     "robot_start": "point",
     "obstacles": "circles",
     "d_bar": "optional_int",
+    "rbf_smoothing": "float_or_auto",
 }
 
 
@@ -209,6 +214,13 @@ def _coerce(key: str, value: Any) -> Any:
         return _to_float(key, value)
     if kind == "int":
         return _to_int(key, value)
+    if kind == "float_or_auto":
+        if isinstance(value, str) and value.strip().lower() == "auto":
+            return "auto"
+        try:
+            return _to_float(key, value)
+        except ScenarioError:
+            raise ScenarioError(f"{key}: expected a number >= 0 or auto, got {value!r}") from None
     if kind == "optional_int":
         if value is None or (isinstance(value, str) and value.strip().lower() in ("auto", "none", "null", "")):
             return None

@@ -4,7 +4,8 @@ Every scenario key can be a parameter (``--param theta=0.02,0.2,0.8``); the grid
 grid point runs ``--seeds`` seeds, in parallel over processes. Rows are appended to the CSV as missions
 finish, one whole line per write, so a killed sweep run again keeps the rows already written (a torn last
 line is dropped) and runs only the rest. The summary per grid point — success rate with a 95 % Wilson
-interval, median path ratio, epochs to first awareness and to the goal — is printed and written beside the
+interval, median path ratio with a 95 % order-statistic interval, epochs to first awareness and to the goal, the
+median time of a navigating decision — is printed and written beside the
 CSV as ``<out>.summary.csv`` and ``<out>.summary.md``.
 
 Ctrl-C or SIGTERM end a sweep cleanly: the missions under way are abandoned (their pool workers, which
@@ -35,10 +36,11 @@ from world_sim.mission.results import atomic_write_text
 from world_sim.sim.scenario import Scenario, ScenarioError, from_mapping, parse_overrides
 
 __all__ = ["parse_params", "grid_points", "sweep_grid", "summarise", "summary_table", "wilson_interval",
+           "median_interval", "DecisionClock",
            "add_sweep_arguments", "run_sweep"]
 
 ROW_FIELDS = ("seed", "success", "reason", "epochs", "first_aware_epoch", "waypoints", "path_length",
-              "straight_line", "path_ratio", "final_distance", "monotone", "messages", "wall_s")
+              "straight_line", "path_ratio", "final_distance", "monotone", "messages", "wall_s", "decision_s")
 
 
 def parse_params(items: Sequence[str]) -> dict[str, list[str]]:
@@ -100,7 +102,8 @@ def _one(args: tuple[dict[str, str], dict[str, Any], int],
     from world_sim.mission.runner import run_mission
 
     scenario = from_mapping({**scenario_dict, "seed": seed})
-    r = run_mission(scenario, should_stop=should_stop)
+    clock = DecisionClock()
+    r = run_mission(scenario, should_stop=should_stop, observers=[clock])
     if should_stop is not None and should_stop():
         return None  # cut short: not a row, or a resumed sweep would take it for done
     return {**values, "seed": seed, "success": int(r["success"]), "reason": r["reason"], "epochs": r["epochs"],
@@ -109,7 +112,37 @@ def _one(args: tuple[dict[str, str], dict[str, Any], int],
             "straight_line": f"{r['straight_line']:.3f}",
             "path_ratio": "" if r["path_ratio"] is None else f"{r['path_ratio']:.4f}",
             "final_distance": f"{r['final_distance']:.3f}", "monotone": int(r["waypoint_beliefs_monotone"]),
-            "messages": r["messages"], "wall_s": f"{r['wall_s']:.3f}"}
+            "messages": r["messages"], "wall_s": f"{r['wall_s']:.3f}",
+            "decision_s": "" if clock.median() is None else f"{clock.median():.4f}"}
+
+
+class DecisionClock:
+    """A mission observer timing each navigating decision: from ``AskNavigator`` to its ``Decided``.
+
+    What it measures is the navigator's whole decision (the fit, the waypoint, the plan) plus the core's
+    bookkeeping of it; waiting decisions (no positive belief heard, no fit) are not counted.
+    """
+
+    def __init__(self) -> None:
+        self.seconds: list[float] = []
+        self._asked: float | None = None
+
+    def see(self, action: Any) -> None:
+        from world_sim.mission.core import AskNavigator, Decided
+
+        if isinstance(action, AskNavigator):
+            self._asked = time.perf_counter()
+        elif isinstance(action, Decided) and self._asked is not None:
+            if action.waypoint is not None:
+                self.seconds.append(time.perf_counter() - self._asked)
+            self._asked = None
+
+    def close(self, results: Any) -> None:
+        pass
+
+    def median(self) -> float | None:
+        """Median seconds per navigating decision; None if there was none."""
+        return float(np.median(self.seconds)) if self.seconds else None
 
 
 def _read_done(path: Path, header: list[str]) -> list[dict[str, str]]:
@@ -248,14 +281,34 @@ def summarise(rows: Sequence[Mapping[str, str]], keys: Sequence[str]) -> list[di
     for point, rs in groups.items():
         ok = [r for r in rs if r["success"] == "1"]
         lo, hi = wilson_interval(len(ok), len(rs))
+        ratios = [float(r["path_ratio"]) for r in ok if r["path_ratio"]]
+        ratio_lo, ratio_hi = median_interval(ratios)
+        decision = [float(r["decision_s"]) for r in rs if r.get("decision_s")]
         out.append({**dict(zip(keys, point)), "n": len(rs), "success_rate": len(ok) / len(rs),
                     "ci_low": lo, "ci_high": hi,
-                    "median_path_ratio": median([float(r["path_ratio"]) for r in ok if r["path_ratio"]]),
+                    "median_path_ratio": median(ratios), "path_ratio_ci_low": ratio_lo,
+                    "path_ratio_ci_high": ratio_hi,
+                    "median_decision_ms": None if not decision else 1000 * median(decision),
                     "median_first_aware": median([float(r["first_aware_epoch"]) for r in rs
                                                   if r["first_aware_epoch"]]),
                     "median_epochs_to_goal": median([float(r["epochs"]) for r in ok]),
                     "monotone_rate": (sum(r["monotone"] == "1" for r in ok) / len(ok)) if ok else None})
     return out
+
+
+def median_interval(values: Sequence[float]) -> tuple[float | None, float | None]:
+    """95 % distribution-free interval of the median: order statistics (``scipy.stats.quantile_test``).
+
+    For n = 10 it is [x_(2), x_(9)], for n = 100 [x_(40), x_(61)]; (None, None) for n < 6, where no pair of
+    order statistics covers the median with 95 %.
+    """
+    if len(values) < 6:
+        return None, None
+    from scipy.stats import quantile_test
+
+    x = np.asarray(values, dtype=float)
+    ci = quantile_test(x, q=float(np.median(x)), p=0.5).confidence_interval(0.95)
+    return float(ci.low), float(ci.high)
 
 
 def _fmt(v: Any) -> str:
@@ -268,16 +321,20 @@ def _fmt(v: Any) -> str:
 
 def summary_table(summary: Sequence[Mapping[str, Any]], keys: Sequence[str]) -> str:
     """A Markdown table of the summary."""
-    cols = list(keys) + ["n", "success", "95% CI", "median path ratio", "median first aware",
-                         "median epochs to goal", "ν_W monotone"]
+    cols = list(keys) + ["n", "success", "95% CI", "median path ratio", "95% CI of median",
+                         "median first aware", "median epochs to goal", "ν_W monotone", "decision ms"]
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for s in summary:
         cells = [str(s[k]) for k in keys] + [str(s["n"]), f"{100 * s['success_rate']:.1f} %",
                                              f"[{100 * s['ci_low']:.1f}, {100 * s['ci_high']:.1f}] %",
-                                             _fmt(s["median_path_ratio"]), _fmt(s["median_first_aware"]),
-                                             _fmt(s["median_epochs_to_goal"]),
+                                             _fmt(s["median_path_ratio"]),
+                                             _fmt(None if s["path_ratio_ci_low"] is None else
+                                                  f"[{s['path_ratio_ci_low']:.3f}, {s['path_ratio_ci_high']:.3f}]"),
+                                             _fmt(s["median_first_aware"]), _fmt(s["median_epochs_to_goal"]),
                                              _fmt(None if s["monotone_rate"] is None else
-                                                  f"{100 * s['monotone_rate']:.0f} %")]
+                                                  f"{100 * s['monotone_rate']:.0f} %"),
+                                             _fmt(None if s["median_decision_ms"] is None else
+                                                  f"{s['median_decision_ms']:.1f}")]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 

@@ -119,3 +119,14 @@ def test_the_readme_lists_every_field_of_results_json():
     r = run_mission(Scenario(n_sensors=30, area_width=200.0, area_height=200.0, target=(150.0, 150.0),
                              max_epochs=20, d_bar=5, seed=1))
     assert documented == list(r), "README's results.json table and run_mission's fields differ"
+
+
+def test_auto_smoothing_is_reported_per_decision_and_only_when_asked_for():
+    small = dict(n_sensors=60, area_width=250.0, area_height=250.0, target=(200.0, 180.0), max_epochs=200, d_bar=6,
+                 seed=2)
+    auto = run_mission(Scenario(**small, rbf_smoothing="auto"))
+    assert auto["waypoints"], "the mission must decide for the check to mean something"
+    chosen = auto["rbf_smoothing_chosen"]
+    assert len(chosen) == len(auto["waypoints"]) and all(isinstance(v, float) and v >= 0 for v in chosen)
+    assert auto["scenario"]["rbf_smoothing"] == "auto"
+    assert "rbf_smoothing_chosen" not in run_mission(Scenario(**small))

@@ -425,3 +425,19 @@ def test_robust_lockstep_launch_reports_the_implausible_rejections_of_run_missio
     assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
     assert got["security"]["sensors"]["implausible_rejected"] == ref["implausible_rejected"]
     assert got["security"]["sensors"]["reported_by"] == "2 of 2 workers"
+
+
+def test_lockstep_launch_with_auto_smoothing_equals_run_mission(tmp_path):
+    """rbf_smoothing auto: the navigator node chooses at each decision as the in-process navigator does, and
+    the choice reaches results.json through cmd/1."""
+    s = QUICK.replace(rbf_smoothing="auto")
+    ref = run_mission(s, trace_path=str(tmp_path / "ref.jsonl"))
+    got = launch(s, LaunchOptions(lockstep=True, processes=2, domain_id=fresh_domain_id()),
+                 out=str(tmp_path / "results.json"), trace=str(tmp_path / "ros.jsonl"))
+    assert ref["waypoints"] and len(ref["rbf_smoothing_chosen"]) == len(ref["waypoints"]), "must decide"
+    on_disk = json.loads((tmp_path / "results.json").read_text())
+    for key in ("success", "reason", "epochs", "waypoints", "waypoint_beliefs", "trajectory", "controls",
+                "messages", "deliveries", "rbf_smoothing_chosen"):
+        assert got[key] == ref[key], key
+        assert on_disk[key] == json.loads(json.dumps(ref[key])), key
+    assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")

@@ -49,6 +49,8 @@ def test_round_trip_through_dict():
     ("seed=-1", r"^seed: must be >= 0"),
     ("v_min=20", r"^v_min: must be in \[0, v_max\]"),
     ("packet_loss=2", r"^packet_loss: must be in \[0, 1\]"),
+    ("rbf_smoothing=-0.1", r"^rbf_smoothing: must be >= 0 or auto \(-1 as a ROS parameter\), got -0.1$"),
+    ("rbf_smoothing=loo", r"^rbf_smoothing: expected a number >= 0 or auto, got 'loo'$"),
 ])
 def test_bad_values_name_the_key(item, match):
     with pytest.raises(ScenarioError, match=match) as info:
@@ -103,6 +105,7 @@ def test_every_key_says_what_it_means_once():
     ("theta", [1e-9, 0.5, 1 - 1e-9], [0.0, 1.0]), ("p_d_max", [0.5 + 1e-9, 1.0], [0.5, 1.01]),
     ("packet_loss", [0.0, 1.0], [-1e-9, 1 + 1e-9]), ("n_sensors", [1], [0]), ("area_width", [1000.0], [0.0]),
     ("latency", [0.0], [-1e-9]), ("kernel", ["tps"], ["cubic"]), ("d_bar", [None, 1], [0]),
+    ("rbf_smoothing", [0.0, 0.01, "auto"], [-1e-9, -1.0, "loo", True]),
 ])
 def test_the_documented_range_is_what_validation_takes(key, inside, outside):
     """The table's "allowed" column comes from the same rule object that validates."""
@@ -145,3 +148,10 @@ def test_a_params_file_without_the_worlds_section_or_with_a_typo_in_it_is_refuse
     shaped.write_text("world_sim:\n  ros__parameters: [1]\n/**:\n  ros__parameters: {d_bar: 3}\n")
     with pytest.raises(ScenarioError, match=r"section world_sim: expected \{ros__parameters: \{\.\.\.\}\}$"):
         load_scenario(shaped)
+
+
+def test_rbf_smoothing_takes_a_number_or_auto_in_any_case():
+    for given, taken in (("auto", "auto"), (" Auto ", "auto"), ("0.01", 0.01), (0, 0.0), ("0", 0.0)):
+        s = load_scenario(overrides={"rbf_smoothing": given})
+        assert s.rbf_smoothing == taken and type(s.rbf_smoothing) is type(taken)
+    assert Scenario(rbf_smoothing="auto").to_dict()["rbf_smoothing"] == "auto"

@@ -75,7 +75,7 @@ def test_parallel_equals_serial(tmp_path):
     a = sweep_grid(BASE, params, seeds=range(2), out=tmp_path / "a.csv", progress=False)
     b = sweep_grid(BASE, params, seeds=range(2), out=tmp_path / "b.csv", jobs=2, progress=False)
     key = lambda r: (r["kernel"], r["seed"])  # noqa: E731
-    strip = lambda r: {k: v for k, v in r.items() if k != "wall_s"}  # noqa: E731
+    strip = lambda r: {k: v for k, v in r.items() if k not in ("wall_s", "decision_s")}  # noqa: E731
     assert sorted(map(strip, a), key=key) == sorted(map(strip, b), key=key)
 
 
