@@ -10,11 +10,14 @@ fig6_rrt.png           RRT and path of one leg over Gaussian-RBF contours (Fig. 
 fig7_rrt_obstacles.png the same with circular obstacles (Fig. 7)
 fig8_theta.png         ν_W against T for θ = 0.02, 0.2, 0.8 (Fig. 8)
 fig9_ml_paths.png      maximum-likely paths under localisation noise d, beside d = 0 (Fig. 9)
+smoothing_density.png  path ratio and decision time against density, rbf_smoothing 0 / 0.01 /
+                       auto (beyond the paper; from the sweeps' CSVs in docs/sweeps)
 =====================  =====================================================================
 
 Modules: :mod:`.analyses` (what each figure shows, computed; :func:`make_figures`), :mod:`.network`
 (Fig. 2's frozen network), :mod:`.missions` (the missions behind Figs. 4-9, their plan calls recorded),
-:mod:`.drawing` (matplotlib), :mod:`.cli` (the subcommand).
+:mod:`.drawing` (matplotlib), :mod:`.smoothing` (the density figure of ``rbf_smoothing``), :mod:`.cli` (the
+subcommand).
 """
 
 from world_sim.tools.figures.analyses import DEFAULT_OBSTACLES, FIGURES, THETAS, FigureSettings, make_figures

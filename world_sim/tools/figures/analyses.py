@@ -28,13 +28,14 @@ from world_sim.tools.figures import drawing
 from world_sim.tools.figures.missions import (MissionCache, PlanCall, fitted_points, outcome, progress_series,
                                               surface_grid, trajectory_until)
 from world_sim.tools.figures.network import frozen_network, local_maxima
+from world_sim.tools.figures.smoothing import density_summary, smoothing_density_figure
 
 __all__ = ["FIGURES", "DEFAULT_OBSTACLES", "THETAS", "FigureSettings", "make_figures"]
 
 
 #: Figure names, in the paper's order; each is written as ``<name>.png``.
 FIGURES = ("fig2_voronoi", "fig4_surfaces", "fig5_progress", "fig6_rrt", "fig7_rrt_obstacles",
-           "fig8_theta", "fig9_ml_paths")
+           "fig8_theta", "fig9_ml_paths", "smoothing_density")
 #: Obstacles of Fig. 7 when the scenario has none: both cut the straight line from start to target.
 DEFAULT_OBSTACLES = ((200.0, 120.0, 35.0), (300.0, 170.0, 30.0))
 #: The gossip parameters of Fig. 8.
@@ -59,6 +60,8 @@ class FigureSettings:
         θ of Fig. 9.
     surface_points : int
         Grid points per axis of the contour plots.
+    sweeps : str
+        Directory of the sweep CSVs the smoothing_density figure reads (it runs no mission).
     """
 
     voronoi_epochs: int = 150
@@ -67,6 +70,7 @@ class FigureSettings:
     ml_noise: float = 10.0
     ml_theta: float = 0.8
     surface_points: int = 121
+    sweeps: str = "docs/sweeps"
 
     @classmethod
     def quick(cls) -> "FigureSettings":
@@ -293,6 +297,14 @@ def _fig9(out: Path, base: Scenario, st: FigureSettings, missions: MissionCache,
                                   f"(dots: the ML waypoint samples of seed {base.seed})")
 
 
+def _smoothing_density(out: Path, st: FigureSettings, data: dict) -> None:
+    summary = density_summary(st.sweeps)
+    data["smoothing_density"] = summary
+    smoothing_density_figure(out / "smoothing_density.png", summary=summary,
+                             title="rbf_smoothing 0, 0.01 and auto (leave-one-out) against density "
+                                   "(N = 150: 100 seeds; denser: 10 seeds)")
+
+
 def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | None = None,
                  only: Sequence[str] | None = None,
                  log: Callable[[str], None] | None = None) -> dict[str, Any]:
@@ -347,5 +359,7 @@ def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | 
         timed("fig8_theta", lambda: _fig8(out, base, missions, data))
     if "fig9_ml_paths" in which:
         timed("fig9_ml_paths", lambda: _fig9(out, base, st, missions, data))
+    if "smoothing_density" in which:
+        timed("smoothing_density", lambda: _smoothing_density(out, st, data))
     data["timings"]["missions"] = round(missions.wall_s, 3)
     return data
