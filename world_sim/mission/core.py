@@ -337,7 +337,8 @@ class MissionCore:
             self.out["reason"] = f"max_epochs ({s.max_epochs}) reached at distance {self.distance():.1f}"
             return self._finish()
         heard = hear_sensors(self.world.positions, self.belief, self.world.alive, self.pose,
-                             robot_range=s.robot_range, noise=s.loc_noise, rng=self._ranging)
+                             robot_range=s.robot_range, noise=s.loc_noise, rng=self._ranging,
+                             blockers=self.world.discs)
         self.phase = _DECIDING
         return AskNavigator(epoch=self.world.epoch, pose=self.pose, heard=heard)
 

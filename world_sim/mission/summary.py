@@ -93,6 +93,10 @@ def finish_results(out: dict[str, Any], *, scenario: Scenario, world: World, pos
     out["cap"] = {"sensor_epochs_capped": world.capped_total, "links_dropped": world.dropped_total,
                   "fraction_capped": world.capped_total / max(1, world.epoch * s.n_sensors)}
     out["lost_deliveries"] = world.lost_total
+    if s.obstacles_block_radio:
+        # Only with shadows, so that results.json of every other mission keeps its fields.
+        out["shadows"] = {"blocked_pairs": world.blocked_pairs_total,
+                          "blocked_detections": world.blocked_detections_total}
     out["wall_s"] = float(wall_s)
     out["scenario"] = s.to_dict()
     return out

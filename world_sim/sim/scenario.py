@@ -102,6 +102,8 @@ class Scenario:
     obstacles: tuple[tuple[float, float, float], ...] = key(
         (), "circles [[x, y, r], ...] the robot must not enter (its own map)",
         Rule("r > 0, robot_start outside", "", lambda v, s: True))  # checked circle by circle in _validate
+    obstacles_block_radio: bool = key(False, "the obstacle discs also block radio and sensing: no link, ranging "
+                                      "or detection through a disc; sensors walk around them")
     # --- radio and faults ---
     packet_loss: float = key(0.0, "probability that one delivery of one epoch is lost",
                              interval(0, 1, closed="both"))

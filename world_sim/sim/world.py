@@ -8,6 +8,13 @@ the target to 0, with P_D(r_hs) = 0.5.
 
 The d_bar cap: a sensor keeps at most d_bar neighbours per epoch, the d_bar it came closest to during the
 epoch (ties broken by lower id) — a radio keeps the strongest links. How often the cap bites is counted.
+
+Shadows (``obstacles_block_radio``; the geometry is :mod:`world_sim.sim.shadows`): the obstacle discs keep
+the walk out (a step that would enter one is reflected at its circle; sensors start outside), a pair whose
+segment crosses a disc at a step is not in range at that step, and a sensor whose segment to the target
+crosses a disc does not detect it. A blocked pair is removed *before* the d_bar cap: the cap ranks the
+links a radio actually has, and a link through a wall is not one of them, so a sensor behind a disc keeps
+its d_bar strongest unblocked links rather than losing a slot to one it never hears.
 """
 
 from __future__ import annotations
@@ -22,8 +29,9 @@ from scipy.spatial import cKDTree
 
 from sensor_agent.gossip import Links
 from world_sim.sim.scenario import Scenario
+from world_sim.sim.shadows import NO_DISCS, as_discs, place_outside, reflect_off_discs, segments_blocked
 
-__all__ = ["World", "Epoch", "detection_probability", "estimate_d_bar", "random_walk_step"]
+__all__ = ["World", "Epoch", "detection_probability", "estimate_d_bar", "random_walk_step", "shadow_discs"]
 
 
 def detection_probability(distance: np.ndarray, *, p_d_max: float, r_hs: float) -> np.ndarray:
@@ -128,6 +136,37 @@ def _close_pairs(positions: np.ndarray, radius: float) -> np.ndarray:
     return pairs if pairs.size else np.empty((0, 2), dtype=np.intp)
 
 
+def shadow_discs(scenario: Scenario) -> np.ndarray:
+    """The discs that block radio and sensing, shape (K, 3): the obstacles with ``obstacles_block_radio``,
+    else none."""
+    return as_discs(scenario.obstacles) if scenario.obstacles_block_radio else NO_DISCS
+
+
+def _unblocked(pairs: np.ndarray, positions: np.ndarray, discs: np.ndarray) -> np.ndarray:
+    """The pairs (M, 2) whose segment crosses no disc."""
+    if not discs.size or not pairs.size:
+        return pairs
+    return pairs[~segments_blocked(positions[pairs[:, 0]], positions[pairs[:, 1]], discs)]
+
+
+def _walk(positions: np.ndarray, rng: np.random.Generator, s: Scenario, discs: np.ndarray) -> np.ndarray:
+    """One step of the walk, reflected at the area's walls and at the discs' circles."""
+    moved = random_walk_step(positions, rng, speed=s.sensor_speed, dt=s.dt, width=s.area_width,
+                             height=s.area_height)
+    if discs.size:
+        moved = reflect_off_discs(positions, moved, discs, width=s.area_width, height=s.area_height)
+    return moved
+
+
+def _initial_positions(s: Scenario, rng: np.random.Generator, discs: np.ndarray) -> np.ndarray:
+    """Uniform over the area (outside the discs, redrawn from the same stream, when there are any)."""
+    size = (s.area_width, s.area_height)
+    pos = rng.uniform((0.0, 0.0), size, size=(s.n_sensors, 2))
+    if discs.size:
+        pos = place_outside(pos, discs, rng, width=s.area_width, height=s.area_height)
+    return pos
+
+
 def _distances(positions: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
     """|positions[i] - positions[j]|; the same bits either way round (negation is exact)."""
     return np.linalg.norm(positions[i] - positions[j], axis=1)
@@ -176,13 +215,17 @@ class World:
         self._detect = detect_rng
         self._channel = channel_rng
         n = scenario.n_sensors
-        self.positions = motion_rng.uniform((0.0, 0.0), (scenario.area_width, scenario.area_height),
-                                            size=(n, 2))
+        #: The discs that cast shadows, shape (K, 3) (none unless ``obstacles_block_radio``).
+        self.discs = shadow_discs(scenario)
+        self.positions = _initial_positions(scenario, motion_rng, self.discs)
         self.alive = np.ones(n, dtype=bool)
         self.epoch = 0
         self.capped_total = 0
         self.dropped_total = 0
         self.lost_total = 0
+        #: Shadows: pairs in range but blocked (counted per fast step), detections a disc blocked.
+        self.blocked_pairs_total = 0
+        self.blocked_detections_total = 0
         self._failures = self._pick_failures()
         self.insider_ids = self._pick_insiders()
 
@@ -211,14 +254,19 @@ class World:
         n = s.n_sensors
         all_alive = np.count_nonzero(self.alive) == n
         steps = []  # (positions, pairs in range) after each fast step
+        discs = self.discs
         for _ in range(s.message_lifetime):
-            moved = random_walk_step(self.positions, self._motion, speed=s.sensor_speed, dt=s.dt,
-                                     width=s.area_width, height=s.area_height)
+            moved = _walk(self.positions, self._motion, s, discs)
             # Failed sensors stop where they are and neither move nor talk.
             self.positions = moved if all_alive else np.where(self.alive[:, None], moved, self.positions)
             pairs = _close_pairs(self.positions, s.sensor_range)
             if not all_alive and pairs.size:
                 pairs = pairs[self.alive[pairs[:, 0]] & self.alive[pairs[:, 1]]]
+            if discs.size:
+                # Before the cap (see the module docstring): a blocked pair is no candidate link.
+                in_range = pairs.shape[0]
+                pairs = _unblocked(pairs, self.positions, discs)
+                self.blocked_pairs_total += in_range - pairs.shape[0]
             steps.append((self.positions, pairs))
         # Distances are needed only to rank the rows over the cap: the cap asks for them when it bites.
         if len(steps) == 1:
@@ -269,6 +317,13 @@ class World:
         detected = self._detect.random(n) < _p_d_line(np.sqrt(dx * dx + dy * dy), s.p_d_max, s.r_hs)
         if not all_alive:
             detected &= self.alive
+        if discs.size and detected.any():
+            # The draws above are the same with or without shadows; a shadow only masks their outcome.
+            seen = np.flatnonzero(detected)
+            hidden = seen[segments_blocked(self.positions[seen], np.broadcast_to(self.target, (seen.size, 2)),
+                                           discs)]
+            detected[hidden] = False
+            self.blocked_detections_total += int(hidden.size)
         self.capped_total += capped
         self.dropped_total += dropped
         self.lost_total += lost
@@ -289,14 +344,14 @@ def estimate_d_bar(scenario: Scenario, rng: np.random.Generator) -> tuple[int, d
         ``mean_degree``, ``max_degree``, ``samples`` and the tail probability at d_bar.
     """
     s = scenario
-    pos = rng.uniform((0.0, 0.0), (s.area_width, s.area_height), size=(s.n_sensors, 2))
+    discs = shadow_discs(s)  # the degrees of the radio the sensors have: behind discs, too
+    pos = _initial_positions(s, rng, discs)
     degrees = []
     for _ in range(s.d_bar_epochs):
         adj = set()
         for _ in range(s.message_lifetime):
-            pos = random_walk_step(pos, rng, speed=s.sensor_speed, dt=s.dt, width=s.area_width,
-                                   height=s.area_height)
-            pairs = _close_pairs(pos, s.sensor_range)
+            pos = _walk(pos, rng, s, discs)
+            pairs = _unblocked(_close_pairs(pos, s.sensor_range), pos, discs)
             adj.update(map(tuple, pairs.tolist()))
         deg = np.zeros(s.n_sensors, dtype=np.int64)
         if adj:
