@@ -3,7 +3,9 @@
 Every scenario key can be a parameter (``--param theta=0.02,0.2,0.8``); the grid is their product and each
 grid point runs ``--seeds`` seeds, in parallel over processes. Rows are appended to the CSV as missions
 finish, one whole line per write, so a killed sweep run again keeps the rows already written (a torn last
-line is dropped) and runs only the rest. The summary per grid point — success rate with a 95 % Wilson
+line is dropped) and runs only the rest. ``disc_coverage`` is a parameter of the sweep, not of a scenario: each mission gets its own random obstacle
+layout covering that fraction of the area (:mod:`world_sim.tools.discs`, seeded by the mission's seed).
+The summary per grid point — success rate with a 95 % Wilson
 interval, median path ratio, epochs to first awareness and to the goal — is printed and written beside the
 CSV as ``<out>.summary.csv`` and ``<out>.summary.md``.
 
@@ -33,6 +35,7 @@ import numpy as np
 from world_sim.cli_common import StopFlag, add_scenario_arguments, check_output_path, scenario_from_args
 from world_sim.mission.results import atomic_write_text
 from world_sim.sim.scenario import Scenario, ScenarioError, from_mapping, parse_overrides
+from world_sim.tools.discs import coverage_obstacles, parse_coverage
 
 __all__ = ["parse_params", "grid_points", "sweep_grid", "summarise", "summary_table", "wilson_interval",
            "add_sweep_arguments", "run_sweep"]
@@ -52,12 +55,30 @@ def parse_params(items: Sequence[str]) -> dict[str, list[str]]:
         key = key.strip()
         if not sep or not key or not values.strip():
             raise ScenarioError(f"--param {item!r}: expected key=value1,value2,...")
-        parse_overrides([f"{key}=0"])  # unknown key -> the scenario's own one-line error
+        if key not in SWEEP_ONLY:
+            parse_overrides([f"{key}=0"])  # unknown key -> the scenario's own one-line error
         if key in params:
             raise ScenarioError(f"--param {key}: given twice")
         sep_char = ";" if "[" in values else ","
         params[key] = [v.strip() for v in values.split(sep_char) if v.strip()]
     return params
+
+
+#: Parameters of the sweep that are no scenario keys: each value is checked once, and turned into scenario
+#: overrides per mission (scenario, value, seed) -> overrides.
+SWEEP_ONLY: dict[str, tuple[Callable[[str], Any], Callable[[Scenario, Any, int], dict[str, Any]]]] = {
+    "disc_coverage": (parse_coverage, lambda s, c, seed: {"obstacles": coverage_obstacles(s, c, seed)}),
+}
+
+
+def _mission_overrides(values: Mapping[str, str], scenario: Scenario, seed: int) -> dict[str, Any]:
+    """The scenario overrides the sweep-only parameters of a grid point give mission ``seed``."""
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        if key in SWEEP_ONLY:
+            check, apply = SWEEP_ONLY[key]
+            out.update(apply(scenario, check(value), seed))
+    return out
 
 
 def grid_points(base: Scenario, params: Mapping[str, Sequence[str]]) -> list[tuple[dict[str, str], Scenario]]:
@@ -67,7 +88,10 @@ def grid_points(base: Scenario, params: Mapping[str, Sequence[str]]) -> list[tup
     for combo in itertools.product(*(params[k] for k in keys)):
         values = dict(zip(keys, combo))
         try:
-            scenario = from_mapping({**base.to_dict(), **values})
+            for k in keys:
+                if k in SWEEP_ONLY:
+                    SWEEP_ONLY[k][0](values[k])
+            scenario = from_mapping({**base.to_dict(), **{k: v for k, v in values.items() if k not in SWEEP_ONLY}})
         except ScenarioError as exc:
             raise ScenarioError(f"--param {exc}") from None
         points.append((values, scenario))
@@ -100,6 +124,8 @@ def _one(args: tuple[dict[str, str], dict[str, Any], int],
     from world_sim.mission.runner import run_mission
 
     scenario = from_mapping({**scenario_dict, "seed": seed})
+    if any(k in SWEEP_ONLY for k in values):
+        scenario = scenario.replace(**_mission_overrides(values, scenario, seed))
     r = run_mission(scenario, should_stop=should_stop)
     if should_stop is not None and should_stop():
         return None  # cut short: not a row, or a resumed sweep would take it for done

@@ -150,3 +150,21 @@ def test_a_signal_ends_the_sweep_without_traceback_or_process_and_keeps_its_rows
         rows = list(csv.DictReader(fh))
     assert sorted((r["max_epochs"], r["seed"], r["epochs"]) for r in rows) == [("5", str(s), "5") for s in range(3)]
     assert not (tmp_path / "s.csv.summary.md").exists()  # no summary of a sweep cut short
+
+
+def test_disc_coverage_gives_each_mission_its_own_layout(tmp_path):
+    from world_sim.tools.discs import coverage_obstacles
+    from world_sim.tools.sweep import _one
+
+    params = parse_params(["disc_coverage=0,0.2", "obstacles_block_radio=true"])
+    assert [v for v, _ in grid_points(BASE, params)] == [{"disc_coverage": "0", "obstacles_block_radio": "true"},
+                                                         {"disc_coverage": "0.2", "obstacles_block_radio": "true"}]
+    with pytest.raises(ScenarioError, match=r"^--param disc_coverage: must be in \[0, 0.4\], got '0.9'$"):
+        grid_points(BASE, parse_params(["disc_coverage=0.9"]))
+    from world_sim.mission.runner import run_mission
+
+    s = BASE.replace(max_epochs=40, obstacles_block_radio=True)
+    row = _one(({"disc_coverage": "0.2"}, s.to_dict(), 3))
+    ref = run_mission(s.replace(seed=3, obstacles=coverage_obstacles(s, 0.2, 3)))
+    assert (row["epochs"], row["first_aware_epoch"] or None, row["path_length"]) == \
+        (ref["epochs"], ref["first_aware_epoch"], f"{ref['path_length']:.3f}")
