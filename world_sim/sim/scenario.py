@@ -276,6 +276,28 @@ def _validate(s: Scenario) -> None:
         _require(r > 0, "obstacles", "radius must be > 0", [x, y, r])
         _require(math.hypot(s.robot_start[0] - x, s.robot_start[1] - y) > r, "obstacles",
                  "robot_start lies inside an obstacle", [x, y, r])
+    if s.obstacles_block_radio and s.obstacles:
+        free = _free_fraction(s)
+        if free < _LEAST_FREE:
+            raise ScenarioError(f"obstacles: with obstacles_block_radio they must leave at least "
+                                f"{100 * _LEAST_FREE:g} % of the area free for the sensors, got {100 * free:.2g} %")
+
+
+#: The least free fraction of the area the sensors must have when they walk around the discs: below it,
+#: placing them outside the discs by redrawing would take too many draws.
+_LEAST_FREE = 0.01
+
+
+def _free_fraction(s: Scenario, cells: int = 100) -> float:
+    """Fraction of a cells x cells grid of cell centres over the area outside every obstacle."""
+    import numpy as np  # here: the scenario module stays light to import
+
+    u = (np.arange(cells) + 0.5) / cells
+    x, y = np.meshgrid(u * s.area_width, u * s.area_height)
+    free = np.ones(x.shape, dtype=bool)
+    for cx, cy, r in s.obstacles:
+        free &= (x - cx) ** 2 + (y - cy) ** 2 > r * r
+    return float(free.mean())
 
 
 # ----------------------------------------------------------------------

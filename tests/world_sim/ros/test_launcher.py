@@ -425,3 +425,22 @@ def test_robust_lockstep_launch_reports_the_implausible_rejections_of_run_missio
     assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
     assert got["security"]["sensors"]["implausible_rejected"] == ref["implausible_rejected"]
     assert got["security"]["sensors"]["reported_by"] == "2 of 2 workers"
+
+
+def test_shadows_lockstep_launch_equals_run_mission(tmp_path):
+    """``obstacles_block_radio``: the world node delivers rx, detect and the robot's neighbours from the same
+    World and MissionCore as ``run_mission``, so links, detections and ranging are shadowed alike."""
+    s = QUICK.replace(obstacles=((80.0, 80.0, 20.0), (150.0, 125.0, 8.0), (125.0, 155.0, 8.0), (60.0, 140.0, 15.0)),
+                      obstacles_block_radio=True)
+    ref = run_mission(s, trace_path=str(tmp_path / "ref.jsonl"))
+    got = launch(s, LaunchOptions(lockstep=True, processes=2, domain_id=fresh_domain_id()),
+                 out=str(tmp_path / "results.json"), trace=str(tmp_path / "ros.jsonl"))
+    shadows = ref["shadows"]
+    assert shadows["blocked_pairs"] > 0 and shadows["blocked_detections"] > 0 and ref["success"], \
+        "the shadows must bite for the comparison to mean something"
+    on_disk = json.loads((tmp_path / "results.json").read_text())
+    for key in ("success", "reason", "epochs", "waypoints", "waypoint_beliefs", "trajectory", "controls",
+                "first_aware_epoch", "messages", "deliveries", "d_bar", "shadows"):
+        assert got[key] == ref[key], key
+        assert on_disk[key] == json.loads(json.dumps(ref[key])), key
+    assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")

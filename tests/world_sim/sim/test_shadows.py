@@ -194,3 +194,11 @@ def test_a_mission_with_shadows_hears_no_sensor_behind_a_disc_and_counts_its_sha
                                     as_discs(OBST)).any()
     assert r["shadows"]["blocked_pairs"] > 0
     assert "shadows" not in run_mission(s.replace(obstacles_block_radio=False, max_epochs=5))
+
+
+def test_discs_that_leave_the_sensors_no_room_are_refused_only_with_the_key():
+    covering = ((250.0, 250.0, 352.0),)
+    assert Scenario(obstacles=covering).obstacles == covering  # the robot's map alone: any discs
+    with pytest.raises(ScenarioError, match=r"^obstacles: with obstacles_block_radio they must leave at least 1 % "
+                                            r"of the area free for the sensors, got 0 %$"):
+        Scenario(obstacles=covering, obstacles_block_radio=True)
