@@ -32,9 +32,9 @@ from world_sim.tools.figures.network import frozen_network, local_maxima
 __all__ = ["FIGURES", "DEFAULT_OBSTACLES", "THETAS", "FigureSettings", "make_figures"]
 
 
-#: Figure names, in the paper's order; each is written as ``<name>.png``.
+#: Figure names, in the paper's order, then those beyond the paper; each is written as ``<name>.png``.
 FIGURES = ("fig2_voronoi", "fig4_surfaces", "fig5_progress", "fig6_rrt", "fig7_rrt_obstacles",
-           "fig8_theta", "fig9_ml_paths")
+           "fig8_theta", "fig9_ml_paths", "shadows_network")
 #: Obstacles of Fig. 7 when the scenario has none: both cut the straight line from start to target.
 DEFAULT_OBSTACLES = ((200.0, 120.0, 35.0), (300.0, 170.0, 30.0))
 #: The gossip parameters of Fig. 8.
@@ -347,5 +347,9 @@ def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | 
         timed("fig8_theta", lambda: _fig8(out, base, missions, data))
     if "fig9_ml_paths" in which:
         timed("fig9_ml_paths", lambda: _fig9(out, base, st, missions, data))
+    if "shadows_network" in which:
+        from world_sim.tools.figures.shadows import draw_shadows  # beyond the paper: its own module
+
+        timed("shadows_network", lambda: draw_shadows(out, base, data))
     data["timings"]["missions"] = round(missions.wall_s, 3)
     return data
