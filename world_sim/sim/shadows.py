@@ -79,16 +79,17 @@ def segments_blocked(a: np.ndarray, b: np.ndarray, discs: np.ndarray) -> np.ndar
     out = np.zeros(a.shape[0], dtype=bool)
     if not discs.size or not a.size:
         return out
-    centre, r2 = discs[None, :, :2], (discs[:, 2] ** 2)[None, :]
+    cx, cy, r2 = discs[None, :, 0], discs[None, :, 1], (discs[:, 2] ** 2)[None, :]
+    # x and y apart, (m, K) each: a sum over an axis of length 2 costs numpy more than the arithmetic.
     for lo in range(0, a.shape[0], _BLOCK):
-        sa, sb = a[lo:lo + _BLOCK, None, :], b[lo:lo + _BLOCK, None, :]
-        d = sb - sa                                   # (m, 1, 2)
-        f = centre - sa                               # (m, K, 2)
-        dd = np.sum(d * d, axis=2)                    # (m, 1)
+        ax, ay = a[lo:lo + _BLOCK, 0:1], a[lo:lo + _BLOCK, 1:2]   # (m, 1)
+        dx, dy = b[lo:lo + _BLOCK, 0:1] - ax, b[lo:lo + _BLOCK, 1:2] - ay
+        fx, fy = cx - ax, cy - ay                                 # (m, K)
+        dd = dx * dx + dy * dy
         # The closest point's parameter along the segment; a degenerate segment is its point.
-        t = np.clip(np.sum(f * d, axis=2) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
-        gap = f - t[..., None] * d
-        out[lo:lo + _BLOCK] = (np.sum(gap * gap, axis=2) < r2).any(axis=1)
+        t = np.clip((fx * dx + fy * dy) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+        gx, gy = fx - t * dx, fy - t * dy
+        out[lo:lo + _BLOCK] = (gx * gx + gy * gy < r2).any(axis=1)
     return out
 
 
@@ -107,8 +108,8 @@ def inside_discs(points: np.ndarray, discs: np.ndarray) -> np.ndarray:
     points, discs = _points("points", points), _check_discs(discs)
     if not discs.size or not points.size:
         return np.zeros(points.shape[0], dtype=bool)
-    offset = points[:, None, :] - discs[None, :, :2]
-    return (np.sum(offset * offset, axis=2) <= (discs[:, 2] ** 2)[None, :]).any(axis=1)
+    ox, oy = points[:, 0:1] - discs[None, :, 0], points[:, 1:2] - discs[None, :, 1]
+    return (ox * ox + oy * oy <= (discs[:, 2] ** 2)[None, :]).any(axis=1)
 
 
 def _first_entry(a: np.ndarray, b: np.ndarray, discs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -117,11 +118,11 @@ def _first_entry(a: np.ndarray, b: np.ndarray, discs: np.ndarray) -> tuple[np.nd
     Only moves heading into a circle count (d . (a - c) < 0): a point on a circle moving away from it,
     where a reflection leaves it, does not re-enter that disc, whatever the rounding of its distance.
     """
-    d = (b - a)[:, None, :]
-    f = a[:, None, :] - discs[None, :, :2]
-    qa = np.sum(d * d, axis=2)
-    qb = np.sum(d * f, axis=2)
-    qc = np.sum(f * f, axis=2) - (discs[:, 2] ** 2)[None, :]
+    dx, dy = b[:, 0:1] - a[:, 0:1], b[:, 1:2] - a[:, 1:2]                       # (M, 1)
+    fx, fy = a[:, 0:1] - discs[None, :, 0], a[:, 1:2] - discs[None, :, 1]       # (M, K)
+    qa = dx * dx + dy * dy
+    qb = dx * fx + dy * fy
+    qc = (fx * fx + fy * fy) - (discs[:, 2] ** 2)[None, :]
     disc = qb * qb - qa * qc
     heading_in = (qb < 0) & (disc >= 0) & (qa > 0)
     t = np.where(heading_in, (-qb - np.sqrt(np.where(heading_in, disc, 0.0))) / np.where(qa > 0, qa, 1.0),
