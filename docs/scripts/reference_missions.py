@@ -99,13 +99,56 @@ def record(out_dir: str, jobs: int) -> None:
     print(f"{len(work)} missions recorded in {out_dir}")
 
 
+def _defaults() -> dict:
+    from world_sim.sim.scenario import Scenario
+
+    return json.loads(json.dumps(Scenario().to_dict()))
+
+
+def _without_new_defaults(doc, old, defaults: dict, dropped: set):
+    """``doc`` with every scenario key that ``old`` lacks and that is at its default removed (``dropped`` gets them)."""
+    if isinstance(doc, dict):
+        out = {}
+        for k, v in doc.items():
+            if k == "scenario" and isinstance(v, dict) and isinstance(old, dict) and isinstance(old.get(k), dict):
+                extra = {n for n in v if n not in old[k] and n in defaults and v[n] == defaults[n]}
+                dropped |= extra
+                out[k] = {n: x for n, x in v.items() if n not in extra}
+            else:
+                out[k] = _without_new_defaults(v, old.get(k) if isinstance(old, dict) else None, defaults, dropped)
+        return out
+    return doc
+
+
+def _parsed(path: Path) -> list:
+    text = path.read_text()
+    return [json.loads(line) for line in text.splitlines()] if path.suffix == ".jsonl" else [json.loads(text)]
+
+
 def compare(a: str, b: str) -> int:
+    """Byte equality, else equality once B's scenario keys that A lacks and that sit at their defaults are removed.
+
+    A key added later, at its default, is the old behaviour: results.json and the trace header now record it.
+    """
     names = sorted({p.name for p in Path(a).iterdir()} | {p.name for p in Path(b).iterdir()})
-    bad = [n for n in names if not (Path(a) / n).exists() or not (Path(b) / n).exists()
-           or (Path(a) / n).read_bytes() != (Path(b) / n).read_bytes()]
+    bad, tolerated, dropped = [], 0, set()
+    defaults = None
+    for n in names:
+        pa, pb = Path(a) / n, Path(b) / n
+        if not pa.exists() or not pb.exists():
+            bad.append(n)
+        elif pa.read_bytes() != pb.read_bytes():
+            defaults = defaults if defaults is not None else _defaults()
+            old, new = _parsed(pa), _parsed(pb)
+            if len(old) == len(new) and all(_without_new_defaults(y, x, defaults, dropped) == x
+                                            for x, y in zip(old, new)):
+                tolerated += 1
+            else:
+                bad.append(n)
     for n in bad:
         print(f"differs: {n}")
-    print(f"{len(names) - len(bad)} of {len(names)} files byte-equal")
+    print(f"{len(names) - len(bad) - tolerated} of {len(names)} files byte-equal, {tolerated} equal once the new "
+          f"keys at their defaults are left out ({', '.join(sorted(dropped)) or 'none'}), {len(bad)} differ")
     return 1 if bad else 0
 
 

@@ -12,6 +12,7 @@ fig8_theta.png         ν_W against T for θ = 0.02, 0.2, 0.8 (Fig. 8)
 fig9_ml_paths.png      maximum-likely paths under localisation noise d, beside d = 0 (Fig. 9)
 smoothing_density.png  path ratio and decision time against density, rbf_smoothing 0 / 0.01 /
                        auto (beyond the paper; from the sweeps' CSVs in docs/sweeps)
+shadows_network.png    beyond the paper: one mission among discs, radio through them and blocked by them
 =====================  =====================================================================
 
 Modules: :mod:`.analyses` (what each figure shows, computed; :func:`make_figures`), :mod:`.network`

@@ -33,9 +33,9 @@ from world_sim.tools.figures.smoothing import density_summary, smoothing_density
 __all__ = ["FIGURES", "DEFAULT_OBSTACLES", "THETAS", "FigureSettings", "make_figures"]
 
 
-#: Figure names, in the paper's order; each is written as ``<name>.png``.
+#: Figure names, in the paper's order, then those beyond the paper; each is written as ``<name>.png``.
 FIGURES = ("fig2_voronoi", "fig4_surfaces", "fig5_progress", "fig6_rrt", "fig7_rrt_obstacles",
-           "fig8_theta", "fig9_ml_paths", "smoothing_density")
+           "fig8_theta", "fig9_ml_paths", "smoothing_density", "shadows_network")
 #: Obstacles of Fig. 7 when the scenario has none: both cut the straight line from start to target.
 DEFAULT_OBSTACLES = ((200.0, 120.0, 35.0), (300.0, 170.0, 30.0))
 #: The gossip parameters of Fig. 8.
@@ -361,5 +361,9 @@ def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | 
         timed("fig9_ml_paths", lambda: _fig9(out, base, st, missions, data))
     if "smoothing_density" in which:
         timed("smoothing_density", lambda: _smoothing_density(out, st, data))
+    if "shadows_network" in which:
+        from world_sim.tools.figures.shadows import draw_shadows  # beyond the paper: its own module
+
+        timed("shadows_network", lambda: draw_shadows(out, base, data))
     data["timings"]["missions"] = round(missions.wall_s, 3)
     return data
