@@ -5,13 +5,19 @@ its kinematic limits, its own obstacle map and the area bounds in its odometry f
 noise model), and :meth:`Navigator.decide` takes only the robot's odometry pose, the sensors' positions
 relative to the robot (body frame) and their beliefs. No target position or absolute sensor position
 ever reaches this module.
+
+Several targets: each heard sensor carries one belief per target (channel), and the world says which
+channels are still unvisited (it judges arrival, as it does for one target). The navigator works on the
+unvisited channel whose heard belief is highest and fits that channel's surface; a visited channel is
+never its goal again.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -112,6 +118,8 @@ class Decision:
         Number of sensors the decision used.
     ml_samples : ndarray, shape (S, 2) or None
         Odometry-frame waypoints of the ML samples, when loc_noise > 0.
+    channel : int or None
+        With several targets: the channel (target) the decision worked on; None with one or while waiting.
     """
 
     state: str
@@ -120,6 +128,7 @@ class Decision:
     plan: Plan | None
     heard: int
     ml_samples: np.ndarray | None = None
+    channel: int | None = None
     surface_points: np.ndarray | None = field(default=None, repr=False)  # odometry frame, for figures
 
 
@@ -158,7 +167,7 @@ class Navigator:
         return free
 
     def decide(self, pose: tuple[float, float, float], rel_points: np.ndarray, beliefs: np.ndarray, *,
-               epoch: int = 0) -> Decision:
+               epoch: int = 0, unvisited: Sequence[int] | None = None) -> Decision:
         """Fit the belief surface, choose the waypoint and plan to it.
 
         Parameters
@@ -167,16 +176,54 @@ class Navigator:
             Odometry pose.
         rel_points : ndarray, shape (M, 2)
             Heard sensors relative to the robot, body frame.
-        beliefs : ndarray, shape (M,)
+        beliefs : ndarray, shape (M,), or (M, K) with several targets
         epoch : int
             Only for bookkeeping.
+        unvisited : sequence of int, optional
+            With (M, K) beliefs: the channels still to visit (all when None).
         """
-        c = self.config
         rel = np.asarray(rel_points, dtype=float).reshape(-1, 2)
-        beliefs = np.asarray(beliefs, dtype=float).reshape(-1)
+        beliefs = np.asarray(beliefs, dtype=float)
+        if beliefs.ndim == 2:
+            return self._decide_channels(pose, rel, beliefs, unvisited)
+        beliefs = beliefs.reshape(-1)
         if rel.shape[0] != beliefs.shape[0]:
             raise ValueError(f"beliefs: expected {rel.shape[0]} values, got {beliefs.shape[0]}")
+        return self._decide(pose, rel, beliefs)
+
+    def _decide_channels(self, pose: tuple[float, float, float], rel: np.ndarray, beliefs: np.ndarray,
+                         unvisited: Sequence[int] | None) -> Decision:
+        """The decision with one belief per channel, shape (M, K): the best unvisited channel's."""
+        m, k = beliefs.shape
+        if m != rel.shape[0]:
+            raise ValueError(f"beliefs: expected {rel.shape[0]} rows, got {m}")
+        channels = list(range(k)) if unvisited is None else [int(c) for c in unvisited]
+        if any(not 0 <= ch < k for ch in channels):
+            raise ValueError(f"unvisited: channels must be in [0, {k - 1}], got {channels}")
+        best, best_belief, kept = None, 0.0, {}
+        for ch in channels:  # ascending: a tie goes to the lower channel
+            keep = self._trusted(rel, beliefs[:, ch])
+            kept[ch] = keep
+            top = float(beliefs[keep, ch].max()) if keep.any() else 0.0
+            if top > best_belief:
+                best, best_belief = ch, top
+        if best is None:
+            return Decision(state="waiting", waypoint=None, waypoint_belief=0.0, plan=None, heard=m)
+        decision = self._decide(pose, rel[kept[best]], beliefs[kept[best], best], trusted=True)
+        return dataclasses.replace(decision, channel=best)
+
+    def _trusted(self, rel: np.ndarray, beliefs: np.ndarray) -> np.ndarray:
+        """The heard beliefs the robot believes (all but the uncorroborated, with ``robust``), bool (M,)."""
+        c = self.config
         if c.robust and rel.shape[0]:
+            return corroborated(rel, beliefs, theta=c.theta, d_bar=c.d_bar, sensor_range=c.sensor_range)
+        return np.ones(rel.shape[0], dtype=bool)
+
+    def _decide(self, pose: tuple[float, float, float], rel: np.ndarray, beliefs: np.ndarray, *,
+                trusted: bool = False) -> Decision:
+        """One channel's decision: rel (M, 2), beliefs (M,); ``trusted``: the robust filter ran already."""
+        c = self.config
+        if c.robust and rel.shape[0] and not trusted:
             keep = corroborated(rel, beliefs, theta=c.theta, d_bar=c.d_bar, sensor_range=c.sensor_range)
             rel, beliefs = rel[keep], beliefs[keep]
         if rel.shape[0] == 0 or not np.any(beliefs > 0.0):

@@ -229,10 +229,11 @@ def gossip_step(belief: np.ndarray, detected: np.ndarray, adjacency: sp.csr_matr
 
     Parameters
     ----------
-    belief : ndarray, shape (N,)
-        nu_{k-1}, each in [0, 1].
-    detected : ndarray of bool, shape (N,)
-        chi_k: which sensors detected the target this epoch.
+    belief : ndarray, shape (N,) or (N, K)
+        nu_{k-1}, each in [0, 1]; with K columns, one language measure per target (channel), each
+        updated by the same rule over the same network, bit for bit as K calls on the columns would.
+    detected : ndarray of bool, shape (N,) or (N, K)
+        chi_k: which sensors detected the target (each target) this epoch.
     adjacency : sparse matrix or Links, shape (N, N)
         Row i lists the neighbours sensor i heard this epoch (after the d_bar cap).
     theta : float
@@ -242,7 +243,7 @@ def gossip_step(belief: np.ndarray, detected: np.ndarray, adjacency: sp.csr_matr
 
     Returns
     -------
-    ndarray, shape (N,)
+    ndarray, shape (N,) or (N, K)
         nu_k.
     """
     if not 0.0 < theta < 1.0:
@@ -251,6 +252,9 @@ def gossip_step(belief: np.ndarray, detected: np.ndarray, adjacency: sp.csr_matr
     detected = np.asarray(detected)
     if detected.shape != belief.shape:
         raise ValueError(f"detected: expected shape {belief.shape}, got {detected.shape}")
+    if belief.ndim == 2:
+        return _gossip_channels(belief, detected, adjacency, theta=theta, d_bar=d_bar, gossip=gossip,
+                                weighting=weighting)
     belief, rows, cols, degree = _check(belief, adjacency, d_bar, gossip, weighting)
     n = belief.shape[0]
     # The terms are those of edge_weights, with the neighbours' beliefs gathered once.
@@ -270,6 +274,37 @@ def gossip_step(belief: np.ndarray, detected: np.ndarray, adjacency: sp.csr_matr
         wsum = np.bincount(rows, weights=weights, minlength=n)
     chi = detected.astype(float)
     return (1.0 - theta) * ((1.0 - wsum) * belief + contrib) + theta * chi
+
+
+def _gossip_channels(belief: np.ndarray, detected: np.ndarray, adjacency: sp.csr_matrix | Links, *,
+                     theta: float, d_bar: int, gossip: str, weighting: str) -> np.ndarray:
+    """:func:`gossip_step` of K channels, shapes (N, K): the K networks stacked block-diagonally.
+
+    Channel k's sensors become the rows k N .. k N + N - 1 of one network of K N rows, so every bincount
+    below accumulates each channel's row in exactly the order (and with exactly the terms) of the single
+    channel's update: the blocks share no row.
+    """
+    n, k = belief.shape
+    if k < 1:
+        raise ValueError(f"belief: expected shape (N,) or (N, K) with K >= 1, got {belief.shape}")
+    _, rows, cols, degree = _check(belief[:, 0], adjacency, d_bar, gossip, weighting)
+    offset = (np.arange(k, dtype=np.intp) * n)[:, None]
+    rows, cols = (rows[None, :] + offset).ravel(), (cols[None, :] + offset).ravel()
+    flat = np.ascontiguousarray(belief.T).ravel()
+    heard = flat[cols]
+    if gossip == "biased":
+        keep = heard > flat[rows]
+        rows, heard = rows[keep], heard[keep]
+    if weighting == "beta":
+        contrib = np.bincount(rows, weights=beta_of(d_bar) * heard, minlength=n * k)
+        wsum = _beta_sums(int(d_bar))[np.bincount(rows, minlength=n * k)]
+    else:
+        weights = 1.0 / np.tile(degree, k)[rows]
+        contrib = np.bincount(rows, weights=weights * heard, minlength=n * k)
+        wsum = np.bincount(rows, weights=weights, minlength=n * k)
+    chi = np.ascontiguousarray(detected.T).ravel().astype(float)
+    out = (1.0 - theta) * ((1.0 - wsum) * flat + contrib) + theta * chi
+    return np.ascontiguousarray(out.reshape(k, n).T)
 
 
 def plausible_links(belief: np.ndarray, adjacency: sp.csr_matrix | Links, credible_max: np.ndarray, *,

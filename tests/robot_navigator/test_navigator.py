@@ -119,3 +119,37 @@ def test_injected_planner_result_is_the_decisions_plan():
     rel, b = ramp(1, np.array(pose))
     d = Navigator(config=CFG, seed=0, planner=lambda start, goal, **kw: sentinel).decide(pose, rel, b)
     assert d.state == "navigating" and d.plan is sentinel
+
+
+# ---------------------------------------------------------------------------- several targets
+def _channels(seed, pose, k=3, strong=1):
+    """Heard sensors with k channels: channel ``strong`` rises towards +x, the others weaker towards -y."""
+    rel, b = ramp(seed, pose)
+    cols = [0.3 * np.clip(0.2 - 0.001 * rel[:, 1], 0, 1) for _ in range(k)]
+    cols[strong] = b
+    return rel, np.column_stack(cols)
+
+
+def test_works_on_the_unvisited_channel_with_the_highest_heard_belief():
+    pose = (200.0, 250.0, 0.0)
+    rel, b = _channels(1, pose)
+    d = Navigator(config=CFG, seed=0).decide(pose, rel, b, unvisited=(0, 1, 2))
+    assert d.state == "navigating" and d.channel == 1
+    # The same decision as the single channel's, drawn from the same stream.
+    one = Navigator(config=CFG, seed=0).decide(pose, rel, b[:, 1])
+    assert_allclose(d.waypoint, one.waypoint) and d.waypoint_belief == one.waypoint_belief
+    # A visited channel is never the goal again, however high its beliefs.
+    d = Navigator(config=CFG, seed=0).decide(pose, rel, b, unvisited=(0, 2))
+    assert d.channel == 0 and d.waypoint_belief < one.waypoint_belief
+
+
+def test_with_nothing_heard_on_the_unvisited_channels_it_waits():
+    pose = (200.0, 250.0, 0.0)
+    rel, b = _channels(1, pose)
+    b[:, 0] = 0.0
+    d = Navigator(config=CFG, seed=0).decide(pose, rel, b, unvisited=(0,))
+    assert d.state == "waiting" and d.channel is None
+    with pytest.raises(ValueError, match=r"unvisited: channels must be in \[0, 2\], got \[3\]"):
+        Navigator(config=CFG, seed=0).decide(pose, rel, b, unvisited=(3,))
+    with pytest.raises(ValueError, match=r"beliefs: expected 2 rows, got 3"):
+        Navigator(config=CFG, seed=0).decide(pose, rel[:2], b[:3])

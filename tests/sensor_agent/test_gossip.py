@@ -269,3 +269,35 @@ def test_a_checked_links_bounds_its_rows_by_their_longest():
     # A bound given with check=True is not trusted: it is recomputed.
     assert Links(np.array([0, 2, 3, 4]), np.array([1, 2, 0, 0]), degree_bound=1).degree_bound == 2
 
+
+
+# ----------------------------------------------------------------------
+# Several targets: K channels over one network.
+
+@given(seed=st.integers(0, 10_000), k=st.integers(1, 5), gossip=st.sampled_from(["biased", "unbiased"]),
+       weighting=st.sampled_from(["beta", "degree"]), theta=st.sampled_from([0.02, 0.3]),
+       use_links=st.booleans(), epochs=st.integers(1, 6))
+@settings(max_examples=60, deadline=None)
+def test_k_channels_equal_k_single_channel_runs_bit_for_bit(seed, k, gossip, weighting, theta, use_links, epochs):
+    rng = np.random.default_rng(seed)
+    n, d_bar = 30, 5
+    kw = dict(d_bar=d_bar, gossip=gossip, weighting=weighting, theta=theta)
+    # Quantised beliefs make ties common; several epochs over changing networks.
+    belief = np.round(rng.random((n, k)), 1) if seed % 3 == 0 else rng.random((n, k))
+    single = [belief[:, c].copy() for c in range(k)]
+    for _ in range(epochs):
+        adj = random_network(rng, n, p=rng.uniform(0.02, 0.3), d_bar=d_bar, symmetric=bool(seed % 2))
+        net = Links.from_matrix(adj) if use_links else adj
+        chi = rng.random((n, k)) < 0.15
+        belief = gossip_step(belief, chi, net, **kw)
+        single = [gossip_step(single[c], chi[:, c], net, **kw) for c in range(k)]
+        assert belief.shape == (n, k)
+        assert_array_equal(belief, np.column_stack(single))
+
+
+def test_channels_are_checked_like_one():
+    adj = random_network(np.random.default_rng(0), 10, d_bar=3)
+    with pytest.raises(ValueError, match=r"detected: expected shape \(10, 2\), got \(10,\)"):
+        gossip_step(np.zeros((10, 2)), np.zeros(10, bool), adj, theta=0.1, d_bar=3)
+    with pytest.raises(ValueError, match=r"adjacency: expected shape \(9, 9\), got \(10, 10\)"):
+        gossip_step(np.zeros((9, 2)), np.zeros((9, 2), bool), adj, theta=0.1, d_bar=3)

@@ -34,6 +34,7 @@ from typing import Any, Union
 import numpy as np
 
 from world_sim.mission.summary import finish_results, new_results, record_decision, record_leg
+from world_sim.mission.targets import TargetBook
 from world_sim.sim.ranging import Heard, hear_sensors
 from world_sim.sim.robot import Leg, drive
 from world_sim.sim.scenario import Scenario
@@ -60,12 +61,17 @@ class AskNavigator:
     pose : (x, y, yaw)
         The robot's pose (odometry frame = world frame in simulation).
     heard : Heard
-        The sensors within range: body-frame offsets and beliefs (ids for the trace only).
+        The sensors within range: body-frame offsets and beliefs (ids for the trace only); with K targets
+        the beliefs have shape (M, K).
+    unvisited : tuple of int, or None
+        With several targets: the channels whose targets the robot has still to visit (the world's
+        judgement, like the arrival); None with one.
     """
 
     epoch: int
     pose: Pose
     heard: Heard
+    unvisited: tuple[int, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -117,8 +123,8 @@ class EpochRecord:
     Attributes
     ----------
     epoch : Epoch
-    belief : ndarray, shape (N,)
-        Every sensor's belief after the epoch.
+    belief : ndarray, shape (N,) or (N, K)
+        Every sensor's belief after the epoch (one column per target with several).
     robot_pose : (x, y, yaw)
         Where the robot is at the end of the epoch (sampled along the leg being driven).
     progress : dict
@@ -133,8 +139,14 @@ class EpochRecord:
     def trace_fields(self) -> dict[str, Any]:
         """Keyword arguments of :meth:`world_sim.mission.results.TraceWriter.epoch` for this epoch."""
         e = self.epoch
-        return {"epoch": e.index, "positions": e.positions, "detected": e.detected,
-                "neighbours": e.neighbour_lists(), "belief": self.belief}
+        fields = {"epoch": e.index, "positions": e.positions, "detected": e.detected,
+                  "neighbours": e.neighbour_lists(), "belief": self.belief}
+        if self.moving_targets:
+            fields["targets"] = e.targets
+        return fields
+
+    #: Whether the targets walk (the trace then carries where they are).
+    moving_targets: bool = False
 
 
 @dataclass(frozen=True)
@@ -184,11 +196,14 @@ class MissionCore:
         self._ranging = ranging_rng
         self._d_bar_stats = dict(d_bar_stats) if d_bar_stats is not None else {"estimated": False}
         self.target = np.asarray(s.target, dtype=float)
+        #: With ``targets`` or moving targets: which are visited, when, after how much path.
+        self.book = TargetBook(s.target_points) if (s.targets or s.target_speed > 0) else None
+        self.channels = s.channels
         self.pose: Pose = (float(s.robot_start[0]), float(s.robot_start[1]), float(s.robot_yaw))
         self.out: dict[str, Any] = new_results(self.pose)
         self.out["implausible_rejected"] = 0 if count_implausible else None
         #: Every sensor's belief after the last closed epoch (nu_0 until the first).
-        self.belief = np.zeros(s.n_sensors)
+        self.belief = np.zeros(self._belief_shape)
         #: waiting until the first waypoint, then navigating.
         self.robot_state = "waiting"
         self.waypoint_belief = 0.0
@@ -213,21 +228,37 @@ class MissionCore:
         return self.world.epoch
 
     def distance(self) -> float:
-        """The robot's distance to the target (the world's truth; never sent to the navigator)."""
+        """The robot's distance to the target (the world's truth; never sent to the navigator).
+
+        With several or moving targets: to the nearest unvisited one, where it is now.
+        """
+        if self.book is not None:
+            return self.book.nearest_unvisited(self.pose, self.world.target_positions(self.world.epoch))
         return float(math.hypot(self.pose[0] - self.target[0], self.pose[1] - self.target[1]))
+
+    @property
+    def _belief_shape(self) -> tuple[int, ...]:
+        n = self.scenario.n_sensors
+        return (n,) if self.channels == 1 else (n, self.channels)
 
     # ------------------------------------------------------------------ events
     def start(self, beliefs: np.ndarray) -> list[Action]:
         """The swarm is up with beliefs nu_0, shape (N,) (0, or an insider's claim)."""
         self._expect(_READY, "start")
         self.belief = self._beliefs(beliefs)
+        if self.book is not None:
+            self._visit_at_start()
+            if self.book.done:
+                self.out.update(success=True, reason="reached")
+                return [self._finish()]
+            return [self._decision_point()]
         if self.distance() <= self.scenario.epsilon:
             self.out.update(success=True, reason="reached")
             return [self._finish()]
         return [self._decision_point()]
 
     def decided(self, *, waypoint: Any, waypoint_belief: float = 0.0, plan_exact: bool = False,
-                controls: Any = ()) -> list[Action]:
+                controls: Any = (), channel: int | None = None) -> list[Action]:
         """The navigator's answer to the last :class:`AskNavigator`.
 
         Parameters
@@ -238,6 +269,8 @@ class MissionCore:
         plan_exact : bool
         controls : array-like, shape (K, 3)
             The plan's (v, omega, duration) rows, driven from the robot's pose.
+        channel : int, optional
+            With several targets: the channel the navigator worked on (for the record only).
         """
         self._expect(_DECIDING, "decided")
         if waypoint is None:
@@ -254,9 +287,13 @@ class MissionCore:
         self.waypoint_belief = float(waypoint_belief)
         self.waypoint = [float(wp[0]), float(wp[1])]
         record_decision(self.out, epoch=self.world.epoch, waypoint=wp, waypoint_belief=self.waypoint_belief,
-                        plan_exact=bool(plan_exact), target=self.target)
-        leg = drive(self.pose, controls, step=s.plan_step, epoch_duration=s.epoch_duration,
-                    target=(float(self.target[0]), float(self.target[1])), epsilon=s.epsilon)
+                        plan_exact=bool(plan_exact), target=self._goal_of(channel))
+        if self.book is None:
+            leg = drive(self.pose, controls, step=s.plan_step, epoch_duration=s.epoch_duration,
+                        target=(float(self.target[0]), float(self.target[1])), epsilon=s.epsilon)
+            self._leg_targets: tuple[int, ...] = (0,)
+        else:
+            leg = self._drive_among_targets(controls)
         self._leg = (controls, leg)
         self._leg_epoch = 0
         return [decided, *self._advance(leg.epochs)]
@@ -284,7 +321,7 @@ class MissionCore:
         out["deliveries"] += int(e.links.nnz)
         record = EpochRecord(epoch=e, belief=self.belief, robot_pose=self._pose_along_leg(), progress={
             "epoch": e.index, "state": self.robot_state, "waypoint_belief": self.waypoint_belief,
-            "distance": self.distance()})
+            "distance": self.distance()}, moving_targets=self.scenario.target_speed > 0)
         self._epochs_left -= 1
         if self._leg is not None:
             self._leg_epoch += 1
@@ -294,8 +331,11 @@ class MissionCore:
         if self._leg is not None:
             controls, leg = self._leg
             self._leg = None
-            self.pose = record_leg(out, controls=controls, leg=leg)
-            if leg.reached:
+            self.pose = record_leg(out, controls=controls, leg=leg, ends_mission=self.book is None)
+            if leg.reached and self.book is not None:
+                self._visit(self._leg_targets[leg.target])
+            if leg.reached and (self.book is None or self.book.done):
+                out.update(success=True, reason="reached")
                 return [record, self._finish()]
         return [record, self._decision_point()]
 
@@ -327,19 +367,56 @@ class MissionCore:
         """results.json's content (the summary fields filled in); only once finished."""
         if not self.finished:
             raise MissionStateError(f"results: the mission is still {self.phase}")
-        return finish_results(self.out, scenario=self.scenario, world=self.world, pose=self.pose,
-                              d_bar_stats=self._d_bar_stats, wall_s=wall_s)
+        out = finish_results(self.out, scenario=self.scenario, world=self.world, pose=self.pose,
+                             d_bar_stats=self._d_bar_stats, wall_s=wall_s)
+        if self.book is not None:
+            s = self.scenario
+            self.book.summarise(out, robot_start=s.robot_start, epsilon=s.epsilon, final_distance=self.distance())
+        return out
 
     # ------------------------------------------------------------------ rules
     def _decision_point(self) -> Action:
         s = self.scenario
         if self.world.epoch >= s.max_epochs:
             self.out["reason"] = f"max_epochs ({s.max_epochs}) reached at distance {self.distance():.1f}"
+            if self.book is not None and self.book.k > 1:
+                self.out["reason"] += f" ({self.book.k - len(self.book.unvisited)} of {self.book.k} targets visited)"
             return self._finish()
         heard = hear_sensors(self.world.positions, self.belief, self.world.alive, self.pose,
                              robot_range=s.robot_range, noise=s.loc_noise, rng=self._ranging)
         self.phase = _DECIDING
-        return AskNavigator(epoch=self.world.epoch, pose=self.pose, heard=heard)
+        unvisited = self.book.unvisited if self.channels > 1 else None
+        return AskNavigator(epoch=self.world.epoch, pose=self.pose, heard=heard, unvisited=unvisited)
+
+    # ------------------------------------------------------------------ several or moving targets
+    def _goal_of(self, channel: int | None) -> np.ndarray:
+        """Where the target of ``channel`` is now (the one target's start without a book)."""
+        if self.book is None:
+            return self.target
+        return self.world.target_positions(self.world.epoch)[0 if channel is None else int(channel)]
+
+    def _drive_among_targets(self, controls: np.ndarray) -> Leg:
+        """The leg, ending at the first unvisited target within epsilon, each where it is in that epoch."""
+        s = self.scenario
+        self._leg_targets = ids = self.book.unvisited
+        span = float(np.sum(controls[:, 2])) if controls.size else 0.0
+        epochs = max(1, int(math.ceil(span / s.epoch_duration - 1e-9)))
+        k0 = self.world.epoch
+        where = np.stack([self.world.target_positions(k0 + j)[list(ids)] for j in range(1, epochs + 1)])
+        return drive(self.pose, controls, step=s.plan_step, epoch_duration=s.epoch_duration, epsilon=s.epsilon,
+                     targets=where)
+
+    def _visit(self, target: int) -> None:
+        path = np.asarray(self.out["trajectory"], dtype=float)[:, :2]
+        length = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))) if len(path) > 1 else 0.0
+        self.book.visit(target, epoch=self.world.epoch, path_length=length,
+                        position=self.world.target_positions(self.world.epoch)[target])
+
+    def _visit_at_start(self) -> None:
+        where = self.world.target_positions(0)
+        for k in self.book.unvisited:
+            if math.hypot(self.pose[0] - where[k, 0], self.pose[1] - where[k, 1]) <= self.scenario.epsilon:
+                self.book.visit(k, epoch=0, path_length=0.0, position=where[k])
 
     def _advance(self, epochs: int) -> list[Action]:
         self._epochs_left = epochs
@@ -360,8 +437,9 @@ class MissionCore:
 
     def _beliefs(self, beliefs: np.ndarray) -> np.ndarray:
         b = np.asarray(beliefs, dtype=float)
-        if b.shape != (self.scenario.n_sensors,):
-            raise ValueError(f"beliefs: expected shape ({self.scenario.n_sensors},), got {b.shape}")
+        if b.shape != self._belief_shape:
+            shape = ", ".join(map(str, self._belief_shape)) + ("," if self.channels == 1 else "")
+            raise ValueError(f"beliefs: expected shape ({shape}), got {b.shape}")
         return b
 
     def _expect(self, phase: str, event: str) -> None:

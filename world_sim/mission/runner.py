@@ -30,19 +30,23 @@ class InProcessSwarm:
     """All N sensors' gossip as one vectorised step per epoch (what N sensor nodes compute over ROS).
 
     Insiders hold the key but lie: they always broadcast ``insider_belief``, to sensors and robot alike.
-    With ``robust``, each sensor first drops the beliefs its neighbourhood cannot explain.
+    With ``robust``, each sensor first drops the beliefs its neighbourhood cannot explain. With K targets
+    the beliefs have shape (N, K), one channel per target (an insider lies on every channel).
     """
 
     def __init__(self, scenario: Scenario, world: World) -> None:
         self.scenario = s = scenario
         self.insiders = world.insider_ids
-        self.belief = np.zeros(s.n_sensors)
+        shape = (s.n_sensors,) if s.channels == 1 else (s.n_sensors, s.channels)
+        self.belief = np.zeros(shape)
         self.belief[self.insiders] = s.insider_belief
-        self._credible_max = np.zeros(s.n_sensors)
+        self._credible_max = np.zeros(shape)
 
     def step(self, e: Epoch) -> tuple[np.ndarray, int]:
-        """The beliefs after epoch ``e``, shape (N,), and how many beliefs were dropped as implausible."""
+        """The beliefs after epoch ``e``, shape (N,) or (N, K), and how many were dropped as implausible."""
         s = self.scenario
+        if self.belief.ndim == 2 and s.robust:
+            return self._step_channels(e)
         # The world's Links, not e.adjacency: building a scipy matrix per epoch cost as much as the gossip.
         links, rejected = e.links, 0
         if s.robust:
@@ -50,6 +54,21 @@ class InProcessSwarm:
                                                                   theta=s.theta)
         belief = gossip_step(self.belief, e.detected, links, theta=s.theta, d_bar=s.d_bar, gossip=s.gossip,
                              weighting=s.weighting)
+        belief[self.insiders] = s.insider_belief
+        self.belief = belief
+        return belief, rejected
+
+    def _step_channels(self, e: Epoch) -> tuple[np.ndarray, int]:
+        """``robust`` with K channels: each channel drops its own implausible links, then gossips alone."""
+        s = self.scenario
+        columns, rejected = [], 0
+        for k in range(self.belief.shape[1]):
+            links, self._credible_max[:, k], dropped = plausible_links(self.belief[:, k], e.links,
+                                                                       self._credible_max[:, k], theta=s.theta)
+            rejected += dropped
+            columns.append(gossip_step(self.belief[:, k], e.detected[:, k], links, theta=s.theta, d_bar=s.d_bar,
+                                       gossip=s.gossip, weighting=s.weighting))
+        belief = np.column_stack(columns)
         belief[self.insiders] = s.insider_belief
         self.belief = belief
         return belief, rejected
@@ -106,7 +125,8 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None, bag_path: 
                 observer.see(action)
             if isinstance(action, AskNavigator):
                 heard = action.heard
-                decision = navigator.decide(action.pose, heard.rel, heard.beliefs, epoch=action.epoch)
+                decision = navigator.decide(action.pose, heard.rel, heard.beliefs, epoch=action.epoch,
+                                            unvisited=action.unvisited)
                 if keep_decisions and decision.state != "waiting":
                     decisions.append({"epoch": action.epoch, "pose": action.pose, "decision": decision,
                                       "positions": world.positions.copy(), "belief": core.belief.copy(),
@@ -115,7 +135,8 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None, bag_path: 
                     actions.extend(core.decided(waypoint=None))
                 else:
                     actions.extend(core.decided(waypoint=decision.waypoint, waypoint_belief=decision.waypoint_belief,
-                                                plan_exact=decision.plan.exact, controls=decision.plan.controls))
+                                                plan_exact=decision.plan.exact, controls=decision.plan.controls,
+                                                channel=decision.channel))
             elif isinstance(action, NextEpoch):
                 if should_stop is not None and should_stop():
                     actions = deque(core.interrupt())

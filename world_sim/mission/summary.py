@@ -49,17 +49,20 @@ def record_decision(out: dict[str, Any], *, epoch: int, waypoint: np.ndarray, wa
     out["plan_exact"].append(bool(plan_exact))
 
 
-def record_leg(out: dict[str, Any], *, controls: np.ndarray, leg: Leg) -> tuple[float, float, float]:
+def record_leg(out: dict[str, Any], *, controls: np.ndarray, leg: Leg,
+               ends_mission: bool = True) -> tuple[float, float, float]:
     """Note a driven leg; return the robot's pose at its end.
 
     Parameters
     ----------
     controls : ndarray, shape (K, 3)
         The plan's controls (v, omega, duration); only the driven prefix is recorded.
+    ends_mission : bool
+        Whether reaching the target ends the mission (False with several targets: the core judges).
     """
     out["controls"].extend(executed_controls(controls, leg.duration).tolist())
     out["trajectory"].extend(leg.trajectory[1:].tolist())
-    if leg.reached:
+    if leg.reached and ends_mission:
         out.update(success=True, reason="reached")
     return tuple(float(v) for v in leg.trajectory[-1])
 

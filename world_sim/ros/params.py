@@ -1,7 +1,7 @@
 """Scenario <-> ROS parameters: one flat namespace, the scenario's own key names.
 
-Points are 2-float arrays, ``obstacles`` a flat float array ``[x, y, r, ...]`` and ``d_bar`` an integer
-with 0 meaning "estimate". Every parameter is declared through :func:`msgs_json.ros.declare_checked`: a
+Points are 2-float arrays, ``obstacles`` a flat float array ``[x, y, r, ...]``, ``targets`` one
+``[x, y, ...]`` and ``d_bar`` an integer with 0 meaning "estimate". Every parameter is declared through :func:`msgs_json.ros.declare_checked`: a
 value of the wrong type is a one-line ValueError naming it (an integer is taken for a double), and the
 values then pass the scenario's own rules (:func:`world_sim.sim.scenario.from_mapping`).
 """
@@ -23,8 +23,8 @@ __all__ = ["declare_scenario_parameters", "scenario_from_parameters", "WorldNode
 def _to_param_value(kind: str, value: Any) -> Any:
     if kind == "point":
         return [float(v) for v in value]
-    if kind == "circles":
-        return [float(v) for circle in value for v in circle]
+    if kind in ("circles", "points"):
+        return [float(v) for item in value for v in item]
     if kind == "optional_int":
         return 0 if value is None else int(value)  # 0 = estimate d_bar
     return value
@@ -41,7 +41,7 @@ def declare_scenario_parameters(node: Node, scenario: Scenario | None = None, *,
     values: dict[str, Any] = {}
     for key, kind in KINDS.items():
         default = _to_param_value(kind, getattr(scenario, key))
-        if kind == "circles" and not default:
+        if kind in ("circles", "points") and not default:
             # An empty list has no ROS type of its own; declare the type, leave it unset.
             value = declare_checked(node, key, Parameter.Type.DOUBLE_ARRAY, ignore_override=ignore_override)
             value = list(value) if value is not None else []
@@ -61,6 +61,11 @@ def scenario_from_parameters(values: dict[str, Any]) -> Scenario:
             if len(flat) % 3:
                 raise ValueError(f"obstacles: expected a flat list [x, y, r, ...], got {len(flat)} numbers")
             value = [flat[i:i + 3] for i in range(0, len(flat), 3)]
+        elif kind == "points":
+            flat = [float(v) for v in value]
+            if len(flat) % 2:
+                raise ValueError(f"{key}: expected a flat list [x, y, ...], got {len(flat)} numbers")
+            value = [flat[i:i + 2] for i in range(0, len(flat), 2)]
         elif kind == "point":
             value = list(value)
         elif kind == "optional_int":

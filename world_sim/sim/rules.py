@@ -34,9 +34,13 @@ class Rule:
     test: Callable[[Any, Any], bool]
 
 
-def key(default: Any, doc: str, rule: Rule | None = None) -> Any:
-    """A scenario field: its default, its meaning (one sentence, for the table) and its rule."""
-    return field(default=default, metadata={"doc": doc, "rule": rule})
+def key(default: Any, doc: str, rule: Rule | None = None, *, beyond_paper: bool = False) -> Any:
+    """A scenario field: its default, its meaning (one sentence, for the table) and its rule.
+
+    ``beyond_paper``: a key the paper does not have. ``Scenario.to_dict`` leaves it out while it holds its
+    default, so a mission of the paper's keys writes the results and trace it always wrote.
+    """
+    return field(default=default, metadata={"doc": doc, "rule": rule, "beyond_paper": beyond_paper})
 
 
 def positive() -> Rule:

@@ -35,6 +35,10 @@ def _inside_area(point: tuple[float, float], s: "Scenario") -> bool:
 
 
 _INSIDE_AREA = Rule("inside the area", "must lie inside the area", _inside_area)
+# ``targets``, when given, replaces ``target``: then its value does not matter.
+_TARGET = Rule(_INSIDE_AREA.text, _INSIDE_AREA.message, lambda v, s: bool(s.targets) or _inside_area(v, s))
+_TARGETS = Rule("[] or [[x, y], ...] inside the area", "each target must lie inside the area",
+                lambda v, s: all(_inside_area(p, s) for p in v))
 
 
 class ScenarioError(ValueError):
@@ -58,7 +62,12 @@ class Scenario:
     message_lifetime: int = key(1, "L_m: fast steps per gossip epoch", at_least(1))
     # --- target (§3, §5) ---
     target: tuple[float, float] = key((400.0, 200.0), "the target's position (never told to the robot)",
-                                      _INSIDE_AREA)
+                                      _TARGET)
+    targets: tuple[tuple[float, float], ...] = key(
+        (), "several targets [[x, y], ...], each a channel of its own; when given it replaces target and the "
+        "robot must visit every one", _TARGETS, beyond_paper=True)
+    target_speed: float = key(0.0, "speed of each target's random walk (0: the targets stand still)",
+                              non_negative(), beyond_paper=True)
     p_d_max: float = key(0.9, "detection probability P_D at the target's centre", interval(0.5, 1, closed="hi"))
     r_hs: float = key(20.0, "P_D(r_hs) = 0.5; P_D decays linearly with distance", positive())
     # --- gossip (§2.2, Algorithm 1) ---
@@ -127,6 +136,16 @@ class Scenario:
         return self.r_hs * self.p_d_max / (self.p_d_max - 0.5)
 
     @property
+    def target_points(self) -> tuple[tuple[float, float], ...]:
+        """The targets' starting positions: ``targets`` when given, else the one ``target``."""
+        return self.targets if self.targets else (self.target,)
+
+    @property
+    def channels(self) -> int:
+        """K, the number of targets (belief channels)."""
+        return len(self.target_points)
+
+    @property
     def epoch_duration(self) -> float:
         """Length of one gossip epoch in time units (L_m steps of dt)."""
         return self.message_lifetime * self.dt
@@ -139,7 +158,10 @@ class Scenario:
         """Plain JSON/YAML-serialisable values (tuples become lists)."""
         out: dict[str, Any] = {}
         for f in fields(self):
-            out[f.name] = _plain(getattr(self, f.name))
+            value = getattr(self, f.name)
+            if f.metadata.get("beyond_paper") and value == f.default:
+                continue  # a paper's mission writes what it always wrote
+            out[f.name] = _plain(value)
         return out
 
 
@@ -154,6 +176,7 @@ def _plain(value: Any) -> Any:
 
 _FIELD_TYPES: dict[str, str] = {
     "target": "point",
+    "targets": "points",
     "robot_start": "point",
     "obstacles": "circles",
     "d_bar": "optional_int",
@@ -231,6 +254,8 @@ def _coerce(key: str, value: Any) -> Any:
         if not isinstance(value, (list, tuple)) or len(value) != 2:
             raise ScenarioError(f"{key}: expected two numbers x,y, got {value!r}")
         return (_to_float(key, value[0]), _to_float(key, value[1]))
+    if kind == "points":
+        return _points(key, value)
     if kind == "circles":
         if isinstance(value, str):
             text = value.strip()
@@ -255,6 +280,30 @@ def _coerce(key: str, value: Any) -> Any:
     raise AssertionError(kind)  # pragma: no cover
 
 
+def _points(key: str, value: Any) -> tuple[tuple[float, float], ...]:
+    """``[[x, y], ...]`` from YAML or from a command-line string (``[[400,200],[100,400]]``)."""
+    if isinstance(value, str):
+        text = value.strip()
+        if text in ("", "[]", "none"):
+            return ()
+        try:
+            value = yaml.safe_load(text if text.startswith("[") else f"[{text}]")
+        except yaml.YAMLError:
+            raise ScenarioError(f"{key}: expected [[x, y], ...], got {value!r}") from None
+        if value and not isinstance(value[0], (list, tuple)):
+            value = [value]
+    if value is None:
+        return ()
+    if not isinstance(value, (list, tuple)):
+        raise ScenarioError(f"{key}: expected [[x, y], ...], got {value!r}")
+    points = []
+    for item in value:
+        if not isinstance(item, (list, tuple)) or len(item) != 2:
+            raise ScenarioError(f"{key}: each target is [x, y], got {item!r}")
+        points.append((_to_float(key, item[0]), _to_float(key, item[1])))
+    return tuple(points)
+
+
 # ----------------------------------------------------------------------
 # Validation of ranges and of consistency between keys.
 
@@ -268,12 +317,17 @@ def _validate(s: Scenario) -> None:
         rule = f.metadata.get("rule")
         value = getattr(s, f.name)
         if rule is not None and rule.message:
-            shown = list(value) if isinstance(value, tuple) else value
+            shown = _plain(value)
             _require(rule.test(value, s), f.name, rule.message, shown)
     for x, y, r in s.obstacles:
         _require(r > 0, "obstacles", "radius must be > 0", [x, y, r])
         _require(math.hypot(s.robot_start[0] - x, s.robot_start[1] - y) > r, "obstacles",
                  "robot_start lies inside an obstacle", [x, y, r])
+        if s.target_speed > 0 or s.targets:
+            # A walking target keeps out of obstacles, so it must start outside them.
+            for tx, ty in s.target_points:
+                _require(math.hypot(tx - x, ty - y) > r, "targets" if s.targets else "target",
+                         "a target lies inside an obstacle", [tx, ty])
 
 
 # ----------------------------------------------------------------------

@@ -16,7 +16,10 @@ import numpy as np
 from world_sim.sim.scenario import Scenario
 from world_sim.sim.world import World, estimate_d_bar
 
-__all__ = ["Streams", "MissionSetup", "resolve_scenario", "setup_mission"]
+__all__ = ["Streams", "MissionSetup", "resolve_scenario", "setup_mission", "TARGET_STREAM_KEY"]
+
+#: The second entropy word of the targets' stream, ``SeedSequence([seed, TARGET_STREAM_KEY])`` ("tgt").
+TARGET_STREAM_KEY = 0x746774
 
 
 @dataclass
@@ -28,11 +31,14 @@ class Streams:
     channel: np.random.Generator
     ranging: np.random.Generator
     d_bar: np.random.Generator
+    #: The targets' random walk (``target_speed`` > 0); its own key, so it never shifts the others.
+    target: np.random.Generator | None = None
 
     @classmethod
     def from_seed(cls, seed: int) -> "Streams":
         children = np.random.SeedSequence(int(seed)).spawn(5)
-        return cls(*(np.random.default_rng(c) for c in children))
+        target = np.random.default_rng(np.random.SeedSequence([int(seed), TARGET_STREAM_KEY]))
+        return cls(*(np.random.default_rng(c) for c in children), target=target)
 
 
 def resolve_scenario(scenario: Scenario, streams: Streams) -> tuple[Scenario, dict]:
@@ -69,5 +75,5 @@ def setup_mission(scenario: Scenario, *, simulate_failures: bool = True) -> Miss
     s, stats = resolve_scenario(scenario, streams)
     world_scenario = s if simulate_failures else s.replace(failure_fraction=0.0)
     world = World(scenario=world_scenario, d_bar=s.d_bar, motion_rng=streams.motion,
-                  detect_rng=streams.detect, channel_rng=streams.channel)
+                  detect_rng=streams.detect, channel_rng=streams.channel, target_rng=streams.target)
     return MissionSetup(scenario=s, streams=streams, world=world, d_bar_stats=stats)

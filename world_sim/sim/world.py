@@ -4,7 +4,9 @@ Epoch k (the slow time scale tau) spans ``message_lifetime`` steps of the fast s
 sensor takes ``message_lifetime`` random-walk steps; two sensors are neighbours in epoch k if they were
 within ``sensor_range`` of each other after any of those steps (Definition 2.2.1). At the end of the epoch
 each sensor detects the target with probability P_D(distance), P_D decaying linearly from ``p_d_max`` at
-the target to 0, with P_D(r_hs) = 0.5.
+the target to 0, with P_D(r_hs) = 0.5. With several targets (``targets``) a sensor detects each on its own
+(one draw per sensor and target: the sources are told apart); with ``target_speed`` > 0 the targets walk
+like the sensors, within the area and outside the obstacles, and detection follows them.
 
 The d_bar cap: a sensor keeps at most d_bar neighbours per epoch, the d_bar it came closest to during the
 epoch (ties broken by lower id) — a radio keeps the strongest links. How often the cap bites is counted.
@@ -23,7 +25,7 @@ from scipy.spatial import cKDTree
 from sensor_agent.gossip import Links
 from world_sim.sim.scenario import Scenario
 
-__all__ = ["World", "Epoch", "detection_probability", "estimate_d_bar", "random_walk_step"]
+__all__ = ["World", "Epoch", "detection_probability", "estimate_d_bar", "random_walk_step", "walk_targets"]
 
 
 def detection_probability(distance: np.ndarray, *, p_d_max: float, r_hs: float) -> np.ndarray:
@@ -71,6 +73,34 @@ def random_walk_step(positions: np.ndarray, rng: np.random.Generator, *, speed: 
     return moved
 
 
+def walk_targets(positions: np.ndarray, rng: np.random.Generator, *, speed: float, dt: float, steps: int,
+                 width: float, height: float, obstacles: tuple = ()) -> np.ndarray:
+    """The targets' positions after ``steps`` steps of the sensors' random walk, kept out of obstacles.
+
+    A step that would end inside an obstacle is not taken (the target stays for that step), so a target
+    that starts outside every obstacle never enters one; the border reflects as for the sensors.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (K, 2)
+    obstacles : sequence of (x, y, r)
+
+    Returns
+    -------
+    ndarray, shape (K, 2)
+    """
+    pos = np.asarray(positions, dtype=float).reshape(-1, 2)
+    circles = np.asarray(obstacles, dtype=float).reshape(-1, 3)
+    for _ in range(int(steps)):
+        moved = random_walk_step(pos, rng, speed=speed, dt=dt, width=width, height=height)
+        if circles.size:
+            d = np.hypot(moved[:, None, 0] - circles[None, :, 0], moved[:, None, 1] - circles[None, :, 1])
+            inside = (d <= circles[None, :, 2]).any(axis=1)
+            moved[inside] = pos[inside]
+        pos = moved
+    return pos
+
+
 @lru_cache(maxsize=16)
 def _area(width: float, height: float) -> tuple[np.ndarray, np.ndarray]:
     """(width, height) and twice that, as arrays, made once (read-only: they are shared)."""
@@ -101,6 +131,10 @@ class Epoch:
         Neighbour links removed by the cap.
     lost : int
         Deliveries lost by the channel (packet loss).
+    targets : ndarray, shape (K, 2), optional
+        Where the targets were in this epoch (their detections' positions).
+
+    With several targets ``detected`` has shape (N, K): column k is target k's chi_k.
     """
 
     index: int
@@ -110,6 +144,7 @@ class Epoch:
     capped: int
     dropped: int
     lost: int
+    targets: np.ndarray | None = None
 
     @cached_property
     def adjacency(self) -> sp.csr_matrix:
@@ -166,10 +201,13 @@ class World:
         The resolved degree bound (see :func:`estimate_d_bar`).
     motion_rng, detect_rng, channel_rng : numpy.random.Generator
         Independent streams, so that e.g. packet loss does not change the sensors' walk.
+    target_rng : numpy.random.Generator, optional
+        The targets' walk; needed only when ``target_speed`` > 0.
     """
 
     def __init__(self, *, scenario: Scenario, d_bar: int, motion_rng: np.random.Generator,
-                 detect_rng: np.random.Generator, channel_rng: np.random.Generator) -> None:
+                 detect_rng: np.random.Generator, channel_rng: np.random.Generator,
+                 target_rng: np.random.Generator | None = None) -> None:
         self.scenario = scenario
         self.d_bar = int(d_bar)
         self._motion = motion_rng
@@ -185,6 +223,11 @@ class World:
         self.lost_total = 0
         self._failures = self._pick_failures()
         self.insider_ids = self._pick_insiders()
+        if scenario.target_speed > 0 and target_rng is None:
+            raise ValueError("target_rng: needed when target_speed > 0")
+        self._target_rng = target_rng
+        # _target_path[k]: where the targets are in epoch k (0: the start), drawn ahead when asked.
+        self._target_path = [np.asarray(scenario.target_points, dtype=float).reshape(-1, 2)]
 
     def _pick_failures(self) -> np.ndarray:
         s = self.scenario
@@ -201,6 +244,25 @@ class World:
     @property
     def target(self) -> np.ndarray:
         return np.asarray(self.scenario.target, dtype=float)
+
+    def target_positions(self, epoch: int) -> np.ndarray:
+        """Where the targets are in ``epoch`` (0: at the start), shape (K, 2); a read-only array.
+
+        The walk has a stream of its own, so it may be drawn ahead of the epochs (the robot's arrival along
+        a leg is judged against the epochs it will span) without changing anything else.
+        """
+        s = self.scenario
+        path = self._target_path
+        while len(path) <= epoch:
+            if s.target_speed > 0:
+                nxt = walk_targets(path[-1], self._target_rng, speed=s.target_speed, dt=s.dt,
+                                   steps=s.message_lifetime, width=s.area_width, height=s.area_height,
+                                   obstacles=s.obstacles)
+            else:
+                nxt = path[-1]
+            nxt.flags.writeable = False
+            path.append(nxt)
+        return path[epoch]
 
     def step_epoch(self) -> Epoch:
         """Move the sensors through one epoch and return its network and detections."""
@@ -262,18 +324,29 @@ class World:
         indptr = np.zeros(n + 1, dtype=np.intp)
         np.add.accumulate(counts, out=indptr[1:])  # np.cumsum without its Python wrapper
         links = Links(indptr, cols, rows=rows, degree=counts, check=False, degree_bound=self.d_bar)  # capped
-        # |positions - target| exactly as np.linalg.norm(..., axis=1) computes it, in fewer calls.
-        dx = self.positions[:, 0] - float(s.target[0])
-        dy = self.positions[:, 1] - float(s.target[1])
-        # P_D without its clip at 0: u < P_D for u in [0, 1) is the same either way.
-        detected = self._detect.random(n) < _p_d_line(np.sqrt(dx * dx + dy * dy), s.p_d_max, s.r_hs)
+        targets = self.target_positions(self.epoch)
+        detected = self._detections(targets)
         if not all_alive:
-            detected &= self.alive
+            detected &= self.alive if detected.ndim == 1 else self.alive[:, None]
         self.capped_total += capped
         self.dropped_total += dropped
         self.lost_total += lost
         return Epoch(index=self.epoch, positions=self.positions.copy(), detected=detected, links=links,
-                     capped=capped, dropped=dropped, lost=lost)
+                     capped=capped, dropped=dropped, lost=lost, targets=targets)
+
+    def _detections(self, targets: np.ndarray) -> np.ndarray:
+        """chi of this epoch: shape (N,) for one target, (N, K) for K (one draw per sensor and target)."""
+        s = self.scenario
+        if targets.shape[0] == 1:
+            # |positions - target| exactly as np.linalg.norm(..., axis=1) computes it, in fewer calls.
+            dx = self.positions[:, 0] - float(targets[0, 0])
+            dy = self.positions[:, 1] - float(targets[0, 1])
+            # P_D without its clip at 0: u < P_D for u in [0, 1) is the same either way.
+            return self._detect.random(s.n_sensors) < _p_d_line(np.sqrt(dx * dx + dy * dy), s.p_d_max, s.r_hs)
+        dx = self.positions[:, 0, None] - targets[None, :, 0]
+        dy = self.positions[:, 1, None] - targets[None, :, 1]
+        u = self._detect.random((s.n_sensors, targets.shape[0]))
+        return u < _p_d_line(np.sqrt(dx * dx + dy * dy), s.p_d_max, s.r_hs)
 
 
 def estimate_d_bar(scenario: Scenario, rng: np.random.Generator) -> tuple[int, dict]:

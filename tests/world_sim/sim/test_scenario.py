@@ -145,3 +145,38 @@ def test_a_params_file_without_the_worlds_section_or_with_a_typo_in_it_is_refuse
     shaped.write_text("world_sim:\n  ros__parameters: [1]\n/**:\n  ros__parameters: {d_bar: 3}\n")
     with pytest.raises(ScenarioError, match=r"section world_sim: expected \{ros__parameters: \{\.\.\.\}\}$"):
         load_scenario(shaped)
+
+
+# ---------------------------------------------------------------------------- several and moving targets
+def test_targets_parse_from_text_and_yaml_and_replace_target():
+    s = load_scenario(overrides={"targets": "[[400, 200], [100, 400.5]]", "target_speed": "1.5"})
+    assert s.targets == ((400.0, 200.0), (100.0, 400.5)) and s.channels == 2 and s.target_speed == 1.5
+    assert s.target_points == s.targets
+    assert Scenario().target_points == ((400.0, 200.0),) and Scenario().channels == 1
+    assert load_scenario(overrides={"targets": [[1, 2]]}).targets == ((1.0, 2.0),)
+    # targets replaces target: the latter need not fit a small area then.
+    assert Scenario(area_width=100.0, area_height=100.0, targets=((50.0, 50.0),)).channels == 1
+
+
+def test_new_keys_at_their_defaults_leave_the_scenario_dict_as_it_was():
+    d = Scenario().to_dict()
+    assert "targets" not in d and "target_speed" not in d
+    d = Scenario(targets=((1.0, 2.0),), target_speed=0.5).to_dict()
+    assert d["targets"] == [[1.0, 2.0]] and d["target_speed"] == 0.5
+    assert Scenario.replace(Scenario(targets=((1.0, 2.0),)), seed=3).targets == ((1.0, 2.0),)
+
+
+@pytest.mark.parametrize("overrides, match", [
+    ({"targets": "[[600, 200]]"}, r"targets: each target must lie inside the area, got \[\[600.0, 200.0\]\]"),
+    ({"targets": "[[1, 2, 3]]"}, r"targets: each target is \[x, y\], got \[1, 2, 3\]"),
+    ({"targets": "[[1, a]]"}, r"targets: expected a number, got 'a'"),
+    ({"targets": "{x"}, r"targets: expected \[\[x, y\], ...\]"),
+    ({"target_speed": "-1"}, r"target_speed: must be >= 0, got -1.0"),
+    ({"targets": "[[200, 130]]", "obstacles": "[[200, 130, 35]]"},
+     r"targets: a target lies inside an obstacle, got \[200.0, 130.0\]"),
+    ({"target_speed": "1", "target": "[200, 130]", "obstacles": "[[200, 130, 35]]"},
+     r"target: a target lies inside an obstacle, got \[200.0, 130.0\]"),
+])
+def test_bad_targets_are_named(overrides, match):
+    with pytest.raises(ScenarioError, match=match):
+        load_scenario(overrides=overrides)

@@ -243,3 +243,59 @@ def test_the_world_bounds_its_links_by_d_bar_and_the_update_trusts_that():
     b = np.random.default_rng(0).random(400)
     assert_array_equal(gossip_step(b, e.detected, e.links, theta=0.1, d_bar=3),
                        gossip_step(b, e.detected, e.adjacency, theta=0.1, d_bar=3))
+
+
+# ---------------------------------------------------------------------------- several and moving targets
+def _world(s):
+    from world_sim.sim.setup import setup_mission
+
+    return setup_mission(s).world
+
+
+def test_several_targets_detect_per_target_and_leave_the_walk_alone():
+    one = _world(Scenario(n_sensors=80, d_bar=8, seed=4))
+    three = _world(Scenario(n_sensors=80, d_bar=8, seed=4, targets=((400.0, 200.0), (100.0, 100.0), (250, 400))))
+    for _ in range(5):
+        a, b = one.step_epoch(), three.step_epoch()
+        assert_array_equal(a.positions, b.positions)  # the sensors' walk and network do not change
+        assert_array_equal(a.links.indices, b.links.indices)
+        assert a.detected.shape == (80,) and b.detected.shape == (80, 3)
+        assert_array_equal(b.targets, three.target_positions(0))
+
+
+@given(seed=st.integers(0, 500), speed=st.sampled_from([0.5, 2.0, 30.0]))
+@settings(max_examples=15, deadline=None)
+def test_moving_targets_stay_in_the_area_and_out_of_obstacles(seed, speed):
+    obstacles = ((200.0, 130.0, 35.0), (300.0, 190.0, 30.0), (380.0, 220.0, 15.0))
+    s = Scenario(n_sensors=20, d_bar=5, seed=seed, targets=((400.0, 200.0), (150.0, 150.0)), target_speed=speed,
+                 obstacles=obstacles, message_lifetime=2)
+    w = _world(s)
+    path = np.stack([w.target_positions(k) for k in range(60)])  # (E, K, 2)
+    assert ((path >= 0) & (path <= 500)).all()
+    for x, y, r in obstacles:
+        assert (np.hypot(path[..., 0] - x, path[..., 1] - y) > r).all()
+    step = np.hypot(*np.diff(path, axis=0).T)
+    assert (step <= 2 * speed * s.dt + 1e-9).all() and step.max() > 0  # two fast steps per epoch
+    # The same seed walks the same way, and asking ahead draws nothing else.
+    again = _world(s)
+    assert_array_equal(again.target_positions(59), path[59])
+    assert_array_equal(again.positions, w.positions)
+
+
+def test_detection_follows_a_moving_target():
+    s = Scenario(n_sensors=600, d_bar=20, seed=1, target=(250.0, 250.0), target_speed=20.0, p_d_max=1.0)
+    w = _world(s)
+    for _ in range(30):
+        e = w.step_epoch()
+        d = np.hypot(*(e.positions - e.targets[0]).T)
+        assert not e.detected[d > s.p_d_zero_radius].any()
+    assert np.hypot(*(e.targets[0] - (250.0, 250.0))) > s.p_d_zero_radius  # it went far enough to tell
+
+
+def test_a_moving_target_needs_its_stream():
+    from world_sim.sim.setup import Streams
+
+    st_ = Streams.from_seed(0)
+    with pytest.raises(ValueError, match="target_rng: needed when target_speed > 0"):
+        World(scenario=Scenario(d_bar=5, target_speed=1.0), d_bar=5, motion_rng=st_.motion, detect_rng=st_.detect,
+              channel_rng=st_.channel)
