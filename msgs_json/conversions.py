@@ -166,7 +166,9 @@ def mission_markers(*, sensor_positions: np.ndarray, beliefs: np.ndarray,
                     frame_id: str,
                     stamp: tuple[int, int] | Time | None = None,
                     sensor_size: float = 4.0,
-                    line_width: float = 1.0) -> MarkerArray:
+                    line_width: float = 1.0,
+                    targets: np.ndarray | None = None,
+                    visited: Sequence[bool] | None = None) -> MarkerArray:
     """RViz markers of a mission: sensors coloured by belief, target, obstacles, path, waypoints.
 
     One marker per layer, each with its own namespace and id 0, so republishing
@@ -190,17 +192,22 @@ def mission_markers(*, sensor_positions: np.ndarray, beliefs: np.ndarray,
         Sphere diameter of the sensors and point size of the waypoints (area units).
     line_width : float
         Width of the trajectory and obstacle outlines.
+    targets : ndarray, shape (K, 2), optional
+        Several or moving targets, where they are now (new: a ``targets`` layer).
+    visited : sequence of bool, shape (K,), optional
+        Which of ``targets`` the robot has visited (drawn green; the others red).
 
     Returns
     -------
     MarkerArray
         Namespaces ``sensors`` (SPHERE_LIST), ``target`` (SPHERE), ``obstacles``
-        (LINE_LIST), ``trajectory`` (LINE_STRIP), ``waypoints`` (POINTS), in that order.
+        (LINE_LIST), ``trajectory`` (LINE_STRIP), ``waypoints`` (POINTS), in that order, and with
+        ``targets`` a last ``targets`` (SPHERE_LIST).
     """
     header = _header(frame_id, stamp)
     layers = marker_layers(sensor_positions=sensor_positions, beliefs=beliefs, target=target, obstacles=obstacles,
                            trajectory=trajectory, waypoints=waypoints, sensor_size=sensor_size,
-                           line_width=line_width)
+                           line_width=line_width, targets=targets, visited=visited)
     return MarkerArray(markers=[_layer_marker(header, layer) for layer in layers])
 
 

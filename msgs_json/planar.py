@@ -13,7 +13,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-__all__ = ["yaw_quaternion", "quaternion_yaw", "belief_colors", "MarkerLayer", "marker_layers",
+__all__ = ["yaw_quaternion", "quaternion_yaw", "belief_colors", "shown_belief", "MarkerLayer", "marker_layers",
            "SPHERE", "LINE_STRIP", "LINE_LIST", "SPHERE_LIST", "POINTS", "ADD", "DELETE"]
 
 # visualization_msgs/Marker type and action constants (the message definition's values).
@@ -102,6 +102,17 @@ def quaternion_yaw(x: float, y: float, z: float, w: float) -> float:
     return _wrap(math.atan2(num, den))
 
 
+def shown_belief(beliefs: np.ndarray) -> np.ndarray:
+    """What a viewer shows of each sensor's belief: itself, or with several targets (N, K) the highest.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+    """
+    b = np.asarray(beliefs, dtype=float)
+    return b.max(axis=1) if b.ndim == 2 and b.shape[1] else b
+
+
 def belief_colors(beliefs: np.ndarray) -> np.ndarray:
     """viridis colours of beliefs in [0, 1] (clipped).
 
@@ -161,17 +172,20 @@ class MarkerLayer:
 def marker_layers(*, sensor_positions: np.ndarray, beliefs: np.ndarray, target: np.ndarray | None = None,
                   obstacles: Sequence[Sequence[float]] | np.ndarray = (), trajectory: np.ndarray | None = None,
                   waypoints: np.ndarray | None = None, sensor_size: float = 4.0,
-                  line_width: float = 1.0) -> list[MarkerLayer]:
+                  line_width: float = 1.0, targets: np.ndarray | None = None,
+                  visited: Sequence[bool] | None = None) -> list[MarkerLayer]:
     """The mission drawing's layers: sensors by belief, target, obstacles, trajectory, waypoints.
 
     Parameters as :func:`msgs_json.conversions.mission_markers` (which builds its MarkerArray from these).
+    With several or moving targets, ``targets`` (K, 2) (where they are) and ``visited`` (K,) add a layer.
 
     Returns
     -------
     list of MarkerLayer
         Namespaces ``sensors`` (SPHERE_LIST), ``target`` (SPHERE), ``obstacles`` (LINE_LIST),
         ``trajectory`` (LINE_STRIP), ``waypoints`` (POINTS), in that order; an empty or absent layer
-        is a DELETE (viewers also reject LINE_STRIPs of < 2 points).
+        is a DELETE (viewers also reject LINE_STRIPs of < 2 points). With ``targets``, a last layer
+        ``targets`` (SPHERE_LIST): red while unvisited, green once visited.
     """
     size = finite(sensor_size, "sensor_size")
     width = finite(line_width, "line_width")
@@ -207,4 +221,20 @@ def marker_layers(*, sensor_positions: np.ndarray, beliefs: np.ndarray, target: 
         MarkerLayer(ns="waypoints", kind=POINTS, scale=(size, size, 0.0), color=(0.1, 0.4, 0.95, 1.0),
                     points=wps) if wps is not None and len(wps) else gone("waypoints", POINTS),
     ]
+    if targets is not None:
+        layers.append(_targets_layer(targets, visited, size))
     return layers
+
+
+#: Colours of the ``targets`` layer: unvisited, visited.
+TARGET_COLORS = ((0.85, 0.1, 0.1), (0.1, 0.7, 0.2))
+
+
+def _targets_layer(targets: np.ndarray, visited: Sequence[bool] | None, size: float) -> MarkerLayer:
+    pts = array(targets, "targets", (None, 2))
+    seen = np.zeros(len(pts), dtype=bool) if visited is None else np.asarray(visited, dtype=bool).reshape(-1)
+    if seen.shape != (len(pts),):
+        raise ValueError(f"visited: expected shape ({len(pts)},) to match targets, got {seen.shape}")
+    colors = np.asarray(TARGET_COLORS, dtype=float)[seen.astype(int)]
+    return MarkerLayer(ns="targets", kind=SPHERE_LIST, scale=(2 * size, 2 * size, 2 * size),
+                       color=(1.0, 1.0, 1.0, 1.0), points=pts, colors=colors)

@@ -40,6 +40,7 @@ from .jsontext import MAX_MESSAGE_BYTES, MessageError, _json_type, canonical_jso
 
 __all__ = [
     "KINDS",
+    "MAX_CHANNELS",
     "MAX_LIST_LENGTH",
     "MAX_MESSAGE_BYTES",
     "MAX_TEXT_LENGTH",
@@ -57,6 +58,9 @@ __all__ = [
     "validate",
 ]
 
+#: Most targets (belief channels) a message carries.
+MAX_CHANNELS = 64
+
 #: Mission states of status/1.
 STATES = ("waiting", "navigating", "reached", "failed")
 
@@ -65,22 +69,32 @@ _EPOCH = _Int()
 _PROB = _Float(lo=0.0, hi=1.0)
 _NUM = _Float()
 _XY = _Tuple(_NUM, _NUM)
+# Several targets (K > 1): a belief or a detection per target. Field ``belief`` / ``detected`` is target 0's,
+# ``more_beliefs`` / ``more_detected`` hold targets 1..K-1's; absent with one target, so its messages are
+# exactly the paper's.
+_MORE_BELIEFS = _List(_PROB, max_len=MAX_CHANNELS - 1)
 
 # kind -> (version, payload fields other than "schema").
 _SCHEMAS: dict[str, tuple[int, _Object]] = {
     "belief": (1, _Object({"sender": _Int(), "epoch": _EPOCH, "belief": _PROB}, optional={
         # In the hello (epoch 0): the sensor's degree bound, so a world using another one can refuse it.
         "d_bar": _Int(lo=1),
+        "more_beliefs": _MORE_BELIEFS,
     })),
     "rx": (1, _Object({
         "epoch": _EPOCH,
-        "messages": _List(_Object({"sender": _Int(), "belief": _PROB})),
+        "messages": _List(_Object({"sender": _Int(), "belief": _PROB}, optional={"more_beliefs": _MORE_BELIEFS})),
     })),
-    "detect": (1, _Object({"epoch": _EPOCH, "detected": _Bool()})),
+    "detect": (1, _Object({"epoch": _EPOCH, "detected": _Bool()}, optional={
+        "more_detected": _List(_Bool(), max_len=MAX_CHANNELS - 1),
+    })),
     "neighbours": (1, _Object({
         "epoch": _EPOCH,
         "pose": _Tuple(_NUM, _NUM, _NUM),
-        "sensors": _List(_Object({"rel": _XY, "belief": _PROB})),
+        "sensors": _List(_Object({"rel": _XY, "belief": _PROB}, optional={"more_beliefs": _MORE_BELIEFS})),
+    }, optional={
+        # Several targets: the channels whose targets the robot has still to visit (the world's judgement).
+        "unvisited": _List(_Int(hi=MAX_CHANNELS - 1), max_len=MAX_CHANNELS),
     })),
     "cmd": (1, _Object({
         "epoch": _EPOCH,
@@ -91,6 +105,8 @@ _SCHEMAS: dict[str, tuple[int, _Object]] = {
         "waypoint": _Nullable(_XY),
         "waypoint_belief": _Float(lo=0.0),
         "plan_exact": _Bool(),
+        # Several targets: the channel the decision worked on.
+        "channel": _Int(hi=MAX_CHANNELS - 1),
     })),
     "status": (1, _Object({
         "epoch": _EPOCH,

@@ -127,13 +127,28 @@ _SCHEMA_IDS = {kind: schema_id(kind) for kind in KINDS}
 # Canonical JSON (msgs_json.canonical_json) of a fast_valid payload, without the outer braces, built by
 # string formatting for the kinds every epoch carries. float repr is what json writes for a float, and
 # every key of every schema sorts after "auth", so a signed message is '{"auth":{...},' + body + '}'.
+def _floats(values: list) -> str:
+    return "[" + ",".join(repr(v) for v in values) + "]"
+
+
+def _more(name: str, p: dict) -> str:
+    """The several targets' field ``name`` with its comma (nothing with one target)."""
+    return f'"{name}":{_floats(p[name])},' if name in p else ""
+
+
 def _body_belief(p: dict) -> str:
     d_bar = f'"d_bar":{p["d_bar"]},' if "d_bar" in p else ""  # the hello's
-    return f'"belief":{p["belief"]!r},{d_bar}"epoch":{p["epoch"]},"schema":"belief/1","sender":{p["sender"]}'
+    return (f'"belief":{p["belief"]!r},{d_bar}"epoch":{p["epoch"]},{_more("more_beliefs", p)}"schema":"belief/1",'
+            f'"sender":{p["sender"]}')
 
 
-def rx_item(sender: int, belief: float) -> str:
-    """One entry of an rx message's ``messages``, canonical: ``{"belief":<float>,"sender":<int>}``."""
+def rx_item(sender: int, belief: float, more: list[float] | None = None) -> str:
+    """One entry of an rx message's ``messages``, canonical: ``{"belief":<float>,"sender":<int>}``.
+
+    ``more``: with several targets, the beliefs of targets 1..K-1 (``more_beliefs``).
+    """
+    if more is not None:
+        return f'{{"belief":{belief!r},"more_beliefs":{_floats(more)},"sender":{sender}}}'
     return f'{{"belief":{belief!r},"sender":{sender}}}'
 
 
@@ -142,17 +157,18 @@ def rx_body(epoch: int, items: list[str]) -> str:
     return f'"epoch":{epoch},"messages":[{",".join(items)}],"schema":"rx/1"'
 
 
-def detect_body(epoch: int, detected: bool) -> str:
-    """The canonical body of a detect message."""
-    return f'"detected":{"true" if detected else "false"},"epoch":{epoch},"schema":"detect/1"'
+def detect_body(epoch: int, detected: bool, more: list[bool] | None = None) -> str:
+    """The canonical body of a detect message (``more``: targets 1..K-1's, with several targets)."""
+    extra = "" if more is None else '"more_detected":[' + ",".join("true" if d else "false" for d in more) + "],"
+    return f'"detected":{"true" if detected else "false"},"epoch":{epoch},{extra}"schema":"detect/1"'
 
 
 def _body_rx(p: dict) -> str:
-    return rx_body(p["epoch"], [rx_item(m["sender"], m["belief"]) for m in p["messages"]])
+    return rx_body(p["epoch"], [rx_item(m["sender"], m["belief"], m.get("more_beliefs")) for m in p["messages"]])
 
 
 def _body_detect(p: dict) -> str:
-    return detect_body(p["epoch"], p["detected"])
+    return detect_body(p["epoch"], p["detected"], p.get("more_detected"))
 
 
 _BODIES: dict[str, Callable[[dict], str]] = {"belief": _body_belief, "rx": _body_rx, "detect": _body_detect}

@@ -48,7 +48,7 @@ from msgs_json.wire import Wire
 from robot_navigator.navigator import Decision, Navigator, NavigatorConfig
 from robot_navigator.surface import KERNELS
 
-__all__ = ["RobotNavigatorNode", "declare_navigator_parameters", "config_from_parameters", "main"]
+__all__ = ["RobotNavigatorNode", "declare_navigator_parameters", "config_from_parameters", "beliefs_of", "main"]
 
 
 def declare_navigator_parameters(node: Node, config: NavigatorConfig, seed: int, *,
@@ -196,9 +196,9 @@ class RobotNavigatorNode(Node):
             return
         pose = tuple(float(v) for v in m["pose"])
         rel = np.asarray([s["rel"] for s in m["sensors"]], dtype=float).reshape(-1, 2)
-        beliefs = np.asarray([s["belief"] for s in m["sensors"]], dtype=float)
         try:
-            decision = self.navigator.decide(pose, rel, beliefs, epoch=epoch)
+            beliefs, unvisited = beliefs_of(m)
+            decision = self.navigator.decide(pose, rel, beliefs, epoch=epoch, unvisited=unvisited)
         except ValueError as exc:
             self.wire.reject("neighbours", exc, reason="neighbours:navigator")
             return
@@ -218,6 +218,8 @@ class RobotNavigatorNode(Node):
             cmd = {"epoch": epoch, "plan_id": self.navigator.decisions,
                    "controls": np.asarray(d.plan.controls, dtype=float).reshape(-1, 3).tolist(),
                    "waypoint": wp, "waypoint_belief": float(d.waypoint_belief), "plan_exact": bool(d.plan.exact)}
+            if d.channel is not None:
+                cmd["channel"] = int(d.channel)
             status = {"epoch": epoch, "state": "navigating", "waypoint_belief": float(d.waypoint_belief),
                       "waypoint": wp, "message": f"plan of {len(cmd['controls'])} controls, "
                                                  f"{'exact' if d.plan.exact else 'approximate'}"}
@@ -227,6 +229,25 @@ class RobotNavigatorNode(Node):
         self._cmd = cmd
         self._publish_cmd()
         self._status_pub.publish(to_cdr(self.wire.encode(self._status_topic, "status", status)))
+
+
+def beliefs_of(m: dict) -> tuple[np.ndarray, list[int] | None]:
+    """The heard beliefs of a decoded ``neighbours/1``, shape (M,), or (M, K) with several targets, and
+    the unvisited channels (None with one target).
+
+    Raises
+    ------
+    ValueError
+        If the sensors do not all carry the same number of beliefs.
+    """
+    sensors, unvisited = m["sensors"], m.get("unvisited")
+    if unvisited is None and not any("more_beliefs" in s for s in sensors):
+        return np.asarray([s["belief"] for s in sensors], dtype=float), None
+    rows = [[s["belief"], *s.get("more_beliefs", ())] for s in sensors]
+    k = len(rows[0]) if rows else 1 + max(unvisited or [0])
+    if any(len(r) != k for r in rows):
+        raise ValueError("neighbours/1: sensors: every sensor must carry the same number of beliefs")
+    return np.asarray(rows, dtype=float).reshape(-1, k), unvisited
 
 
 def main(args: list[str] | None = None) -> None:

@@ -151,6 +151,7 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
     crashed: list[Any] = []
     try:
         nodes = [SensorAgentNode(agent=a, context=ctx, swarm_only=True, discovery_period=discovery_period,
+                                 channels=len(scenario_dict.get("targets") or ()) or 1,
                                  insider_belief=lie if a.sensor_id in liars else None, key=key,
                                  stop_epoch=crash_epoch if a.sensor_id in crash else 0) for a in agents]
         executor = EventsExecutor(context=ctx)
@@ -192,7 +193,7 @@ def _write_stats(path: str, nodes: Sequence[Any], crashed: Sequence[Any]) -> Non
         "stale": sum(n.stale for n in nodes), "duplicates": sum(n.duplicates for n in nodes),
         "fast_path": sum(n.wire.fast for n in nodes), "strict_path": sum(n.wire.strict for n in nodes),
         # The robust option's rejections happen in the sensors only: the world never sees them.
-        "implausible_rejected": sum(n.agent.rejected_implausible for n in nodes),
+        "implausible_rejected": sum(n.rejected_implausible for n in nodes),
         "crashed": format_ids([n.sensor_id for n in crashed]) if crashed else "",
     }
     atomic_write(path, json.dumps(report))

@@ -24,6 +24,11 @@ for a replay of its predecessor, while copies of the predecessor's messages stil
 The epoch-0 tx (the hello) also says the sensor's ``d_bar``, so a world that uses another one can refuse
 the sensor and say which to use; the later tx do not repeat it.
 
+Several targets (``channels`` K > 1): the sensor keeps one :class:`SensorBelief` per target, each stepped
+from that target's detection and its neighbours' beliefs of that target, exactly as one channel is; every
+message then carries K values (``belief``/``detected`` target 0's, ``more_beliefs``/``more_detected`` the
+others'). An rx or detect without K values is dropped (``rx:channels``, ``detect:channels``).
+
 Run on its own (:func:`main`, ``ros2 run``), the node is named ``sensor_<id>`` after its ``sensor_id``
 parameter, unless a ``__node:=`` remap names it; its parameters are those given to the name it was started
 as (``-p``, ``--params-file`` sections ``sensor_agent:`` and ``/**``). A parameter of the wrong type or
@@ -107,12 +112,15 @@ class SensorAgentNode(Node):
         Go silent at this epoch (fault injection, parameter ``stop_epoch``); 0 = never.
     parameter_overrides : list of rclpy.parameter.Parameter, optional
         As for :class:`rclpy.node.Node`: values that win over the command line's for this node's name.
+    channels : int
+        K, the number of targets this sensor tells apart (parameter ``channels``, default 1).
     """
 
     def __init__(self, *, agent: SensorBelief | None = None, context: Any = None, node_name: str | None = None,
                  insider_belief: float | None = None, parameter_services: bool = True,
                  discovery_period: float = 0.5, key: SwarmKey | str | None = AUTO_KEY,
-                 stop_epoch: int = 0, parameter_overrides: list | None = None, swarm_only: bool = False) -> None:
+                 stop_epoch: int = 0, parameter_overrides: list | None = None, swarm_only: bool = False,
+                 channels: int = 1) -> None:
         if agent is not None and not isinstance(agent, SensorBelief):
             raise ValueError(f"agent: expected a SensorBelief, got {type(agent).__name__}")
         if not discovery_period > 0:
@@ -147,6 +155,9 @@ class SensorAgentNode(Node):
                                  weighting=str(weighting), robust=bool(robust))
         if insider > 1.0 or (insider < 0.0 and insider != -1.0):
             raise ValueError(f"insider_belief: must be in [0, 1] or -1 (honest), got {insider!r}")
+        self.channels = int(declare_checked(self, "channels", int(channels)))
+        if self.channels < 1:
+            raise ValueError(f"channels: must be >= 1, got {self.channels}")
         self.stop_epoch = int(declare_checked(self, "stop_epoch", int(stop_epoch)))
         if self.stop_epoch < 0:
             raise ValueError(f"stop_epoch: must be >= 0 (0 = never), got {self.stop_epoch}")
@@ -156,13 +167,18 @@ class SensorAgentNode(Node):
         #: True once the sensor went silent (``stop_epoch``).
         self.stopped = False
         self.agent = agent
+        #: One belief per target: ``agent`` (target 0) and one more like it per further target.
+        self.agents = [agent] + [SensorBelief(agent.sensor_id, theta=agent.theta, d_bar=agent.d_bar,
+                                              gossip=agent.gossip, weighting=agent.weighting, robust=agent.robust)
+                                 for _ in range(self.channels - 1)]
         #: The belief this sensor claims regardless of the truth, or None for an honest sensor.
         self.insider_belief = insider if insider >= 0.0 else None
         self.sensor_id = agent.sensor_id
         if self.insider_belief is not None:
             # An insider's belief is its claim, as in world_sim.mission.run_mission: with the robust option
             # its own plausibility bound then starts from the claim, so its rejection count is the same too.
-            agent.belief = self.insider_belief
+            for a in self.agents:
+                a.belief = self.insider_belief
         #: Dropped messages by reason, e.g. ``{"rx:messages": 2, "detect:unsigned": 1}`` (``wire.rejected``).
         self.rejected: Counter[str] = self.wire.rejected
         self.stale = 0  # messages of an epoch older than the last one stepped
@@ -176,7 +192,7 @@ class SensorAgentNode(Node):
         self._detect_topic = self.wire.topic(topics["detect"])
         # The hello says this sensor's d_bar: the world refuses a sensor that caps its neighbours otherwise.
         self._tx_payload = {"sender": agent.sensor_id, "epoch": 0, "belief": self._claim(agent.belief),
-                            "d_bar": int(agent.d_bar)}
+                            "d_bar": int(agent.d_bar), **self._more()}
         self._pub = self.create_publisher(String, topics["tx"], SENSOR_QOS)
         # raw=True: the callbacks get the serialized String and decode it themselves (msgs_json.wire).
         self.create_subscription(String, topics["rx"], self._on_rx, SENSOR_QOS, raw=True)
@@ -194,9 +210,35 @@ class SensorAgentNode(Node):
             return _Unannounced()
         return super().create_publisher(msg_type, topic, *args, **kwargs)
 
+    @property
+    def rejected_implausible(self) -> int:
+        """Beliefs dropped as implausible (``robust``), over every channel."""
+        return sum(a.rejected_implausible for a in self.agents)
+
     # ------------------------------------------------------------------
     def _claim(self, belief: float) -> float:
         return belief if self.insider_belief is None else self.insider_belief
+
+    def _more(self) -> dict:
+        """``more_beliefs`` of the tx: the beliefs of targets 1..K-1 (nothing with one target)."""
+        if self.channels == 1:
+            return {}
+        return {"more_beliefs": [self._claim(a.belief) for a in self.agents[1:]]}
+
+    def _channel_inputs(self, rx: dict, detect: dict) -> list | None:
+        """Per channel (detected, received); None (and the rejection counted) if a message lacks channels."""
+        more = self.channels - 1
+        if more == 0:
+            return [(detect["detected"], {m["sender"]: m["belief"] for m in rx["messages"]})]
+        if len(detect.get("more_detected", ())) != more:
+            self.wire.reject("detect", f"detect/1: more_detected: expected {more} values", reason="detect:channels")
+            return None
+        if any(len(m.get("more_beliefs", ())) != more for m in rx["messages"]):
+            self.wire.reject("rx", f"rx/1: more_beliefs: expected {more} values per sender", reason="rx:channels")
+            return None
+        chis = [detect["detected"], *detect["more_detected"]]
+        return [(chis[c], {m["sender"]: (m["belief"] if c == 0 else m["more_beliefs"][c - 1]) for m in rx["messages"]})
+                for c in range(self.channels)]
 
     def _publish_tx(self) -> None:
         # Signed afresh every time: a re-sent text would carry a nonce the world has seen (a replay).
@@ -251,21 +293,28 @@ class SensorAgentNode(Node):
                 self.skipped += 1
             return
         rx, detect = entry
-        received = {m["sender"]: m["belief"] for m in rx["messages"]}
+        inputs = self._channel_inputs(rx, detect)
+        if inputs is None:
+            del self._pending[epoch]
+            return
         try:
-            belief = self.agent.step(detect["detected"], received)
+            # The schema bounds every value, so no channel steps on a value another one refuses.
+            beliefs = [a.step(chi, received) for a, (chi, received) in zip(self.agents, inputs)]
         except ValueError as exc:  # the schema already bounds beliefs; this is a last line of defence
             del self._pending[epoch]
             self.wire.reject("rx", exc, reason="rx:agent")
             return
+        belief = beliefs[0]
         for k in [k for k in self._pending if k <= epoch]:
             if k < epoch:
                 self.skipped += 1
             del self._pending[k]
         self.last_epoch = epoch
         if self.insider_belief is not None:
-            self.agent.belief = belief = self.insider_belief
-        self._tx_payload = {"sender": self.sensor_id, "epoch": epoch, "belief": self._claim(belief)}
+            for a in self.agents:
+                a.belief = self.insider_belief
+            belief = self.insider_belief
+        self._tx_payload = {"sender": self.sensor_id, "epoch": epoch, "belief": self._claim(belief), **self._more()}
         self._publish_tx()
 
 

@@ -72,7 +72,7 @@ class WorldSimNode(Node):
         #: Signing and verification per topic; what was dropped and why.
         self.wire = Wire(key=resolve_key(self, key), sender=node_name, log=self.get_logger().warning)
         #: What each sensor said and when; the rules of an epoch's tx.
-        self.ledger = TxLedger(s.n_sensors, missing_tx=self.options.missing_tx)
+        self.ledger = TxLedger(s.n_sensors, missing_tx=self.options.missing_tx, channels=s.channels)
 
         self.n = n = s.n_sensors
         #: Set to the results dict when the mission ends.
@@ -97,7 +97,7 @@ class WorldSimNode(Node):
         self._mission_t0 = 0.0
         w = self.wire
         self.sensors = SensorChannels(self, w, n, on_tx=self._on_tx, max_epoch=lambda: self.world.epoch,
-                                      latency=self.latency)
+                                      latency=self.latency, channels=s.channels)
         self.navigator = NavigatorLink(self, w, on_cmd=self._on_cmd, max_epoch=lambda: self.world.epoch)
         self.watched = WatchedTopics(self, w, core, marker_every=o.marker_every)
         self._discovery_timer = self.create_timer(0.05, self._check_discovery)

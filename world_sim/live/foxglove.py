@@ -36,6 +36,7 @@ from foxglove import channels as fc
 from foxglove import messages as fm
 from foxglove.websocket import Capability
 
+from msgs_json.planar import shown_belief
 from robot_navigator.kinematics import rollout
 from world_sim.mission.core import Decided, EpochRecord, Finish
 from world_sim.sim.scenario import Scenario
@@ -237,7 +238,7 @@ class FoxgloveView:
         if self._swarm.has_sinks():
             pts = np.zeros((e.positions.shape[0], len(POINT_FIELDS)), dtype="<f4")
             pts[:, :2] = e.positions
-            pts[:, 3] = rec.belief
+            pts[:, 3] = shown_belief(rec.belief)  # several targets: the highest belief
             self._publish(self._swarm, "/world/swarm", ns, fm.PointCloud(
                 timestamp=ts, frame_id="world", pose=_pose(0.0, 0.0), point_stride=pts.itemsize * pts.shape[1],
                 fields=_POINT_FIELDS, data=pts.tobytes()))

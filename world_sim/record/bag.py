@@ -37,7 +37,7 @@ import numpy as np
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from msgs_json.planar import marker_layers
+from msgs_json.planar import marker_layers, shown_belief
 from msgs_json.schemas import encode
 from robot_navigator.kinematics import rollout
 from world_sim.mission.core import AskNavigator, Decided, EpochRecord
@@ -148,10 +148,10 @@ class BagRecorder:
         e = rec.epoch
         t = self._ns(e.index)
         self._poses.append(tuple(float(v) for v in rec.robot_pose))
-        self._sensors = (e.positions, rec.belief)
+        self._sensors = (e.positions, shown_belief(rec.belief))  # several targets: the highest belief
         self._write("/clock", t, m.clock_msg(t))
         self._write("/world/robot_pose", t, m.pose_msg(*rec.robot_pose, frame_id="world", stamp=t))
-        self._write("/world/swarm", t, m.cloud_msg(e.positions, rec.belief, frame_id="world", stamp=t))
+        self._write("/world/swarm", t, m.cloud_msg(e.positions, self._sensors[1], frame_id="world", stamp=t))
         if e.index % self.marker_every == 0:
             self._markers(t, np.asarray(self._poses), self._waypoints)
 

@@ -5,7 +5,7 @@ open epoch, and what came too early, too late or twice. From it the node builds 
 bodies (a belief missed in its epoch is left out with ``missing_tx="drop"``, or its last value is
 delivered with ``"last"``) and decides when a lockstep epoch may close: when every live sensor answered.
 A hello that says another ``d_bar`` than the world's is refused, with the reason kept for the discovery
-timeout.
+timeout. With several targets a belief is a row of K values (target 0 first) and the bodies carry them all.
 """
 
 from __future__ import annotations
@@ -30,14 +30,17 @@ class TxLedger:
         Number of sensors.
     missing_tx : {"drop", "last"}
         A tx that missed its epoch: leave the sender out of the next rx, or deliver its last belief.
+    channels : int
+        K, beliefs per sensor (one per target); ``known`` has shape (N,) for one, (N, K) for more.
     """
 
-    def __init__(self, n: int, *, missing_tx: str = "drop") -> None:
+    def __init__(self, n: int, *, missing_tx: str = "drop", channels: int = 1) -> None:
         if missing_tx not in ("drop", "last"):
             raise ValueError(f"missing_tx: must be 'drop' or 'last', got {missing_tx!r}")
         self.n = n
         self.missing_tx = missing_tx
-        self.known = np.zeros(n)  # last belief heard from each sensor (nu_0 = 0)
+        self.channels = int(channels)
+        self.known = np.zeros(n if channels == 1 else (n, channels))  # last belief heard from each sensor (nu_0 = 0)
         self.known_epoch = np.full(n, -1, dtype=np.int64)
         self._late_epoch = np.full(n, -1, dtype=np.int64)
         self.fresh = np.zeros(n, dtype=bool)  # tx of the last closed epoch arrived in time
@@ -129,12 +132,17 @@ class TxLedger:
         fresh, detected = self.fresh.tolist(), e.detected.tolist()
         indptr, indices = links.indptr.tolist(), links.indices.tolist()
         # Each belief goes into every neighbour's rx: format it once (canonical JSON, see sensor_agent.wire).
-        items = [rx_item(j, b) for j, b in enumerate(self.known.tolist())]
-        det = (detect_body(k, False), detect_body(k, True))
+        if self.channels == 1:
+            items = [rx_item(j, b) for j, b in enumerate(self.known.tolist())]
+            det = (detect_body(k, False), detect_body(k, True))
+            detects = [det[d] for d in detected]
+        else:
+            items = [rx_item(j, b[0], b[1:]) for j, b in enumerate(self.known.tolist())]
+            detects = [detect_body(k, d[0], d[1:]) for d in detected]
         bodies = []
         for i in range(self.n):
             row = indices[indptr[i]:indptr[i + 1]]
-            bodies.append((rx_body(k, [items[j] for j in row if not use_fresh or fresh[j]]), det[detected[i]]))
+            bodies.append((rx_body(k, [items[j] for j in row if not use_fresh or fresh[j]]), detects[i]))
         self.replied[:] = False
         self.n_replied = 0
         self.open_k = k

@@ -33,7 +33,16 @@ def decision_of(cmd: dict[str, Any]) -> dict[str, Any]:
         return {"waypoint": None}
     return {"waypoint": waypoint, "waypoint_belief": float(cmd.get("waypoint_belief", 0.0)),
             "plan_exact": bool(cmd.get("plan_exact", False)),
-            "controls": np.asarray(cmd["controls"], dtype=float).reshape(-1, 3)}
+            "controls": np.asarray(cmd["controls"], dtype=float).reshape(-1, 3), "channel": cmd.get("channel")}
+
+
+def _heard_sensors(a: AskNavigator) -> list[dict[str, Any]]:
+    """The ``sensors`` of ``neighbours/1``: rel and belief, and with several targets ``more_beliefs``."""
+    rel = [[float(r[0]), float(r[1])] for r in a.heard.rel]
+    beliefs = a.heard.beliefs.tolist()
+    if a.heard.beliefs.ndim == 1:
+        return [{"rel": r, "belief": b} for r, b in zip(rel, beliefs)]
+    return [{"rel": r, "belief": b[0], "more_beliefs": b[1:]} for r, b in zip(rel, beliefs)]
 
 
 class NavigatorLink:
@@ -59,9 +68,9 @@ class NavigatorLink:
     def ask(self, a: AskNavigator) -> None:
         """Publish the decision point ``a``."""
         self.cmd_epoch = a.epoch
-        self._payload = {"epoch": a.epoch, "pose": list(a.pose),
-                         "sensors": [{"rel": [float(r[0]), float(r[1])], "belief": float(b)}
-                                     for r, b in zip(a.heard.rel, a.heard.beliefs)]}
+        self._payload = {"epoch": a.epoch, "pose": list(a.pose), "sensors": _heard_sensors(a)}
+        if a.unvisited is not None:
+            self._payload["unvisited"] = list(a.unvisited)
         self.resend()
 
     def resend(self) -> None:

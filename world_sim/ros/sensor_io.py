@@ -2,7 +2,8 @@
 
 :class:`SensorChannels` makes the publishers and subscriptions of N sensors, says which sensors' rx and
 detect topics have a subscriber yet (discovery), delivers an epoch's bodies and hands each authentic tx
-to a callback as ``(sensor id, epoch, belief, d_bar)`` (``d_bar``: what a hello says, else None).
+to a callback as ``(sensor id, epoch, belief, d_bar)`` (``d_bar``: what a hello says, else None; with K
+targets ``belief`` is the list of K beliefs, and a tx without K is dropped, ``tx:channels``).
 """
 
 from __future__ import annotations
@@ -29,8 +30,9 @@ class SensorChannels:
     """
 
     def __init__(self, node: Node, wire: Wire, n: int, *, on_tx: Callable[[int, int, float, int | None], None],
-                 max_epoch: Callable[[], int], latency: float = 0.0) -> None:
+                 max_epoch: Callable[[], int], latency: float = 0.0, channels: int = 1) -> None:
         self.node = node
+        self.channels = int(channels)
         self.wire = wire
         self.latency = latency
         # Delivery in id order. Measured (N=150, 2 workers, signed, 3 runs each): interleaving the workers'
@@ -104,6 +106,14 @@ class SensorChannels:
                 wire.reject("tx", f"belief/1: sender: expected {i} on this topic, got {m['sender']}",
                             reason="tx:sender")
                 return
-            self._on_tx(i, m["epoch"], m["belief"], m.get("d_bar"))
+            if self.channels == 1:
+                self._on_tx(i, m["epoch"], m["belief"], m.get("d_bar"))
+                return
+            more = m.get("more_beliefs", ())
+            if len(more) != self.channels - 1:
+                wire.reject("tx", f"belief/1: more_beliefs: expected {self.channels - 1} values, got {len(more)}",
+                            reason="tx:channels")
+                return
+            self._on_tx(i, m["epoch"], [m["belief"], *more], m.get("d_bar"))
 
         return on_tx

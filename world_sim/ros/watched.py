@@ -20,6 +20,7 @@ from visualization_msgs.msg import MarkerArray
 from msgs_json import topics
 from msgs_json.cdr import to_cdr
 from msgs_json.conversions import mission_markers, pose_to_msg
+from msgs_json.planar import shown_belief
 from msgs_json.ros import LATCHED_QOS, STREAM_QOS
 from msgs_json.wire import Wire
 from world_sim.mission.core import EpochRecord, MissionCore
@@ -61,10 +62,19 @@ class WatchedTopics:
             self.markers(t)
 
     def markers(self, t: Time) -> None:
-        """Sensors by belief, target, obstacles, trajectory and waypoints, frame ``world``."""
+        """Sensors by belief, target, obstacles, trajectory and waypoints, frame ``world``.
+
+        With several or moving targets: sensors by their highest belief, and the targets where they are
+        now, visited or not, instead of the one target.
+        """
         core, out = self.core, self.core.out
+        book = core.book
+        extra = {} if book is None else {
+            "targets": core.world.target_positions(core.world.epoch),
+            "visited": [e is not None for e in book.visited_epoch]}
         self._marker_pub.publish(mission_markers(
-            sensor_positions=core.world.positions, beliefs=core.belief, target=core.target,
+            sensor_positions=core.world.positions, beliefs=shown_belief(core.belief),
+            target=core.target if book is None else None, **extra,
             obstacles=np.asarray(core.scenario.obstacles, dtype=float).reshape(-1, 3),
             trajectory=np.asarray(out["trajectory"], dtype=float),
             waypoints=np.asarray(out["waypoints"], dtype=float).reshape(-1, 2), frame_id="world", stamp=t))

@@ -425,3 +425,25 @@ def test_robust_lockstep_launch_reports_the_implausible_rejections_of_run_missio
     assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
     assert got["security"]["sensors"]["implausible_rejected"] == ref["implausible_rejected"]
     assert got["security"]["sensors"]["reported_by"] == "2 of 2 workers"
+
+
+def test_lockstep_launch_equals_run_mission_with_three_moving_targets(tmp_path):
+    """Several targets through every message (K beliefs per tx, rx item, detect and heard sensor, the
+    unvisited channels to the navigator, its channel back), moving, with robust sensors and an insider."""
+    s = Scenario(n_sensors=60, area_width=250.0, area_height=250.0, robot_range=120.0, max_epochs=300, seed=0,
+                 targets=((200.0, 100.0), (60.0, 200.0), (200.0, 220.0)), target_speed=2.0, robust=True,
+                 insiders=1, packet_loss=0.1, plan_iterations=1000)
+    ref = run_mission(s, trace_path=str(tmp_path / "ref.jsonl"))
+    got = launch(s, LaunchOptions(lockstep=True, processes=2, domain_id=fresh_domain_id()),
+                 out=str(tmp_path / "results.json"), trace=str(tmp_path / "ros.jsonl"))
+    assert ref["success"] and ref["targets_visited"] == 3, "the comparison must cover every target"
+    on_disk = json.loads((tmp_path / "results.json").read_text())
+    for key in ("success", "reason", "epochs", "waypoints", "waypoint_beliefs", "distance_to_target", "trajectory",
+                "controls", "messages", "deliveries", "implausible_rejected", "targets", "shortest_tour",
+                "path_ratio"):
+        assert got[key] == ref[key], key
+        assert on_disk[key] == json.loads(json.dumps(ref[key])), key
+    assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
+    sec = got["security"]
+    assert sec["sensors"]["strict_path"] == sec["world"]["strict_path"] == 0  # K beliefs stay on the fast path
+    assert sum(v for k, v in sec["total"].items() if k.startswith("rejected_")) == 0
