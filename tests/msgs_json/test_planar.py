@@ -46,3 +46,22 @@ def test_marker_layers_in_order_and_empty_layers_deleted():
     assert [x.action == DELETE for x in layers] == [False, True, False, True, True]
     with pytest.raises(ValueError, match=r"beliefs: expected shape \(2,\)"):
         marker_layers(sensor_positions=np.zeros((2, 2)), beliefs=np.zeros(3))
+
+
+def test_several_targets_add_a_layer_coloured_by_visit_and_leave_the_paper_s_layers_alone():
+    from msgs_json.planar import TARGET_COLORS, shown_belief
+
+    pos, bel = np.array([[1.0, 2.0], [3.0, 4.0]]), np.array([0.2, 0.7])
+    paper = marker_layers(sensor_positions=pos, beliefs=bel, target=np.array([5.0, 5.0]))
+    assert [layer.ns for layer in paper] == ["sensors", "target", "obstacles", "trajectory", "waypoints"]
+    layers = marker_layers(sensor_positions=pos, beliefs=bel, targets=np.array([[5.0, 5.0], [9.0, 1.0]]),
+                           visited=[False, True])
+    assert [layer.ns for layer in layers] == ["sensors", "target", "obstacles", "trajectory", "waypoints", "targets"]
+    last = layers[-1]
+    assert last.kind == SPHERE_LIST and layers[1].action == DELETE
+    assert_allclose(last.points, [[5.0, 5.0], [9.0, 1.0]])
+    assert_allclose(last.colors, [TARGET_COLORS[0], TARGET_COLORS[1]])
+    with pytest.raises(ValueError, match=r"visited: expected shape \(2,\) to match targets, got \(3,\)"):
+        marker_layers(sensor_positions=pos, beliefs=bel, targets=np.zeros((2, 2)), visited=[True] * 3)
+    assert_allclose(shown_belief(np.array([[0.1, 0.5], [0.3, 0.2]])), [0.5, 0.3])
+    assert shown_belief(bel) is not None and np.array_equal(shown_belief(bel), bel)

@@ -263,3 +263,37 @@ def test_the_hello_says_d_bar_on_the_fast_path_as_the_codec_would(key):
     assert reader.decode(reader.topic("sensors/s3/tx"), "belief", to_cdr(text)) == {"schema": "belief/1", **hello}
     with pytest.raises(MessageError, match=r"^belief/1: d_bar: must be >= 1, got 0$"):
         w.encode(w.topic("sensors/s3/tx"), "belief", {**hello, "d_bar": 0})
+
+
+@pytest.mark.parametrize("kind", ["belief", "rx", "detect"])
+def test_canonical_body_of_several_targets_payloads(kind):
+    """With K > 1 targets the per-epoch kinds carry K values; their string-formatted bodies stay canonical."""
+    more = st.lists(st.floats(0, 1), min_size=1, max_size=6)
+    payloads = {
+        "belief": st.fixed_dictionaries({"sender": st.integers(0, 10**6), "epoch": st.integers(0, 10**6),
+                                         "belief": st.floats(0, 1), "more_beliefs": more}),
+        "rx": st.fixed_dictionaries({"epoch": st.integers(0, 10**6), "messages": st.lists(st.fixed_dictionaries(
+            {"sender": st.integers(0, 10**6), "belief": st.floats(0, 1), "more_beliefs": more}), max_size=8)}),
+        "detect": st.fixed_dictionaries({"epoch": st.integers(0, 10**6), "detected": st.booleans(),
+                                         "more_detected": st.lists(st.booleans(), min_size=1, max_size=6)}),
+    }[kind]
+
+    @SETTINGS
+    @given(payloads)
+    def run(payload):
+        obj = {**payload, "schema": f"{kind}/1"}
+        assert fast_valid(kind, obj) and validate(kind, obj) == obj
+        assert canonical_body(kind, obj) == canonical_json(obj)[1:-1]
+        text = Wire(key=SwarmKey(b"k" * 32), sender="x").encode(Wire(key=None, sender="y").topic("t"), kind, payload)
+        assert decode(kind, text) == obj
+
+    run()
+
+
+def test_several_targets_fields_are_bounded_and_named():
+    with pytest.raises(MessageError, match=r"belief/1: more_beliefs\[1\]: must be in \[0, 1\], got 1.5"):
+        encode("belief", {"sender": 1, "epoch": 2, "belief": 0.5, "more_beliefs": [0.1, 1.5]})
+    with pytest.raises(MessageError, match=r"neighbours/1: unvisited\[0\]: must be <= 63, got 64"):
+        encode("neighbours", {"epoch": 1, "pose": [0.0, 0.0, 0.0], "sensors": [], "unvisited": [64]})
+    with pytest.raises(MessageError, match=r"detect/1: more_detected: must have at most 63 entries, got 64"):
+        encode("detect", {"epoch": 1, "detected": True, "more_detected": [False] * 64})

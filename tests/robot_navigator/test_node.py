@@ -242,3 +242,18 @@ def test_signed_navigator_answers_only_the_world(ros):
     pub.publish(String(data=text))  # a replay of the world's message: not even a repeat
     assert ros.spin_until(lambda: node.rejected["neighbours:replayed"] == 1)
     assert node.repeats == 0 and len(cmd.items) == 1
+
+
+def test_neighbours_with_several_targets_give_the_navigator_k_columns_and_the_unvisited():
+    from robot_navigator.node import beliefs_of
+
+    one, none = beliefs_of({"sensors": [{"rel": [1.0, 2.0], "belief": 0.5}]})
+    assert one.shape == (1,) and none is None
+    m = {"sensors": [{"rel": [1.0, 2.0], "belief": 0.5, "more_beliefs": [0.1, 0.2]},
+                     {"rel": [3.0, 2.0], "belief": 0.0, "more_beliefs": [0.3, 0.0]}], "unvisited": [1, 2]}
+    beliefs, unvisited = beliefs_of(m)
+    assert_allclose(beliefs, [[0.5, 0.1, 0.2], [0.0, 0.3, 0.0]]) and unvisited == [1, 2]
+    assert beliefs_of({"sensors": [], "unvisited": [0, 2]})[0].shape == (0, 3)
+    m["sensors"][1]["more_beliefs"] = [0.3]
+    with pytest.raises(ValueError, match="every sensor must carry the same number of beliefs"):
+        beliefs_of(m)

@@ -56,6 +56,26 @@ def test_epoch_zero_tx_then_steps_equal_sensor_belief(ros):
     assert all("d_bar" not in m for m in _epochs(tx) if m["epoch"] > 0)  # only the hello says it
 
 
+def test_k_channels_step_k_sensor_beliefs_and_say_all_of_them(ros):
+    node, rx, det, tx = _rig(ros, channels=3)
+    assert decode("belief", tx.items[0])["more_beliefs"] == [0.0, 0.0]
+    twins = [SensorBelief(3, theta=0.1, d_bar=4) for _ in range(3)]
+    inputs = [((True, False, True), {1: (0.0, 0.2, 0.1)}), ((False, True, False), {1: (0.3, 0.0, 0.5), 7: (0.2, 0.1, 0.0)})]
+    for k, (chis, received) in enumerate(inputs, start=1):
+        want = [tw.step(chis[c], {s: b[c] for s, b in received.items()}) for c, tw in enumerate(twins)]
+        _send(det, "detect", {"epoch": k, "detected": chis[0], "more_detected": list(chis[1:])})
+        _send(rx, "rx", {"epoch": k, "messages": [{"sender": s, "belief": b[0], "more_beliefs": list(b[1:])}
+                                                  for s, b in received.items()]})
+        assert ros.spin_until(lambda: any(m["epoch"] == k for m in _epochs(tx)))
+        got = [m for m in _epochs(tx) if m["epoch"] == k][0]
+        assert [got["belief"], *got["more_beliefs"]] == want  # each channel bit for bit its own SensorBelief
+    # An epoch whose messages lack a channel is dropped and counted; the sensor does not step.
+    _send(det, "detect", {"epoch": 3, "detected": True})
+    _send(rx, "rx", {"epoch": 3, "messages": []})
+    assert ros.spin_until(lambda: node.rejected["detect:channels"] == 1)
+    assert node.last_epoch == 2
+
+
 def test_duplicates_resend_and_stale_epochs_drop(ros):
     node, rx, det, tx = _rig(ros)
     _send(det, "detect", {"epoch": 1, "detected": True})

@@ -101,3 +101,22 @@ def test_the_discovery_timeout_lists_ten_ids_and_three_refusals():
                              "7, 8, 9, ...); sensor 0: d_bar 3 disagrees")
     assert reason.endswith("sensor 2: d_bar 3 disagrees with the world's 6 (run it with -p d_bar:=6) "
                            "(and 2 more refused)")
+
+
+def test_several_targets_rx_and_detect_carry_every_channel():
+    led = TxLedger(3, channels=3)
+    for i in range(3):
+        led.hello(i, [0.1 * i, 0.2, 0.3 + 0.1 * i], discovering=True)
+    led.start(now=0.0)
+    assert led.known.shape == (3, 3)
+    det = np.array([[True, False, True], [False, False, False], [False, True, False]])
+    bodies = led.open(_epoch(1, [[1, 2], [0], []], detected=det))
+    rx0 = json.loads("{" + bodies[0][0] + "}")
+    assert rx0["messages"] == [{"sender": 1, "belief": 0.1, "more_beliefs": [0.2, 0.4]},
+                               {"sender": 2, "belief": 0.2, "more_beliefs": [0.2, 0.5]}]
+    for i in range(3):
+        d = json.loads("{" + bodies[i][1] + "}")
+        assert [d["detected"], *d["more_detected"]] == det[i].tolist()
+    for i in range(3):
+        led.receive(i, 1, [0.5, 0.6, 0.7], world_epoch=1, dead=False, now=1.0)
+    np.testing.assert_array_equal(led.close(), np.tile([0.5, 0.6, 0.7], (3, 1)))

@@ -28,13 +28,14 @@ from world_sim.tools.figures import drawing
 from world_sim.tools.figures.missions import (MissionCache, PlanCall, fitted_points, outcome, progress_series,
                                               surface_grid, trajectory_until)
 from world_sim.tools.figures.network import frozen_network, local_maxima
+from world_sim.tools.figures import targets as several
 
 __all__ = ["FIGURES", "DEFAULT_OBSTACLES", "THETAS", "FigureSettings", "make_figures"]
 
 
 #: Figure names, in the paper's order; each is written as ``<name>.png``.
 FIGURES = ("fig2_voronoi", "fig4_surfaces", "fig5_progress", "fig6_rrt", "fig7_rrt_obstacles",
-           "fig8_theta", "fig9_ml_paths")
+           "fig8_theta", "fig9_ml_paths", "targets_k", "targets_speed")
 #: Obstacles of Fig. 7 when the scenario has none: both cut the straight line from start to target.
 DEFAULT_OBSTACLES = ((200.0, 120.0, 35.0), (300.0, 170.0, 30.0))
 #: The gossip parameters of Fig. 8.
@@ -59,6 +60,9 @@ class FigureSettings:
         θ of Fig. 9.
     surface_points : int
         Grid points per axis of the contour plots.
+    sweeps : str
+        The directory of the sweeps behind ``targets_k`` and ``targets_speed`` (beyond the paper: several
+        and moving targets, :mod:`world_sim.tools.figures.targets`).
     """
 
     voronoi_epochs: int = 150
@@ -67,6 +71,7 @@ class FigureSettings:
     ml_noise: float = 10.0
     ml_theta: float = 0.8
     surface_points: int = 121
+    sweeps: str = "docs/sweeps"
 
     @classmethod
     def quick(cls) -> "FigureSettings":
@@ -293,6 +298,20 @@ def _fig9(out: Path, base: Scenario, st: FigureSettings, missions: MissionCache,
                                   f"(dots: the ML waypoint samples of seed {base.seed})")
 
 
+def _targets_k(out: Path, st: FigureSettings, data: dict) -> None:
+    rows = several.read_sweep(Path(st.sweeps) / several.K_SWEEP)
+    data["targets_k"] = several.targets_k_figure(
+        out / "targets_k.png", rows, title="Several targets: the robot visits every one (100 seeds per K; "
+        "95 % Wilson / order-statistic intervals)")
+
+
+def _targets_speed(out: Path, st: FigureSettings, data: dict) -> None:
+    rows = several.read_sweep(Path(st.sweeps) / several.SPEED_SWEEP)
+    data["targets_speed"] = several.targets_speed_figure(
+        out / "targets_speed.png", rows, title="Moving targets: success and epochs against the targets' speed "
+        "(100 seeds per point)")
+
+
 def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | None = None,
                  only: Sequence[str] | None = None,
                  log: Callable[[str], None] | None = None) -> dict[str, Any]:
@@ -347,5 +366,9 @@ def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | 
         timed("fig8_theta", lambda: _fig8(out, base, missions, data))
     if "fig9_ml_paths" in which:
         timed("fig9_ml_paths", lambda: _fig9(out, base, st, missions, data))
+    if "targets_k" in which:
+        timed("targets_k", lambda: _targets_k(out, st, data))
+    if "targets_speed" in which:
+        timed("targets_speed", lambda: _targets_speed(out, st, data))
     data["timings"]["missions"] = round(missions.wall_s, 3)
     return data

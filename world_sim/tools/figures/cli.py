@@ -4,10 +4,11 @@ them by name)."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 
-from world_sim.cli_common import check_output_path, scenario_from_args
+from world_sim.cli_common import CliError, check_output_path, scenario_from_args
 from world_sim.mission.results import write_results
 from world_sim.tools.figures.analyses import FIGURES, FigureSettings, make_figures
 
@@ -24,6 +25,21 @@ def add_figures_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--only", action="append", default=[], metavar="NAME", choices=FIGURES,
                    help="draw only this figure (repeatable)")
     p.add_argument("--data", metavar="FILE.json", help="also write the numbers behind the figures here")
+    p.add_argument("--sweeps", default="docs/sweeps", metavar="DIR",
+                   help="the sweeps behind targets_k and targets_speed (default: docs/sweeps)")
+
+
+def _check_sweeps(args: argparse.Namespace) -> None:
+    """The sweeps the targets figures draw must exist before any figure is drawn."""
+    from pathlib import Path
+
+    from world_sim.tools.figures import targets as several
+
+    for name, csv_name in (("targets_k", several.K_SWEEP), ("targets_speed", several.SPEED_SWEEP)):
+        path = Path(args.sweeps) / csv_name
+        if (not args.only or name in args.only) and not path.is_file():
+            raise CliError(f"--sweeps: {path} is missing ({name} is drawn from it; docs/RESULTS.md gives its "
+                           f"sweep command, or choose the figures with --only)")
 
 
 def run_figures(args: argparse.Namespace) -> int:
@@ -31,7 +47,9 @@ def run_figures(args: argparse.Namespace) -> int:
     base = scenario_from_args(args)
     check_output_path(args.out, "--out", directory=True)  # created if missing; its parent must exist
     check_output_path(args.data, "--data")
+    _check_sweeps(args)
     settings = FigureSettings.quick() if args.quick else FigureSettings()
+    settings = dataclasses.replace(settings, sweeps=args.sweeps)
     t0 = time.perf_counter()
     data = make_figures(base, args.out, settings=settings, only=args.only or None,
                         log=lambda line: print(line, file=sys.stderr))
