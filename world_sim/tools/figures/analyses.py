@@ -28,7 +28,6 @@ from world_sim.tools.figures import drawing
 from world_sim.tools.figures.missions import (MissionCache, PlanCall, fitted_points, outcome, progress_series,
                                               surface_grid, trajectory_until)
 from world_sim.tools.figures.network import frozen_network, local_maxima
-from world_sim.tools.figures import targets as several
 
 __all__ = ["FIGURES", "DEFAULT_OBSTACLES", "THETAS", "FigureSettings", "make_figures"]
 
@@ -299,6 +298,8 @@ def _fig9(out: Path, base: Scenario, st: FigureSettings, missions: MissionCache,
 
 
 def _targets_k(out: Path, st: FigureSettings, data: dict) -> None:
+    from world_sim.tools.figures import targets as several  # here: python -m ...targets runs it as __main__
+
     rows = several.read_sweep(Path(st.sweeps) / several.K_SWEEP)
     data["targets_k"] = several.targets_k_figure(
         out / "targets_k.png", rows, title="Several targets: the robot visits every one (100 seeds per K; "
@@ -306,10 +307,12 @@ def _targets_k(out: Path, st: FigureSettings, data: dict) -> None:
 
 
 def _targets_speed(out: Path, st: FigureSettings, data: dict) -> None:
+    from world_sim.tools.figures import targets as several
+
     rows = several.read_sweep(Path(st.sweeps) / several.SPEED_SWEEP)
     data["targets_speed"] = several.targets_speed_figure(
-        out / "targets_speed.png", rows, title="Moving targets: success and epochs against the targets' speed "
-        "(100 seeds per point)")
+        out / "targets_speed.png", rows, title="Moving targets: each walks like a sensor at target_speed "
+        "(100 seeds per point; 95 % Wilson / order-statistic intervals)")
 
 
 def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | None = None,

@@ -142,45 +142,55 @@ def targets_k_figure(path: str | Path, rows: Sequence[Mapping[str, str]], *, tit
 
     stats = k_stats(rows)
     k = np.array([s["k"] for s in stats])
-    fig, (a, b, c) = plt.subplots(1, 3, figsize=(12.0, 3.6))
+    fig, (a, b, c) = plt.subplots(1, 3, figsize=(13.0, 3.8))
     _rates(a, k, stats)
     a.set_ylabel("success (%)")
     a.set_ylim(0, 105)
     _errorbars(b, k, [s["epochs"] for s in stats])
-    b.set_ylabel("epochs to the last target (median)")
+    b.set_ylabel("epochs, median")
+    b.set_title("epochs until every target is visited", fontsize=9)
     _errorbars(c, k, [s["path_ratio"] for s in stats])
     c.axhline(1.0, color="0.5", lw=0.8, ls="--")
-    c.set_ylabel("path / shortest tour (median)")
+    c.set_ylabel("path / shortest tour, median")
+    c.set_title("path against the tour of a robot that knew the targets", fontsize=9)
     for ax in (a, b, c):
         ax.set_xlabel("K (targets)")
         ax.set_xticks(k)
         ax.grid(alpha=0.3)
     fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
     save_figure(fig, path)
     return stats
 
 
-def targets_speed_figure(path: str | Path, rows: Sequence[Mapping[str, str]], *,
-                         title: str) -> list[dict[str, Any]]:
-    """Success and epochs against target_speed, one line per K (95 % intervals); returns the statistics."""
+def targets_speed_figure(path: str | Path, rows: Sequence[Mapping[str, str]], *, title: str,
+                         v_min: float = 2.0) -> list[dict[str, Any]]:
+    """Success, epochs and path / tour against target_speed, one line per K (95 % intervals); returns the
+    statistics drawn."""
     from world_sim.tools.figures.drawing import plt, save_figure
 
     stats = speed_stats(rows)
-    fig, (a, b) = plt.subplots(1, 2, figsize=(10.0, 3.8))
+    fig, (a, b, c) = plt.subplots(1, 3, figsize=(13.0, 3.8))
     for k in sorted({s["k"] for s in stats}):
         mine = [s for s in stats if s["k"] == k]
         v = np.array([s["speed"] for s in mine])
         label = f"K = {k}"
         _rates(a, v, mine, label=label)
         _errorbars(b, v, [s["epochs"] for s in mine], label=label)
+        _errorbars(c, v, [s["path_ratio"] for s in mine], label=label)
     a.set_ylabel("success (%)")
     a.set_ylim(0, 105)
-    b.set_ylabel("epochs to the last target (median)")
-    for ax in (a, b):
-        ax.set_xlabel("target_speed (v_min = 2)")
+    b.set_ylabel("epochs, median")
+    b.set_title("epochs until every target is visited", fontsize=9)
+    c.set_ylabel("path / shortest tour, median")
+    c.set_title("path against the tour of the targets' starts", fontsize=9)
+    for ax in (a, b, c):
+        ax.axvline(v_min, color="0.5", lw=0.8, ls=":")
+        ax.set_xlabel(f"target_speed (dotted: the robot's v_min = {v_min:g})")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
     save_figure(fig, path)
     return stats
 
