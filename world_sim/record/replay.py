@@ -88,6 +88,10 @@ def _trajectory(scenario: dict[str, Any], by_topic: dict[str, list], final_marke
 
 def replay_results(scenario: dict[str, Any], by_topic: dict[str, list]) -> dict[str, Any]:
     """results.json's fields a bag shows (see the module docstring)."""
+    if scenario.get("targets") or scenario.get("target_speed"):
+        # Legs then end at each visit, judged against targets the bag does not record.
+        raise BagError("several or moving targets: replay rebuilds only the paper's one standing target; "
+                       "the run's results.json holds the mission")
     from msgs_json.schemas import decode
     from world_sim.record import messages as m
 

@@ -25,6 +25,7 @@ from mpl_toolkits.axes_grid1 import make_axes_locatable  # noqa: E402
 from scipy.spatial import Voronoi  # noqa: E402
 
 from msgs_json.files import atomic_write  # noqa: E402
+from msgs_json.planar import shown_belief  # noqa: E402
 
 __all__ = ["mission_figure", "save_figure", "figure_format", "FIGURE_FORMATS", "draw_world", "voronoi_cells", "voronoi_figure", "surfaces_figure",
            "progress_figure", "rrt_figure", "theta_figure", "ml_paths_figure"]
@@ -78,7 +79,11 @@ def save_figure(fig: "plt.Figure", path: str | Path, *, dpi: int = 120) -> None:
 
 def draw_world(ax: "plt.Axes", scenario: dict, *, positions: np.ndarray | None = None,
                beliefs: np.ndarray | None = None, colorbar: bool = True) -> None:
-    """Area, obstacles, target and (optionally) sensors coloured by belief on ``ax``."""
+    """Area, obstacles, target and (optionally) sensors coloured by belief on ``ax``.
+
+    With several targets (``scenario["targets"]``) each is drawn where it starts, and the sensors by their
+    highest belief over the targets.
+    """
     w, h = scenario["area_width"], scenario["area_height"]
     ax.set_xlim(0, w)
     ax.set_ylim(0, h)
@@ -86,14 +91,16 @@ def draw_world(ax: "plt.Axes", scenario: dict, *, positions: np.ndarray | None =
     for x, y, r in scenario.get("obstacles", []):
         ax.add_patch(Circle((x, y), r, facecolor="0.6", edgecolor="0.2", alpha=0.8, zorder=1))
     if positions is not None:
-        b = np.zeros(len(positions)) if beliefs is None else np.asarray(beliefs)
+        b = np.zeros(len(positions)) if beliefs is None else shown_belief(beliefs)
         sc = ax.scatter(positions[:, 0], positions[:, 1], c=b, cmap="viridis", s=14, zorder=2,
                         vmin=0.0, vmax=max(float(b.max()), 1e-12))
         if colorbar:
             plt.colorbar(sc, ax=ax, fraction=0.046, pad=0.04, label="belief ν")
-    tx, ty = scenario["target"]
-    ax.add_patch(Circle((tx, ty), scenario["epsilon"], fill=False, edgecolor="red", linestyle="--", zorder=3))
-    ax.plot([tx], [ty], marker="*", color="red", markersize=14, zorder=4, label="target")
+    targets = scenario.get("targets") or [scenario["target"]]
+    for k, (tx, ty) in enumerate(targets):
+        ax.add_patch(Circle((tx, ty), scenario["epsilon"], fill=False, edgecolor="red", linestyle="--", zorder=3))
+        ax.plot([tx], [ty], marker="*", color="red", markersize=14, zorder=4,
+                label=("target" if len(targets) == 1 else "targets") if k == 0 else None)
 
 
 def mission_figure(results: dict[str, Any], path: str | Path, *, decisions: Sequence[dict] = (),
@@ -126,6 +133,10 @@ def mission_figure(results: dict[str, Any], path: str | Path, *, decisions: Sequ
     ax.add_patch(Circle((sx, sy), scenario["robot_range"], fill=False, edgecolor="0.5", linestyle=":",
                         zorder=1))
     ax.plot([sx], [sy], "s", color="black", markersize=6, zorder=6, label="start")
+    met = [e["visited_at"] for e in results.get("targets", ()) if e.get("visited_at") is not None]
+    if met and scenario.get("target_speed"):  # moving targets: where each was when the robot came
+        met = np.asarray(met, dtype=float)
+        ax.plot(met[:, 0], met[:, 1], "x", color="red", markersize=9, zorder=6, label="targets when visited")
     ratio = results.get("path_ratio")
     ax.set_title(f"{'reached' if results['success'] else 'failed: ' + results['reason']} in "
                  f"{results['epochs']} epochs; θ={scenario['theta']}, kernel={scenario['kernel']}, "
