@@ -220,3 +220,14 @@ def test_epoch_records_of_k_channels_carry_k_columns():
     record = core.epoch_closed(np.full((40, 3), 0.25))[0]
     assert isinstance(record, EpochRecord) and record.belief.shape == (40, 3)
     assert "targets" not in record.trace_fields()
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_one_target_given_as_targets_is_the_paper_s_mission(seed):
+    paper = run_mission(Scenario(seed=seed))
+    one = run_mission(Scenario(seed=seed, targets=((400.0, 200.0),)))
+    for key in ("success", "reason", "epochs", "waypoints", "waypoint_beliefs", "distance_to_target", "trajectory",
+                "controls", "messages", "deliveries", "path_length", "straight_line", "path_ratio", "final_distance"):
+        assert one[key] == paper[key], key
+    assert one["targets"][0]["visited_epoch"] == paper["epochs"]
+    assert one["targets"][0]["path_length"] == paper["path_length"]
