@@ -284,14 +284,15 @@ class FoxgloveView:
         """The world's fixed entities (frame world): area bounds, target and its ε circle, obstacles."""
         s = self.scenario
         w, h = float(s.area_width), float(s.area_height)
-        tx, ty = float(s.target[0]), float(s.target[1])
+        # Several targets: each where it starts (a moving target's walk is not drawn).
+        starts = [(float(x), float(y)) for x, y in s.target_points]
         area = fm.LinePrimitive(type=fm.LinePrimitiveLineType.LineLoop, thickness=1.0, color=_AREA,
                                 points=[fm.Point3(x=px, y=py) for px, py in ((0, 0), (w, 0), (w, h), (0, h))])
         out: list[tuple[str, dict[str, Any]]] = [
             ("area", {"lines": [area]}),
             ("target", {"spheres": [fm.SpherePrimitive(pose=_pose(tx, ty), size=fm.Vector3(x=8.0, y=8.0, z=8.0),
-                                                       color=_RED)],
-                        "lines": [_circle(tx, ty, float(s.epsilon), _RED)]}),
+                                                       color=_RED) for tx, ty in starts],
+                        "lines": [_circle(tx, ty, float(s.epsilon), _RED) for tx, ty in starts]}),
         ]
         obstacles = np.asarray(s.obstacles, dtype=float).reshape(-1, 3)
         if obstacles.size:
