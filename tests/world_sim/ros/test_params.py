@@ -101,3 +101,14 @@ def test_swarmnav_run_takes_the_example_params_file(tmp_path, capsys):
         assert exc.code in (0, None)
     results = json.loads(out.read_text())
     assert results["success"] and results["d_bar"] == 6 and results["scenario"]["n_sensors"] == 12
+
+
+def test_targets_travel_as_a_flat_parameter_and_come_back(ros):
+    s = Scenario(targets=((400.0, 200.0), (100.0, 400.5)), target_speed=1.5)
+    values = declare_scenario_parameters(ros.node("world_targets"), s)
+    assert values["targets"] == [400.0, 200.0, 100.0, 400.5]
+    assert scenario_from_parameters(values) == s
+    empty = declare_scenario_parameters(ros.node("world_no_targets"))
+    assert scenario_from_parameters(empty).targets == ()
+    with pytest.raises(ValueError, match=r"^targets: expected a flat list \[x, y, \.\.\.\], got 3 numbers$"):
+        scenario_from_parameters({**values, "targets": [1.0, 2.0, 3.0]})
