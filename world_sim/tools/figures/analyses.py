@@ -35,7 +35,8 @@ __all__ = ["FIGURES", "DEFAULT_OBSTACLES", "THETAS", "FigureSettings", "make_fig
 
 #: Figure names, in the paper's order, then those beyond the paper; each is written as ``<name>.png``.
 FIGURES = ("fig2_voronoi", "fig4_surfaces", "fig5_progress", "fig6_rrt", "fig7_rrt_obstacles",
-           "fig8_theta", "fig9_ml_paths", "smoothing_density", "shadows_network")
+           "fig8_theta", "fig9_ml_paths", "smoothing_density", "shadows_network", "targets_k",
+           "targets_speed")
 #: Obstacles of Fig. 7 when the scenario has none: both cut the straight line from start to target.
 DEFAULT_OBSTACLES = ((200.0, 120.0, 35.0), (300.0, 170.0, 30.0))
 #: The gossip parameters of Fig. 8.
@@ -61,7 +62,8 @@ class FigureSettings:
     surface_points : int
         Grid points per axis of the contour plots.
     sweeps : str
-        Directory of the sweep CSVs the smoothing_density figure reads (it runs no mission).
+        Directory of the sweep CSVs that the smoothing_density, targets_k and targets_speed figures read
+        (they run no mission; several and moving targets: :mod:`world_sim.tools.figures.targets`).
     """
 
     voronoi_epochs: int = 150
@@ -305,6 +307,24 @@ def _smoothing_density(out: Path, st: FigureSettings, data: dict) -> None:
                                    "(N = 150: 100 seeds; denser: 10 seeds)")
 
 
+def _targets_k(out: Path, st: FigureSettings, data: dict) -> None:
+    from world_sim.tools.figures import targets as several  # here: python -m ...targets runs it as __main__
+
+    rows = several.read_sweep(Path(st.sweeps) / several.K_SWEEP)
+    data["targets_k"] = several.targets_k_figure(
+        out / "targets_k.png", rows, title="Several targets: the robot visits every one (100 seeds per K; "
+        "95 % Wilson / order-statistic intervals)")
+
+
+def _targets_speed(out: Path, st: FigureSettings, data: dict) -> None:
+    from world_sim.tools.figures import targets as several
+
+    rows = several.read_sweep(Path(st.sweeps) / several.SPEED_SWEEP)
+    data["targets_speed"] = several.targets_speed_figure(
+        out / "targets_speed.png", rows, title="Moving targets: each walks like a sensor at target_speed "
+        "(100 seeds per point; 95 % Wilson / order-statistic intervals)")
+
+
 def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | None = None,
                  only: Sequence[str] | None = None,
                  log: Callable[[str], None] | None = None) -> dict[str, Any]:
@@ -365,5 +385,9 @@ def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | 
         from world_sim.tools.figures.shadows import draw_shadows  # beyond the paper: its own module
 
         timed("shadows_network", lambda: draw_shadows(out, base, data))
+    if "targets_k" in which:
+        timed("targets_k", lambda: _targets_k(out, st, data))
+    if "targets_speed" in which:
+        timed("targets_speed", lambda: _targets_speed(out, st, data))
     data["timings"]["missions"] = round(missions.wall_s, 3)
     return data
