@@ -28,6 +28,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from .auth import SwarmKey, load_key
+from .keys import NodeKey, TopicKeys
 from .files import read_yaml
 
 __all__ = ["PrivateRos", "AUTO_KEY", "SENSOR_QOS", "LATCHED_QOS", "STREAM_QOS", "RosArgumentError", "check_params_file",
@@ -207,18 +208,18 @@ def declare_checked(node: Node, name: str, default: Any, *, ignore_override: boo
     return node.declare_parameter(name, value, ignore_override=True).value
 
 
-def resolve_key(node: Node, key: SwarmKey | str | None) -> SwarmKey | None:
+def resolve_key(node: Node, key: NodeKey | str | None) -> NodeKey | None:
     """Declare the ``key_file`` parameter on ``node`` and return the key the node uses.
 
-    ``key`` a SwarmKey or None wins; :data:`AUTO_KEY` reads the ``key_file`` parameter, else
-    ``$SWARMNAV_KEY`` (:func:`msgs_json.load_key`). Raises :class:`msgs_json.AuthError` (a ValueError) for
-    an unreadable or malformed key.
+    ``key`` a SwarmKey, TopicKeys or None wins; :data:`AUTO_KEY` reads the ``key_file`` parameter (a swarm
+    key or the node's topic keys, :func:`msgs_json.keys.load_key`), else ``$SWARMNAV_KEY``. Raises
+    :class:`msgs_json.AuthError` (a ValueError) for an unreadable or malformed key file.
     """
     path = str(declare_checked(node, "key_file", ""))
-    if isinstance(key, SwarmKey) or key is None:
+    if isinstance(key, (SwarmKey, TopicKeys)) or key is None:
         return key
     if key != AUTO_KEY:
-        raise ValueError(f"key: expected a SwarmKey, None or {AUTO_KEY!r}, got {key!r}")
+        raise ValueError(f"key: expected a SwarmKey, TopicKeys, None or {AUTO_KEY!r}, got {key!r}")
     return load_key(path) if path else load_key()
 
 

@@ -1,11 +1,13 @@
 """What the swarm's nodes put on the wire and take off it: per-topic keys, codecs, rejection bookkeeping.
 
-Every JSON topic of a node is a :class:`Topic` wrapping its own :class:`msgs_json.auth.Codec`. With a swarm
-key configured each topic signs and verifies with a *topic key* derived from the swarm key
-(:func:`topic_key`), so a message is authentic on the one topic it was signed for: a captured rx of sensor
-3 re-published on sensor 5's rx topic fails its MAC like any forgery (rx and detect payloads do not name
-their recipient, so the swarm key alone would let an outsider cross-replay them). Without a key the
-topics are plain (:func:`msgs_json.decode`).
+Every JSON topic of a node is a :class:`Topic` wrapping its own :class:`msgs_json.auth.Codec`. With a key
+configured each topic signs and verifies with a *topic key* derived from the swarm key (:func:`topic_key`),
+so a message is authentic on the one topic it was signed for: a captured rx of sensor 3 re-published on
+sensor 5's rx topic fails its MAC like any forgery (rx and detect payloads do not name their recipient, so
+the swarm key alone would let an outsider cross-replay them). The node's key is the swarm key (the world:
+it derives every topic's) or a :class:`~msgs_json.keys.TopicKeys` holding its own topics' keys only (every
+other node); :meth:`Wire.topic` refuses a topic the node holds no key for, so a node with the wrong key file
+fails at its start, naming the topic. Without a key the topics are plain (:func:`msgs_json.decode`).
 
 The wire format is exactly that of :func:`msgs_json.auth.sign` / :func:`msgs_json.encode` (canonical JSON,
 ``auth`` = sender, epoch, nonce, mac). What the nodes send every epoch takes a fast path:
@@ -55,7 +57,7 @@ from typing import Any, Callable, Mapping
 import orjson
 
 from .auth import Codec
-from .keys import SwarmKey
+from .keys import NodeKey, SwarmKey, TopicKeys
 from .replay import FutureEpochError, ReplayState, future_epoch
 from .cdr import from_cdr
 from .jsontext import MAX_MESSAGE_BYTES, MessageError
@@ -70,8 +72,6 @@ _REJECTED = COUNTER_KEYS[1:]
 _AUTH_REASONS = {"rejected_unsigned": "unsigned", "rejected_forged": "forged", "rejected_replayed": "replayed"}
 # Counter keys name the topic leaf: a belief message travels on sensors/s<id>/tx.
 _LABELS = {"belief": "tx"}
-# Domain separation: a topic key is never equal to an HMAC the swarm key produces for a message.
-_TOPIC_LABEL = b"swarmnav topic key/1\x00"
 _INT_MAX = 2**63 - 1
 _MAX_SENDER = 128
 # The canonical auth object that opens every signed message (keys sorted; mac, then the rest of the message).
@@ -83,21 +83,19 @@ _PLAIN_NAME = re.compile(r"[A-Za-z0-9_./-]{1,128}")
 _dumps = json.JSONEncoder(sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False).encode
 
 
-def _topic_secret(key: SwarmKey, topic: str) -> bytes:
-    return bytes.fromhex(key.mac(_TOPIC_LABEL + topic.encode("utf-8")))
-
-
-def topic_key(key: SwarmKey, topic: str) -> SwarmKey:
+def topic_key(key: NodeKey, topic: str) -> SwarmKey:
     """The key that signs ``topic``'s messages: HMAC-SHA256(swarm key, label + topic), 32 bytes.
 
     ``topic`` is the node's relative topic name (``"sensors/s3/rx"``, ``"robot/cmd"``), the same for
-    sender and receiver whatever the namespace.
+    sender and receiver whatever the namespace. ``key`` the swarm key (:meth:`SwarmKey.topic_secret
+    <msgs_json.keys.SwarmKey.topic_secret>`) or a node's :class:`~msgs_json.keys.TopicKeys` (an
+    :class:`~msgs_json.AuthError` naming the topic if it holds none for it).
     """
-    if not isinstance(key, SwarmKey):
-        raise ValueError(f"key: expected a SwarmKey, got {type(key).__name__}")
+    if not isinstance(key, (SwarmKey, TopicKeys)):
+        raise ValueError(f"key: expected a SwarmKey or TopicKeys, got {type(key).__name__}")
     if not isinstance(topic, str) or not topic:
         raise ValueError(f"topic: expected a non-empty string, got {topic!r}")
-    return SwarmKey(_topic_secret(key, topic))
+    return SwarmKey(key.topic_secret(topic))
 
 
 def reject_reason(kind: str, exc: Exception) -> str:
@@ -173,9 +171,9 @@ class Topic:
 
     __slots__ = ("name", "codec", "key", "counters", "replay", "_nonce_prefix", "_nonce_count", "_inner", "_outer")
 
-    def __init__(self, name: str, key: SwarmKey | None, sender: str, window: int) -> None:
+    def __init__(self, name: str, key: NodeKey | None, sender: str, window: int) -> None:
         self.name = name
-        secret = None if key is None else _topic_secret(key, name)
+        secret = None if key is None else key.topic_secret(name)  # TopicKeys: refused here if not held
         self.key = None if secret is None else SwarmKey(secret)
         # HMAC-SHA256 (RFC 2104) with the key's inner and outer pads hashed once: a message then costs two
         # hash copies and two short hashes. Measured against the standard library's own precomputed state,
@@ -211,8 +209,9 @@ class Wire:
 
     Parameters
     ----------
-    key : SwarmKey or None
-        The swarm key; None = plain, unsigned messages.
+    key : SwarmKey, TopicKeys or None
+        The swarm key (every topic's key derives from it), or the keys of the node's own topics
+        (:meth:`topic` refuses any other); None = plain, unsigned messages.
     sender : str
         The name this node signs with (replay state is kept per sender).
     log : callable, optional
@@ -232,10 +231,10 @@ class Wire:
         Messages decoded on the fast path, and through the strict Codec.
     """
 
-    def __init__(self, *, key: SwarmKey | None, sender: str, log: Callable[[str], None] | None = None,
+    def __init__(self, *, key: NodeKey | None, sender: str, log: Callable[[str], None] | None = None,
                  warn_period: float = 5.0, window: int = 2) -> None:
-        if key is not None and not isinstance(key, SwarmKey):
-            raise ValueError(f"key: expected a SwarmKey or None, got {type(key).__name__}")
+        if key is not None and not isinstance(key, (SwarmKey, TopicKeys)):
+            raise ValueError(f"key: expected a SwarmKey, TopicKeys or None, got {type(key).__name__}")
         if not isinstance(sender, str) or not 1 <= len(sender) <= _MAX_SENDER:
             raise ValueError(f"sender: expected 1 to {_MAX_SENDER} characters, got {sender!r}")
         if not warn_period >= 0:
@@ -266,7 +265,13 @@ class Wire:
         return None if self.key is None else self.key.fingerprint
 
     def topic(self, name: str) -> Topic:
-        """The :class:`Topic` ``name`` (made on first use)."""
+        """The :class:`Topic` ``name`` (made on first use).
+
+        Raises
+        ------
+        msgs_json.AuthError
+            If the node's :class:`~msgs_json.keys.TopicKeys` hold no key for ``name`` (naming it).
+        """
         t = self._topics.get(name)
         if t is None:
             t = self._topics[name] = Topic(name, self.key, self.sender, self.window)

@@ -14,8 +14,10 @@ re-sends when it hears nothing), never by deciding twice: a second decision woul
 random stream again and the mission would no longer be reproducible. A neighbours message older than
 the last decision is counted in :attr:`RobotNavigatorNode.stale` and dropped.
 
-With a swarm key (``key``, the ``key_file`` parameter or ``$SWARMNAV_KEY``) every message is signed and
-verified per topic (:mod:`msgs_json.wire`); unsigned, forged, replayed and malformed messages are
+With a key (``key``, the ``key_file`` parameter or ``$SWARMNAV_KEY``) every message is signed and verified
+per topic (:mod:`msgs_json.wire`). The key is the robot's topic keys (``swarmnav keygen --for navigator``:
+neighbours to verify, cmd and status to sign) or the swarm key; a key file without one of them ends the node
+at its start, naming the topic. Unsigned, forged, replayed and malformed messages are
 counted in :attr:`RobotNavigatorNode.rejected` by reason and dropped, with rate-limited warnings.
 
 A node that starts in the middle of a mission (a restarted navigator) needs no state: it decides on the
@@ -40,7 +42,7 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
 from msgs_json import topics
-from msgs_json.auth import SwarmKey
+from msgs_json.keys import NodeKey
 from msgs_json.cdr import to_cdr
 from msgs_json.conversions import path_to_msg, point_to_msg
 from msgs_json.ros import AUTO_KEY, LATCHED_QOS, declare_checked, resolve_key, run_node
@@ -137,13 +139,13 @@ class RobotNavigatorNode(Node):
     context : rclpy.context.Context, optional
     node_name : str
     parameter_services : bool
-    key : SwarmKey, None or "auto"
-        The swarm key (:func:`msgs_json.ros.resolve_key`); None = unsigned messages.
+    key : SwarmKey, TopicKeys, None or "auto"
+        The robot's topic keys or the swarm key (:func:`msgs_json.ros.resolve_key`); None = unsigned messages.
     """
 
     def __init__(self, *, navigator: Navigator | None = None, seed: int = 0, context: Any = None,
                  node_name: str = "robot_navigator", parameter_services: bool = True,
-                 key: SwarmKey | str | None = AUTO_KEY) -> None:
+                 key: NodeKey | str | None = AUTO_KEY) -> None:
         if navigator is not None and not isinstance(navigator, Navigator):
             raise ValueError(f"navigator: expected a Navigator, got {type(navigator).__name__}")
         super().__init__(node_name, context=context, start_parameter_services=parameter_services)

@@ -12,7 +12,10 @@ detect readers and nothing else (no parameter services, ``/parameter_events``, `
 parent (``PR_SET_PDEATHSIG``) so a killed launcher leaves no orphans, and ends cleanly on SIGINT/SIGTERM
 (exit status 0).
 
-The swarm key comes from ``--key-file``, else ``$SWARMNAV_KEY``; ``--no-auth`` runs unsigned. On a clean
+The key comes from ``--key-file`` (the topic keys of the hosted sensors, as the launcher writes them or
+``swarmnav keygen --for sensor:0-49`` makes them; a swarm key works too), else ``$SWARMNAV_KEY``;
+``--no-auth`` runs unsigned. A key file without the keys of a hosted sensor's topic ends the host at its
+start, naming the topic (exit status 2). On a clean
 exit the host writes what its sensors dropped (verifier outcomes summed, reasons) to ``--stats-file``.
 ``--crash IDS --crash-epoch K`` injects a fault: those sensors go silent at epoch K and the host destroys
 their nodes, as if they had crashed.
@@ -100,8 +103,8 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
         Which of the sensors are insiders (always claim ``insider_belief``); the world picks them.
     parent_pid : int, optional
         Die with this process.
-    key : SwarmKey, None or "auto"
-        The swarm key; "auto" = ``$SWARMNAV_KEY`` if set; None = unsigned.
+    key : SwarmKey, TopicKeys, None or "auto"
+        The hosted sensors' topic keys (or the swarm key); "auto" = ``$SWARMNAV_KEY`` if set; None = unsigned.
     stats_file : str, optional
         Where to write the sensors' rejection counters as JSON when the host ends.
     crash, crash_epoch : sequence of int, int
@@ -114,6 +117,8 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
     from rclpy.signals import SignalHandlerOptions
 
     from msgs_json import load_key
+    from msgs_json.keys import TopicKeys
+    from msgs_json.topics import SENSOR_LEAVES, sensor_topic
     from sensor_agent.agent import SensorBelief
     from msgs_json.ros import AUTO_KEY, spin_until
     from sensor_agent.node import SensorAgentNode
@@ -131,6 +136,10 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
         raise ValueError(f"crash_epoch: must be an integer >= 1 with crash ids, got {crash_epoch!r}")
     if key == AUTO_KEY:
         key = load_key()  # once for all the host's sensors
+    if isinstance(key, TopicKeys):
+        for i in ids:  # before DDS starts: a missing key is one line naming the topic, not a half-started host
+            for leaf in SENSOR_LEAVES:
+                key.topic_secret(sensor_topic(i, leaf))
     _die_with_parent(parent_pid)
     agents = [SensorBelief(i, theta=float(scenario_dict["theta"]), d_bar=int(scenario_dict["d_bar"]),
                            gossip=str(scenario_dict.get("gossip", "biased")),
@@ -205,7 +214,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--domain-id", type=int, required=True)
     parser.add_argument("--insiders", default="", help="ids of this host's insiders, e.g. 3,17")
     parser.add_argument("--parent-pid", type=int, default=None, help="exit when this process exits")
-    parser.add_argument("--key-file", default=None, help="swarm key file (default: $SWARMNAV_KEY, if set)")
+    parser.add_argument("--key-file", default=None, help="key file: the hosted sensors' topic keys, or the swarm key (default: $SWARMNAV_KEY, if set)")
     parser.add_argument("--no-auth", action="store_true", help="unsigned messages, whatever key is configured")
     parser.add_argument("--stats-file", default=None, help="write the sensors' rejection counters here at exit")
     parser.add_argument("--crash", default="", help="ids of sensors that go silent at --crash-epoch")

@@ -13,8 +13,10 @@ epoch just stepped is answered by re-sending that epoch's tx (so a world that lo
 without the belief stepping twice). Until the world's first message arrives it re-sends its epoch-0 tx
 on a slow timer, so a world that starts later still hears it (discovery).
 
-Authentication: with a swarm key (constructor ``key``, else the ``key_file`` parameter, else
-``$SWARMNAV_KEY``) every message is signed and verified per topic (:mod:`msgs_json.wire`); unsigned,
+Authentication: with a key (constructor ``key``, else the ``key_file`` parameter, else ``$SWARMNAV_KEY``)
+every message is signed and verified per topic (:mod:`msgs_json.wire`). The key is this sensor's topic keys
+(``swarmnav keygen --for sensor:<id>``: its tx to sign, its rx and detect to verify) or the swarm key; a key
+file without one of them ends the node at its start, naming the topic. Unsigned,
 forged and replayed messages are dropped like malformed ones. Anything the codec rejects is counted in
 :attr:`SensorAgentNode.rejected` by reason (warnings rate-limited); the callbacks never raise. A node
 signs as ``sensor_<id>.<incarnation>`` (:func:`signer_name`, 32 random bits per node): a receiver keeps
@@ -44,7 +46,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
-from msgs_json.auth import SwarmKey
+from msgs_json.keys import NodeKey
 from msgs_json.cdr import to_cdr
 from msgs_json.ros import AUTO_KEY, SENSOR_QOS, declare_checked, resolve_key, run_node
 from msgs_json.topics import sensor_topic
@@ -101,8 +103,8 @@ class SensorAgentNode(Node):
         Parameter events are then not published at all (nobody could change a parameter anyway).
     discovery_period : float
         Seconds between re-sends of the latest tx until the world's first message arrives.
-    key : SwarmKey, None or "auto"
-        The swarm key (see :func:`msgs_json.ros.resolve_key`); None = unsigned messages.
+    key : SwarmKey, TopicKeys, None or "auto"
+        The sensor's topic keys or the swarm key (see :func:`msgs_json.ros.resolve_key`); None = unsigned.
     stop_epoch : int
         Go silent at this epoch (fault injection, parameter ``stop_epoch``); 0 = never.
     parameter_overrides : list of rclpy.parameter.Parameter, optional
@@ -111,7 +113,7 @@ class SensorAgentNode(Node):
 
     def __init__(self, *, agent: SensorBelief | None = None, context: Any = None, node_name: str | None = None,
                  insider_belief: float | None = None, parameter_services: bool = True,
-                 discovery_period: float = 0.5, key: SwarmKey | str | None = AUTO_KEY,
+                 discovery_period: float = 0.5, key: NodeKey | str | None = AUTO_KEY,
                  stop_epoch: int = 0, parameter_overrides: list | None = None, swarm_only: bool = False) -> None:
         if agent is not None and not isinstance(agent, SensorBelief):
             raise ValueError(f"agent: expected a SensorBelief, got {type(agent).__name__}")

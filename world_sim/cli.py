@@ -6,7 +6,7 @@
     swarmnav figures  regenerate the paper's figures
     swarmnav sweep    Monte Carlo over a parameter grid
     swarmnav bench    benchmarks, each beside its floor
-    swarmnav keygen   make a swarm key for message authentication
+    swarmnav keygen   make a swarm key, or a node's topic keys, for message authentication
 
 Bad input (an unknown scenario key, a value of the wrong type or out of range, an unreadable file) is a
 one-line error and exit status 2, never a traceback.
@@ -76,15 +76,33 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_keygen(args: argparse.Namespace) -> int:
+    """A new swarm key, or (``--for``) the topic keys of one node derived from the swarm key ``--master``."""
     # Here for start-up speed: the msgs_json package loads the ROS message classes (~0.15 s).
-    from msgs_json.auth import write_key
+    from msgs_json.keys import AuthError, keys_for, load_swarm_key, write_key, write_topic_keys
 
     check_output_path(args.out, "--out")
+    if (args.role is None) != (args.master is None):
+        raise CliError("--for and --master: give both (a node's topic keys derive from the swarm key) or neither")
+    keys = None
+    if args.role is not None:
+        try:
+            keys = keys_for(load_swarm_key(args.master), args.role)
+        except AuthError as exc:
+            raise CliError(f"--master: {exc}") from None
+        except ValueError as exc:
+            raise CliError(f"--{exc}") from None
     try:
-        write_key(args.out, overwrite=args.force)
+        if keys is None:
+            write_key(args.out, overwrite=args.force)
+        else:
+            write_topic_keys(args.out, keys, overwrite=args.force)
     except FileExistsError:
         raise CliError(f"--out: {args.out} exists (pass --force to replace it)") from None
-    print(f"wrote a swarm key to {args.out}")
+    if keys is None:
+        print(f"wrote a swarm key to {args.out}")
+    else:
+        print(f"wrote the topic keys of {keys.label} ({len(keys.topics)} topics, swarm key "
+              f"{keys.master_fingerprint}) to {args.out}")
     return 0
 
 
@@ -140,8 +158,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="with --foxglove: epochs per second, so that a person can watch (default 10)")
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("keygen", help="make a swarm key file for message authentication")
+    p = sub.add_parser("keygen", help="make a swarm key file, or a node's topic keys, for message authentication")
     p.add_argument("--out", default="swarm.key", metavar="FILE", help="key file to write (mode 0600)")
+    p.add_argument("--for", dest="role", default=None, metavar="NODE",
+                   help="only the topic keys of NODE: sensor:7, sensor:0-49 (a worker's sensors) or navigator; "
+                        "needs --master")
+    p.add_argument("--master", default=None, metavar="FILE", help="with --for: the swarm key file they derive from")
     p.add_argument("--force", action="store_true", help="replace an existing key file")
     p.set_defaults(func=cmd_keygen)
 

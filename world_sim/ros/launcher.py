@@ -19,9 +19,11 @@ world re-sends the open epoch to them, so the mission goes on.
 SIGINT/SIGTERM end the mission with ``success: false, reason: "interrupted"``; results.json is still
 written (atomically) and the trace holds whole lines only.
 
-Authentication is on by default: every run generates a fresh swarm key into a private temporary file
-(0600 in a 0700 directory, removed at the end) unless ``key_file`` names one; the in-process nodes get the
-key itself, the workers the file (``--key-file``). ``auth=False`` runs unsigned. results.json gets a
+Authentication is on by default: every run generates a fresh swarm key (in memory) unless ``key_file``
+names one. Least privilege: the world node alone holds the swarm key; the navigator gets the robot's topic
+keys, and each worker a key file (0600 in the run's 0700 temporary directory, deleted once discovery is over
+with ``restart="never"``, else at the end) with its own sensors' topic keys only (``--key-file``).
+``auth=False`` runs unsigned. results.json gets a
 ``security`` block: what the world, the navigator and (reported by each worker at its exit) the sensors
 accepted and rejected (unsigned, forged, replayed, invalid), and their sum. ``implausible_rejected`` (the
 robust option) is the sum of the sensors' own counts, as the workers report them; None if one did not
@@ -47,7 +49,8 @@ from typing import Any, Callable, Sequence, TextIO
 from sensor_agent.host import format_ids
 from world_sim.cli_common import StopFlag, check_mission_outputs, progress_printer, scenario_from_args
 from world_sim.ros.options import DOMAIN_ENV, LaunchOptions, RosDiscovery, add_launch_arguments
-from world_sim.ros.workers import WorkerPool, crash_ids, make_workers, split_ids, sum_worker_stats, worker_env
+from world_sim.ros.workers import (WorkerPool, crash_ids, drop_key_files, make_workers, split_ids, sum_worker_stats,
+                                   worker_env)
 from world_sim.sim.scenario import Scenario
 
 # crash_ids, split_ids and add_launch_arguments live in workers / options; they stay importable from here
@@ -146,7 +149,7 @@ def _take_domain(seed: int, domain_id: int | None) -> int:
 
 @dataclass
 class _RunFiles:
-    """This run's private directory (0700): the workers' reports and, unless given, the swarm key (0600)."""
+    """This run's private directory (0700): the workers' reports and key files (0600); the swarm key."""
 
     path: str
     key: Any  # msgs_json.SwarmKey, or None when unsigned
@@ -156,27 +159,30 @@ class _RunFiles:
     @classmethod
     def create(cls, options: LaunchOptions) -> _RunFiles:
         # Imported here for start-up speed: the msgs_json package loads the ROS message classes.
-        from msgs_json import load_key, write_key
+        from msgs_json import SwarmKey, generate_key
+        from msgs_json.keys import load_swarm_key
 
         run_dir = tempfile.mkdtemp(prefix="swarmnav-run-")
         try:
             if not options.auth:
                 return cls(run_dir, None, None, "none")
             if options.key_file is not None:
-                return cls(run_dir, load_key(options.key_file), str(options.key_file), "file")
-            key_path = os.path.join(run_dir, "swarm.key")
-            return cls(run_dir, write_key(key_path), key_path, "generated")
+                return cls(run_dir, load_swarm_key(options.key_file), str(options.key_file), "file")
+            # Never written: the workers get topic keys derived from it (make_workers).
+            return cls(run_dir, SwarmKey.from_hex(generate_key()), None, "generated")
         except BaseException:
             shutil.rmtree(run_dir, ignore_errors=True)
             raise
 
-    def drop_generated_key(self) -> None:
-        """Delete the generated key file: every worker has read it and none will start again."""
-        if self.key_source == "generated" and os.path.exists(self.key_path):
-            os.unlink(self.key_path)  # a SIGKILLed launcher then leaves no key behind
+    @property
+    def navigator_key(self) -> Any:
+        """The robot's topic keys (``robot/neighbours``, ``robot/cmd``, ``mission/status``), or None."""
+        from msgs_json.keys import keys_for
+
+        return None if self.key is None else keys_for(self.key, "navigator")
 
     def remove(self) -> None:
-        shutil.rmtree(self.path, ignore_errors=True)  # the key file with it
+        shutil.rmtree(self.path, ignore_errors=True)  # the workers' key files with it
 
 
 def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str | None = None,
@@ -235,7 +241,7 @@ def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str
         stream.flush()
     files = _RunFiles.create(options)
     workers = make_workers(s, processes=options.processes, domain=domain, run_dir=files.path,
-                           key_path=files.key_path if files.key is not None else None,
+                           key=files.key,
                            insiders=set(setup.world.insider_ids.tolist()), crashing=crashing, env=worker_env(domain))
     pool = WorkerPool(workers, restart=options.restart, max_restarts=options.max_restarts,
                       worker_loss=options.worker_loss, stream=stream)
@@ -311,14 +317,14 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
                             discovery_timeout=options.discovery_timeout_for(s.n_sensors),
                             missing_tx=options.missing_tx, dead_after=options.dead_after, key=files.key)
         nav = RobotNavigatorNode(navigator=Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed),
-                                 seed=s.seed, context=ctx, key=files.key)
+                                 seed=s.seed, context=ctx, key=files.navigator_key)
 
         def watch() -> None:
             if stop():
                 node.interrupt("interrupted")
                 return
-            if files.key_source == "generated" and options.restart == "never" and node.phase != "discovery":
-                files.drop_generated_key()
+            if options.restart == "never" and node.phase != "discovery":
+                drop_key_files(pool.workers)
             pool.supervise(node)
 
         node.create_timer(0.1, watch)

@@ -241,9 +241,9 @@ class LaunchOptions:
             raise LaunchOptionError(f"missing_tx: must be 'drop' or 'last', got {self.missing_tx!r}")
         if self.key_file is not None:
             # Imported here for start-up speed: the msgs_json package loads the ROS message classes.
-            from msgs_json import load_key
+            from msgs_json.keys import load_swarm_key
 
-            load_key(self.key_file)  # a bad key is a one-line error now, not a traceback from a worker
+            load_swarm_key(self.key_file)  # a bad key is a one-line error now, not a traceback from a worker
 
     def discovery_timeout_for(self, n_sensors: int) -> float:
         """Seconds to wait for ``n_sensors`` sensors to appear: ``discovery_timeout``, or max(60, N / 10)."""

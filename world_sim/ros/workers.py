@@ -5,6 +5,10 @@ in a session (and process group) of its own, so a Ctrl-C at the terminal reaches
 then ends the workers; it asks the kernel for SIGTERM on its parent's death, so a killed launcher leaves no
 worker behind. :class:`WorkerPool` starts, watches, restarts and kills them; at its exit each worker writes
 what its sensors accepted and rejected to a stats file, which :func:`sum_worker_stats` adds up.
+
+Least privilege: a worker never sees the swarm key. Its key file (0600, in the run's private directory)
+holds the topic keys of the sensors it hosts only (:func:`msgs_json.keys.keys_for` ``"sensor:<ids>"``: their
+tx to sign, their rx and detect to verify), so a captured worker can sign as its own sensors and nobody else.
 """
 
 from __future__ import annotations
@@ -24,7 +28,8 @@ import sensor_agent
 from sensor_agent.host import format_ids
 from world_sim.sim.scenario import Scenario
 
-__all__ = ["Worker", "WorkerPool", "split_ids", "crash_ids", "worker_env", "make_workers", "sum_worker_stats"]
+__all__ = ["Worker", "WorkerPool", "split_ids", "crash_ids", "worker_env", "make_workers", "sum_worker_stats",
+           "drop_key_files"]
 
 
 def split_ids(n: int, processes: int) -> list[list[int]]:
@@ -51,6 +56,8 @@ class Worker:
     def __init__(self, *, index: int, ids: list[int], argv: list[str], env: dict[str, str],
                  stats_file: str) -> None:
         self.index, self.ids, self.argv, self.env, self.stats_file = index, ids, argv, env, stats_file
+        #: The worker's topic-key file (None: unsigned); the launcher deletes it once no start will need it.
+        self.key_file: str | None = None
         self.proc: subprocess.Popen | None = None
         self.restarts = 0
         self.exits: list[int] = []
@@ -96,11 +103,12 @@ def worker_env(domain: int, base: Mapping[str, str] | None = None) -> dict[str, 
     return env
 
 
-def make_workers(scenario: Scenario, *, processes: int, domain: int, run_dir: str, key_path: str | None,
+def make_workers(scenario: Scenario, *, processes: int, domain: int, run_dir: str, key: Any,
                  insiders: set[int], crashing: list[int], env: dict[str, str]) -> list[Worker]:
     """The workers (not started) hosting ``scenario``'s sensors in ``processes`` shares.
 
-    ``key_path`` is the swarm key file (None: unsigned); each worker's stats file goes into ``run_dir``;
+    ``key`` is the swarm key (a :class:`msgs_json.SwarmKey`; None: unsigned): each worker gets a key file
+    in ``run_dir`` with its own sensors' topic keys only. Each worker's stats file goes into ``run_dir``;
     ``insiders`` lie, ``crashing`` crash at the scenario's ``failure_epoch``.
     """
     scenario_json = json.dumps(scenario.to_dict(), separators=(",", ":"))
@@ -111,7 +119,8 @@ def make_workers(scenario: Scenario, *, processes: int, domain: int, run_dir: st
         argv = [sys.executable, "-m", "sensor_agent.host", "--ids", format_ids(ids), "--scenario-json",
                 scenario_json, "--domain-id", str(domain), "--parent-pid", str(os.getpid()),
                 "--stats-file", stats_file]
-        argv += ["--key-file", key_path] if key_path is not None else ["--no-auth"]
+        key_file = None if key is None else _write_worker_keys(key, ids, os.path.join(run_dir, f"worker-{w}.key"))
+        argv += ["--key-file", key_file] if key_file is not None else ["--no-auth"]
         mine = [i for i in ids if i in insiders]
         if mine:
             argv += ["--insiders", format_ids(mine)]
@@ -119,7 +128,23 @@ def make_workers(scenario: Scenario, *, processes: int, domain: int, run_dir: st
         if mine:
             argv += ["--crash", format_ids(mine), "--crash-epoch", str(scenario.failure_epoch)]
         workers.append(Worker(index=w, ids=ids, argv=argv, env=env, stats_file=stats_file))
+        workers[-1].key_file = key_file
     return workers
+
+
+def _write_worker_keys(key: Any, ids: list[int], path: str) -> str:
+    # Imported here for start-up speed: the msgs_json package loads the ROS message classes.
+    from msgs_json.keys import keys_for, write_topic_keys
+
+    write_topic_keys(path, keys_for(key, f"sensor:{format_ids(ids)}"))
+    return path
+
+
+def drop_key_files(workers: list[Worker]) -> None:
+    """Delete the workers' key files: each has read its own and none will start again."""
+    for w in workers:
+        if w.key_file is not None and os.path.exists(w.key_file):
+            os.unlink(w.key_file)  # a SIGKILLed launcher then leaves no key behind
 
 
 class WorkerPool:
