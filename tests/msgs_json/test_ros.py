@@ -11,6 +11,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
+from msgs_json import SwarmKey
 from msgs_json.ros import (LATCHED_QOS, SENSOR_QOS, STREAM_QOS, RosArgumentError, declare_checked, ros_session,
                            run_node)
 from tests.ros_support import Ros, fresh_domain_id
@@ -88,6 +89,34 @@ def test_node_mains_exit_2_on_a_bad_parameter(module, params, message):
     assert out.returncode == 2
     assert out.stderr == message + "\n"  # one line: no traceback, no rcl log lines
     assert out.stdout == ""
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["sensor_agent.node", "--ros-args", "-p", "sensor_id:=5", "-p", "d_bar:=6", "-p", "key_file:={s7}"],
+     "sensor_agent: key file {s7}: holds no key for topic sensors/s5/tx (it holds the keys of sensor:7)"),
+    (["robot_navigator.node", "--ros-args", "-p", "key_file:={s7}"],
+     "robot_navigator: key file {s7}: holds no key for topic robot/neighbours (it holds the keys of sensor:7)"),
+    (["world_sim.node", "--ros-args", "-p", "n_sensors:=5", "-p", "key_file:={nav}"],
+     "world_sim: key file {nav}: holds no key for topic sensors/s0/rx (it holds the keys of navigator)"),
+    (["sensor_agent.host", "--ids", "6-8", "--scenario-json", '{{"theta": 0.02, "d_bar": 6}}', "--domain-id", "0",
+      "--key-file", "{s7}"],
+     "sensor_agent.host: error: key file {s7}: holds no key for topic sensors/s6/tx (it holds the keys of sensor:7)"),
+    (["sensor_agent.node", "--ros-args", "-p", "sensor_id:=7", "-p", "d_bar:=6", "-p", "key_file:={cut}"],
+     "sensor_agent: key file {cut}: truncated or malformed topic keys (not one JSON object)"),
+])
+def test_a_node_without_the_keys_of_its_topics_fails_at_start_naming_the_topic(tmp_path, argv, message):
+    from msgs_json.keys import keys_for, write_topic_keys
+
+    files = {"s7": tmp_path / "s7.key", "nav": tmp_path / "nav.key", "cut": tmp_path / "cut.key"}
+    swarm = SwarmKey(bytes(range(32)))
+    write_topic_keys(files["s7"], keys_for(swarm, "sensor:7"))
+    write_topic_keys(files["nav"], keys_for(swarm, "navigator"))
+    files["cut"].write_text(files["s7"].read_text()[:100])
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "ROS_DOMAIN_ID": str(fresh_domain_id())}
+    env.pop("SWARMNAV_KEY", None)
+    out = subprocess.run([sys.executable, "-m", *[a.format(**files) for a in argv]], capture_output=True, text=True,
+                         env=env, cwd=ROOT, timeout=60)
+    assert (out.returncode, out.stderr, out.stdout) == (2, message.format(**files) + "\n", "")
 
 
 def test_declare_checked_takes_an_integer_for_a_double_and_names_a_wrong_type():

@@ -263,3 +263,32 @@ def test_the_hello_says_d_bar_on_the_fast_path_as_the_codec_would(key):
     assert reader.decode(reader.topic("sensors/s3/tx"), "belief", to_cdr(text)) == {"schema": "belief/1", **hello}
     with pytest.raises(MessageError, match=r"^belief/1: d_bar: must be >= 1, got 0$"):
         w.encode(w.topic("sensors/s3/tx"), "belief", {**hello, "d_bar": 0})
+
+
+def test_a_node_with_its_own_topic_keys_talks_to_the_world_and_cannot_sign_for_anyone_else():
+    """Least privilege: sensor 5 holds its tx, rx and detect keys only. With the world (the swarm key) its
+    messages go both ways byte for byte as under the swarm key; signed with its keys on sensor 7's topics,
+    or on the robot's, they are forgeries; and it cannot even open a topic it holds no key for."""
+    from msgs_json import AuthError
+    from msgs_json.keys import keys_for
+
+    world = Wire(key=KEY, sender="world_sim")
+    mine = keys_for(KEY, "sensor:5")
+    s5 = Wire(key=mine, sender="sensor_5.abcd")
+    rx = world.encode(world.topic("sensors/s5/rx"), "rx", PAYLOADS["rx"])
+    assert s5.decode(s5.topic("sensors/s5/rx"), "rx", rx) == decode("rx", encode("rx", PAYLOADS["rx"]))
+    tx = s5.encode(s5.topic("sensors/s5/tx"), "belief", {"sender": 5, "epoch": 7, "belief": 0.25})
+    assert world.decode(world.topic("sensors/s5/tx"), "belief", tx)["belief"] == 0.25
+    assert s5.report()["key_fingerprint"] == world.report()["key_fingerprint"] == KEY.fingerprint
+    # A rogue with sensor 5's keys signs with them for topics that are not its own: every one a forgery.
+    rogue_key = topic_key(mine, "sensors/s5/tx")
+    for topic, kind in (("sensors/s7/tx", "belief"), ("robot/cmd", "cmd"), ("robot/neighbours", "neighbours"),
+                        ("sensors/s7/rx", "rx"), ("sensors/s7/detect", "detect")):
+        payload = {"sender": 7, "epoch": 7, "belief": 1.0} if kind == "belief" else PAYLOADS[kind]
+        forged = sign(rogue_key, kind, payload, sender="sensor_7.dead", epoch=7)
+        assert world.decode(world.topic(topic), kind, forged) is None, topic
+    assert world.rejected == {"tx:forged": 1, "cmd:forged": 1, "neighbours:forged": 1, "rx:forged": 1,
+                              "detect:forged": 1}
+    with pytest.raises(AuthError, match=r"^topic keys: holds no key for topic sensors/s7/rx \(it holds the keys "
+                                        r"of sensor:5\)$"):
+        s5.topic("sensors/s7/rx")

@@ -85,6 +85,45 @@ def test_keygen_refuses_to_replace_a_key_unless_forced(tmp_path, capsys):
     assert main(["keygen", "--out", str(key), "--force"]) == 0 and key.read_text() != first
 
 
+def test_keygen_for_a_node_writes_only_its_topic_keys_derived_from_the_master(tmp_path, capsys):
+    from msgs_json.keys import TopicKeys, keys_for, load_key
+
+    master = tmp_path / "swarm.key"
+    assert main(["keygen", "--out", str(master)]) == 0
+    swarm = load_key(master)
+    capsys.readouterr()
+    for role, name, topics in (("sensor:7", "s7.key", 3), ("sensor:0-49", "w.key", 150), ("navigator", "nav.key", 3)):
+        out = tmp_path / name
+        assert main(["keygen", "--for", role, "--master", str(master), "--out", str(out)]) == 0
+        assert capsys.readouterr().out == (f"wrote the topic keys of {role} ({topics} topics, swarm key "
+                                           f"{swarm.fingerprint}) to {out}\n")
+        assert oct(out.stat().st_mode & 0o777) == "0o600"
+        got = load_key(out)
+        assert isinstance(got, TopicKeys) and got == keys_for(swarm, role)
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--for", "sensor:7"], "--for and --master: give both (a node's topic keys derive from the swarm key) or neither"),
+    (["--master", "{master}"], "--for and --master: give both"),
+    (["--for", "world", "--master", "{master}"],
+     "--for: expected sensor:<ids> (e.g. sensor:7 or sensor:0-49) or navigator, got 'world'"),
+    (["--for", "sensor:1", "--master", "{nav}"], "--master: key file {nav}: holds the topic keys of navigator, not the "
+                                                 "swarm key"),
+    (["--for", "sensor:1", "--master", "{missing}"], "--master: key file {missing}: cannot read: No such file"),
+])
+def test_keygen_for_refuses_bad_arguments_in_one_line(tmp_path, capsys, extra, message):
+    master, nav, missing = tmp_path / "swarm.key", tmp_path / "nav.key", tmp_path / "none.key"
+    assert main(["keygen", "--out", str(master)]) == 0
+    assert main(["keygen", "--for", "navigator", "--master", str(master), "--out", str(nav)]) == 0
+    capsys.readouterr()
+    names = {"master": master, "nav": nav, "missing": missing}
+    argv = ["keygen", "--out", str(tmp_path / "out.key")] + [a.format(**names) for a in extra]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"swarmnav: error: {message.format(**names)}") and err.count("\n") == 1, err
+    assert not (tmp_path / "out.key").exists()
+
+
 @pytest.mark.parametrize("argv, message", [
     (["launch", "--processes", "0"], "swarmnav: error: --processes: must be >= 1, got 0"),
     (["inspect", "--domain", "300"], "swarmnav: error: --domain: must be in [0, 232], got 300"),

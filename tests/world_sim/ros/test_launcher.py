@@ -158,8 +158,8 @@ def test_workers_die_with_a_killed_launcher(tmp_path):
         proc.kill()  # no cleanup code runs: PR_SET_PDEATHSIG has to do it
         proc.wait(timeout=10)
         assert _wait(lambda: not any(_alive(p) for p in workers), 10)
-        # The key was deleted once every worker had read it; only the workers' reports stay behind.
-        assert not list(tmp.glob("swarmnav-run-*/swarm.key"))
+        # The workers' key files were deleted once each had read its own; only their reports stay behind.
+        assert not list(tmp.glob("swarmnav-run-*/*.key"))
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -1,12 +1,14 @@
 """world_sim.ros.workers: shares of sensors, crash picks, summed reports, and what happens when a worker exits."""
 
 import io
+import os
 import json
 import sys
 
 import pytest
 
-from world_sim.ros.workers import Worker, WorkerPool, crash_ids, split_ids, sum_worker_stats, worker_env
+from world_sim.ros.workers import (Worker, WorkerPool, crash_ids, drop_key_files, make_workers, split_ids,
+                                   sum_worker_stats, worker_env)
 from world_sim.sim.scenario import Scenario
 
 
@@ -135,3 +137,23 @@ def test_worker_env_sets_the_domain_and_passes_the_users_discovery_settings_thro
         assert env[name] == base[name], name
     assert "SWARMNAV_KEY" not in env  # the workers get this run's key explicitly
     assert env["PYTHONPATH"].endswith(":/elsewhere") and base["ROS_DOMAIN_ID"] == "7"  # base left alone
+
+
+def test_each_worker_gets_a_0600_key_file_with_its_own_sensors_topic_keys_only(tmp_path):
+    from msgs_json import SwarmKey
+    from msgs_json.keys import TopicKeys, keys_for, load_key
+
+    swarm = SwarmKey(bytes(range(32)))
+    workers = make_workers(Scenario(n_sensors=10), processes=3, domain=150, run_dir=str(tmp_path), key=swarm,
+                           insiders=set(), crashing=[], env={})
+    for w, label in zip(workers, ("sensor:0-3", "sensor:4-6", "sensor:7-9")):
+        assert w.argv[w.argv.index("--key-file") + 1] == w.key_file
+        assert oct(os.stat(w.key_file).st_mode & 0o777) == "0o600"
+        got = load_key(w.key_file)
+        assert isinstance(got, TopicKeys) and got == keys_for(swarm, label)
+        assert bytes(range(32)).hex() not in open(w.key_file).read()  # never the swarm key itself
+    drop_key_files(workers)
+    assert sorted(os.listdir(tmp_path)) == []
+    plain = make_workers(Scenario(n_sensors=4), processes=2, domain=150, run_dir=str(tmp_path), key=None,
+                         insiders=set(), crashing=[], env={})
+    assert all("--no-auth" in w.argv and w.key_file is None for w in plain) and os.listdir(tmp_path) == []
