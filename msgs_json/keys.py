@@ -308,8 +308,13 @@ def _topic_keys_from_text(text: str, source: str) -> TopicKeys:
     except MessageError:
         # The parser's message may quote the text, which holds secrets.
         raise AuthError(f"{source}: truncated or malformed topic keys (not one JSON object)") from None
-    if set(obj) != {"schema", "for", "master", "keys"}:
-        raise AuthError(f"{source}: expected the fields schema, for, master and keys, got {sorted(map(str, obj))}")
+    fields = ("schema", "for", "master", "keys")
+    for name in fields:
+        if name not in obj:
+            raise AuthError(f"{source}: missing field {name} (a topic-key file has schema, for, master and keys)")
+    extra = next((name for name in obj if name not in fields), None)
+    if extra is not None:
+        raise AuthError(f"{source}: unexpected field {extra[:40]!r} (a topic-key file has schema, for, master and keys)")
     if obj["schema"] != TOPIC_KEYS_SCHEMA:
         raise AuthError(f"{source}: schema: expected {TOPIC_KEYS_SCHEMA!r}")
     try:

@@ -3,7 +3,7 @@
 This is what the launcher's worker processes run::
 
     python -m sensor_agent.host --ids 0-74 --scenario-json '{"theta": 0.02, "d_bar": 9, ...}' --domain-id 137 \
-        --key-file /tmp/swarmnav-key-x/swarm.key --stats-file /tmp/w0.json
+        --key-file /tmp/swarmnav-run-x/worker-0.key --stats-file /tmp/w0.json
 
 A process per sensor would mean a DDS participant and an interpreter per sensor; a host holds a share
 of the sensors instead. Its sensor nodes are ``swarm_only``: each announces its tx writer and its rx and

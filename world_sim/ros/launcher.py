@@ -240,9 +240,13 @@ def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str
                      f"in {options.processes} worker processes (watch with: swarmnav inspect --domain {domain})\n")
         stream.flush()
     files = _RunFiles.create(options)
-    workers = make_workers(s, processes=options.processes, domain=domain, run_dir=files.path,
-                           key=files.key,
-                           insiders=set(setup.world.insider_ids.tolist()), crashing=crashing, env=worker_env(domain))
+    try:
+        workers = make_workers(s, processes=options.processes, domain=domain, run_dir=files.path, key=files.key,
+                               insiders=set(setup.world.insider_ids.tolist()), crashing=crashing,
+                               env=worker_env(domain))
+    except BaseException:
+        files.remove()  # with the key files written so far
+        raise
     pool = WorkerPool(workers, restart=options.restart, max_restarts=options.max_restarts,
                       worker_loss=options.worker_loss, stream=stream)
     show = progress if callable(progress) else progress_printer(stream, 10) if progress else None

@@ -60,6 +60,13 @@ def test_launch_key_options_are_checked(tmp_path, capsys):
     good = tmp_path / "swarm.key"
     write_key(good)
     assert LaunchOptions(key_file=str(good)).key_file == str(good)
+    # The launch is the world: it needs the swarm key, not a node's topic keys.
+    from msgs_json.keys import keys_for, load_key, write_topic_keys
+
+    nav = tmp_path / "nav.key"
+    write_topic_keys(nav, keys_for(load_key(good), "navigator"))
+    assert main(["launch", "--key", str(nav)]) == 2
+    assert capsys.readouterr().err == f"swarmnav: error: key file {nav}: holds the topic keys of navigator, not the swarm key\n"
 
 
 def _parse(*argv):
