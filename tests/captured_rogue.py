@@ -207,6 +207,8 @@ def table(result: dict) -> str:
         rows.append(f"| {kind} | {c['receiver']} | `{c['reason']}` | {c['sent']} | {c['rejected']} | {share} |")
     same = all(result["equal"].values()) and result["trace_equal"]
     rows.append("")
+    rows.append("every reason each receiver dropped a message for: "
+                + "; ".join(f"{who} {dict(r)}" for who, r in result["reasons"].items()))
     rows.append(f"insider (the captured sensor): {result['insider']}; mission: success={result['success']} "
                 f"epochs={result['epochs']}; results and trace equal to run_mission: {same}"
                 + ("" if same else f" (differ: {[k for k, v in result['equal'].items() if not v]})"))

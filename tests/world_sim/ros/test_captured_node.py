@@ -24,5 +24,8 @@ def test_a_rogue_with_sensor_5s_keys_can_sign_for_nobody_else(tmp_path, capfd):
         # the next genuine one before it is read: rejected <= sent.
         assert 0 < c["rejected"] <= c["sent"], (kind, c)
     assert set(KINDS) == set(result["kinds"])
+    # Nothing the rogue sent got past its MAC to be dropped later for another reason (stale, future, ...).
+    for who, reasons in result["reasons"].items():
+        assert set(reasons) <= {reason for receiver, reason in KINDS.values() if receiver == who}, (who, reasons)
     with capfd.disabled():
         print("\n" + table(result))
