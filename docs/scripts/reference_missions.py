@@ -100,6 +100,8 @@ def record(out_dir: str, jobs: int) -> None:
 
 
 def _defaults() -> dict:
+    """The scenario defaults of this script's tree (not of whatever swarmnav the interpreter has installed)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
     from world_sim.sim.scenario import Scenario
 
     return json.loads(json.dumps(Scenario().to_dict()))
