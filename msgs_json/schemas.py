@@ -81,6 +81,9 @@ _SCHEMAS: dict[str, tuple[int, _Object]] = {
         "epoch": _EPOCH,
         "pose": _Tuple(_NUM, _NUM, _NUM),
         "sensors": _List(_Object({"rel": _XY, "belief": _PROB})),
+    }, optional={
+        # The odometry's position error (one sigma): the closed-loop planner inflates the discs by it.
+        "pose_sigma": _Float(lo=0.0),
     })),
     "cmd": (1, _Object({
         "epoch": _EPOCH,

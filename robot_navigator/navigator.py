@@ -17,6 +17,7 @@ import numpy as np
 
 from robot_navigator.planning import Plan, plan_path
 from robot_navigator.ml_waypoint import ml_waypoint
+from robot_navigator.tracking import inflation
 from robot_navigator.waypoint import find_waypoint
 
 __all__ = ["NavigatorConfig", "Navigator", "Decision", "corroborated"]
@@ -79,11 +80,16 @@ class NavigatorConfig:
     theta: float = 0.02
     sensor_range: float = 50.0
     d_bar: int = 10
+    # The robot's own motion model: its tracker and noise levels (the inflation of the discs comes from them).
+    tracking: str = "open_loop"
+    actuation_noise: float = 0.0
+    odometry_noise: float = 0.0
 
     #: Scenario keys a navigator takes; ``target`` and sensor positions are not among them.
     KEYS = ("obstacles", "robot_range", "kernel", "rbf_sigma", "rbf_smoothing", "waypoint_grid",
             "loc_noise", "ml_samples", "v_min", "v_max", "omega_max", "plan_iterations", "plan_step",
-            "plan_min_steps", "plan_max_steps", "goal_tolerance", "robust", "theta", "sensor_range")
+            "plan_min_steps", "plan_max_steps", "goal_tolerance", "robust", "theta", "sensor_range",
+            "tracking", "actuation_noise", "odometry_noise")
 
     @classmethod
     def from_scenario(cls, scenario: Any) -> "NavigatorConfig":
@@ -143,10 +149,9 @@ class Navigator:
         self._rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x6E6176]))
         self.decisions = 0
 
-    def _free(self, origin: np.ndarray):
-        c = self.config
-        xmin, ymin, xmax, ymax = c.bounds
-        obstacles = np.asarray(c.obstacles, dtype=float).reshape(-1, 3)
+    def _free(self, origin: np.ndarray, obstacles: tuple):
+        xmin, ymin, xmax, ymax = self.config.bounds
+        obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 3)
 
         def free(offsets: np.ndarray) -> np.ndarray:
             p = offsets + origin
@@ -157,8 +162,47 @@ class Navigator:
 
         return free
 
+    def obstacles_for(self, pose: tuple[float, float, float], pose_sigma: float) -> tuple:
+        """The discs this decision plans against: the map's, inflated under ``closed_loop``.
+
+        Under ``closed_loop`` each radius grows by :func:`robot_navigator.tracking.inflation` (3 sigma of
+        the tracker's error, of the odometry's error now, ``pose_sigma``, and of what it adds over a leg of
+        twice ``robot_range``), but not to within ``2 v_min / omega_max`` of the robot (the full circle at
+        v_min it may need to turn away) and never below the map's radius. A disc that would hold the robot's
+        own odometry position -- it is not in an obstacle, whatever its drifted map says, and the planner
+        needs a free start -- shrinks to ``2 v_min / omega_max`` short of it (or goes, if none is left).
+        The paper's exact robot is never inside one, so its discs are the map's.
+        """
+        c = self.config
+        if not c.obstacles:
+            return c.obstacles
+        grow = 0.0
+        if c.tracking == "closed_loop":
+            grow = inflation(actuation_noise=c.actuation_noise, odometry_noise=c.odometry_noise,
+                             pose_sigma=pose_sigma, v_max=c.v_max, omega_max=c.omega_max, step=c.plan_step,
+                             leg_length=2.0 * c.robot_range)
+        turn = 2.0 * c.v_min / c.omega_max
+        out = []
+        for ox, oy, r in c.obstacles:
+            dist = math.hypot(pose[0] - ox, pose[1] - oy)
+            radius = min(r + grow, max(r, dist - turn)) if grow > 0 else r
+            if dist - 1e-3 <= radius:
+                radius = dist - turn - 1e-3
+            if radius > 0:
+                out.append((ox, oy, radius))
+        out = tuple(out)
+        return c.obstacles if out == tuple(c.obstacles) else out
+
+    def _bounds_for(self, pose: tuple[float, float, float]) -> tuple[float, float, float, float]:
+        # Odometry may drift out of the area while the robot is still in it: keep the start plannable.
+        xmin, ymin, xmax, ymax = self.config.bounds
+        x, y = pose[0], pose[1]
+        if xmin <= x <= xmax and ymin <= y <= ymax:
+            return self.config.bounds
+        return (min(xmin, x - 1e-3), min(ymin, y - 1e-3), max(xmax, x + 1e-3), max(ymax, y + 1e-3))
+
     def decide(self, pose: tuple[float, float, float], rel_points: np.ndarray, beliefs: np.ndarray, *,
-               epoch: int = 0) -> Decision:
+               epoch: int = 0, pose_sigma: float | None = None) -> Decision:
         """Fit the belief surface, choose the waypoint and plan to it.
 
         Parameters
@@ -170,6 +214,8 @@ class Navigator:
         beliefs : ndarray, shape (M,)
         epoch : int
             Only for bookkeeping.
+        pose_sigma : float, optional
+            The odometry's position error, one sigma (None: 0); inflates the discs under ``closed_loop``.
         """
         c = self.config
         rel = np.asarray(rel_points, dtype=float).reshape(-1, 2)
@@ -186,8 +232,9 @@ class Navigator:
         # Body frame -> odometry-aligned offsets; the surface lives in offsets from the robot.
         offsets = np.column_stack([cy * rel[:, 0] - sy * rel[:, 1], sy * rel[:, 0] + cy * rel[:, 1]])
         origin = np.array([x, y])
+        discs = self.obstacles_for((x, y, yaw), 0.0 if pose_sigma is None else float(pose_sigma))
         common = dict(kernel=c.kernel, sigma=c.rbf_sigma, smoothing=c.rbf_smoothing, radius=c.robot_range,
-                      grid=c.waypoint_grid, free=self._free(origin))
+                      grid=c.waypoint_grid, free=self._free(origin, discs))
         ml = None
         if c.loc_noise > 0:
             found = ml_waypoint(offsets, beliefs, noise=c.loc_noise, samples=c.ml_samples, rng=self._rng,
@@ -197,8 +244,8 @@ class Navigator:
             found = find_waypoint(offsets, beliefs, **common)
         waypoint = origin + found.xy
         seed = int(self._rng.integers(0, 2**31 - 1))
-        plan = self.planner((x, y, yaw), (float(waypoint[0]), float(waypoint[1])), bounds=c.bounds,
-                            obstacles=c.obstacles, v_min=c.v_min, v_max=c.v_max, omega_max=c.omega_max,
+        plan = self.planner((x, y, yaw), (float(waypoint[0]), float(waypoint[1])),
+                            bounds=self._bounds_for((x, y, yaw)), obstacles=discs, v_min=c.v_min, v_max=c.v_max, omega_max=c.omega_max,
                             step=c.plan_step, min_steps=c.plan_min_steps, max_steps=c.plan_max_steps,
                             iterations=c.plan_iterations, goal_tolerance=c.goal_tolerance, seed=seed)
         self.decisions += 1

@@ -1,7 +1,8 @@
 """The robot_navigator ROS 2 node: one :meth:`Navigator.decide` per ``robot/neighbours`` message.
 
-Subscribes ``robot/neighbours`` (``neighbours/1``: the odometry pose and the heard sensors as body-frame
-offsets with their beliefs) and publishes
+Subscribes ``robot/neighbours`` (``neighbours/1``: the odometry pose, with the odometry's error
+``pose_sigma`` when the robot has a motion model, and the heard sensors as body-frame offsets with their
+beliefs) and publishes
 
 - ``robot/cmd`` (``cmd/1``): the plan's controls, empty while waiting; also the waypoint, its belief and
   whether the plan reached it, so the world can log the decision it executes,
@@ -47,6 +48,7 @@ from msgs_json.ros import AUTO_KEY, LATCHED_QOS, declare_checked, resolve_key, r
 from msgs_json.wire import Wire
 from robot_navigator.navigator import Decision, Navigator, NavigatorConfig
 from robot_navigator.surface import KERNELS
+from robot_navigator.tracking import TRACKING_MODES
 
 __all__ = ["RobotNavigatorNode", "declare_navigator_parameters", "config_from_parameters", "main"]
 
@@ -91,6 +93,8 @@ _RULES: dict[str, tuple[str, Any]] = {
     "plan_max_steps": ("must be >= plan_min_steps", lambda v, c: v >= c["plan_min_steps"]),
     "goal_tolerance": _POSITIVE, "theta": ("must be in (0, 1)", lambda v, c: 0 < v < 1),
     "sensor_range": _POSITIVE, "d_bar": _AT_LEAST_1,
+    "tracking": (f"must be one of {', '.join(TRACKING_MODES)}", lambda v, c: v in TRACKING_MODES),
+    "actuation_noise": _NON_NEGATIVE, "odometry_noise": _NON_NEGATIVE,
 }
 
 
@@ -198,7 +202,7 @@ class RobotNavigatorNode(Node):
         rel = np.asarray([s["rel"] for s in m["sensors"]], dtype=float).reshape(-1, 2)
         beliefs = np.asarray([s["belief"] for s in m["sensors"]], dtype=float)
         try:
-            decision = self.navigator.decide(pose, rel, beliefs, epoch=epoch)
+            decision = self.navigator.decide(pose, rel, beliefs, epoch=epoch, pose_sigma=m.get("pose_sigma"))
         except ValueError as exc:
             self.wire.reject("neighbours", exc, reason="neighbours:navigator")
             return

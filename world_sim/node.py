@@ -326,7 +326,7 @@ def _node_from_parameters() -> WorldSimNode:
         loader.destroy_node()
     setup = setup_mission(scenario)
     s = setup.scenario
-    core = MissionCore(scenario=s, world=setup.world, ranging_rng=setup.streams.ranging,
+    core = MissionCore(scenario=s, world=setup.world, **setup.streams.core_streams(),
                        d_bar_stats=setup.d_bar_stats, count_implausible=False)
     node = WorldSimNode(core=core, trace=TraceWriter(trace_path, s.to_dict()) if trace_path else None)
     node.declare_parameter("out", out_path)

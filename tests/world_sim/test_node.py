@@ -29,7 +29,7 @@ QUICK = Scenario(n_sensors=40, area_width=200.0, area_height=200.0, target=(150.
 def _system(ros, scenario, *, sensors=None, trace=None, key=None, **kw):
     setup = setup_mission(scenario)
     s = setup.scenario
-    core = MissionCore(scenario=s, world=setup.world, ranging_rng=setup.streams.ranging,
+    core = MissionCore(scenario=s, world=setup.world, **setup.streams.core_streams(),
                        d_bar_stats=setup.d_bar_stats, count_implausible=False)
     node = ros.add(WorldSimNode(core=core, trace=trace, context=ros.context, parameter_services=False, key=key,
                                 **kw))
@@ -129,7 +129,7 @@ def test_needs_a_core_not_started(ros):
     setup = setup_mission(Scenario(n_sensors=5, d_bar=3))
     with pytest.raises(ValueError, match=r"core: expected a MissionCore, got World"):
         WorldSimNode(core=setup.world, context=ros.context)
-    core = MissionCore(scenario=setup.scenario, world=setup.world, ranging_rng=setup.streams.ranging)
+    core = MissionCore(scenario=setup.scenario, world=setup.world, **setup.streams.core_streams())
     core.start(np.zeros(5))
     with pytest.raises(ValueError, match=r"core: expected a mission not started, got one deciding"):
         WorldSimNode(core=core, context=ros.context)

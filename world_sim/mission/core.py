@@ -33,9 +33,11 @@ from typing import Any, Union
 
 import numpy as np
 
-from world_sim.mission.summary import finish_results, new_results, record_decision, record_leg
+from robot_navigator.odometry import position_sigma
+from world_sim.mission.summary import (finish_results, new_motion_results, new_results, record_decision, record_leg,
+                                       record_motion)
 from world_sim.sim.ranging import Heard, hear_sensors
-from world_sim.sim.robot import Leg, drive
+from world_sim.sim.robot import Leg, Motion, drive
 from world_sim.sim.scenario import Scenario
 from world_sim.sim.world import Epoch, World
 
@@ -58,14 +60,18 @@ class AskNavigator:
     epoch : int
         Epochs closed so far; the decision answers this epoch.
     pose : (x, y, yaw)
-        The robot's pose (odometry frame = world frame in simulation).
+        The robot's odometry pose (odometry frame; the true pose while motion and odometry are exact).
     heard : Heard
-        The sensors within range: body-frame offsets and beliefs (ids for the trace only).
+        The sensors within range of the true pose: body-frame offsets and beliefs (ids for the trace only).
+    pose_sigma : float or None
+        The odometry's position error, one sigma (:func:`robot_navigator.odometry.position_sigma`);
+        None for the paper's exact robot (no motion model set).
     """
 
     epoch: int
     pose: Pose
     heard: Heard
+    pose_sigma: float | None = None
 
 
 @dataclass(frozen=True)
@@ -76,7 +82,7 @@ class Decided:
     ----------
     epoch : int
     pose : (x, y, yaw)
-        Where the robot was when it decided (odometry frame = world frame in simulation).
+        Where the robot's odometry was when it decided (the plan's start; odometry frame).
     waypoint : ndarray, shape (2,), or None
         None: no waypoint, the robot waits one epoch.
     waypoint_belief : float
@@ -166,10 +172,15 @@ class MissionCore:
     count_implausible : bool
         results.json's ``implausible_rejected`` is the sum of the counts :meth:`epoch_closed` gets
         (the in-process swarm knows them); False leaves it None for the driver to fill in.
+    actuation_rng, odometry_rng : numpy.random.Generator, optional
+        The errors of the executed motion and of the odometry (``actuation_noise``, ``odometry_noise``);
+        needed only when that noise is > 0 (:class:`world_sim.sim.setup.Streams`).
     """
 
     def __init__(self, *, scenario: Scenario, world: World, ranging_rng: np.random.Generator,
-                 d_bar_stats: dict[str, Any] | None = None, count_implausible: bool = True) -> None:
+                 d_bar_stats: dict[str, Any] | None = None, count_implausible: bool = True,
+                 actuation_rng: np.random.Generator | None = None,
+                 odometry_rng: np.random.Generator | None = None) -> None:
         if not isinstance(scenario, Scenario):
             raise ValueError(f"scenario: expected a Scenario, got {type(scenario).__name__}")
         if scenario.d_bar is None:
@@ -186,6 +197,16 @@ class MissionCore:
         self.target = np.asarray(s.target, dtype=float)
         self.pose: Pose = (float(s.robot_start[0]), float(s.robot_start[1]), float(s.robot_yaw))
         self.out: dict[str, Any] = new_results(self.pose)
+        self._motion = Motion(tracking=s.tracking, actuation_noise=s.actuation_noise,
+                              odometry_noise=s.odometry_noise, v_min=s.v_min, v_max=s.v_max,
+                              omega_max=s.omega_max, actuation_rng=actuation_rng, odometry_rng=odometry_rng)
+        #: The robot's own estimate of its pose and its covariance (3, 3): its odometry, which the robot
+        #: carries onboard (the world hosts the robot's body, so it holds it), fed only by the measured
+        #: increments of each leg; the navigator is given this, never :attr:`pose` (the truth).
+        self.odometry_pose: Pose = self.pose
+        self.odometry_cov = np.zeros((3, 3))
+        if not self._motion.ideal:
+            new_motion_results(self.out, self.pose)
         self.out["implausible_rejected"] = 0 if count_implausible else None
         #: Every sensor's belief after the last closed epoch (nu_0 until the first).
         self.belief = np.zeros(s.n_sensors)
@@ -243,12 +264,12 @@ class MissionCore:
         if waypoint is None:
             self.out["waiting_epochs"] += 1
             self._leg = None
-            return [Decided(epoch=self.world.epoch, pose=self.pose, waypoint=None, waypoint_belief=0.0,
+            return [Decided(epoch=self.world.epoch, pose=self.odometry_pose, waypoint=None, waypoint_belief=0.0,
                             plan_exact=False, controls=np.zeros((0, 3))), *self._advance(1)]
         s = self.scenario
         wp = np.asarray(waypoint, dtype=float).reshape(2)
         controls = np.asarray(controls, dtype=float).reshape(-1, 3)
-        decided = Decided(epoch=self.world.epoch, pose=self.pose, waypoint=wp,
+        decided = Decided(epoch=self.world.epoch, pose=self.odometry_pose, waypoint=wp,
                           waypoint_belief=float(waypoint_belief), plan_exact=bool(plan_exact), controls=controls)
         self.robot_state = "navigating"
         self.waypoint_belief = float(waypoint_belief)
@@ -256,7 +277,8 @@ class MissionCore:
         record_decision(self.out, epoch=self.world.epoch, waypoint=wp, waypoint_belief=self.waypoint_belief,
                         plan_exact=bool(plan_exact), target=self.target)
         leg = drive(self.pose, controls, step=s.plan_step, epoch_duration=s.epoch_duration,
-                    target=(float(self.target[0]), float(self.target[1])), epsilon=s.epsilon)
+                    target=(float(self.target[0]), float(self.target[1])), epsilon=s.epsilon,
+                    motion=self._motion, odometry=(self.odometry_pose, self.odometry_cov))
         self._leg = (controls, leg)
         self._leg_epoch = 0
         return [decided, *self._advance(leg.epochs)]
@@ -295,6 +317,12 @@ class MissionCore:
             controls, leg = self._leg
             self._leg = None
             self.pose = record_leg(out, controls=controls, leg=leg)
+            if self._motion.ideal:
+                self.odometry_pose = self.pose
+            else:
+                record_motion(out, leg)
+                self.odometry_pose = tuple(float(v) for v in leg.odometry[-1])
+                self.odometry_cov = leg.odometry_cov
             if leg.reached:
                 return [record, self._finish()]
         return [record, self._decision_point()]
@@ -339,7 +367,8 @@ class MissionCore:
         heard = hear_sensors(self.world.positions, self.belief, self.world.alive, self.pose,
                              robot_range=s.robot_range, noise=s.loc_noise, rng=self._ranging)
         self.phase = _DECIDING
-        return AskNavigator(epoch=self.world.epoch, pose=self.pose, heard=heard)
+        sigma = None if self._motion.ideal else position_sigma(self.odometry_cov)
+        return AskNavigator(epoch=self.world.epoch, pose=self.odometry_pose, heard=heard, pose_sigma=sigma)
 
     def _advance(self, epochs: int) -> list[Action]:
         self._epochs_left = epochs

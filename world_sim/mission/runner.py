@@ -86,7 +86,7 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None, bag_path: 
     t0 = time.perf_counter()
     setup = setup_mission(scenario)
     s, world = setup.scenario, setup.world
-    core = MissionCore(scenario=s, world=world, ranging_rng=setup.streams.ranging, d_bar_stats=setup.d_bar_stats)
+    core = MissionCore(scenario=s, world=world, **setup.streams.core_streams(), d_bar_stats=setup.d_bar_stats)
     navigator = Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed, planner=planner)
     swarm = InProcessSwarm(s, world)
     observers = list(observers)
@@ -106,7 +106,8 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None, bag_path: 
                 observer.see(action)
             if isinstance(action, AskNavigator):
                 heard = action.heard
-                decision = navigator.decide(action.pose, heard.rel, heard.beliefs, epoch=action.epoch)
+                decision = navigator.decide(action.pose, heard.rel, heard.beliefs, epoch=action.epoch,
+                                            pose_sigma=action.pose_sigma)
                 if keep_decisions and decision.state != "waiting":
                     decisions.append({"epoch": action.epoch, "pose": action.pose, "decision": decision,
                                       "positions": world.positions.copy(), "belief": core.belief.copy(),

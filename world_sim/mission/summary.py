@@ -18,7 +18,8 @@ from world_sim.sim.robot import Leg
 from world_sim.sim.scenario import Scenario
 from world_sim.sim.world import World
 
-__all__ = ["new_results", "record_decision", "record_leg", "path_metrics", "finish_results", "executed_controls"]
+__all__ = ["new_results", "record_decision", "record_leg", "path_metrics", "finish_results", "executed_controls",
+           "new_motion_results", "record_motion", "motion_metrics", "obstacle_collisions"]
 
 
 def new_results(pose: tuple[float, float, float]) -> dict[str, Any]:
@@ -93,6 +94,8 @@ def finish_results(out: dict[str, Any], *, scenario: Scenario, world: World, pos
     out["cap"] = {"sensor_epochs_capped": world.capped_total, "links_dropped": world.dropped_total,
                   "fraction_capped": world.capped_total / max(1, world.epoch * s.n_sensors)}
     out["lost_deliveries"] = world.lost_total
+    if "_motion" in out:
+        out.update(motion_metrics(out, s.obstacles))
     out["wall_s"] = float(wall_s)
     out["scenario"] = s.to_dict()
     return out
@@ -117,3 +120,76 @@ def executed_controls(controls: np.ndarray, duration: float) -> np.ndarray:
         rows.append([v, omega, min(d, left)])
         left -= d
     return np.asarray(rows, dtype=float).reshape(-1, 3)
+
+
+# ---------------------------------------------------------------------- noisy motion and tracking
+# Only missions with a motion model (any of actuation_noise, odometry_noise, tracking set) carry these
+# fields, so the paper's results.json is unchanged.
+
+def new_motion_results(out: dict[str, Any], pose: tuple[float, float, float]) -> None:
+    """Add the odometry track (starting at ``pose``) and the error accumulators to ``out``."""
+    out["odometry"] = [list(pose)]
+    out["_motion"] = {"track_sum": 0.0, "track_max": 0.0, "est_sum": 0.0, "est_max": 0.0, "samples": 0,
+                      "odo_max": 0.0}
+
+
+def record_motion(out: dict[str, Any], leg: Leg) -> None:
+    """Note a driven leg's odometry and its errors: true vs plan (tracking), true vs odometry."""
+    acc = out["_motion"]
+    out["odometry"].extend(leg.odometry[1:].tolist())
+    track = np.hypot(*(leg.trajectory[1:, :2] - leg.reference[1:, :2]).T)
+    odo = np.hypot(*(leg.trajectory[1:, :2] - leg.odometry[1:, :2]).T)
+    est = np.hypot(*(leg.odometry[1:, :2] - leg.reference[1:, :2]).T)
+    if track.size:
+        acc["track_sum"] += float(track.sum())
+        acc["track_max"] = max(acc["track_max"], float(track.max()))
+        acc["est_sum"] += float(est.sum())
+        acc["est_max"] = max(acc["est_max"], float(est.max()))
+        acc["samples"] += int(track.size)
+        acc["odo_max"] = max(acc["odo_max"], float(odo.max()))
+
+
+def motion_metrics(out: dict[str, Any], obstacles: Any) -> dict[str, Any]:
+    """results.json's ``tracking_error``, ``odometry_error`` and ``collisions`` (pops the accumulators).
+
+    ``tracking_error``: distance of the true position from the plan's state at the same time (the plan in
+    the map frame, where the obstacles are), mean and max over every sample driven, and the same of the
+    odometry's position (``estimate_mean``, ``estimate_max``: the error the tracker sees and removes);
+    ``odometry_error``: distance of the true position from the odometry's, at the end and at most.
+    """
+    acc = out.pop("_motion")
+    traj = np.asarray(out["trajectory"], dtype=float)
+    odo = np.asarray(out["odometry"], dtype=float)
+    n = max(acc["samples"], 1)
+    return {"tracking_error": {"mean": acc["track_sum"] / n, "max": acc["track_max"],
+                               "estimate_mean": acc["est_sum"] / n, "estimate_max": acc["est_max"]},
+            "odometry_error": {"final": float(np.hypot(*(traj[-1, :2] - odo[-1, :2]))), "max": acc["odo_max"]},
+            "collisions": obstacle_collisions(traj, obstacles)}
+
+
+def obstacle_collisions(trajectory: Any, obstacles: Any) -> dict[str, Any]:
+    """How the polyline ``trajectory``, shape (P, 2) or (P, 3), meets the obstacle discs ((x, y, r), ...).
+
+    Returns ``entries`` (segments that enter a disc from outside it, counted per disc),
+    ``segments_inside`` (segments that come closer to a centre than its radius) and ``min_clearance``
+    (least distance from a segment to a disc's edge, negative inside; None without obstacles).
+    """
+    pts = np.asarray(trajectory, dtype=float)[:, :2]
+    discs = np.asarray(obstacles, dtype=float).reshape(-1, 3)
+    if not discs.size or len(pts) < 2:
+        return {"entries": 0, "segments_inside": 0, "min_clearance": None}
+    a, b = pts[:-1], pts[1:]
+    ab = b - a
+    ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+    entries = inside = 0
+    clearance = math.inf
+    for cx, cy, r in discs:
+        c = np.array([cx, cy])
+        t = np.clip(np.einsum("ij,ij->i", c - a, ab) / ab2, 0.0, 1.0)
+        gap = np.hypot(*(a + t[:, None] * ab - c).T) - r
+        hit = gap < 0
+        start_out = np.hypot(*(a - c).T) >= r
+        entries += int(np.count_nonzero(hit & start_out))
+        inside += int(np.count_nonzero(hit))
+        clearance = min(clearance, float(gap.min()))
+    return {"entries": entries, "segments_inside": inside, "min_clearance": clearance}

@@ -62,6 +62,8 @@ class NavigatorLink:
         self._payload = {"epoch": a.epoch, "pose": list(a.pose),
                          "sensors": [{"rel": [float(r[0]), float(r[1])], "belief": float(b)}
                                      for r, b in zip(a.heard.rel, a.heard.beliefs)]}
+        if a.pose_sigma is not None:  # the odometry's error, only when the robot has a motion model
+            self._payload["pose_sigma"] = float(a.pose_sigma)
         self.resend()
 
     def resend(self) -> None:

@@ -3,6 +3,19 @@
 The world moves the robot along the controls it was sent, with the exact closed form, while the sensors
 keep walking and gossiping: a leg of duration T lasts ceil(T / epoch_duration) epochs (at least one).
 The mission ends at the first point of the leg within epsilon of the target; the robot stops there.
+
+With a :class:`Motion` (the scenario keys ``actuation_noise``, ``odometry_noise``, ``tracking``) a leg is
+driven control period by control period (the samples of :func:`robot_navigator.kinematics.rollout`, at
+most ``plan_step`` long). The plan's states, rolled out from the robot's odometry pose, are the reference.
+Each period the robot's onboard controller commands (v, omega): the plan's own control (``open_loop``,
+the paper) or Kanayama's tracker on the odometry estimate (``closed_loop``,
+:func:`robot_navigator.tracking.track_command`). The world executes the command with relative errors,
+``v (1 + actuation_noise n1)`` and ``omega + actuation_noise omega_max n2`` (the turn rate's error relative to
+the robot's greatest turn rate, so that a commanded straight line drifts too), and moves the true pose by
+that; the odometry measures the executed increments with relative errors ``odometry_noise`` each and
+dead-reckons (:func:`robot_navigator.odometry.odometry_update`). n1 .. n4 are standard normal, drawn once
+per leg from the mission's ``actuation`` and ``odometry`` streams, and only when their noise is > 0.
+Without a Motion, or with none of the keys set, the leg is the plan rolled out exactly, as before.
 """
 
 from __future__ import annotations
@@ -12,9 +25,40 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robot_navigator.kinematics import rollout
+from robot_navigator.kinematics import propagate, rollout
+from robot_navigator.odometry import odometry_update
+from robot_navigator.tracking import gains_for, track_command
 
-__all__ = ["Leg", "drive"]
+__all__ = ["Leg", "Motion", "drive"]
+
+
+@dataclass(frozen=True)
+class Motion:
+    """How the robot's motion departs from its plan (the scenario keys of the module docstring).
+
+    ``actuation_rng`` and ``odometry_rng`` are the mission's streams (:class:`world_sim.sim.setup.Streams`);
+    each is drawn from only when its noise is > 0.
+    """
+
+    tracking: str
+    actuation_noise: float
+    odometry_noise: float
+    v_min: float
+    v_max: float
+    omega_max: float
+    actuation_rng: np.random.Generator | None = None
+    odometry_rng: np.random.Generator | None = None
+
+    def __post_init__(self) -> None:
+        if self.actuation_noise > 0 and self.actuation_rng is None:
+            raise ValueError("actuation_rng: needed when actuation_noise > 0")
+        if self.odometry_noise > 0 and self.odometry_rng is None:
+            raise ValueError("odometry_rng: needed when odometry_noise > 0")
+
+    @property
+    def ideal(self) -> bool:
+        """The paper's robot: open loop, exact motion and odometry."""
+        return self.tracking == "open_loop" and self.actuation_noise == 0 and self.odometry_noise == 0
 
 
 @dataclass(frozen=True)
@@ -24,39 +68,94 @@ class Leg:
     Attributes
     ----------
     trajectory : ndarray, shape (P, 3)
-        (x, y, yaw) at every propagation step, the start included, world frame.
+        True (x, y, yaw) at every propagation step, the start included, world frame.
     epochs : int
         Epochs the leg took.
     reached : bool
         Whether the leg came within epsilon of the target (the trajectory then ends there).
     duration : float
         Time driven, in time units.
+    odometry : ndarray, shape (P, 3)
+        The odometry estimate at the same samples (odometry frame; ``trajectory`` itself when exact).
+    reference : ndarray, shape (P, 3)
+        The plan's states at the same samples (odometry frame; ``trajectory`` itself when ideal).
+    odometry_cov : ndarray, shape (3, 3)
+        The odometry's covariance at the end of the leg.
     """
 
     trajectory: np.ndarray
     epochs: int
     reached: bool
     duration: float
+    odometry: np.ndarray | None = None
+    reference: np.ndarray | None = None
+    odometry_cov: np.ndarray | None = None
+
+
+def _sample_times(controls: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """Time stamps of the rollout's samples, shape (P,), and the control row of each period, shape (P-1,)."""
+    times, rows = [0.0], []
+    t = 0.0
+    for k, (_, _, duration) in enumerate(controls):
+        n = max(1, int(math.ceil(duration / step - 1e-9)))
+        times.extend(t + duration * i / n for i in range(1, n + 1))
+        rows.extend([k] * n)
+        t += duration
+    return np.asarray(times), np.asarray(rows, dtype=np.intp)
 
 
 def drive(pose: tuple[float, float, float], controls: np.ndarray, *, step: float, epoch_duration: float,
-          target: tuple[float, float], epsilon: float) -> Leg:
-    """Execute ``controls`` (rows v, omega, duration) from ``pose``; see the module docstring."""
+          target: tuple[float, float], epsilon: float, motion: Motion | None = None,
+          odometry: tuple[tuple[float, float, float], np.ndarray] | None = None) -> Leg:
+    """Execute ``controls`` (rows v, omega, duration) from the true ``pose``; see the module docstring.
+
+    ``odometry`` is the robot's estimate (pose, covariance (3, 3)) at the start, where the plan starts;
+    None: exact (``pose``, zeros).
+    """
     controls = np.asarray(controls, dtype=float).reshape(-1, 3)
-    traj = rollout(tuple(pose), controls, step)
-    # Time stamps of the samples: rollout splits each control into equal sub-steps.
-    times = [0.0]
-    t = 0.0
-    for _, _, duration in controls:
-        n = max(1, int(math.ceil(duration / step - 1e-9)))
-        times.extend(t + duration * i / n for i in range(1, n + 1))
-        t += duration
-    times = np.asarray(times)
+    odo_pose, cov = (tuple(pose), np.zeros((3, 3))) if odometry is None else (tuple(odometry[0]), odometry[1])
+    times, rows = _sample_times(controls, step)
+    if motion is None or motion.ideal:
+        # Exact motion and odometry: the estimate is the true pose, and so is the plan's reference.
+        traj = rollout(tuple(pose), controls, step)
+        odo = ref = traj
+    else:
+        ref = rollout(odo_pose, controls, step)
+        traj, odo, cov = _noisy(pose, odo_pose, cov, controls, ref, times, rows, motion)
     d = np.hypot(traj[:, 0] - target[0], traj[:, 1] - target[1])
     hit = np.flatnonzero(d <= epsilon)
     reached = bool(hit.size)
     if reached:
-        traj, times = traj[: hit[0] + 1], times[: hit[0] + 1]
+        end = hit[0] + 1
+        traj, times, odo, ref = traj[:end], times[:end], odo[:end], ref[:end]
     duration = float(times[-1])
     epochs = max(1, int(math.ceil(duration / epoch_duration - 1e-9)))
-    return Leg(trajectory=traj, epochs=epochs, reached=reached, duration=duration)
+    return Leg(trajectory=traj, epochs=epochs, reached=reached, duration=duration, odometry=odo, reference=ref,
+               odometry_cov=cov)
+
+
+def _noisy(pose, odo_pose, cov, controls, ref, times, rows, m: Motion):
+    """The true and odometry samples, shape (P, 3) each, and the final covariance, of a noisy leg."""
+    periods = len(rows)
+    act = m.actuation_rng.standard_normal((periods, 2)) if m.actuation_noise > 0 else np.zeros((periods, 2))
+    meas = m.odometry_rng.standard_normal((periods, 2)) if m.odometry_noise > 0 else np.zeros((periods, 2))
+    gains = gains_for(v_max=m.v_max, omega_max=m.omega_max)
+    true, odo = tuple(pose), odo_pose
+    traj, odos = [true], [odo]
+    for i in range(periods):
+        dt = times[i + 1] - times[i]
+        v_ref, w_ref = controls[rows[i], 0], controls[rows[i], 1]
+        if m.tracking == "closed_loop":
+            v, w = track_command(odo, tuple(ref[i]), v_ref, w_ref, gains=gains, v_min=m.v_min, v_max=m.v_max,
+                                 omega_max=m.omega_max)
+        else:
+            v, w = v_ref, w_ref
+        # Increments of the executed motion over the period (the true pose moves by exactly these).
+        ds = v * (1.0 + m.actuation_noise * act[i, 0]) * dt
+        dyaw = (w + m.actuation_noise * m.omega_max * act[i, 1]) * dt
+        true = propagate(*true, ds, dyaw, 1.0)
+        odo, cov = odometry_update(odo, cov, ds * (1.0 + m.odometry_noise * meas[i, 0]),
+                                   dyaw + m.odometry_noise * abs(dyaw) * meas[i, 1], odometry_noise=m.odometry_noise)
+        traj.append(true)
+        odos.append(odo)
+    return np.asarray(traj, dtype=float), np.asarray(odos, dtype=float), cov

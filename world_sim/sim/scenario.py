@@ -19,6 +19,7 @@ from typing import Any, Mapping
 import yaml
 
 from msgs_json.files import read_yaml
+from robot_navigator.tracking import TRACKING_MODES
 
 from world_sim.sim.rules import Rule, at_least, interval, key, non_negative, one_of, positive
 
@@ -102,6 +103,13 @@ class Scenario:
     obstacles: tuple[tuple[float, float, float], ...] = key(
         (), "circles [[x, y, r], ...] the robot must not enter (its own map)",
         Rule("r > 0, robot_start outside", "", lambda v, s: True))  # checked circle by circle in _validate
+    # --- noisy motion and closed-loop tracking (beyond the paper: its §6 (4)) ---
+    actuation_noise: float = key(0.0, "relative σ of v and ω as executed, per control period (ω's relative to "
+                                 "omega_max)", non_negative())
+    odometry_noise: float = key(0.0, "relative σ of the odometry's distance and turn increments (its error "
+                                "per unit driven); the navigator knows only odometry", non_negative())
+    tracking: str = key("open_loop", "open_loop: the plan's controls as sent (the paper); closed_loop: "
+                        "Kanayama's tracker on odometry, discs inflated", one_of(TRACKING_MODES))
     # --- radio and faults ---
     packet_loss: float = key(0.0, "probability that one delivery of one epoch is lost",
                              interval(0, 1, closed="both"))

@@ -28,11 +28,19 @@ class Streams:
     channel: np.random.Generator
     ranging: np.random.Generator
     d_bar: np.random.Generator
+    #: The errors of the executed motion and of the odometry (drawn only when their noise is > 0).
+    actuation: np.random.Generator
+    odometry: np.random.Generator
 
     @classmethod
     def from_seed(cls, seed: int) -> "Streams":
-        children = np.random.SeedSequence(int(seed)).spawn(5)
+        # SeedSequence children are numbered: the first five are the same whatever the count spawned.
+        children = np.random.SeedSequence(int(seed)).spawn(7)
         return cls(*(np.random.default_rng(c) for c in children))
+
+    def core_streams(self) -> dict[str, np.random.Generator]:
+        """The keyword arguments of :class:`world_sim.mission.core.MissionCore` that are streams."""
+        return {"ranging_rng": self.ranging, "actuation_rng": self.actuation, "odometry_rng": self.odometry}
 
 
 def resolve_scenario(scenario: Scenario, streams: Streams) -> tuple[Scenario, dict]:

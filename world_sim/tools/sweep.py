@@ -34,17 +34,22 @@ from world_sim.cli_common import StopFlag, add_scenario_arguments, check_output_
 from world_sim.mission.results import atomic_write_text
 from world_sim.sim.scenario import Scenario, ScenarioError, from_mapping, parse_overrides
 
-__all__ = ["parse_params", "grid_points", "sweep_grid", "summarise", "summary_table", "wilson_interval",
+__all__ = ["parse_params", "grid_points", "sweep_grid", "summarise", "summary_table", "wilson_interval", "median_interval",
            "add_sweep_arguments", "run_sweep"]
 
 ROW_FIELDS = ("seed", "success", "reason", "epochs", "first_aware_epoch", "waypoints", "path_length",
               "straight_line", "path_ratio", "final_distance", "monotone", "messages", "wall_s")
+#: Columns of a sweep over the motion keys (``actuation_noise``, ``odometry_noise``, ``tracking``), after
+#: ROW_FIELDS: mean tracking error (true position vs the plan), final odometry error, obstacle-disc entries.
+MOTION_FIELDS = ("tracking_error", "odometry_error", "collisions")
+MOTION_KEYS = ("actuation_noise", "odometry_noise", "tracking")
 
 
 def parse_params(items: Sequence[str]) -> dict[str, list[str]]:
     """``key=v1,v2,...`` strings to an ordered mapping of key to its values (still strings).
 
-    A value containing brackets (e.g. obstacles) is split on ``;`` instead of ``,``.
+    A value containing brackets (e.g. obstacles) is split on ``;`` instead of ``,``. Keys joined by ``+``
+    (``actuation_noise+odometry_noise=0,0.1``) are one axis of the grid: each value is given to all of them.
     """
     params: dict[str, list[str]] = {}
     for item in items:
@@ -52,7 +57,8 @@ def parse_params(items: Sequence[str]) -> dict[str, list[str]]:
         key = key.strip()
         if not sep or not key or not values.strip():
             raise ScenarioError(f"--param {item!r}: expected key=value1,value2,...")
-        parse_overrides([f"{key}=0"])  # unknown key -> the scenario's own one-line error
+        for one in key.split("+"):
+            parse_overrides([f"{one.strip()}=0"])  # unknown key -> the scenario's own one-line error
         if key in params:
             raise ScenarioError(f"--param {key}: given twice")
         sep_char = ";" if "[" in values else ","
@@ -66,8 +72,9 @@ def grid_points(base: Scenario, params: Mapping[str, Sequence[str]]) -> list[tup
     points = []
     for combo in itertools.product(*(params[k] for k in keys)):
         values = dict(zip(keys, combo))
+        given = {one.strip(): v for k, v in values.items() for one in k.split("+")}
         try:
-            scenario = from_mapping({**base.to_dict(), **values})
+            scenario = from_mapping({**base.to_dict(), **given})
         except ScenarioError as exc:
             raise ScenarioError(f"--param {exc}") from None
         points.append((values, scenario))
@@ -85,11 +92,48 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tup
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
+def median_interval(values: Sequence[float], z: float = 1.959963984540054) -> tuple[float, float] | None:
+    """Distribution-free 95 % interval of a median: the order statistics of ranks n/2 -/+ z sqrt(n)/2."""
+    v = np.sort(np.asarray(values, dtype=float))
+    n = v.size
+    if n == 0:
+        return None
+    lo = max(int(math.floor(n / 2 - z * math.sqrt(n) / 2)), 0)
+    hi = min(int(math.ceil(n / 2 + z * math.sqrt(n) / 2)), n - 1)
+    return (float(v[lo]), float(v[hi]))
+
+
+def _motion_summary(rs: Sequence[Mapping[str, str]], ok: Sequence[Mapping[str, str]]) -> dict[str, Any]:
+    """Collision rate (missions entering a disc at least once, Wilson interval) and median errors (intervals)."""
+    hit = sum(int(r["collisions"]) > 0 for r in rs)
+    lo, hi = wilson_interval(hit, len(rs))
+    track = [float(r["tracking_error"]) for r in rs]
+    ratio = [float(r["path_ratio"]) for r in ok if r["path_ratio"]]
+    return {"collision_rate": hit / len(rs), "collision_ci_low": lo, "collision_ci_high": hi,
+            "median_tracking_error": float(np.median(track)), "tracking_error_ci": median_interval(track),
+            "path_ratio_ci": median_interval(ratio)}
+
+
 def _worker_signals() -> None:
     """Pool worker initializer: the terminal's Ctrl-C reaches the whole process group, and the parent decides;
     SIGTERM ends the worker (a forked worker would otherwise inherit the parent's flag-setting handler)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _motion_sweep(keys: Iterable[str]) -> bool:
+    """Whether a grid over ``keys`` varies a motion key (its rows then carry MOTION_FIELDS)."""
+    return any(one.strip() in MOTION_KEYS for k in keys for one in k.split("+"))
+
+
+def _motion_cells(r: Mapping[str, Any], obstacles: Any) -> dict[str, str]:
+    """The MOTION_FIELDS of one mission's results; the paper's exact robot drives its plan exactly."""
+    from world_sim.mission.summary import obstacle_collisions
+
+    hits = r["collisions"] if "collisions" in r else obstacle_collisions(r["trajectory"], obstacles)
+    track = r.get("tracking_error", {"mean": 0.0})["mean"]
+    odo = r.get("odometry_error", {"final": 0.0})["final"]
+    return {"tracking_error": f"{track:.4f}", "odometry_error": f"{odo:.4f}", "collisions": hits["entries"]}
 
 
 def _one(args: tuple[dict[str, str], dict[str, Any], int],
@@ -109,7 +153,8 @@ def _one(args: tuple[dict[str, str], dict[str, Any], int],
             "straight_line": f"{r['straight_line']:.3f}",
             "path_ratio": "" if r["path_ratio"] is None else f"{r['path_ratio']:.4f}",
             "final_distance": f"{r['final_distance']:.3f}", "monotone": int(r["waypoint_beliefs_monotone"]),
-            "messages": r["messages"], "wall_s": f"{r['wall_s']:.3f}"}
+            "messages": r["messages"], "wall_s": f"{r['wall_s']:.3f}",
+            **(_motion_cells(r, scenario.obstacles) if _motion_sweep(values) else {})}
 
 
 def _read_done(path: Path, header: list[str]) -> list[dict[str, str]]:
@@ -170,7 +215,7 @@ def sweep_grid(base: Scenario, params: Mapping[str, Sequence[str]], *, seeds: It
     points = grid_points(base, params)
     seeds = list(seeds)
     out = Path(out)
-    header = list(params) + list(ROW_FIELDS)
+    header = list(params) + list(ROW_FIELDS) + (list(MOTION_FIELDS) if _motion_sweep(params) else [])
     done_rows = _read_done(out, header)
     done = {tuple(r[k] for k in list(params) + ["seed"]) for r in done_rows}
     todo = [(values, scenario.to_dict(), seed) for values, scenario in points for seed in seeds
@@ -254,7 +299,8 @@ def summarise(rows: Sequence[Mapping[str, str]], keys: Sequence[str]) -> list[di
                     "median_first_aware": median([float(r["first_aware_epoch"]) for r in rs
                                                   if r["first_aware_epoch"]]),
                     "median_epochs_to_goal": median([float(r["epochs"]) for r in ok]),
-                    "monotone_rate": (sum(r["monotone"] == "1" for r in ok) / len(ok)) if ok else None})
+                    "monotone_rate": (sum(r["monotone"] == "1" for r in ok) / len(ok)) if ok else None,
+                    **(_motion_summary(rs, ok) if "collisions" in rs[0] else {})})
     return out
 
 
@@ -278,8 +324,23 @@ def summary_table(summary: Sequence[Mapping[str, Any]], keys: Sequence[str]) -> 
                                              _fmt(s["median_epochs_to_goal"]),
                                              _fmt(None if s["monotone_rate"] is None else
                                                   f"{100 * s['monotone_rate']:.0f} %")]
+        if "collision_rate" in s:
+            cells += _motion_cells_md(s)
         lines.append("| " + " | ".join(cells) + " |")
+    if summary and "collision_rate" in summary[0]:
+        extra = ["path ratio 95% CI", "median tracking error [95% CI]", "collisions", "collision 95% CI"]
+        lines[0] = lines[0] + " " + " | ".join(extra) + " |"
+        lines[1] = lines[1] + "---|" * len(extra)
     return "\n".join(lines) + "\n"
+
+
+def _motion_cells_md(s: Mapping[str, Any]) -> list[str]:
+    def interval(ci: tuple[float, float] | None) -> str:
+        return "–" if ci is None else f"[{ci[0]:.3f}, {ci[1]:.3f}]"
+
+    return [interval(s["path_ratio_ci"]), f"{s['median_tracking_error']:.2f} {interval(s['tracking_error_ci'])}",
+            f"{100 * s['collision_rate']:.1f} %",
+            f"[{100 * s['collision_ci_low']:.1f}, {100 * s['collision_ci_high']:.1f}] %"]
 
 
 def add_sweep_arguments(p: argparse.ArgumentParser) -> None:

@@ -1,0 +1,68 @@
+"""The robot's odometry: dead reckoning from measured increments, and the covariance it carries.
+
+Per control period the odometry measures how far the robot drove and how much it turned, ``(ds, dyaw)``,
+with relative errors of standard deviation ``odometry_noise`` on each (the model of wheel-scale and
+wheel-base errors: an error in proportion to the increment). It integrates them with the unicycle's
+exact arc (:func:`robot_navigator.kinematics.propagate`) and propagates its pose covariance as an
+extended Kalman filter's prediction step does (Thrun, Burgard and Fox, *Probabilistic Robotics*, 2005,
+§5.4: ``P <- F P F' + G Q G'``, linearised at the arc's mid heading). With no correction ever (GPS-denied:
+no absolute fix), the covariance only grows; :func:`position_sigma` is what the planner inflates the
+obstacle discs by (:func:`robot_navigator.tracking.inflation`).
+
+This is what the robot can know: its own increments and its own noise model, never the true pose.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from robot_navigator.kinematics import propagate
+
+__all__ = ["odometry_update", "position_sigma"]
+
+
+def odometry_update(pose: tuple[float, float, float], cov: np.ndarray, ds: float, dyaw: float, *,
+                    odometry_noise: float) -> tuple[tuple[float, float, float], np.ndarray]:
+    """Dead-reckon one measured increment.
+
+    Parameters
+    ----------
+    pose : (x, y, yaw)
+        The odometry estimate before the increment.
+    cov : ndarray, shape (3, 3)
+        Its covariance.
+    ds, dyaw : float
+        The measured distance and turn of the increment.
+    odometry_noise : float
+        Relative standard deviation of each measured increment.
+
+    Returns
+    -------
+    pose : (x, y, yaw)
+    cov : ndarray, shape (3, 3)
+    """
+    cov = np.asarray(cov, dtype=float)
+    if cov.shape != (3, 3):
+        raise ValueError(f"cov: expected shape (3, 3), got {cov.shape}")
+    if not odometry_noise >= 0:
+        raise ValueError(f"odometry_noise: must be >= 0, got {odometry_noise!r}")
+    x, y, yaw = pose
+    new = propagate(x, y, yaw, ds, dyaw, 1.0)
+    if odometry_noise == 0:
+        return new, cov
+    mid = yaw + 0.5 * dyaw
+    c, s = math.cos(mid), math.sin(mid)
+    f = np.array([[1.0, 0.0, -ds * s], [0.0, 1.0, ds * c], [0.0, 0.0, 1.0]])
+    g = np.array([[c, -0.5 * ds * s], [s, 0.5 * ds * c], [0.0, 1.0]])
+    q = np.diag([(odometry_noise * ds) ** 2, (odometry_noise * dyaw) ** 2])
+    return new, f @ cov @ f.T + g @ q @ g.T
+
+
+def position_sigma(cov: np.ndarray) -> float:
+    """sqrt(P_xx + P_yy) of a pose covariance, shape (3, 3): the odometry's position error, one sigma."""
+    cov = np.asarray(cov, dtype=float)
+    if cov.shape != (3, 3):
+        raise ValueError(f"cov: expected shape (3, 3), got {cov.shape}")
+    return float(math.sqrt(max(cov[0, 0] + cov[1, 1], 0.0)))
