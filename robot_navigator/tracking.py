@@ -93,47 +93,50 @@ def track_command(pose: tuple[float, float, float], ref: tuple[float, float, flo
     return min(max(v, v_min), v_max), min(max(omega, -omega_max), omega_max)
 
 
-def tracking_sigma(*, actuation_noise: float, v_max: float, omega_max: float, step: float) -> float:
+def tracking_sigma(*, actuation_noise: float, v_max: float, omega_max: float, step: float,
+                   leg_length: float) -> float:
     """Standard deviation of the closed loop's position error about the reference, under actuation noise.
 
-    The error dynamics of Kanayama's law linearised about a straight reference at v_max,
-    ``e' = J e + w`` with ``J = [[-K_x, 0, 0], [0, 0, v_max], [0, -v_max K_y, -v_max K_yaw]]``, held over
-    one control period ``step`` (to first order, ``A = I + step J``), driven per period by the
-    executed motion's errors (v: ``actuation_noise * v_max``, omega: ``actuation_noise * omega_max``, over
-    ``step``). Its stationary covariance solves the discrete Lyapunov equation ``S = A S A' + Q``; the
-    result is ``sqrt(S_xx + S_yy)``. 0 without noise.
+    Across the track: the error dynamics of Kanayama's law linearised about a straight reference at
+    v_max, ``(e_y, e_yaw)' = J (e_y, e_yaw) + w`` with ``J = [[0, v_max], [-v_max K_y, -v_max K_yaw]]``,
+    held over one control period ``step`` (to first order, ``A = I + step J``) and driven per period by the
+    executed turn rate's error (``actuation_noise * omega_max``); the stationary covariance solves the
+    discrete Lyapunov equation ``S = A S A' + Q``. Along the track the law cannot catch up: the plans drive
+    at v_max, so a robot that fell behind stays behind (v is clipped at v_max) and the speed errors
+    (``actuation_noise * v_max`` per period) add up as a random walk over the leg,
+    ``actuation_noise * sqrt(leg_length * v_max * step)``. The two add in variance; 0 without noise.
     """
-    if actuation_noise < 0:
-        raise ValueError(f"actuation_noise: must be >= 0, got {actuation_noise!r}")
+    for name, value in (("actuation_noise", actuation_noise), ("leg_length", leg_length)):
+        if not value >= 0:
+            raise ValueError(f"{name}: must be >= 0, got {value!r}")
     if actuation_noise == 0:
         return 0.0
     from scipy.linalg import solve_discrete_lyapunov  # here: the scenario module imports this one at start-up
 
     g = gains_for(v_max=v_max, omega_max=omega_max)
-    jac = np.array([[-g.k_x, 0.0, 0.0], [0.0, 0.0, v_max], [0.0, -v_max * g.k_y, -v_max * g.k_yaw]])
-    a = np.eye(3) + step * jac
-    # Per period: a speed error moves the robot along its track, a turn-rate error turns it.
-    sd_along = actuation_noise * v_max * step
+    a = np.eye(2) + step * np.array([[0.0, v_max], [-v_max * g.k_y, -v_max * g.k_yaw]])
     sd_turn = actuation_noise * omega_max * step
-    q = np.diag([sd_along ** 2, (0.5 * v_max * step * sd_turn) ** 2, sd_turn ** 2])
-    cov = solve_discrete_lyapunov(a, q)
-    return float(math.sqrt(cov[0, 0] + cov[1, 1]))
+    # A turn-rate error over a period turns the robot by sd_turn and moves it sideways by half that times a step.
+    b = np.array([0.5 * v_max * step, 1.0]) * sd_turn
+    across = solve_discrete_lyapunov(a, np.outer(b, b))[0, 0]
+    along = actuation_noise ** 2 * leg_length * v_max * step
+    return float(math.sqrt(across + along))
 
 
 def inflation(*, actuation_noise: float, odometry_noise: float, pose_sigma: float, v_max: float,
               omega_max: float, step: float, leg_length: float) -> float:
     """How much the closed-loop planner grows every obstacle disc, in length units.
 
-    ``INFLATION_SIGMAS`` (3) times the robot's position error, whose parts are independent and add in
-    variance: the tracker's stationary error (:func:`tracking_sigma`), the odometry's error at the
+    ``INFLATION_SIGMAS`` (3) times the robot's position error over a leg of ``leg_length``, whose parts are
+    independent and add in variance: the tracker's (:func:`tracking_sigma`), the odometry's at the
     decision (``pose_sigma``, which the odometry reports: :func:`robot_navigator.odometry.position_sigma`),
-    and what the odometry will add over the leg, ``odometry_noise * sqrt(leg_length * v_max * step)``
-    (its distance increments' errors over ``leg_length`` driven in periods of ``v_max * step``).
+    and what the odometry will add over the leg, ``odometry_noise * sqrt(leg_length * v_max * step)`` (its
+    distance increments' relative errors over periods of ``v_max * step``).
     """
-    for name, value in (("actuation_noise", actuation_noise), ("odometry_noise", odometry_noise),
-                        ("pose_sigma", pose_sigma), ("leg_length", leg_length)):
+    for name, value in (("odometry_noise", odometry_noise), ("pose_sigma", pose_sigma)):
         if not value >= 0:
             raise ValueError(f"{name}: must be >= 0, got {value!r}")
-    track = tracking_sigma(actuation_noise=actuation_noise, v_max=v_max, omega_max=omega_max, step=step)
+    track = tracking_sigma(actuation_noise=actuation_noise, v_max=v_max, omega_max=omega_max, step=step,
+                           leg_length=leg_length)
     leg = odometry_noise * math.sqrt(leg_length * v_max * step)
     return INFLATION_SIGMAS * math.sqrt(track ** 2 + pose_sigma ** 2 + leg ** 2)

@@ -93,12 +93,13 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tup
 
 
 def median_interval(values: Sequence[float], z: float = 1.959963984540054) -> tuple[float, float] | None:
-    """Distribution-free 95 % interval of a median: the order statistics of ranks n/2 -/+ z sqrt(n)/2."""
+    """Distribution-free 95 % interval of a median: the order statistics of (1-based) ranks
+    floor(n/2 - z sqrt(n)/2) and ceil(n/2 + z sqrt(n)/2) + 1 (40 and 61 of 100); None for no values."""
     v = np.sort(np.asarray(values, dtype=float))
     n = v.size
     if n == 0:
         return None
-    lo = max(int(math.floor(n / 2 - z * math.sqrt(n) / 2)), 0)
+    lo = max(int(math.floor(n / 2 - z * math.sqrt(n) / 2)) - 1, 0)
     hi = min(int(math.ceil(n / 2 + z * math.sqrt(n) / 2)), n - 1)
     return (float(v[lo]), float(v[hi]))
 

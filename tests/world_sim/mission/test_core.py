@@ -211,3 +211,48 @@ def test_the_trace_record_is_the_epoch_and_the_beliefs():
     assert f["epoch"] == 1 and f["belief"] is rec.belief
     np.testing.assert_array_equal(f["positions"], rec.epoch.positions)
     assert f["neighbours"] == rec.epoch.neighbour_lists()
+
+
+def _noisy_core(**keys):
+    setup = setup_mission(SMALL.replace(**keys))
+    return MissionCore(scenario=setup.scenario, world=setup.world, d_bar_stats=setup.d_bar_stats,
+                       **setup.streams.core_streams())
+
+
+def test_the_navigator_is_given_the_odometry_and_hears_from_the_true_pose():
+    from robot_navigator.odometry import position_sigma
+
+    core = _noisy_core(actuation_noise=0.1, odometry_noise=0.2, tracking="closed_loop")
+    asks = []
+
+    def decide(a):
+        asks.append((a, core.pose, core.odometry_pose, core.odometry_cov.copy(), core.world.positions.copy()))
+        return {"waypoint": [a.pose[0] + 20, a.pose[1] + 20], "controls": np.array([[8.0, 0.2, 2.0], [8.0, 0.0, 2.0]])}
+
+    _drive(core, decide, beliefs=np.full(30, 0.5))
+    assert len(asks) > 3
+    for a, true, odo, cov, positions in asks[1:]:
+        assert a.pose == odo and a.pose != true
+        assert a.pose_sigma == position_sigma(cov) and a.pose_sigma > 0
+        off = positions[a.heard.ids] - np.asarray(true[:2])
+        c, s = np.cos(true[2]), np.sin(true[2])
+        np.testing.assert_allclose(a.heard.rel, np.column_stack([c * off[:, 0] + s * off[:, 1],
+                                                                 -s * off[:, 0] + c * off[:, 1]]), atol=1e-9)
+    r = core.results(wall_s=0.0)
+    assert len(r["odometry"]) == len(r["trajectory"]) and r["odometry"][0] == r["trajectory"][0]
+    assert r["odometry_error"]["final"] > 0 and r["tracking_error"]["max"] >= r["tracking_error"]["mean"] > 0
+    assert r["collisions"] == {"entries": 0, "segments_inside": 0, "min_clearance": None}
+
+
+def test_the_paper_robot_carries_no_odometry_fields():
+    core = _core()
+    log = _drive(core, lambda a: {"waypoint": [a.pose[0] + 5, a.pose[1] + 5], "controls": _straight()},
+                 beliefs=np.full(30, 0.5))
+    assert all(a.pose_sigma is None for a in log if isinstance(a, AskNavigator))
+    assert not {"odometry", "tracking_error", "odometry_error", "collisions"} & set(core.results(wall_s=0.0))
+
+
+def test_a_noise_needs_its_stream():
+    setup = setup_mission(SMALL.replace(odometry_noise=0.1))
+    with pytest.raises(ValueError, match="^odometry_rng: needed when odometry_noise > 0$"):
+        MissionCore(scenario=setup.scenario, world=setup.world, ranging_rng=setup.streams.ranging)

@@ -91,7 +91,7 @@ def test_the_navigator_never_sees_the_target_or_absolute_sensor_positions():
     assert "target" not in {f for f in cfg.__dataclass_fields__}
     assert 321.0 not in np.asarray(cfg.bounds)
     params = list(inspect.signature(Navigator.decide).parameters)
-    assert params == ["self", "pose", "rel_points", "beliefs", "epoch"]
+    assert params == ["self", "pose", "rel_points", "beliefs", "epoch", "pose_sigma"]
     import ast
 
     import robot_navigator.navigator as nav
@@ -101,7 +101,9 @@ def test_the_navigator_never_sees_the_target_or_absolute_sensor_positions():
     import robot_navigator.waypoint as wp
     from robot_navigator.planning import dubins, geometry, plan, rrt, shortcut, validation
     # No identifier in the navigator's code names the target (docstrings may say it is absent).
-    for module in (nav, pl, dubins, geometry, plan, rrt, shortcut, validation, su, wp, ml):
+    import robot_navigator.odometry as odometry
+    import robot_navigator.tracking as tracking
+    for module in (nav, pl, dubins, geometry, plan, rrt, shortcut, validation, su, wp, ml, tracking, odometry):
         tree = ast.parse(inspect.getsource(module))
         names = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)}
         names |= {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)}

@@ -1,6 +1,7 @@
 """Robot physics: a leg executes the controls exactly and stops on arrival."""
 
 import numpy as np
+import pytest
 from numpy.testing import assert_allclose
 
 from robot_navigator.kinematics import propagate
@@ -29,3 +30,82 @@ def test_leg_stops_within_epsilon():
 def test_empty_plan_still_takes_one_epoch():
     leg = drive((0.0, 0.0, 0.0), np.zeros((0, 3)), step=0.5, epoch_duration=1.0, target=(50, 0), epsilon=1)
     assert leg.epochs == 1 and leg.trajectory.shape == (1, 3)
+
+
+# ---------------------------------------------------------------- noisy motion and closed-loop tracking
+from robot_navigator.kinematics import rollout  # noqa: E402
+from world_sim.sim.robot import Motion  # noqa: E402
+
+CONTROLS = np.array([[10.0, 0.0, 6.0], [10.0, 0.4, 4.0], [8.0, -0.2, 5.0], [10.0, 0.0, 5.0]])
+START = (20.0, 30.0, 0.4)
+
+
+def _motion(tracking, actuation=0.0, odometry=0.0, seed=0):
+    streams = np.random.SeedSequence(seed).spawn(2)
+    return Motion(tracking=tracking, actuation_noise=actuation, odometry_noise=odometry, v_min=2.0, v_max=10.0,
+                  omega_max=0.5, actuation_rng=np.random.default_rng(streams[0]),
+                  odometry_rng=np.random.default_rng(streams[1]))
+
+
+def _leg(motion, start=START):
+    return drive(start, CONTROLS, step=0.5, epoch_duration=1.0, target=(900, 900), epsilon=5, motion=motion)
+
+
+def test_the_ideal_motion_is_the_plan_and_the_odometry_is_the_truth():
+    leg = _leg(_motion("open_loop"))
+    assert_allclose(leg.trajectory, rollout(START, CONTROLS, 0.5), atol=0)
+    assert leg.odometry is leg.trajectory and leg.reference is leg.trajectory
+
+
+def test_closed_loop_without_noise_drives_the_plan():
+    leg = _leg(_motion("closed_loop"))
+    assert_allclose(leg.trajectory, rollout(START, CONTROLS, 0.5), atol=1e-9)
+    assert_allclose(leg.odometry, leg.trajectory, atol=0)
+
+
+def test_a_stream_is_drawn_only_when_its_noise_is_set():
+    m = _motion("closed_loop", actuation=0.1)
+    before = m.odometry_rng.bit_generator.state
+    _leg(m)
+    assert m.odometry_rng.bit_generator.state == before
+    after = m.actuation_rng.bit_generator.state
+    _leg(_motion("closed_loop", odometry=0.1))
+    assert m.actuation_rng.bit_generator.state == after
+
+
+def test_exact_odometry_measures_the_true_motion():
+    leg = _leg(_motion("open_loop", actuation=0.2, seed=4))
+    assert_allclose(leg.odometry, leg.trajectory, atol=0)
+    assert np.max(np.hypot(*(leg.trajectory[:, :2] - leg.reference[:, :2]).T)) > 1.0
+    assert_allclose(leg.odometry_cov, np.zeros((3, 3)))
+
+
+def test_the_closed_loop_holds_the_odometry_to_the_plan_better_than_the_open_loop():
+    errors = {}
+    for tracking in ("open_loop", "closed_loop"):
+        errors[tracking] = np.mean([np.mean(np.hypot(*(leg.odometry[:, :2] - leg.reference[:, :2]).T))
+                                    for leg in (_leg(_motion(tracking, actuation=0.1, seed=k)) for k in range(20))])
+    assert errors["closed_loop"] < 0.5 * errors["open_loop"]
+
+
+def test_odometry_noise_separates_the_estimate_from_the_truth_and_grows_its_covariance():
+    leg = _leg(_motion("closed_loop", odometry=0.1, seed=2))
+    assert np.max(np.hypot(*(leg.odometry[:, :2] - leg.trajectory[:, :2]).T)) > 0.1
+    assert np.trace(leg.odometry_cov) > 0
+    # The tracker holds the estimate, not the truth, to the plan.
+    est = np.hypot(*(leg.odometry[:, :2] - leg.reference[:, :2]).T)
+    true = np.hypot(*(leg.trajectory[:, :2] - leg.reference[:, :2]).T)
+    assert est.mean() < true.mean()
+
+
+def test_the_plan_starts_at_the_odometry_pose():
+    odo = ((25.0, 28.0, 0.5), np.zeros((3, 3)))
+    leg = drive(START, CONTROLS, step=0.5, epoch_duration=1.0, target=(900, 900), epsilon=5,
+                motion=_motion("closed_loop", actuation=0.01), odometry=odo)
+    assert_allclose(leg.reference, rollout(odo[0], CONTROLS, 0.5))
+    assert_allclose(leg.trajectory[0], START) and leg.odometry[0].tolist() == list(odo[0])
+
+
+def test_a_noise_without_its_stream_is_refused():
+    with pytest.raises(ValueError, match="^actuation_rng: needed when actuation_noise > 0$"):
+        Motion(tracking="closed_loop", actuation_noise=0.1, odometry_noise=0.0, v_min=2, v_max=10, omega_max=0.5)

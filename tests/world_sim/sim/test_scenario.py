@@ -49,6 +49,9 @@ def test_round_trip_through_dict():
     ("seed=-1", r"^seed: must be >= 0"),
     ("v_min=20", r"^v_min: must be in \[0, v_max\]"),
     ("packet_loss=2", r"^packet_loss: must be in \[0, 1\]"),
+    ("tracking=pid", r"^tracking: must be one of open_loop, closed_loop, got 'pid'$"),
+    ("actuation_noise=-0.1", r"^actuation_noise: must be >= 0, got -0.1$"),
+    ("odometry_noise=x", r"^odometry_noise: expected a number, got 'x'$"),
 ])
 def test_bad_values_name_the_key(item, match):
     with pytest.raises(ScenarioError, match=match) as info:

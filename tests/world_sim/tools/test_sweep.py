@@ -26,6 +26,38 @@ def test_parse_params_and_grid():
     assert {p[1].theta for p in points} == {0.02, 0.2}
 
 
+def test_keys_joined_by_plus_are_one_axis():
+    params = parse_params(["actuation_noise+odometry_noise=0,0.1", "tracking=open_loop,closed_loop"])
+    points = grid_points(BASE, params)
+    assert len(points) == 4
+    assert [(p[1].actuation_noise, p[1].odometry_noise, p[1].tracking) for p in points] == [
+        (0.0, 0.0, "open_loop"), (0.0, 0.0, "closed_loop"), (0.1, 0.1, "open_loop"), (0.1, 0.1, "closed_loop")]
+    with pytest.raises(ScenarioError, match="^odometry_nois: unknown scenario key"):
+        parse_params(["actuation_noise+odometry_nois=0"])
+
+
+def test_a_motion_sweep_has_collisions_and_errors_with_intervals(tmp_path):
+    base = Scenario(n_sensors=30, area_width=200.0, area_height=200.0, target=(150.0, 150.0), max_epochs=60,
+                    d_bar=5, robot_range=100.0, plan_iterations=300, obstacles=((80.0, 80.0, 15.0),))
+    rows = sweep_grid(base, parse_params(["actuation_noise+odometry_noise=0,0.2"]), seeds=range(2),
+                      out=tmp_path / "m.csv", progress=False)
+    assert [r["actuation_noise+odometry_noise"] for r in rows] == ["0", "0", "0.2", "0.2"]
+    exact, noisy = summarise(rows, ["actuation_noise+odometry_noise"])
+    assert exact["median_tracking_error"] == 0.0 and noisy["median_tracking_error"] > 0
+    assert {int(r["collisions"]) for r in rows[:2]} == {0}  # the exact robot drives its plan
+    lo, hi = noisy["tracking_error_ci"]
+    assert lo <= noisy["median_tracking_error"] <= hi
+    assert 0.0 <= noisy["collision_ci_low"] <= noisy["collision_rate"] <= noisy["collision_ci_high"] <= 1.0
+
+
+def test_median_interval_brackets_the_median_by_order_statistics():
+    from world_sim.tools.sweep import median_interval
+
+    lo, hi = median_interval(list(range(100)))
+    assert (lo, hi) == (39.0, 60.0)  # the 40th and 61st of 100
+    assert median_interval([]) is None
+
+
 @pytest.mark.parametrize("items, match", [
     (["theta"], r"--param 'theta': expected key=value1,value2"),
     (["thetta=1"], "thetta: unknown scenario key"),

@@ -1,0 +1,56 @@
+"""Dead reckoning: exact without noise; the propagated covariance matches the spread of noisy runs."""
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from numpy.testing import assert_allclose
+
+from robot_navigator.kinematics import propagate
+from robot_navigator.odometry import odometry_update, position_sigma
+
+
+@given(st.floats(-50, 50), st.floats(-50, 50), st.floats(-3, 3), st.floats(0, 10), st.floats(-0.5, 0.5))
+def test_without_noise_it_is_the_arc_and_the_covariance_stays(x, y, yaw, ds, dyaw):
+    cov = np.diag([1.0, 2.0, 0.1])
+    pose, got = odometry_update((x, y, yaw), cov, ds, dyaw, odometry_noise=0.0)
+    assert_allclose(pose, propagate(x, y, yaw, ds, dyaw, 1.0))
+    assert_allclose(got, cov)
+
+
+def test_the_covariance_is_the_spread_of_the_dead_reckoned_poses():
+    # The robot's model (an EKF prediction) against Monte Carlo of the measurement errors it models.
+    noise, steps = 0.1, 40
+    increments = [(5.0, 0.2 if 10 <= k < 20 else 0.0) for k in range(steps)]
+    cov, pose = np.zeros((3, 3)), (0.0, 0.0, 0.0)
+    for ds, dyaw in increments:
+        pose, cov = odometry_update(pose, cov, ds, dyaw, odometry_noise=noise)
+    rng = np.random.default_rng(0)
+    ends = []
+    for _ in range(3000):
+        p = (0.0, 0.0, 0.0)
+        for ds, dyaw in increments:
+            n = rng.standard_normal(2)
+            p = propagate(*p, ds * (1 + noise * n[0]), dyaw * (1 + noise * n[1]), 1.0)
+        ends.append(p[:2])
+    spread = np.sqrt(np.trace(np.cov(np.asarray(ends).T)))
+    assert_allclose(position_sigma(cov), spread, rtol=0.08)
+
+
+def test_the_covariance_only_grows():
+    cov, pose = np.zeros((3, 3)), (0.0, 0.0, 0.3)
+    sigmas = []
+    for k in range(30):
+        pose, cov = odometry_update(pose, cov, 4.0, 0.1 * np.sin(k), odometry_noise=0.05)
+        sigmas.append(position_sigma(cov))
+        assert np.all(np.linalg.eigvalsh(cov) >= -1e-12)
+    assert np.all(np.diff(sigmas) >= 0) and sigmas[-1] > 0
+
+
+def test_bad_arguments_are_named():
+    with pytest.raises(ValueError, match=r"^cov: expected shape \(3, 3\), got \(2, 2\)$"):
+        odometry_update((0, 0, 0), np.zeros((2, 2)), 1.0, 0.0, odometry_noise=0.1)
+    with pytest.raises(ValueError, match="^odometry_noise: must be >= 0, got -0.1$"):
+        odometry_update((0, 0, 0), np.zeros((3, 3)), 1.0, 0.0, odometry_noise=-0.1)
+    with pytest.raises(ValueError, match=r"^cov: expected shape \(3, 3\), got \(3,\)$"):
+        position_sigma(np.zeros(3))
