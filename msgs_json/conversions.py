@@ -166,7 +166,8 @@ def mission_markers(*, sensor_positions: np.ndarray, beliefs: np.ndarray,
                     frame_id: str,
                     stamp: tuple[int, int] | Time | None = None,
                     sensor_size: float = 4.0,
-                    line_width: float = 1.0) -> MarkerArray:
+                    line_width: float = 1.0,
+                    odometry: np.ndarray | None = None) -> MarkerArray:
     """RViz markers of a mission: sensors coloured by belief, target, obstacles, path, waypoints.
 
     One marker per layer, each with its own namespace and id 0, so republishing
@@ -190,17 +191,20 @@ def mission_markers(*, sensor_positions: np.ndarray, beliefs: np.ndarray,
         Sphere diameter of the sensors and point size of the waypoints (area units).
     line_width : float
         Width of the trajectory and obstacle outlines.
+    odometry : ndarray, shape (P, 2) or (P, 3), optional
+        The robot's odometry positions (a robot with a motion model), one more LINE_STRIP.
 
     Returns
     -------
     MarkerArray
         Namespaces ``sensors`` (SPHERE_LIST), ``target`` (SPHERE), ``obstacles``
-        (LINE_LIST), ``trajectory`` (LINE_STRIP), ``waypoints`` (POINTS), in that order.
+        (LINE_LIST), ``trajectory`` (LINE_STRIP), ``waypoints`` (POINTS), in that order, then
+        ``odometry`` (LINE_STRIP) when given.
     """
     header = _header(frame_id, stamp)
     layers = marker_layers(sensor_positions=sensor_positions, beliefs=beliefs, target=target, obstacles=obstacles,
                            trajectory=trajectory, waypoints=waypoints, sensor_size=sensor_size,
-                           line_width=line_width)
+                           line_width=line_width, odometry=odometry)
     return MarkerArray(markers=[_layer_marker(header, layer) for layer in layers])
 
 

@@ -161,7 +161,7 @@ class MarkerLayer:
 def marker_layers(*, sensor_positions: np.ndarray, beliefs: np.ndarray, target: np.ndarray | None = None,
                   obstacles: Sequence[Sequence[float]] | np.ndarray = (), trajectory: np.ndarray | None = None,
                   waypoints: np.ndarray | None = None, sensor_size: float = 4.0,
-                  line_width: float = 1.0) -> list[MarkerLayer]:
+                  line_width: float = 1.0, odometry: np.ndarray | None = None) -> list[MarkerLayer]:
     """The mission drawing's layers: sensors by belief, target, obstacles, trajectory, waypoints.
 
     Parameters as :func:`msgs_json.conversions.mission_markers` (which builds its MarkerArray from these).
@@ -171,7 +171,9 @@ def marker_layers(*, sensor_positions: np.ndarray, beliefs: np.ndarray, target: 
     list of MarkerLayer
         Namespaces ``sensors`` (SPHERE_LIST), ``target`` (SPHERE), ``obstacles`` (LINE_LIST),
         ``trajectory`` (LINE_STRIP), ``waypoints`` (POINTS), in that order; an empty or absent layer
-        is a DELETE (viewers also reject LINE_STRIPs of < 2 points).
+        is a DELETE (viewers also reject LINE_STRIPs of < 2 points). With ``odometry`` (the robot's odometry
+        positions, shape (P, 2) or (P, 3), for a robot with a motion model) a sixth, ``odometry``
+        (LINE_STRIP); without it there is no such layer at all.
     """
     size = finite(sensor_size, "sensor_size")
     width = finite(line_width, "line_width")
@@ -189,6 +191,9 @@ def marker_layers(*, sensor_positions: np.ndarray, beliefs: np.ndarray, target: 
     traj = None if trajectory is None else array(trajectory, "trajectory", (None, None))
     if traj is not None and traj.shape[1] not in (2, 3):
         raise ValueError(f"trajectory: expected shape (P, 2) or (P, 3), got {traj.shape}")
+    odo = None if odometry is None else array(odometry, "odometry", (None, None))
+    if odo is not None and odo.shape[1] not in (2, 3):
+        raise ValueError(f"odometry: expected shape (P, 2) or (P, 3), got {odo.shape}")
     wps = None if waypoints is None else array(waypoints, "waypoints", (None, 2))
     tgt = None if target is None else array(target, "target", (2,))
 
@@ -207,4 +212,8 @@ def marker_layers(*, sensor_positions: np.ndarray, beliefs: np.ndarray, target: 
         MarkerLayer(ns="waypoints", kind=POINTS, scale=(size, size, 0.0), color=(0.1, 0.4, 0.95, 1.0),
                     points=wps) if wps is not None and len(wps) else gone("waypoints", POINTS),
     ]
+    if odo is not None:
+        layers.append(MarkerLayer(ns="odometry", kind=LINE_STRIP, scale=(width, 0.0, 0.0),
+                                  color=(0.2, 0.6, 0.95, 1.0), points=odo[:, :2]) if len(odo) >= 2
+                      else gone("odometry", LINE_STRIP))
     return layers

@@ -10,7 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from msgs_json.planar import (DELETE, LINE_LIST, SPHERE_LIST, belief_colors, marker_layers, quaternion_yaw,
+from msgs_json.planar import (DELETE, LINE_LIST, LINE_STRIP, SPHERE_LIST, belief_colors, marker_layers, quaternion_yaw,
                               yaw_quaternion)
 
 
@@ -46,3 +46,15 @@ def test_marker_layers_in_order_and_empty_layers_deleted():
     assert [x.action == DELETE for x in layers] == [False, True, False, True, True]
     with pytest.raises(ValueError, match=r"beliefs: expected shape \(2,\)"):
         marker_layers(sensor_positions=np.zeros((2, 2)), beliefs=np.zeros(3))
+
+
+def test_the_odometry_layer_is_there_only_when_given():
+    common = dict(sensor_positions=np.zeros((0, 2)), beliefs=np.zeros(0),
+                  trajectory=np.array([[0.0, 0.0], [1.0, 1.0]]))
+    assert "odometry" not in [x.ns for x in marker_layers(**common)]
+    layers = marker_layers(**common, odometry=np.array([[0.0, 0.0, 0.1], [1.5, 0.5, 0.2]]))
+    assert layers[-1].ns == "odometry" and layers[-1].kind == LINE_STRIP
+    np.testing.assert_allclose(layers[-1].points, [[0.0, 0.0], [1.5, 0.5]])
+    assert marker_layers(**common, odometry=np.zeros((1, 3)))[-1].action == DELETE
+    with pytest.raises(ValueError, match=r"^odometry: expected shape \(P, 2\) or \(P, 3\), got \(2, 4\)$"):
+        marker_layers(**common, odometry=np.zeros((2, 4)))

@@ -60,6 +60,22 @@ def test_lockstep_equals_run_mission(ros, tmp_path, latency):
         assert got["transport"]["epoch_ms_median"] >= 1000 * latency
 
 
+def test_lockstep_with_noisy_motion_and_closed_loop_tracking_equals_run_mission(ros, tmp_path):
+    # The odometry pose and its sigma travel in robot/neighbours, the plan back in robot/cmd; the world
+    # drives it with the tracker and the noise streams as run_mission does.
+    s = QUICK.replace(actuation_noise=0.1, odometry_noise=0.1, tracking="closed_loop",
+                      obstacles=((80.0, 80.0, 15.0),))
+    ref = run_mission(s, trace_path=str(tmp_path / "ref.jsonl"))
+    node = _system(ros, s, trace=TraceWriter(tmp_path / "ros.jsonl", s.to_dict()))
+    assert ros.spin_until(node.done.done, timeout=60)
+    got = node.results
+    assert len(ref["waypoints"]) >= 2 and ref["odometry_error"]["final"] > 0
+    for key in ("success", "reason", "waypoints", "trajectory", "odometry", "tracking_error", "odometry_error",
+                "collisions", "controls", "epochs", "path_length", "scenario"):
+        assert got[key] == ref[key], key
+    assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
+
+
 def test_discovery_timeout_names_the_missing_sensors(ros):
     node = _system(ros, QUICK.replace(n_sensors=3), sensors=[1], discovery_timeout=0.5)
     assert ros.spin_until(node.done.done, timeout=10)

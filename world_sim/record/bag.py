@@ -158,11 +158,12 @@ class BagRecorder:
     def _status(self, t: int, payload: dict[str, Any]) -> None:
         self._write("/mission/status", t, m.string_msg(encode("status", payload)))
 
-    def _markers(self, t: int, trajectory: np.ndarray, waypoints: Any) -> None:
+    def _markers(self, t: int, trajectory: np.ndarray, waypoints: Any, odometry: Any = None) -> None:
         s = self.scenario
         layers = marker_layers(sensor_positions=self._sensors[0], beliefs=self._sensors[1], target=s.target,
                                obstacles=np.asarray(s.obstacles, dtype=float).reshape(-1, 3),
-                               trajectory=trajectory, waypoints=np.asarray(waypoints, dtype=float).reshape(-1, 2))
+                               trajectory=trajectory, waypoints=np.asarray(waypoints, dtype=float).reshape(-1, 2),
+                               odometry=None if odometry is None else np.asarray(odometry, dtype=float))
         self._write("/world/markers", t, m.markers_msg(layers, frame_id="world", stamp=t))
 
     # ------------------------------------------------------------------ the end
@@ -182,7 +183,8 @@ class BagRecorder:
                                  "waypoint_belief": self._waypoint_belief,
                                  "waypoint": self._waypoints[-1] if self._waypoints else None,
                                  "message": str(results["reason"])[:1000]})
-                self._markers(t, np.asarray(results["trajectory"], dtype=float), results["waypoints"])
+                self._markers(t, np.asarray(results["trajectory"], dtype=float), results["waypoints"],
+                              results.get("odometry"))
         finally:
             self._writer.close()
 

@@ -67,7 +67,8 @@ class WatchedTopics:
             sensor_positions=core.world.positions, beliefs=core.belief, target=core.target,
             obstacles=np.asarray(core.scenario.obstacles, dtype=float).reshape(-1, 3),
             trajectory=np.asarray(out["trajectory"], dtype=float),
-            waypoints=np.asarray(out["waypoints"], dtype=float).reshape(-1, 2), frame_id="world", stamp=t))
+            waypoints=np.asarray(out["waypoints"], dtype=float).reshape(-1, 2), frame_id="world", stamp=t,
+            odometry=np.asarray(out["odometry"], dtype=float) if "odometry" in out else None))
 
     def end(self, results: dict[str, Any]) -> None:
         """The mission is over: status reached/failed, the last tick with ``done: true``, the markers."""

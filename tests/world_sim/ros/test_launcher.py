@@ -84,6 +84,19 @@ def test_lockstep_launch_equals_run_mission_at_150_sensors(tmp_path):
     assert sum(v for k, v in sec["total"].items() if k.startswith("rejected_")) == 0
 
 
+def test_lockstep_launch_with_closed_loop_tracking_equals_run_mission(tmp_path):
+    s = Scenario(n_sensors=150, max_epochs=60, seed=0, actuation_noise=0.1, odometry_noise=0.1,
+                 tracking="closed_loop", obstacles=((200.0, 130.0, 35.0), (120.0, 60.0, 20.0)))
+    ref = run_mission(s, trace_path=str(tmp_path / "ref.jsonl"))
+    got = launch(s, LaunchOptions(lockstep=True, processes=2, domain_id=fresh_domain_id()),
+                 out=str(tmp_path / "results.json"), trace=str(tmp_path / "ros.jsonl"))
+    assert ref["waypoints"] and ref["odometry_error"]["max"] > 0
+    for key in ("success", "reason", "epochs", "waypoints", "trajectory", "odometry", "tracking_error",
+                "odometry_error", "collisions", "controls", "path_length", "scenario"):
+        assert got[key] == ref[key], key
+    assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
+
+
 def _start_launcher(tmp_path, *extra, env=None, domain_flag=True):
     """A launch in a subprocess on a fresh domain given with --domain-id (``domain_flag=False``: none given, so
     it must come from ``env``); never the ROS_DOMAIN_ID of whoever runs the tests."""

@@ -10,6 +10,7 @@ fig6_rrt.png           RRT and path of one leg over Gaussian-RBF contours (Fig. 
 fig7_rrt_obstacles.png the same with circular obstacles (Fig. 7)
 fig8_theta.png         ν_W against T for θ = 0.02, 0.2, 0.8 (Fig. 8)
 fig9_ml_paths.png      maximum-likely paths under localisation noise d, beside d = 0 (Fig. 9)
+fig_tracking.png       noisy motion: open loop beside Kanayama's closed-loop tracker (beyond the paper)
 =====================  =====================================================================
 
 Modules: :mod:`.analyses` (what each figure shows, computed; :func:`make_figures`), :mod:`.network`

@@ -34,7 +34,11 @@ __all__ = ["FIGURES", "DEFAULT_OBSTACLES", "THETAS", "FigureSettings", "make_fig
 
 #: Figure names, in the paper's order; each is written as ``<name>.png``.
 FIGURES = ("fig2_voronoi", "fig4_surfaces", "fig5_progress", "fig6_rrt", "fig7_rrt_obstacles",
-           "fig8_theta", "fig9_ml_paths")
+           "fig8_theta", "fig9_ml_paths", "fig_tracking")
+#: Obstacles of the tracking figure when the scenario has none (those of the tracking sweep, RESULTS).
+TRACKING_OBSTACLES = ((200.0, 130.0, 35.0), (300.0, 190.0, 30.0), (120.0, 60.0, 20.0))
+#: actuation_noise = odometry_noise of the tracking figure when the scenario sets neither.
+TRACKING_NOISE = 0.1
 #: Obstacles of Fig. 7 when the scenario has none: both cut the straight line from start to target.
 DEFAULT_OBSTACLES = ((200.0, 120.0, 35.0), (300.0, 170.0, 30.0))
 #: The gossip parameters of Fig. 8.
@@ -293,6 +297,31 @@ def _fig9(out: Path, base: Scenario, st: FigureSettings, missions: MissionCache,
                                   f"(dots: the ML waypoint samples of seed {base.seed})")
 
 
+def _fig_tracking(out: Path, base: Scenario, missions: MissionCache, data: dict) -> None:
+    noise = base.actuation_noise or base.odometry_noise or TRACKING_NOISE
+    s = base.replace(obstacles=base.obstacles or TRACKING_OBSTACLES, actuation_noise=base.actuation_noise or noise,
+                     odometry_noise=base.odometry_noise or noise)
+    panels, rows = [], []
+    for tracking in ("open_loop", "closed_loop"):
+        r, calls = missions.get(s.replace(tracking=tracking))
+        hits = r["collisions"]["entries"]
+        label = (f"{tracking}: {outcome(r)}, path ratio {r['path_ratio']:.2f},\nmean tracking error "
+                 f"{r['tracking_error']['mean']:.1f}, final odometry error {r['odometry_error']['final']:.1f}, "
+                 f"{hits} disc entr{'y' if hits == 1 else 'ies'}")
+        inflated = [tuple(o) for o in calls[-1].kwargs["obstacles"]] if calls and tracking == "closed_loop" else []
+        panels.append({"trajectory": np.asarray(r["trajectory"])[:, :2], "odometry": np.asarray(r["odometry"])[:, :2],
+                       "waypoints": r["waypoints"], "inflated": inflated, "label": label})
+        rows.append({"tracking": tracking, "success": r["success"], "path_ratio": r["path_ratio"],
+                     "tracking_error": r["tracking_error"], "odometry_error": r["odometry_error"],
+                     "collisions": r["collisions"], "inflated_last": inflated})
+    data["fig_tracking"] = {"actuation_noise": s.actuation_noise, "odometry_noise": s.odometry_noise, "runs": rows}
+    drawing.tracking_figure(out / "fig_tracking.png", scenario=s.to_dict(), panels=panels,
+                            title=f"Noisy motion (actuation_noise = {s.actuation_noise:g}, odometry_noise = "
+                                  f"{s.odometry_noise:g}, seed {s.seed}): open loop (the paper's plans as sent) "
+                                  f"and Kanayama's tracker on odometry\n(dotted: the discs of the last closed-loop "
+                                  f"plan, inflated by 3σ of the robot's position error)")
+
+
 def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | None = None,
                  only: Sequence[str] | None = None,
                  log: Callable[[str], None] | None = None) -> dict[str, Any]:
@@ -347,5 +376,7 @@ def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | 
         timed("fig8_theta", lambda: _fig8(out, base, missions, data))
     if "fig9_ml_paths" in which:
         timed("fig9_ml_paths", lambda: _fig9(out, base, st, missions, data))
+    if "fig_tracking" in which:
+        timed("fig_tracking", lambda: _fig_tracking(out, base, missions, data))
     data["timings"]["missions"] = round(missions.wall_s, 3)
     return data

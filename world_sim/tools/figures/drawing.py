@@ -426,3 +426,30 @@ def ml_paths_figure(path: str | Path, *, scenario: dict, runs: Sequence[dict], t
     ax.set_title(title, fontsize=9)
     ax.legend(loc="upper left", fontsize=6.5, framealpha=0.85)
     save_figure(fig, path)
+
+
+def tracking_figure(path: str | Path, *, scenario: dict, panels: Sequence[dict], title: str) -> None:
+    """Noisy motion, open loop beside closed loop: the true path, the odometry, the discs planned against.
+
+    Each entry of ``panels``: ``trajectory`` (P, 2) true and ``odometry`` (P, 2) estimated positions,
+    ``waypoints`` (K, 2), ``inflated`` (discs (x, y, r) the last plan avoided), ``label``.
+    """
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 6.0), squeeze=False)
+    for ax, panel in zip(axes[0], panels):
+        draw_world(ax, scenario, colorbar=False)
+        for x, y, r in panel["inflated"]:
+            _disc_outline(ax, (x, y), r, edgecolor="0.3", linestyle=":", linewidth=1.0, zorder=2)
+        true, odo = np.asarray(panel["trajectory"]), np.asarray(panel["odometry"])
+        ax.plot(true[:, 0], true[:, 1], "-", color="tab:blue", linewidth=1.8, zorder=4, label="true path")
+        ax.plot(odo[:, 0], odo[:, 1], "--", color="tab:orange", linewidth=1.3, zorder=4, label="odometry")
+        wps = np.asarray(panel["waypoints"]).reshape(-1, 2)
+        ax.plot(wps[:, 0], wps[:, 1], "o", color="tab:orange", markeredgecolor="black", markersize=4, zorder=5,
+                label="waypoints (odometry frame)")
+        sx, sy = scenario["robot_start"]
+        ax.plot([sx], [sy], "s", color="black", markersize=6, zorder=6, label="start")
+        ax.set_xlabel("x")
+        ax.set_ylabel("y")
+        ax.set_title(panel["label"], fontsize=8.5)
+        ax.legend(loc="upper left", fontsize=6.5, framealpha=0.85)
+    fig.suptitle(title, fontsize=9.5)
+    save_figure(fig, path)

@@ -77,3 +77,20 @@ def test_only_and_unknown_figure(tmp_path):
     with pytest.raises(ValueError, match=r"only: unknown figure\(s\) fig3"):
         make_figures(s, tmp_path, only=["fig3"])
 
+
+
+def test_the_tracking_figure_is_the_two_loops_missions(drawn):
+    _, data = drawn
+    d = data["fig_tracking"]
+    assert (d["actuation_noise"], d["odometry_noise"]) == (0.1, 0.1)
+    scenario = load_scenario(None, {k: v for k, v in (i.split("=") for i in REDUCED)}, seed=3)
+    from world_sim.tools.figures.analyses import TRACKING_OBSTACLES
+
+    for run in d["runs"]:
+        again = run_mission(scenario.replace(obstacles=TRACKING_OBSTACLES, actuation_noise=0.1, odometry_noise=0.1,
+                                             tracking=run["tracking"]))
+        assert again["tracking_error"] == run["tracking_error"] and again["collisions"] == run["collisions"]
+    open_run, closed_run = d["runs"]
+    assert open_run["inflated_last"] == []
+    radii = [r for _, _, r in closed_run["inflated_last"]]
+    assert len(radii) == 3 and all(r > r0 for r, (_, _, r0) in zip(radii, TRACKING_OBSTACLES))
