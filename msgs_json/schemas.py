@@ -82,8 +82,8 @@ _SCHEMAS: dict[str, tuple[int, _Object]] = {
         "pose": _Tuple(_NUM, _NUM, _NUM),
         "sensors": _List(_Object({"rel": _XY, "belief": _PROB})),
     }, optional={
-        # The odometry's position error (one sigma): the closed-loop planner inflates the discs by it.
-        "pose_sigma": _Float(lo=0.0),
+        # The odometry's covariance of (x, y, yaw), row-major 3 x 3: the closed-loop planner inflates by it.
+        "pose_cov": _Tuple(*([_NUM] * 9)),
     })),
     "cmd": (1, _Object({
         "epoch": _EPOCH,

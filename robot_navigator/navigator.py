@@ -17,6 +17,7 @@ import numpy as np
 
 from robot_navigator.planning import Plan, plan_path
 from robot_navigator.ml_waypoint import ml_waypoint
+from robot_navigator.odometry import predicted_sigma
 from robot_navigator.tracking import inflation
 from robot_navigator.waypoint import find_waypoint
 
@@ -126,6 +127,8 @@ class Decision:
     plan: Plan | None
     heard: int
     ml_samples: np.ndarray | None = None
+    #: The discs (x, y, r) the plan avoids, odometry frame: the map's, inflated under closed_loop.
+    obstacles: tuple = ()
     surface_points: np.ndarray | None = field(default=None, repr=False)  # odometry frame, for figures
 
 
@@ -162,25 +165,37 @@ class Navigator:
 
         return free
 
-    def obstacles_for(self, pose: tuple[float, float, float], pose_sigma: float) -> tuple:
-        """The discs this decision plans against: the map's, inflated under ``closed_loop``.
+    def inflation_for(self, pose: tuple[float, float, float], pose_cov: np.ndarray,
+                      controls: np.ndarray | None = None) -> float:
+        """How much ``closed_loop`` grows the discs for a leg from ``pose`` (0 otherwise).
 
-        Under ``closed_loop`` each radius grows by :func:`robot_navigator.tracking.inflation` (3 sigma of
-        the tracker's error, of the odometry's error now, ``pose_sigma``, and of what it adds over a leg of
-        twice ``robot_range``), but not to within ``2 v_min / omega_max`` of the robot (the full circle at
-        v_min it may need to turn away) and never below the map's radius. A disc that would hold the robot's
-        own odometry position -- it is not in an obstacle, whatever its drifted map says, and the planner
-        needs a free start -- shrinks to ``2 v_min / omega_max`` short of it (or goes, if none is left).
-        The paper's exact robot is never inside one, so its discs are the map's.
+        :func:`robot_navigator.tracking.inflation` with the odometry's largest sigma along ``controls``
+        (:func:`robot_navigator.odometry.predicted_sigma` from the covariance ``pose_cov`` (3, 3)), or,
+        before there is a plan, along a straight leg of ``robot_range`` at v_max.
+        """
+        c = self.config
+        if c.tracking != "closed_loop" or not c.obstacles:
+            return 0.0
+        if controls is None:
+            controls = np.array([[c.v_max, 0.0, c.robot_range / c.v_max]])
+        controls = np.asarray(controls, dtype=float).reshape(-1, 3)
+        length = float(np.sum(controls[:, 0] * controls[:, 2]))
+        sigma = predicted_sigma(pose, pose_cov, controls, step=c.plan_step, odometry_noise=c.odometry_noise)
+        return inflation(actuation_noise=c.actuation_noise, odometry_sigma=sigma, v_max=c.v_max,
+                         omega_max=c.omega_max, step=c.plan_step, leg_length=length)
+
+    def obstacles_for(self, pose: tuple[float, float, float], grow: float) -> tuple:
+        """The discs a decision plans against: the map's, each radius grown by ``grow``.
+
+        Never to within ``2 v_min / omega_max`` of the robot (the full circle at v_min it may need to turn
+        away) and never below the map's radius. A disc that would hold the robot's own odometry position --
+        it is not in an obstacle, whatever its drifted map says, and the planner needs a free start --
+        shrinks to ``2 v_min / omega_max`` short of it (or goes, if none is left). The paper's exact robot
+        (``grow`` 0) is never inside one, so its discs are the map's.
         """
         c = self.config
         if not c.obstacles:
             return c.obstacles
-        grow = 0.0
-        if c.tracking == "closed_loop":
-            grow = inflation(actuation_noise=c.actuation_noise, odometry_noise=c.odometry_noise,
-                             pose_sigma=pose_sigma, v_max=c.v_max, omega_max=c.omega_max, step=c.plan_step,
-                             leg_length=2.0 * c.robot_range)
         turn = 2.0 * c.v_min / c.omega_max
         out = []
         for ox, oy, r in c.obstacles:
@@ -194,15 +209,25 @@ class Navigator:
         return c.obstacles if out == tuple(c.obstacles) else out
 
     def _bounds_for(self, pose: tuple[float, float, float]) -> tuple[float, float, float, float]:
-        # Odometry may drift out of the area while the robot is still in it: keep the start plannable.
-        xmin, ymin, xmax, ymax = self.config.bounds
+        # A noisy robot (or its odometry) may leave the area: the bounds then take it in, with room for a
+        # full turn at v_max, so that it can plan its way back.
+        c = self.config
+        xmin, ymin, xmax, ymax = c.bounds
         x, y = pose[0], pose[1]
         if xmin <= x <= xmax and ymin <= y <= ymax:
-            return self.config.bounds
-        return (min(xmin, x - 1e-3), min(ymin, y - 1e-3), max(xmax, x + 1e-3), max(ymax, y + 1e-3))
+            return c.bounds
+        pad = 2.0 * c.v_max / c.omega_max
+        return (min(xmin, x - pad), min(ymin, y - pad), max(xmax, x + pad), max(ymax, y + pad))
+
+    def _plan(self, pose: tuple[float, float, float], waypoint: np.ndarray, discs: tuple, seed: int) -> Plan:
+        c = self.config
+        return self.planner(pose, (float(waypoint[0]), float(waypoint[1])), bounds=self._bounds_for(pose),
+                            obstacles=discs, v_min=c.v_min, v_max=c.v_max, omega_max=c.omega_max, step=c.plan_step,
+                            min_steps=c.plan_min_steps, max_steps=c.plan_max_steps, iterations=c.plan_iterations,
+                            goal_tolerance=c.goal_tolerance, seed=seed)
 
     def decide(self, pose: tuple[float, float, float], rel_points: np.ndarray, beliefs: np.ndarray, *,
-               epoch: int = 0, pose_sigma: float | None = None) -> Decision:
+               epoch: int = 0, pose_cov: Any = None) -> Decision:
         """Fit the belief surface, choose the waypoint and plan to it.
 
         Parameters
@@ -214,8 +239,10 @@ class Navigator:
         beliefs : ndarray, shape (M,)
         epoch : int
             Only for bookkeeping.
-        pose_sigma : float, optional
-            The odometry's position error, one sigma (None: 0); inflates the discs under ``closed_loop``.
+        pose_cov : array-like, shape (3, 3) or (9,), optional
+            The odometry's covariance (None: exact); under ``closed_loop`` the discs are inflated by
+            :meth:`inflation_for` it, and if the plan found needs more (its own turns and length), the leg
+            is planned once more, with the same seed, against discs inflated for that plan.
         """
         c = self.config
         rel = np.asarray(rel_points, dtype=float).reshape(-1, 2)
@@ -232,7 +259,9 @@ class Navigator:
         # Body frame -> odometry-aligned offsets; the surface lives in offsets from the robot.
         offsets = np.column_stack([cy * rel[:, 0] - sy * rel[:, 1], sy * rel[:, 0] + cy * rel[:, 1]])
         origin = np.array([x, y])
-        discs = self.obstacles_for((x, y, yaw), 0.0 if pose_sigma is None else float(pose_sigma))
+        cov = np.zeros((3, 3)) if pose_cov is None else np.asarray(pose_cov, dtype=float).reshape(3, 3)
+        grow = self.inflation_for((x, y, yaw), cov)
+        discs = self.obstacles_for((x, y, yaw), grow)
         common = dict(kernel=c.kernel, sigma=c.rbf_sigma, smoothing=c.rbf_smoothing, radius=c.robot_range,
                       grid=c.waypoint_grid, free=self._free(origin, discs))
         ml = None
@@ -244,10 +273,12 @@ class Navigator:
             found = find_waypoint(offsets, beliefs, **common)
         waypoint = origin + found.xy
         seed = int(self._rng.integers(0, 2**31 - 1))
-        plan = self.planner((x, y, yaw), (float(waypoint[0]), float(waypoint[1])),
-                            bounds=self._bounds_for((x, y, yaw)), obstacles=discs, v_min=c.v_min, v_max=c.v_max, omega_max=c.omega_max,
-                            step=c.plan_step, min_steps=c.plan_min_steps, max_steps=c.plan_max_steps,
-                            iterations=c.plan_iterations, goal_tolerance=c.goal_tolerance, seed=seed)
+        plan = self._plan((x, y, yaw), waypoint, discs, seed)
+        if grow > 0 and len(plan.controls):
+            need = self.inflation_for((x, y, yaw), cov, plan.controls)
+            if need > grow:
+                discs = self.obstacles_for((x, y, yaw), need)
+                plan = self._plan((x, y, yaw), waypoint, discs, seed)
         self.decisions += 1
         return Decision(state="navigating", waypoint=waypoint, waypoint_belief=float(found.belief), plan=plan,
-                        heard=rel.shape[0], ml_samples=ml, surface_points=offsets + origin)
+                        heard=rel.shape[0], ml_samples=ml, obstacles=discs, surface_points=offsets + origin)

@@ -1,7 +1,7 @@
 """The robot_navigator ROS 2 node: one :meth:`Navigator.decide` per ``robot/neighbours`` message.
 
-Subscribes ``robot/neighbours`` (``neighbours/1``: the odometry pose, with the odometry's error
-``pose_sigma`` when the robot has a motion model, and the heard sensors as body-frame offsets with their
+Subscribes ``robot/neighbours`` (``neighbours/1``: the odometry pose, with the odometry's covariance
+``pose_cov`` when the robot has a motion model, and the heard sensors as body-frame offsets with their
 beliefs) and publishes
 
 - ``robot/cmd`` (``cmd/1``): the plan's controls, empty while waiting; also the waypoint, its belief and
@@ -202,7 +202,7 @@ class RobotNavigatorNode(Node):
         rel = np.asarray([s["rel"] for s in m["sensors"]], dtype=float).reshape(-1, 2)
         beliefs = np.asarray([s["belief"] for s in m["sensors"]], dtype=float)
         try:
-            decision = self.navigator.decide(pose, rel, beliefs, epoch=epoch, pose_sigma=m.get("pose_sigma"))
+            decision = self.navigator.decide(pose, rel, beliefs, epoch=epoch, pose_cov=m.get("pose_cov"))
         except ValueError as exc:
             self.wire.reject("neighbours", exc, reason="neighbours:navigator")
             return

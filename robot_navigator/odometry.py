@@ -20,7 +20,7 @@ import numpy as np
 
 from robot_navigator.kinematics import propagate
 
-__all__ = ["odometry_update", "position_sigma"]
+__all__ = ["odometry_update", "position_sigma", "predicted_sigma"]
 
 
 def odometry_update(pose: tuple[float, float, float], cov: np.ndarray, ds: float, dyaw: float, *,
@@ -66,3 +66,29 @@ def position_sigma(cov: np.ndarray) -> float:
     if cov.shape != (3, 3):
         raise ValueError(f"cov: expected shape (3, 3), got {cov.shape}")
     return float(math.sqrt(max(cov[0, 0] + cov[1, 1], 0.0)))
+
+
+def predicted_sigma(pose: tuple[float, float, float], cov: np.ndarray, controls: np.ndarray, *, step: float,
+                    odometry_noise: float) -> float:
+    """The largest :func:`position_sigma` the odometry will have along ``controls`` driven from ``pose``.
+
+    The covariance propagated over the planned increments (each control split as the world drives it,
+    into equal periods of at most ``step``), as :func:`odometry_update` will propagate it over the
+    measured ones: what the robot can predict of its odometry's error over a leg before driving it.
+
+    Parameters
+    ----------
+    cov : ndarray, shape (3, 3)
+        The covariance at ``pose``.
+    controls : ndarray, shape (K, 3)
+        Rows (v, omega, duration).
+    """
+    controls = np.asarray(controls, dtype=float).reshape(-1, 3)
+    best = position_sigma(cov)
+    for v, omega, duration in controls:
+        n = max(1, int(math.ceil(duration / step - 1e-9)))
+        dt = duration / n
+        for _ in range(n):
+            pose, cov = odometry_update(pose, cov, v * dt, omega * dt, odometry_noise=odometry_noise)
+        best = max(best, position_sigma(cov))
+    return best

@@ -123,20 +123,17 @@ def tracking_sigma(*, actuation_noise: float, v_max: float, omega_max: float, st
     return float(math.sqrt(across + along))
 
 
-def inflation(*, actuation_noise: float, odometry_noise: float, pose_sigma: float, v_max: float,
-              omega_max: float, step: float, leg_length: float) -> float:
+def inflation(*, actuation_noise: float, odometry_sigma: float, v_max: float, omega_max: float, step: float,
+              leg_length: float) -> float:
     """How much the closed-loop planner grows every obstacle disc, in length units.
 
-    ``INFLATION_SIGMAS`` (3) times the robot's position error over a leg of ``leg_length``, whose parts are
-    independent and add in variance: the tracker's (:func:`tracking_sigma`), the odometry's at the
-    decision (``pose_sigma``, which the odometry reports: :func:`robot_navigator.odometry.position_sigma`),
-    and what the odometry will add over the leg, ``odometry_noise * sqrt(leg_length * v_max * step)`` (its
-    distance increments' relative errors over periods of ``v_max * step``).
+    ``INFLATION_SIGMAS`` (3) times the robot's position error over a leg of ``leg_length``, whose two parts
+    are independent and add in variance: the tracker's (:func:`tracking_sigma`) and the odometry's,
+    ``odometry_sigma`` (what the odometry predicts for the leg:
+    :func:`robot_navigator.odometry.predicted_sigma`).
     """
-    for name, value in (("odometry_noise", odometry_noise), ("pose_sigma", pose_sigma)):
-        if not value >= 0:
-            raise ValueError(f"{name}: must be >= 0, got {value!r}")
+    if not odometry_sigma >= 0:
+        raise ValueError(f"odometry_sigma: must be >= 0, got {odometry_sigma!r}")
     track = tracking_sigma(actuation_noise=actuation_noise, v_max=v_max, omega_max=omega_max, step=step,
                            leg_length=leg_length)
-    leg = odometry_noise * math.sqrt(leg_length * v_max * step)
-    return INFLATION_SIGMAS * math.sqrt(track ** 2 + pose_sigma ** 2 + leg ** 2)
+    return INFLATION_SIGMAS * math.sqrt(track ** 2 + odometry_sigma ** 2)

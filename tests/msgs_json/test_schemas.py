@@ -100,7 +100,7 @@ def test_error_message_format_is_pinned():
     ("status", {"message": "x" * 1001}, r"message: must be at most 1000 characters, got 1001"),
     ("status", {"message": 5}, r"message: must be a string, got 5"),
     ("epoch", {"done": None}, r"done: must be a boolean, got null"),
-    ("neighbours", {"pose_sigma": -1.0}, r"pose_sigma: must be >= 0, got -1\.0"),
+    ("neighbours", {"pose_cov": [1.0]}, r"pose_cov: must be a list of 9 numbers, got 1 entries"),
     ("epoch", {"reason": ["a"]}, r"reason: must be a string, got list"),
 ])
 def test_bad_fields_are_rejected_naming_the_field(kind, changes, match):

@@ -125,7 +125,6 @@ def test_injected_planner_result_is_the_decisions_plan():
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from robot_navigator.tracking import inflation  # noqa: E402
 
 
 def _closed(noise, obstacles=((260.0, 250.0, 30.0),)):
@@ -133,23 +132,32 @@ def _closed(noise, obstacles=((260.0, 250.0, 30.0),)):
                            actuation_noise=noise, odometry_noise=noise, plan_iterations=400)
 
 
-def test_closed_loop_inflates_every_disc_by_the_inflation():
+def test_closed_loop_inflates_by_the_odometrys_prediction_for_the_leg():
+    from robot_navigator.odometry import predicted_sigma
+    from robot_navigator.tracking import tracking_sigma
+
     nav = Navigator(config=_closed(0.1, ((260.0, 250.0, 30.0), (100.0, 400.0, 10.0))), seed=0)
-    grow = inflation(actuation_noise=0.1, odometry_noise=0.1, pose_sigma=2.0, v_max=10.0, omega_max=0.5,
-                     step=0.5, leg_length=300.0)
-    got = nav.obstacles_for((150.0, 150.0, 0.0), 2.0)
-    assert_allclose(np.asarray(got)[:, 2], [30.0 + grow, 10.0 + grow])
+    pose, cov = (150.0, 150.0, 0.3), np.diag([4.0, 1.0, 0.01])
+    controls = np.array([[10.0, 0.3, 4.0], [10.0, 0.0, 6.0]])
+    sigma = predicted_sigma(pose, cov, controls, step=0.5, odometry_noise=0.1)
+    track = tracking_sigma(actuation_noise=0.1, v_max=10.0, omega_max=0.5, step=0.5, leg_length=100.0)
+    assert_allclose(nav.inflation_for(pose, cov, controls), 3.0 * np.hypot(sigma, track))
+    # Before a plan: a straight leg of robot_range; a heading error is a lever over it.
+    straight = nav.inflation_for(pose, cov)
+    assert straight > 3.0 * 150.0 * 0.1
+    assert_allclose(np.asarray(nav.obstacles_for((150.0, 150.0, 0.0), 7.0))[:, 2], [37.0, 17.0])
     # The paper's open loop plans against the map itself.
     open_nav = Navigator(config=NavigatorConfig(bounds=(0.0, 0.0, 500.0, 500.0), obstacles=((260.0, 250.0, 30.0),),
-                                                actuation_noise=0.1), seed=0)
-    assert open_nav.obstacles_for((150.0, 150.0, 0.0), 2.0) == ((260.0, 250.0, 30.0),)
+                                                actuation_noise=0.1, odometry_noise=0.1), seed=0)
+    assert open_nav.inflation_for(pose, cov) == 0.0
+    assert open_nav.obstacles_for(pose, 0.0) == ((260.0, 250.0, 30.0),)
 
 
 def test_an_inflated_disc_stops_short_of_the_robot():
     nav = Navigator(config=_closed(0.2), seed=0)
-    (disc,) = nav.obstacles_for((300.0, 250.0, 0.0), 5.0)  # 40 from the centre: inside the inflated disc
+    (disc,) = nav.obstacles_for((300.0, 250.0, 0.0), 50.0)  # 40 from the centre: inside the inflated disc
     assert_allclose(disc[2], 40.0 - 2 * 2.0 / 0.5)
-    (disc,) = nav.obstacles_for((275.0, 250.0, 0.0), 5.0)  # within the map's disc (a drifted odometry)
+    (disc,) = nav.obstacles_for((275.0, 250.0, 0.0), 50.0)  # within the map's disc (a drifted odometry)
     assert_allclose(disc[2], 15.0 - 8.0 - 1e-3)
 
 
@@ -157,6 +165,7 @@ def test_an_inflated_disc_stops_short_of_the_robot():
 @given(st.floats(0.0, 0.2), st.floats(0.0, 10.0), st.floats(210.0, 250.0), st.floats(-30.0, 30.0),
        st.floats(10.0, 35.0), st.integers(0, 5))
 def test_a_closed_loop_trajectory_never_enters_an_inflated_disc(noise, sigma, ox, oy, r, seed):
+    # sigma: the odometry's position error at the decision (its covariance, isotropic, heading exact).
     # The setting where it is guaranteed: the leg driven without noise (the tracker then drives the plan),
     # whatever the noise the robot's model assumes for the inflation and whatever the odometry's sigma.
     from world_sim.sim.robot import Motion, drive
@@ -164,13 +173,18 @@ def test_a_closed_loop_trajectory_never_enters_an_inflated_disc(noise, sigma, ox
     pose = (150.0, 250.0, 0.0)
     nav = Navigator(config=_closed(noise, ((ox, 250.0 + oy, r),)), seed=seed)
     rel, b = ramp(seed, np.asarray(pose))
-    d = nav.decide(pose, rel, b, pose_sigma=sigma)
+    cov = np.diag([sigma ** 2 / 2, sigma ** 2 / 2, 0.0])
+    d = nav.decide(pose, rel, b, pose_cov=cov)
     assert d.state == "navigating"
-    discs = np.asarray(nav.obstacles_for(pose, sigma))
+    # The discs of the plan driven: inflated at least for a straight leg, more if its own leg needed more.
+    discs = np.asarray(d.obstacles)
+    assert discs[0, 2] >= nav.obstacles_for(pose, nav.inflation_for(pose, cov))[0][2]
     assert np.all(discs[:, 2] >= r)
     leg = drive(pose, d.plan.controls, step=0.5, epoch_duration=1.0, target=(900.0, 900.0), epsilon=1.0,
                 motion=Motion(tracking="closed_loop", actuation_noise=0.0, odometry_noise=0.0, v_min=2.0,
                               v_max=10.0, omega_max=0.5))
     for cx, cy, cr in discs:
         assert np.min(np.hypot(leg.trajectory[:, 0] - cx, leg.trajectory[:, 1] - cy)) >= cr - 1e-6
-    assert np.hypot(*(d.waypoint - discs[0, :2])) > discs[0, 2]
+    # The waypoint was chosen outside the first (straight-leg) inflation.
+    first = nav.obstacles_for(pose, nav.inflation_for(pose, cov))[0]
+    assert np.hypot(d.waypoint[0] - first[0], d.waypoint[1] - first[1]) > first[2]

@@ -54,3 +54,19 @@ def test_bad_arguments_are_named():
         odometry_update((0, 0, 0), np.zeros((3, 3)), 1.0, 0.0, odometry_noise=-0.1)
     with pytest.raises(ValueError, match=r"^cov: expected shape \(3, 3\), got \(3,\)$"):
         position_sigma(np.zeros(3))
+
+
+@given(st.floats(0, 0.3), st.floats(-0.5, 0.5), st.floats(0.5, 12.0))
+def test_the_prediction_is_the_covariance_the_odometry_will_have(noise, omega, duration):
+    from robot_navigator.odometry import predicted_sigma
+
+    controls = np.array([[8.0, omega, duration], [6.0, -omega, 1.3]])
+    pose, cov = (10.0, 20.0, 0.4), np.diag([1.0, 0.5, 0.02])
+    sigmas = [position_sigma(cov)]
+    for v, w, d in controls:
+        n = max(1, int(np.ceil(d / 0.5 - 1e-9)))
+        for _ in range(n):
+            pose, cov = odometry_update(pose, cov, v * d / n, w * d / n, odometry_noise=noise)
+        sigmas.append(position_sigma(cov))
+    got = predicted_sigma((10.0, 20.0, 0.4), np.diag([1.0, 0.5, 0.02]), controls, step=0.5, odometry_noise=noise)
+    assert_allclose(got, max(sigmas))

@@ -72,11 +72,11 @@ def test_the_tracking_sigma_is_proportional_to_the_noise(noise, factor, leg):
 
 def test_the_inflation_adds_its_parts_in_variance():
     assert tracking_sigma(actuation_noise=0.0, v_max=10, omega_max=0.5, step=0.5, leg_length=300) == 0.0
-    assert inflation(actuation_noise=0.0, odometry_noise=0.0, pose_sigma=0.0, v_max=10, omega_max=0.5, step=0.5,
+    assert inflation(actuation_noise=0.0, odometry_sigma=0.0, v_max=10, omega_max=0.5, step=0.5,
                      leg_length=300) == 0.0
-    got = inflation(actuation_noise=0.0, odometry_noise=0.1, pose_sigma=4.0, v_max=10, omega_max=0.5, step=0.5,
-                    leg_length=300)
-    assert_allclose(got, INFLATION_SIGMAS * math.hypot(4.0, 0.1 * math.sqrt(300 * 10 * 0.5)))
+    got = inflation(actuation_noise=0.1, odometry_sigma=4.0, v_max=10, omega_max=0.5, step=0.5, leg_length=300)
+    track = tracking_sigma(actuation_noise=0.1, v_max=10, omega_max=0.5, step=0.5, leg_length=300)
+    assert_allclose(got, INFLATION_SIGMAS * math.hypot(4.0, track))
     along = tracking_sigma(actuation_noise=0.1, v_max=10, omega_max=0.5, step=0.5, leg_length=300)
     across = tracking_sigma(actuation_noise=0.1, v_max=10, omega_max=0.5, step=0.5, leg_length=0)
     assert_allclose(along ** 2 - across ** 2, 0.01 * 300 * 10 * 0.5)
@@ -84,13 +84,11 @@ def test_the_inflation_adds_its_parts_in_variance():
 
 @pytest.mark.parametrize("kwargs, message", [
     (dict(actuation_noise=-0.1), "actuation_noise: must be >= 0, got -0.1"),
-    (dict(odometry_noise=-1.0), "odometry_noise: must be >= 0, got -1.0"),
-    (dict(pose_sigma=float("nan")), "pose_sigma: must be >= 0, got nan"),
+    (dict(odometry_sigma=float("nan")), "odometry_sigma: must be >= 0, got nan"),
     (dict(leg_length=-5.0), "leg_length: must be >= 0, got -5.0"),
 ])
 def test_bad_inflation_arguments_are_named(kwargs, message):
-    args = dict(actuation_noise=0.1, odometry_noise=0.1, pose_sigma=0.0, v_max=10.0, omega_max=0.5, step=0.5,
-                leg_length=100.0)
+    args = dict(actuation_noise=0.1, odometry_sigma=0.0, v_max=10.0, omega_max=0.5, step=0.5, leg_length=100.0)
     with pytest.raises(ValueError, match=f"^{message}$"):
         inflation(**{**args, **kwargs})
 

@@ -33,7 +33,6 @@ from typing import Any, Union
 
 import numpy as np
 
-from robot_navigator.odometry import position_sigma
 from world_sim.mission.summary import (finish_results, new_motion_results, new_results, record_decision, record_leg,
                                        record_motion)
 from world_sim.sim.ranging import Heard, hear_sensors
@@ -63,15 +62,15 @@ class AskNavigator:
         The robot's odometry pose (odometry frame; the true pose while motion and odometry are exact).
     heard : Heard
         The sensors within range of the true pose: body-frame offsets and beliefs (ids for the trace only).
-    pose_sigma : float or None
-        The odometry's position error, one sigma (:func:`robot_navigator.odometry.position_sigma`);
-        None for the paper's exact robot (no motion model set).
+    pose_cov : ndarray, shape (3, 3), or None
+        The odometry's covariance of (x, y, yaw) (:mod:`robot_navigator.odometry`); None for the paper's
+        exact robot (no motion model set).
     """
 
     epoch: int
     pose: Pose
     heard: Heard
-    pose_sigma: float | None = None
+    pose_cov: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -367,8 +366,8 @@ class MissionCore:
         heard = hear_sensors(self.world.positions, self.belief, self.world.alive, self.pose,
                              robot_range=s.robot_range, noise=s.loc_noise, rng=self._ranging)
         self.phase = _DECIDING
-        sigma = None if self._motion.ideal else position_sigma(self.odometry_cov)
-        return AskNavigator(epoch=self.world.epoch, pose=self.odometry_pose, heard=heard, pose_sigma=sigma)
+        cov = None if self._motion.ideal else self.odometry_cov.copy()
+        return AskNavigator(epoch=self.world.epoch, pose=self.odometry_pose, heard=heard, pose_cov=cov)
 
     def _advance(self, epochs: int) -> list[Action]:
         self._epochs_left = epochs

@@ -107,7 +107,7 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None, bag_path: 
             if isinstance(action, AskNavigator):
                 heard = action.heard
                 decision = navigator.decide(action.pose, heard.rel, heard.beliefs, epoch=action.epoch,
-                                            pose_sigma=action.pose_sigma)
+                                            pose_cov=action.pose_cov)
                 if keep_decisions and decision.state != "waiting":
                     decisions.append({"epoch": action.epoch, "pose": action.pose, "decision": decision,
                                       "positions": world.positions.copy(), "belief": core.belief.copy(),

@@ -62,8 +62,8 @@ class NavigatorLink:
         self._payload = {"epoch": a.epoch, "pose": list(a.pose),
                          "sensors": [{"rel": [float(r[0]), float(r[1])], "belief": float(b)}
                                      for r, b in zip(a.heard.rel, a.heard.beliefs)]}
-        if a.pose_sigma is not None:  # the odometry's error, only when the robot has a motion model
-            self._payload["pose_sigma"] = float(a.pose_sigma)
+        if a.pose_cov is not None:  # the odometry's covariance, only when the robot has a motion model
+            self._payload["pose_cov"] = [float(v) for v in np.asarray(a.pose_cov).reshape(9)]
         self.resend()
 
     def resend(self) -> None:

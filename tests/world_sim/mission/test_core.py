@@ -220,8 +220,6 @@ def _noisy_core(**keys):
 
 
 def test_the_navigator_is_given_the_odometry_and_hears_from_the_true_pose():
-    from robot_navigator.odometry import position_sigma
-
     core = _noisy_core(actuation_noise=0.1, odometry_noise=0.2, tracking="closed_loop")
     asks = []
 
@@ -233,7 +231,8 @@ def test_the_navigator_is_given_the_odometry_and_hears_from_the_true_pose():
     assert len(asks) > 3
     for a, true, odo, cov, positions in asks[1:]:
         assert a.pose == odo and a.pose != true
-        assert a.pose_sigma == position_sigma(cov) and a.pose_sigma > 0
+        np.testing.assert_array_equal(a.pose_cov, cov)
+        assert a.pose_cov[0, 0] > 0
         off = positions[a.heard.ids] - np.asarray(true[:2])
         c, s = np.cos(true[2]), np.sin(true[2])
         np.testing.assert_allclose(a.heard.rel, np.column_stack([c * off[:, 0] + s * off[:, 1],
@@ -248,7 +247,7 @@ def test_the_paper_robot_carries_no_odometry_fields():
     core = _core()
     log = _drive(core, lambda a: {"waypoint": [a.pose[0] + 5, a.pose[1] + 5], "controls": _straight()},
                  beliefs=np.full(30, 0.5))
-    assert all(a.pose_sigma is None for a in log if isinstance(a, AskNavigator))
+    assert all(a.pose_cov is None for a in log if isinstance(a, AskNavigator))
     assert not {"odometry", "tracking_error", "odometry_error", "collisions"} & set(core.results(wall_s=0.0))
 
 

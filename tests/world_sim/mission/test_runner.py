@@ -91,7 +91,7 @@ def test_the_navigator_never_sees_the_target_or_absolute_sensor_positions():
     assert "target" not in {f for f in cfg.__dataclass_fields__}
     assert 321.0 not in np.asarray(cfg.bounds)
     params = list(inspect.signature(Navigator.decide).parameters)
-    assert params == ["self", "pose", "rel_points", "beliefs", "epoch", "pose_sigma"]
+    assert params == ["self", "pose", "rel_points", "beliefs", "epoch", "pose_cov"]
     import ast
 
     import robot_navigator.navigator as nav
