@@ -168,7 +168,8 @@ def mission_markers(*, sensor_positions: np.ndarray, beliefs: np.ndarray,
                     sensor_size: float = 4.0,
                     line_width: float = 1.0,
                     targets: np.ndarray | None = None,
-                    visited: Sequence[bool] | None = None) -> MarkerArray:
+                    visited: Sequence[bool] | None = None,
+                    odometry: np.ndarray | None = None) -> MarkerArray:
     """RViz markers of a mission: sensors coloured by belief, target, obstacles, path, waypoints.
 
     One marker per layer, each with its own namespace and id 0, so republishing
@@ -196,18 +197,20 @@ def mission_markers(*, sensor_positions: np.ndarray, beliefs: np.ndarray,
         Several or moving targets, where they are now (new: a ``targets`` layer).
     visited : sequence of bool, shape (K,), optional
         Which of ``targets`` the robot has visited (drawn green; the others red).
+    odometry : ndarray, shape (P, 2) or (P, 3), optional
+        The robot's odometry positions (a robot with a motion model), one more LINE_STRIP.
 
     Returns
     -------
     MarkerArray
         Namespaces ``sensors`` (SPHERE_LIST), ``target`` (SPHERE), ``obstacles``
-        (LINE_LIST), ``trajectory`` (LINE_STRIP), ``waypoints`` (POINTS), in that order, and with
-        ``targets`` a last ``targets`` (SPHERE_LIST).
+        (LINE_LIST), ``trajectory`` (LINE_STRIP), ``waypoints`` (POINTS), in that order, then
+        ``odometry`` (LINE_STRIP) when given, and with ``targets`` a last ``targets`` (SPHERE_LIST).
     """
     header = _header(frame_id, stamp)
     layers = marker_layers(sensor_positions=sensor_positions, beliefs=beliefs, target=target, obstacles=obstacles,
                            trajectory=trajectory, waypoints=waypoints, sensor_size=sensor_size,
-                           line_width=line_width, targets=targets, visited=visited)
+                           line_width=line_width, targets=targets, visited=visited, odometry=odometry)
     return MarkerArray(markers=[_layer_marker(header, layer) for layer in layers])
 
 

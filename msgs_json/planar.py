@@ -173,7 +173,7 @@ def marker_layers(*, sensor_positions: np.ndarray, beliefs: np.ndarray, target: 
                   obstacles: Sequence[Sequence[float]] | np.ndarray = (), trajectory: np.ndarray | None = None,
                   waypoints: np.ndarray | None = None, sensor_size: float = 4.0,
                   line_width: float = 1.0, targets: np.ndarray | None = None,
-                  visited: Sequence[bool] | None = None) -> list[MarkerLayer]:
+                  visited: Sequence[bool] | None = None, odometry: np.ndarray | None = None) -> list[MarkerLayer]:
     """The mission drawing's layers: sensors by belief, target, obstacles, trajectory, waypoints.
 
     Parameters as :func:`msgs_json.conversions.mission_markers` (which builds its MarkerArray from these).
@@ -184,7 +184,9 @@ def marker_layers(*, sensor_positions: np.ndarray, beliefs: np.ndarray, target: 
     list of MarkerLayer
         Namespaces ``sensors`` (SPHERE_LIST), ``target`` (SPHERE), ``obstacles`` (LINE_LIST),
         ``trajectory`` (LINE_STRIP), ``waypoints`` (POINTS), in that order; an empty or absent layer
-        is a DELETE (viewers also reject LINE_STRIPs of < 2 points). With ``targets``, a last layer
+        is a DELETE (viewers also reject LINE_STRIPs of < 2 points). With ``odometry`` (the robot's odometry
+        positions, shape (P, 2) or (P, 3), for a robot with a motion model) a sixth, ``odometry``
+        (LINE_STRIP); without it there is no such layer at all. With ``targets``, a last layer
         ``targets`` (SPHERE_LIST): red while unvisited, green once visited.
     """
     size = finite(sensor_size, "sensor_size")
@@ -203,6 +205,9 @@ def marker_layers(*, sensor_positions: np.ndarray, beliefs: np.ndarray, target: 
     traj = None if trajectory is None else array(trajectory, "trajectory", (None, None))
     if traj is not None and traj.shape[1] not in (2, 3):
         raise ValueError(f"trajectory: expected shape (P, 2) or (P, 3), got {traj.shape}")
+    odo = None if odometry is None else array(odometry, "odometry", (None, None))
+    if odo is not None and odo.shape[1] not in (2, 3):
+        raise ValueError(f"odometry: expected shape (P, 2) or (P, 3), got {odo.shape}")
     wps = None if waypoints is None else array(waypoints, "waypoints", (None, 2))
     tgt = None if target is None else array(target, "target", (2,))
 
@@ -221,6 +226,10 @@ def marker_layers(*, sensor_positions: np.ndarray, beliefs: np.ndarray, target: 
         MarkerLayer(ns="waypoints", kind=POINTS, scale=(size, size, 0.0), color=(0.1, 0.4, 0.95, 1.0),
                     points=wps) if wps is not None and len(wps) else gone("waypoints", POINTS),
     ]
+    if odo is not None:
+        layers.append(MarkerLayer(ns="odometry", kind=LINE_STRIP, scale=(width, 0.0, 0.0),
+                                  color=(0.2, 0.6, 0.95, 1.0), points=odo[:, :2]) if len(odo) >= 2
+                      else gone("odometry", LINE_STRIP))
     if targets is not None:
         layers.append(_targets_layer(targets, visited, size))
     return layers

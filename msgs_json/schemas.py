@@ -95,6 +95,8 @@ _SCHEMAS: dict[str, tuple[int, _Object]] = {
     }, optional={
         # Several targets: the channels whose targets the robot has still to visit (the world's judgement).
         "unvisited": _List(_Int(hi=MAX_CHANNELS - 1), max_len=MAX_CHANNELS),
+        # The odometry's covariance of (x, y, yaw), row-major 3 x 3: the closed-loop planner inflates by it.
+        "pose_cov": _Tuple(*([_NUM] * 9)),
     })),
     "cmd": (1, _Object({
         "epoch": _EPOCH,

@@ -23,6 +23,8 @@ import numpy as np
 
 from robot_navigator.planning import Plan, plan_path
 from robot_navigator.ml_waypoint import ml_waypoint
+from robot_navigator.odometry import predicted_sigma
+from robot_navigator.tracking import inflation
 from robot_navigator.waypoint import find_waypoint
 
 __all__ = ["NavigatorConfig", "Navigator", "Decision", "corroborated"]
@@ -85,11 +87,16 @@ class NavigatorConfig:
     theta: float = 0.02
     sensor_range: float = 50.0
     d_bar: int = 10
+    # The robot's own motion model: its tracker and noise levels (the inflation of the discs comes from them).
+    tracking: str = "open_loop"
+    actuation_noise: float = 0.0
+    odometry_noise: float = 0.0
 
     #: Scenario keys a navigator takes; ``target`` and sensor positions are not among them.
     KEYS = ("obstacles", "robot_range", "kernel", "rbf_sigma", "rbf_smoothing", "waypoint_grid",
             "loc_noise", "ml_samples", "v_min", "v_max", "omega_max", "plan_iterations", "plan_step",
-            "plan_min_steps", "plan_max_steps", "goal_tolerance", "robust", "theta", "sensor_range")
+            "plan_min_steps", "plan_max_steps", "goal_tolerance", "robust", "theta", "sensor_range",
+            "tracking", "actuation_noise", "odometry_noise")
 
     @classmethod
     def from_scenario(cls, scenario: Any) -> "NavigatorConfig":
@@ -131,6 +138,8 @@ class Decision:
     heard: int
     ml_samples: np.ndarray | None = None
     channel: int | None = None
+    #: The discs (x, y, r) the plan avoids, odometry frame: the map's, inflated under closed_loop.
+    obstacles: tuple = ()
     surface_points: np.ndarray | None = field(default=None, repr=False)  # odometry frame, for figures
     smoothing: float | None = None
 
@@ -155,10 +164,9 @@ class Navigator:
         self._rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x6E6176]))
         self.decisions = 0
 
-    def _free(self, origin: np.ndarray):
-        c = self.config
-        xmin, ymin, xmax, ymax = c.bounds
-        obstacles = np.asarray(c.obstacles, dtype=float).reshape(-1, 3)
+    def _free(self, origin: np.ndarray, obstacles: tuple):
+        xmin, ymin, xmax, ymax = self.config.bounds
+        obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 3)
 
         def free(offsets: np.ndarray) -> np.ndarray:
             p = offsets + origin
@@ -169,8 +177,69 @@ class Navigator:
 
         return free
 
+    def inflation_for(self, pose: tuple[float, float, float], pose_cov: np.ndarray,
+                      controls: np.ndarray | None = None) -> float:
+        """How much ``closed_loop`` grows the discs for a leg from ``pose`` (0 otherwise).
+
+        :func:`robot_navigator.tracking.inflation` with the odometry's largest sigma along ``controls``
+        (:func:`robot_navigator.odometry.predicted_sigma` from the covariance ``pose_cov`` (3, 3)), or,
+        before there is a plan, along a straight leg of ``robot_range`` at v_max.
+        """
+        c = self.config
+        if c.tracking != "closed_loop" or not c.obstacles:
+            return 0.0
+        if controls is None:
+            controls = np.array([[c.v_max, 0.0, c.robot_range / c.v_max]])
+        controls = np.asarray(controls, dtype=float).reshape(-1, 3)
+        length = float(np.sum(controls[:, 0] * controls[:, 2]))
+        sigma = predicted_sigma(pose, pose_cov, controls, step=c.plan_step, odometry_noise=c.odometry_noise)
+        return inflation(actuation_noise=c.actuation_noise, odometry_sigma=sigma, v_max=c.v_max,
+                         omega_max=c.omega_max, step=c.plan_step, leg_length=length)
+
+    def obstacles_for(self, pose: tuple[float, float, float], grow: float) -> tuple:
+        """The discs a decision plans against: the map's, each radius grown by ``grow``.
+
+        Never to within ``2 v_min / omega_max`` of the robot (the full circle at v_min it may need to turn
+        away) and never below the map's radius. A disc that would hold the robot's own odometry position --
+        it is not in an obstacle, whatever its drifted map says, and the planner needs a free start --
+        shrinks to ``2 v_min / omega_max`` short of it (or goes, if none is left). The paper's exact robot
+        (``grow`` 0) is never inside one, so its discs are the map's.
+        """
+        c = self.config
+        if not c.obstacles:
+            return c.obstacles
+        turn = 2.0 * c.v_min / c.omega_max
+        out = []
+        for ox, oy, r in c.obstacles:
+            dist = math.hypot(pose[0] - ox, pose[1] - oy)
+            radius = min(r + grow, max(r, dist - turn)) if grow > 0 else r
+            if dist - 1e-3 <= radius:
+                radius = dist - turn - 1e-3
+            if radius > 0:
+                out.append((ox, oy, radius))
+        out = tuple(out)
+        return c.obstacles if out == tuple(c.obstacles) else out
+
+    def _bounds_for(self, pose: tuple[float, float, float]) -> tuple[float, float, float, float]:
+        # A noisy robot (or its odometry) may leave the area: the bounds then take it in, with room for a
+        # full turn at v_max, so that it can plan its way back.
+        c = self.config
+        xmin, ymin, xmax, ymax = c.bounds
+        x, y = pose[0], pose[1]
+        if xmin <= x <= xmax and ymin <= y <= ymax:
+            return c.bounds
+        pad = 2.0 * c.v_max / c.omega_max
+        return (min(xmin, x - pad), min(ymin, y - pad), max(xmax, x + pad), max(ymax, y + pad))
+
+    def _plan(self, pose: tuple[float, float, float], waypoint: np.ndarray, discs: tuple, seed: int) -> Plan:
+        c = self.config
+        return self.planner(pose, (float(waypoint[0]), float(waypoint[1])), bounds=self._bounds_for(pose),
+                            obstacles=discs, v_min=c.v_min, v_max=c.v_max, omega_max=c.omega_max, step=c.plan_step,
+                            min_steps=c.plan_min_steps, max_steps=c.plan_max_steps, iterations=c.plan_iterations,
+                            goal_tolerance=c.goal_tolerance, seed=seed)
+
     def decide(self, pose: tuple[float, float, float], rel_points: np.ndarray, beliefs: np.ndarray, *,
-               epoch: int = 0, unvisited: Sequence[int] | None = None) -> Decision:
+               epoch: int = 0, unvisited: Sequence[int] | None = None, pose_cov: Any = None) -> Decision:
         """Fit the belief surface, choose the waypoint and plan to it.
 
         Parameters
@@ -184,18 +253,22 @@ class Navigator:
             Only for bookkeeping.
         unvisited : sequence of int, optional
             With (M, K) beliefs: the channels still to visit (all when None).
+        pose_cov : array-like, shape (3, 3) or (9,), optional
+            The odometry's covariance (None: exact); under ``closed_loop`` the discs are inflated by
+            :meth:`inflation_for` it, and if the plan found needs more (its own turns and length), the leg
+            is planned once more, with the same seed, against discs inflated for that plan.
         """
         rel = np.asarray(rel_points, dtype=float).reshape(-1, 2)
         beliefs = np.asarray(beliefs, dtype=float)
         if beliefs.ndim == 2:
-            return self._decide_channels(pose, rel, beliefs, unvisited)
+            return self._decide_channels(pose, rel, beliefs, unvisited, pose_cov)
         beliefs = beliefs.reshape(-1)
         if rel.shape[0] != beliefs.shape[0]:
             raise ValueError(f"beliefs: expected {rel.shape[0]} values, got {beliefs.shape[0]}")
-        return self._decide(pose, rel, beliefs)
+        return self._decide(pose, rel, beliefs, pose_cov=pose_cov)
 
     def _decide_channels(self, pose: tuple[float, float, float], rel: np.ndarray, beliefs: np.ndarray,
-                         unvisited: Sequence[int] | None) -> Decision:
+                         unvisited: Sequence[int] | None, pose_cov: Any = None) -> Decision:
         """The decision with one belief per channel, shape (M, K): the best unvisited channel's."""
         m, k = beliefs.shape
         if m != rel.shape[0]:
@@ -212,7 +285,7 @@ class Navigator:
                 best, best_belief = ch, top
         if best is None:
             return Decision(state="waiting", waypoint=None, waypoint_belief=0.0, plan=None, heard=m)
-        decision = self._decide(pose, rel[kept[best]], beliefs[kept[best], best], trusted=True)
+        decision = self._decide(pose, rel[kept[best]], beliefs[kept[best], best], trusted=True, pose_cov=pose_cov)
         return dataclasses.replace(decision, channel=best)
 
     def _trusted(self, rel: np.ndarray, beliefs: np.ndarray) -> np.ndarray:
@@ -223,8 +296,9 @@ class Navigator:
         return np.ones(rel.shape[0], dtype=bool)
 
     def _decide(self, pose: tuple[float, float, float], rel: np.ndarray, beliefs: np.ndarray, *,
-                trusted: bool = False) -> Decision:
-        """One channel's decision: rel (M, 2), beliefs (M,); ``trusted``: the robust filter ran already."""
+                trusted: bool = False, pose_cov: Any = None) -> Decision:
+        """One channel's decision: rel (M, 2), beliefs (M,); ``trusted``: the robust filter ran already;
+        ``pose_cov`` as in :meth:`decide`."""
         c = self.config
         if c.robust and rel.shape[0] and not trusted:
             keep = corroborated(rel, beliefs, theta=c.theta, d_bar=c.d_bar, sensor_range=c.sensor_range)
@@ -236,8 +310,11 @@ class Navigator:
         # Body frame -> odometry-aligned offsets; the surface lives in offsets from the robot.
         offsets = np.column_stack([cy * rel[:, 0] - sy * rel[:, 1], sy * rel[:, 0] + cy * rel[:, 1]])
         origin = np.array([x, y])
+        cov = np.zeros((3, 3)) if pose_cov is None else np.asarray(pose_cov, dtype=float).reshape(3, 3)
+        grow = self.inflation_for((x, y, yaw), cov)
+        discs = self.obstacles_for((x, y, yaw), grow)
         common = dict(kernel=c.kernel, sigma=c.rbf_sigma, smoothing=c.rbf_smoothing, radius=c.robot_range,
-                      grid=c.waypoint_grid, free=self._free(origin))
+                      grid=c.waypoint_grid, free=self._free(origin, discs))
         ml = None
         if c.loc_noise > 0:
             found = ml_waypoint(offsets, beliefs, noise=c.loc_noise, samples=c.ml_samples, rng=self._rng,
@@ -247,11 +324,13 @@ class Navigator:
             found = find_waypoint(offsets, beliefs, **common)
         waypoint = origin + found.xy
         seed = int(self._rng.integers(0, 2**31 - 1))
-        plan = self.planner((x, y, yaw), (float(waypoint[0]), float(waypoint[1])), bounds=c.bounds,
-                            obstacles=c.obstacles, v_min=c.v_min, v_max=c.v_max, omega_max=c.omega_max,
-                            step=c.plan_step, min_steps=c.plan_min_steps, max_steps=c.plan_max_steps,
-                            iterations=c.plan_iterations, goal_tolerance=c.goal_tolerance, seed=seed)
+        plan = self._plan((x, y, yaw), waypoint, discs, seed)
+        if grow > 0 and len(plan.controls):
+            need = self.inflation_for((x, y, yaw), cov, plan.controls)
+            if need > grow:
+                discs = self.obstacles_for((x, y, yaw), need)
+                plan = self._plan((x, y, yaw), waypoint, discs, seed)
         self.decisions += 1
         return Decision(state="navigating", waypoint=waypoint, waypoint_belief=float(found.belief), plan=plan,
-                        heard=rel.shape[0], ml_samples=ml, surface_points=offsets + origin,
+                        heard=rel.shape[0], ml_samples=ml, obstacles=discs, surface_points=offsets + origin,
                         smoothing=found.smoothing if c.rbf_smoothing == "auto" else None)

@@ -1,7 +1,8 @@
 """The robot_navigator ROS 2 node: one :meth:`Navigator.decide` per ``robot/neighbours`` message.
 
-Subscribes ``robot/neighbours`` (``neighbours/1``: the odometry pose and the heard sensors as body-frame
-offsets with their beliefs) and publishes
+Subscribes ``robot/neighbours`` (``neighbours/1``: the odometry pose, with the odometry's covariance
+``pose_cov`` when the robot has a motion model, and the heard sensors as body-frame offsets with their
+beliefs) and publishes
 
 - ``robot/cmd`` (``cmd/1``): the plan's controls, empty while waiting; also the waypoint, its belief and
   whether the plan reached it, so the world can log the decision it executes,
@@ -50,6 +51,7 @@ from msgs_json.wire import Wire
 from robot_navigator.navigator import Decision, Navigator, NavigatorConfig
 from robot_navigator.smoothing import AUTO, AUTO_PARAMETER
 from robot_navigator.surface import KERNELS
+from robot_navigator.tracking import TRACKING_MODES
 
 __all__ = ["RobotNavigatorNode", "declare_navigator_parameters", "config_from_parameters", "beliefs_of", "main"]
 
@@ -103,6 +105,8 @@ _RULES: dict[str, tuple[str, Any]] = {
     "plan_max_steps": ("must be >= plan_min_steps", lambda v, c: v >= c["plan_min_steps"]),
     "goal_tolerance": _POSITIVE, "theta": ("must be in (0, 1)", lambda v, c: 0 < v < 1),
     "sensor_range": _POSITIVE, "d_bar": _AT_LEAST_1,
+    "tracking": (f"must be one of {', '.join(TRACKING_MODES)}", lambda v, c: v in TRACKING_MODES),
+    "actuation_noise": _NON_NEGATIVE, "odometry_noise": _NON_NEGATIVE,
 }
 
 
@@ -212,7 +216,8 @@ class RobotNavigatorNode(Node):
         rel = np.asarray([s["rel"] for s in m["sensors"]], dtype=float).reshape(-1, 2)
         try:
             beliefs, unvisited = beliefs_of(m)
-            decision = self.navigator.decide(pose, rel, beliefs, epoch=epoch, unvisited=unvisited)
+            decision = self.navigator.decide(pose, rel, beliefs, epoch=epoch, unvisited=unvisited,
+                                             pose_cov=m.get("pose_cov"))
         except ValueError as exc:
             self.wire.reject("neighbours", exc, reason="neighbours:navigator")
             return

@@ -10,7 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from msgs_json.planar import (DELETE, LINE_LIST, SPHERE_LIST, belief_colors, marker_layers, quaternion_yaw,
+from msgs_json.planar import (DELETE, LINE_LIST, LINE_STRIP, SPHERE_LIST, belief_colors, marker_layers, quaternion_yaw,
                               yaw_quaternion)
 
 
@@ -65,3 +65,15 @@ def test_several_targets_add_a_layer_coloured_by_visit_and_leave_the_paper_s_lay
         marker_layers(sensor_positions=pos, beliefs=bel, targets=np.zeros((2, 2)), visited=[True] * 3)
     assert_allclose(shown_belief(np.array([[0.1, 0.5], [0.3, 0.2]])), [0.5, 0.3])
     assert shown_belief(bel) is not None and np.array_equal(shown_belief(bel), bel)
+
+
+def test_the_odometry_layer_is_there_only_when_given():
+    common = dict(sensor_positions=np.zeros((0, 2)), beliefs=np.zeros(0),
+                  trajectory=np.array([[0.0, 0.0], [1.0, 1.0]]))
+    assert "odometry" not in [x.ns for x in marker_layers(**common)]
+    layers = marker_layers(**common, odometry=np.array([[0.0, 0.0, 0.1], [1.5, 0.5, 0.2]]))
+    assert layers[-1].ns == "odometry" and layers[-1].kind == LINE_STRIP
+    np.testing.assert_allclose(layers[-1].points, [[0.0, 0.0], [1.5, 0.5]])
+    assert marker_layers(**common, odometry=np.zeros((1, 3)))[-1].action == DELETE
+    with pytest.raises(ValueError, match=r"^odometry: expected shape \(P, 2\) or \(P, 3\), got \(2, 4\)$"):
+        marker_layers(**common, odometry=np.zeros((2, 4)))

@@ -29,7 +29,7 @@ QUICK = Scenario(n_sensors=40, area_width=200.0, area_height=200.0, target=(150.
 def _system(ros, scenario, *, sensors=None, trace=None, key=None, **kw):
     setup = setup_mission(scenario)
     s = setup.scenario
-    core = MissionCore(scenario=s, world=setup.world, ranging_rng=setup.streams.ranging,
+    core = MissionCore(scenario=s, world=setup.world, **setup.streams.core_streams(),
                        d_bar_stats=setup.d_bar_stats, count_implausible=False)
     node = ros.add(WorldSimNode(core=core, trace=trace, context=ros.context, parameter_services=False, key=key,
                                 **kw))
@@ -58,6 +58,22 @@ def test_lockstep_equals_run_mission(ros, tmp_path, latency):
     assert got["transport"]["missed_tx"] == 0 and got["transport"]["rejected"] == {}
     if latency:  # every epoch waited for its delayed delivery
         assert got["transport"]["epoch_ms_median"] >= 1000 * latency
+
+
+def test_lockstep_with_noisy_motion_and_closed_loop_tracking_equals_run_mission(ros, tmp_path):
+    # The odometry pose and its sigma travel in robot/neighbours, the plan back in robot/cmd; the world
+    # drives it with the tracker and the noise streams as run_mission does.
+    s = QUICK.replace(actuation_noise=0.1, odometry_noise=0.1, tracking="closed_loop",
+                      obstacles=((80.0, 80.0, 15.0),))
+    ref = run_mission(s, trace_path=str(tmp_path / "ref.jsonl"))
+    node = _system(ros, s, trace=TraceWriter(tmp_path / "ros.jsonl", s.to_dict()))
+    assert ros.spin_until(node.done.done, timeout=60)
+    got = node.results
+    assert len(ref["waypoints"]) >= 2 and ref["odometry_error"]["final"] > 0
+    for key in ("success", "reason", "waypoints", "trajectory", "odometry", "tracking_error", "odometry_error",
+                "collisions", "controls", "epochs", "path_length", "scenario"):
+        assert got[key] == ref[key], key
+    assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
 
 
 def test_discovery_timeout_names_the_missing_sensors(ros):
@@ -139,7 +155,7 @@ def test_needs_a_core_not_started(ros):
     setup = setup_mission(Scenario(n_sensors=5, d_bar=3))
     with pytest.raises(ValueError, match=r"core: expected a MissionCore, got World"):
         WorldSimNode(core=setup.world, context=ros.context)
-    core = MissionCore(scenario=setup.scenario, world=setup.world, ranging_rng=setup.streams.ranging)
+    core = MissionCore(scenario=setup.scenario, world=setup.world, **setup.streams.core_streams())
     core.start(np.zeros(5))
     with pytest.raises(ValueError, match=r"core: expected a mission not started, got one deciding"):
         WorldSimNode(core=core, context=ros.context)

@@ -105,7 +105,7 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None, bag_path: 
     t0 = time.perf_counter()
     setup = setup_mission(scenario)
     s, world = setup.scenario, setup.world
-    core = MissionCore(scenario=s, world=world, ranging_rng=setup.streams.ranging, d_bar_stats=setup.d_bar_stats)
+    core = MissionCore(scenario=s, world=world, **setup.streams.core_streams(), d_bar_stats=setup.d_bar_stats)
     navigator = Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed, planner=planner)
     swarm = InProcessSwarm(s, world)
     observers = list(observers)
@@ -126,7 +126,7 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None, bag_path: 
             if isinstance(action, AskNavigator):
                 heard = action.heard
                 decision = navigator.decide(action.pose, heard.rel, heard.beliefs, epoch=action.epoch,
-                                            unvisited=action.unvisited)
+                                            unvisited=action.unvisited, pose_cov=action.pose_cov)
                 if keep_decisions and decision.state != "waiting":
                     decisions.append({"epoch": action.epoch, "pose": action.pose, "decision": decision,
                                       "positions": world.positions.copy(), "belief": core.belief.copy(),

@@ -73,6 +73,8 @@ class NavigatorLink:
         self._payload = {"epoch": a.epoch, "pose": list(a.pose), "sensors": _heard_sensors(a)}
         if a.unvisited is not None:
             self._payload["unvisited"] = list(a.unvisited)
+        if a.pose_cov is not None:  # the odometry's covariance, only when the robot has a motion model
+            self._payload["pose_cov"] = [float(v) for v in np.asarray(a.pose_cov).reshape(9)]
         self.resend()
 
     def resend(self) -> None:

@@ -51,6 +51,9 @@ def test_round_trip_through_dict():
     ("packet_loss=2", r"^packet_loss: must be in \[0, 1\]"),
     ("rbf_smoothing=-0.1", r"^rbf_smoothing: must be >= 0 or auto \(-1 as a ROS parameter\), got -0.1$"),
     ("rbf_smoothing=loo", r"^rbf_smoothing: expected a number >= 0 or auto, got 'loo'$"),
+    ("tracking=pid", r"^tracking: must be one of open_loop, closed_loop, got 'pid'$"),
+    ("actuation_noise=-0.1", r"^actuation_noise: must be >= 0, got -0.1$"),
+    ("odometry_noise=x", r"^odometry_noise: expected a number, got 'x'$"),
 ])
 def test_bad_values_name_the_key(item, match):
     with pytest.raises(ScenarioError, match=match) as info:

@@ -13,6 +13,7 @@ fig9_ml_paths.png      maximum-likely paths under localisation noise d, beside d
 smoothing_density.png  path ratio and decision time against density, rbf_smoothing 0 / 0.01 /
                        auto (beyond the paper; from the sweeps' CSVs in docs/sweeps)
 shadows_network.png    beyond the paper: one mission among discs, radio through them and blocked by them
+fig_tracking.png       noisy motion: open loop beside Kanayama's closed-loop tracker (beyond the paper)
 =====================  =====================================================================
 
 Modules: :mod:`.analyses` (what each figure shows, computed; :func:`make_figures`), :mod:`.network`
