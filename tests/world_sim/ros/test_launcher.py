@@ -493,3 +493,23 @@ def test_lockstep_launch_equals_run_mission_with_three_moving_targets(tmp_path):
     sec = got["security"]
     assert sec["sensors"]["strict_path"] == sec["world"]["strict_path"] == 0  # K beliefs stay on the fast path
     assert sum(v for k, v in sec["total"].items() if k.startswith("rejected_")) == 0
+
+
+def test_lockstep_launch_equals_run_mission_with_every_key_of_the_world_in_the_way(tmp_path):
+    """Issue 11's keys at once: discs that block radio and sensing, noisy motion tracked in closed loop from
+    odometry, and the smoothing chosen by leave-one-out at each decision."""
+    s = QUICK.replace(obstacles=((80.0, 80.0, 20.0), (150.0, 125.0, 8.0), (60.0, 140.0, 15.0)),
+                      obstacles_block_radio=True, actuation_noise=0.1, odometry_noise=0.1, tracking="closed_loop",
+                      rbf_smoothing="auto")
+    ref = run_mission(s, trace_path=str(tmp_path / "ref.jsonl"))
+    got = launch(s, LaunchOptions(lockstep=True, processes=2, domain_id=fresh_domain_id()),
+                 out=str(tmp_path / "results.json"), trace=str(tmp_path / "ros.jsonl"))
+    assert ref["waypoints"] and ref["shadows"]["blocked_pairs"] > 0 and ref["odometry_error"]["max"] > 0
+    assert len(ref["rbf_smoothing_chosen"]) == len(ref["waypoints"]), "every key must bite"
+    on_disk = json.loads((tmp_path / "results.json").read_text())
+    for key in ("success", "reason", "epochs", "waypoints", "waypoint_beliefs", "trajectory", "controls",
+                "odometry", "tracking_error", "odometry_error", "collisions", "shadows", "rbf_smoothing_chosen",
+                "first_aware_epoch", "messages", "deliveries", "scenario"):
+        assert got[key] == ref[key], key
+        assert on_disk[key] == json.loads(json.dumps(ref[key])), key
+    assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
