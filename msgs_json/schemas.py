@@ -100,6 +100,10 @@ _SCHEMAS: dict[str, tuple[int, _Object]] = {
         "message": _Str(),
     })),
     "epoch": (1, _Object({"epoch": _EPOCH, "done": _Bool(), "reason": _Str()})),
+    # The world's mission config, latched, for sensor hosts started by hand to check before they start:
+    # a digest of the resolved scenario, its d_bar and size, and the key's fingerprint (never the key).
+    "config": (1, _Object({"digest": _Str(max_len=64), "n_sensors": _Int(lo=1), "d_bar": _Int(lo=1),
+                           "seed": _Int(), "key_fingerprint": _Nullable(_Str(max_len=64))})),
 }
 
 #: Message kinds, in the order of the design document.

@@ -7,7 +7,7 @@ imports rclpy.
 from __future__ import annotations
 
 __all__ = ["sensor_topic", "SENSOR_LEAVES", "NEIGHBOURS", "CMD", "WAYPOINT", "PLAN", "STATUS", "EPOCH",
-           "ROBOT_POSE", "MARKERS", "CLOCK"]
+           "ROBOT_POSE", "MARKERS", "CLOCK", "CONFIG"]
 
 #: The leaves of a sensor's topics: its belief out (``tx``), its neighbours' beliefs and its detection in.
 SENSOR_LEAVES = ("tx", "rx", "detect")
@@ -23,6 +23,8 @@ PLAN = "robot/plan"
 STATUS = "mission/status"
 #: world, ``epoch/1``.
 EPOCH = "world/epoch"
+#: world, ``config/1`` (latched, unsigned): what a sensor host started by hand checks before it starts.
+CONFIG = "world/config"
 #: world, geometry_msgs/PoseStamped (the true pose).
 ROBOT_POSE = "world/robot_pose"
 #: world, visualization_msgs/MarkerArray.

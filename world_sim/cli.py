@@ -2,6 +2,7 @@
 
     swarmnav run      the mission in one process (the reference implementation)
     swarmnav launch   the mission as a ROS 2 system (world_sim, robot_navigator, N sensor_agent nodes)
+    swarmnav worker   sensor nodes A..B on this host, for a launch with --workers remote
     swarmnav inspect  the live ROS graph, and a decoded echo of a topic
     swarmnav figures  regenerate the paper's figures
     swarmnav sweep    Monte Carlo over a parameter grid
@@ -147,6 +148,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     for name, module, help_text in (
             ("launch", "world_sim.ros.launcher", "run the mission as a ROS 2 system"),
+            ("worker", "world_sim.ros.worker_cli", "host sensor nodes A..B here for a launch --workers remote"),
             ("inspect", "world_sim.ros.inspect", "list the live ROS graph; echo a topic decoded"),
             ("figures", "world_sim.tools.figures.cli", "regenerate the paper's figures"),
             ("sweep", "world_sim.tools.sweep", "Monte Carlo over a parameter grid"),

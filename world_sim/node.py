@@ -18,13 +18,17 @@ import rclpy
 from rclpy.node import Node
 from rclpy.task import Future
 
-from msgs_json import SwarmKey
-from msgs_json.ros import AUTO_KEY, declare_checked, resolve_key, run_node
+from std_msgs.msg import String
+
+from msgs_json import SwarmKey, encode, topics
+from msgs_json.cdr import to_cdr
+from msgs_json.ros import AUTO_KEY, LATCHED_QOS, declare_checked, resolve_key, run_node
 from msgs_json.wire import Wire
 from world_sim.mission.core import AskNavigator, EpochRecord, Finish, MissionCore, NextEpoch
 from world_sim.mission.results import TraceWriter, write_results
 from world_sim.ros.ledger import TxLedger
 from world_sim.ros.navigator_io import NavigatorLink, decision_of
+from world_sim.ros.remote import config_payload
 from world_sim.ros.params import (WorldNodeOptions, declare_scenario_parameters, declare_world_parameters,
                                   scenario_from_parameters)
 from world_sim.ros.sensor_io import SensorChannels
@@ -100,6 +104,9 @@ class WorldSimNode(Node):
                                       latency=self.latency)
         self.navigator = NavigatorLink(self, w, on_cmd=self._on_cmd, max_epoch=lambda: self.world.epoch)
         self.watched = WatchedTopics(self, w, core, marker_every=o.marker_every)
+        # Latched, for sensor hosts started by hand (swarmnav worker) to check before they start.
+        self._config_pub = self.create_publisher(String, topics.CONFIG, LATCHED_QOS)
+        self._config_pub.publish(to_cdr(encode("config", config_payload(s.to_dict(), w.fingerprint))))
         self._discovery_timer = self.create_timer(0.05, self._check_discovery)
         self._resend_timer = self.create_timer(self.options.resend_period / 2.0, self._resend)
         self._tick_timer = None

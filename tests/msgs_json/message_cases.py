@@ -17,6 +17,7 @@ VALID = {
     "status": {"epoch": 5, "state": "navigating", "waypoint_belief": 0.8, "waypoint": [10.0, 20.0],
                "message": "leg 3"},
     "epoch": {"epoch": 600, "done": True, "reason": "max_epochs"},
+    "config": {"digest": "ab" * 32, "n_sensors": 150, "d_bar": 9, "seed": 0, "key_fingerprint": "0123abcd"},
 }
 
 
@@ -38,6 +39,10 @@ _payloads = {
         ["waiting", "navigating", "reached", "failed"]), "waypoint_belief": st.floats(0.0, 1e6),
         "waypoint": st.none() | st.lists(_num, min_size=2, max_size=2), "message": st.text(max_size=1000)}),
     "epoch": st.fixed_dictionaries({"epoch": _nat, "done": st.booleans(), "reason": st.text(max_size=1000)}),
+    "config": st.fixed_dictionaries({"digest": st.text("0123456789abcdef", max_size=64),
+                                     "n_sensors": st.integers(1, 10**6), "d_bar": st.integers(1, 10**4),
+                                     "seed": _nat, "key_fingerprint": st.none() | st.text("0123456789abcdef",
+                                                                                          max_size=64)}),
 }
 _any_kind_payload = st.sampled_from(KINDS).flatmap(lambda k: st.tuples(st.just(k), _payloads[k]))
 

@@ -30,7 +30,7 @@ def _text(kind: str, **changes) -> str:
 
 
 def test_kinds_match_design():
-    assert KINDS == ("belief", "rx", "detect", "neighbours", "cmd", "status", "epoch")
+    assert KINDS == ("belief", "rx", "detect", "neighbours", "cmd", "status", "epoch", "config")
     assert set(VALID) == set(KINDS)
 
 

@@ -36,16 +36,18 @@ after ``dead_after`` seconds) instead of the radio failure ``swarmnav run`` simu
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import shutil
 import sys
 import tempfile
 import time
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence, TextIO
+from typing import Any, Callable, Iterator, Sequence, TextIO
 
 from sensor_agent.host import format_ids
 from world_sim.cli_common import StopFlag, check_mission_outputs, progress_printer, scenario_from_args
+from world_sim.ros.discovery import SERVER_ENV, DiscoveryServer
 from world_sim.ros.options import DOMAIN_ENV, LaunchOptions, RosDiscovery, add_launch_arguments
 from world_sim.ros.workers import WorkerPool, crash_ids, make_workers, split_ids, sum_worker_stats, worker_env
 from world_sim.sim.scenario import Scenario
@@ -226,32 +228,47 @@ def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str
     crashing = crash_ids(s) if options.failures == "crash" else []
     domain = _take_domain(s.seed, options.domain_id)
     source = options.resolved_domain_source
+    server = DiscoveryServer(options.discovery_server).start() if options.discovery == "server" else None
     if progress:
         # Said up front, so that another shell can watch the running swarm.
         origin = {"option": "from --domain-id", DOMAIN_ENV: f"from {DOMAIN_ENV}",
                   "picked": f"picked: neither --domain-id nor {DOMAIN_ENV} set"}[source]
-        stream.write(f"launch: ROS domain {domain} ({origin}), {discovery.describe()}; {s.n_sensors} sensors "
-                     f"in {options.processes} worker processes (watch with: swarmnav inspect --domain {domain})\n")
+        stream.write(f"launch: ROS domain {domain} ({origin}), {discovery.describe()}"
+                     f"{'' if server is None else f', discovery server {server.address}'}; "
+                     f"{_where_sensors(s.n_sensors, options, domain, server)} "
+                     f"(watch with: swarmnav inspect --domain {domain})\n")
         stream.flush()
-    files = _RunFiles.create(options)
-    workers = make_workers(s, processes=options.processes, domain=domain, run_dir=files.path,
-                           key_path=files.key_path if files.key is not None else None,
-                           insiders=set(setup.world.insider_ids.tolist()), crashing=crashing, env=worker_env(domain))
-    pool = WorkerPool(workers, restart=options.restart, max_restarts=options.max_restarts,
-                      worker_loss=options.worker_loss, stream=stream)
-    show = progress if callable(progress) else progress_printer(stream, 10) if progress else None
-    node, nav, worker_stats = _run_nodes(setup, options, files, pool, domain=domain, trace=trace, show=show,
-                                         stream=stream, bag=bag, observers=tuple(observers))
+    env = worker_env(domain)
+    if server is not None:
+        env[SERVER_ENV] = server.address
+    try:
+        files = _RunFiles.create(options)
+        workers = [] if options.workers == "remote" else make_workers(
+            s, processes=options.processes, domain=domain, run_dir=files.path,
+            key_path=files.key_path if files.key is not None else None,
+            insiders=set(setup.world.insider_ids.tolist()), crashing=crashing, env=env)
+        pool = WorkerPool(workers, restart=options.restart, max_restarts=options.max_restarts,
+                          worker_loss=options.worker_loss, stream=stream)
+        show = progress if callable(progress) else progress_printer(stream, 10) if progress else None
+        with _environment(SERVER_ENV, None if server is None else server.address):
+            node, nav, worker_stats = _run_nodes(setup, options, files, pool, domain=domain, trace=trace,
+                                                 show=show, stream=stream, bag=bag, observers=tuple(observers))
+    finally:
+        if server is not None:
+            server.stop()
 
     results = node.results
     # run_mission counts the links plausible_links drops; here each sensor counted its own. A worker that
-    # could not report, or was restarted (its report is of the last start only), leaves the sum unknown.
-    complete = worker_stats["complete"] and not pool.restarted
+    # could not report, or was restarted (its report is of the last start only), leaves the sum unknown;
+    # remote workers report on their own hosts (swarmnav worker prints it).
+    complete = worker_stats["complete"] and not pool.restarted and options.workers == "local"
     results["implausible_rejected"] = worker_stats["implausible_rejected"] if complete else None
     _add_security(results, nav=nav, worker_stats=worker_stats, files=files)
     results["launch"] = {
-        "processes": len(workers), "domain_id": domain, "domain_source": source,
-        "discovery": discovery.to_dict(), "lockstep": bool(options.lockstep), "dds_profile": profile,
+        "processes": len(workers), "domain_id": domain, "domain_source": source, "sensor_hosts": options.workers,
+        "discovery": {**discovery.to_dict(), "protocol": options.discovery,
+                      "server": None if server is None else server.address},
+        "lockstep": bool(options.lockstep), "dds_profile": profile,
         "workers": pool.report(), "failures": pool.failed, "worker_loss": options.worker_loss,
         "failure_mode": options.failures, "crashed": format_ids(crashing) if crashing else "",
         "total_s": time.perf_counter() - t0,
@@ -264,6 +281,33 @@ def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str
     if figure:
         _draw(results, figure, positions=setup.world.positions, beliefs=node.belief)
     return results
+
+
+def _where_sensors(n: int, options: LaunchOptions, domain: int, server: Any) -> str:
+    """The start line's word on the sensors: in P local workers, or the command that starts remote ones."""
+    if options.workers == "local":
+        return f"{n} sensors in {options.processes} worker processes"
+    auth = "--no-auth" if not options.auth else f"--key {options.key_file}"
+    ds = "" if server is None else f" --discovery server --discovery-server {server.address}"
+    return (f"{n} sensors on remote workers: start them with `swarmnav worker --ids 0-{n - 1} --domain-id {domain} "
+            f"{auth}{ds}` and this launch's --scenario/--set")
+
+
+@contextlib.contextmanager
+def _environment(name: str, value: str | None) -> Iterator[None]:
+    """``os.environ[name] = value`` meanwhile (None: left as it is), for what rcl reads at ``rclpy.init``."""
+    if value is None:
+        yield
+        return
+    before = os.environ.get(name)
+    os.environ[name] = value
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop(name, None)
+        else:
+            os.environ[name] = before
 
 
 def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: WorkerPool, *, domain: int,

@@ -22,7 +22,7 @@ from typing import Any, Mapping
 
 from world_sim.cli_common import CliError, add_mission_output_arguments, add_scenario_arguments
 
-__all__ = ["LaunchOptions", "LaunchOptionError", "add_launch_arguments", "RosDiscovery", "domain_from_env",
+__all__ = ["LaunchOptions", "LaunchOptionError", "add_launch_arguments", "add_discovery_arguments", "RosDiscovery", "domain_from_env",
            "DOMAIN_ENV", "DISCOVERY_ENV", "DISCOVERY_RANGES", "DOMAIN_SOURCES"]
 
 #: The variable rcl reads the domain from (when no domain id is given to ``rclpy.init``).
@@ -185,6 +185,16 @@ class LaunchOptions:
         are destroyed).
     dead_after : float
         Seconds a sensor may keep the world waiting before it is marked dead (>= 0; 0 = never).
+    workers : {"local", "remote"}
+        "local": ``processes`` worker subprocesses host the sensors; "remote": none, the sensors come from
+        ``swarmnav worker`` processes started by hand (on this or other hosts), and the launch waits for
+        them as it waits for local ones. Needs ``key_file`` or ``auth=False``: the workers must hold the key.
+    discovery : {"simple", "server"}
+        DDS discovery: the simple (multicast) protocol, or a Fast DDS Discovery Server that the launch
+        starts and stops (:mod:`world_sim.ros.discovery`), its clients told by ``ROS_DISCOVERY_SERVER``.
+    discovery_server : str, optional
+        With ``discovery="server"``: ``ADDRESS:PORT`` the server listens on (default 127.0.0.1 and a free
+        port); remote workers are given the same (``swarmnav worker --discovery-server``).
 
     Raises
     ------
@@ -209,6 +219,9 @@ class LaunchOptions:
     worker_loss: str = "fail"
     failures: str = "radio"
     dead_after: float = 10.0
+    workers: str = "local"
+    discovery: str = "simple"
+    discovery_server: str | None = None
 
     def __post_init__(self) -> None:
         # The order is that of the checks the command line made first, then those of launch() and the
@@ -239,6 +252,24 @@ class LaunchOptions:
                                     f"--dead-after: must be >= 0, got {self.dead_after}")
         if self.missing_tx not in ("drop", "last"):
             raise LaunchOptionError(f"missing_tx: must be 'drop' or 'last', got {self.missing_tx!r}")
+        if self.workers not in ("local", "remote"):
+            raise LaunchOptionError(f"workers: must be 'local' or 'remote', got {self.workers!r}")
+        if self.workers == "remote" and self.auth and self.key_file is None:
+            raise LaunchOptionError("workers: 'remote' needs key_file or auth=False (the workers must hold the key)",
+                                    "--workers remote: give --key FILE (the key file the workers get too) or "
+                                    "--no-auth")
+        if self.discovery not in ("simple", "server"):
+            raise LaunchOptionError(f"discovery: must be 'simple' or 'server', got {self.discovery!r}")
+        if self.discovery_server is not None:
+            from world_sim.ros.discovery import parse_server  # standard library only
+
+            if self.discovery != "server":
+                raise LaunchOptionError("discovery_server: given without discovery='server'",
+                                        "--discovery-server: give it with --discovery server")
+            try:
+                parse_server(self.discovery_server)
+            except ValueError as exc:
+                raise LaunchOptionError(f"discovery_server: {exc}", f"--discovery-server: {exc}") from None
         if self.key_file is not None:
             # Imported here for start-up speed: the msgs_json package loads the ROS message classes.
             from msgs_json import load_key
@@ -273,7 +304,8 @@ class LaunchOptions:
                        discovery_timeout=args.discovery_timeout, restart=args.restart,
                        missing_tx=args.missing_tx, dds_profile=args.dds_profile, auth=not args.no_auth,
                        key_file=args.key, worker_loss=args.worker_loss, failures=args.failures,
-                       dead_after=args.dead_after)
+                       dead_after=args.dead_after, workers=args.workers, discovery=args.discovery,
+                       discovery_server=args.discovery_server)
         except LaunchOptionError as exc:
             raise CliError(exc.cli_message) from None
         except AuthError as exc:
@@ -316,4 +348,18 @@ def add_launch_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dead-after", type=float, default=10.0, metavar="S",
                    help="seconds a sensor may keep the world waiting before it is marked dead (default 10, "
                         "0 = never)")
+    p.add_argument("--workers", choices=("local", "remote"), default="local",
+                   help="local: --processes worker processes host the sensors (default); remote: none, start "
+                        "`swarmnav worker --ids A-B` by hand on any host of the domain (needs --key or --no-auth)")
+    add_discovery_arguments(p)
     add_mission_output_arguments(p)
+
+
+def add_discovery_arguments(p: argparse.ArgumentParser) -> None:
+    """--discovery and --discovery-server, shared by ``launch`` and ``worker``."""
+    p.add_argument("--discovery", choices=("simple", "server"), default="simple",
+                   help="DDS discovery: simple (multicast; default) or a Fast DDS Discovery Server (the launch "
+                        "starts and stops it; its clients get ROS_DISCOVERY_SERVER)")
+    p.add_argument("--discovery-server", metavar="ADDRESS:PORT", default=None,
+                   help="with --discovery server: where the server listens (launch; default 127.0.0.1 and a free "
+                        "port) or is (worker; default $ROS_DISCOVERY_SERVER)")

@@ -16,7 +16,7 @@ import subprocess
 import sys
 from collections import Counter
 from pathlib import Path
-from typing import Any, Mapping, TextIO
+from typing import Any, Mapping, Sequence, TextIO
 
 import numpy as np
 
@@ -97,16 +97,19 @@ def worker_env(domain: int, base: Mapping[str, str] | None = None) -> dict[str, 
 
 
 def make_workers(scenario: Scenario, *, processes: int, domain: int, run_dir: str, key_path: str | None,
-                 insiders: set[int], crashing: list[int], env: dict[str, str]) -> list[Worker]:
-    """The workers (not started) hosting ``scenario``'s sensors in ``processes`` shares.
+                 insiders: set[int], crashing: list[int], env: dict[str, str],
+                 ids: Sequence[int] | None = None) -> list[Worker]:
+    """The workers (not started) hosting ``scenario``'s sensors (or only ``ids``) in ``processes`` shares.
 
     ``key_path`` is the swarm key file (None: unsigned); each worker's stats file goes into ``run_dir``;
     ``insiders`` lie, ``crashing`` crash at the scenario's ``failure_epoch``.
     """
     scenario_json = json.dumps(scenario.to_dict(), separators=(",", ":"))
     crash_set = set(crashing)
+    hosted = np.arange(scenario.n_sensors) if ids is None else np.asarray(sorted(int(i) for i in ids))
     workers = []
-    for w, ids in enumerate(split_ids(scenario.n_sensors, processes)):
+    for w, share in enumerate(split_ids(hosted.size, processes)):
+        ids = hosted[share].tolist()
         stats_file = os.path.join(run_dir, f"worker-{w}.json")
         argv = [sys.executable, "-m", "sensor_agent.host", "--ids", format_ids(ids), "--scenario-json",
                 scenario_json, "--domain-id", str(domain), "--parent-pid", str(os.getpid()),

@@ -27,6 +27,14 @@ from world_sim.sim.scenario import Scenario
     ({"auth": False, "key_file": "swarm.key"}, "key_file: given with auth=False"),
     ({"dead_after": -1.0}, "dead_after: must be >= 0 (0 = never), got -1.0"),
     ({"missing_tx": "keep"}, "missing_tx: must be 'drop' or 'last', got 'keep'"),
+    ({"workers": "cloud"}, "workers: must be 'local' or 'remote', got 'cloud'"),
+    ({"workers": "remote"}, "workers: 'remote' needs key_file or auth=False (the workers must hold the key)"),
+    ({"discovery": "static"}, "discovery: must be 'simple' or 'server', got 'static'"),
+    ({"discovery_server": "127.0.0.1:11811"}, "discovery_server: given without discovery='server'"),
+    ({"discovery": "server", "discovery_server": "localhost:11811"},
+     "discovery_server: expected IPV4_ADDRESS:PORT, e.g. 127.0.0.1:11811, got 'localhost:11811'"),
+    ({"discovery": "server", "discovery_server": "127.0.0.1:0"},
+     "discovery_server: expected IPV4_ADDRESS:PORT, e.g. 127.0.0.1:11811, got '127.0.0.1:0'"),
 ])
 def test_a_bad_option_is_one_line_naming_the_field(changes, message):
     with pytest.raises(LaunchOptionError) as info:
@@ -41,6 +49,8 @@ def test_a_bad_option_is_one_line_naming_the_field(changes, message):
     (["--domain-id", "300"], "--domain-id: must be in [0, 232], got 300"),
     (["--dead-after", "-1"], "--dead-after: must be >= 0, got -1.0"),
     (["--key", "swarm.key", "--no-auth"], "--key: cannot be combined with --no-auth"),
+    (["--workers", "remote"], "--workers remote: give --key FILE (the key file the workers get too) or --no-auth"),
+    (["--discovery-server", "1.2.3.4:5"], "--discovery-server: give it with --discovery server"),
 ])
 def test_the_cli_names_the_flag(argv, message, capsys):
     assert main(["launch", *argv]) == 2

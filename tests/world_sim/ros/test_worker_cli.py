@@ -1,0 +1,122 @@
+"""swarmnav worker and launch --workers remote: sensors started by hand, checked against the world's config."""
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from msgs_json import write_key
+from tests.ros_support import fresh_domain_id, ros  # noqa: F401 (fixture)
+from world_sim.cli import main
+from world_sim.mission.core import MissionCore
+from world_sim.mission.results import read_trace
+from world_sim.mission.runner import run_mission
+from world_sim.node import WorldSimNode
+from world_sim.ros.launcher import LaunchOptions, launch
+from world_sim.sim.scenario import Scenario
+from world_sim.sim.setup import setup_mission
+
+ROOT = Path(__file__).resolve().parents[3]  # the repository: subprocesses import this tree
+
+pytestmark = pytest.mark.ros
+
+#: The keys a mission's results must share with run_mission's (as the local lockstep test).
+SAME = ("success", "reason", "epochs", "waypoints", "waypoint_beliefs", "distance_to_target", "trajectory",
+        "controls", "first_aware_epoch", "messages", "deliveries", "path_length", "d_bar")
+
+
+def _worker(ids: str, domain: int, *extra: str) -> subprocess.Popen:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env.pop("ROS_DOMAIN_ID", None)
+    return subprocess.Popen([sys.executable, "-m", "world_sim.cli", "worker", "--ids", ids, "--domain-id",
+                             str(domain), *extra], cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def test_lockstep_launch_with_remote_workers_equals_run_mission(tmp_path):
+    key = tmp_path / "swarm.key"
+    write_key(key)
+    scenario = Scenario(n_sensors=150, max_epochs=60, seed=0)
+    ref = run_mission(scenario, trace_path=str(tmp_path / "ref.jsonl"))
+    domain = fresh_domain_id()
+    sets = ["--set", "n_sensors=150", "--set", "max_epochs=60", "--seed", "0", "--key", str(key)]
+    # Started before the world: they wait for its config.
+    workers = [_worker("0-74", domain, *sets), _worker("75-149", domain, *sets, "--processes", "2")]
+    try:
+        got = launch(scenario, LaunchOptions(lockstep=True, workers="remote", key_file=str(key), domain_id=domain),
+                     trace=str(tmp_path / "ros.jsonl"))
+        outs = [w.communicate(timeout=60) for w in workers]
+    finally:
+        for w in workers:
+            w.kill()
+    assert ref["waypoints"], "the scenario must reach a decision for the comparison to mean something"
+    for k in SAME:
+        assert got[k] == ref[k], k
+    assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
+    assert got["launch"]["processes"] == 0 and got["launch"]["sensor_hosts"] == "remote"
+    assert got["security"]["key"]["source"] == "file" and got["implausible_rejected"] is None
+    assert sum(v for k, v in got["security"]["total"].items() if k.startswith("rejected_")) == 0
+    for w, (_, err) in zip(workers, outs):
+        assert w.returncode == 0, err
+        assert "the world ended the mission" in err and "rejected=0" in err, err
+    # Every rx and detect of every epoch reached the hand-started sensors: 2 per sensor and epoch.
+    accepted = [int(err.split("accepted=")[1].split()[0]) for _, err in outs]
+    assert accepted == [2 * 75 * got["epochs"], 2 * 75 * got["epochs"]]
+
+
+def _world(ros, key, **changes):
+    setup = setup_mission(Scenario(**{"n_sensors": 30, "d_bar": 5, **changes}))
+    core = MissionCore(scenario=setup.scenario, world=setup.world, ranging_rng=setup.streams.ranging,
+                       d_bar_stats=setup.d_bar_stats, count_implausible=False)
+    return ros.add(WorldSimNode(core=core, context=ros.context, parameter_services=False, key=key,
+                                discovery_timeout=0))
+
+
+def test_a_worker_that_disagrees_with_the_world_is_refused_in_one_line(ros, tmp_path):
+    from msgs_json import load_key
+
+    right, wrong = tmp_path / "right.key", tmp_path / "wrong.key"
+    write_key(right)
+    write_key(wrong)
+    _world(ros, load_key(right))
+    base = ["--set", "n_sensors=30", "--set", "d_bar=5", "--wait", "60"]
+    cases = {
+        "d_bar": (["--set", "n_sensors=30", "--set", "d_bar=4", "--wait", "60", "--key", str(right)],
+                  "d_bar 4 disagrees with the world's 5 (give this worker the world's scenario, or --set d_bar=5)"),
+        "key": ([*base, "--key", str(wrong)], f"key {load_key(wrong).fingerprint} disagrees with the world's "
+                                              f"{load_key(right).fingerprint} (--key FILE: the launch's key file)"),
+        "unsigned": ([*base, "--no-auth"], "the world signs its messages and this worker has no key (--key FILE: "
+                                           "the launch's key file)"),
+        "scenario": ([*base, "--set", "theta=0.05", "--key", str(right)], "scenario "),
+        "ids": (["--key", str(right), *base], "sensor ids 30..31 are beyond the world's 30 sensors (ids 0-29)"),
+    }
+    procs = {name: _worker("28-31" if name == "ids" else "0-9", ros.domain_id, *argv)
+             for name, (argv, _) in cases.items()}
+    assert ros.spin_until(lambda: all(p.poll() is not None for p in procs.values()), timeout=120)
+    for name, proc in procs.items():
+        _, err = proc.communicate()
+        assert proc.returncode == 2, (name, err)
+        assert err.startswith(f"swarmnav worker: refused: {cases[name][1]}") and err.count("\n") == 1, (name, err)
+
+
+def test_a_worker_with_no_world_says_so_and_its_flags_are_checked(capfd):
+    domain = fresh_domain_id()
+    t0 = time.monotonic()
+    assert main(["worker", "--ids", "0-4", "--domain-id", str(domain), "--no-auth", "--wait", "1",
+                 "--set", "n_sensors=5"]) == 1
+    assert capfd.readouterr().err == f"swarmnav worker: no world on domain {domain} after 1 s\n"
+    assert time.monotonic() - t0 < 60
+    for argv, message in (
+            (["--ids", "0-4", "--domain-id", "1"], "--key FILE or --no-auth: say which key the launch uses (its "
+                                                   "--key), or that it runs unsigned"),
+            (["--ids", "4-0", "--domain-id", "1", "--no-auth"], "--ids: ids: bad range '4-0' in '4-0'"),
+            (["--ids", "0-4", "--domain-id", "1", "--no-auth", "--processes", "0"], "--processes: must be >= 1, got 0"),
+            (["--ids", "0-4", "--domain-id", "1", "--no-auth", "--params", "a.yaml", "--scenario", "b.yaml"],
+             "--params: give either --params or --scenario, not both"),
+            (["--ids", "0-4", "--domain-id", "1", "--no-auth", "--discovery-server", "1.2.3.4:5"],
+             "--discovery-server: give it with --discovery server")):
+        assert main(["worker", *argv]) == 2
+        assert capfd.readouterr().err == f"swarmnav: error: {message}\n"
