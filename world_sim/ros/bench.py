@@ -25,6 +25,12 @@ their nodes are destroyed, the world finds them silent), beside ``swarmnav run``
 (where f is the simulated radio failure).
 
     python -m world_sim.ros.bench --faults --seeds 5 --loss 0,0.3 --fail 0,0.3
+
+Scaling (``--sensors`` a list, or ``--discovery simple|server|both``): discovery, endpoints per sensor, epoch,
+memory per worker and the mission's wall time per N and discovery protocol, beside the floor
+(:mod:`world_sim.ros.scale_bench`).
+
+    python -m world_sim.ros_bench --sensors 150,1000,2000,5000 --discovery both
 """
 
 from __future__ import annotations
@@ -327,7 +333,13 @@ def _floats(text: str) -> list[float]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m world_sim.ros.bench", description=__doc__.split("\n\n")[0])
-    p.add_argument("--sensors", type=int, default=150)
+    p.add_argument("--sensors", default="150", metavar="N[,N...]",
+                   help="sensors; a list (150,1000,...) or --discovery runs the scaling table "
+                        "(world_sim.ros.scale_bench)")
+    p.add_argument("--discovery", choices=("simple", "server", "both"), default=None,
+                   help="the scaling table under simple discovery, a Fast DDS Discovery Server, or both")
+    p.add_argument("--max-epochs", type=int, default=600,
+                   help="the scaling table's missions: max_epochs (default 600, the scenario's)")
     p.add_argument("--epochs", type=int, default=60)
     p.add_argument("--processes", type=int, default=2)
     p.add_argument("--auth", choices=("on", "off", "both"), default="both",
@@ -350,6 +362,17 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         return _floor_worker(parse_ids(args.floor_worker), args.domain_id, args.parent_pid, args.serialized,
                              args.tx_bytes)
+    try:
+        sizes = [int(v) for v in args.sensors.split(",") if v.strip()]
+        if not sizes or min(sizes) < 1:
+            raise ValueError
+    except ValueError:
+        p.error(f"--sensors: expected positive integers separated by commas, got {args.sensors!r}")
+    if len(sizes) > 1 or args.discovery is not None:
+        from world_sim.ros.scale_bench import main_scale
+
+        return main_scale(sizes, args.discovery or "simple", epochs=args.max_epochs, processes=args.processes)
+    args.sensors = sizes[0]
     if args.faults:
         r = measure_faults(range(args.seeds), _floats(args.loss), _floats(args.fail),
                            progress=lambda row: print(json.dumps(row), file=sys.stderr, flush=True))

@@ -124,6 +124,8 @@ class LaunchError(RuntimeError):
 
 
 _launches = 0
+#: The discovery protocol of this process's launches: Fast DDS fixes it at the process's first participant.
+_process_discovery: str | None = None
 
 
 def pick_domain_id(seed: int, pid: int | None = None, serial: int | None = None) -> int:
@@ -215,6 +217,11 @@ def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str
     from world_sim.sim.setup import setup_mission
 
     discovery = RosDiscovery.from_env()  # a bad variable is one line now, not a warning in every worker
+    global _process_discovery
+    if _process_discovery not in (None, options.discovery):
+        raise LaunchError(f"discovery: {options.discovery!r} after a {_process_discovery!r} launch in this process: "
+                          "Fast DDS reads ROS_DISCOVERY_SERVER once per process; launch it from a new process")
+    _process_discovery = options.discovery
     profile = use_tuned_dds_profile() if options.dds_profile == "tuned" else os.environ.get(DDS_PROFILE_ENV)
     stream = sys.stderr if stream is None else stream
     t0 = time.perf_counter()
