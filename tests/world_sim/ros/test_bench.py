@@ -25,3 +25,28 @@ def test_a_small_measurement_reports_every_floor_and_ratio():
     assert r["ratio_auth_on_to_string"] == r["mission_epoch_ms_auth_on"] / r["floor_string_epoch_ms"]
     assert r["ratio_auth_on_to_string_signed"] == r["mission_epoch_ms_auth_on"] / r["floor_string_signed_epoch_ms"]
     assert [run["kind"] for run in r["runs"]] == ["floor_string", "floor_string_signed", "auth_on"]
+
+
+def test_a_bad_sensor_list_is_a_usage_error(capsys):
+    from world_sim.ros.bench import main
+
+    with pytest.raises(SystemExit) as info:
+        main(["--sensors", "150,x"])
+    assert info.value.code == 2
+    assert "--sensors: expected positive integers separated by commas, got '150,x'" in capsys.readouterr().err
+
+
+@pytest.mark.ros
+def test_a_small_scaling_table_has_a_row_per_size_and_protocol():
+    from world_sim.ros.scale_bench import format_table, measure_scale
+
+    rows = measure_scale([12], ["simple", "server"], epochs=15, processes=1, floor_epochs=3)
+    assert [(r["n_sensors"], r["discovery"]) for r in rows] == [(12, "simple"), (12, "server")]
+    for r in rows:
+        # A hosted sensor announces its tx writer and its rx and detect readers only (swarm_only).
+        assert r["endpoints_per_sensor"] == 3
+        assert r["mission_discovery_s"] > 0 and r["floor_discovery_s"] > 0 and r["mission_epoch_ms_median"] > 0
+        assert r["mission_workers"] == 1 and r["mission_worker_mib"] > 10 and r["mission_epochs"] == 15
+        assert len(r["loadavg_before"]) == 3
+    table = format_table(rows).splitlines()
+    assert len(table) == 4 and table[2].startswith("| 12 | simple | 3 |") and table[3].startswith("| 12 | server | 3 |")
