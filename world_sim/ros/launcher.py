@@ -273,8 +273,7 @@ def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str
     _add_security(results, nav=nav, worker_stats=worker_stats, files=files)
     results["launch"] = {
         "processes": len(workers), "domain_id": domain, "domain_source": source, "sensor_hosts": options.workers,
-        "discovery": {**discovery.to_dict(), "protocol": options.discovery,
-                      "server": None if server is None else server.address},
+        "discovery": discovery.to_dict(), "discovery_server": None if server is None else server.address,
         "lockstep": bool(options.lockstep), "dds_profile": profile,
         "workers": pool.report(), "failures": pool.failed, "worker_loss": options.worker_loss,
         "failure_mode": options.failures, "crashed": format_ids(crashing) if crashing else "",

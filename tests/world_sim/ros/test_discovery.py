@@ -50,9 +50,9 @@ def test_a_launch_under_a_discovery_server_equals_run_and_stops_its_server(tmp_p
     for k in ("success", "reason", "epochs", "waypoints", "trajectory", "messages", "deliveries"):
         assert got[k] == json.loads(json.dumps(ref[k])), k
     assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
-    d = got["launch"]["discovery"]
-    assert d["protocol"] == "server" and parse_server(d["server"])[0] == "127.0.0.1"
-    assert f"discovery server {d['server']}" in proc.stderr
+    address = got["launch"]["discovery_server"]
+    assert parse_server(address)[0] == "127.0.0.1"
+    assert f"discovery server {address}" in proc.stderr
     assert set(_servers()) <= before  # stopped with the launch
 
 
@@ -61,7 +61,8 @@ def test_clients_of_a_server_are_seen_by_a_super_client_only(tmp_path):
     probe = ("import rclpy, sys, time\nfrom rclpy.context import Context\nc = Context()\n"
              "rclpy.init(context=c, domain_id=int(sys.argv[1]))\nn = rclpy.create_node('probe', context=c)\n"
              "time.sleep(4)\nprint(len([t for t, _ in n.get_topic_names_and_types() if t.startswith('/sensors')]))")
-    domain = fresh_domain_id()
+    # Above the 100-199 that every launch and test here picks from: a simple probe hears every swarm on its domain.
+    domain = 200 + (os.getpid() + int(time.time())) % 33
     with DiscoveryServer() as server:
         env = {**os.environ, "PYTHONPATH": str(ROOT), "ROS_DISCOVERY_SERVER": server.address}
         host = subprocess.Popen([sys.executable, "-m", "sensor_agent.host", "--ids", "0-9", "--scenario-json",
