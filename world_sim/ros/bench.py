@@ -338,6 +338,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         "(world_sim.ros.scale_bench)")
     p.add_argument("--discovery", choices=("simple", "server", "both"), default=None,
                    help="the scaling table under simple discovery, a Fast DDS Discovery Server, or both")
+    p.add_argument("--floor-max", type=int, default=None, metavar="N",
+                   help="the scaling table: no floor above N sensors (its hub of 3N endpoints is slow to set up)")
     p.add_argument("--max-epochs", type=int, default=600,
                    help="the scaling table's missions: max_epochs (default 600, the scenario's)")
     p.add_argument("--epochs", type=int, default=60)
@@ -371,7 +373,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if len(sizes) > 1 or args.discovery is not None:
         from world_sim.ros.scale_bench import main_scale
 
-        return main_scale(sizes, args.discovery or "simple", epochs=args.max_epochs, processes=args.processes)
+        return main_scale(sizes, args.discovery or "simple", epochs=args.max_epochs, processes=args.processes,
+                          floor_max=args.floor_max)
     args.sensors = sizes[0]
     if args.faults:
         r = measure_faults(range(args.seeds), _floats(args.loss), _floats(args.fail),

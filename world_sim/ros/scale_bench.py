@@ -158,7 +158,8 @@ def _mission(n: int, discovery: str, *, epochs: int, processes: int) -> dict[str
             "worker_mib": peaks[len(peaks) // 2] if peaks else None, "workers": len(peaks)}
 
 
-def _child(kind: str, n: int, discovery: str, *, epochs: int, processes: int, floor_epochs: int) -> dict[str, Any]:
+def _child(kind: str, n: int, discovery: str, *, epochs: int, processes: int,
+           floor_epochs: int) -> dict[str, Any] | None:
     """One measurement in a process of its own: Fast DDS reads ``ROS_DISCOVERY_SERVER`` (and
     ``ROS_SUPER_CLIENT``) once per process, at its first participant, so no process may try two protocols."""
     import json
@@ -172,6 +173,9 @@ def _child(kind: str, n: int, discovery: str, *, epochs: int, processes: int, fl
             str(floor_epochs)]
     proc = subprocess.run(argv, env=env, stdout=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
     if proc.returncode:
+        if kind == "floor":
+            print(f"scale_bench: floor N={n} {discovery} failed (exit status {proc.returncode})", file=sys.stderr)
+            return None
         raise RuntimeError(f"scale_bench {kind} N={n} {discovery}: exit status {proc.returncode}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
@@ -191,16 +195,22 @@ def _one(kind: str, n: int, discovery: str, epochs: int, processes: int, floor_e
 
 
 def measure_scale(sizes: Sequence[int], discoveries: Sequence[str], *, epochs: int = 600, processes: int = 2,
-                  floor_epochs: int = 20, progress: Any = None) -> list[dict[str, Any]]:
-    """One row per (N, discovery): floor and mission as in the module docstring, and the load average."""
+                  floor_epochs: int = 20, floor_max: int | None = None, progress: Any = None) -> list[dict[str, Any]]:
+    """One row per (N, discovery): floor and mission as in the module docstring, and the load average.
+
+    ``floor_max``: no floor above this N (None in the row); a floor that fails (its discovery timed out) is
+    None too, and said on stderr.
+    """
     kw = dict(epochs=epochs, processes=processes, floor_epochs=floor_epochs)
     endpoints = {d: _child("endpoints", 1, d, **kw) for d in discoveries}
     rows = []
     for n in sizes:
         for d in discoveries:
             load0 = os.getloadavg()
-            floor = _child("floor", n, d, **kw)
+            # The mission first: at large N the floor (one hub node of 3N endpoints) is the slower to set up.
             mission = _child("mission", n, d, **kw)
+            floor = _child("floor", n, d, **kw) if floor_max is None or n <= floor_max else None
+            floor = floor or {"discovery_s": None, "epoch_ms_median": None}
             row = {"n_sensors": n, "discovery": d, "processes": processes,
                    "endpoints_per_sensor": endpoints[d]["total"],
                    "floor_discovery_s": floor["discovery_s"], "floor_epoch_ms": floor["epoch_ms_median"],
@@ -223,19 +233,20 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
             return "n/a" if v is None else format(v, fmt)
 
         lines.append(f"| {r['n_sensors']} | {r['discovery']} | {r['endpoints_per_sensor']} | "
-                     f"{f(r['mission_discovery_s'], '.1f')} ({r['floor_discovery_s']:.1f}) | "
-                     f"{f(r['mission_epoch_ms_median'], '.0f')} ({r['floor_epoch_ms']:.0f}) | "
+                     f"{f(r['mission_discovery_s'], '.1f')} ({f(r['floor_discovery_s'], '.1f')}) | "
+                     f"{f(r['mission_epoch_ms_median'], '.0f')} ({f(r['floor_epoch_ms'], '.0f')}) | "
                      f"{f(r['mission_worker_mib'], '.0f')} | {r['mission_wall_s']:.1f} | {r['mission_epochs']} | "
                      f"{'yes' if r['mission_reached'] else 'no'} | "
                      f"{r['loadavg_before'][0]:.1f}/{r['loadavg_after'][0]:.1f} |")
     return "\n".join(lines)
 
 
-def main_scale(sizes: Sequence[int], discovery: str, *, epochs: int, processes: int) -> int:
+def main_scale(sizes: Sequence[int], discovery: str, *, epochs: int, processes: int,
+               floor_max: int | None = None) -> int:
     import json
 
     discoveries = ["simple", "server"] if discovery == "both" else [discovery]
-    rows = measure_scale(sizes, discoveries, epochs=epochs, processes=processes,
+    rows = measure_scale(sizes, discoveries, epochs=epochs, processes=processes, floor_max=floor_max,
                          progress=lambda row: print(json.dumps(row), file=sys.stderr, flush=True))
     print(format_table(rows))
     return 0
