@@ -224,9 +224,13 @@ def node_topics(label: str) -> tuple[str, ...]:
     return tuple(sensor_topic(i, leaf) for i in sorted(ids) for leaf in SENSOR_LEAVES)
 
 
-def keys_for(master: SwarmKey, label: str) -> TopicKeys:
-    """The topic keys the node ``label`` (:func:`node_topics`) holds, derived from the swarm key ``master``."""
-    if not isinstance(master, SwarmKey):
+def keys_for(master: NodeKey, label: str) -> TopicKeys:
+    """The topic keys the node ``label`` (:func:`node_topics`) holds, from the swarm key ``master``.
+
+    ``master`` may also be topic keys that include all of ``label``'s (a remote worker hands each of its
+    processes its share); one it lacks is an :class:`AuthError` naming the topic.
+    """
+    if not isinstance(master, (SwarmKey, TopicKeys)):
         raise AuthError(f"master: expected a swarm key, got {type(master).__name__}")
     topics = node_topics(label)
     return TopicKeys({t: master.topic_secret(t) for t in topics}, label=label,
