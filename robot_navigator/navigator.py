@@ -18,39 +18,9 @@ import numpy as np
 from robot_navigator.planning import Plan, plan_path
 from robot_navigator.ml_waypoint import ml_waypoint
 from robot_navigator.waypoint import find_waypoint
+from sensor_agent.trust import clipped_beliefs
 
-__all__ = ["NavigatorConfig", "Navigator", "Decision", "corroborated"]
-
-
-def corroborated(points: np.ndarray, beliefs: np.ndarray, *, theta: float, d_bar: int, sensor_range: float
-                 ) -> np.ndarray:
-    """Which heard beliefs their neighbourhood explains (the robot's side of the robust option).
-
-    Under biased gossip a sensor next to one of belief nu settles near ``rho* nu`` with
-    rho* = (1 - theta) beta / (theta + beta - theta beta), beta = 1/(d_bar + 1): honest high beliefs come
-    with neighbours of comparable belief (other detectors, their listeners). A positive belief is kept
-    only if another heard sensor within ``sensor_range`` of it holds at least half of ``rho* nu``; a lone
-    spike, such as an insider claiming 1.0 among sensors that do not believe it, is dropped.
-
-    Parameters
-    ----------
-    points : ndarray, shape (M, 2)
-    beliefs : ndarray, shape (M,)
-
-    Returns
-    -------
-    ndarray of bool, shape (M,)
-    """
-    from scipy.spatial import cKDTree
-
-    beta = 1.0 / (d_bar + 1)
-    rho = 0.5 * (1.0 - theta) * beta / (theta + beta - theta * beta)
-    keep = beliefs <= 0.0
-    tree = cKDTree(points)
-    for i in np.flatnonzero(~keep):
-        near = [j for j in tree.query_ball_point(points[i], sensor_range) if j != i]
-        keep[i] = bool(near) and float(np.max(beliefs[near])) >= rho * beliefs[i]
-    return keep
+__all__ = ["NavigatorConfig", "Navigator", "Decision"]
 
 
 @dataclass(frozen=True)
@@ -177,8 +147,8 @@ class Navigator:
         if rel.shape[0] != beliefs.shape[0]:
             raise ValueError(f"beliefs: expected {rel.shape[0]} values, got {beliefs.shape[0]}")
         if c.robust and rel.shape[0]:
-            keep = corroborated(rel, beliefs, theta=c.theta, d_bar=c.d_bar, sensor_range=c.sensor_range)
-            rel, beliefs = rel[keep], beliefs[keep]
+            # A spike is flattened to what its heard neighbourhood explains (an insider's claim included).
+            beliefs = clipped_beliefs(rel, beliefs, theta=c.theta, d_bar=c.d_bar, sensor_range=c.sensor_range)
         if rel.shape[0] == 0 or not np.any(beliefs > 0.0):
             return Decision(state="waiting", waypoint=None, waypoint_belief=0.0, plan=None, heard=rel.shape[0])
         x, y, yaw = (float(v) for v in pose)

@@ -11,7 +11,10 @@ from __future__ import annotations
 import math
 from typing import Mapping
 
+import numpy as np
+
 from sensor_agent.gossip import PLAUSIBILITY_SLACK, beta_of
+from sensor_agent.trust import DETECTION_MEMORY, second_source_ok
 
 __all__ = ["SensorBelief"]
 
@@ -31,7 +34,8 @@ class SensorBelief:
     weighting : {"beta", "degree"}
     robust : bool
         Ignore neighbours' beliefs that this sensor's neighbourhood cannot explain (see
-        :func:`sensor_agent.gossip.plausible_links`); counted in ``rejected_implausible``.
+        :func:`sensor_agent.trust.second_source_ok`, then :func:`sensor_agent.gossip.plausible_links`);
+        counted in ``rejected_implausible``.
     """
 
     def __init__(self, sensor_id: int, *, theta: float, d_bar: int, gossip: str = "biased",
@@ -56,6 +60,7 @@ class SensorBelief:
         self.robust = bool(robust)
         self.dropped_over_cap = 0  # neighbours ignored because more than d_bar were heard
         self.credible_max = 0.0  # robust option: highest credible belief of the previous epoch
+        self.last_detection: int | None = None  # robust option: the last epoch this sensor detected
         self.rejected_implausible = 0
 
     def step(self, detected: bool, received: Mapping[int, float]) -> float:
@@ -79,6 +84,7 @@ class SensorBelief:
             senders = senders[: self.d_bar]
         own = self.belief
         if self.robust:
+            senders = self._second_sourced(senders, received, own, detected)
             bound = ((1.0 - self.theta) * self.credible_max + self.theta) * (1.0 + PLAUSIBILITY_SLACK)
             plausible = [s for s in senders if received[s] <= bound]
             self.rejected_implausible += len(senders) - len(plausible)
@@ -98,3 +104,16 @@ class SensorBelief:
         self.belief = (1.0 - self.theta) * ((1.0 - wsum) * own + contrib) + self.theta * chi
         self.epoch += 1
         return self.belief
+
+    def _second_sourced(self, senders: list[int], received: Mapping[int, float], own: float,
+                        detected: bool) -> list[int]:
+        """The senders that pass :func:`sensor_agent.trust.second_source_ok` (this sensor as a one-row network)."""
+        epoch = self.epoch + 1
+        if detected:
+            self.last_detection = epoch
+        near = self.last_detection is not None and epoch - self.last_detection < DETECTION_MEMORY
+        heard = np.array([float(received[s]) for s in senders])
+        ok = second_source_ok(heard, np.zeros(len(senders), dtype=np.intp), np.array([own]), np.array([near]),
+                              theta=self.theta, d_bar=self.d_bar)
+        self.rejected_implausible += len(senders) - int(np.count_nonzero(ok))
+        return [s for s, keep in zip(senders, ok) if keep]

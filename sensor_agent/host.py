@@ -93,11 +93,11 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
         Sensor ids to host.
     scenario_dict : mapping
         At least ``theta``, ``d_bar`` (resolved, >= 1); also ``gossip``, ``weighting``, ``robust``,
-        ``insider_belief`` when not the defaults.
+        ``insider_belief``, ``insider_mode`` when not the defaults.
     domain_id : int
         ROS domain of the mission.
     insiders : sequence of int
-        Which of the sensors are insiders (always claim ``insider_belief``); the world picks them.
+        Which of the sensors are insiders (they claim what ``insider_mode`` says); the world picks them.
     parent_pid : int, optional
         Die with this process.
     key : SwarmKey, None or "auto"
@@ -138,6 +138,7 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
                            robust=bool(scenario_dict.get("robust", False))) for i in ids]
     liars = {int(i) for i in insiders}
     lie = float(scenario_dict.get("insider_belief", 1.0))
+    lie_mode = str(scenario_dict.get("insider_mode", "constant"))
     stopped: list[int] = []
 
     def on_signal(signum: int, frame: Any) -> None:  # noqa: ARG001
@@ -151,7 +152,8 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
     crashed: list[Any] = []
     try:
         nodes = [SensorAgentNode(agent=a, context=ctx, swarm_only=True, discovery_period=discovery_period,
-                                 insider_belief=lie if a.sensor_id in liars else None, key=key,
+                                 insider_belief=lie if a.sensor_id in liars else None, insider_mode=lie_mode,
+                                 key=key,
                                  stop_epoch=crash_epoch if a.sensor_id in crash else 0) for a in agents]
         executor = EventsExecutor(context=ctx)
         for node in nodes:

@@ -50,6 +50,7 @@ from msgs_json.ros import AUTO_KEY, SENSOR_QOS, declare_checked, resolve_key, ru
 from msgs_json.topics import sensor_topic
 from msgs_json.wire import Wire
 from sensor_agent.agent import SensorBelief
+from sensor_agent.insider import initial_claim, insider_claim
 
 __all__ = ["SensorAgentNode", "signer_name", "node_from_parameters", "main"]
 
@@ -89,8 +90,11 @@ class SensorAgentNode(Node):
     node_name : str, optional
         Default ``sensor_<id>`` when ``agent`` is given, else ``sensor_agent``.
     insider_belief : float, optional
-        Make this sensor an insider: it holds the key but always broadcasts this belief, whatever it
-        hears (the threat model of the robust option). Parameter ``insider_belief``, -1 = honest.
+        Make this sensor an insider: it holds the key but broadcasts what
+        :func:`sensor_agent.insider.insider_claim` says, whatever it hears (the threat model of the robust
+        option), at most this belief. Parameter ``insider_belief``, -1 = honest.
+    insider_mode : {"constant", "ramp", "collude"}
+        How an insider lies (parameter ``insider_mode``; the scenario key of the same name).
     parameter_services : bool
         Start the parameter services and log to ``/rosout``.
     swarm_only : bool
@@ -110,7 +114,8 @@ class SensorAgentNode(Node):
     """
 
     def __init__(self, *, agent: SensorBelief | None = None, context: Any = None, node_name: str | None = None,
-                 insider_belief: float | None = None, parameter_services: bool = True,
+                 insider_belief: float | None = None, insider_mode: str = "constant",
+                 parameter_services: bool = True,
                  discovery_period: float = 0.5, key: SwarmKey | str | None = AUTO_KEY,
                  stop_epoch: int = 0, parameter_overrides: list | None = None, swarm_only: bool = False) -> None:
         if agent is not None and not isinstance(agent, SensorBelief):
@@ -147,6 +152,8 @@ class SensorAgentNode(Node):
                                  weighting=str(weighting), robust=bool(robust))
         if insider > 1.0 or (insider < 0.0 and insider != -1.0):
             raise ValueError(f"insider_belief: must be in [0, 1] or -1 (honest), got {insider!r}")
+        mode = str(declare_checked(self, "insider_mode", str(insider_mode)))
+        initial_claim(mode, 0.0)  # the mode's one-line complaint, before anything starts
         self.stop_epoch = int(declare_checked(self, "stop_epoch", int(stop_epoch)))
         if self.stop_epoch < 0:
             raise ValueError(f"stop_epoch: must be >= 0 (0 = never), got {self.stop_epoch}")
@@ -156,13 +163,15 @@ class SensorAgentNode(Node):
         #: True once the sensor went silent (``stop_epoch``).
         self.stopped = False
         self.agent = agent
-        #: The belief this sensor claims regardless of the truth, or None for an honest sensor.
+        #: The most this sensor claims regardless of the truth, or None for an honest sensor.
         self.insider_belief = insider if insider >= 0.0 else None
+        #: How it lies (:data:`sensor_agent.insider.INSIDER_MODES`).
+        self.insider_mode = mode
         self.sensor_id = agent.sensor_id
         if self.insider_belief is not None:
             # An insider's belief is its claim, as in world_sim.mission.run_mission: with the robust option
             # its own plausibility bound then starts from the claim, so its rejection count is the same too.
-            agent.belief = self.insider_belief
+            agent.belief = initial_claim(mode, self.insider_belief)
         #: Dropped messages by reason, e.g. ``{"rx:messages": 2, "detect:unsigned": 1}`` (``wire.rejected``).
         self.rejected: Counter[str] = self.wire.rejected
         self.stale = 0  # messages of an epoch older than the last one stepped
@@ -196,7 +205,7 @@ class SensorAgentNode(Node):
 
     # ------------------------------------------------------------------
     def _claim(self, belief: float) -> float:
-        return belief if self.insider_belief is None else self.insider_belief
+        return belief if self.insider_belief is None else self.agent.belief
 
     def _publish_tx(self) -> None:
         # Signed afresh every time: a re-sent text would carry a nonce the world has seen (a replay).
@@ -252,6 +261,7 @@ class SensorAgentNode(Node):
             return
         rx, detect = entry
         received = {m["sender"]: m["belief"] for m in rx["messages"]}
+        previous = self.agent.belief
         try:
             belief = self.agent.step(detect["detected"], received)
         except ValueError as exc:  # the schema already bounds beliefs; this is a last line of defence
@@ -264,7 +274,10 @@ class SensorAgentNode(Node):
             del self._pending[k]
         self.last_epoch = epoch
         if self.insider_belief is not None:
-            self.agent.belief = belief = self.insider_belief
+            heard = [float(v) for sender, v in received.items() if sender != self.sensor_id]
+            self.agent.belief = belief = insider_claim(
+                self.insider_mode, epoch=int(epoch), previous=previous, heard_max=max(heard, default=0.0),
+                claim=self.insider_belief, theta=self.agent.theta, d_bar=self.agent.d_bar)
         self._tx_payload = {"sender": self.sensor_id, "epoch": epoch, "belief": self._claim(belief)}
         self._publish_tx()
 

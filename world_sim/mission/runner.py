@@ -16,7 +16,9 @@ import numpy as np
 
 from robot_navigator.navigator import Navigator, NavigatorConfig
 from robot_navigator.planning import Plan, plan_path
-from sensor_agent.gossip import gossip_step, plausible_links
+from sensor_agent.gossip import Links, gossip_step, plausible_links
+from sensor_agent.insider import initial_claim, insider_claim
+from sensor_agent.trust import DETECTION_MEMORY, second_source_ok
 from world_sim.mission.core import AskNavigator, EpochRecord, MissionCore, NextEpoch
 from world_sim.mission.results import TraceWriter
 from world_sim.sim.scenario import Scenario
@@ -29,16 +31,19 @@ __all__ = ["run_mission", "InProcessSwarm"]
 class InProcessSwarm:
     """All N sensors' gossip as one vectorised step per epoch (what N sensor nodes compute over ROS).
 
-    Insiders hold the key but lie: they always broadcast ``insider_belief``, to sensors and robot alike.
-    With ``robust``, each sensor first drops the beliefs its neighbourhood cannot explain.
+    Insiders hold the key but lie: they broadcast :func:`sensor_agent.insider.insider_claim` (mode
+    ``insider_mode``), to sensors and robot alike. With ``robust``, each sensor first drops the beliefs
+    its neighbourhood cannot explain (:func:`sensor_agent.trust.second_source_ok`, then
+    :func:`sensor_agent.gossip.plausible_links`).
     """
 
     def __init__(self, scenario: Scenario, world: World) -> None:
         self.scenario = s = scenario
         self.insiders = world.insider_ids
         self.belief = np.zeros(s.n_sensors)
-        self.belief[self.insiders] = s.insider_belief
+        self.belief[self.insiders] = initial_claim(s.insider_mode, s.insider_belief)
         self._credible_max = np.zeros(s.n_sensors)
+        self._last_detection = np.full(s.n_sensors, -DETECTION_MEMORY, dtype=np.int64)
 
     def step(self, e: Epoch) -> tuple[np.ndarray, int]:
         """The beliefs after epoch ``e``, shape (N,), and how many beliefs were dropped as implausible."""
@@ -46,13 +51,42 @@ class InProcessSwarm:
         # The world's Links, not e.adjacency: building a scipy matrix per epoch cost as much as the gossip.
         links, rejected = e.links, 0
         if s.robust:
-            links, self._credible_max, rejected = plausible_links(self.belief, links, self._credible_max,
-                                                                  theta=s.theta)
+            # Second source first, over every claim heard: a claim the rate bound drops still corroborates.
+            links, rejected = self._second_sourced(links, e)
+            links, self._credible_max, implausible = plausible_links(self.belief, links, self._credible_max,
+                                                                     theta=s.theta)
+            rejected += implausible
         belief = gossip_step(self.belief, e.detected, links, theta=s.theta, d_bar=s.d_bar, gossip=s.gossip,
                              weighting=s.weighting)
-        belief[self.insiders] = s.insider_belief
+        belief[self.insiders] = self._claims(e)
         self.belief = belief
         return belief, rejected
+
+    def _second_sourced(self, links: Links, e: Epoch) -> tuple[Links, int]:
+        """The links that pass :func:`sensor_agent.trust.second_source_ok`, and how many did not."""
+        s = self.scenario
+        self._last_detection[e.detected] = e.index
+        near = e.index - self._last_detection < DETECTION_MEMORY
+        ok = second_source_ok(self.belief[links.indices], links.rows, self.belief, near, theta=s.theta,
+                              d_bar=s.d_bar)
+        rows, cols = links.rows[ok], links.indices[ok]
+        degree = np.bincount(rows, minlength=s.n_sensors)
+        # A subset of sorted rows stays sorted, and no longer than the rows it came from.
+        kept = Links(np.concatenate([[0], np.cumsum(degree)]), cols, rows=rows, degree=degree, check=False,
+                     degree_bound=links.degree_bound)
+        return kept, int(links.rows.size - rows.size)
+
+    def _claims(self, e: Epoch) -> np.ndarray | float:
+        """What the insiders broadcast after epoch ``e``, from what each heard (its row of the epoch's links)."""
+        s = self.scenario
+        links = e.links
+        claims = []
+        for i in self.insiders:
+            heard = self.belief[links.indices[links.indptr[i]:links.indptr[i + 1]]]
+            claims.append(insider_claim(s.insider_mode, epoch=int(e.index), previous=float(self.belief[i]),
+                                        heard_max=float(heard.max()) if heard.size else 0.0,
+                                        claim=s.insider_belief, theta=s.theta, d_bar=int(s.d_bar)))
+        return np.array(claims)
 
 
 def run_mission(scenario: Scenario, *, trace_path: str | None = None, bag_path: str | None = None,

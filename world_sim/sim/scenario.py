@@ -19,6 +19,7 @@ from typing import Any, Mapping
 import yaml
 
 from msgs_json.files import read_yaml
+from sensor_agent.insider import INSIDER_MODES
 
 from world_sim.sim.rules import Rule, at_least, interval, key, non_negative, one_of, positive
 
@@ -109,9 +110,13 @@ class Scenario:
     failure_fraction: float = key(0.0, "fraction of sensors whose radio fails", interval(0, 1, closed="both"))
     failure_epoch: int = key(20, "the epoch at which they fail", non_negative())
     # --- intruders inside the swarm ---
-    insiders: int = key(0, "sensors holding the key that always claim insider_belief", Rule(
+    insiders: int = key(0, "sensors holding the key that lie about their belief (see insider_mode)", Rule(
         "[0, n_sensors]", "must be in [0, n_sensors]", lambda v, s: 0 <= v <= s.n_sensors))
-    insider_belief: float = key(1.0, "what an insider claims", interval(0, 1, closed="both"))
+    insider_belief: float = key(1.0, "what an insider claims (ramp, collude: the most it claims)",
+                                interval(0, 1, closed="both"))
+    insider_mode: str = key("constant", "constant: always insider_belief; ramp: rises as fast as the robust "
+                            "rules allow; collude: insiders share one ramp and corroborate each other",
+                            one_of(INSIDER_MODES))
     robust: bool = key(False, "ignore beliefs the neighbourhood cannot explain (sensors and robot)")
     # --- mission ---
     max_epochs: int = key(600, "the mission fails after this many epochs", at_least(1))

@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from msgs_json import decode, load_key
@@ -20,6 +21,7 @@ from world_sim.ros.launcher import LaunchOptions, crash_ids, launch, pick_domain
 from world_sim.mission.runner import run_mission
 from world_sim.mission.results import read_trace
 from world_sim.sim.scenario import Scenario
+from world_sim.sim.setup import setup_mission
 
 ROOT = Path(__file__).resolve().parents[3]  # the repository: subprocesses import this tree
 
@@ -425,3 +427,22 @@ def test_robust_lockstep_launch_reports_the_implausible_rejections_of_run_missio
     assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
     assert got["security"]["sensors"]["implausible_rejected"] == ref["implausible_rejected"]
     assert got["security"]["sensors"]["reported_by"] == "2 of 2 workers"
+
+
+def test_ramping_insiders_under_the_strengthened_robust_lockstep_launch_equals_run_mission(tmp_path):
+    """``insider_mode=ramp`` with ``robust``: the insider nodes compute their claims with the same
+    ``insider_claim`` from their rx as ``InProcessSwarm`` does from the links, and every sensor node the
+    same second-source and rate rules, so the launch is ``run_mission``'s mission, drops included."""
+    s = QUICK.replace(robust=True, insiders=3, insider_mode="ramp", max_epochs=40)
+    ref = run_mission(s, trace_path=str(tmp_path / "ref.jsonl"))
+    got = launch(s, LaunchOptions(lockstep=True, processes=2, domain_id=fresh_domain_id()),
+                 out=str(tmp_path / "results.json"), trace=str(tmp_path / "ros.jsonl"))
+    liars = setup_mission(s).world.insider_ids
+    claims = np.array([np.asarray(line["belief"])[liars] for line in read_trace(tmp_path / "ref.jsonl")[1]])
+    # The insiders' claims move (not a constant claim), and the rules drop some of what the sensors hear.
+    assert np.unique(claims).size > 10 and 0 < claims.max() < s.insider_belief, "must mean something"
+    assert ref["implausible_rejected"] > 0 and ref["waypoints"], "the comparison must mean something"
+    for key in ("success", "reason", "epochs", "waypoints", "waypoint_beliefs", "trajectory", "messages",
+                "deliveries", "implausible_rejected"):
+        assert got[key] == ref[key], key
+    assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")

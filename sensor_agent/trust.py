@@ -1,0 +1,135 @@
+"""The robust option's second rule: a high claim needs a second source (sensors) or a neighbour (robot).
+
+:func:`sensor_agent.gossip.plausible_links` bounds how fast a claim may rise, and an insider that rises no
+faster (``insider_mode=ramp``: what a real detector would do) passes it every epoch. What a lone insider
+cannot fake is a *second* sensor that believes it: under biased gossip a neighbour of a sensor of belief
+nu settles near rho* nu, so a belief that stands above everything else its receiver hears is explained
+only by that sender's own detections. The rule here:
+
+* a sensor that has not itself detected the target within the last :data:`DETECTION_MEMORY` epochs (this
+  one included) drops a neighbour's claim above ``max(own belief, the highest claim of any *other*
+  neighbour) / rho*``. A sensor that did detect lately is near the target, where high claims are what it
+  should hear, and keeps only the rate bound;
+* the robot clips each heard belief to ``(the highest belief of another heard sensor within R_s) / (rho*/2)``
+  (:func:`clipped_beliefs`), so a spike is flattened to what its neighbourhood explains, not removed.
+
+The factor 1/rho* is the one at which a neighbour cannot be raised beyond what it already hears: a sensor
+of belief nu that keeps hearing nu/rho* stays at nu. Everything here is computed from what the rule's holder
+receives: a sensor from its rx (sender ids and beliefs) and detect messages, the robot from its neighbours
+message (body-frame offsets and beliefs).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["DETECTION_MEMORY", "rho_star", "corroboration_ratio", "second_source_ok", "clipped_beliefs"]
+
+#: Epochs after its own detection during which a sensor counts as near the target (exempt from the rule).
+DETECTION_MEMORY = 10
+
+#: Relative slack of the bound, so that rounding never drops an honest neighbour (as in gossip).
+_SLACK = 1e-9
+
+
+def rho_star(theta: float, d_bar: int) -> float:
+    """rho* = (1 - theta) beta / (theta + beta - theta beta), beta = 1/(d_bar + 1).
+
+    The steady belief of a sensor that keeps hearing a neighbour of belief nu is rho* nu (biased gossip).
+    """
+    if not 0.0 < theta < 1.0:
+        raise ValueError(f"theta: must be in (0, 1), got {theta!r}")
+    if not isinstance(d_bar, (int, np.integer)) or d_bar < 1:
+        raise ValueError(f"d_bar: must be an integer >= 1, got {d_bar!r}")
+    beta = 1.0 / (d_bar + 1)
+    return (1.0 - theta) * beta / (theta + beta - theta * beta)
+
+
+def corroboration_ratio(theta: float, d_bar: int) -> float:
+    """rho*/2: the share of a heard belief that a neighbour must hold to corroborate it (the robot's rule)."""
+    return 0.5 * rho_star(theta, d_bar)
+
+
+def second_source_ok(heard: np.ndarray, rows: np.ndarray, own: np.ndarray, near_target: np.ndarray, *,
+                     theta: float, d_bar: int) -> np.ndarray:
+    """Which claims have a second source: the sensors' side of the rule (see the module docstring).
+
+    Parameters
+    ----------
+    heard : ndarray, shape (M,)
+        The claims received, one per link.
+    rows : ndarray of int, shape (M,)
+        The receiver of each claim, ascending (claims of one receiver are contiguous).
+    own : ndarray, shape (N,)
+        Each receiver's own belief of the previous epoch.
+    near_target : ndarray of bool, shape (N,)
+        Receivers that detected the target within the last :data:`DETECTION_MEMORY` epochs (exempt).
+
+    Returns
+    -------
+    ndarray of bool, shape (M,)
+    """
+    heard = np.asarray(heard, dtype=float)
+    rows = np.asarray(rows, dtype=np.intp)
+    own = np.asarray(own, dtype=float)
+    near_target = np.asarray(near_target, dtype=bool)
+    if heard.ndim != 1 or rows.shape != heard.shape:
+        raise ValueError(f"rows: expected shape {heard.shape}, got {rows.shape}")
+    if own.ndim != 1 or near_target.shape != own.shape:
+        raise ValueError(f"near_target: expected shape {own.shape}, got {near_target.shape}")
+    if rows.size and (rows.min() < 0 or rows.max() >= own.shape[0] or (np.diff(rows) < 0).any()):
+        raise ValueError(f"rows: must be ascending receivers in [0, {own.shape[0]})")
+    n = own.shape[0]
+    top = np.full(n, -1.0)
+    np.maximum.at(top, rows, heard)
+    # The first link of each row holding its top claim stands for it; every other link of the row has the top
+    # as an "other" claim. Ties make both the same value, so which one is first does not matter.
+    at_top = np.flatnonzero(heard == top[rows])
+    first = np.zeros(heard.shape, dtype=bool)
+    if at_top.size:
+        r = rows[at_top]
+        first[at_top[np.concatenate([[True], r[1:] != r[:-1]])]] = True
+    second = np.full(n, -1.0)
+    np.maximum.at(second, rows, np.where(first, -1.0, heard))
+    others = np.where(first, second[rows], top[rows])
+    bound = np.maximum(own[rows], others) / rho_star(theta, d_bar)
+    return near_target[rows] | (heard <= bound * (1.0 + _SLACK))
+
+
+def clipped_beliefs(points: np.ndarray, beliefs: np.ndarray, *, theta: float, d_bar: int, sensor_range: float
+                    ) -> np.ndarray:
+    """The robot's side: each heard belief clipped to what another heard sensor within R_s corroborates.
+
+    ``min(nu_j, max(nu_k : k != j, |p_k - p_j| <= sensor_range) / (rho*/2))``; 0 for a sensor with no
+    heard neighbour. A spike, such as an insider among sensors that do not believe it, is flattened to
+    2/rho* (about 2.4) times what its neighbourhood holds; an honest peak, whose neighbours hold about
+    rho* of it, is left as it is.
+
+    Parameters
+    ----------
+    points : ndarray, shape (M, 2)
+        Heard positions (any frame: only distances between them are used).
+    beliefs : ndarray, shape (M,)
+
+    Returns
+    -------
+    ndarray, shape (M,)
+    """
+    from scipy.spatial import cKDTree
+
+    points = np.asarray(points, dtype=float)
+    beliefs = np.asarray(beliefs, dtype=float)
+    if points.ndim != 2 or points.shape[1:] != (2,):
+        raise ValueError(f"points: expected shape (M, 2), got {points.shape}")
+    if beliefs.shape != (points.shape[0],):
+        raise ValueError(f"beliefs: expected shape ({points.shape[0]},), got {beliefs.shape}")
+    ratio = corroboration_ratio(theta, d_bar)
+    out = beliefs.copy()
+    if points.shape[0] == 0:
+        return out
+    tree = cKDTree(points)
+    for i in np.flatnonzero(beliefs > 0.0):
+        near = [j for j in tree.query_ball_point(points[i], sensor_range) if j != i]
+        support = float(np.max(beliefs[near])) if near else 0.0
+        out[i] = min(float(beliefs[i]), support / ratio)
+    return out
