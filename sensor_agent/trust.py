@@ -23,7 +23,10 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["DETECTION_MEMORY", "rho_star", "corroboration_ratio", "second_source_ok", "clipped_beliefs"]
+from sensor_agent.gossip import Links
+
+__all__ = ["DETECTION_MEMORY", "rho_star", "corroboration_ratio", "second_source_ok", "second_sourced_links",
+           "clipped_beliefs"]
 
 #: Epochs after its own detection during which a sensor counts as near the target (exempt from the rule).
 DETECTION_MEMORY = 10
@@ -94,6 +97,29 @@ def second_source_ok(heard: np.ndarray, rows: np.ndarray, own: np.ndarray, near_
     others = np.where(first, second[rows], top[rows])
     bound = np.maximum(own[rows], others) / rho_star(theta, d_bar)
     return near_target[rows] | (heard <= bound * (1.0 + _SLACK))
+
+
+def second_sourced_links(belief: np.ndarray, links: Links, near_target: np.ndarray, *, theta: float,
+                         d_bar: int) -> tuple[Links, int]:
+    """The links of an epoch whose claims pass :func:`second_source_ok`, and how many did not.
+
+    Parameters
+    ----------
+    belief : ndarray, shape (N,)
+        The claims of the previous epoch (each receiver's own belief among them).
+    links : Links, shape (N, N)
+    near_target : ndarray of bool, shape (N,)
+    """
+    belief = np.asarray(belief, dtype=float)
+    if not isinstance(links, Links) or links.n != belief.shape[0]:
+        raise ValueError(f"links: expected Links of {belief.shape[0]} sensors")
+    ok = second_source_ok(belief[links.indices], links.rows, belief, near_target, theta=theta, d_bar=d_bar)
+    rows, cols = links.rows[ok], links.indices[ok]
+    degree = np.bincount(rows, minlength=links.n)
+    # A subset of sorted rows stays sorted, and no longer than the rows it came from.
+    kept = Links(np.concatenate([[0], np.cumsum(degree)]), cols, rows=rows, degree=degree, check=False,
+                 degree_bound=links.degree_bound)
+    return kept, int(links.nnz - rows.size)
 
 
 def clipped_beliefs(points: np.ndarray, beliefs: np.ndarray, *, theta: float, d_bar: int, sensor_range: float

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from robot_navigator.navigator import Navigator, NavigatorConfig, corroborated
+from robot_navigator.navigator import Navigator, NavigatorConfig
 
 CFG = NavigatorConfig(bounds=(0.0, 0.0, 500.0, 500.0))
 
@@ -67,21 +67,17 @@ def test_config_from_scenario_carries_no_target():
     assert not hasattr(cfg, "target")
 
 
-def test_corroboration_drops_a_lone_spike_and_keeps_an_honest_peak():
-    pts = np.array([[0.0, 0.0], [30.0, 0.0], [60.0, 0.0], [200.0, 0.0], [215.0, 0.0]])
-    # An honest peak at 0 with listeners near it; a liar at 200 among unbelievers.
-    beliefs = np.array([0.6, 0.45, 0.3, 1.0, 0.01])
-    keep = corroborated(pts, beliefs, theta=0.02, d_bar=10, sensor_range=50.0)
-    assert keep.tolist() == [True, True, True, False, True]
-
-
 def test_robust_navigator_ignores_the_lone_spike():
     cfg = NavigatorConfig(bounds=(0.0, 0.0, 500.0, 500.0), robust=True)
     rel = np.array([[-40.0, 0.0], [-20.0, 5.0], [0.0, -10.0], [100.0, 100.0], [120.0, 60.0]])
     b = np.array([0.3, 0.25, 0.2, 1.0, 0.0])
     d = Navigator(config=cfg, seed=0).decide((250.0, 250.0, 0.0), rel, b)
-    assert d.heard == 4
+    # The spike is flattened (sensor_agent.trust.clipped_beliefs), not removed: all five are heard.
+    assert d.heard == 5
     assert np.hypot(*(d.waypoint - [350.0, 350.0])) > 60
+    plain = Navigator(config=NavigatorConfig(bounds=(0.0, 0.0, 500.0, 500.0)), seed=0).decide(
+        (250.0, 250.0, 0.0), rel, b)
+    assert np.hypot(*(plain.waypoint - [350.0, 350.0])) < 30, "without robust the spike must win"
 
 
 def test_mismatched_lengths():

@@ -8,6 +8,8 @@ from numpy.testing import assert_array_equal
 
 from sensor_agent.agent import SensorBelief
 from sensor_agent.gossip import Links, gossip_step, plausible_links
+from sensor_agent.insider import initial_claim, insider_claim
+from sensor_agent.trust import DETECTION_MEMORY, second_sourced_links
 
 
 def _network(rng, n, d_bar):
@@ -86,32 +88,41 @@ def test_bad_received_belief_is_rejected_and_state_kept(value):
     assert (a.belief, a.epoch) == before
 
 
-@given(seed=st.integers(0, 100_000), theta=st.sampled_from([0.02, 0.2, 0.8]))
+@given(seed=st.integers(0, 100_000), theta=st.sampled_from([0.02, 0.2, 0.8]),
+       mode=st.sampled_from(["constant", "ramp", "collude"]))
 @settings(max_examples=20, deadline=None)
-def test_robust_agents_equal_the_vectorised_filter_bit_for_bit(seed, theta):
+def test_robust_agents_equal_the_vectorised_rules_bit_for_bit(seed, theta, mode):
+    """N agents, insiders among them, are the in-process swarm's pipeline: second source, rate bound, gossip."""
     rng = np.random.default_rng(seed)
     n, d_bar = 40, 6
-    liar = 7
+    liars = [7, 8]
     agents = [SensorBelief(i, theta=theta, d_bar=d_bar, robust=True) for i in range(n)]
     belief = np.zeros(n)
-    belief[liar] = 1.0
+    belief[liars] = initial_claim(mode, 1.0)
+    for i in liars:
+        agents[i].belief = belief[i]
     cmax = np.zeros(n)
+    last = np.full(n, -DETECTION_MEMORY)
     rejected = 0
-    for _ in range(25):
-        adj = _network(rng, n, d_bar)
+    for k in range(1, 26):
+        adj = Links.from_matrix(_network(rng, n, d_bar))
         chi = rng.random(n) < 0.08
-        kept, cmax, r = plausible_links(belief, adj, cmax, theta=theta)
-        rejected += r
+        last[chi] = k
+        kept, dropped = second_sourced_links(belief, adj, k - last < DETECTION_MEMORY, theta=theta, d_bar=d_bar)
+        kept, cmax, r = plausible_links(belief, kept, cmax, theta=theta)
+        rejected += dropped + r
         new = gossip_step(belief, chi, kept, theta=theta, d_bar=d_bar)
         for i, agent in enumerate(agents):
             row = adj.indices[adj.indptr[i]:adj.indptr[i + 1]]
             agent.step(bool(chi[i]), {int(j): float(belief[j]) for j in row})
-        new[liar] = 1.0
-        agents[liar].belief = 1.0
+        for i in liars:
+            row = adj.indices[adj.indptr[i]:adj.indptr[i + 1]]
+            new[i] = agents[i].belief = insider_claim(mode, epoch=k, previous=float(belief[i]),
+                                                      heard_max=float(belief[row].max()) if row.size else 0.0,
+                                                      claim=1.0, theta=theta, d_bar=d_bar)
         belief = new
-        honest = [i for i in range(n) if i != liar]
-        assert_array_equal([agents[i].belief for i in honest], belief[honest])
-    assert sum(a.rejected_implausible for i, a in enumerate(agents) if i != liar) <= rejected
+        assert_array_equal([a.belief for a in agents], belief)
+    assert sum(a.rejected_implausible for a in agents) == rejected > 0
 
 
 def test_robust_sensor_never_accepts_a_belief_from_nowhere():
@@ -122,14 +133,31 @@ def test_robust_sensor_never_accepts_a_belief_from_nowhere():
     assert a.rejected_implausible == 100
 
 
-def test_robust_sensor_accepts_an_honest_rise():
-    # A neighbour that detects every epoch rises by at most theta per epoch above what we heard.
+def test_robust_sensor_accepts_an_honest_rise_it_can_corroborate():
+    # Two neighbours that detect every epoch rise by at most theta per epoch above what we heard, and each
+    # is the other's second source.
     theta = 0.1
     a = SensorBelief(0, theta=theta, d_bar=4, robust=True)
-    honest = SensorBelief(1, theta=theta, d_bar=4)
+    honest = [SensorBelief(i, theta=theta, d_bar=4) for i in (1, 2)]
     for _ in range(30):
-        claim = honest.belief
-        honest.step(True, {0: a.belief})
-        a.step(False, {1: claim})
+        claims = {h.sensor_id: h.belief for h in honest}
+        for h in honest:
+            h.step(True, {0: a.belief})
+        a.step(False, claims)
     assert a.rejected_implausible == 0
     assert a.belief > 0.3
+
+
+def test_a_lone_rising_neighbour_needs_the_receiver_near_the_target():
+    """One neighbour that rises alone is dropped by a receiver that never detects, heard by one that does."""
+    theta = 0.1
+    far = SensorBelief(0, theta=theta, d_bar=4, robust=True)
+    near = SensorBelief(3, theta=theta, d_bar=4, robust=True)
+    lone = SensorBelief(1, theta=theta, d_bar=4)
+    for k in range(30):
+        claim = lone.belief
+        lone.step(True, {})
+        far.step(False, {1: claim})
+        near.step(k % DETECTION_MEMORY == 0, {1: claim})
+    assert far.belief == 0.0 and far.rejected_implausible == 29  # epoch 1: the claim is 0, nothing to drop
+    assert near.rejected_implausible == 0 and near.belief > 0.3

@@ -18,7 +18,7 @@ from robot_navigator.navigator import Navigator, NavigatorConfig
 from robot_navigator.planning import Plan, plan_path
 from sensor_agent.gossip import Links, gossip_step, plausible_links
 from sensor_agent.insider import initial_claim, insider_claim
-from sensor_agent.trust import DETECTION_MEMORY, second_source_ok
+from sensor_agent.trust import DETECTION_MEMORY, second_sourced_links
 from world_sim.mission.core import AskNavigator, EpochRecord, MissionCore, NextEpoch
 from world_sim.mission.results import TraceWriter
 from world_sim.sim.scenario import Scenario
@@ -63,18 +63,11 @@ class InProcessSwarm:
         return belief, rejected
 
     def _second_sourced(self, links: Links, e: Epoch) -> tuple[Links, int]:
-        """The links that pass :func:`sensor_agent.trust.second_source_ok`, and how many did not."""
+        """The links that pass the second-source rule; a sensor near the target is one that detected lately."""
         s = self.scenario
         self._last_detection[e.detected] = e.index
         near = e.index - self._last_detection < DETECTION_MEMORY
-        ok = second_source_ok(self.belief[links.indices], links.rows, self.belief, near, theta=s.theta,
-                              d_bar=s.d_bar)
-        rows, cols = links.rows[ok], links.indices[ok]
-        degree = np.bincount(rows, minlength=s.n_sensors)
-        # A subset of sorted rows stays sorted, and no longer than the rows it came from.
-        kept = Links(np.concatenate([[0], np.cumsum(degree)]), cols, rows=rows, degree=degree, check=False,
-                     degree_bound=links.degree_bound)
-        return kept, int(links.rows.size - rows.size)
+        return second_sourced_links(self.belief, links, near, theta=s.theta, d_bar=s.d_bar)
 
     def _claims(self, e: Epoch) -> np.ndarray | float:
         """What the insiders broadcast after epoch ``e``, from what each heard (its row of the epoch's links)."""

@@ -1,0 +1,84 @@
+"""The second-source rule (sensors) and the clipping (robot) of the robust option."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose, assert_array_equal
+
+from sensor_agent.gossip import Links
+from sensor_agent.trust import (clipped_beliefs, corroboration_ratio, rho_star, second_source_ok,
+                                second_sourced_links)
+
+
+def test_rho_star_is_the_steady_share_of_a_listener():
+    theta, d_bar = 0.02, 10
+    rho, beta = rho_star(theta, d_bar), 1.0 / (d_bar + 1)
+    nu = 0.0
+    for _ in range(2000):  # a sensor hearing a constant 0.5 under biased gossip
+        nu = (1 - theta) * ((1 - beta) * nu + beta * 0.5)
+    assert_allclose(nu, rho * 0.5, rtol=1e-9)
+    assert_allclose(corroboration_ratio(theta, d_bar), rho / 2)
+
+
+def test_a_listener_kept_at_the_bound_does_not_rise():
+    # At 1/rho* times its own belief, what a lone liar may claim, a listener stays where it is.
+    theta, d_bar = 0.02, 10
+    beta = 1.0 / (d_bar + 1)
+    nu = 0.2
+    assert_allclose((1 - theta) * ((1 - beta) * nu + beta * nu / rho_star(theta, d_bar)), nu, rtol=1e-12)
+
+
+def test_the_top_claim_needs_a_second_source():
+    # One receiver (own 0.1) hears 0.9, 0.5, 0.05: 0.9 is more than 1/rho* times the 0.5 behind it.
+    rows = np.zeros(3, dtype=np.intp)
+    rho = rho_star(0.02, 10)
+    ok = second_source_ok(np.array([0.9, 0.5, 0.05]), rows, np.array([0.1]), np.array([False]), theta=0.02,
+                          d_bar=10)
+    assert ok.tolist() == [False, True, True]
+    ok = second_source_ok(np.array([0.5 / rho, 0.5]), rows[:2], np.array([0.1]), np.array([False]),
+                          theta=0.02, d_bar=10)
+    assert ok.tolist() == [True, True]
+    # Two equal claims corroborate each other; a receiver that detected lately hears everything.
+    assert second_source_ok(np.array([0.9, 0.9]), rows[:2], np.zeros(1), np.array([False]), theta=0.02,
+                            d_bar=10).all()
+    assert second_source_ok(np.array([0.9]), rows[:1], np.zeros(1), np.array([True]), theta=0.02, d_bar=10).all()
+
+
+def test_rows_are_judged_apart_and_the_links_keep_their_order():
+    # 0 <- 1, 2 ; 1 <- 0 ; 2 <- 0, 1
+    links = Links(np.array([0, 2, 3, 5]), np.array([1, 2, 0, 0, 1]))
+    belief = np.array([0.0, 0.8, 0.0])
+    kept, dropped = second_sourced_links(belief, links, np.zeros(3, dtype=bool), theta=0.02, d_bar=10)
+    # Sensor 1's lone 0.8 is dropped by 0 and by 2 (nobody else believes it); the zeros pass.
+    assert dropped == 2
+    assert_array_equal(kept.indptr, [0, 1, 2, 3])
+    assert_array_equal(kept.indices, [2, 0, 0])
+    assert_array_equal(kept.rows, [0, 1, 2])
+
+
+def test_second_source_arguments_are_checked():
+    with pytest.raises(ValueError, match=r"rows: expected shape \(2,\), got \(1,\)"):
+        second_source_ok(np.zeros(2), np.zeros(1, dtype=np.intp), np.zeros(1), np.zeros(1, dtype=bool),
+                         theta=0.02, d_bar=3)
+    with pytest.raises(ValueError, match=r"rows: must be ascending receivers in \[0, 1\)"):
+        second_source_ok(np.zeros(2), np.array([0, 1]), np.zeros(1), np.zeros(1, dtype=bool), theta=0.02, d_bar=3)
+    with pytest.raises(ValueError, match=r"near_target: expected shape \(1,\)"):
+        second_source_ok(np.zeros(1), np.zeros(1, dtype=np.intp), np.zeros(1), np.zeros(2, dtype=bool),
+                         theta=0.02, d_bar=3)
+    with pytest.raises(ValueError, match="theta: must be in"):
+        rho_star(1.0, 3)
+    with pytest.raises(ValueError, match="d_bar: must be an integer >= 1"):
+        rho_star(0.02, 0)
+
+
+def test_the_robot_flattens_a_lone_spike_and_keeps_an_honest_peak():
+    pts = np.array([[0.0, 0.0], [30.0, 0.0], [60.0, 0.0], [200.0, 0.0], [215.0, 0.0], [400.0, 0.0]])
+    # An honest peak at 0 with listeners near it; a liar at 200 among unbelievers; a lone sensor at 400.
+    beliefs = np.array([0.6, 0.45, 0.3, 1.0, 0.01, 0.2])
+    got = clipped_beliefs(pts, beliefs, theta=0.02, d_bar=10, sensor_range=50.0)
+    ratio = corroboration_ratio(0.02, 10)
+    assert_allclose(got, [0.6, 0.45, 0.3, 0.01 / ratio, 0.01, 0.0])
+    assert np.all(got <= beliefs)
+    with pytest.raises(ValueError, match=r"beliefs: expected shape \(6,\), got \(5,\)"):
+        clipped_beliefs(pts, beliefs[:5], theta=0.02, d_bar=10, sensor_range=50.0)
+    with pytest.raises(ValueError, match=r"points: expected shape \(M, 2\), got \(6,\)"):
+        clipped_beliefs(pts[:, 0], beliefs, theta=0.02, d_bar=10, sensor_range=50.0)
