@@ -10,9 +10,11 @@ fig6_rrt.png           RRT and path of one leg over Gaussian-RBF contours (Fig. 
 fig7_rrt_obstacles.png the same with circular obstacles (Fig. 7)
 fig8_theta.png         ν_W against T for θ = 0.02, 0.2, 0.8 (Fig. 8)
 fig9_ml_paths.png      maximum-likely paths under localisation noise d, beside d = 0 (Fig. 9)
+insiders_robust.png    success and path ratio with careful insiders, robust or not (docs/sweeps)
 =====================  =====================================================================
 
-Modules: :mod:`.analyses` (what each figure shows, computed; :func:`make_figures`), :mod:`.network`
+Modules: :mod:`.analyses` (what each figure shows, computed; :func:`make_figures`), :mod:`.insiders`
+(the careful-insiders table and figure, from the sweep CSVs), :mod:`.network`
 (Fig. 2's frozen network), :mod:`.missions` (the missions behind Figs. 4-9, their plan calls recorded),
 :mod:`.drawing` (matplotlib), :mod:`.cli` (the subcommand).
 """

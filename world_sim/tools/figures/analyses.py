@@ -34,7 +34,9 @@ __all__ = ["FIGURES", "DEFAULT_OBSTACLES", "THETAS", "FigureSettings", "make_fig
 
 #: Figure names, in the paper's order; each is written as ``<name>.png``.
 FIGURES = ("fig2_voronoi", "fig4_surfaces", "fig5_progress", "fig6_rrt", "fig7_rrt_obstacles",
-           "fig8_theta", "fig9_ml_paths")
+           "fig8_theta", "fig9_ml_paths", "insiders_robust")
+#: The sweeps behind insiders_robust (docs/RESULTS.md, careful insiders), in the repository.
+SWEEPS = Path(__file__).resolve().parents[3] / "docs" / "sweeps"
 #: Obstacles of Fig. 7 when the scenario has none: both cut the straight line from start to target.
 DEFAULT_OBSTACLES = ((200.0, 120.0, 35.0), (300.0, 170.0, 30.0))
 #: The gossip parameters of Fig. 8.
@@ -293,6 +295,15 @@ def _fig9(out: Path, base: Scenario, st: FigureSettings, missions: MissionCache,
                                   f"(dots: the ML waypoint samples of seed {base.seed})")
 
 
+def _insiders(out: Path, data: dict) -> None:
+    """From the sweeps, not from missions run here: 1 400 missions are a sweep's work, not a figure's."""
+    from world_sim.tools.figures.insiders import insider_summary, insiders_figure, load_rows
+
+    summary = insider_summary(load_rows(SWEEPS))
+    insiders_figure(summary, out / "insiders_robust.png")
+    data["insiders_robust"] = [{k: v for k, v in s.items()} for s in summary]
+
+
 def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | None = None,
                  only: Sequence[str] | None = None,
                  log: Callable[[str], None] | None = None) -> dict[str, Any]:
@@ -347,5 +358,7 @@ def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | 
         timed("fig8_theta", lambda: _fig8(out, base, missions, data))
     if "fig9_ml_paths" in which:
         timed("fig9_ml_paths", lambda: _fig9(out, base, st, missions, data))
+    if "insiders_robust" in which:
+        timed("insiders_robust", lambda: _insiders(out, data))
     data["timings"]["missions"] = round(missions.wall_s, 3)
     return data

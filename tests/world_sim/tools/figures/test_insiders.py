@@ -1,0 +1,64 @@
+"""The careful-insiders table and figure, from sweep CSVs written here."""
+
+import csv
+
+import numpy as np
+import pytest
+from scipy.stats import binom
+
+from world_sim.tools.figures.insiders import (SOURCES, insider_summary, insider_table, insiders_figure, load_rows,
+                                              main, median_interval)
+from world_sim.tools.sweep import ROW_FIELDS
+
+
+def test_the_median_interval_covers_the_median_with_its_level():
+    rng = np.random.default_rng(1)
+    x = rng.normal(size=101)
+    lo, hi = median_interval(x)
+    assert lo <= np.median(x) <= hi
+    # Its coverage: the chance that lo and hi straddle the true median, by the binomial.
+    below_lo = int(np.sum(np.sort(x) < lo))
+    below_hi = int(np.sum(np.sort(x) <= hi))
+    assert binom.cdf(below_hi - 1, 101, 0.5) - binom.cdf(below_lo, 101, 0.5) >= 0.95
+    assert np.isnan(median_interval([])).all()
+
+
+def _write(path, keys, rows):
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(keys) + list(ROW_FIELDS))
+        w.writeheader()
+        for r in rows:
+            w.writerow({f: r.get(f, "") for f in w.fieldnames})
+
+
+def _row(seed, ok, **keys):
+    return {**keys, "seed": seed, "success": "1" if ok else "0", "epochs": 50 + seed,
+            "path_ratio": f"{1 + seed / 100:.3f}" if ok else ""}
+
+
+def test_summary_reads_every_source_and_keeps_only_what_each_stands_for(tmp_path):
+    _write(tmp_path / "careful_insiders_honest.csv", ["insiders", "robust"],
+           [_row(s, True, insiders=0, robust=r) for s in range(4) for r in ("false", "true")])
+    # §4's file also holds robust=true rows of the old rule and honest ones: neither may be read.
+    _write(tmp_path / "insiders.csv", ["insiders", "robust"],
+           [_row(s, s % 2 == 0, insiders=n, robust=r) for s in range(4) for n in (0, 1) for r in ("false", "true")])
+    _write(tmp_path / "careful_insiders_constant.csv", ["insider_mode", "insiders", "robust"],
+           [_row(s, True, insider_mode="constant", insiders=1, robust="true") for s in range(4)])
+    _write(tmp_path / "careful_insiders.csv", ["insider_mode", "insiders", "robust"],
+           [_row(s, s < 3, insider_mode="ramp", insiders=3, robust="true") for s in range(4)])
+    summary = insider_summary(load_rows(tmp_path))
+    keys = [(s["insider_mode"], s["insiders"], s["robust"], s["n"], s["success"]) for s in summary]
+    assert keys == [("none", 0, "false", 4, 1.0), ("none", 0, "true", 4, 1.0), ("constant", 1, "false", 4, 0.5),
+                    ("constant", 1, "true", 4, 1.0), ("ramp", 3, "true", 4, 0.75)]
+    assert summary[-1]["median_path_ratio"] == pytest.approx(1.01)
+    table = insider_table(summary)
+    assert table.count("\n") == 2 + len(summary) and "| ramp | 3 | true | 4 | 75 % |" in table
+    insiders_figure(summary, tmp_path / "f.png")
+    assert (tmp_path / "f.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_missing_sweep_is_a_one_line_error(tmp_path, capsys):
+    assert [s[0] for s in SOURCES][0] == "careful_insiders_honest.csv"
+    assert main(["--sweeps", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.strip() == (f"insiders: {tmp_path}/careful_insiders_honest.csv: missing (see "
+                                               "docs/RESULTS.md, careful insiders, for the sweep commands)")
