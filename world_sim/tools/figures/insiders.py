@@ -28,8 +28,9 @@ __all__ = ["SOURCES", "median_interval", "load_rows", "insider_summary", "inside
 SOURCES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("careful_insiders_honest.csv", "none", ("false", "true")),
     ("insiders.csv", "constant", ("false",)),
-    ("careful_insiders_constant.csv", "constant", ("true",)),
     ("careful_insiders.csv", "ramp", ("false", "true")),
+    ("careful_insiders_robust3.csv", "ramp", ("true",)),
+    ("careful_insiders_robust1.csv", "ramp", ("true",)),
 )
 
 
@@ -48,16 +49,23 @@ def median_interval(values: Sequence[float], level: float = 0.95) -> tuple[float
 
 
 def load_rows(sweeps: str | Path) -> list[dict[str, str]]:
-    """Every mission row of :data:`SOURCES` found in ``sweeps``, with ``insider_mode`` filled in."""
+    """Every mission row of :data:`SOURCES` found in ``sweeps``, with ``insider_mode`` filled in.
+
+    A mission (mode, insiders, robust, seed) in two files is taken once, from the first.
+    """
     rows: list[dict[str, str]] = []
+    seen: set[tuple[str, ...]] = set()
     for name, mode, robust in SOURCES:
         path = Path(sweeps) / name
         if not path.exists():
             raise ValueError(f"{path}: missing (see docs/RESULTS.md, careful insiders, for the sweep commands)")
         with open(path, newline="") as fh:
             for r in csv.DictReader(fh):
-                if r["robust"] in robust and (mode == "none") == (r["insiders"] == "0"):
-                    rows.append({**r, "insider_mode": r.get("insider_mode") or mode})
+                row = {**r, "insider_mode": r.get("insider_mode") or mode}
+                key = (row["insider_mode"], r["insiders"], r["robust"], r["seed"])
+                if r["robust"] in robust and (mode == "none") == (r["insiders"] == "0") and key not in seen:
+                    seen.add(key)
+                    rows.append(row)
     return rows
 
 

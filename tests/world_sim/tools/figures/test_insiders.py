@@ -42,10 +42,13 @@ def test_summary_reads_every_source_and_keeps_only_what_each_stands_for(tmp_path
     # §4's file also holds robust=true rows of the old rule and honest ones: neither may be read.
     _write(tmp_path / "insiders.csv", ["insiders", "robust"],
            [_row(s, s % 2 == 0, insiders=n, robust=r) for s in range(4) for n in (0, 1) for r in ("false", "true")])
-    _write(tmp_path / "careful_insiders_constant.csv", ["insider_mode", "insiders", "robust"],
-           [_row(s, True, insider_mode="constant", insiders=1, robust="true") for s in range(4)])
     _write(tmp_path / "careful_insiders.csv", ["insider_mode", "insiders", "robust"],
            [_row(s, s < 3, insider_mode="ramp", insiders=3, robust="true") for s in range(4)])
+    # The same missions again in another file are taken once.
+    _write(tmp_path / "careful_insiders_robust3.csv", ["insider_mode", "insiders", "robust"],
+           [_row(s, True, insider_mode="ramp", insiders=3, robust="true") for s in range(4)])
+    _write(tmp_path / "careful_insiders_robust1.csv", ["insider_mode", "insiders", "robust"],
+           [_row(s, True, insider_mode="constant", insiders=1, robust="true") for s in range(4)])
     summary = insider_summary(load_rows(tmp_path))
     keys = [(s["insider_mode"], s["insiders"], s["robust"], s["n"], s["success"]) for s in summary]
     assert keys == [("none", 0, "false", 4, 1.0), ("none", 0, "true", 4, 1.0), ("constant", 1, "false", 4, 0.5),
