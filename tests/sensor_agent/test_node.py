@@ -10,6 +10,7 @@ from msgs_json import decode, encode
 from msgs_json.ros import SENSOR_QOS
 from msgs_json.topics import sensor_topic
 from sensor_agent.agent import SensorBelief
+from sensor_agent.insider import insider_claim
 from sensor_agent.host import format_ids, parse_ids
 from sensor_agent.node import SensorAgentNode, node_from_parameters
 from tests.ros_support import Inbox, Ros, fresh_domain_id, ros  # noqa: F401 (fixture)
@@ -104,6 +105,25 @@ def test_insider_always_claims_its_belief(ros):
     _send(rx, "rx", {"epoch": 1, "messages": []})
     assert ros.spin_until(lambda: any(m["epoch"] == 1 for m in _epochs(tx)))
     assert [m["belief"] for m in _epochs(tx) if m["epoch"] == 1] == [1.0]
+
+
+def test_a_ramping_insider_claims_what_insider_claim_says_from_its_rx(ros):
+    node, rx, det, tx = _rig(ros, insider_belief=1.0, insider_mode="ramp")
+    assert decode("belief", tx.items[0])["belief"] == 0.0  # a careful liar starts where everyone does
+    want = 0.0
+    for epoch, heard in ((1, 0.0), (2, 0.05), (3, 0.3)):
+        _send(det, "detect", {"epoch": epoch, "detected": False})
+        _send(rx, "rx", {"epoch": epoch, "messages": [{"sender": 1, "belief": heard}]})
+        assert ros.spin_until(lambda: any(m["epoch"] == epoch for m in _epochs(tx)))
+        want = insider_claim("ramp", epoch=epoch, previous=want, heard_max=heard, claim=1.0, theta=0.1, d_bar=4)
+        assert [m["belief"] for m in _epochs(tx) if m["epoch"] == epoch] == [want]
+    assert 0.0 < want < 1.0
+
+
+def test_a_bad_insider_mode_is_a_one_line_error(ros):
+    with pytest.raises(ValueError, match="insider_mode: must be one of constant, ramp, collude, got 'loud'"):
+        SensorAgentNode(agent=SensorBelief(2, theta=0.1, d_bar=4), context=ros.context, parameter_services=False,
+                        insider_belief=1.0, insider_mode="loud")
 
 
 def test_agent_from_parameters():
