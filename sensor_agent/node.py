@@ -57,6 +57,7 @@ from msgs_json.ros import AUTO_KEY, SENSOR_QOS, declare_checked, resolve_key, ru
 from msgs_json.topics import sensor_topic
 from msgs_json.wire import Wire
 from sensor_agent.agent import SensorBelief
+from sensor_agent.insider import initial_claim, insider_claim
 
 __all__ = ["SensorAgentNode", "signer_name", "node_from_parameters", "main"]
 
@@ -96,8 +97,11 @@ class SensorAgentNode(Node):
     node_name : str, optional
         Default ``sensor_<id>`` when ``agent`` is given, else ``sensor_agent``.
     insider_belief : float, optional
-        Make this sensor an insider: it holds the key but always broadcasts this belief, whatever it
-        hears (the threat model of the robust option). Parameter ``insider_belief``, -1 = honest.
+        Make this sensor an insider: it holds the key but broadcasts what
+        :func:`sensor_agent.insider.insider_claim` says, whatever it hears (the threat model of the robust
+        option), at most this belief. Parameter ``insider_belief``, -1 = honest.
+    insider_mode : {"constant", "ramp", "collude"}
+        How an insider lies (parameter ``insider_mode``; the scenario key of the same name).
     parameter_services : bool
         Start the parameter services and log to ``/rosout``.
     swarm_only : bool
@@ -119,7 +123,8 @@ class SensorAgentNode(Node):
     """
 
     def __init__(self, *, agent: SensorBelief | None = None, context: Any = None, node_name: str | None = None,
-                 insider_belief: float | None = None, parameter_services: bool = True,
+                 insider_belief: float | None = None, insider_mode: str = "constant",
+                 parameter_services: bool = True,
                  discovery_period: float = 0.5, key: NodeKey | str | None = AUTO_KEY,
                  stop_epoch: int = 0, parameter_overrides: list | None = None, swarm_only: bool = False,
                  channels: int = 1) -> None:
@@ -160,6 +165,8 @@ class SensorAgentNode(Node):
         self.channels = int(declare_checked(self, "channels", int(channels)))
         if self.channels < 1:
             raise ValueError(f"channels: must be >= 1, got {self.channels}")
+        mode = str(declare_checked(self, "insider_mode", str(insider_mode)))
+        initial_claim(mode, 0.0)  # the mode's one-line complaint, before anything starts
         self.stop_epoch = int(declare_checked(self, "stop_epoch", int(stop_epoch)))
         if self.stop_epoch < 0:
             raise ValueError(f"stop_epoch: must be >= 0 (0 = never), got {self.stop_epoch}")
@@ -173,14 +180,16 @@ class SensorAgentNode(Node):
         self.agents = [agent] + [SensorBelief(agent.sensor_id, theta=agent.theta, d_bar=agent.d_bar,
                                               gossip=agent.gossip, weighting=agent.weighting, robust=agent.robust)
                                  for _ in range(self.channels - 1)]
-        #: The belief this sensor claims regardless of the truth, or None for an honest sensor.
+        #: The most this sensor claims regardless of the truth, or None for an honest sensor.
         self.insider_belief = insider if insider >= 0.0 else None
+        #: How it lies (:data:`sensor_agent.insider.INSIDER_MODES`).
+        self.insider_mode = mode
         self.sensor_id = agent.sensor_id
         if self.insider_belief is not None:
             # An insider's belief is its claim, as in world_sim.mission.run_mission: with the robust option
             # its own plausibility bound then starts from the claim, so its rejection count is the same too.
             for a in self.agents:
-                a.belief = self.insider_belief
+                a.belief = initial_claim(mode, self.insider_belief)
         #: Dropped messages by reason, e.g. ``{"rx:messages": 2, "detect:unsigned": 1}`` (``wire.rejected``).
         self.rejected: Counter[str] = self.wire.rejected
         self.stale = 0  # messages of an epoch older than the last one stepped
@@ -193,7 +202,7 @@ class SensorAgentNode(Node):
         self._rx_topic = self.wire.topic(topics["rx"])
         self._detect_topic = self.wire.topic(topics["detect"])
         # The hello says this sensor's d_bar: the world refuses a sensor that caps its neighbours otherwise.
-        self._tx_payload = {"sender": agent.sensor_id, "epoch": 0, "belief": self._claim(agent.belief),
+        self._tx_payload = {"sender": agent.sensor_id, "epoch": 0, "belief": agent.belief,
                             "d_bar": int(agent.d_bar), **self._more()}
         self._pub = self.create_publisher(String, topics["tx"], SENSOR_QOS)
         # raw=True: the callbacks get the serialized String and decode it themselves (msgs_json.wire).
@@ -218,14 +227,22 @@ class SensorAgentNode(Node):
         return sum(a.rejected_implausible for a in self.agents)
 
     # ------------------------------------------------------------------
-    def _claim(self, belief: float) -> float:
-        return belief if self.insider_belief is None else self.insider_belief
+    def _insider_claim(self, agent: SensorBelief, epoch: int, previous: float, received: dict) -> float:
+        """One channel's claim (:func:`sensor_agent.insider.insider_claim`), kept as that channel's belief."""
+        heard = [float(v) for sender, v in received.items() if sender != self.sensor_id]
+        agent.belief = insider_claim(self.insider_mode, epoch=int(epoch), previous=previous,
+                                     heard_max=max(heard, default=0.0), claim=self.insider_belief,
+                                     theta=agent.theta, d_bar=agent.d_bar)
+        return agent.belief
 
     def _more(self) -> dict:
-        """``more_beliefs`` of the tx: the beliefs of targets 1..K-1 (nothing with one target)."""
+        """``more_beliefs`` of the tx: the beliefs of targets 1..K-1 (nothing with one target).
+
+        An insider's beliefs are its claims (set after every step), so what it sends is what it holds.
+        """
         if self.channels == 1:
             return {}
-        return {"more_beliefs": [self._claim(a.belief) for a in self.agents[1:]]}
+        return {"more_beliefs": [a.belief for a in self.agents[1:]]}
 
     def _channel_inputs(self, rx: dict, detect: dict) -> list | None:
         """Per channel (detected, received); None (and the rejection counted) if a message lacks channels."""
@@ -299,6 +316,7 @@ class SensorAgentNode(Node):
         if inputs is None:
             del self._pending[epoch]
             return
+        previous = [a.belief for a in self.agents]
         try:
             # The schema bounds every value, so no channel steps on a value another one refuses.
             beliefs = [a.step(chi, received) for a, (chi, received) in zip(self.agents, inputs)]
@@ -313,10 +331,11 @@ class SensorAgentNode(Node):
             del self._pending[k]
         self.last_epoch = epoch
         if self.insider_belief is not None:
-            for a in self.agents:
-                a.belief = self.insider_belief
-            belief = self.insider_belief
-        self._tx_payload = {"sender": self.sensor_id, "epoch": epoch, "belief": self._claim(belief), **self._more()}
+            # The insider's claim, channel by channel: each from that channel's previous claim and what it heard.
+            beliefs = [self._insider_claim(a, epoch, before, received)
+                       for a, before, (_, received) in zip(self.agents, previous, inputs)]
+            belief = beliefs[0]
+        self._tx_payload = {"sender": self.sensor_id, "epoch": epoch, "belief": belief, **self._more()}
         self._publish_tx()
 
 

@@ -132,3 +132,33 @@ def test_auto_smoothing_is_reported_per_decision_and_only_when_asked_for():
     assert len(chosen) == len(auto["waypoints"]) and all(isinstance(v, float) and v >= 0 for v in chosen)
     assert auto["scenario"]["rbf_smoothing"] == "auto"
     assert "rbf_smoothing_chosen" not in run_mission(Scenario(**small))
+
+
+@pytest.mark.parametrize("mode", ["ramp", "collude", "constant"])
+def test_each_channel_of_the_robust_swarm_with_insiders_is_the_one_channel_swarm(mode):
+    """K targets, robust, insiders: every rule (second source, rate bound, the insider's claim) applies to each
+    channel's column alone, so channel k is bit for bit the one-target swarm fed that channel's detections."""
+    import dataclasses
+
+    from world_sim.mission.runner import InProcessSwarm
+    from world_sim.sim.setup import setup_mission
+
+    s = Scenario(n_sensors=60, area_width=220.0, area_height=220.0, seed=2, targets=((170.0, 90.0), (60.0, 170.0)),
+                 robust=True, insiders=3, insider_mode=mode)
+    setup = setup_mission(s)
+    s, world = setup.scenario, setup.world  # d_bar resolved
+    several = InProcessSwarm(s, world)
+    ones = [InProcessSwarm(s.replace(targets=(), target=tuple(t)), world) for t in s.targets]
+    rejected = 0
+    for _ in range(80):
+        e = world.step_epoch()
+        belief, dropped = several.step(e)
+        alone = [one.step(dataclasses.replace(e, detected=e.detected[:, k]))
+                 for k, one in enumerate(ones)]
+        assert np.array_equal(belief, np.column_stack([b for b, _ in alone]))
+        assert dropped == sum(d for _, d in alone)
+        rejected += dropped
+    claims = belief[world.insider_ids]
+    assert rejected > 0 and e.detected.any(axis=0).all(), "both rules and both targets must act"
+    # A ramping claim follows what the insider hears on each channel (constant and collude claim alike on all).
+    assert mode != "ramp" or (claims[:, 0] != claims[:, 1]).any(), "the channels' claims must differ"

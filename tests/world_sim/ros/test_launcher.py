@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from msgs_json import decode, load_key
@@ -20,6 +21,7 @@ from world_sim.ros.launcher import LaunchOptions, crash_ids, launch, pick_domain
 from world_sim.mission.runner import run_mission
 from world_sim.mission.results import read_trace
 from world_sim.sim.scenario import Scenario
+from world_sim.sim.setup import setup_mission
 
 ROOT = Path(__file__).resolve().parents[3]  # the repository: subprocesses import this tree
 
@@ -473,6 +475,8 @@ def test_shadows_lockstep_launch_equals_run_mission(tmp_path):
         assert got[key] == ref[key], key
         assert on_disk[key] == json.loads(json.dumps(ref[key])), key
     assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
+
+
 def test_lockstep_launch_equals_run_mission_with_three_moving_targets(tmp_path):
     """Several targets through every message (K beliefs per tx, rx item, detect and heard sensor, the
     unvisited channels to the navigator, its channel back), moving, with robust sensors and an insider."""
@@ -493,3 +497,44 @@ def test_lockstep_launch_equals_run_mission_with_three_moving_targets(tmp_path):
     sec = got["security"]
     assert sec["sensors"]["strict_path"] == sec["world"]["strict_path"] == 0  # K beliefs stay on the fast path
     assert sum(v for k, v in sec["total"].items() if k.startswith("rejected_")) == 0
+
+
+def test_ramping_insiders_under_the_strengthened_robust_lockstep_launch_equals_run_mission(tmp_path):
+    """``insider_mode=ramp`` with ``robust``: the insider nodes compute their claims with the same
+    ``insider_claim`` from their rx as ``InProcessSwarm`` does from the links, and every sensor node the
+    same second-source and rate rules, so the launch is ``run_mission``'s mission, drops included."""
+    s = QUICK.replace(robust=True, insiders=3, insider_mode="ramp", max_epochs=40)
+    ref = run_mission(s, trace_path=str(tmp_path / "ref.jsonl"))
+    got = launch(s, LaunchOptions(lockstep=True, processes=2, domain_id=fresh_domain_id()),
+                 out=str(tmp_path / "results.json"), trace=str(tmp_path / "ros.jsonl"))
+    liars = setup_mission(s).world.insider_ids
+    claims = np.array([np.asarray(line["belief"])[liars] for line in read_trace(tmp_path / "ref.jsonl")[1]])
+    # The insiders' claims move (not a constant claim), and the rules drop some of what the sensors hear.
+    assert np.unique(claims).size > 10 and 0 < claims.max() < s.insider_belief, "must mean something"
+    assert ref["implausible_rejected"] > 0 and ref["waypoints"], "the comparison must mean something"
+    for key in ("success", "reason", "epochs", "waypoints", "waypoint_beliefs", "trajectory", "messages",
+                "deliveries", "implausible_rejected"):
+        assert got[key] == ref[key], key
+    assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
+
+
+def test_ramping_insiders_on_two_targets_lockstep_launch_equals_run_mission(tmp_path):
+    """K = 2 with ``insider_mode=ramp`` and ``robust``: each insider node claims per channel from that
+    channel's rx, and every sensor node applies the second-source and rate rules per channel, as
+    ``InProcessSwarm`` does column by column."""
+    s = Scenario(n_sensors=50, area_width=220.0, area_height=220.0, robot_range=110.0, max_epochs=200, seed=0,
+                 targets=((170.0, 90.0), (60.0, 170.0)), robust=True, insiders=2, insider_mode="ramp",
+                 plan_iterations=800, d_bar=6)
+    ref = run_mission(s, trace_path=str(tmp_path / "ref.jsonl"))
+    got = launch(s, LaunchOptions(lockstep=True, processes=2, domain_id=fresh_domain_id()),
+                 out=str(tmp_path / "results.json"), trace=str(tmp_path / "ros.jsonl"))
+    liars = setup_mission(s).world.insider_ids
+    claims = np.array([np.asarray(line["belief"])[liars] for line in read_trace(tmp_path / "ref.jsonl")[1]])
+    # Claims that ramp, and differ between the channels (one claim per target, not one for all).
+    assert claims.shape[2] == 2 and np.unique(claims).size > 10 and 0 < claims.max() < s.insider_belief
+    assert (claims[:, :, 0] != claims[:, :, 1]).any(), "the channels' claims must differ"
+    assert ref["implausible_rejected"] > 0 and ref["targets_visited"] == 2, "the comparison must mean something"
+    for key in ("success", "reason", "epochs", "waypoints", "waypoint_beliefs", "trajectory", "controls",
+                "messages", "deliveries", "implausible_rejected", "targets"):
+        assert got[key] == ref[key], key
+    assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
