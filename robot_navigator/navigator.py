@@ -26,39 +26,9 @@ from robot_navigator.ml_waypoint import ml_waypoint
 from robot_navigator.odometry import predicted_sigma
 from robot_navigator.tracking import inflation
 from robot_navigator.waypoint import find_waypoint
+from sensor_agent.trust import clipped_beliefs
 
-__all__ = ["NavigatorConfig", "Navigator", "Decision", "corroborated"]
-
-
-def corroborated(points: np.ndarray, beliefs: np.ndarray, *, theta: float, d_bar: int, sensor_range: float
-                 ) -> np.ndarray:
-    """Which heard beliefs their neighbourhood explains (the robot's side of the robust option).
-
-    Under biased gossip a sensor next to one of belief nu settles near ``rho* nu`` with
-    rho* = (1 - theta) beta / (theta + beta - theta beta), beta = 1/(d_bar + 1): honest high beliefs come
-    with neighbours of comparable belief (other detectors, their listeners). A positive belief is kept
-    only if another heard sensor within ``sensor_range`` of it holds at least half of ``rho* nu``; a lone
-    spike, such as an insider claiming 1.0 among sensors that do not believe it, is dropped.
-
-    Parameters
-    ----------
-    points : ndarray, shape (M, 2)
-    beliefs : ndarray, shape (M,)
-
-    Returns
-    -------
-    ndarray of bool, shape (M,)
-    """
-    from scipy.spatial import cKDTree
-
-    beta = 1.0 / (d_bar + 1)
-    rho = 0.5 * (1.0 - theta) * beta / (theta + beta - theta * beta)
-    keep = beliefs <= 0.0
-    tree = cKDTree(points)
-    for i in np.flatnonzero(~keep):
-        near = [j for j in tree.query_ball_point(points[i], sensor_range) if j != i]
-        keep[i] = bool(near) and float(np.max(beliefs[near])) >= rho * beliefs[i]
-    return keep
+__all__ = ["NavigatorConfig", "Navigator", "Decision"]
 
 
 @dataclass(frozen=True)
@@ -276,33 +246,33 @@ class Navigator:
         channels = list(range(k)) if unvisited is None else [int(c) for c in unvisited]
         if any(not 0 <= ch < k for ch in channels):
             raise ValueError(f"unvisited: channels must be in [0, {k - 1}], got {channels}")
-        best, best_belief, kept = None, 0.0, {}
+        best, best_belief, trusted = None, 0.0, {}
         for ch in channels:  # ascending: a tie goes to the lower channel
-            keep = self._trusted(rel, beliefs[:, ch])
-            kept[ch] = keep
-            top = float(beliefs[keep, ch].max()) if keep.any() else 0.0
+            trusted[ch] = self._trusted(rel, beliefs[:, ch])
+            top = float(trusted[ch].max()) if m else 0.0
             if top > best_belief:
                 best, best_belief = ch, top
         if best is None:
             return Decision(state="waiting", waypoint=None, waypoint_belief=0.0, plan=None, heard=m)
-        decision = self._decide(pose, rel[kept[best]], beliefs[kept[best], best], trusted=True, pose_cov=pose_cov)
+        decision = self._decide(pose, rel, trusted[best], trusted=True, pose_cov=pose_cov)
         return dataclasses.replace(decision, channel=best)
 
     def _trusted(self, rel: np.ndarray, beliefs: np.ndarray) -> np.ndarray:
-        """The heard beliefs the robot believes (all but the uncorroborated, with ``robust``), bool (M,)."""
+        """The heard beliefs as the robot believes them, shape (M,): with ``robust``, each clipped to what its
+        heard neighbourhood explains (:func:`sensor_agent.trust.clipped_beliefs`), else as heard."""
         c = self.config
         if c.robust and rel.shape[0]:
-            return corroborated(rel, beliefs, theta=c.theta, d_bar=c.d_bar, sensor_range=c.sensor_range)
-        return np.ones(rel.shape[0], dtype=bool)
+            # A spike is flattened to what its heard neighbourhood explains (an insider's claim included).
+            return clipped_beliefs(rel, beliefs, theta=c.theta, d_bar=c.d_bar, sensor_range=c.sensor_range)
+        return beliefs
 
     def _decide(self, pose: tuple[float, float, float], rel: np.ndarray, beliefs: np.ndarray, *,
                 trusted: bool = False, pose_cov: Any = None) -> Decision:
-        """One channel's decision: rel (M, 2), beliefs (M,); ``trusted``: the robust filter ran already;
+        """One channel's decision: rel (M, 2), beliefs (M,); ``trusted``: the robust clip ran already;
         ``pose_cov`` as in :meth:`decide`."""
         c = self.config
-        if c.robust and rel.shape[0] and not trusted:
-            keep = corroborated(rel, beliefs, theta=c.theta, d_bar=c.d_bar, sensor_range=c.sensor_range)
-            rel, beliefs = rel[keep], beliefs[keep]
+        if not trusted:
+            beliefs = self._trusted(rel, beliefs)
         if rel.shape[0] == 0 or not np.any(beliefs > 0.0):
             return Decision(state="waiting", waypoint=None, waypoint_belief=0.0, plan=None, heard=rel.shape[0])
         x, y, yaw = (float(v) for v in pose)

@@ -36,7 +36,7 @@ __all__ = ["FIGURES", "DEFAULT_OBSTACLES", "THETAS", "FigureSettings", "make_fig
 #: Figure names, in the paper's order, then those beyond the paper; each is written as ``<name>.png``.
 FIGURES = ("fig2_voronoi", "fig4_surfaces", "fig5_progress", "fig6_rrt", "fig7_rrt_obstacles",
            "fig8_theta", "fig9_ml_paths", "fig_tracking", "smoothing_density", "shadows_network", "targets_k",
-           "targets_speed")
+           "targets_speed", "insiders_robust")
 #: Obstacles of the tracking figure when the scenario has none (those of the tracking sweep, RESULTS).
 TRACKING_OBSTACLES = ((200.0, 130.0, 35.0), (300.0, 190.0, 30.0), (120.0, 60.0, 20.0))
 #: actuation_noise = odometry_noise of the tracking figure when the scenario sets neither.
@@ -354,6 +354,15 @@ def _fig_tracking(out: Path, base: Scenario, missions: MissionCache, data: dict)
                                   f"plan, inflated by 3σ of the robot's position error)")
 
 
+def _insiders(out: Path, st: FigureSettings, data: dict) -> None:
+    """From the sweeps, not from missions run here: 1 400 missions are a sweep's work, not a figure's."""
+    from world_sim.tools.figures.insiders import insider_summary, insiders_figure, load_rows
+
+    summary = insider_summary(load_rows(st.sweeps))
+    insiders_figure(summary, out / "insiders_robust.png")
+    data["insiders_robust"] = [{k: v for k, v in s.items()} for s in summary]
+
+
 def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | None = None,
                  only: Sequence[str] | None = None,
                  log: Callable[[str], None] | None = None) -> dict[str, Any]:
@@ -420,5 +429,7 @@ def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | 
         timed("targets_k", lambda: _targets_k(out, st, data))
     if "targets_speed" in which:
         timed("targets_speed", lambda: _targets_speed(out, st, data))
+    if "insiders_robust" in which:
+        timed("insiders_robust", lambda: _insiders(out, st, data))
     data["timings"]["missions"] = round(missions.wall_s, 3)
     return data
