@@ -284,31 +284,17 @@ def _coerce(key: str, value: Any) -> Any:
     if kind == "points":
         return _points(key, value)
     if kind == "circles":
-        if isinstance(value, str):
-            text = value.strip()
-            if text in ("", "[]", "none"):
-                return ()
-            try:
-                value = yaml.safe_load(text if text.startswith("[") else f"[{text}]")
-            except yaml.YAMLError:
-                raise ScenarioError(f"{key}: expected [[x, y, r], ...], got {value!r}") from None
-            if value and not isinstance(value[0], (list, tuple)):
-                value = [value]
-        if value is None:
-            return ()
-        if not isinstance(value, (list, tuple)):
-            raise ScenarioError(f"{key}: expected [[x, y, r], ...], got {value!r}")
-        circles = []
-        for item in value:
-            if not isinstance(item, (list, tuple)) or len(item) != 3:
-                raise ScenarioError(f"{key}: each obstacle is [x, y, r], got {item!r}")
-            circles.append(tuple(_to_float(key, v) for v in item))
-        return tuple(circles)
+        return _rows(key, value, 3, "[[x, y, r], ...]", "each obstacle is [x, y, r]")
     raise AssertionError(kind)  # pragma: no cover
 
 
 def _points(key: str, value: Any) -> tuple[tuple[float, float], ...]:
     """``[[x, y], ...]`` from YAML or from a command-line string (``[[400,200],[100,400]]``)."""
+    return _rows(key, value, 2, "[[x, y], ...]", "each target is [x, y]")
+
+
+def _rows(key: str, value: Any, width: int, shape: str, item: str) -> tuple[tuple[float, ...], ...]:
+    """Rows of ``width`` numbers from YAML or a command-line string; ``shape`` and ``item`` word the errors."""
     if isinstance(value, str):
         text = value.strip()
         if text in ("", "[]", "none"):
@@ -316,19 +302,19 @@ def _points(key: str, value: Any) -> tuple[tuple[float, float], ...]:
         try:
             value = yaml.safe_load(text if text.startswith("[") else f"[{text}]")
         except yaml.YAMLError:
-            raise ScenarioError(f"{key}: expected [[x, y], ...], got {value!r}") from None
+            raise ScenarioError(f"{key}: expected {shape}, got {value!r}") from None
         if value and not isinstance(value[0], (list, tuple)):
             value = [value]
     if value is None:
         return ()
     if not isinstance(value, (list, tuple)):
-        raise ScenarioError(f"{key}: expected [[x, y], ...], got {value!r}")
-    points = []
-    for item in value:
-        if not isinstance(item, (list, tuple)) or len(item) != 2:
-            raise ScenarioError(f"{key}: each target is [x, y], got {item!r}")
-        points.append((_to_float(key, item[0]), _to_float(key, item[1])))
-    return tuple(points)
+        raise ScenarioError(f"{key}: expected {shape}, got {value!r}")
+    rows = []
+    for row in value:
+        if not isinstance(row, (list, tuple)) or len(row) != width:
+            raise ScenarioError(f"{key}: {item}, got {row!r}")
+        rows.append(tuple(_to_float(key, v) for v in row))
+    return tuple(rows)
 
 
 # ----------------------------------------------------------------------
