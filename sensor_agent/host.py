@@ -19,6 +19,11 @@ start, naming the topic (exit status 2). On a clean
 exit the host writes what its sensors dropped (verifier outcomes summed, reasons) to ``--stats-file``.
 ``--crash IDS --crash-epoch K`` injects a fault: those sensors go silent at epoch K and the host destroys
 their nodes, as if they had crashed.
+
+The nodes' periodic work (the hello, re-sent until the world answers) runs from ONE timer of the host
+(:class:`HostTicker`, calling every node's :meth:`~sensor_agent.node.SensorAgentNode.tick`), not a timer per
+node: these wheels' EventsExecutor runs a thread per timer, and 2500 hosted sensors meant 2500 threads
+waking during discovery.
 """
 
 from __future__ import annotations
@@ -29,9 +34,10 @@ import json
 import os
 import signal
 import sys
-from typing import Any, Mapping, Sequence
+import time
+from typing import Any, Callable, Mapping, Sequence
 
-__all__ = ["run_sensor_host", "parse_ids", "format_ids", "main"]
+__all__ = ["run_sensor_host", "parse_ids", "format_ids", "HostTicker", "main"]
 
 _PR_SET_PDEATHSIG = 1
 
@@ -70,6 +76,59 @@ def format_ids(ids: Sequence[int]) -> str:
             start = i
         prev = i
     return ",".join(parts)
+
+
+class HostTicker:
+    """One timer that ticks every node of a host (:meth:`SensorAgentNode.tick`) until none needs it.
+
+    Parameters
+    ----------
+    nodes : sequence of SensorAgentNode
+        Made with ``own_timer=False``; all of one ``discovery_period``.
+    clock : callable
+        Seconds, the clock the nodes' ``tick`` expects (:func:`time.monotonic`).
+
+    The timer belongs to one of the nodes still ticking (a timer needs a node); when that node is
+    destroyed (a crash) :meth:`rehome` moves the timer to another, and when no node needs ticks the timer
+    is destroyed.
+    """
+
+    def __init__(self, nodes: Sequence[Any], clock: Callable[[], float] = time.monotonic) -> None:
+        from sensor_agent.node import TICKS_PER_PERIOD
+
+        if not nodes:
+            raise ValueError("nodes: expected at least one node")
+        periods = {n.discovery_period for n in nodes}
+        if len(periods) != 1:
+            raise ValueError(f"nodes: expected one discovery_period, got {sorted(periods)}")
+        self.period = periods.pop() / TICKS_PER_PERIOD
+        self.clock = clock
+        #: Nodes whose tick still asks for more.
+        self.ticking = list(nodes)
+        self.owner: Any = None
+        self.timer: Any = None
+        self.rehome()
+
+    def tick(self) -> None:
+        """Tick every node that still needs it; drop the others, and the timer with the last."""
+        now = self.clock()
+        self.ticking = [n for n in self.ticking if n.tick(now)]
+        self.rehome()
+
+    def rehome(self) -> None:
+        """Keep the timer on a node that still ticks, or none (call after destroying nodes)."""
+        self.ticking = [n for n in self.ticking if not n.stopped]
+        if self.owner is not None and self.owner in self.ticking:
+            return
+        self._drop()
+        if self.ticking:
+            self.owner = self.ticking[0]
+            self.timer = self.owner.create_timer(self.period, self.tick)
+
+    def _drop(self) -> None:
+        if self.timer is not None:  # a no-op if the owner was destroyed, and its timer with it
+            self.owner.destroy_timer(self.timer)
+        self.owner = self.timer = None
 
 
 def _die_with_parent(parent_pid: int | None) -> None:
@@ -163,8 +222,9 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
         nodes = [SensorAgentNode(agent=a, context=ctx, swarm_only=True, discovery_period=discovery_period,
                                  channels=len(scenario_dict.get("targets") or ()) or 1,
                                  insider_belief=lie if a.sensor_id in liars else None, insider_mode=lie_mode,
-                                 key=key,
+                                 key=key, own_timer=False,
                                  stop_epoch=crash_epoch if a.sensor_id in crash else 0) for a in agents]
+        ticker = HostTicker(nodes)
         executor = EventsExecutor(context=ctx)
         for node in nodes:
             executor.add_node(node)
@@ -175,6 +235,7 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
                 executor.remove_node(node)
                 node.destroy_node()
                 crashed.append(node)
+            ticker.rehome()
             return bool(stopped)
 
         spin_until(executor, context=ctx, stop=reap if crash else lambda: bool(stopped))

@@ -11,7 +11,9 @@ The node steps its :class:`~sensor_agent.agent.SensorBelief` once it holds both 
 of an epoch newer than the last one it stepped. Older epochs are stale and dropped; a repeat of the
 epoch just stepped is answered by re-sending that epoch's tx (so a world that lost a tx can ask again
 without the belief stepping twice). Until the world's first message arrives it re-sends its epoch-0 tx
-on a slow timer, so a world that starts later still hears it (discovery).
+every ``discovery_period``, so a world that starts later still hears it (discovery): :meth:`SensorAgentNode.tick`
+is that periodic work, driven by the node's own timer, or (``own_timer=False``) by a host's one timer for all
+its nodes (:mod:`sensor_agent.host`; the EventsExecutor of these wheels runs a thread per timer).
 
 Authentication: with a key (constructor ``key``, else the ``key_file`` parameter, else ``$SWARMNAV_KEY``)
 every message is signed and verified per topic (:mod:`msgs_json.wire`). The key is this sensor's topic keys
@@ -42,7 +44,9 @@ that epoch arrives (it never answers it), as a crashed sensor would; a host then
 
 from __future__ import annotations
 
+import math
 import secrets
+import time
 from collections import Counter
 from typing import Any
 
@@ -63,6 +67,10 @@ __all__ = ["SensorAgentNode", "signer_name", "node_from_parameters", "main"]
 
 #: Pending (incomplete) epochs kept at most; more means the world is far ahead and old ones are useless.
 _MAX_PENDING = 16
+
+#: Ticks per ``discovery_period``: a hello goes out at the first tick after it is due, so a tick
+#: every fifth of the period keeps each re-send within a fifth of a period of its time.
+TICKS_PER_PERIOD = 5
 
 
 def signer_name(sensor_id: int) -> str:
@@ -112,6 +120,9 @@ class SensorAgentNode(Node):
         Parameter events are then not published at all (nobody could change a parameter anyway).
     discovery_period : float
         Seconds between re-sends of the latest tx until the world's first message arrives.
+    own_timer : bool
+        Drive :meth:`tick` from a timer of this node (every ``discovery_period / TICKS_PER_PERIOD`` s). A
+        host of many nodes says False and ticks them all from one timer of its own.
     key : SwarmKey, TopicKeys, None or "auto"
         The sensor's topic keys or the swarm key (see :func:`msgs_json.ros.resolve_key`); None = unsigned.
     stop_epoch : int
@@ -127,7 +138,7 @@ class SensorAgentNode(Node):
                  parameter_services: bool = True,
                  discovery_period: float = 0.5, key: NodeKey | str | None = AUTO_KEY,
                  stop_epoch: int = 0, parameter_overrides: list | None = None, swarm_only: bool = False,
-                 channels: int = 1) -> None:
+                 channels: int = 1, own_timer: bool = True) -> None:
         if agent is not None and not isinstance(agent, SensorBelief):
             raise ValueError(f"agent: expected a SensorBelief, got {type(agent).__name__}")
         if not discovery_period > 0:
@@ -208,8 +219,16 @@ class SensorAgentNode(Node):
         # raw=True: the callbacks get the serialized String and decode it themselves (msgs_json.wire).
         self.create_subscription(String, topics["rx"], self._on_rx, SENSOR_QOS, raw=True)
         self.create_subscription(String, topics["detect"], self._on_detect, SENSOR_QOS, raw=True)
+        self.discovery_period = float(discovery_period)
+        #: True once the world's first message arrived: it has heard the hello.
+        self.heard = False
         self._publish_tx()
-        self._discovery = self.create_timer(discovery_period, self._publish_tx)
+        # Monotonic like a host's ticks: the hellos keep the phase of the node's creation, so a host's
+        # nodes, created one after another, do not all re-send at the same tick.
+        self._hello_due = time.monotonic() + self.discovery_period
+        self._discovery = None
+        if own_timer:
+            self._discovery = self.create_timer(self.discovery_period / TICKS_PER_PERIOD, self._own_tick)
 
     def create_publisher(self, msg_type: Any, topic: str, *args: Any, **kwargs: Any) -> Any:
         """As :meth:`rclpy.node.Node.create_publisher`; a ``swarm_only`` node gets no ``/parameter_events`` writer.
@@ -264,6 +283,29 @@ class SensorAgentNode(Node):
         if not self.stopped:
             self._pub.publish(to_cdr(self.wire.encode(self._tx_topic, "belief", self._tx_payload)))
 
+    def tick(self, now: float) -> bool:
+        """The node's periodic work at ``now`` (seconds of :func:`time.monotonic`); whether it needs more ticks.
+
+        Until the world's first message arrives, re-send the hello when it is due: every
+        ``discovery_period`` after the node's creation, a missed time skipped rather than caught up with a
+        burst. False, for good, once the world has answered or the node went silent.
+        """
+        if self.stopped or self.heard:
+            return False
+        if now >= self._hello_due:
+            self._publish_tx()
+            self._hello_due += self.discovery_period * (math.floor((now - self._hello_due) / self.discovery_period) + 1)
+        return True
+
+    def _own_tick(self) -> None:
+        if not self.tick(time.monotonic()):
+            self._drop_timer()
+
+    def _drop_timer(self) -> None:
+        if self._discovery is not None:
+            self.destroy_timer(self._discovery)
+            self._discovery = None
+
     def _on_rx(self, msg: bytes | String) -> None:
         payload = self.wire.decode(self._rx_topic, "rx", msg)
         if payload is not None:
@@ -278,9 +320,7 @@ class SensorAgentNode(Node):
         """Go silent for good: no tx any more, every input ignored (a crashed sensor)."""
         self.stopped = True
         self._pending.clear()
-        if self._discovery is not None:
-            self.destroy_timer(self._discovery)
-            self._discovery = None
+        self._drop_timer()
 
     def destroy_node(self) -> None:
         # An executor may still hand this node samples that were queued before it went away.
@@ -293,10 +333,10 @@ class SensorAgentNode(Node):
         if self.stop_epoch and epoch >= self.stop_epoch:
             self.stop()
             return
-        if self._discovery is not None:
+        if not self.heard:
             # The world is talking to us, so it has heard our epoch-0 tx.
-            self.destroy_timer(self._discovery)
-            self._discovery = None
+            self.heard = True
+            self._drop_timer()
         if epoch <= self.last_epoch:
             if epoch == self.last_epoch and epoch > 0:
                 self.duplicates += 1

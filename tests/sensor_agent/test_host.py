@@ -86,3 +86,102 @@ def test_swarm_only_wins_over_parameter_services(ros):
     assert node.get_parameter("start_type_description_service").value is False
     node.set_parameters([node.get_parameter("theta").__class__("theta", value=0.05)])
     assert node.get_parameter("theta").value == 0.05
+
+
+# ----------------------------------------------------------------------------
+# The hosted nodes' periodic work: one timer for the host (HostTicker), one tick per node.
+def _hosted(ros, ids, period=0.2):
+    from sensor_agent.host import HostTicker
+
+    nodes = [ros.add(SensorAgentNode(agent=SensorBelief(i, theta=0.02, d_bar=4), context=ros.context, key=None,
+                                     swarm_only=True, own_timer=False, discovery_period=period)) for i in ids]
+    return nodes, HostTicker(nodes)
+
+
+def _timers(nodes):
+    return sum(len(list(n.timers)) for n in nodes)
+
+
+def _hellos(tx):
+    return sum(1 for t in tx.items if json.loads(t)["epoch"] == 0)
+
+
+def _answer(ros, peer, i):
+    from std_msgs.msg import String
+
+    from msgs_json import encode
+    from msgs_json.ros import SENSOR_QOS
+    from msgs_json.topics import sensor_topic
+
+    pub = peer.create_publisher(String, sensor_topic(i, "detect"), SENSOR_QOS)
+    assert ros.spin_until(lambda: pub.get_subscription_count() == 1)
+    pub.publish(String(data=encode("detect", {"epoch": 1, "detected": False})))
+
+
+def test_a_host_of_many_sensors_ticks_them_from_one_timer_and_hellos_repeat_until_answered(ros):
+    from msgs_json.ros import SENSOR_QOS
+    from msgs_json.topics import sensor_topic
+    from tests.ros_support import Inbox
+
+    nodes, ticker = _hosted(ros, range(40))
+    assert _timers(nodes) == 1 and ticker.timer is not None  # not one per node
+    peer = ros.node("peer")
+    tx = {i: Inbox(ros, peer, sensor_topic(i, "tx"), SENSOR_QOS) for i in (0, 1, 39)}
+    assert ros.spin_until(lambda: all(_hellos(t) >= 3 for t in tx.values()))  # re-sent, not only the first
+    _answer(ros, peer, 0)
+    assert ros.spin_until(lambda: nodes[0].heard and nodes[0] not in ticker.ticking)
+    ros.spin_for(0.3)
+    heard_at, others = _hellos(tx[0]), {i: _hellos(tx[i]) for i in (1, 39)}
+    ros.spin_for(1.0)  # five periods
+    assert _hellos(tx[0]) == heard_at  # answered: no more hellos
+    assert all(_hellos(tx[i]) >= others[i] + 3 for i in (1, 39))  # the others go on
+    assert _timers(nodes) == 1
+    for i in range(1, 40):
+        _answer(ros, peer, i)
+    assert ros.spin_until(lambda: all(n.heard for n in nodes) and ticker.timer is None)
+    assert _timers(nodes) == 0 and ticker.ticking == []
+
+
+def test_the_hosts_timer_moves_when_its_node_is_destroyed(ros):
+    nodes, ticker = _hosted(ros, range(3))
+    first = ticker.owner
+    first.stop()
+    ros.executor.remove_node(first)
+    first.destroy_node()
+    ticker.rehome()
+    assert ticker.owner is not first and ticker.owner in nodes and _timers(nodes[1:]) == 1
+    assert first not in ticker.ticking
+
+
+def test_tick_sends_the_hello_each_period_on_the_creation_phase_and_stops_when_heard(ros):
+    nodes, _ = _hosted(ros, [7], period=0.5)
+    node = nodes[0]
+    sent = []
+    node._publish_tx = lambda: sent.append(1)  # count what tick sends, without DDS timing
+    due = node._hello_due
+    assert node.tick(due - 0.01) and sent == []
+    assert node.tick(due) and len(sent) == 1
+    assert node.tick(due + 0.49) and len(sent) == 1  # once per period
+    assert node.tick(due + 2.2) and len(sent) == 2  # late: one hello, not a burst of the missed ones
+    assert node._hello_due == pytest.approx(due + 2.5)  # and the creation phase kept
+    node.heard = True
+    assert not node.tick(due + 10.0) and len(sent) == 2
+    other = _hosted(ros, [8], period=0.5)[0][0]
+    other._publish_tx = lambda: sent.append(8)
+    other.stop()
+    assert not other.tick(other._hello_due + 1.0) and 8 not in sent
+
+
+def test_a_sensor_on_its_own_drives_its_tick_from_its_own_timer(ros):
+    from msgs_json.ros import SENSOR_QOS
+    from msgs_json.topics import sensor_topic
+    from tests.ros_support import Inbox
+
+    node = ros.add(SensorAgentNode(agent=SensorBelief(9, theta=0.02, d_bar=4), context=ros.context, key=None,
+                                   discovery_period=0.2))
+    assert len(list(node.timers)) == 1
+    peer = ros.node("peer")
+    tx = Inbox(ros, peer, sensor_topic(9, "tx"), SENSOR_QOS)
+    assert ros.spin_until(lambda: _hellos(tx) >= 3)
+    _answer(ros, peer, 9)
+    assert ros.spin_until(lambda: node.heard and not list(node.timers))
