@@ -100,8 +100,11 @@ def test_a_lockstep_mission_on_three_hosts_equals_run(tmp_path):
 def test_a_host_lost_mid_mission_is_dead_and_stays_dead_when_it_comes_back(tmp_path):
     from world_sim.tools.netns_demo import three_host_mission
 
-    info = three_host_mission(["--seed", "0", "--set", "max_epochs=600"], n_sensors=150, split=75,
-                              out_dir=tmp_path, link_down=(10, 8.0), dead_after=3.0)
+    # Each epoch's deliveries 50 ms late (latency, ROS only: lockstep results are unchanged by it), so the ~180
+    # epochs after the deaths outlast the link's 8 s down however fast the machine: unpaced, a quiet machine ran
+    # them in under 5 s and the mission ended before the link came back.
+    info = three_host_mission(["--seed", "0", "--set", "max_epochs=600", "--set", "latency=0.05"], n_sensors=150,
+                              split=75, out_dir=tmp_path, link_down=(10, 8.0), dead_after=3.0)
     assert info["exit"] == {"world": 0, "hosta": 0, "hostb": 0}, info["logs"]
     r, link = info["results"], info["link"]
     assert r["success"] and r["reason"] == "reached"
