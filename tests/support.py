@@ -7,19 +7,42 @@ that need rclpy (a Context per test, an Inbox, the rogue node) are in tests/ros_
 
 from __future__ import annotations
 
+import collections
 import itertools
 import os
 from typing import Any, Callable
 
+from world_sim.ros.domains import PICKED_RANGE, lease_domain
 # The generators live with the fuzz command (python -m world_sim.tools.fuzz), which runs them at volume.
 from world_sim.tools.fuzz_cases import JSON, WRONG_KEY, garbage, mutated_payload, sign_raw  # noqa: F401
 
 _counter = itertools.count()
+_used: set[int] = set()
+_held: collections.deque = collections.deque()
+#: How many of its latest domains a test process keeps leased (a test may use a few at once).
+KEEP_LEASED = 8
 
 
 def fresh_domain_id() -> int:
-    """A ROS domain id in [100, 199] not used earlier by this test process."""
-    return 100 + (os.getpid() * 13 + next(_counter)) % 100
+    """A ROS domain id in [100, 199] not used earlier by this test process, leased from every other one.
+
+    The lease (:func:`world_sim.ros.domains.lease_domain`) keeps tests, launches and benchmarks that run at
+    the same time on this machine out of each other's domains; the process keeps its latest
+    ``KEEP_LEASED`` leased.
+    """
+    for _ in range(len(PICKED_RANGE)):
+        lease = lease_domain(100 + (os.getpid() * 13 + next(_counter)) % 100)
+        if lease.id not in _used:
+            break
+        lease.release()
+    else:  # every id was used once by this process: start again
+        _used.clear()
+        lease = lease_domain(100 + (os.getpid() * 13 + next(_counter)) % 100)
+    _used.add(lease.id)
+    _held.append(lease)
+    while len(_held) > KEEP_LEASED:
+        _held.popleft().release()
+    return lease.id
 
 
 # ----------------------------------------------------------------------------

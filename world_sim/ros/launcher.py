@@ -5,7 +5,8 @@ The main process hosts the world_sim and robot_navigator nodes (one rclpy Contex
 contiguous share of the sensor_agent nodes in one Context of their own. The options of a launch are one
 :class:`~world_sim.ros.options.LaunchOptions`, checked when it is made. Everything talks over DDS in one ROS
 domain: the one given (``swarmnav launch`` takes ``--domain-id``, else ``$ROS_DOMAIN_ID``), else one picked
-from the seed and the pid, so parallel launches do not hear each other. The user's discovery variables
+from the seed and the pid and leased machine-wide (:mod:`world_sim.ros.domains`), so parallel launches do
+not hear each other. The user's discovery variables
 (``ROS_AUTOMATIC_DISCOVERY_RANGE``, ``ROS_STATIC_PEERS``, ``ROS_LOCALHOST_ONLY``) stay in the environment
 that rcl reads in this process and in every worker; they are checked before anything starts
 (:class:`~world_sim.ros.options.RosDiscovery`), printed on the start line and kept in results.json.
@@ -50,6 +51,7 @@ from typing import Any, Callable, Iterator, Sequence, TextIO
 from sensor_agent.host import format_ids
 from world_sim.cli_common import StopFlag, check_mission_outputs, progress_printer, scenario_from_args
 from world_sim.ros.discovery import SERVER_ENV, DiscoveryServer
+from world_sim.ros.domains import DomainLease, NoFreeDomain, lease_domain
 from world_sim.ros.options import DOMAIN_ENV, LaunchOptions, RosDiscovery, add_launch_arguments
 from world_sim.ros.workers import (WorkerPool, crash_ids, drop_key_files, make_workers, split_ids, sum_worker_stats,
                                    worker_env)
@@ -143,12 +145,21 @@ def pick_domain_id(seed: int, pid: int | None = None, serial: int | None = None)
     return 100 + (int(seed) * 7919 + int(pid) + 37 * int(serial)) % 100
 
 
-def _take_domain(seed: int, domain_id: int | None) -> int:
-    """``domain_id``, or one picked for this launch; either way the next launch picks another."""
+def _take_domain(seed: int, domain_id: int | None) -> tuple[int, DomainLease | None]:
+    """``domain_id``, or one picked and leased for this launch; either way the next launch picks another.
+
+    A picked domain is the first one from :func:`pick_domain_id` on that no other process of the machine
+    has leased (:func:`world_sim.ros.domains.lease_domain`); the caller releases the lease when done.
+    """
     global _launches
-    domain = pick_domain_id(seed) if domain_id is None else domain_id
     _launches += 1
-    return domain
+    if domain_id is not None:
+        return domain_id, None
+    try:
+        lease = lease_domain(pick_domain_id(seed, serial=_launches - 1))
+    except NoFreeDomain as e:
+        raise LaunchError(str(e)) from None
+    return lease.id, lease
 
 
 @dataclass
@@ -219,7 +230,6 @@ def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str
     if not isinstance(options, LaunchOptions):
         raise ValueError(f"options: expected a LaunchOptions, got {type(options).__name__}")
     # Imported here for start-up speed (the cli imports this module to build its parser).
-    from world_sim.mission.results import write_results
     from world_sim.sim.setup import setup_mission
 
     discovery = RosDiscovery.from_env()  # a bad variable is one line now, not a warning in every worker
@@ -239,7 +249,24 @@ def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str
 
         check_new_bag(bag)  # before any work: a bag is a new directory
     crashing = crash_ids(s) if options.failures == "crash" else []
-    domain = _take_domain(s.seed, options.domain_id)
+    domain, lease = _take_domain(s.seed, options.domain_id)
+    try:
+        return _launch_in_domain(setup, options, domain, discovery=discovery, profile=profile, stream=stream,
+                                 t0=t0, crashing=crashing, out=out, trace=trace, figure=figure, bag=bag,
+                                 progress=progress, observers=observers)
+    finally:
+        if lease is not None:
+            lease.release()
+
+
+def _launch_in_domain(setup: Any, options: LaunchOptions, domain: int, *, discovery: RosDiscovery,
+                      profile: str | None, stream: TextIO, t0: float, crashing: list[int], out: str | None,
+                      trace: str | None, figure: str | None, bag: str | None, progress: Any,
+                      observers: Sequence[Any]) -> dict:
+    """:func:`launch` once its domain is chosen (and leased): the nodes, their run and the results."""
+    from world_sim.mission.results import write_results
+
+    s = setup.scenario
     source = options.resolved_domain_source
     server = DiscoveryServer(options.discovery_server).start() if options.discovery == "server" else None
     if progress:

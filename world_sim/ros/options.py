@@ -323,7 +323,8 @@ def add_launch_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--processes", type=int, default=2, metavar="P",
                    help="worker processes hosting the sensors (default 2)")
     p.add_argument("--domain-id", type=int, default=None, metavar="D",
-                   help="ROS domain (default: $ROS_DOMAIN_ID, else picked in 100-199 from the seed and the pid); "
+                   help="ROS domain (default: $ROS_DOMAIN_ID, else picked in 100-199 from the seed and the pid, "
+                        "and leased so that no other launch on this machine takes it); "
                         "$ROS_AUTOMATIC_DISCOVERY_RANGE, $ROS_STATIC_PEERS and $ROS_LOCALHOST_ONLY apply as in "
                         "any ROS 2 program")
     p.add_argument("--discovery-timeout", type=float, default=None, metavar="S",

@@ -17,6 +17,8 @@ from msgs_json.ros import SENSOR_QOS
 from msgs_json.topics import sensor_topic
 from tests.ros_support import Inbox, fresh_domain_id, ros  # noqa: F401 (fixture)
 from world_sim.cli import main
+import world_sim.ros.launcher as launcher_module
+from world_sim.ros.domains import lease_domain
 from world_sim.ros.launcher import LaunchOptions, crash_ids, launch, pick_domain_id
 from world_sim.mission.runner import run_mission
 from world_sim.mission.results import read_trace
@@ -412,13 +414,21 @@ def test_consecutive_unsigned_launches_in_one_process_do_not_hear_each_other():
     # A hang shows as "interrupted" within a minute, not as the suite's timeout.
     watchdog = threading.Timer(60.0, os.kill, (os.getpid(), signal.SIGINT))
     watchdog.start()
+    # Another process's launch holds the domain this one would pick first: the launch takes the next free.
+    taken = lease_domain(pick_domain_id(s.seed, serial=launcher_module._launches))
     try:
         options = LaunchOptions(lockstep=True, processes=1, auth=False, discovery_timeout=60)
         first = launch(s, options)
         second = launch(s, options)
     finally:
         watchdog.cancel()
+        taken.release()
     assert first["launch"]["domain_id"] != second["launch"]["domain_id"]
+    assert taken.id not in (first["launch"]["domain_id"], second["launch"]["domain_id"])
+    for r in (first, second):  # each launch released its domain when it ended
+        d = r["launch"]["domain_id"]
+        with lease_domain(d, ids=range(d, d + 1)) as again:
+            assert again.id == d
     for r in (first, second):
         assert r["epochs"] == ref["epochs"] and r["waypoints"] == ref["waypoints"], r["reason"]
 
