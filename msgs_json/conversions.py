@@ -169,7 +169,8 @@ def mission_markers(*, sensor_positions: np.ndarray, beliefs: np.ndarray,
                     line_width: float = 1.0,
                     targets: np.ndarray | None = None,
                     visited: Sequence[bool] | None = None,
-                    odometry: np.ndarray | None = None) -> MarkerArray:
+                    odometry: np.ndarray | None = None,
+                    blocked: np.ndarray | None = None) -> MarkerArray:
     """RViz markers of a mission: sensors coloured by belief, target, obstacles, path, waypoints.
 
     One marker per layer, each with its own namespace and id 0, so republishing
@@ -199,18 +200,22 @@ def mission_markers(*, sensor_positions: np.ndarray, beliefs: np.ndarray,
         Which of ``targets`` the robot has visited (drawn green; the others red).
     odometry : ndarray, shape (P, 2) or (P, 3), optional
         The robot's odometry positions (a robot with a motion model), one more LINE_STRIP.
+    blocked : ndarray, shape (B, 2, 2), optional
+        The links in radio range that a disc blocks (``obstacles_block_radio``), a last LINE_LIST.
 
     Returns
     -------
     MarkerArray
         Namespaces ``sensors`` (SPHERE_LIST), ``target`` (SPHERE), ``obstacles``
         (LINE_LIST), ``trajectory`` (LINE_STRIP), ``waypoints`` (POINTS), in that order, then
-        ``odometry`` (LINE_STRIP) when given, and with ``targets`` a last ``targets`` (SPHERE_LIST).
+        ``odometry`` (LINE_STRIP) when given, with ``targets`` a ``targets`` (SPHERE_LIST), and with
+        ``blocked`` a last ``blocked`` (LINE_LIST).
     """
     header = _header(frame_id, stamp)
     layers = marker_layers(sensor_positions=sensor_positions, beliefs=beliefs, target=target, obstacles=obstacles,
                            trajectory=trajectory, waypoints=waypoints, sensor_size=sensor_size,
-                           line_width=line_width, targets=targets, visited=visited, odometry=odometry)
+                           line_width=line_width, targets=targets, visited=visited, odometry=odometry,
+                           blocked=blocked)
     return MarkerArray(markers=[_layer_marker(header, layer) for layer in layers])
 
 

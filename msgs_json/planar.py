@@ -173,7 +173,8 @@ def marker_layers(*, sensor_positions: np.ndarray, beliefs: np.ndarray, target: 
                   obstacles: Sequence[Sequence[float]] | np.ndarray = (), trajectory: np.ndarray | None = None,
                   waypoints: np.ndarray | None = None, sensor_size: float = 4.0,
                   line_width: float = 1.0, targets: np.ndarray | None = None,
-                  visited: Sequence[bool] | None = None, odometry: np.ndarray | None = None) -> list[MarkerLayer]:
+                  visited: Sequence[bool] | None = None, odometry: np.ndarray | None = None,
+                  blocked: np.ndarray | None = None) -> list[MarkerLayer]:
     """The mission drawing's layers: sensors by belief, target, obstacles, trajectory, waypoints.
 
     Parameters as :func:`msgs_json.conversions.mission_markers` (which builds its MarkerArray from these).
@@ -186,8 +187,10 @@ def marker_layers(*, sensor_positions: np.ndarray, beliefs: np.ndarray, target: 
         ``trajectory`` (LINE_STRIP), ``waypoints`` (POINTS), in that order; an empty or absent layer
         is a DELETE (viewers also reject LINE_STRIPs of < 2 points). With ``odometry`` (the robot's odometry
         positions, shape (P, 2) or (P, 3), for a robot with a motion model) a sixth, ``odometry``
-        (LINE_STRIP); without it there is no such layer at all. With ``targets``, a last layer
-        ``targets`` (SPHERE_LIST): red while unvisited, green once visited.
+        (LINE_STRIP); without it there is no such layer at all. With ``targets``, a layer
+        ``targets`` (SPHERE_LIST): red while unvisited, green once visited. With ``blocked`` (segments,
+        shape (B, 2, 2): the sensor pairs in radio range whose link a disc blocks, for a scenario whose
+        obstacles block radio) a last layer ``blocked`` (LINE_LIST, red; a DELETE when B = 0).
     """
     size = finite(sensor_size, "sensor_size")
     width = finite(line_width, "line_width")
@@ -232,7 +235,15 @@ def marker_layers(*, sensor_positions: np.ndarray, beliefs: np.ndarray, target: 
                       else gone("odometry", LINE_STRIP))
     if targets is not None:
         layers.append(_targets_layer(targets, visited, size))
+    if blocked is not None:
+        segments = array(blocked, "blocked", (None, 2, 2))
+        layers.append(MarkerLayer(ns="blocked", kind=LINE_LIST, scale=(width, 0.0, 0.0), color=BLOCKED_COLOR,
+                                  points=segments.reshape(-1, 2)) if len(segments) else gone("blocked", LINE_LIST))
     return layers
+
+
+#: Colour of the ``blocked`` layer: the radio links a disc takes away.
+BLOCKED_COLOR = (0.9, 0.15, 0.15, 0.8)
 
 
 #: Colours of the ``targets`` layer: unvisited, visited.

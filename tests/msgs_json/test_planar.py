@@ -77,3 +77,15 @@ def test_the_odometry_layer_is_there_only_when_given():
     assert marker_layers(**common, odometry=np.zeros((1, 3)))[-1].action == DELETE
     with pytest.raises(ValueError, match=r"^odometry: expected shape \(P, 2\) or \(P, 3\), got \(2, 4\)$"):
         marker_layers(**common, odometry=np.zeros((2, 4)))
+
+
+def test_the_blocked_layer_is_there_only_when_given_and_draws_each_segment():
+    common = dict(sensor_positions=np.zeros((0, 2)), beliefs=np.zeros(0))
+    assert "blocked" not in [x.ns for x in marker_layers(**common)]
+    segments = np.array([[[0.0, 0.0], [3.0, 4.0]], [[1.0, 1.0], [2.0, 5.0]]])
+    layers = marker_layers(**common, blocked=segments)
+    assert layers[-1].ns == "blocked" and layers[-1].kind == LINE_LIST
+    assert_allclose(layers[-1].points, [[0.0, 0.0], [3.0, 4.0], [1.0, 1.0], [2.0, 5.0]])  # pairs of points
+    assert marker_layers(**common, blocked=np.zeros((0, 2, 2)))[-1].action == DELETE
+    with pytest.raises(ValueError, match=r"^blocked: expected shape \(N, 2, 2\), got \(2, 4\)$"):
+        marker_layers(**common, blocked=np.zeros((2, 4)))

@@ -45,6 +45,7 @@ from world_sim.mission.results import to_jsonable
 from world_sim.record import check_new_bag
 from world_sim.record import messages as m
 from world_sim.sim.scenario import Scenario
+from world_sim.sim.world import blocked_links
 
 __all__ = ["BagRecorder", "TOPICS", "LATCHED", "SCENARIO_KEY", "BAG_SCHEMA_KEY", "BAG_SCHEMA"]
 
@@ -163,7 +164,8 @@ class BagRecorder:
         layers = marker_layers(sensor_positions=self._sensors[0], beliefs=self._sensors[1], target=s.target,
                                obstacles=np.asarray(s.obstacles, dtype=float).reshape(-1, 3),
                                trajectory=trajectory, waypoints=np.asarray(waypoints, dtype=float).reshape(-1, 2),
-                               odometry=None if odometry is None else np.asarray(odometry, dtype=float))
+                               odometry=None if odometry is None else np.asarray(odometry, dtype=float),
+                               blocked=blocked_links(self._sensors[0], s) if s.obstacles_block_radio else None)
         self._write("/world/markers", t, m.markers_msg(layers, frame_id="world", stamp=t))
 
     # ------------------------------------------------------------------ the end

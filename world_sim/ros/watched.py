@@ -24,6 +24,7 @@ from msgs_json.planar import shown_belief
 from msgs_json.ros import LATCHED_QOS, STREAM_QOS
 from msgs_json.wire import Wire
 from world_sim.mission.core import EpochRecord, MissionCore
+from world_sim.sim.world import blocked_links
 
 __all__ = ["WatchedTopics", "stamp"]
 
@@ -65,7 +66,8 @@ class WatchedTopics:
         """Sensors by belief, target, obstacles, trajectory and waypoints, frame ``world``.
 
         With several or moving targets: sensors by their highest belief, and the targets where they are
-        now, visited or not, instead of the one target.
+        now, visited or not, instead of the one target. With ``obstacles_block_radio``: the links in range
+        that the discs block.
         """
         core, out = self.core, self.core.out
         book = core.book
@@ -78,7 +80,9 @@ class WatchedTopics:
             obstacles=np.asarray(core.scenario.obstacles, dtype=float).reshape(-1, 3),
             trajectory=np.asarray(out["trajectory"], dtype=float),
             waypoints=np.asarray(out["waypoints"], dtype=float).reshape(-1, 2), frame_id="world", stamp=t,
-            odometry=np.asarray(out["odometry"], dtype=float) if "odometry" in out else None))
+            odometry=np.asarray(out["odometry"], dtype=float) if "odometry" in out else None,
+            blocked=blocked_links(core.world.positions, core.scenario) if core.scenario.obstacles_block_radio
+            else None))
 
     def end(self, results: dict[str, Any]) -> None:
         """The mission is over: status reached/failed, the last tick with ``done: true``, the markers."""

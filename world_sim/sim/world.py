@@ -34,7 +34,7 @@ from world_sim.sim.scenario import Scenario
 from world_sim.sim.shadows import NO_DISCS, as_discs, place_outside, reflect_off_discs, segments_blocked
 
 __all__ = ["World", "Epoch", "detection_probability", "estimate_d_bar", "random_walk_step", "shadow_discs",
-           "walk_targets"]
+           "blocked_links", "walk_targets"]
 
 
 def detection_probability(distance: np.ndarray, *, p_d_max: float, r_hs: float) -> np.ndarray:
@@ -176,6 +176,31 @@ def shadow_discs(scenario: Scenario) -> np.ndarray:
     """The discs that block radio and sensing, shape (K, 3): the obstacles with ``obstacles_block_radio``,
     else none."""
     return as_discs(scenario.obstacles) if scenario.obstacles_block_radio else NO_DISCS
+
+
+def blocked_links(positions: np.ndarray, scenario: Scenario) -> np.ndarray:
+    """The sensor pairs within ``sensor_range`` whose link a shadow disc blocks, as segments.
+
+    For the drawings (markers, figures): what :class:`World` removes before the d_bar cap at these positions.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (N, 2)
+    scenario : Scenario
+        Its ``sensor_range`` and shadow discs (:func:`shadow_discs`: none unless ``obstacles_block_radio``).
+
+    Returns
+    -------
+    ndarray, shape (B, 2, 2)
+        One segment (sensor i, sensor j), i < j, per blocked pair; B = 0 without shadows.
+    """
+    pos = np.asarray(positions, dtype=float)
+    if pos.ndim != 2 or pos.shape[1] != 2:
+        raise ValueError(f"positions: expected shape (N, 2), got {pos.shape}")
+    discs = shadow_discs(scenario)
+    pairs = _close_pairs(pos, scenario.sensor_range) if len(discs) and len(pos) else np.empty((0, 2), np.intp)
+    pairs = pairs[segments_blocked(pos[pairs[:, 0]], pos[pairs[:, 1]], discs)] if len(pairs) else pairs
+    return pos[pairs]
 
 
 def _unblocked(pairs: np.ndarray, positions: np.ndarray, discs: np.ndarray) -> np.ndarray:

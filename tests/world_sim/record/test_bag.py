@@ -146,3 +146,23 @@ def test_a_lockstep_launch_bag_equals_the_run_bag_message_for_message(mission, t
     launched = launch(SCENARIO, LaunchOptions(lockstep=True, processes=2), bag=str(tmp_path / "lbag"))
     assert launched["success"] == results["success"] and launched["epochs"] == results["epochs"]
     assert _rosbags(tmp_path / "lbag") == _rosbags(bag)
+
+
+def test_with_shadows_the_markers_draw_the_links_the_discs_block(tmp_path):
+    s = Scenario(n_sensors=600, seed=7, max_epochs=10, obstacles=((250.0, 250.0, 60.0), (120.0, 300.0, 40.0)),
+                 obstacles_block_radio=True)
+    run_mission(s, bag_path=str(tmp_path / "bag"))
+    layers = [{mk.ns: mk for mk in m.deserialize(raw, kind).markers}
+              for topic, kind, _, raw in _rosbags(tmp_path / "bag") if topic == "/world/markers"]
+    drawn = [ly["blocked"] for ly in layers if ly["blocked"].action == 0]  # ADD
+    assert drawn, "some marker update must show blocked links"
+    from world_sim.sim.shadows import as_discs, segments_blocked
+
+    for mk in drawn:
+        pts = np.array([[p.x, p.y] for p in mk.points]).reshape(-1, 2, 2)
+        assert len(pts) and segments_blocked(pts[:, 0], pts[:, 1], as_discs(s.obstacles)).all()
+        assert (np.linalg.norm(pts[:, 0] - pts[:, 1], axis=1) <= s.sensor_range + 1e-9).all()
+    plain = tmp_path / "plain"
+    run_mission(s.replace(obstacles_block_radio=False), bag_path=str(plain))
+    assert all("blocked" not in {mk.ns for mk in m.deserialize(raw, kind).markers}
+               for topic, kind, _, raw in _rosbags(plain) if topic == "/world/markers")

@@ -9,7 +9,7 @@ from world_sim.sim.ranging import hear_sensors
 from world_sim.sim.scenario import Scenario, ScenarioError, load_scenario
 from world_sim.sim.shadows import (NO_DISCS, as_discs, inside_discs, place_outside, reflect_off_discs,
                                    segments_blocked)
-from world_sim.sim.world import World, estimate_d_bar, random_walk_step
+from world_sim.sim.world import World, blocked_links, estimate_d_bar, random_walk_step
 
 disc = st.tuples(st.floats(0, 500), st.floats(0, 500), st.floats(3, 60))
 discs_st = st.lists(disc, min_size=1, max_size=6).map(np.array)
@@ -202,3 +202,27 @@ def test_discs_that_leave_the_sensors_no_room_are_refused_only_with_the_key():
     with pytest.raises(ScenarioError, match=r"^obstacles: with obstacles_block_radio they must leave at least 1 % "
                                             r"of the area free for the sensors, got 0 %$"):
         Scenario(obstacles=covering, obstacles_block_radio=True)
+
+
+@given(seed=st.integers(0, 10_000), discs=discs_st)
+@settings(max_examples=30, deadline=None)
+def test_the_drawn_blocked_links_are_exactly_the_pairs_in_range_that_a_disc_crosses(seed, discs):
+    pos = np.random.default_rng(seed).uniform(0, 500, (80, 2))
+    try:
+        s = Scenario(obstacles=tuple(map(tuple, discs)), obstacles_block_radio=True, sensor_range=90.0)
+    except ScenarioError:
+        return  # the robot's start or the target inside a disc
+    got = blocked_links(pos, s)
+    i, j = np.triu_indices(len(pos), 1)
+    near = np.linalg.norm(pos[i] - pos[j], axis=1) <= s.sensor_range
+    crossed = near & segments_blocked(pos[i], pos[j], as_discs(discs))
+    want = np.stack([pos[i[crossed]], pos[j[crossed]]], axis=1)
+    assert got.shape == want.shape
+    key = lambda seg: sorted(map(tuple, seg.reshape(-1, 4).round(9)))  # noqa: E731 - order-free comparison
+    assert key(got) == key(want)
+    assert blocked_links(pos, s.replace(obstacles_block_radio=False)).shape == (0, 2, 2)
+
+
+def test_blocked_links_names_bad_positions():
+    with pytest.raises(ValueError, match=r"^positions: expected shape \(N, 2\), got \(3,\)$"):
+        blocked_links(np.zeros(3), Scenario())

@@ -16,12 +16,11 @@ from typing import Any
 import numpy as np
 from matplotlib.collections import LineCollection
 import matplotlib.pyplot as plt
-from scipy.spatial import cKDTree
 
 from world_sim.mission.core import EpochRecord
 from world_sim.mission.runner import run_mission
 from world_sim.sim.scenario import Scenario
-from world_sim.sim.shadows import as_discs, segments_blocked
+from world_sim.sim.world import blocked_links
 from world_sim.tools.discs import coverage_obstacles
 from world_sim.tools.figures.drawing import draw_world, save_figure
 
@@ -59,7 +58,7 @@ def shadow_panels(base: Scenario) -> tuple[Scenario, list[dict[str, Any]]]:
         Per mission: ``block`` (the key), its results' ``success``, ``epochs``, ``first_aware_epoch``,
         ``path_ratio``, ``trajectory`` (P, 3) and ``waypoints``, and at the first-aware epoch ``epoch``,
         ``positions`` (N, 2), ``belief`` (N,), ``links`` (L, 2) (directed, receiver first) and ``blocked``
-        (B, 2), the pairs in range whose segment a disc crosses (none when the key is false).
+        (B, 2, 2), the segments of the pairs in range that a disc blocks (none when the key is false).
     """
     obstacles = base.obstacles or coverage_obstacles(base, FIGURE_COVERAGE, base.seed)
     scenario = base.replace(obstacles=obstacles, obstacles_block_radio=False)
@@ -76,12 +75,9 @@ def shadow_panels(base: Scenario) -> tuple[Scenario, list[dict[str, Any]]]:
                  "shadows": r.get("shadows")}
         if snap is not None:
             pos = snap["positions"]
-            pairs = cKDTree(pos).query_pairs(s.sensor_range, output_type="ndarray").reshape(-1, 2)
-            hidden = segments_blocked(pos[pairs[:, 0]], pos[pairs[:, 1]], as_discs(obstacles)) if block and \
-                pairs.size else np.zeros(len(pairs), dtype=bool)
             panel.update(positions=pos.tolist(), belief=snap["belief"].tolist(),
                          links=np.column_stack([snap["rows"], snap["cols"]]).tolist(),
-                         blocked=pairs[hidden].tolist())
+                         blocked=blocked_links(pos, s).tolist())
         panels.append(panel)
     return scenario, panels
 
@@ -106,9 +102,9 @@ def shadows_figure(path: str | Path, *, scenario: dict, panels: list[dict[str, A
             links = np.asarray(p["links"], dtype=int).reshape(-1, 2)
             ax.add_collection(LineCollection(pos[links], colors="0.45", linewidths=0.5, zorder=1.5,
                                              label="links used"))
-            blocked = np.asarray(p["blocked"], dtype=int).reshape(-1, 2)
+            blocked = np.asarray(p["blocked"], dtype=float).reshape(-1, 2, 2)
             if len(blocked):
-                ax.add_collection(LineCollection(pos[blocked], colors="red", linewidths=0.7, zorder=1.6,
+                ax.add_collection(LineCollection(blocked, colors="red", linewidths=0.7, zorder=1.6,
                                                  label="blocked by a disc"))
         traj = np.asarray(p["trajectory"], dtype=float).reshape(-1, 3)
         ax.plot(traj[:, 0], traj[:, 1], color="black", linewidth=1.5, zorder=5, label="trajectory")

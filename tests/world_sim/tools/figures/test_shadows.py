@@ -22,8 +22,8 @@ def test_the_panels_are_the_sweeps_missions_and_draw_no_used_link_through_a_disc
             (ref["epochs"], ref["first_aware_epoch"], ref["path_ratio"]) == \
             (drawn_panel["epochs"], drawn_panel["first_aware_epoch"], drawn_panel["path_ratio"])
     pos = np.asarray(panels[1]["positions"])
-    links, blocked = np.asarray(panels[1]["links"]), np.asarray(panels[1]["blocked"]).reshape(-1, 2)
+    links, blocked = np.asarray(panels[1]["links"]), np.asarray(panels[1]["blocked"]).reshape(-1, 2, 2)
     discs = as_discs(obstacles)
     assert links.size and not segments_blocked(pos[links[:, 0]], pos[links[:, 1]], discs).any()
-    assert segments_blocked(pos[blocked[:, 0]], pos[blocked[:, 1]], discs).all()
+    assert blocked.size and segments_blocked(blocked[:, 0], blocked[:, 1], discs).all()
     assert panels[0]["blocked"] == []
