@@ -6,6 +6,7 @@ No ros2 CLI comes with the PyPI wheels, so this is the small part of ``ros2 node
     swarmnav inspect --domain 137                       # nodes, topics (per-sensor topics folded), types
     swarmnav inspect --domain 137 --echo mission/status --count 1
     swarmnav inspect --domain 137 --echo /world/robot_pose --count 3
+    swarmnav inspect --domain 137 --echo sensors/s7/tx --key swarm.key   # and check each signature
 
 Types are found at run time from the graph (``pkg/msg/Type`` -> ``importlib``), so any message type
 installed in the environment can be echoed. std_msgs/String carrying JSON is pretty-printed.
@@ -25,7 +26,8 @@ from typing import Any, TextIO
 from sensor_agent.host import format_ids
 from world_sim.cli_common import CliError
 
-__all__ = ["add_inspect_arguments", "run_inspect", "message_type", "message_to_plain", "fold_topics", "graph"]
+__all__ = ["add_inspect_arguments", "run_inspect", "message_type", "message_to_plain", "fold_topics", "graph",
+           "signature_verdict"]
 
 _SENSOR_TOPIC = re.compile(r"^/sensors/s(\d+)/(\w+)$")
 _SENSOR_NODE = re.compile(r"^sensor_(\d+)$")
@@ -142,6 +144,39 @@ def _format(msg: Any) -> str:
     return json.dumps(message_to_plain(msg), indent=2)
 
 
+def signature_verdict(wire: Any, topic: str, text: str) -> str:
+    """What the mission's own receivers would make of ``text`` on ``topic``: one line for the echo.
+
+    ``wire`` a :class:`msgs_json.wire.Wire` holding the key given to ``--key`` (its replay state sees every
+    message echoed, so a message heard twice is called a replay, as a receiver would). ``"valid (sender s7,
+    epoch 12)"``, ``"rejected (tx:forged)"`` (the receivers' reject counter), ``"unsigned"``, or why it
+    cannot be checked (not a swarmnav message, or a topic the key file holds no key for).
+    """
+    from msgs_json.jsontext import MessageError
+    from msgs_json.schemas import kind_of
+
+    try:
+        obj = json.loads(text)
+        kind = kind_of(obj) if isinstance(obj, dict) else None
+    except (ValueError, MessageError):
+        kind = None
+    if kind is None:
+        return "not checked (not a swarmnav message)"
+    if "auth" not in obj:
+        return "unsigned"
+    name = topic.lstrip("/")  # topic keys are derived from the relative name
+    try:
+        channel = wire.topic(name)
+    except ValueError as exc:  # msgs_json.AuthError: the key file holds no key for this topic
+        return f"not checked ({exc})"
+    before = dict(wire.rejected)
+    if wire.decode(channel, kind, text) is not None:
+        auth = obj.get("auth") if isinstance(obj.get("auth"), dict) else {}
+        return f"valid (sender {auth.get('sender', '?')}, epoch {auth.get('epoch', '?')})"
+    grown = [k for k, v in wire.rejected.items() if v > before.get(k, 0)]
+    return f"rejected ({', '.join(grown) or 'unknown'})"
+
+
 def add_inspect_arguments(p: argparse.ArgumentParser) -> None:
     """The options of ``swarmnav inspect``."""
     p.add_argument("--domain", type=int, default=None, metavar="D",
@@ -153,6 +188,9 @@ def add_inspect_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--wait", type=float, default=3.0, metavar="S",
                    help="seconds of discovery before listing the graph (default 3)")
     p.add_argument("--all", action="store_true", help="list every per-sensor node and topic (no folding)")
+    p.add_argument("--key", metavar="FILE", default=None,
+                   help="with --echo: check each message's signature with this key file (the swarm key, or a "
+                        "node's topic keys from swarmnav keygen --for) and print the verdict")
 
 
 def run_inspect(args: argparse.Namespace, *, out: TextIO | None = None) -> int:
@@ -169,6 +207,17 @@ def run_inspect(args: argparse.Namespace, *, out: TextIO | None = None) -> int:
         raise CliError(f"--domain: must be in [0, 232], got {domain}")
     if args.count < 0:
         raise CliError(f"--count: must be >= 0, got {args.count}")
+    wire = None
+    if args.key is not None:
+        if not args.echo:
+            raise CliError("--key: checks the signatures of an echo; give --echo TOPIC too")
+        from msgs_json.keys import load_key
+        from msgs_json.wire import Wire
+
+        try:
+            wire = Wire(key=load_key(args.key), sender="inspect")
+        except (OSError, ValueError) as exc:
+            raise CliError(f"--key: {exc}") from None
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain, args=[], signal_handler_options=SignalHandlerOptions.NO)
     try:
@@ -216,7 +265,10 @@ def run_inspect(args: argparse.Namespace, *, out: TextIO | None = None) -> int:
                 break
             executor.spin_once(timeout_sec=0.05)
             while got and (args.count == 0 or shown < args.count):
-                out.write(f"--- {topic} [{type_name}]\n{_format(got.pop(0))}\n")
+                msg = got.pop(0)
+                verdict = "" if wire is None else \
+                    f"signature: {signature_verdict(wire, topic, getattr(msg, 'data', ''))}\n"
+                out.write(f"--- {topic} [{type_name}]\n{verdict}{_format(msg)}\n")
                 out.flush()
                 shown += 1
         if shown < args.count:
