@@ -14,7 +14,7 @@ from typing import Mapping
 import numpy as np
 
 from sensor_agent.gossip import PLAUSIBILITY_SLACK, beta_of
-from sensor_agent.trust import DETECTION_MEMORY, second_source_ok
+from sensor_agent.trust import DETECTION_MEMORY, second_source_ok, sparse_listener
 
 __all__ = ["SensorBelief"]
 
@@ -61,6 +61,7 @@ class SensorBelief:
         self.dropped_over_cap = 0  # neighbours ignored because more than d_bar were heard
         self.credible_max = 0.0  # robust option: highest credible belief of the previous epoch
         self.last_detection: int | None = None  # robust option: the last epoch this sensor detected
+        self.heard_total = 0  # robust option: neighbours heard (after the cap) over every epoch so far
         self.rejected_implausible = 0
 
     def step(self, detected: bool, received: Mapping[int, float]) -> float:
@@ -107,11 +108,14 @@ class SensorBelief:
 
     def _second_sourced(self, senders: list[int], received: Mapping[int, float], own: float,
                         detected: bool) -> list[int]:
-        """The senders that pass :func:`sensor_agent.trust.second_source_ok` (this sensor as a one-row network)."""
+        """The senders that pass :func:`sensor_agent.trust.second_source_ok` (this sensor as a one-row network);
+        exempt when it detected lately or is a sparse listener (:func:`sensor_agent.trust.sparse_listener`)."""
         epoch = self.epoch + 1
         if detected:
             self.last_detection = epoch
+        self.heard_total += len(senders)
         near = self.last_detection is not None and epoch - self.last_detection < DETECTION_MEMORY
+        near = near or bool(sparse_listener(self.heard_total, epoch))
         heard = np.array([float(received[s]) for s in senders])
         ok = second_source_ok(heard, np.zeros(len(senders), dtype=np.intp), np.array([own]), np.array([near]),
                               theta=self.theta, d_bar=self.d_bar)

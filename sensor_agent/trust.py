@@ -10,8 +10,13 @@ only by that sender's own detections. The rule here:
   one included) drops a neighbour's claim above ``max(own belief, the highest claim of any *other*
   neighbour) / rho*``. A sensor that did detect lately is near the target, where high claims are what it
   should hear, and keeps only the rate bound;
+* a sensor that hears fewer than :data:`SPARSE_HEARING` neighbours per epoch on average (since it started) is a
+  sparse listener (:func:`sparse_listener`) and is exempt too: where a sensor seldom hears two at once, an honest
+  detector seldom has a second source, and the rule would stop the field at the detector (§16 of
+  docs/RESULTS.md: N = 60 succeeded 3 % with it). The rate bound still holds there;
 * the robot clips each heard belief to ``(the highest belief of another heard sensor within R_s) / (rho*/2)``
-  (:func:`clipped_beliefs`), so a spike is flattened to what its neighbourhood explains, not removed.
+  (:func:`clipped_beliefs`), so a spike is flattened to what its neighbourhood explains, not removed. A heard
+  sensor with no other heard sensor within R_s has no neighbourhood to be judged by and is kept as heard.
 
 The factor 1/rho* is the one at which a neighbour cannot be raised beyond what it already hears: a sensor
 of belief nu that keeps hearing nu/rho* stays at nu. Everything here is computed from what the rule's holder
@@ -25,11 +30,16 @@ import numpy as np
 
 from sensor_agent.gossip import Links
 
-__all__ = ["DETECTION_MEMORY", "rho_star", "corroboration_ratio", "second_source_ok", "second_sourced_links",
+__all__ = ["DETECTION_MEMORY", "SPARSE_HEARING", "sparse_listener", "rho_star", "corroboration_ratio", "second_source_ok", "second_sourced_links",
            "clipped_beliefs"]
 
 #: Epochs after its own detection during which a sensor counts as near the target (exempt from the rule).
 DETECTION_MEMORY = 10
+
+#: Mean neighbours heard per epoch below which a sensor is a sparse listener (exempt from the second-source rule).
+#: At the paper's N = 150 about 5 % of sensors hear fewer on average over their first 100 epochs, at N = 60 about
+#: 75 % (measured: docs/RESULTS.md §16).
+SPARSE_HEARING = 1.5
 
 #: Relative slack of the bound, so that rounding never drops an honest neighbour (as in gossip).
 _SLACK = 1e-9
@@ -51,6 +61,29 @@ def rho_star(theta: float, d_bar: int) -> float:
 def corroboration_ratio(theta: float, d_bar: int) -> float:
     """rho*/2: the share of a heard belief that a neighbour must hold to corroborate it (the robot's rule)."""
     return 0.5 * rho_star(theta, d_bar)
+
+
+def sparse_listener(heard_total: np.ndarray | int, epochs: int) -> np.ndarray:
+    """Which sensors heard fewer than :data:`SPARSE_HEARING` neighbours per epoch, on average over ``epochs``.
+
+    Parameters
+    ----------
+    heard_total : int or ndarray of int, shape (N,)
+        Neighbours heard (after the d_bar cap) summed over the epochs so far, this one included.
+    epochs : int
+        Epochs so far, this one included (>= 1).
+
+    Returns
+    -------
+    bool or ndarray of bool, shape (N,)
+    """
+    if not isinstance(epochs, (int, np.integer)) or epochs < 1:
+        raise ValueError(f"epochs: must be an integer >= 1, got {epochs!r}")
+    heard_total = np.asarray(heard_total)
+    if heard_total.dtype.kind not in "iu" or (heard_total < 0).any():
+        raise ValueError("heard_total: must be integers >= 0")
+    # Integer counts against a product of exact values: the vectorised swarm and one node decide alike.
+    return heard_total < SPARSE_HEARING * int(epochs)
 
 
 def second_source_ok(heard: np.ndarray, rows: np.ndarray, own: np.ndarray, near_target: np.ndarray, *,
@@ -126,10 +159,11 @@ def clipped_beliefs(points: np.ndarray, beliefs: np.ndarray, *, theta: float, d_
                     ) -> np.ndarray:
     """The robot's side: each heard belief clipped to what another heard sensor within R_s corroborates.
 
-    ``min(nu_j, max(nu_k : k != j, |p_k - p_j| <= sensor_range) / (rho*/2))``; 0 for a sensor with no
-    heard neighbour. A spike, such as an insider among sensors that do not believe it, is flattened to
-    2/rho* (about 2.4) times what its neighbourhood holds; an honest peak, whose neighbours hold about
-    rho* of it, is left as it is.
+    ``min(nu_j, max(nu_k : k != j, |p_k - p_j| <= sensor_range) / (rho*/2))``; a sensor with no other heard
+    sensor within ``sensor_range`` is kept as heard (clipping it to 0 cost honest missions more than it
+    stopped liars: docs/RESULTS.md §16). A spike, such as an insider among sensors that do not believe it, is
+    flattened to 2/rho* (about 2.4) times what its neighbourhood holds; an honest peak, whose neighbours
+    hold about rho* of it, is left as it is.
 
     Parameters
     ----------
@@ -156,6 +190,6 @@ def clipped_beliefs(points: np.ndarray, beliefs: np.ndarray, *, theta: float, d_
     tree = cKDTree(points)
     for i in np.flatnonzero(beliefs > 0.0):
         near = [j for j in tree.query_ball_point(points[i], sensor_range) if j != i]
-        support = float(np.max(beliefs[near])) if near else 0.0
-        out[i] = min(float(beliefs[i]), support / ratio)
+        if near:
+            out[i] = min(float(beliefs[i]), float(np.max(beliefs[near])) / ratio)
     return out

@@ -161,8 +161,14 @@ def test_robust_clips_each_channel_before_choosing_one():
     pose = (200.0, 250.0, 0.0)
     rel, b = _channels(1, pose, k=2, strong=1)
     spike = np.zeros(rel.shape[0])
-    spike[np.argmax(np.hypot(*rel.T))] = 1.0  # one far sensor claims 1.0 where its neighbours hold 0
+    # One far sensor claims 1.0 where its neighbours hold 0 (one with a heard neighbour: a sensor alone is kept).
+    gaps = np.hypot(*(rel[:, None, :] - rel[None, :, :]).transpose(2, 0, 1)) + np.eye(rel.shape[0]) * 1e9
+    judged = gaps.min(axis=1) <= cfg.sensor_range
+    spike[np.flatnonzero(judged)[np.argmax(np.hypot(*rel[judged].T))]] = 1.0
     b[:, 0] = spike
+    # Channel 1 has its own spike where its field is lowest, which the clip must flatten too.
+    low = np.flatnonzero(judged)[np.argmin(b[judged, 1])]
+    b[low, 1] = 0.99
     plain = Navigator(config=CFG, seed=0).decide(pose, rel, b)
     assert plain.channel == 0, "without robust the spike must win"
     d = Navigator(config=cfg, seed=0).decide(pose, rel, b)

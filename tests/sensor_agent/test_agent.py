@@ -9,7 +9,7 @@ from numpy.testing import assert_array_equal
 from sensor_agent.agent import SensorBelief
 from sensor_agent.gossip import Links, gossip_step, plausible_links
 from sensor_agent.insider import initial_claim, insider_claim
-from sensor_agent.trust import DETECTION_MEMORY, second_sourced_links
+from sensor_agent.trust import DETECTION_MEMORY, SPARSE_HEARING, second_sourced_links, sparse_listener
 
 
 def _network(rng, n, d_bar):
@@ -92,7 +92,8 @@ def test_bad_received_belief_is_rejected_and_state_kept(value):
        mode=st.sampled_from(["constant", "ramp", "collude"]))
 @settings(max_examples=20, deadline=None)
 def test_robust_agents_equal_the_vectorised_rules_bit_for_bit(seed, theta, mode):
-    """N agents, insiders among them, are the in-process swarm's pipeline: second source, rate bound, gossip."""
+    """N agents, insiders among them, are the in-process swarm's pipeline: second source (with its
+    exemptions, sparse listeners among them), rate bound, gossip."""
     rng = np.random.default_rng(seed)
     n, d_bar = 40, 6
     liars = [7, 8]
@@ -103,12 +104,15 @@ def test_robust_agents_equal_the_vectorised_rules_bit_for_bit(seed, theta, mode)
         agents[i].belief = belief[i]
     cmax = np.zeros(n)
     last = np.full(n, -DETECTION_MEMORY)
+    heard = np.zeros(n, dtype=np.int64)
     rejected = 0
     for k in range(1, 26):
         adj = Links.from_matrix(_network(rng, n, d_bar))
         chi = rng.random(n) < 0.08
         last[chi] = k
-        kept, dropped = second_sourced_links(belief, adj, k - last < DETECTION_MEMORY, theta=theta, d_bar=d_bar)
+        heard += adj.degree
+        exempt = (k - last < DETECTION_MEMORY) | sparse_listener(heard, k)
+        kept, dropped = second_sourced_links(belief, adj, exempt, theta=theta, d_bar=d_bar)
         kept, cmax, r = plausible_links(belief, kept, cmax, theta=theta)
         rejected += dropped + r
         new = gossip_step(belief, chi, kept, theta=theta, d_bar=d_bar)
@@ -149,15 +153,20 @@ def test_robust_sensor_accepts_an_honest_rise_it_can_corroborate():
 
 
 def test_a_lone_rising_neighbour_needs_the_receiver_near_the_target():
-    """One neighbour that rises alone is dropped by a receiver that never detects, heard by one that does."""
+    """One neighbour that rises alone is dropped by a receiver that never detects and hears others too (not a
+    sparse listener), heard by one that does detect, and by one that hears nobody else (a sparse listener)."""
     theta = 0.1
     far = SensorBelief(0, theta=theta, d_bar=4, robust=True)
     near = SensorBelief(3, theta=theta, d_bar=4, robust=True)
+    sparse = SensorBelief(4, theta=theta, d_bar=4, robust=True)
     lone = SensorBelief(1, theta=theta, d_bar=4)
     for k in range(30):
         claim = lone.belief
         lone.step(True, {})
-        far.step(False, {1: claim})
+        far.step(False, {1: claim, 5: 0.0, 6: 0.0})
         near.step(k % DETECTION_MEMORY == 0, {1: claim})
+        sparse.step(False, {1: claim})
     assert far.belief == 0.0 and far.rejected_implausible == 29  # epoch 1: the claim is 0, nothing to drop
     assert near.rejected_implausible == 0 and near.belief > 0.3
+    assert sparse.heard_total == 30 < SPARSE_HEARING * 30
+    assert sparse.rejected_implausible == 0 and sparse.belief > 0.3

@@ -5,8 +5,8 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from sensor_agent.gossip import Links
-from sensor_agent.trust import (clipped_beliefs, corroboration_ratio, rho_star, second_source_ok,
-                                second_sourced_links)
+from sensor_agent.trust import (SPARSE_HEARING, clipped_beliefs, corroboration_ratio, rho_star, second_source_ok,
+                                second_sourced_links, sparse_listener)
 
 
 def test_rho_star_is_the_steady_share_of_a_listener():
@@ -72,13 +72,32 @@ def test_second_source_arguments_are_checked():
 
 def test_the_robot_flattens_a_lone_spike_and_keeps_an_honest_peak():
     pts = np.array([[0.0, 0.0], [30.0, 0.0], [60.0, 0.0], [200.0, 0.0], [215.0, 0.0], [400.0, 0.0]])
-    # An honest peak at 0 with listeners near it; a liar at 200 among unbelievers; a lone sensor at 400.
+    # An honest peak at 0 with listeners near it; a liar at 200 among unbelievers; a lone sensor at 400, which
+    # no heard neighbourhood can judge and which is kept as heard.
     beliefs = np.array([0.6, 0.45, 0.3, 1.0, 0.01, 0.2])
     got = clipped_beliefs(pts, beliefs, theta=0.02, d_bar=10, sensor_range=50.0)
     ratio = corroboration_ratio(0.02, 10)
-    assert_allclose(got, [0.6, 0.45, 0.3, 0.01 / ratio, 0.01, 0.0])
+    assert_allclose(got, [0.6, 0.45, 0.3, 0.01 / ratio, 0.01, 0.2])
     assert np.all(got <= beliefs)
     with pytest.raises(ValueError, match=r"beliefs: expected shape \(6,\), got \(5,\)"):
         clipped_beliefs(pts, beliefs[:5], theta=0.02, d_bar=10, sensor_range=50.0)
     with pytest.raises(ValueError, match=r"points: expected shape \(M, 2\), got \(6,\)"):
         clipped_beliefs(pts[:, 0], beliefs, theta=0.02, d_bar=10, sensor_range=50.0)
+
+
+def test_a_sparse_listener_is_one_that_hears_fewer_than_the_bound_on_average():
+    epochs = 10
+    below = int(np.ceil(SPARSE_HEARING * epochs)) - 1
+    got = sparse_listener(np.array([0, below, below + 1, 100]), epochs)
+    assert got.tolist() == [True, True, False, False]
+    # One sensor's count, as a node holds it, decides as its row of the vector does.
+    assert [bool(sparse_listener(h, epochs)) for h in (0, below, below + 1, 100)] == got.tolist()
+
+
+def test_sparse_listener_arguments_are_checked():
+    with pytest.raises(ValueError, match="epochs: must be an integer >= 1, got 0"):
+        sparse_listener(np.zeros(2, dtype=int), 0)
+    with pytest.raises(ValueError, match="heard_total: must be integers >= 0"):
+        sparse_listener(np.array([1.5]), 3)
+    with pytest.raises(ValueError, match="heard_total: must be integers >= 0"):
+        sparse_listener(np.array([-1]), 3)

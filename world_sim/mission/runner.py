@@ -18,7 +18,7 @@ from robot_navigator.navigator import Navigator, NavigatorConfig
 from robot_navigator.planning import Plan, plan_path
 from sensor_agent.gossip import Links, gossip_step, plausible_links
 from sensor_agent.insider import initial_claim, insider_claim
-from sensor_agent.trust import DETECTION_MEMORY, second_sourced_links
+from sensor_agent.trust import DETECTION_MEMORY, second_sourced_links, sparse_listener
 from world_sim.mission.core import AskNavigator, EpochRecord, MissionCore, NextEpoch
 from world_sim.mission.results import TraceWriter
 from world_sim.sim.scenario import Scenario
@@ -47,6 +47,7 @@ class InProcessSwarm:
         self.belief[self.insiders] = initial_claim(s.insider_mode, s.insider_belief)
         self._credible_max = np.zeros(shape)
         self._last_detection = np.full(shape, -DETECTION_MEMORY, dtype=np.int64)
+        self._heard_total = np.zeros(s.n_sensors, dtype=np.int64)  # robust: neighbours heard so far, per sensor
 
     def step(self, e: Epoch) -> tuple[np.ndarray, int]:
         """The beliefs after epoch ``e``, shape (N,) or (N, K), and how many were dropped as implausible."""
@@ -82,9 +83,13 @@ class InProcessSwarm:
         return belief, rejected
 
     def _near_target(self, e: Epoch) -> np.ndarray:
-        """Sensors that detected lately, shape (N,) or (N, K): exempt from the second-source rule (per target)."""
+        """Sensors exempt from the second-source rule, shape (N,) or (N, K): those that detected lately (per
+        target) and the sparse listeners (:func:`sensor_agent.trust.sparse_listener`, every target)."""
         self._last_detection[e.detected] = e.index
-        return e.index - self._last_detection < DETECTION_MEMORY
+        self._heard_total += e.links.degree
+        sparse = sparse_listener(self._heard_total, int(e.index))
+        near = e.index - self._last_detection < DETECTION_MEMORY
+        return near | (sparse if near.ndim == 1 else sparse[:, None])
 
     def _robust_links(self, belief: np.ndarray, credible_max: np.ndarray, near: np.ndarray, links: Links
                       ) -> tuple[Links, np.ndarray, int]:
