@@ -538,6 +538,27 @@ def test_ramping_insiders_under_the_strengthened_robust_lockstep_launch_equals_r
     assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
 
 
+def test_sparse_listeners_under_robust_lockstep_launch_equal_run_mission(tmp_path, monkeypatch):
+    """A sparse swarm (about 1.5 neighbours heard per sensor) with ramping insiders and ``robust``: each sensor
+    node counts what it hears and exempts itself from the second-source rule as ``InProcessSwarm`` does."""
+    import sensor_agent.trust as trust
+
+    s = Scenario(n_sensors=24, area_width=300.0, area_height=300.0, target=(230.0, 230.0), max_epochs=60,
+                 plan_iterations=500, d_bar=6, robot_range=120.0, seed=1, robust=True, insiders=2,
+                 insider_mode="ramp")
+    ref = run_mission(s, trace_path=str(tmp_path / "ref.jsonl"))
+    with monkeypatch.context() as m:  # the exemption acts here: without it the sensors drop other claims
+        m.setattr(trust, "SPARSE_HEARING", 0.0)
+        strict = run_mission(s)
+    assert strict["implausible_rejected"] != ref["implausible_rejected"], "the comparison must mean something"
+    got = launch(s, LaunchOptions(lockstep=True, processes=2, domain_id=fresh_domain_id()),
+                 out=str(tmp_path / "results.json"), trace=str(tmp_path / "ros.jsonl"))
+    for key in ("success", "reason", "epochs", "waypoints", "waypoint_beliefs", "trajectory", "messages",
+                "deliveries", "implausible_rejected"):
+        assert got[key] == ref[key], key
+    assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
+
+
 def test_ramping_insiders_on_two_targets_lockstep_launch_equals_run_mission(tmp_path):
     """K = 2 with ``insider_mode=ramp`` and ``robust``: each insider node claims per channel from that
     channel's rx, and every sensor node applies the second-source and rate rules per channel, as

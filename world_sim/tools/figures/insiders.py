@@ -1,9 +1,12 @@
 """The careful-insiders table and figure: success and path ratio by insider mode, count and ``robust``.
 
 Read from the ``swarmnav sweep`` CSVs of docs/RESULTS.md (one row per mission). The robust=false rows of
-constant insiders come from §4's ``insiders.csv``: robust=false missions are byte-identical to those.
+constant insiders come from §4's ``insiders.csv``: robust=false missions are byte-identical to those. The
+robust=true rows are today's rule's (``trust_*.csv``); ``--before`` reads those of §16's first rule instead
+(the second-source rule without its sparse-listener exemption, the robot's clip of a lone sensor to 0).
 
     python -m world_sim.tools.figures.insiders [--sweeps docs/sweeps] [--out docs/figures/insiders_robust.png]
+                                               [--before]
 
 prints the Markdown table and draws the figure (also ``swarmnav figures --only insiders_robust``).
 """
@@ -22,10 +25,19 @@ from scipy.stats import binom
 
 from world_sim.tools.sweep import wilson_interval
 
-__all__ = ["SOURCES", "median_interval", "load_rows", "insider_summary", "insider_table", "insiders_figure"]
+__all__ = ["SOURCES", "BEFORE_SOURCES", "median_interval", "load_rows", "insider_summary", "insider_table", "insiders_figure"]
 
 #: (file in the sweeps directory, the insider_mode of rows without one, the robust values taken from it).
 SOURCES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
+    ("careful_insiders_honest.csv", "none", ("false",)),
+    ("trust_honest.csv", "none", ("true",)),
+    ("insiders.csv", "constant", ("false",)),
+    ("careful_insiders.csv", "ramp", ("false",)),
+    ("trust_robust.csv", "ramp", ("true",)),
+)
+
+#: The same for §16's first rule (its robust=true missions, measured before the sparse-listener exemption).
+BEFORE_SOURCES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("careful_insiders_honest.csv", "none", ("false", "true")),
     ("insiders.csv", "constant", ("false",)),
     ("careful_insiders.csv", "ramp", ("false", "true")),
@@ -48,22 +60,37 @@ def median_interval(values: Sequence[float], level: float = 0.95) -> tuple[float
     return float(x[max(j - 1, 0)]), float(x[min(n - 1, n - j)])
 
 
-def load_rows(sweeps: str | Path) -> list[dict[str, str]]:
-    """Every mission row of :data:`SOURCES` found in ``sweeps``, with ``insider_mode`` filled in.
+def _implied(mode: str, robust: tuple[str, ...]) -> dict[str, str]:
+    """The keys a source's sweep may have set with ``--set`` (no column): its mode, its one robust value, and
+    no insiders for the honest rows."""
+    out = {"insider_mode": mode}
+    if len(robust) == 1:
+        out["robust"] = robust[0]
+    if mode == "none":
+        out["insiders"] = "0"
+    return out
 
-    A mission (mode, insiders, robust, seed) in two files is taken once, from the first.
+
+def load_rows(sweeps: str | Path, sources: Sequence[tuple[str, str, tuple[str, ...]]] = SOURCES
+              ) -> list[dict[str, str]]:
+    """Every mission row of ``sources`` (:data:`SOURCES`) found in ``sweeps``, with ``insider_mode`` filled in.
+
+    A mission (mode, insiders, robust, seed) in two files is taken once, from the first. A key without a
+    column (set with ``--set``) takes the value the source implies (:func:`_implied`).
     """
     rows: list[dict[str, str]] = []
     seen: set[tuple[str, ...]] = set()
-    for name, mode, robust in SOURCES:
+    for name, mode, robust in sources:
         path = Path(sweeps) / name
         if not path.exists():
             raise ValueError(f"{path}: missing (see docs/RESULTS.md, careful insiders, for the sweep commands)")
         with open(path, newline="") as fh:
             for r in csv.DictReader(fh):
-                row = {**r, "insider_mode": r.get("insider_mode") or mode}
-                key = (row["insider_mode"], r["insiders"], r["robust"], r["seed"])
-                if r["robust"] in robust and (mode == "none") == (r["insiders"] == "0") and key not in seen:
+                row = {**_implied(mode, robust), **{k: v for k, v in r.items() if v}}
+                if "insiders" not in row or "robust" not in row:
+                    raise ValueError(f"{path}: needs an insiders and a robust column (sweep them with --param)")
+                key = (row["insider_mode"], row["insiders"], row["robust"], row["seed"])
+                if row["robust"] in robust and (mode == "none") == (row["insiders"] == "0") and key not in seen:
                     seen.add(key)
                     rows.append(row)
     return rows
@@ -138,9 +165,10 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m world_sim.tools.figures.insiders", description=__doc__.split("\n")[0])
     p.add_argument("--sweeps", default="docs/sweeps", help="directory of the sweep CSVs")
     p.add_argument("--out", default=None, metavar="PNG", help="also draw the figure here")
+    p.add_argument("--before", action="store_true", help="robust=true rows of §16's first rule")
     args = p.parse_args(argv)
     try:
-        summary = insider_summary(load_rows(args.sweeps))
+        summary = insider_summary(load_rows(args.sweeps, BEFORE_SOURCES if args.before else SOURCES))
         if args.out:
             insiders_figure(summary, args.out)
     except ValueError as exc:
