@@ -37,8 +37,8 @@ __all__ = ["DETECTION_MEMORY", "SPARSE_HEARING", "sparse_listener", "rho_star", 
 DETECTION_MEMORY = 10
 
 #: Mean neighbours heard per epoch below which a sensor is a sparse listener (exempt from the second-source rule).
-#: At the paper's N = 150 about 5 % of sensors hear fewer on average over their first 100 epochs, at N = 60 about
-#: 75 % (measured: docs/RESULTS.md §16).
+#: Over their first 100 epochs, between 1 and 5 % of the sensors of the paper's N = 150 hear fewer on average, just
+#: under half at N = 60; 2.0 saved more sparse missions but let three ramping insiders win more (docs/RESULTS.md §16).
 SPARSE_HEARING = 1.5
 
 #: Relative slack of the bound, so that rounding never drops an honest neighbour (as in gossip).
