@@ -21,7 +21,9 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from robot_navigator.clearance import held_controls
 from robot_navigator.planning import Plan, plan_path
+from robot_navigator.planning.geometry import chain_states
 from robot_navigator.ml_waypoint import ml_waypoint
 from robot_navigator.odometry import predicted_sigma
 from robot_navigator.tracking import inflation
@@ -134,8 +136,8 @@ class Navigator:
         self._rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x6E6176]))
         self.decisions = 0
 
-    def _free(self, origin: np.ndarray, obstacles: tuple):
-        xmin, ymin, xmax, ymax = self.config.bounds
+    def _free(self, origin: np.ndarray, obstacles: tuple, bounds: tuple | None = None):
+        xmin, ymin, xmax, ymax = self.config.bounds if bounds is None else bounds
         obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 3)
 
         def free(offsets: np.ndarray) -> np.ndarray:
@@ -207,6 +209,30 @@ class Navigator:
                             obstacles=discs, v_min=c.v_min, v_max=c.v_max, omega_max=c.omega_max, step=c.plan_step,
                             min_steps=c.plan_min_steps, max_steps=c.plan_max_steps, iterations=c.plan_iterations,
                             goal_tolerance=c.goal_tolerance, seed=seed)
+
+    def _waypoint(self, offsets: np.ndarray, beliefs: np.ndarray, common: dict) -> tuple[Any, np.ndarray | None]:
+        """The waypoint search (ML with ``loc_noise``) and its ML samples (offsets, or None)."""
+        c = self.config
+        if c.loc_noise > 0:
+            found = ml_waypoint(offsets, beliefs, noise=c.loc_noise, samples=c.ml_samples, rng=self._rng, **common)
+            return found, found.samples
+        return find_waypoint(offsets, beliefs, **common), None
+
+    def _held(self, pose: tuple[float, float, float], cov: np.ndarray, plan: Plan, waypoint: np.ndarray) -> Plan:
+        """The plan as far as :func:`robot_navigator.clearance.held_controls` lets the robot drive it (or
+        its escape), with ``exact`` False and ``method`` suffixed ``+cut`` or ``+escape`` when that is not the whole plan."""
+        c = self.config
+        controls, how = held_controls(pose, cov, plan.controls, c.obstacles, step=c.plan_step,
+                                          actuation_noise=c.actuation_noise, odometry_noise=c.odometry_noise,
+                                          v_min=c.v_min, v_max=c.v_max, omega_max=c.omega_max,
+                                          escape_length=c.robot_range)
+        if how == "whole":
+            return plan
+        states = chain_states(tuple(float(v) for v in pose), controls)
+        for a in (controls, states):
+            a.setflags(write=False)
+        return dataclasses.replace(plan, controls=controls, states=states, exact=False, method=f"{plan.method}+{how}",
+                                   goal_distance=math.hypot(states[-1, 0] - waypoint[0], states[-1, 1] - waypoint[1]))
 
     def decide(self, pose: tuple[float, float, float], rel_points: np.ndarray, beliefs: np.ndarray, *,
                epoch: int = 0, unvisited: Sequence[int] | None = None, pose_cov: Any = None) -> Decision:
@@ -285,13 +311,17 @@ class Navigator:
         discs = self.obstacles_for((x, y, yaw), grow)
         common = dict(kernel=c.kernel, sigma=c.rbf_sigma, smoothing=c.rbf_smoothing, radius=c.robot_range,
                       grid=c.waypoint_grid, free=self._free(origin, discs))
-        ml = None
-        if c.loc_noise > 0:
-            found = ml_waypoint(offsets, beliefs, noise=c.loc_noise, samples=c.ml_samples, rng=self._rng,
-                                **common)
-            ml = found.samples + origin
-        else:
-            found = find_waypoint(offsets, beliefs, **common)
+        try:
+            found, ml = self._waypoint(offsets, beliefs, common)
+        except ValueError:
+            if discs == c.obstacles:
+                raise
+            # Inflated discs may cover the whole disc of robot_range (an odometry error of a hundred or
+            # more), or the robot may be far out of the area: the waypoint is then sought outside the map's
+            # own discs, in the bounds the planner gets; the plan still avoids the inflated discs if it can.
+            free = self._free(origin, c.obstacles, self._bounds_for((x, y, yaw)))
+            found, ml = self._waypoint(offsets, beliefs, {**common, "free": free})
+        ml = None if ml is None else ml + origin
         waypoint = origin + found.xy
         seed = int(self._rng.integers(0, 2**31 - 1))
         plan = self._plan((x, y, yaw), waypoint, discs, seed)
@@ -300,6 +330,8 @@ class Navigator:
             if need > grow:
                 discs = self.obstacles_for((x, y, yaw), need)
                 plan = self._plan((x, y, yaw), waypoint, discs, seed)
+        if grow > 0:
+            plan = self._held((x, y, yaw), cov, plan, waypoint)
         self.decisions += 1
         return Decision(state="navigating", waypoint=waypoint, waypoint_belief=float(found.belief), plan=plan,
                         heard=rel.shape[0], ml_samples=ml, obstacles=discs, surface_points=offsets + origin,

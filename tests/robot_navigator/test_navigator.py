@@ -1,5 +1,7 @@
 """The navigator: waits before awareness, follows the belief gradient, knows only relative positions."""
 
+import math
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -240,3 +242,66 @@ def test_a_closed_loop_trajectory_never_enters_an_inflated_disc(noise, sigma, ox
     # The waypoint was chosen outside the first (straight-leg) inflation.
     first = nav.obstacles_for(pose, nav.inflation_for(pose, cov))[0]
     assert np.hypot(d.waypoint[0] - first[0], d.waypoint[1] - first[1]) > first[2]
+
+
+def _straight_planner(calls):
+    """A planner whose every plan drives straight ahead for 50 units (into whatever is there)."""
+    from robot_navigator.planning import Plan
+    from robot_navigator.planning.geometry import chain_states
+
+    def planner(start, goal, **kw):
+        calls.append(kw["obstacles"])
+        controls = np.array([[10.0, 0.0, 5.0]])
+        return Plan(controls=controls, states=chain_states(tuple(start), controls), exact=True, goal_distance=0.0,
+                    tree_edges=np.zeros((0, 2, 2)), iterations=1, method="rrt", rrt_length=50.0, rrt_exact=True)
+
+    return planner
+
+
+@pytest.mark.parametrize("var, yaw, how", [(200.0, 0.0, "escape"), (50.0, 0.0, "cut"), (200.0, math.pi, "whole"),
+                                           (200.0, 0.5 * math.pi, "whole")])
+def test_a_closed_loop_leg_near_a_disc_is_held_by_the_clearance_rule(var, yaw, how):
+    from robot_navigator.clearance import clearances, held_controls, sample_margins
+
+    # 30 from the disc's edge; 3 sigma of the clearance is 3 sqrt(var) (+ the tracker's): inside at 200, not at 50.
+    disc = (260.0, 250.0, 30.0)
+    pose, cov = (200.0, 250.0, yaw), np.diag([var, var, 1e-4])
+    nav = Navigator(config=_closed(0.1, (disc,)), seed=0, planner=_straight_planner([]))
+    rel, b = ramp(0, np.asarray(pose))
+    d = nav.decide(pose, rel, b, pose_cov=cov)
+    noise = dict(step=0.5, actuation_noise=0.1, odometry_noise=0.1, v_max=10.0, omega_max=0.5)
+    expected, rule = held_controls(pose, cov, np.array([[10.0, 0.0, 5.0]]), (disc,), v_min=2.0, escape_length=150.0,
+                                   **noise)
+    assert rule == how
+    assert_allclose(d.plan.controls, expected)
+    assert_allclose(d.plan.states[-1, :2], _end(pose, d.plan.controls)[:2])
+    samples, margins = sample_margins(pose, cov, d.plan.controls, [disc], **noise)
+    c = clearances(samples, [disc])[:, 0]
+    assert (c[0] <= margins[0, 0]) == (var == 200.0)
+    if how == "whole":  # driven as planned
+        assert d.plan.method == "rrt" and d.plan.exact and np.all(np.diff(c) > 0)
+    else:
+        assert d.plan.method == f"rrt+{how}" and not d.plan.exact
+        assert np.all(c > margins[:, 0]) if how == "cut" else c[-1] > c[0]
+
+
+def _end(pose, controls):
+    from robot_navigator.kinematics import rollout
+
+    return rollout(pose, controls, 0.5)[-1]
+
+
+def test_a_robot_far_out_of_the_area_still_finds_a_waypoint():
+    # Its odometry drifted 200 west of the area: no point of the area is within robot_range, so the waypoint
+    # is sought in the bounds the planner gets (the area taken in with the robot), outside the map's discs.
+    disc = (260.0, 250.0, 30.0)
+    nav = Navigator(config=_closed(0.2, (disc,)), seed=0)
+    pose = (-200.0, 250.0, 0.0)
+    rel, b = ramp(0, np.asarray(pose))
+    d = nav.decide(pose, rel, b, pose_cov=np.diag([400.0, 400.0, 0.01]))
+    assert d.state == "navigating"
+    assert np.hypot(d.waypoint[0] - pose[0], d.waypoint[1] - pose[1]) <= 150.0 + 1e-9
+    # The paper's open loop, which never leaves the area, keeps its error for this.
+    open_nav = Navigator(config=NavigatorConfig(bounds=(0.0, 0.0, 500.0, 500.0), obstacles=(disc,)), seed=0)
+    with pytest.raises(ValueError, match="free: no free point within radius"):
+        open_nav.decide(pose, rel, b)
