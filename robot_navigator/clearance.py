@@ -1,4 +1,4 @@
-"""How far a noisy robot drives a plan: never closer to a disc than its predicted error allows.
+"""How far a noisy robot drives a plan: never toward a disc it may, by its own error, already be near.
 
 Under ``closed_loop`` the navigator plans against discs inflated by 3 sigma of the robot's position error
 over the whole leg (:func:`robot_navigator.tracking.inflation`), but near the robot a disc cannot be
@@ -7,16 +7,19 @@ and a plan may then run along that cap, thinner than the error, for the whole le
 closed-loop collision began so). Here the plan is checked sample by sample, as the world will drive it
 (:func:`robot_navigator.kinematics.rollout` at ``plan_step`` from the odometry pose), against the *map's*
 discs and the error the robot predicts at that sample (the odometry's covariance propagated over the
-planned increments, :func:`robot_navigator.odometry.odometry_update`, with the tracker's part for the
-distance driven so far): its *margin* ``q_k`` = :func:`robot_navigator.tracking.inflation`.
+planned increments, as :func:`robot_navigator.odometry.odometry_update` will propagate it, and the
+tracker's part for the distance driven so far): the *margin* ``q_kj`` is 3 sigma of the sample's
+clearance to disc j (:func:`sample_margins`: the covariance seen along the direction to the disc, the
+only direction that moves the clearance).
 
 The rule (:func:`kept_samples`): a sample whose clearance ``c_kj = |p_k - o_j| - r_j`` to some disc is
-within the margin (``c_kj <= q_k``) must be strictly farther from that disc than the sample before; the
+within its margin (``c_kj <= q_kj``) must be strictly farther from that disc than the sample before; the
 leg ends before the first sample that breaks it. So inside a margin the clearance only grows, and a leg
 never runs into or along a margin. When that leaves nothing to drive (the robot, inside a margin, heads
 in), the leg is an escape (:func:`escape_controls`): turn toward the direction away from that disc at
-the tightest turn (``v_min``, ``omega_max`` -- the only loss of clearance the car cannot avoid), then
-straight away until out of the margin (or until going on gains no room).
+the tightest turn (``v_min``, ``omega_max`` -- the only loss of clearance the car cannot avoid, within
+the turn's diameter ``2 v_min / omega_max``), then straight away until out of the margin (or until going
+on gains no room).
 
 Pure functions, no rclpy: the navigator calls :func:`held_controls` in ``run`` and ``launch`` alike.
 """

@@ -46,7 +46,9 @@ class Plan:
         ``"rrt"``: the controls are the RRT's path as OMPL returned it (shortcutting
         off, or it found nothing shorter); ``"rrt+shortcut"``: the RRT's path after
         kinodynamic shortcutting; ``"none"``: the start was already within
-        ``goal_tolerance`` and nothing was planned.
+        ``goal_tolerance`` and nothing was planned. A closed-loop navigator suffixes
+        ``"+cut"`` or ``"+escape"`` when it drives less than the plan, or an escape
+        (:mod:`robot_navigator.clearance`).
     rrt_length : float
         Length of the RRT's own path, before shortcutting.
     rrt_exact : bool
