@@ -312,7 +312,8 @@ class MissionCore:
         self.waypoint_belief = float(waypoint_belief)
         self.waypoint = [float(wp[0]), float(wp[1])]
         record_decision(self.out, epoch=self.world.epoch, waypoint=wp, waypoint_belief=self.waypoint_belief,
-                        plan_exact=bool(plan_exact), target=self._goal_of(channel))
+                        plan_exact=bool(plan_exact), target=self._goal_of(channel),
+                        waypoint_world=self._in_world(wp))
         if "rbf_smoothing_chosen" in self.out:
             self.out["rbf_smoothing_chosen"].append(None if smoothing is None else float(smoothing))
         if self.book is None:
@@ -426,6 +427,17 @@ class MissionCore:
                             pose_cov=cov)
 
     # ------------------------------------------------------------------ several or moving targets
+    def _in_world(self, point: np.ndarray) -> np.ndarray | None:
+        """An odometry-frame point where it truly lies: the rigid map taking the odometry pose to the true
+        pose (the navigator chose it from offsets heard at the true pose, turned by the odometry's yaw).
+        None while the odometry is the true pose (the paper's robot: nothing to map)."""
+        if self.odometry_pose == self.pose:
+            return None
+        (ox, oy, oyaw), (x, y, yaw) = self.odometry_pose, self.pose
+        c, s = math.cos(yaw - oyaw), math.sin(yaw - oyaw)
+        dx, dy = float(point[0]) - ox, float(point[1]) - oy
+        return np.array([x + c * dx - s * dy, y + s * dx + c * dy])
+
     def _goal_of(self, channel: int | None) -> np.ndarray:
         """Where the target of ``channel`` is now (the one target's start without a book)."""
         if self.book is None:

@@ -32,21 +32,25 @@ def new_results(pose: tuple[float, float, float]) -> dict[str, Any]:
 
 
 def record_decision(out: dict[str, Any], *, epoch: int, waypoint: np.ndarray, waypoint_belief: float,
-                    plan_exact: bool, target: np.ndarray) -> None:
+                    plan_exact: bool, target: np.ndarray, waypoint_world: np.ndarray | None = None) -> None:
     """Note a navigating decision taken at ``epoch``.
 
     Parameters
     ----------
     waypoint : ndarray, shape (2,)
-        World frame (the odometry frame coincides with it in simulation).
+        As the navigator chose it: odometry frame (which starts as the world frame in simulation).
     target : ndarray, shape (2,)
+    waypoint_world : ndarray, shape (2,), optional
+        Where that waypoint lies in the world (the robot's odometry error carries it along); the
+        ``distance_to_target`` is measured from it. None: ``waypoint`` (exact odometry).
     """
     if out["first_aware_epoch"] is None:
         out["first_aware_epoch"] = int(epoch)
     wp = np.asarray(waypoint, dtype=float).reshape(2)
     out["waypoints"].append([float(wp[0]), float(wp[1])])
     out["waypoint_beliefs"].append(float(waypoint_belief))
-    out["distance_to_target"].append(float(np.linalg.norm(wp - np.asarray(target, dtype=float))))
+    at = wp if waypoint_world is None else np.asarray(waypoint_world, dtype=float).reshape(2)
+    out["distance_to_target"].append(float(np.linalg.norm(at - np.asarray(target, dtype=float))))
     out["plan_exact"].append(bool(plan_exact))
 
 

@@ -255,3 +255,26 @@ def test_a_noise_needs_its_stream():
     setup = setup_mission(SMALL.replace(odometry_noise=0.1))
     with pytest.raises(ValueError, match="^odometry_rng: needed when odometry_noise > 0$"):
         MissionCore(scenario=setup.scenario, world=setup.world, ranging_rng=setup.streams.ranging)
+
+
+def test_distance_to_target_is_measured_from_where_the_odometrys_waypoint_truly_lies():
+    core = _noisy_core(actuation_noise=0.1, odometry_noise=0.2, tracking="closed_loop")
+    seen = []
+
+    def decide(a):
+        wp = np.array([a.pose[0] + 20, a.pose[1] + 20])
+        seen.append((wp, core.pose, core.odometry_pose))
+        return {"waypoint": wp, "controls": np.array([[8.0, 0.2, 2.0], [8.0, 0.0, 2.0]])}
+
+    _drive(core, decide, beliefs=np.full(30, 0.5))
+    r = core.results(wall_s=0.0)
+    target = np.asarray(core.target, dtype=float)
+    assert len(seen) > 3 and len(r["distance_to_target"]) == len(seen)
+    for (wp, true, odo), got, recorded in zip(seen, r["distance_to_target"], r["waypoints"]):
+        np.testing.assert_allclose(recorded, wp)  # the waypoint stays as the navigator chose it
+        # The same offset from the robot, seen from the true pose with the true heading.
+        turn = true[2] - odo[2]
+        rot = np.array([[np.cos(turn), -np.sin(turn)], [np.sin(turn), np.cos(turn)]])
+        truly = np.asarray(true[:2]) + rot @ (wp - np.asarray(odo[:2]))
+        np.testing.assert_allclose(got, np.linalg.norm(truly - target), rtol=1e-12)
+    assert any(abs(got - np.linalg.norm(wp - target)) > 1.0 for (wp, _, _), got in zip(seen, r["distance_to_target"]))
