@@ -197,7 +197,7 @@ def held_controls(pose: tuple[float, float, float], cov: np.ndarray, controls: n
     Returns
     -------
     controls : ndarray, shape (K', 3)
-        ``controls`` itself when the rule keeps the whole plan.
+        The plan's rows unchanged when the rule keeps the whole plan.
     how : {"whole", "cut", "escape"}
         The whole plan, a part of it, or an escape (:func:`escape_controls`, cut by the rule after its turn).
     """

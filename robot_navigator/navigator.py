@@ -219,19 +219,20 @@ class Navigator:
         return find_waypoint(offsets, beliefs, **common), None
 
     def _held(self, pose: tuple[float, float, float], cov: np.ndarray, plan: Plan, waypoint: np.ndarray) -> Plan:
-        """The plan as far as :func:`robot_navigator.clearance.held_controls` lets the robot drive it (or
-        its escape), with ``exact`` False and ``method`` suffixed ``+cut`` or ``+escape`` when that is not the whole plan."""
+        """The plan as far as :func:`robot_navigator.clearance.held_controls` lets the robot drive it (or its
+        escape), with ``exact`` False and ``method`` suffixed ``+cut`` or ``+escape`` when not the whole plan."""
         c = self.config
         controls, how = held_controls(pose, cov, plan.controls, c.obstacles, step=c.plan_step,
-                                          actuation_noise=c.actuation_noise, odometry_noise=c.odometry_noise,
-                                          v_min=c.v_min, v_max=c.v_max, omega_max=c.omega_max,
-                                          escape_length=c.robot_range)
+                                      actuation_noise=c.actuation_noise, odometry_noise=c.odometry_noise,
+                                      v_min=c.v_min, v_max=c.v_max, omega_max=c.omega_max,
+                                      escape_length=c.robot_range)
         if how == "whole":
             return plan
         states = chain_states(tuple(float(v) for v in pose), controls)
         for a in (controls, states):
             a.setflags(write=False)
-        return dataclasses.replace(plan, controls=controls, states=states, exact=False, method=f"{plan.method}+{how}",
+        return dataclasses.replace(plan, controls=controls, states=states, exact=False,
+                                   method=f"{plan.method}+{how}",
                                    goal_distance=math.hypot(states[-1, 0] - waypoint[0], states[-1, 1] - waypoint[1]))
 
     def decide(self, pose: tuple[float, float, float], rel_points: np.ndarray, beliefs: np.ndarray, *,
@@ -313,8 +314,8 @@ class Navigator:
                       grid=c.waypoint_grid, free=self._free(origin, discs))
         try:
             found, ml = self._waypoint(offsets, beliefs, common)
-        except ValueError:
-            if discs == c.obstacles:
+        except ValueError as exc:
+            if discs == c.obstacles or not str(exc).startswith("free: no free point"):
                 raise
             # Inflated discs may cover the whole disc of robot_range (an odometry error of a hundred or
             # more), or the robot may be far out of the area: the waypoint is then sought outside the map's
