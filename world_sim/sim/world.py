@@ -418,17 +418,11 @@ def estimate_d_bar(scenario: Scenario, rng: np.random.Generator) -> tuple[int, d
     pos = _initial_positions(s, rng, discs)
     degrees = []
     for _ in range(s.d_bar_epochs):
-        adj = set()
+        steps = []
         for _ in range(s.message_lifetime):
             pos = _walk(pos, rng, s, discs)
-            pairs = _unblocked(_close_pairs(pos, s.sensor_range), pos, discs)
-            adj.update(map(tuple, pairs.tolist()))
-        deg = np.zeros(s.n_sensors, dtype=np.int64)
-        if adj:
-            arr = np.asarray(sorted(adj))
-            np.add.at(deg, arr[:, 0], 1)
-            np.add.at(deg, arr[:, 1], 1)
-        degrees.append(deg)
+            steps.append(_unblocked(_close_pairs(pos, s.sensor_range), pos, discs))
+        degrees.append(_epoch_degrees(steps, s.n_sensors))
     deg = np.concatenate(degrees)
     counts = np.bincount(deg)
     tail = 1.0 - np.cumsum(counts) / deg.size  # tail[d] = Pr(deg > d)
@@ -436,6 +430,20 @@ def estimate_d_bar(scenario: Scenario, rng: np.random.Generator) -> tuple[int, d
     d_bar = max(d_bar, 1)
     return d_bar, {"mean_degree": float(deg.mean()), "max_degree": int(deg.max()),
                    "samples": int(deg.size), "tail_at_d_bar": float(tail[min(d_bar, tail.size - 1)])}
+
+
+def _epoch_degrees(steps: list[np.ndarray], n: int) -> np.ndarray:
+    """Each sensor's count of distinct neighbours over an epoch's fast steps, shape (N,) of int64.
+
+    ``steps`` holds each step's pairs (M_k, 2), i < j, each pair once per step (as query_pairs gives them).
+    """
+    if len(steps) == 1:  # one step's pairs are already distinct
+        ends = steps[0].ravel()
+    else:
+        # A pair met at several steps counts once: unique over the keys i * n + j.
+        key = np.unique(np.concatenate([p[:, 0].astype(np.int64) * n + p[:, 1] for p in steps]))
+        ends = np.concatenate([key // n, key % n])
+    return np.bincount(ends, minlength=n).astype(np.int64, copy=False)
 
 
 def _mask_shadowed(detected: np.ndarray, positions: np.ndarray, targets: np.ndarray, discs: np.ndarray) -> int:

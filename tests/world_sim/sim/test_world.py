@@ -116,6 +116,48 @@ def test_estimate_d_bar_is_the_tail_quantile():
     assert smaller < d_bar
 
 
+def _reference_estimate_d_bar(s, rng):
+    """estimate_d_bar as first written: a set of pair tuples per epoch, degrees by np.add.at."""
+    from world_sim.sim.world import _close_pairs, _initial_positions, _unblocked, _walk, shadow_discs
+
+    discs = shadow_discs(s)
+    pos = _initial_positions(s, rng, discs)
+    degrees = []
+    for _ in range(s.d_bar_epochs):
+        adj = set()
+        for _ in range(s.message_lifetime):
+            pos = _walk(pos, rng, s, discs)
+            adj.update(map(tuple, _unblocked(_close_pairs(pos, s.sensor_range), pos, discs).tolist()))
+        deg = np.zeros(s.n_sensors, dtype=np.int64)
+        if adj:
+            arr = np.asarray(sorted(adj))
+            np.add.at(deg, arr[:, 0], 1)
+            np.add.at(deg, arr[:, 1], 1)
+        degrees.append(deg)
+    deg = np.concatenate(degrees)
+    tail = 1.0 - np.cumsum(np.bincount(deg)) / deg.size
+    d_bar = max(int(np.argmax(tail <= s.d_bar_tail)), 1)
+    return d_bar, {"mean_degree": float(deg.mean()), "max_degree": int(deg.max()), "samples": int(deg.size),
+                   "tail_at_d_bar": float(tail[min(d_bar, tail.size - 1)])}
+
+
+SHADOWS = ((200.0, 130.0, 35.0), (300.0, 190.0, 30.0), (120.0, 60.0, 20.0), (380.0, 300.0, 40.0))
+
+
+@pytest.mark.parametrize("kw", [
+    {}, {"n_sensors": 400, "seed": 3}, {"message_lifetime": 3}, {"n_sensors": 12, "area_width": 2000.0},
+    {"obstacles": SHADOWS, "obstacles_block_radio": True},
+    {"obstacles": SHADOWS, "obstacles_block_radio": True, "message_lifetime": 2, "n_sensors": 300},
+    {"sensor_range": 1.0, "n_sensors": 5}, {"d_bar_tail": 0.2, "sensor_range": 80.0},
+], ids=lambda kw: ",".join(f"{k}={'shadows' if k == 'obstacles' else v}" for k, v in kw.items()) or "default")
+def test_estimate_d_bar_equals_the_estimate_as_first_written(kw):
+    s = Scenario(d_bar_epochs=30, **kw)
+    a, b = np.random.default_rng([7, s.n_sensors]), np.random.default_rng([7, s.n_sensors])
+    got, want = estimate_d_bar(s, a), _reference_estimate_d_bar(s, b)
+    assert got == want  # d_bar and every statistic, to the last bit
+    assert a.bit_generator.state == b.bit_generator.state  # the same draws, no more, no fewer
+
+
 # ----------------------------------------------------------------------
 # The vectorised epoch against the epoch as first written: the same bits, every stream.
 
