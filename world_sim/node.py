@@ -101,7 +101,8 @@ class WorldSimNode(Node):
         self._mission_t0 = 0.0
         w = self.wire
         self.sensors = SensorChannels(self, w, n, on_tx=self._on_tx, max_epoch=lambda: self.world.epoch,
-                                      latency=self.latency, channels=s.channels)
+                                      latency=self.latency, channels=s.channels,
+                                      on_sent=lambda k: self.ledger.sent(k, time.perf_counter()))
         self.navigator = NavigatorLink(self, w, on_cmd=self._on_cmd, max_epoch=lambda: self.world.epoch)
         self.watched = WatchedTopics(self, w, core, marker_every=o.marker_every)
         # Latched, for sensor hosts started by hand (swarmnav worker) to check before they start.
@@ -241,14 +242,16 @@ class WorldSimNode(Node):
         if self.phase != "advancing" or self._open is None:
             return
         if self.dead_after > 0:
-            silent = self.ledger.silent(self.dead, now=now, longer_than=self.dead_after)
+            silent = self.ledger.silent(self.dead, now=now, longer_than=self.dead_after, lockstep=self.lockstep)
             if silent.size:
                 self.mark_dead(silent, f"silent for {self.dead_after:g} s")
                 if self._open is None or self.phase != "advancing":
                     return  # marking them closed the epoch
         if self.lockstep and not self.sensors.in_flight(self._open.index) \
-                and now - self._opened_at > self.options.resend_period:
-            # Sensors answer a repeated epoch by re-sending its tx; nothing steps twice.
+                and now - self._opened_at > self.options.resend_period \
+                and self.ledger.quiet(now) > self.options.resend_period:
+            # Sensors answer a repeated epoch by re-sending its tx; nothing steps twice. Not while answers
+            # still come in (the rule of TxLedger.silent): a re-send then only adds to a slow transport's load.
             ids = self.ledger.unanswered(self.dead)
             self.resent += int(ids.size)
             self._opened_at = now

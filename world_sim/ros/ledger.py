@@ -5,7 +5,8 @@ open epoch, and what came too early, too late or twice. From it the node builds 
 bodies (a belief missed in its epoch is left out with ``missing_tx="drop"``, or its last value is
 delivered with ``"last"``) and decides when a lockstep epoch may close: when every live sensor answered.
 A hello that says another ``d_bar`` than the world's is refused, with the reason kept for the discovery
-timeout. With several targets a belief is a row of K values (target 0 first) and the bodies carry them all.
+timeout. Supervision: a sensor that has not answered for ``dead_after`` is silent; in lockstep, only while
+the open epoch has also had no answer from anyone for that long (:meth:`TxLedger.silent`). With several targets a belief is a row of K values (target 0 first) and the bodies carry them all.
 """
 
 from __future__ import annotations
@@ -49,6 +50,8 @@ class TxLedger:
         self.n_replied = 0
         self.n_live = n
         self.heard_at = np.zeros(n)  # clock time of each sensor's last authentic tx
+        #: Clock time of the open epoch's latest progress: its publishing's end, or its latest answer.
+        self.progress_at = 0.0
         #: The epoch whose tx are awaited, or None between epochs.
         self.open_k: int | None = None
         #: Authentic, well-formed tx that came too late or too early to matter, by kind.
@@ -111,6 +114,7 @@ class TxLedger:
             return False
         self.heard_at[i] = now
         if epoch == self.open_k:
+            self.progress_at = now
             if not self.replied[i]:
                 self.replied[i] = True
                 self.n_replied += 1
@@ -148,6 +152,15 @@ class TxLedger:
         self.open_k = k
         return bodies
 
+    def sent(self, epoch: int, now: float) -> None:
+        """Epoch ``epoch``'s rx and detect were all published at ``now``: from then on answers can come."""
+        if epoch == self.open_k:
+            self.progress_at = now
+
+    def quiet(self, now: float) -> float:
+        """Seconds the open epoch has gone without progress (see :attr:`progress_at`)."""
+        return now - self.progress_at
+
     def close(self) -> np.ndarray:
         """Close the open epoch: the beliefs the world holds now, shape (N,) (a copy)."""
         self.open_k = None
@@ -166,6 +179,16 @@ class TxLedger:
         """Live sensors that have not answered the open epoch."""
         return np.flatnonzero(~self.replied & ~dead)
 
-    def silent(self, dead: np.ndarray, *, now: float, longer_than: float) -> np.ndarray:
-        """Live sensors that have not answered and were last heard more than ``longer_than`` ago."""
+    def silent(self, dead: np.ndarray, *, now: float, longer_than: float, lockstep: bool = False) -> np.ndarray:
+        """Live sensors that have not answered and were last heard more than ``longer_than`` ago.
+
+        With ``lockstep`` none while the open epoch's last progress (its publishing's end or any sensor's
+        answer) is ``longer_than`` ago or less. A lockstep epoch waits for every live answer, so answers
+        still coming in mean a transport that is slow for this N (at N = 5000 the world's 10 000 publishes
+        and the hosts' 5000 answers outlast 10 s), not sensors that are gone; once they stop, the sensors
+        still unanswered have kept the world waiting with nothing else to do. Without lockstep every epoch
+        closes on the clock and answers to it come all the time: only each sensor's own silence counts.
+        """
+        if lockstep and self.quiet(now) <= longer_than:
+            return np.empty(0, dtype=np.intp)
         return np.flatnonzero(~self.replied & ~dead & (now - self.heard_at > longer_than))

@@ -26,12 +26,16 @@ class SensorChannels:
     """rx/detect publishers and tx subscriptions of sensors 0..n-1 on ``node``.
 
     ``on_tx(i, epoch, belief, d_bar)`` gets every tx that decodes and verifies on sensor i's topic and names i as
-    its sender; ``max_epoch()`` bounds a signed tx's epoch (an honest sensor is never ahead of the world).
+    its sender; ``max_epoch()`` bounds a signed tx's epoch (an honest sensor is never ahead of the world);
+    ``on_sent(epoch)``, if given, is called once an epoch's :meth:`send_epoch` has published every body
+    (after the latency, when there is one; not for re-sends).
     """
 
     def __init__(self, node: Node, wire: Wire, n: int, *, on_tx: Callable[[int, int, float, int | None], None],
-                 max_epoch: Callable[[], int], latency: float = 0.0, channels: int = 1) -> None:
+                 max_epoch: Callable[[], int], latency: float = 0.0, channels: int = 1,
+                 on_sent: Callable[[int], None] | None = None) -> None:
         self.node = node
+        self._on_sent = on_sent
         self.channels = int(channels)
         self.wire = wire
         self.latency = latency
@@ -62,6 +66,7 @@ class SensorChannels:
         """Deliver ``epoch`` to every sensor now, or after ``latency`` seconds."""
         if self.latency <= 0:
             self.deliver(self._order, bodies, epoch)
+            self._sent(epoch)
             return
         # The channel delays; it does not drop: an epoch that closes first still gets delivered, late.
         entry: list[Any] = [None, epoch, bodies]
@@ -84,6 +89,11 @@ class SensorChannels:
         if entry in self._in_flight:
             self._in_flight.remove(entry)
             self.deliver(self._order, bodies, epoch)
+            self._sent(epoch)
+
+    def _sent(self, epoch: int) -> None:
+        if self._on_sent is not None:
+            self._on_sent(epoch)
 
     def deliver(self, ids: Iterable[int], bodies: list[tuple[str, str]], epoch: int) -> None:
         """Publish sensor i's detect and rx bodies of ``epoch`` for each i in ``ids``, signed afresh."""

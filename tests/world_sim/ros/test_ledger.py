@@ -71,6 +71,51 @@ def test_marking_the_awaited_dead_leaves_nobody_to_wait_for():
     assert led.mark_dead(np.array([1, 2]), dead) and led.n_live == 1
 
 
+def _slow_epoch(n=4, sent_at=20.0):
+    """Epoch 1 opened at 0 and published until ``sent_at`` (a slow transport); nobody has answered yet."""
+    led = _started(n)
+    led.open(_epoch(1, [[] for _ in range(n)]))
+    led.sent(1, sent_at)
+    return led
+
+
+def test_in_lockstep_nobody_is_silent_while_answers_still_come_in():
+    led, alive = _slow_epoch(), np.zeros(4, dtype=bool)
+    # Publishing took 20 s: every sensor was last heard (its hello) 20 s ago, yet the epoch only just went out.
+    assert led.silent(alive, now=25.0, longer_than=10.0, lockstep=True).size == 0
+    assert led.silent(alive, now=25.0, longer_than=10.0).tolist() == [0, 1, 2, 3]  # the rule without lockstep
+    for i, t in ((0, 28.0), (1, 36.0), (2, 45.0)):  # answers trickle in, each within 10 s of the one before
+        led.receive(i, 1, 0.5, world_epoch=1, dead=False, now=t)
+        assert led.silent(alive, now=t + 9.5, longer_than=10.0, lockstep=True).size == 0
+    assert led.quiet(50.0) == 5.0
+    # Then nothing comes for 10 s: the one still unanswered kept the world waiting with nothing else to do.
+    assert led.silent(alive, now=55.5, longer_than=10.0, lockstep=True).tolist() == [3]
+
+
+def test_in_lockstep_a_quiet_epoch_still_asks_each_sensor_for_its_own_silence():
+    led, alive = _slow_epoch(3, sent_at=0.0), np.zeros(3, dtype=bool)
+    led.receive(0, 1, 0.5, world_epoch=1, dead=False, now=1.0)
+    led.heard_at[2] = 30.0  # sensor 2 was heard lately (an earlier epoch's late tx, say)
+    assert led.silent(alive, now=35.0, longer_than=10.0, lockstep=True).tolist() == [1]
+    assert led.silent(alive | [False, True, False], now=50.0, longer_than=10.0, lockstep=True).tolist() == [2]
+
+
+def test_only_the_open_epochs_publishing_and_answers_are_progress():
+    led = _slow_epoch(3, sent_at=5.0)
+    led.sent(0, 40.0)  # not the open epoch
+    led.receive(0, 1, 0.5, world_epoch=1, dead=False, now=6.0)
+    led.receive(0, 1, 0.5, world_epoch=1, dead=False, now=30.0)  # a repeat: no progress
+    led.receive(1, 2, 0.5, world_epoch=1, dead=False, now=30.0)  # from the future: no progress
+    led.receive(1, 1, 0.5, world_epoch=1, dead=True, now=30.0)  # from the dead: no progress
+    assert led.progress_at == 6.0
+    led.close()
+    led.open(_epoch(2, [[], [], []]))
+    led.receive(2, 1, 0.5, world_epoch=2, dead=False, now=31.0)  # late for epoch 1: no progress of epoch 2
+    assert led.quiet(36.0) == 30.0  # still epoch 1's last answer, until epoch 2 is out
+    led.sent(2, 33.0)
+    assert led.quiet(36.0) == 3.0
+
+
 def test_bad_missing_tx_is_named():
     with pytest.raises(ValueError, match=r"missing_tx: must be 'drop' or 'last', got 'keep'"):
         TxLedger(3, missing_tx="keep")
