@@ -79,6 +79,9 @@ _SCHEMAS: dict[str, tuple[int, _Object]] = {
     "belief": (1, _Object({"sender": _Int(), "epoch": _EPOCH, "belief": _PROB}, optional={
         # In the hello (epoch 0): the sensor's degree bound, so a world using another one can refuse it.
         "d_bar": _Int(lo=1),
+        # In the hello: the sensor's process (host name / pid-token), so a world hearing one id from two
+        # hosts in turn can say so.
+        "host": _Str(max_len=64),
         "more_beliefs": _MORE_BELIEFS,
     })),
     "rx": (1, _Object({

@@ -60,7 +60,7 @@ from .auth import Codec
 from .keys import NodeKey, SwarmKey, TopicKeys
 from .replay import FutureEpochError, ReplayState, future_epoch
 from .cdr import from_cdr
-from .jsontext import MAX_MESSAGE_BYTES, MessageError
+from .jsontext import MAX_MESSAGE_BYTES, MessageError, canonical_json
 from .schemas import KINDS, TOP_LEVEL_FIELDS, fast_valid, schema_id
 
 __all__ = ["Wire", "Topic", "topic_key", "reject_reason", "canonical_body", "rx_item", "rx_body",
@@ -136,8 +136,9 @@ def _more(name: str, p: dict) -> str:
 
 def _body_belief(p: dict) -> str:
     d_bar = f'"d_bar":{p["d_bar"]},' if "d_bar" in p else ""  # the hello's
-    return (f'"belief":{p["belief"]!r},{d_bar}"epoch":{p["epoch"]},{_more("more_beliefs", p)}"schema":"belief/1",'
-            f'"sender":{p["sender"]}')
+    host = f'"host":{canonical_json(p["host"])},' if "host" in p else ""  # the hello's
+    return (f'"belief":{p["belief"]!r},{d_bar}"epoch":{p["epoch"]},{host}{_more("more_beliefs", p)}'
+            f'"schema":"belief/1","sender":{p["sender"]}')
 
 
 def rx_item(sender: int, belief: float, more: list[float] | None = None) -> str:

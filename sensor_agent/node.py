@@ -26,7 +26,9 @@ replay state per signer, so a restarted or re-created sensor, whose hello is of 
 for a replay of its predecessor, while copies of the predecessor's messages still meet its replay state.
 
 The epoch-0 tx (the hello) also says the sensor's ``d_bar``, so a world that uses another one can refuse
-the sensor and say which to use; the later tx do not repeat it.
+the sensor and say which to use, and its process (:func:`host_tag`: host name, pid and 16 random bits), so
+a world that hears one id from two processes in turn can say it is hosted twice; the later tx do not repeat
+them.
 
 Several targets (``channels`` K > 1): the sensor keeps one :class:`SensorBelief` per target, each stepped
 from that target's detection and its neighbours' beliefs of that target, exactly as one channel is; every
@@ -45,7 +47,9 @@ that epoch arrives (it never answers it), as a crashed sensor would; a host then
 from __future__ import annotations
 
 import math
+import os
 import secrets
+import socket
 import time
 from collections import Counter
 from typing import Any
@@ -63,7 +67,7 @@ from msgs_json.wire import Wire
 from sensor_agent.agent import SensorBelief
 from sensor_agent.insider import initial_claim, insider_claim
 
-__all__ = ["SensorAgentNode", "signer_name", "node_from_parameters", "main"]
+__all__ = ["SensorAgentNode", "signer_name", "host_tag", "node_from_parameters", "main"]
 
 #: Pending (incomplete) epochs kept at most; more means the world is far ahead and old ones are useless.
 _MAX_PENDING = 16
@@ -83,6 +87,23 @@ def signer_name(sensor_id: int) -> str:
     the predecessor's name, whose state still rejects them.
     """
     return f"sensor_{int(sensor_id)}.{secrets.token_hex(4)}"
+
+
+_HOST_TAG: tuple[int, str] | None = None  # (pid, tag): a forked child makes its own
+
+
+def host_tag() -> str:
+    """This process's name in a hello: ``<host name>/<pid>-<4 random hex digits>``, at most 64 characters.
+
+    Every node of a process says the same; two processes say different ones even where host names and pids
+    repeat (containers), for the random digits. It names the process in the world's complaint about an id
+    hosted twice, so it is readable first and unique second.
+    """
+    global _HOST_TAG
+    if _HOST_TAG is None or _HOST_TAG[0] != os.getpid():
+        suffix = f"/{os.getpid()}-{secrets.token_hex(2)}"
+        _HOST_TAG = (os.getpid(), socket.gethostname()[:64 - len(suffix)] + suffix)
+    return _HOST_TAG[1]
 
 
 class _Unannounced:
@@ -212,9 +233,10 @@ class SensorAgentNode(Node):
         self._tx_topic = self.wire.topic(topics["tx"])
         self._rx_topic = self.wire.topic(topics["rx"])
         self._detect_topic = self.wire.topic(topics["detect"])
-        # The hello says this sensor's d_bar: the world refuses a sensor that caps its neighbours otherwise.
+        # The hello says this sensor's d_bar (the world refuses a sensor that caps its neighbours otherwise)
+        # and its process (the world says so when one id answers from two).
         self._tx_payload = {"sender": agent.sensor_id, "epoch": 0, "belief": agent.belief,
-                            "d_bar": int(agent.d_bar), **self._more()}
+                            "d_bar": int(agent.d_bar), "host": host_tag(), **self._more()}
         self._pub = self.create_publisher(String, topics["tx"], SENSOR_QOS)
         # raw=True: the callbacks get the serialized String and decode it themselves (msgs_json.wire).
         self.create_subscription(String, topics["rx"], self._on_rx, SENSOR_QOS, raw=True)

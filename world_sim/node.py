@@ -174,13 +174,21 @@ class WorldSimNode(Node):
         self._do(self.core.start(self.ledger.known.copy()))
 
     # ------------------------------------------------------------------ sensors
-    def _on_tx(self, i: int, epoch: int, value: float, d_bar: int | None = None) -> None:
+    def _on_tx(self, i: int, epoch: int, value: float, d_bar: int | None = None, host: str | None = None) -> None:
         if epoch == 0:  # a hello saying another d_bar is refused, and the reason logged once
             self.ledger.hello(i, value, discovering=self.phase == "discovery", d_bar=d_bar,
-                              world_d_bar=self.scenario.d_bar, log=self.get_logger().error)
-        elif self.ledger.receive(i, epoch, value, world_epoch=self.world.epoch, dead=bool(self.dead[i]),
-                                 now=time.perf_counter()) and self.lockstep:
-            self._close_epoch()
+                              world_d_bar=self.scenario.d_bar, log=self.get_logger().error, host=host)
+        else:
+            last = self.ledger.receive(i, epoch, value, world_epoch=self.world.epoch, dead=bool(self.dead[i]),
+                                       now=time.perf_counter())
+            if self.ledger.repeated is not None:  # rare: asking the graph is cheap enough then
+                self.ledger.two_publishers(i, self.sensors.tx_publishers(i))
+            if last and self.lockstep:
+                self._close_epoch()
+        if self.ledger.hosted_twice is not None and self.phase != "done":
+            # No mission can be right with two answers per epoch for one id: end it, saying why.
+            self.get_logger().error(self.ledger.hosted_twice)
+            self.interrupt(self.ledger.hosted_twice)
 
     # ------------------------------------------------------------------ the core's actions
     def _do(self, actions: list) -> None:
@@ -254,6 +262,7 @@ class WorldSimNode(Node):
             # still come in (the rule of TxLedger.silent): a re-send then only adds to a slow transport's load.
             ids = self.ledger.unanswered(self.dead)
             self.resent += int(ids.size)
+            self.ledger.resent(ids, self._open.index)
             self._opened_at = now
             self.sensors.deliver(ids, self._open_bodies, self._open.index)
 

@@ -265,6 +265,24 @@ def test_the_hello_says_d_bar_on_the_fast_path_as_the_codec_would(key):
         w.encode(w.topic("sensors/s3/tx"), "belief", {**hello, "d_bar": 0})
 
 
+@given(host=st.text(max_size=64), more=st.none() | st.lists(st.floats(0, 1), min_size=1, max_size=3))
+@settings(max_examples=60, deadline=None)
+def test_the_hellos_host_is_canonical_on_the_fast_path_whatever_its_text(host, more):
+    hello = {"sender": 3, "epoch": 0, "belief": 0.0, "d_bar": 7, "host": host,
+             **({} if more is None else {"more_beliefs": more})}
+    assert canonical_body("belief", {"schema": "belief/1", **hello}) == canonical_json(
+        {"schema": "belief/1", **hello})[1:-1]
+    w, reader = Wire(key=KEY, sender="sensor_3.00000000"), Wire(key=KEY, sender="world_sim")
+    text = w.encode(w.topic("sensors/s3/tx"), "belief", hello)
+    assert reader.decode(reader.topic("sensors/s3/tx"), "belief", to_cdr(text)) == {"schema": "belief/1", **hello}
+
+
+def test_a_hello_with_a_host_longer_than_64_characters_is_refused():
+    w = Wire(key=None, sender="sensor_3.00000000")
+    with pytest.raises(MessageError, match=r"^belief/1: host: must be at most 64 characters, got 65$"):
+        w.encode(w.topic("sensors/s3/tx"), "belief", {"sender": 3, "epoch": 0, "belief": 0.0, "host": "h" * 65})
+
+
 @pytest.mark.parametrize("kind", ["belief", "rx", "detect"])
 def test_canonical_body_of_several_targets_payloads(kind):
     """With K > 1 targets the per-epoch kinds carry K values; their string-formatted bodies stay canonical."""

@@ -1,6 +1,9 @@
 """The sensor_agent node over real DDS: rx + detect in, tx out, equal to SensorBelief."""
 
 import json
+import os
+import re
+import socket
 
 import pytest
 from numpy.testing import assert_allclose
@@ -12,7 +15,7 @@ from msgs_json.topics import sensor_topic
 from sensor_agent.agent import SensorBelief
 from sensor_agent.insider import insider_claim
 from sensor_agent.host import format_ids, parse_ids
-from sensor_agent.node import SensorAgentNode, node_from_parameters
+from sensor_agent.node import SensorAgentNode, host_tag, node_from_parameters
 from tests.ros_support import Inbox, Ros, fresh_domain_id, ros  # noqa: F401 (fixture)
 
 # Every test here runs real DDS (rclpy nodes on loopback).
@@ -41,7 +44,9 @@ def _epochs(tx):
 def test_epoch_zero_tx_then_steps_equal_sensor_belief(ros):
     node, rx, det, tx = _rig(ros)
     first = decode("belief", tx.items[0])
-    assert first == {"schema": "belief/1", "sender": 3, "epoch": 0, "belief": 0.0, "d_bar": 4}  # the hello's d_bar
+    # The hello's d_bar and process (the same for every node of this process).
+    assert first == {"schema": "belief/1", "sender": 3, "epoch": 0, "belief": 0.0, "d_bar": 4, "host": host_tag()}
+    assert re.fullmatch(rf"{re.escape(socket.gethostname())}/{os.getpid()}-[0-9a-f]{{4}}", host_tag())
     twin = SensorBelief(3, theta=0.1, d_bar=4)
     inputs = [(True, {1: 0.0, 5: 0.0}), (False, {1: 0.3, 5: 0.05, 7: 0.2}), (True, {})]
     for k, (detected, received) in enumerate(inputs, start=1):
@@ -54,7 +59,7 @@ def test_epoch_zero_tx_then_steps_equal_sensor_belief(ros):
         assert got == want  # bit for bit, through JSON
     assert node.agent.belief == twin.belief
     assert node.last_epoch == 3
-    assert all("d_bar" not in m for m in _epochs(tx) if m["epoch"] > 0)  # only the hello says it
+    assert all("d_bar" not in m and "host" not in m for m in _epochs(tx) if m["epoch"] > 0)  # only the hello
 
 
 def test_k_channels_step_k_sensor_beliefs_and_say_all_of_them(ros):

@@ -5,7 +5,10 @@ open epoch, and what came too early, too late or twice. From it the node builds 
 bodies (a belief missed in its epoch is left out with ``missing_tx="drop"``, or its last value is
 delivered with ``"last"``) and decides when a lockstep epoch may close: when every live sensor answered.
 A hello that says another ``d_bar`` than the world's is refused, with the reason kept for the discovery
-timeout. Supervision: a sensor that has not answered for ``dead_after`` is silent; in lockstep, only while
+timeout. A sensor id whose hellos come in turn from two processes (the hello's ``host``), or that answers an epoch
+twice unasked after its hellos moved to another process (or while two publishers are on its tx topic, which
+the node asks DDS), is hosted twice: :attr:`TxLedger.hosted_twice` says so, and the world ends the mission
+with it. Supervision: a sensor that has not answered for ``dead_after`` is silent; in lockstep, only while
 the open epoch has also had no answer from anyone for that long (:meth:`TxLedger.silent`). With several targets a belief is a row of K values (target 0 first) and the bodies carry them all.
 """
 
@@ -60,15 +63,26 @@ class TxLedger:
         self.missed_tx = 0  # sensor-epochs closed without that sensor's tx
         #: Why each refused sensor's latest hello was refused (a d_bar other than the world's).
         self.refused: dict[int, str] = {}
+        #: The first sensor found hosted by two processes at once, as a one-line reason; None so far.
+        self.hosted_twice: str | None = None
+        self._hosts: dict[int, tuple[str | None, str]] = {}  # id -> (the host before, the latest host)
+        self._resent_epoch = np.full(n, -1, dtype=np.int64)  # the latest epoch re-sent to each sensor
+        #: The sensor whose tx just received answered its latest epoch again, unasked (else None): the
+        #: node then asks DDS how many publish its tx (:meth:`two_publishers`).
+        self.repeated: int | None = None
 
     def hello(self, i: int, value: float, *, discovering: bool, d_bar: int | None = None,
-              world_d_bar: int | None = None, log: Callable[[str], None] | None = None) -> None:
+              world_d_bar: int | None = None, log: Callable[[str], None] | None = None,
+              host: str | None = None) -> None:
         """Sensor ``i``'s epoch-0 tx: its nu_0 (0, or an insider's claim) while discovering, else ignored.
 
         A hello whose ``d_bar`` (the sensor's degree bound, when it says one) is not ``world_d_bar`` is
         refused: sensor ``i`` stays undiscovered, and the reason goes to ``log`` once (hellos repeat every
         half second) and into :attr:`refused`. An agreeing hello (a sensor started again right) clears it.
+        ``host`` (the process the hello says it comes from) goes to :meth:`_note_host`.
         """
+        if host is not None:
+            self._note_host(i, host)
         if d_bar is not None and world_d_bar is not None and d_bar != world_d_bar:
             reason = (f"sensor {i}: d_bar {d_bar} disagrees with the world's {world_d_bar} "
                       f"(run it with -p d_bar:={world_d_bar})")
@@ -83,6 +97,52 @@ class TxLedger:
             self.known[i] = value
         else:
             self.ignored["tx:hello"] += 1
+
+    def _note_host(self, i: int, host: str) -> None:
+        """Sensor ``i`` said hello from ``host``; back to the host it had before the latest: hosted twice.
+
+        A sensor restarted elsewhere moves once (A, then B for good); two live processes hosting one id both
+        re-send their hellos until the world answers, so theirs alternate (A, B, A). Only the return to a
+        host already left behind counts: one move is a restart, and a hello still in flight from a process
+        that is gone cannot come after its successor's first.
+        """
+        before, latest = self._hosts.get(i, (None, host))
+        if host == latest:
+            self._hosts[i] = (before, latest)
+            return
+        if host == before and self.hosted_twice is None:
+            self.hosted_twice = (f"sensor {i} is hosted twice: its hellos come in turn from {before} and {latest} "
+                                 "(start each sensor id on one worker only)")
+        self._hosts[i] = (latest, host)
+
+    def _note_repeat(self, i: int, epoch: int) -> None:
+        """Sensor ``i`` answered ``epoch`` again: after a move of its hellos, and unasked, it is hosted twice.
+
+        A sensor answers an epoch once, and again only when the world re-sends it (:meth:`resent`). One whose
+        hellos moved (a restart, or a second process whose hellos did not alternate with the first's because
+        the mission began first) and that answers an epoch twice unasked has two processes answering.
+        """
+        if epoch != self.known_epoch[i] or self._resent_epoch[i] == epoch or self.hosted_twice is not None:
+            return
+        before, latest = self._hosts.get(i, (None, None))
+        if before is None:
+            # A second process whose hellos the world never heard (its writer matched only after the
+            # world's first message had reached it and ended its hellos): the node asks DDS.
+            self.repeated = i
+            return
+        self.hosted_twice = (f"sensor {i} is hosted twice: it answered epoch {epoch} twice, unasked, after its "
+                             f"hellos moved from {before} to {latest} (start each sensor id on one worker only)")
+
+    def two_publishers(self, i: int, count: int) -> None:
+        """Sensor ``i``, which just answered its latest epoch again unasked, has ``count`` publishers of tx."""
+        if count > 1 and self.hosted_twice is None:
+            self.hosted_twice = (f"sensor {i} is hosted twice: it answered epoch {self.known_epoch[i]} twice, "
+                                 f"unasked, and {count} publishers are on its tx topic (start each sensor id on "
+                                 "one worker only)")
+
+    def resent(self, ids: np.ndarray, epoch: int) -> None:
+        """The world re-sent ``epoch`` to sensors ``ids``: their answering it again is no sign of a twin."""
+        self._resent_epoch[ids] = epoch
 
     def discovery_timeout(self, missing: np.ndarray, timeout: float) -> str:
         """The mission's end reason when sensors ``missing`` were not discovered within ``timeout`` s."""
@@ -103,8 +163,10 @@ class TxLedger:
 
     def receive(self, i: int, epoch: int, value: float, *, world_epoch: int, dead: bool, now: float) -> bool:
         """Sensor ``i``'s tx of ``epoch`` >= 1; True when it was the last live answer the open epoch awaited."""
+        self.repeated = None
         if epoch <= self.known_epoch[i]:
             self.ignored["tx:repeat"] += 1
+            self._note_repeat(i, epoch)
             return False
         if epoch > world_epoch:
             self.ignored["tx:future"] += 1  # no such epoch was sent: whoever signed it is confused

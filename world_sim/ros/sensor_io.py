@@ -2,7 +2,7 @@
 
 :class:`SensorChannels` makes the publishers and subscriptions of N sensors, says which sensors' rx and
 detect topics have a subscriber yet (discovery), delivers an epoch's bodies and hands each authentic tx
-to a callback as ``(sensor id, epoch, belief, d_bar)`` (``d_bar``: what a hello says, else None; with K
+to a callback as ``(sensor id, epoch, belief, d_bar, host)`` (``d_bar``, ``host``: what a hello says, else None; with K
 targets ``belief`` is the list of K beliefs, and a tx without K is dropped, ``tx:channels``).
 """
 
@@ -25,13 +25,13 @@ __all__ = ["SensorChannels"]
 class SensorChannels:
     """rx/detect publishers and tx subscriptions of sensors 0..n-1 on ``node``.
 
-    ``on_tx(i, epoch, belief, d_bar)`` gets every tx that decodes and verifies on sensor i's topic and names i as
+    ``on_tx(i, epoch, belief, d_bar, host)`` gets every tx that decodes and verifies on sensor i's topic and names i as
     its sender; ``max_epoch()`` bounds a signed tx's epoch (an honest sensor is never ahead of the world);
     ``on_sent(epoch)``, if given, is called once an epoch's :meth:`send_epoch` has published every body
     (after the latency, when there is one; not for re-sends).
     """
 
-    def __init__(self, node: Node, wire: Wire, n: int, *, on_tx: Callable[[int, int, float, int | None], None],
+    def __init__(self, node: Node, wire: Wire, n: int, *, on_tx: Callable[[int, int, float, int | None, str | None], None],
                  max_epoch: Callable[[], int], latency: float = 0.0, channels: int = 1,
                  on_sent: Callable[[int], None] | None = None) -> None:
         self.node = node
@@ -61,6 +61,10 @@ class SensorChannels:
             if self._rx[i].get_subscription_count() > 0 and self._detect[i].get_subscription_count() > 0:
                 self.subscribed[i] = True
         return bool(self.subscribed.all())
+
+    def tx_publishers(self, i: int) -> int:
+        """How many publishers the world's subscription to sensor i's tx is matched with now."""
+        return int(self._subs[i].get_publisher_count())
 
     def send_epoch(self, bodies: list[tuple[str, str]], epoch: int) -> None:
         """Deliver ``epoch`` to every sensor now, or after ``latency`` seconds."""
@@ -117,13 +121,13 @@ class SensorChannels:
                             reason="tx:sender")
                 return
             if self.channels == 1:
-                self._on_tx(i, m["epoch"], m["belief"], m.get("d_bar"))
+                self._on_tx(i, m["epoch"], m["belief"], m.get("d_bar"), m.get("host"))
                 return
             more = m.get("more_beliefs", ())
             if len(more) != self.channels - 1:
                 wire.reject("tx", f"belief/1: more_beliefs: expected {self.channels - 1} values, got {len(more)}",
                             reason="tx:channels")
                 return
-            self._on_tx(i, m["epoch"], [m["belief"], *more], m.get("d_bar"))
+            self._on_tx(i, m["epoch"], [m["belief"], *more], m.get("d_bar"), m.get("host"))
 
         return on_tx

@@ -116,6 +116,61 @@ def test_only_the_open_epochs_publishing_and_answers_are_progress():
     assert led.quiet(36.0) == 3.0
 
 
+def test_hellos_of_one_id_from_two_processes_in_turn_mean_it_is_hosted_twice():
+    led = TxLedger(3)
+    for host in ("a/1-00aa", "a/1-00aa", "b/2-00bb", "b/2-00bb", "c/3-00cc"):  # restarted twice: no complaint
+        led.hello(0, 0.0, discovering=True, host=host)
+    led.hello(1, 0.0, discovering=True, host="a/1-00aa")  # another id from the same process: fine
+    led.hello(2, 0.0, discovering=True)  # a hello that names no process is not tracked
+    assert led.hosted_twice is None
+    led.hello(0, 0.0, discovering=False, host="b/2-00bb")  # back to the one it left: both are alive
+    assert led.hosted_twice == ("sensor 0 is hosted twice: its hellos come in turn from b/2-00bb and c/3-00cc "
+                                "(start each sensor id on one worker only)")
+    led.hello(1, 0.0, discovering=True, host="z/9-0000")
+    led.hello(1, 0.0, discovering=True, host="a/1-00aa")
+    assert led.hosted_twice.startswith("sensor 0 ")  # the first one found stays the reason
+
+
+def test_an_id_answering_an_epoch_twice_unasked_after_its_hellos_moved_is_hosted_twice():
+    led = TxLedger(3)
+    for i in range(3):
+        led.hello(i, 0.0, discovering=True, host="a/1-00aa")
+    led.hello(1, 0.0, discovering=True, host="b/2-00bb")  # 1 moved: a restart, or a second process
+    led.start(now=0.0)
+    led.open(_epoch(1, [[], [], []]))
+    for i in range(3):
+        led.receive(i, 1, 0.5, world_epoch=1, dead=False, now=1.0)
+    led.receive(0, 1, 0.5, world_epoch=1, dead=False, now=1.0)  # 0 never moved: a repeat, nothing more
+    led.resent(np.array([1]), 1)
+    led.receive(1, 1, 0.5, world_epoch=1, dead=False, now=1.5)  # asked again: answering again is right
+    assert led.hosted_twice is None and led.ignored["tx:repeat"] == 2
+    led.close()
+    led.open(_epoch(2, [[], [], []]))
+    led.receive(1, 2, 0.6, world_epoch=2, dead=False, now=2.0)
+    led.receive(1, 2, 0.7, world_epoch=2, dead=False, now=2.0)  # unasked
+    assert led.hosted_twice == ("sensor 1 is hosted twice: it answered epoch 2 twice, unasked, after its hellos "
+                                "moved from a/1-00aa to b/2-00bb (start each sensor id on one worker only)")
+
+
+def test_an_unasked_repeat_from_an_id_that_never_moved_asks_how_many_publish_its_tx():
+    led = _started()
+    led.open(_epoch(1, [[], [], []]))
+    led.receive(2, 1, 0.5, world_epoch=1, dead=False, now=1.0)
+    assert led.repeated is None
+    led.receive(2, 1, 0.5, world_epoch=1, dead=False, now=1.0)
+    assert led.repeated == 2
+    led.two_publishers(2, 1)  # one publisher: a duplicate of some other kind, nothing to say
+    led.receive(0, 1, 0.5, world_epoch=1, dead=False, now=1.0)
+    assert led.repeated is None and led.hosted_twice is None
+    led.resent(np.array([0]), 1)
+    led.receive(0, 1, 0.5, world_epoch=1, dead=False, now=1.0)  # asked again
+    assert led.repeated is None
+    led.receive(2, 1, 0.5, world_epoch=1, dead=False, now=1.0)
+    led.two_publishers(2, 2)
+    assert led.hosted_twice == ("sensor 2 is hosted twice: it answered epoch 1 twice, unasked, and 2 publishers are "
+                                "on its tx topic (start each sensor id on one worker only)")
+
+
 def test_bad_missing_tx_is_named():
     with pytest.raises(ValueError, match=r"missing_tx: must be 'drop' or 'last', got 'keep'"):
         TxLedger(3, missing_tx="keep")

@@ -1,6 +1,7 @@
 """swarmnav worker and launch --workers remote: sensors started by hand, checked against the world's config."""
 
 import os
+import re
 import subprocess
 import sys
 import time
@@ -105,6 +106,55 @@ def test_a_worker_that_disagrees_with_the_world_is_refused_in_one_line(ros, tmp_
         _, err = proc.communicate()
         assert proc.returncode == 2, (name, err)
         assert err.startswith(f"swarmnav worker: refused: {cases[name][1]}") and err.count("\n") == 1, (name, err)
+
+
+def test_two_workers_hosting_one_id_end_the_mission_saying_which(ros):
+    """Workers of ids 0-9 and 8-14 (started by hand, overlapping) against a world of 15: both re-send the
+    hellos of 8 and 9 until the world answers, so the world hears those ids from two processes in turn."""
+    world = _world(ros, None, n_sensors=15)
+    sets = ["--set", "n_sensors=15", "--set", "d_bar=5", "--wait", "60", "--no-auth", "--world-gone", "5"]
+    procs = [_worker("0-9", ros.domain_id, *sets), _worker("8-14", ros.domain_id, *sets)]
+    try:
+        assert ros.spin_until(world.done.done, timeout=120)
+        outs = [p.communicate(timeout=60) for p in procs]
+    finally:
+        for p in procs:
+            p.kill()
+    reason = world.results["reason"]
+    assert re.fullmatch(r"sensor [89] is hosted twice: its hellos come in turn from (\S+/\d+-[0-9a-f]{4}) and "
+                        r"(?!\1)(\S+/\d+-[0-9a-f]{4}) \(start each sensor id on one worker only\)", reason), reason
+    assert not world.results["success"] and world.results["epochs"] == 0
+    for p, (_, err) in zip(procs, outs):
+        assert "the world ended the mission" in err, err
+
+
+def test_a_second_worker_started_mid_mission_for_ids_already_hosted_ends_it_saying_which():
+    """A worker of 10-12 joins a running mission of 15 (0-14 on another worker): the newcomers' hellos move
+    those ids to its process, then both processes answer the next epoch, and the world hears it twice."""
+    domain = fresh_domain_id()
+    scenario = Scenario(n_sensors=15, latency=0.2, max_epochs=600, seed=0)
+    sets = ["--set", "n_sensors=15", "--set", "latency=0.2", "--set", "max_epochs=600", "--seed", "0",
+            "--no-auth", "--world-gone", "5"]
+    procs = [_worker("0-14", domain, *sets)]
+
+    def join(p: dict) -> None:
+        if p["epoch"] == 3:
+            procs.append(_worker("10-12", domain, *sets))
+
+    try:
+        got = launch(scenario, LaunchOptions(lockstep=True, workers="remote", auth=False, domain_id=domain),
+                     progress=join)
+        for p in procs:
+            p.communicate(timeout=60)
+    finally:
+        for p in procs:
+            p.kill()
+    assert len(procs) == 2
+    # Which of the two it says depends on whether the newcomer's hello got through before its first answer.
+    assert re.fullmatch(r"sensor 1[0-2] is hosted twice: it answered epoch \d+ twice, unasked, (after its hellos "
+                        r"moved from (\S+/\d+-[0-9a-f]{4}) to (?!\2)(\S+/\d+-[0-9a-f]{4})|and 2 publishers are "
+                        r"on its tx topic) \(start each sensor id on one worker only\)", got["reason"]), (got["reason"], got["transport"]["ignored"], [p.returncode for p in procs])
+    assert not got["success"] and 3 < got["epochs"] < 600
 
 
 def test_a_worker_with_no_world_says_so_and_its_flags_are_checked(capfd):
