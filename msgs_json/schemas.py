@@ -87,6 +87,10 @@ _SCHEMAS: dict[str, tuple[int, _Object]] = {
     "rx": (1, _Object({
         "epoch": _EPOCH,
         "messages": _List(_Object({"sender": _Int(), "belief": _PROB}, optional={"more_beliefs": _MORE_BELIEFS})),
+    }, optional={
+        # A world that sends the epoch's detection inside the rx (detect_in_rx): the detect/1 fields.
+        "detected": _Bool(),
+        "more_detected": _List(_Bool(), max_len=MAX_CHANNELS - 1),
     })),
     "detect": (1, _Object({"epoch": _EPOCH, "detected": _Bool()}, optional={
         "more_detected": _List(_Bool(), max_len=MAX_CHANNELS - 1),

@@ -151,19 +151,30 @@ def rx_item(sender: int, belief: float, more: list[float] | None = None) -> str:
     return f'{{"belief":{belief!r},"sender":{sender}}}'
 
 
-def rx_body(epoch: int, items: list[str]) -> str:
-    """The canonical body of an rx message whose ``messages`` are ``items`` (from :func:`rx_item`)."""
-    return f'"epoch":{epoch},"messages":[{",".join(items)}],"schema":"rx/1"'
+def rx_body(epoch: int, items: list[str], detected: bool | None = None, more: list[bool] | None = None) -> str:
+    """The canonical body of an rx message whose ``messages`` are ``items`` (from :func:`rx_item`).
+
+    ``detected`` (and ``more``, targets 1..K-1's): the epoch's detection carried in the rx (detect_in_rx).
+    """
+    if detected is None:
+        return f'"epoch":{epoch},"messages":[{",".join(items)}],"schema":"rx/1"'
+    return (f'"detected":{"true" if detected else "false"},"epoch":{epoch},"messages":[{",".join(items)}],'
+            f'{_bools("more_detected", more)}"schema":"rx/1"')
+
+
+def _bools(name: str, values: list[bool] | None) -> str:
+    """The field ``name`` of booleans with its comma (nothing for None)."""
+    return "" if values is None else f'"{name}":[' + ",".join("true" if d else "false" for d in values) + "],"
 
 
 def detect_body(epoch: int, detected: bool, more: list[bool] | None = None) -> str:
     """The canonical body of a detect message (``more``: targets 1..K-1's, with several targets)."""
-    extra = "" if more is None else '"more_detected":[' + ",".join("true" if d else "false" for d in more) + "],"
-    return f'"detected":{"true" if detected else "false"},"epoch":{epoch},{extra}"schema":"detect/1"'
+    return f'"detected":{"true" if detected else "false"},"epoch":{epoch},{_bools("more_detected", more)}"schema":"detect/1"'
 
 
 def _body_rx(p: dict) -> str:
-    return rx_body(p["epoch"], [rx_item(m["sender"], m["belief"], m.get("more_beliefs")) for m in p["messages"]])
+    return rx_body(p["epoch"], [rx_item(m["sender"], m["belief"], m.get("more_beliefs")) for m in p["messages"]],
+                   p.get("detected"), p.get("more_detected"))
 
 
 def _body_detect(p: dict) -> str:

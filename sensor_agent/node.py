@@ -8,7 +8,8 @@ digit, hence the ``s`` before the id):
 - publishes ``sensors/s<id>/tx`` (``belief/1``: the belief after the epoch).
 
 The node steps its :class:`~sensor_agent.agent.SensorBelief` once it holds both the rx and the detect
-of an epoch newer than the last one it stepped. Older epochs are stale and dropped; a repeat of the
+of an epoch newer than the last one it stepped; an rx that carries the epoch's ``detected`` (a world run
+with ``detect_in_rx``: one message per sensor and epoch instead of two) is both. Older epochs are stale and dropped; a repeat of the
 epoch just stepped is answered by re-sending that epoch's tx (so a world that lost a tx can ask again
 without the belief stepping twice). Until the world's first message arrives it re-sends its epoch-0 tx
 every ``discovery_period``, so a world that starts later still hears it (discovery): :meth:`SensorAgentNode.tick`
@@ -330,8 +331,15 @@ class SensorAgentNode(Node):
 
     def _on_rx(self, msg: bytes | String) -> None:
         payload = self.wire.decode(self._rx_topic, "rx", msg)
-        if payload is not None:
-            self._offer(payload["epoch"], 0, payload)
+        if payload is None:
+            return
+        if "detected" in payload:  # a world that sends the detection inside the rx: both inputs at once
+            detect = {"epoch": payload["epoch"], "detected": payload["detected"]}
+            if "more_detected" in payload:
+                detect["more_detected"] = payload["more_detected"]
+            self._offer(payload["epoch"], 0, payload, detect)
+            return
+        self._offer(payload["epoch"], 0, payload)
 
     def _on_detect(self, msg: bytes | String) -> None:
         payload = self.wire.decode(self._detect_topic, "detect", msg)
@@ -349,7 +357,7 @@ class SensorAgentNode(Node):
         self.stop()
         super().destroy_node()
 
-    def _offer(self, epoch: int, slot: int, payload: dict) -> None:
+    def _offer(self, epoch: int, slot: int, payload: dict, detect: dict | None = None) -> None:
         if self.stopped:
             return
         if self.stop_epoch and epoch >= self.stop_epoch:
@@ -368,6 +376,8 @@ class SensorAgentNode(Node):
             return
         entry = self._pending.setdefault(epoch, [None, None])
         entry[slot] = payload
+        if detect is not None:
+            entry[1] = detect
         if entry[0] is None or entry[1] is None:
             if len(self._pending) > _MAX_PENDING:
                 del self._pending[min(self._pending)]

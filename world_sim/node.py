@@ -76,7 +76,8 @@ class WorldSimNode(Node):
         #: Signing and verification per topic; what was dropped and why.
         self.wire = Wire(key=resolve_key(self, key), sender=node_name, log=self.get_logger().warning)
         #: What each sensor said and when; the rules of an epoch's tx.
-        self.ledger = TxLedger(s.n_sensors, missing_tx=self.options.missing_tx, channels=s.channels)
+        self.ledger = TxLedger(s.n_sensors, missing_tx=self.options.missing_tx, channels=s.channels,
+                               detect_in_rx=o.detect_in_rx)
 
         self.n = n = s.n_sensors
         #: Set to the results dict when the mission ends.
@@ -102,7 +103,8 @@ class WorldSimNode(Node):
         w = self.wire
         self.sensors = SensorChannels(self, w, n, on_tx=self._on_tx, max_epoch=lambda: self.world.epoch,
                                       latency=self.latency, channels=s.channels,
-                                      on_sent=lambda k: self.ledger.sent(k, time.perf_counter()))
+                                      on_sent=lambda k: self.ledger.sent(k, time.perf_counter()),
+                                      detect_in_rx=o.detect_in_rx)
         self.navigator = NavigatorLink(self, w, on_cmd=self._on_cmd, max_epoch=lambda: self.world.epoch)
         self.watched = WatchedTopics(self, w, core, marker_every=o.marker_every)
         # Latched, for sensor hosts started by hand (swarmnav worker) to check before they start.

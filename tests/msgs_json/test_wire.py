@@ -277,6 +277,19 @@ def test_the_hellos_host_is_canonical_on_the_fast_path_whatever_its_text(host, m
     assert reader.decode(reader.topic("sensors/s3/tx"), "belief", to_cdr(text)) == {"schema": "belief/1", **hello}
 
 
+@given(messages=st.lists(st.fixed_dictionaries({"sender": st.integers(0, 10**6), "belief": st.floats(0, 1)}),
+                         max_size=5), detected=st.booleans(),
+       more=st.none() | st.lists(st.booleans(), min_size=1, max_size=3))
+@settings(max_examples=60, deadline=None)
+def test_an_rx_carrying_its_detection_is_canonical_on_the_fast_path(messages, detected, more):
+    rx = {"schema": "rx/1", "epoch": 4, "messages": messages, "detected": detected,
+          **({} if more is None else {"more_detected": more})}
+    assert canonical_body("rx", rx) == canonical_json(rx)[1:-1]
+    w, reader = Wire(key=KEY, sender="world_sim"), Wire(key=KEY, sender="sensor_3.00000000")
+    text = w.encode(w.topic("sensors/s3/rx"), "rx", {k: v for k, v in rx.items() if k != "schema"})
+    assert reader.decode(reader.topic("sensors/s3/rx"), "rx", to_cdr(text)) == rx
+
+
 def test_a_hello_with_a_host_longer_than_64_characters_is_refused():
     w = Wire(key=None, sender="sensor_3.00000000")
     with pytest.raises(MessageError, match=r"^belief/1: host: must be at most 64 characters, got 65$"):

@@ -9,6 +9,8 @@ gossip step, world physics or trace. The floor publishes std_msgs/String objects
 plain rclpy idiom) or, like the mission's nodes, pre-serialized bytes with raw subscriptions
 (``floor="serialized"``, the cheapest rclpy path; the fair floor for the mission's transport). Beside
 signed missions it also runs at the signed messages' sizes (the auth object adds ~140 bytes a message).
+Beside missions with ``detect_in_rx`` (``--detect-in-rx``) the floor sends the same messages: one rx per
+node and epoch (17 bytes longer, for the detection) and no detect, and each node answers the rx.
 
 Mission: ``swarmnav launch --lockstep`` of the same N for ``epochs`` epochs, with authentication on
 (signed, verified messages), off, or both; the epoch time is the world node's own measure from sending an
@@ -53,10 +55,12 @@ __all__ = ["measure_ros_epoch", "measure_floor", "measure_faults", "main"]
 # (the auth object adds ~140 bytes: epoch, 64-digit mac, nonce, sender): (rx, detect, tx).
 _PLAIN_BYTES = (260, 50, 70)
 _SIGNED_BYTES = (400, 190, 220)
+#: What an rx grows by when it carries the detection (``"detected":false,``).
+_DETECTED_BYTES = 17
 
 
 def _floor_worker(ids: list[int], domain_id: int, parent_pid: int, serialized: bool = False,
-                  tx_bytes: int = _PLAIN_BYTES[2]) -> int:
+                  tx_bytes: int = _PLAIN_BYTES[2], merged: bool = False) -> int:
     import rclpy
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
@@ -85,11 +89,12 @@ def _floor_worker(ids: list[int], domain_id: int, parent_pid: int, serialized: b
         node = rclpy.create_node(f"floor_{i}", context=ctx, start_parameter_services=False, enable_rosout=False)
         pub = node.create_publisher(String, sensor_topic(i, "tx"), SENSOR_QOS)
         got = [0]
+        inputs = 1 if merged else 2
 
         def on(msg: Any, got=got, pub=pub) -> None:
             started[0] = True
             got[0] += 1
-            if got[0] == 2:  # rx and detect of the epoch: answer
+            if got[0] == inputs:  # rx and detect of the epoch (or the rx that carries both): answer
                 got[0] = 0
                 pub.publish(reply)
 
@@ -115,7 +120,8 @@ def _floor_worker(ids: list[int], domain_id: int, parent_pid: int, serialized: b
 
 
 def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int | None = None,
-                  timeout: float = 120.0, serialized: bool = False, signed_sizes: bool = False) -> dict[str, Any]:
+                  timeout: float = 120.0, serialized: bool = False, signed_sizes: bool = False,
+                  merged: bool = False) -> dict[str, Any]:
     """Epoch time of bare rclpy in the mission's process layout (see the module docstring).
 
     ``signed_sizes``: messages of the sizes a signed mission sends, else of the unsigned ones.
@@ -140,7 +146,7 @@ def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int
     procs = [subprocess.Popen([sys.executable, "-m", "world_sim.ros.bench", "--floor-worker", format_ids(ids),
                                "--domain-id", str(domain), "--parent-pid", str(os.getpid()),
                                "--tx-bytes", str(sizes[2])]
-                              + (["--serialized"] if serialized else []), env=env,
+                              + (["--serialized"] if serialized else []) + (["--merged"] if merged else []), env=env,
                               stdin=subprocess.DEVNULL, start_new_session=True)
              for ids in split_ids(n_sensors, processes)]
     ctx = Context()
@@ -149,7 +155,8 @@ def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int
     try:
         node = rclpy.create_node("floor_world", context=ctx, start_parameter_services=False, enable_rosout=False)
         rx = [node.create_publisher(String, sensor_topic(i, "rx"), SENSOR_QOS) for i in range(n_sensors)]
-        det = [node.create_publisher(String, sensor_topic(i, "detect"), SENSOR_QOS) for i in range(n_sensors)]
+        det = [] if merged else [node.create_publisher(String, sensor_topic(i, "detect"), SENSOR_QOS)
+                                 for i in range(n_sensors)]
         seen = np.zeros(n_sensors, dtype=bool)
         count = [0]
 
@@ -171,7 +178,7 @@ def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int
             executor.spin_once(timeout_sec=0.05)
         discovery = time.perf_counter() - t0
         executor.spin_until_future_complete(rclpy.task.Future(), timeout_sec=0.5)  # drain the hellos
-        rx_msg, det_msg = String(data="x" * sizes[0]), String(data="x" * sizes[1])
+        rx_msg, det_msg = String(data="x" * (sizes[0] + (_DETECTED_BYTES if merged else 0))), String(data="x" * sizes[1])
         if serialized:
             from msgs_json.cdr import to_cdr
 
@@ -181,7 +188,8 @@ def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int
             count[0] = 0
             start = time.perf_counter()
             for i in range(n_sensors):
-                det[i].publish(det_msg)
+                if det:
+                    det[i].publish(det_msg)
                 rx[i].publish(rx_msg)
             while count[0] < n_sensors:
                 if time.perf_counter() > end + 60:
@@ -207,7 +215,7 @@ def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int
 
 
 def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str = "on", floor: str = "string",
-                      repeat: int = 1) -> dict[str, Any]:
+                      repeat: int = 1, detect_in_rx: bool = False) -> dict[str, Any]:
     """Lockstep epoch time of the mission at ``n_sensors`` beside the bare-rclpy floor.
 
     Parameters
@@ -218,6 +226,8 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
         The floor's publishing idiom (see the module docstring).
     repeat : int
         Floors and missions are each run this many times, interleaved.
+    detect_in_rx : bool
+        Missions with ``LaunchOptions.detect_in_rx``, beside floors of the same messages (one rx, no detect).
 
     Returns
     -------
@@ -246,13 +256,14 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
     floor_kinds = [(f, False) for f in floors] + ([(f, True) for f in floors] if "on" in modes else [])
     for _ in range(repeat):
         for f, signed in floor_kinds:
-            r = measure_floor(n_sensors, epochs, processes, serialized=f == "serialized", signed_sizes=signed)
+            r = measure_floor(n_sensors, epochs, processes, serialized=f == "serialized", signed_sizes=signed,
+                              merged=detect_in_rx)
             runs.append({"kind": f"floor_{f}" + ("_signed" if signed else ""), "epoch_ms_median": r["epoch_ms_median"],
                          "epoch_ms_p90": r["epoch_ms_p90"], "discovery_s": r["discovery_s"]})
         for mode in modes:
             r = launch(Scenario(n_sensors=n_sensors, max_epochs=epochs),
                        LaunchOptions(lockstep=True, processes=processes, discovery_timeout=300.0,
-                                     dds_profile="tuned", auth=mode == "on"))
+                                     dds_profile="tuned", auth=mode == "on", detect_in_rx=detect_in_rx))
             if r["reason"] == "interrupted":  # Ctrl-C or SIGTERM reached the launcher: stop measuring
                 raise KeyboardInterrupt
             t = r["transport"]
@@ -265,7 +276,8 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
         values = [r[key] for r in runs if r["kind"] == kind and r[key] is not None]
         return float(np.median(values)) if values else None  # no cycle in a mission without a leg
 
-    out: dict[str, Any] = {"n_sensors": n_sensors, "epochs": epochs, "processes": processes, "repeat": repeat}
+    out: dict[str, Any] = {"n_sensors": n_sensors, "epochs": epochs, "processes": processes, "repeat": repeat,
+                           "detect_in_rx": detect_in_rx}
     for f, signed in floor_kinds:
         kind = f"floor_{f}" + ("_signed" if signed else "")
         out[f"{kind}_epoch_ms"] = median(kind)
@@ -349,6 +361,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--floor", choices=("string", "serialized", "both"), default="both",
                    help="the floor publishes String objects, serialized bytes, or both (default)")
     p.add_argument("--repeat", type=int, default=1, help="interleaved repetitions of floors and missions")
+    p.add_argument("--detect-in-rx", choices=("off", "on", "both"), default="off",
+                   help="missions with launch --detect-in-rx (and floors of the same messages); the scaling "
+                        "table takes both (a row each)")
+    p.add_argument("--merged", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--serialized", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--faults", action="store_true", help="success rate under packet loss and sensor crashes")
     p.add_argument("--seeds", type=int, default=5, help="--faults: seeds 0..S-1 per setting (default 5)")
@@ -363,7 +379,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from sensor_agent.host import parse_ids
 
         return _floor_worker(parse_ids(args.floor_worker), args.domain_id, args.parent_pid, args.serialized,
-                             args.tx_bytes)
+                             args.tx_bytes, args.merged)
     try:
         sizes = [int(v) for v in args.sensors.split(",") if v.strip()]
         if not sizes or min(sizes) < 1:
@@ -374,15 +390,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         from world_sim.ros.scale_bench import main_scale
 
         return main_scale(sizes, args.discovery or "simple", epochs=args.max_epochs, processes=args.processes,
-                          floor_max=args.floor_max)
+                          floor_max=args.floor_max, detect_in_rx=args.detect_in_rx)
     args.sensors = sizes[0]
     if args.faults:
         r = measure_faults(range(args.seeds), _floats(args.loss), _floats(args.fail),
                            progress=lambda row: print(json.dumps(row), file=sys.stderr, flush=True))
         print(json.dumps({k: r[k] for k in ("summary", "total_s")}, indent=1))
         return 0
+    if args.detect_in_rx == "both":
+        p.error("--detect-in-rx both: only with the scaling table (--sensors a list or --discovery)")
     print(json.dumps(measure_ros_epoch(args.sensors, args.epochs, args.processes, auth=args.auth, floor=args.floor,
-                                       repeat=args.repeat), indent=1))
+                                       repeat=args.repeat, detect_in_rx=args.detect_in_rx == "on"), indent=1))
     return 0
 
 

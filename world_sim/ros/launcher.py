@@ -283,7 +283,7 @@ def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str
     results["launch"] = {
         "processes": len(workers), "domain_id": domain, "domain_source": source, "sensor_hosts": options.workers,
         "discovery": discovery.to_dict(), "discovery_server": None if server is None else server.address,
-        "lockstep": bool(options.lockstep), "dds_profile": profile,
+        "lockstep": bool(options.lockstep), "dds_profile": profile, "detect_in_rx": options.detect_in_rx,
         "workers": pool.report(), "failures": pool.failed, "worker_loss": options.worker_loss,
         "failure_mode": options.failures, "crashed": format_ids(crashing) if crashing else "",
         "total_s": time.perf_counter() - t0,
@@ -368,7 +368,8 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
                             observers=observers + ((recorder,) if recorder is not None else ()),
                             epoch_rate_hz=options.epoch_rate_hz,
                             discovery_timeout=options.discovery_timeout_for(s.n_sensors),
-                            missing_tx=options.missing_tx, dead_after=options.dead_after, key=files.key)
+                            missing_tx=options.missing_tx, dead_after=options.dead_after, key=files.key,
+                            detect_in_rx=options.detect_in_rx)
         nav = RobotNavigatorNode(navigator=Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed),
                                  seed=s.seed, context=ctx, key=files.navigator_key)
 

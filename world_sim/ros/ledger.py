@@ -36,14 +36,17 @@ class TxLedger:
         A tx that missed its epoch: leave the sender out of the next rx, or deliver its last belief.
     channels : int
         K, beliefs per sensor (one per target); ``known`` has shape (N,) for one, (N, K) for more.
+    detect_in_rx : bool
+        :meth:`open` puts each sensor's detection into its rx body (and gives no detect body).
     """
 
-    def __init__(self, n: int, *, missing_tx: str = "drop", channels: int = 1) -> None:
+    def __init__(self, n: int, *, missing_tx: str = "drop", channels: int = 1, detect_in_rx: bool = False) -> None:
         if missing_tx not in ("drop", "last"):
             raise ValueError(f"missing_tx: must be 'drop' or 'last', got {missing_tx!r}")
         self.n = n
         self.missing_tx = missing_tx
         self.channels = int(channels)
+        self.detect_in_rx = bool(detect_in_rx)
         self.known = np.zeros(n if channels == 1 else (n, channels))  # last belief heard from each sensor (nu_0 = 0)
         self.known_epoch = np.full(n, -1, dtype=np.int64)
         self._late_epoch = np.full(n, -1, dtype=np.int64)
@@ -192,7 +195,10 @@ class TxLedger:
         return False
 
     def open(self, e: Epoch) -> list[tuple[str, str]]:
-        """Await the tx of epoch ``e``; return each sensor's canonical (rx, detect) bodies for it."""
+        """Await the tx of epoch ``e``; return each sensor's canonical (rx, detect) bodies for it.
+
+        With ``detect_in_rx`` the rx body carries the detection and the detect body is "" (nothing to send).
+        """
         k, links = e.index, e.links
         use_fresh = self.missing_tx == "drop"
         fresh, detected = self.fresh.tolist(), e.detected.tolist()
@@ -200,15 +206,23 @@ class TxLedger:
         # Each belief goes into every neighbour's rx: format it once (canonical JSON, see sensor_agent.wire).
         if self.channels == 1:
             items = [rx_item(j, b) for j, b in enumerate(self.known.tolist())]
-            det = (detect_body(k, False), detect_body(k, True))
-            detects = [det[d] for d in detected]
+            chis = [(d, None) for d in detected]
         else:
             items = [rx_item(j, b[0], b[1:]) for j, b in enumerate(self.known.tolist())]
-            detects = [detect_body(k, d[0], d[1:]) for d in detected]
+            chis = [(d[0], d[1:]) for d in detected]
+        if self.detect_in_rx:
+            def bodies_of(i: int, row: list[str]) -> tuple[str, str]:
+                return rx_body(k, row, *chis[i]), ""
+        else:
+            det = (detect_body(k, False), detect_body(k, True))
+            detects = [det[d] for d in detected] if self.channels == 1 else [detect_body(k, *c) for c in chis]
+
+            def bodies_of(i: int, row: list[str]) -> tuple[str, str]:
+                return rx_body(k, row), detects[i]
         bodies = []
         for i in range(self.n):
             row = indices[indptr[i]:indptr[i + 1]]
-            bodies.append((rx_body(k, [items[j] for j in row if not use_fresh or fresh[j]]), detects[i]))
+            bodies.append(bodies_of(i, [items[j] for j in row if not use_fresh or fresh[j]]))
         self.replied[:] = False
         self.n_replied = 0
         self.open_k = k

@@ -195,6 +195,9 @@ class LaunchOptions:
     discovery_server : str, optional
         With ``discovery="server"``: ``ADDRESS:PORT`` the server listens on (default 127.0.0.1 and a free
         port); remote workers are given the same (``swarmnav worker --discovery-server``).
+    detect_in_rx : bool
+        The world sends each epoch's detection inside the sensor's rx: one message per sensor and epoch
+        instead of two, and no detect writers (the mission is the same; see DESIGN, Transport).
 
     Raises
     ------
@@ -222,6 +225,7 @@ class LaunchOptions:
     workers: str = "local"
     discovery: str = "simple"
     discovery_server: str | None = None
+    detect_in_rx: bool = False
 
     def __post_init__(self) -> None:
         # The order is that of the checks the command line made first, then those of launch() and the
@@ -305,7 +309,7 @@ class LaunchOptions:
                        missing_tx=args.missing_tx, dds_profile=args.dds_profile, auth=not args.no_auth,
                        key_file=args.key, worker_loss=args.worker_loss, failures=args.failures,
                        dead_after=args.dead_after, workers=args.workers, discovery=args.discovery,
-                       discovery_server=args.discovery_server)
+                       discovery_server=args.discovery_server, detect_in_rx=args.detect_in_rx)
         except LaunchOptionError as exc:
             raise CliError(exc.cli_message) from None
         except AuthError as exc:
@@ -345,6 +349,9 @@ def add_launch_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--failures", choices=("radio", "crash"), default="radio",
                    help="failure_fraction as the radio failure of `swarmnav run` (default), or real crashes: "
                         "those sensors' nodes are destroyed at failure_epoch and the world must notice")
+    p.add_argument("--detect-in-rx", action="store_true",
+                   help="send each epoch's detection inside the sensor's rx: one message per sensor and epoch "
+                        "instead of two (the same mission)")
     p.add_argument("--dead-after", type=float, default=10.0, metavar="S",
                    help="seconds a sensor may keep the world waiting before it is marked dead (default 10, "
                         "0 = never)")

@@ -91,7 +91,8 @@ class WorldNodeOptions:
     """How the world node runs the mission over ROS (the defaults of its node parameters).
 
     ``latency`` None means the scenario's; ``dead_after`` (seconds, 0 = never) is how long a sensor may keep
-    the world waiting before it is marked dead.
+    the world waiting before it is marked dead; ``detect_in_rx``: each epoch's detection goes inside the
+    sensor's rx (one message per sensor and epoch instead of two; the mission is the same).
     """
 
     lockstep: bool = True
@@ -102,6 +103,7 @@ class WorldNodeOptions:
     marker_every: int = 5
     missing_tx: str = "drop"
     dead_after: float = 10.0
+    detect_in_rx: bool = False
 
     def __post_init__(self) -> None:
         if not self.dead_after >= 0:

@@ -1,6 +1,7 @@
 """How the ROS mission scales with N, per discovery protocol, beside bare rclpy measured in the same run.
 
     python -m world_sim.ros_bench --sensors 150,1000,2000,5000 --discovery both [--processes P] [--epochs E]
+        [--detect-in-rx off|on|both]
 
 For every N and discovery protocol (``simple``: multicast; ``server``: a Fast DDS Discovery Server,
 :mod:`world_sim.ros.discovery`), one after the other:
@@ -15,6 +16,10 @@ For every N and discovery protocol (``simple``: multicast; ``server``: a Fast DD
   time (start to results, discovery included), and whether it reached the target;
 - *endpoints per sensor*: what one hosted sensor node announces (writers, readers; services count as a
   request reader and a reply writer), counted by a probe participant (a super client under the server).
+
+With ``--detect-in-rx both`` every (N, protocol) runs twice, without and with the detection inside the rx
+(``LaunchOptions.detect_in_rx``; the floor then sends the same messages); the threads column is the most any
+worker process held (sampled with its memory).
 
 ``os.getloadavg()`` is printed beside each row: the machine may be shared, and the numbers are only as good
 as the load lets them be.
@@ -35,11 +40,13 @@ __all__ = ["measure_scale", "sensor_endpoints", "WorkerMemory", "format_table", 
 
 
 class WorkerMemory:
-    """The largest resident set (MiB) of each ``sensor_agent.host`` child of this process, sampled meanwhile."""
+    """The largest resident set (MiB) and thread count of each ``sensor_agent.host`` child of this process,
+    sampled meanwhile."""
 
     def __init__(self, period: float = 0.5) -> None:
         self.period = period
         self.peak: dict[int, float] = {}
+        self.threads: dict[int, int] = {}
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -56,9 +63,11 @@ class WorkerMemory:
                             f"/proc/{entry}/cmdline").read_bytes():
                         continue
                     rss = int(fields["VmRSS"].split()[0]) / 1024.0
+                    threads = int(fields["Threads"])
                 except (OSError, KeyError, ValueError):
                     continue
                 self.peak[int(entry)] = max(self.peak.get(int(entry), 0.0), rss)
+                self.threads[int(entry)] = max(self.threads.get(int(entry), 0), threads)
             self._stop.wait(self.period)
 
     def __enter__(self) -> WorkerMemory:
@@ -140,7 +149,7 @@ def sensor_endpoints(discovery: str = "simple", timeout: float = 30.0) -> dict[s
     return {"writers": writers + services, "readers": readers + services, "total": writers + readers + 2 * services}
 
 
-def _mission(n: int, discovery: str, *, epochs: int, processes: int) -> dict[str, Any]:
+def _mission(n: int, discovery: str, *, epochs: int, processes: int, detect_in_rx: bool = False) -> dict[str, Any]:
     from world_sim.ros.launcher import LaunchOptions, launch
     from world_sim.sim.scenario import Scenario
 
@@ -148,18 +157,20 @@ def _mission(n: int, discovery: str, *, epochs: int, processes: int) -> dict[str
         t0 = time.perf_counter()
         r = launch(Scenario(n_sensors=n, max_epochs=epochs),
                    LaunchOptions(lockstep=True, processes=processes, discovery=discovery,
-                                 discovery_timeout=max(300.0, n / 5)))
+                                 discovery_timeout=max(300.0, n / 5), detect_in_rx=detect_in_rx))
         wall = time.perf_counter() - t0
     if r["reason"] == "interrupted":
         raise KeyboardInterrupt
-    t, peaks = r["transport"], sorted(memory.peak.values())
+    t, peaks, threads = r["transport"], sorted(memory.peak.values()), sorted(memory.threads.values())
     return {"discovery_s": t["discovery_s"], "epoch_ms_median": t["epoch_ms_median"], "epochs": r["epochs"],
             "wall_s": wall, "reached": bool(r["success"]), "reason": r["reason"],
-            "worker_mib": peaks[len(peaks) // 2] if peaks else None, "workers": len(peaks)}
+            "worker_mib": peaks[len(peaks) // 2] if peaks else None, "workers": len(peaks),
+            "worker_threads": threads[-1] if threads else None, "dead_total": t["dead_total"],
+            "resent": t["resent"], "mission_s": r["wall_s"]}
 
 
 def _child(kind: str, n: int, discovery: str, *, epochs: int, processes: int,
-           floor_epochs: int) -> dict[str, Any] | None:
+           floor_epochs: int, detect_in_rx: bool = False) -> dict[str, Any] | None:
     """One measurement in a process of its own: Fast DDS reads ``ROS_DISCOVERY_SERVER`` (and
     ``ROS_SUPER_CLIENT``) once per process, at its first participant, so no process may try two protocols."""
     import json
@@ -170,7 +181,7 @@ def _child(kind: str, n: int, discovery: str, *, epochs: int, processes: int,
     root = str(Path(sensor_agent.__file__).resolve().parents[1])
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     argv = [sys.executable, "-m", "world_sim.ros.scale_bench", kind, str(n), discovery, str(epochs), str(processes),
-            str(floor_epochs)]
+            str(floor_epochs), "merged" if detect_in_rx else "apart"]
     proc = subprocess.run(argv, env=env, stdout=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
     if proc.returncode:
         if kind == "floor":
@@ -180,7 +191,8 @@ def _child(kind: str, n: int, discovery: str, *, epochs: int, processes: int,
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def _one(kind: str, n: int, discovery: str, epochs: int, processes: int, floor_epochs: int) -> dict[str, Any]:
+def _one(kind: str, n: int, discovery: str, epochs: int, processes: int, floor_epochs: int,
+         detect_in_rx: bool = False) -> dict[str, Any]:
     """What :func:`_child` runs: ``endpoints``, ``floor`` or ``mission`` under ``discovery``."""
     from world_sim.ros.bench import measure_floor
     from world_sim.ros.launcher import use_tuned_dds_profile
@@ -190,13 +202,15 @@ def _one(kind: str, n: int, discovery: str, epochs: int, processes: int, floor_e
         return sensor_endpoints(discovery)
     if kind == "floor":
         with _discovery(discovery):
-            return measure_floor(n, floor_epochs, processes, signed_sizes=True, timeout=max(300.0, n / 5))
-    return _mission(n, discovery, epochs=epochs, processes=processes)
+            return measure_floor(n, floor_epochs, processes, signed_sizes=True, timeout=max(300.0, n / 5),
+                                 merged=detect_in_rx)
+    return _mission(n, discovery, epochs=epochs, processes=processes, detect_in_rx=detect_in_rx)
 
 
 def measure_scale(sizes: Sequence[int], discoveries: Sequence[str], *, epochs: int = 600, processes: int = 2,
-                  floor_epochs: int = 20, floor_max: int | None = None, progress: Any = None) -> list[dict[str, Any]]:
-    """One row per (N, discovery): floor and mission as in the module docstring, and the load average.
+                  floor_epochs: int = 20, floor_max: int | None = None, progress: Any = None,
+                  detect_in_rx: Sequence[bool] = (False,)) -> list[dict[str, Any]]:
+    """One row per (N, discovery, detect_in_rx): floor and mission as in the module docstring, and the load average.
 
     ``floor_max``: no floor above this N (None in the row); a floor that fails (its discovery timed out) is
     None too, and said on stderr.
@@ -205,13 +219,13 @@ def measure_scale(sizes: Sequence[int], discoveries: Sequence[str], *, epochs: i
     endpoints = {d: _child("endpoints", 1, d, **kw) for d in discoveries}
     rows = []
     for n in sizes:
-        for d in discoveries:
+        for d, merged in ((d, m) for d in discoveries for m in detect_in_rx):
             load0 = os.getloadavg()
             # The mission first: at large N the floor (one hub node of 3N endpoints) is the slower to set up.
-            mission = _child("mission", n, d, **kw)
-            floor = _child("floor", n, d, **kw) if floor_max is None or n <= floor_max else None
+            mission = _child("mission", n, d, **kw, detect_in_rx=merged)
+            floor = _child("floor", n, d, **kw, detect_in_rx=merged) if floor_max is None or n <= floor_max else None
             floor = floor or {"discovery_s": None, "epoch_ms_median": None}
-            row = {"n_sensors": n, "discovery": d, "processes": processes,
+            row = {"n_sensors": n, "discovery": d, "processes": processes, "detect_in_rx": merged,
                    "endpoints_per_sensor": endpoints[d]["total"],
                    "floor_discovery_s": floor["discovery_s"], "floor_epoch_ms": floor["epoch_ms_median"],
                    **{f"mission_{k}": v for k, v in mission.items()},
@@ -225,29 +239,33 @@ def measure_scale(sizes: Sequence[int], discoveries: Sequence[str], *, epochs: i
 
 def format_table(rows: Sequence[dict[str, Any]]) -> str:
     """The rows as a Markdown table."""
-    head = ("| N | discovery | endpoints/sensor | discovery s (floor) | epoch ms (floor) | memory/worker MiB | "
-            "mission wall s | epochs | reached | load 1-min before/after |")
-    lines = [head, "|" + "---|" * 10]
+    head = ("| N | discovery | detect in rx | endpoints/sensor | discovery s (floor) | epoch ms (floor) | "
+            "memory/worker MiB | threads/worker | mission wall s | epochs | reached | load 1-min before/after |")
+    lines = [head, "|" + "---|" * 12]
     for r in rows:
         def f(v: Any, fmt: str) -> str:
             return "n/a" if v is None else format(v, fmt)
 
-        lines.append(f"| {r['n_sensors']} | {r['discovery']} | {r['endpoints_per_sensor']} | "
+        lines.append(f"| {r['n_sensors']} | {r['discovery']} | {'yes' if r.get('detect_in_rx') else 'no'} | "
+                     f"{r['endpoints_per_sensor']} | "
                      f"{f(r['mission_discovery_s'], '.1f')} ({f(r['floor_discovery_s'], '.1f')}) | "
                      f"{f(r['mission_epoch_ms_median'], '.0f')} ({f(r['floor_epoch_ms'], '.0f')}) | "
-                     f"{f(r['mission_worker_mib'], '.0f')} | {r['mission_wall_s']:.1f} | {r['mission_epochs']} | "
+                     f"{f(r['mission_worker_mib'], '.0f')} | {f(r.get('mission_worker_threads'), 'd')} | "
+                     f"{r['mission_wall_s']:.1f} | {r['mission_epochs']} | "
                      f"{'yes' if r['mission_reached'] else 'no'} | "
                      f"{r['loadavg_before'][0]:.1f}/{r['loadavg_after'][0]:.1f} |")
     return "\n".join(lines)
 
 
 def main_scale(sizes: Sequence[int], discovery: str, *, epochs: int, processes: int,
-               floor_max: int | None = None) -> int:
+               floor_max: int | None = None, detect_in_rx: str = "off") -> int:
     import json
 
     discoveries = ["simple", "server"] if discovery == "both" else [discovery]
+    merged = {"off": (False,), "on": (True,), "both": (False, True)}[detect_in_rx]
     rows = measure_scale(sizes, discoveries, epochs=epochs, processes=processes, floor_max=floor_max,
-                         progress=lambda row: print(json.dumps(row), file=sys.stderr, flush=True))
+                         progress=lambda row: print(json.dumps(row), file=sys.stderr, flush=True),
+                         detect_in_rx=merged)
     print(format_table(rows))
     return 0
 
@@ -255,5 +273,5 @@ def main_scale(sizes: Sequence[int], discovery: str, *, epochs: int, processes: 
 if __name__ == "__main__":
     import json
 
-    kind, n, d, e, p, fe = sys.argv[1:7]
-    print(json.dumps(_one(kind, int(n), d, int(e), int(p), int(fe))))
+    kind, n, d, e, p, fe, merged = sys.argv[1:8]
+    print(json.dumps(_one(kind, int(n), d, int(e), int(p), int(fe), merged == "merged")))

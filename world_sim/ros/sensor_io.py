@@ -28,12 +28,13 @@ class SensorChannels:
     ``on_tx(i, epoch, belief, d_bar, host)`` gets every tx that decodes and verifies on sensor i's topic and names i as
     its sender; ``max_epoch()`` bounds a signed tx's epoch (an honest sensor is never ahead of the world);
     ``on_sent(epoch)``, if given, is called once an epoch's :meth:`send_epoch` has published every body
-    (after the latency, when there is one; not for re-sends).
+    (after the latency, when there is one; not for re-sends). With ``detect_in_rx`` the world makes no
+    detect publishers (each rx carries its detection) and a sensor counts as subscribed with its rx alone.
     """
 
     def __init__(self, node: Node, wire: Wire, n: int, *, on_tx: Callable[[int, int, float, int | None, str | None], None],
                  max_epoch: Callable[[], int], latency: float = 0.0, channels: int = 1,
-                 on_sent: Callable[[int], None] | None = None) -> None:
+                 on_sent: Callable[[int], None] | None = None, detect_in_rx: bool = False) -> None:
         self.node = node
         self._on_sent = on_sent
         self.channels = int(channels)
@@ -49,7 +50,9 @@ class SensorChannels:
         self._detect_topic = [wire.topic(sensor_topic(i, "detect")) for i in range(n)]
         self._tx_topic = [wire.topic(sensor_topic(i, "tx")) for i in range(n)]
         self._rx = [node.create_publisher(String, sensor_topic(i, "rx"), SENSOR_QOS) for i in range(n)]
-        self._detect = [node.create_publisher(String, sensor_topic(i, "detect"), SENSOR_QOS) for i in range(n)]
+        # N writers fewer to announce and match with detect_in_rx (the sensors' detect readers stay, unmatched).
+        self._detect = [] if detect_in_rx else [node.create_publisher(String, sensor_topic(i, "detect"), SENSOR_QOS)
+                                                for i in range(n)]
         # raw=True: the callbacks get the serialized String and decode it themselves (msgs_json.wire).
         self._subs = [node.create_subscription(String, sensor_topic(i, "tx"), self._tx_callback(i), SENSOR_QOS,
                                                raw=True) for i in range(n)]
@@ -58,7 +61,8 @@ class SensorChannels:
     def check_subscribers(self) -> bool:
         """Note the sensors whose rx and detect have a subscriber now; True when all have."""
         for i in np.flatnonzero(~self.subscribed):
-            if self._rx[i].get_subscription_count() > 0 and self._detect[i].get_subscription_count() > 0:
+            if self._rx[i].get_subscription_count() > 0 and (
+                    not self._detect or self._detect[i].get_subscription_count() > 0):
                 self.subscribed[i] = True
         return bool(self.subscribed.all())
 
@@ -100,12 +104,13 @@ class SensorChannels:
             self._on_sent(epoch)
 
     def deliver(self, ids: Iterable[int], bodies: list[tuple[str, str]], epoch: int) -> None:
-        """Publish sensor i's detect and rx bodies of ``epoch`` for each i in ``ids``, signed afresh."""
+        """Publish sensor i's detect (unless it is "") and rx bodies of ``epoch`` for each i in ``ids``, signed afresh."""
         # Signed at each delivery: a re-send needs a fresh nonce.
         enc = self.wire.encode_body
         for i in ids:
             rx, det = bodies[i]
-            self._detect[i].publish(to_cdr(enc(self._detect_topic[i], epoch, det)))
+            if det:
+                self._detect[i].publish(to_cdr(enc(self._detect_topic[i], epoch, det)))
             self._rx[i].publish(to_cdr(enc(self._rx_topic[i], epoch, rx)))
 
     def _tx_callback(self, i: int) -> Callable[[bytes | String], None]:

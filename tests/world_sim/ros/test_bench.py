@@ -27,6 +27,23 @@ def test_a_small_measurement_reports_every_floor_and_ratio():
     assert [run["kind"] for run in r["runs"]] == ["floor_string", "floor_string_signed", "auth_on"]
 
 
+@pytest.mark.ros
+def test_a_floor_of_merged_messages_answers_the_rx_alone():
+    from world_sim.ros.bench import measure_floor
+
+    r = measure_floor(6, 4, 1, merged=True)
+    assert r["epochs"] == 4 and r["epoch_ms_median"] > 0 and r["discovery_s"] > 0
+
+
+def test_detect_in_rx_both_is_for_the_scaling_table_only(capsys):
+    from world_sim.ros.bench import main
+
+    with pytest.raises(SystemExit) as info:
+        main(["--sensors", "150", "--detect-in-rx", "both"])
+    assert info.value.code == 2
+    assert "--detect-in-rx both: only with the scaling table (--sensors a list or --discovery)" in capsys.readouterr().err
+
+
 def test_a_bad_sensor_list_is_a_usage_error(capsys):
     from world_sim.ros.bench import main
 
@@ -40,13 +57,18 @@ def test_a_bad_sensor_list_is_a_usage_error(capsys):
 def test_a_small_scaling_table_has_a_row_per_size_and_protocol():
     from world_sim.ros.scale_bench import format_table, measure_scale
 
-    rows = measure_scale([12], ["simple", "server"], epochs=15, processes=1, floor_epochs=3)
-    assert [(r["n_sensors"], r["discovery"]) for r in rows] == [(12, "simple"), (12, "server")]
+    rows = measure_scale([12], ["simple", "server"], epochs=15, processes=1, floor_epochs=3,
+                         detect_in_rx=(False, True))
+    assert [(r["n_sensors"], r["discovery"], r["detect_in_rx"]) for r in rows] == [
+        (12, "simple", False), (12, "simple", True), (12, "server", False), (12, "server", True)]
     for r in rows:
         # A hosted sensor announces its tx writer and its rx and detect readers only (swarm_only).
         assert r["endpoints_per_sensor"] == 3
         assert r["mission_discovery_s"] > 0 and r["floor_discovery_s"] > 0 and r["mission_epoch_ms_median"] > 0
         assert r["mission_workers"] == 1 and r["mission_worker_mib"] > 10 and r["mission_epochs"] == 15
+        assert r["mission_worker_threads"] > 1 and r["mission_dead_total"] == 0
         assert len(r["loadavg_before"]) == 3
     table = format_table(rows).splitlines()
-    assert len(table) == 4 and table[2].startswith("| 12 | simple | 3 |") and table[3].startswith("| 12 | server | 3 |")
+    assert len(table) == 6 and [line.split(" | ")[:4] for line in table[2:]] == [
+        ["| 12", "simple", "no", "3"], ["| 12", "simple", "yes", "3"], ["| 12", "server", "no", "3"],
+        ["| 12", "server", "yes", "3"]]

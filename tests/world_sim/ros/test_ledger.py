@@ -171,6 +171,23 @@ def test_an_unasked_repeat_from_an_id_that_never_moved_asks_how_many_publish_its
                                 "on its tx topic (start each sensor id on one worker only)")
 
 
+@pytest.mark.parametrize("channels", [1, 3])
+def test_detect_in_rx_puts_each_detection_into_its_rx_and_changes_nothing_else(channels):
+    rows = [[1, 2], [0], [], [0, 1]]
+    rng = np.random.default_rng(channels)
+    detected = rng.random((4, channels) if channels > 1 else 4) < 0.5
+    apart, merged = (_started(4, channels=channels, detect_in_rx=m) for m in (False, True))
+    for led in (apart, merged):
+        led.known[:] = rng.random(led.known.shape) if led is apart else apart.known
+    e = _epoch(1, rows, detected)
+    for (rx, det), (both, none) in zip(apart.open(e), merged.open(e)):
+        assert none == ""
+        assert json.loads("{" + both + "}") == {**json.loads("{" + rx + "}"),
+                                                **{k: v for k, v in json.loads("{" + det + "}").items()
+                                                   if k != "schema"}}
+    assert merged.open_k == apart.open_k == 1
+
+
 def test_bad_missing_tx_is_named():
     with pytest.raises(ValueError, match=r"missing_tx: must be 'drop' or 'last', got 'keep'"):
         TxLedger(3, missing_tx="keep")
