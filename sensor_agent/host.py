@@ -146,7 +146,7 @@ def _die_with_parent(parent_pid: int | None) -> None:
 def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain_id: int, *,
                     insiders: Sequence[int] = (), parent_pid: int | None = None,
                     discovery_period: float = 0.5, key: Any = "auto", stats_file: str | None = None,
-                    crash: Sequence[int] = (), crash_epoch: int = 0) -> int:
+                    crash: Sequence[int] = (), crash_epoch: int = 0, detect_in_rx: bool = False) -> int:
     """Host the sensors ``ids`` in one Context and spin until shutdown; return an exit status.
 
     Parameters
@@ -168,6 +168,8 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
         Where to write the sensors' rejection counters as JSON when the host ends.
     crash, crash_epoch : sequence of int, int
         Sensors that go silent at ``crash_epoch`` (their nodes are then destroyed).
+    detect_in_rx : bool
+        The world sends each detection inside the rx: the nodes make no detect reader (2 endpoints, not 3).
     """
     import rclpy
     from rclpy.context import Context
@@ -222,7 +224,7 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
         nodes = [SensorAgentNode(agent=a, context=ctx, swarm_only=True, discovery_period=discovery_period,
                                  channels=len(scenario_dict.get("targets") or ()) or 1,
                                  insider_belief=lie if a.sensor_id in liars else None, insider_mode=lie_mode,
-                                 key=key, own_timer=False,
+                                 key=key, own_timer=False, detect_reader=not detect_in_rx,
                                  stop_epoch=crash_epoch if a.sensor_id in crash else 0) for a in agents]
         ticker = HostTicker(nodes)
         executor = EventsExecutor(context=ctx)
@@ -283,6 +285,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--stats-file", default=None, help="write the sensors' rejection counters here at exit")
     parser.add_argument("--crash", default="", help="ids of sensors that go silent at --crash-epoch")
     parser.add_argument("--crash-epoch", type=int, default=0)
+    parser.add_argument("--detect-in-rx", action="store_true",
+                        help="the world sends each detection inside the rx: no detect readers")
     args = parser.parse_args(argv)
     try:
         ids = parse_ids(args.ids)
@@ -300,7 +304,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             key = "auto"
         return run_sensor_host(ids, scenario, args.domain_id, insiders=insiders, parent_pid=args.parent_pid,
-                               key=key, stats_file=args.stats_file, crash=crash, crash_epoch=args.crash_epoch)
+                               key=key, stats_file=args.stats_file, crash=crash, crash_epoch=args.crash_epoch,
+                               detect_in_rx=args.detect_in_rx)
     except (ValueError, json.JSONDecodeError) as exc:
         print(f"sensor_agent.host: error: {exc}", file=sys.stderr)
         return 2

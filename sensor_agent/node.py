@@ -153,6 +153,9 @@ class SensorAgentNode(Node):
         As for :class:`rclpy.node.Node`: values that win over the command line's for this node's name.
     channels : int
         K, the number of targets this sensor tells apart (parameter ``channels``, default 1).
+    detect_reader : bool
+        Subscribe to ``detect``. False for a world that sends each detection inside the rx (``detect_in_rx``):
+        one endpoint fewer to announce and match; such a node steps only on an rx that carries ``detected``.
     """
 
     def __init__(self, *, agent: SensorBelief | None = None, context: Any = None, node_name: str | None = None,
@@ -160,7 +163,7 @@ class SensorAgentNode(Node):
                  parameter_services: bool = True,
                  discovery_period: float = 0.5, key: NodeKey | str | None = AUTO_KEY,
                  stop_epoch: int = 0, parameter_overrides: list | None = None, swarm_only: bool = False,
-                 channels: int = 1, own_timer: bool = True) -> None:
+                 channels: int = 1, own_timer: bool = True, detect_reader: bool = True) -> None:
         if agent is not None and not isinstance(agent, SensorBelief):
             raise ValueError(f"agent: expected a SensorBelief, got {type(agent).__name__}")
         if not discovery_period > 0:
@@ -241,7 +244,8 @@ class SensorAgentNode(Node):
         self._pub = self.create_publisher(String, topics["tx"], SENSOR_QOS)
         # raw=True: the callbacks get the serialized String and decode it themselves (msgs_json.wire).
         self.create_subscription(String, topics["rx"], self._on_rx, SENSOR_QOS, raw=True)
-        self.create_subscription(String, topics["detect"], self._on_detect, SENSOR_QOS, raw=True)
+        if detect_reader:
+            self.create_subscription(String, topics["detect"], self._on_detect, SENSOR_QOS, raw=True)
         self.discovery_period = float(discovery_period)
         #: True once the world's first message arrived: it has heard the hello.
         self.heard = False

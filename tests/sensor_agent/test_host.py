@@ -66,6 +66,24 @@ def test_a_hosted_sensor_announces_only_tx_rx_detect(ros):
     assert worker.returncode == 0, err.decode()
 
 
+def test_a_hosted_sensor_of_a_detect_in_rx_launch_announces_no_detect_reader(ros):
+    probe = ros.node("probe")
+    env = dict(os.environ, PYTHONPATH=str(_ROOT))
+    worker = subprocess.Popen(
+        [sys.executable, "-m", "sensor_agent.host", "--ids", "8", "--no-auth", "--domain-id", str(ros.domain_id),
+         "--scenario-json", json.dumps({"theta": 0.02, "d_bar": 4}), "--parent-pid", str(os.getpid()),
+         "--detect-in-rx"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    try:
+        want = (["/sensors/s8/tx"], ["/sensors/s8/rx"], [], [])
+        assert ros.spin_until(lambda: _by_node(probe, "sensor_8") == want, timeout=30)
+        ros.spin_for(1.0)
+        assert _by_node(probe, "sensor_8") == want
+    finally:
+        worker.send_signal(signal.SIGTERM)
+        _, err = worker.communicate(timeout=20)
+    assert worker.returncode == 0, err.decode()
+
+
 def test_a_sensor_on_its_own_keeps_what_a_ros_user_expects(ros):
     probe = ros.node("probe")
     ros.add(SensorAgentNode(agent=SensorBelief(6, theta=0.02, d_bar=4), context=ros.context, key=None))

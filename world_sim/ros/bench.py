@@ -99,7 +99,8 @@ def _floor_worker(ids: list[int], domain_id: int, parent_pid: int, serialized: b
                 pub.publish(reply)
 
         node.create_subscription(String, sensor_topic(i, "rx"), on, SENSOR_QOS, raw=serialized)
-        node.create_subscription(String, sensor_topic(i, "detect"), on, SENSOR_QOS, raw=serialized)
+        if not merged:  # as a hosted sensor of a detect_in_rx launch: no detect reader
+            node.create_subscription(String, sensor_topic(i, "detect"), on, SENSOR_QOS, raw=serialized)
         nodes.append(node)
         pubs.append(pub)
 

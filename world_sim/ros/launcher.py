@@ -259,7 +259,8 @@ def launch(scenario: Scenario, options: LaunchOptions | None = None, *, out: str
         try:
             workers = [] if options.workers == "remote" else make_workers(
                 s, processes=options.processes, domain=domain, run_dir=files.path, key=files.key,
-                insiders=set(setup.world.insider_ids.tolist()), crashing=crashing, env=env)
+                insiders=set(setup.world.insider_ids.tolist()), crashing=crashing, env=env,
+                detect_in_rx=options.detect_in_rx)
         except BaseException:
             files.remove()  # with the key files written so far
             raise

@@ -100,7 +100,7 @@ def _discovery(kind: str) -> Iterator[str | None]:
                     os.environ[k] = v
 
 
-def sensor_endpoints(discovery: str = "simple", timeout: float = 30.0) -> dict[str, int]:
+def sensor_endpoints(discovery: str = "simple", timeout: float = 30.0, detect_in_rx: bool = False) -> dict[str, int]:
     """Writers and readers one hosted sensor node announces, as a probe participant discovers them."""
     import rclpy
     from rclpy.context import Context
@@ -116,7 +116,8 @@ def sensor_endpoints(discovery: str = "simple", timeout: float = 30.0) -> dict[s
     with _discovery(discovery):
         env.update({k: v for k, v in os.environ.items() if k.startswith("ROS_DISCOVERY")})
         host = subprocess.Popen([sys.executable, "-m", "sensor_agent.host", "--ids", "0", "--scenario-json",
-                                 '{"theta": 0.02, "d_bar": 5}', "--domain-id", str(domain), "--no-auth"],
+                                 '{"theta": 0.02, "d_bar": 5}', "--domain-id", str(domain), "--no-auth"]
+                                + (["--detect-in-rx"] if detect_in_rx else []),
                                 env=env, stdin=subprocess.DEVNULL)
         os.environ[SUPER_CLIENT_ENV] = "TRUE"  # a probe under a server must see what others announce
         ctx = Context()
@@ -199,7 +200,7 @@ def _one(kind: str, n: int, discovery: str, epochs: int, processes: int, floor_e
 
     use_tuned_dds_profile()  # floors and missions alike, before any participant of this process
     if kind == "endpoints":
-        return sensor_endpoints(discovery)
+        return sensor_endpoints(discovery, detect_in_rx=detect_in_rx)
     if kind == "floor":
         with _discovery(discovery):
             return measure_floor(n, floor_epochs, processes, signed_sizes=True, timeout=max(300.0, n / 5),
@@ -216,7 +217,7 @@ def measure_scale(sizes: Sequence[int], discoveries: Sequence[str], *, epochs: i
     None too, and said on stderr.
     """
     kw = dict(epochs=epochs, processes=processes, floor_epochs=floor_epochs)
-    endpoints = {d: _child("endpoints", 1, d, **kw) for d in discoveries}
+    endpoints = {(d, m): _child("endpoints", 1, d, **kw, detect_in_rx=m) for d in discoveries for m in detect_in_rx}
     rows = []
     for n in sizes:
         for d, merged in ((d, m) for d in discoveries for m in detect_in_rx):
@@ -226,7 +227,7 @@ def measure_scale(sizes: Sequence[int], discoveries: Sequence[str], *, epochs: i
             floor = _child("floor", n, d, **kw, detect_in_rx=merged) if floor_max is None or n <= floor_max else None
             floor = floor or {"discovery_s": None, "epoch_ms_median": None}
             row = {"n_sensors": n, "discovery": d, "processes": processes, "detect_in_rx": merged,
-                   "endpoints_per_sensor": endpoints[d]["total"],
+                   "endpoints_per_sensor": endpoints[d, merged]["total"],
                    "floor_discovery_s": floor["discovery_s"], "floor_epoch_ms": floor["epoch_ms_median"],
                    **{f"mission_{k}": v for k, v in mission.items()},
                    "loadavg_before": [round(x, 2) for x in load0],

@@ -63,12 +63,12 @@ def test_a_small_scaling_table_has_a_row_per_size_and_protocol():
         (12, "simple", False), (12, "simple", True), (12, "server", False), (12, "server", True)]
     for r in rows:
         # A hosted sensor announces its tx writer and its rx and detect readers only (swarm_only).
-        assert r["endpoints_per_sensor"] == 3
+        assert r["endpoints_per_sensor"] == (2 if r["detect_in_rx"] else 3)  # no detect reader with it
         assert r["mission_discovery_s"] > 0 and r["floor_discovery_s"] > 0 and r["mission_epoch_ms_median"] > 0
         assert r["mission_workers"] == 1 and r["mission_worker_mib"] > 10 and r["mission_epochs"] == 15
         assert r["mission_worker_threads"] > 1 and r["mission_dead_total"] == 0
         assert len(r["loadavg_before"]) == 3
     table = format_table(rows).splitlines()
     assert len(table) == 6 and [line.split(" | ")[:4] for line in table[2:]] == [
-        ["| 12", "simple", "no", "3"], ["| 12", "simple", "yes", "3"], ["| 12", "server", "no", "3"],
-        ["| 12", "server", "yes", "3"]]
+        ["| 12", "simple", "no", "3"], ["| 12", "simple", "yes", "2"], ["| 12", "server", "no", "3"],
+        ["| 12", "server", "yes", "2"]]
