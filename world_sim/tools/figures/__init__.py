@@ -15,10 +15,12 @@ smoothing_density.png  path ratio and decision time against density, rbf_smoothi
 shadows_network.png    beyond the paper: one mission among discs, radio through them and blocked by them
 fig_tracking.png       noisy motion: open loop beside Kanayama's closed-loop tracker (beyond the paper)
 insiders_robust.png    success and path ratio with careful insiders, robust or not (docs/sweeps)
+ros_scaling.png        ROS discovery and lockstep epoch against N, per protocol, beside the floor (docs/sweeps)
 =====================  =====================================================================
 
 Modules: :mod:`.analyses` (what each figure shows, computed; :func:`make_figures`), :mod:`.insiders`
-(the careful-insiders table and figure, from the sweep CSVs), :mod:`.network`
+(the careful-insiders table and figure, from the sweep CSVs), :mod:`.scaling` (the ROS scaling figure, from
+the bench's rows), :mod:`.network`
 (Fig. 2's frozen network), :mod:`.missions` (the missions behind Figs. 4-9, their plan calls recorded),
 :mod:`.drawing` (matplotlib), :mod:`.smoothing` (the density figure of ``rbf_smoothing``), :mod:`.cli` (the
 subcommand).
