@@ -90,6 +90,9 @@ def scaling_figure(series: dict[str, list[dict[str, Any]]], path: str | Path) ->
         ax.plot([n for n, _ in goals], [g for _, g in goals], "kx", markersize=10, mew=2, label="goal (issue 12)")
         ax.set_xscale("log")
         ax.set_yscale("log")
+        ns = sorted({p["n"] for points in series.values() for p in points} | {n for n, _ in goals})
+        ax.set_xticks(ns, [str(n) for n in ns])  # the Ns measured, not log-scale minor labels over each other
+        ax.xaxis.set_minor_formatter(plt.NullFormatter())
         ax.set_xlabel("sensors N")
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
