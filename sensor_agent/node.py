@@ -8,7 +8,8 @@ digit, hence the ``s`` before the id):
 - publishes ``sensors/s<id>/tx`` (``belief/1``: the belief after the epoch).
 
 The node steps its :class:`~sensor_agent.agent.SensorBelief` once it holds both the rx and the detect
-of an epoch newer than the last one it stepped. Older epochs are stale and dropped; a repeat of the
+of an epoch newer than the last one it stepped; an rx that carries the epoch's ``detected`` (a world run
+with ``detect_in_rx``: one message per sensor and epoch instead of two) is both. Older epochs are stale and dropped; a repeat of the
 epoch just stepped is answered by re-sending that epoch's tx (so a world that lost a tx can ask again
 without the belief stepping twice). Until the world's first message arrives it re-sends its epoch-0 tx
 every ``discovery_period``, so a world that starts later still hears it (discovery): :meth:`SensorAgentNode.tick`
@@ -26,7 +27,9 @@ replay state per signer, so a restarted or re-created sensor, whose hello is of 
 for a replay of its predecessor, while copies of the predecessor's messages still meet its replay state.
 
 The epoch-0 tx (the hello) also says the sensor's ``d_bar``, so a world that uses another one can refuse
-the sensor and say which to use; the later tx do not repeat it.
+the sensor and say which to use, and its process (:func:`host_tag`: host name, pid and 16 random bits), so
+a world that hears one id from two processes in turn can say it is hosted twice; the later tx do not repeat
+them.
 
 Several targets (``channels`` K > 1): the sensor keeps one :class:`SensorBelief` per target, each stepped
 from that target's detection and its neighbours' beliefs of that target, exactly as one channel is; every
@@ -45,7 +48,9 @@ that epoch arrives (it never answers it), as a crashed sensor would; a host then
 from __future__ import annotations
 
 import math
+import os
 import secrets
+import socket
 import time
 from collections import Counter
 from typing import Any
@@ -63,7 +68,7 @@ from msgs_json.wire import Wire
 from sensor_agent.agent import SensorBelief
 from sensor_agent.insider import initial_claim, insider_claim
 
-__all__ = ["SensorAgentNode", "signer_name", "node_from_parameters", "main"]
+__all__ = ["SensorAgentNode", "signer_name", "host_tag", "node_from_parameters", "main"]
 
 #: Pending (incomplete) epochs kept at most; more means the world is far ahead and old ones are useless.
 _MAX_PENDING = 16
@@ -83,6 +88,23 @@ def signer_name(sensor_id: int) -> str:
     the predecessor's name, whose state still rejects them.
     """
     return f"sensor_{int(sensor_id)}.{secrets.token_hex(4)}"
+
+
+_HOST_TAG: tuple[int, str] | None = None  # (pid, tag): a forked child makes its own
+
+
+def host_tag() -> str:
+    """This process's name in a hello: ``<host name>/<pid>-<4 random hex digits>``, at most 64 characters.
+
+    Every node of a process says the same; two processes say different ones even where host names and pids
+    repeat (containers), for the random digits. It names the process in the world's complaint about an id
+    hosted twice, so it is readable first and unique second.
+    """
+    global _HOST_TAG
+    if _HOST_TAG is None or _HOST_TAG[0] != os.getpid():
+        suffix = f"/{os.getpid()}-{secrets.token_hex(2)}"
+        _HOST_TAG = (os.getpid(), socket.gethostname()[:64 - len(suffix)] + suffix)
+    return _HOST_TAG[1]
 
 
 class _Unannounced:
@@ -131,6 +153,9 @@ class SensorAgentNode(Node):
         As for :class:`rclpy.node.Node`: values that win over the command line's for this node's name.
     channels : int
         K, the number of targets this sensor tells apart (parameter ``channels``, default 1).
+    detect_reader : bool
+        Subscribe to ``detect``. False for a world that sends each detection inside the rx (``detect_in_rx``):
+        one endpoint fewer to announce and match; such a node steps only on an rx that carries ``detected``.
     """
 
     def __init__(self, *, agent: SensorBelief | None = None, context: Any = None, node_name: str | None = None,
@@ -138,7 +163,7 @@ class SensorAgentNode(Node):
                  parameter_services: bool = True,
                  discovery_period: float = 0.5, key: NodeKey | str | None = AUTO_KEY,
                  stop_epoch: int = 0, parameter_overrides: list | None = None, swarm_only: bool = False,
-                 channels: int = 1, own_timer: bool = True) -> None:
+                 channels: int = 1, own_timer: bool = True, detect_reader: bool = True) -> None:
         if agent is not None and not isinstance(agent, SensorBelief):
             raise ValueError(f"agent: expected a SensorBelief, got {type(agent).__name__}")
         if not discovery_period > 0:
@@ -212,13 +237,15 @@ class SensorAgentNode(Node):
         self._tx_topic = self.wire.topic(topics["tx"])
         self._rx_topic = self.wire.topic(topics["rx"])
         self._detect_topic = self.wire.topic(topics["detect"])
-        # The hello says this sensor's d_bar: the world refuses a sensor that caps its neighbours otherwise.
+        # The hello says this sensor's d_bar (the world refuses a sensor that caps its neighbours otherwise)
+        # and its process (the world says so when one id answers from two).
         self._tx_payload = {"sender": agent.sensor_id, "epoch": 0, "belief": agent.belief,
-                            "d_bar": int(agent.d_bar), **self._more()}
+                            "d_bar": int(agent.d_bar), "host": host_tag(), **self._more()}
         self._pub = self.create_publisher(String, topics["tx"], SENSOR_QOS)
         # raw=True: the callbacks get the serialized String and decode it themselves (msgs_json.wire).
         self.create_subscription(String, topics["rx"], self._on_rx, SENSOR_QOS, raw=True)
-        self.create_subscription(String, topics["detect"], self._on_detect, SENSOR_QOS, raw=True)
+        if detect_reader:
+            self.create_subscription(String, topics["detect"], self._on_detect, SENSOR_QOS, raw=True)
         self.discovery_period = float(discovery_period)
         #: True once the world's first message arrived: it has heard the hello.
         self.heard = False
@@ -308,8 +335,15 @@ class SensorAgentNode(Node):
 
     def _on_rx(self, msg: bytes | String) -> None:
         payload = self.wire.decode(self._rx_topic, "rx", msg)
-        if payload is not None:
-            self._offer(payload["epoch"], 0, payload)
+        if payload is None:
+            return
+        if "detected" in payload:  # a world that sends the detection inside the rx: both inputs at once
+            detect = {"epoch": payload["epoch"], "detected": payload["detected"]}
+            if "more_detected" in payload:
+                detect["more_detected"] = payload["more_detected"]
+            self._offer(payload["epoch"], 0, payload, detect)
+            return
+        self._offer(payload["epoch"], 0, payload)
 
     def _on_detect(self, msg: bytes | String) -> None:
         payload = self.wire.decode(self._detect_topic, "detect", msg)
@@ -327,7 +361,7 @@ class SensorAgentNode(Node):
         self.stop()
         super().destroy_node()
 
-    def _offer(self, epoch: int, slot: int, payload: dict) -> None:
+    def _offer(self, epoch: int, slot: int, payload: dict, detect: dict | None = None) -> None:
         if self.stopped:
             return
         if self.stop_epoch and epoch >= self.stop_epoch:
@@ -346,6 +380,8 @@ class SensorAgentNode(Node):
             return
         entry = self._pending.setdefault(epoch, [None, None])
         entry[slot] = payload
+        if detect is not None:
+            entry[1] = detect
         if entry[0] is None or entry[1] is None:
             if len(self._pending) > _MAX_PENDING:
                 del self._pending[min(self._pending)]

@@ -76,7 +76,8 @@ class WorldSimNode(Node):
         #: Signing and verification per topic; what was dropped and why.
         self.wire = Wire(key=resolve_key(self, key), sender=node_name, log=self.get_logger().warning)
         #: What each sensor said and when; the rules of an epoch's tx.
-        self.ledger = TxLedger(s.n_sensors, missing_tx=self.options.missing_tx, channels=s.channels)
+        self.ledger = TxLedger(s.n_sensors, missing_tx=self.options.missing_tx, channels=s.channels,
+                               detect_in_rx=o.detect_in_rx)
 
         self.n = n = s.n_sensors
         #: Set to the results dict when the mission ends.
@@ -101,7 +102,9 @@ class WorldSimNode(Node):
         self._mission_t0 = 0.0
         w = self.wire
         self.sensors = SensorChannels(self, w, n, on_tx=self._on_tx, max_epoch=lambda: self.world.epoch,
-                                      latency=self.latency, channels=s.channels)
+                                      latency=self.latency, channels=s.channels,
+                                      on_sent=lambda k: self.ledger.sent(k, time.perf_counter()),
+                                      detect_in_rx=o.detect_in_rx)
         self.navigator = NavigatorLink(self, w, on_cmd=self._on_cmd, max_epoch=lambda: self.world.epoch)
         self.watched = WatchedTopics(self, w, core, marker_every=o.marker_every)
         # Latched, for sensor hosts started by hand (swarmnav worker) to check before they start.
@@ -173,13 +176,21 @@ class WorldSimNode(Node):
         self._do(self.core.start(self.ledger.known.copy()))
 
     # ------------------------------------------------------------------ sensors
-    def _on_tx(self, i: int, epoch: int, value: float, d_bar: int | None = None) -> None:
+    def _on_tx(self, i: int, epoch: int, value: float, d_bar: int | None = None, host: str | None = None) -> None:
         if epoch == 0:  # a hello saying another d_bar is refused, and the reason logged once
             self.ledger.hello(i, value, discovering=self.phase == "discovery", d_bar=d_bar,
-                              world_d_bar=self.scenario.d_bar, log=self.get_logger().error)
-        elif self.ledger.receive(i, epoch, value, world_epoch=self.world.epoch, dead=bool(self.dead[i]),
-                                 now=time.perf_counter()) and self.lockstep:
-            self._close_epoch()
+                              world_d_bar=self.scenario.d_bar, log=self.get_logger().error, host=host)
+        else:
+            last = self.ledger.receive(i, epoch, value, world_epoch=self.world.epoch, dead=bool(self.dead[i]),
+                                       now=time.perf_counter())
+            if self.ledger.repeated is not None:  # rare: asking the graph is cheap enough then
+                self.ledger.two_publishers(i, self.sensors.tx_publishers(i))
+            if last and self.lockstep:
+                self._close_epoch()
+        if self.ledger.hosted_twice is not None and self.phase != "done":
+            # No mission can be right with two answers per epoch for one id: end it, saying why.
+            self.get_logger().error(self.ledger.hosted_twice)
+            self.interrupt(self.ledger.hosted_twice)
 
     # ------------------------------------------------------------------ the core's actions
     def _do(self, actions: list) -> None:
@@ -241,16 +252,19 @@ class WorldSimNode(Node):
         if self.phase != "advancing" or self._open is None:
             return
         if self.dead_after > 0:
-            silent = self.ledger.silent(self.dead, now=now, longer_than=self.dead_after)
+            silent = self.ledger.silent(self.dead, now=now, longer_than=self.dead_after, lockstep=self.lockstep)
             if silent.size:
                 self.mark_dead(silent, f"silent for {self.dead_after:g} s")
                 if self._open is None or self.phase != "advancing":
                     return  # marking them closed the epoch
         if self.lockstep and not self.sensors.in_flight(self._open.index) \
-                and now - self._opened_at > self.options.resend_period:
-            # Sensors answer a repeated epoch by re-sending its tx; nothing steps twice.
+                and now - self._opened_at > self.options.resend_period \
+                and self.ledger.quiet(now) > self.options.resend_period:
+            # Sensors answer a repeated epoch by re-sending its tx; nothing steps twice. Not while answers
+            # still come in (the rule of TxLedger.silent): a re-send then only adds to a slow transport's load.
             ids = self.ledger.unanswered(self.dead)
             self.resent += int(ids.size)
+            self.ledger.resent(ids, self._open.index)
             self._opened_at = now
             self.sensors.deliver(ids, self._open_bodies, self._open.index)
 
