@@ -20,7 +20,7 @@ from rclpy.signals import SignalHandlerOptions
 from msgs_json.ros import PrivateRos
 
 # The pure helpers, re-exported for the ROS tests that import them from here.
-from tests.support import FUZZ, JSON, WRONG_KEY, feed, fresh_domain_id, garbage, sign_raw  # noqa: F401
+from tests.support import FUZZ, JSON, QUICK, WRONG_KEY, feed, fresh_domain_id, garbage, sign_raw  # noqa: F401
 
 
 class Ros(PrivateRos):
@@ -56,6 +56,30 @@ class Inbox:
 
     def _on(self, msg: Any) -> None:
         self.items.append(msg.data if hasattr(msg, "data") and isinstance(msg.data, str) else msg)
+
+
+def launch_beside_run(scenario: Any, tmp_path: Any, **options: Any) -> tuple[dict, dict]:
+    """``run_mission`` of ``scenario`` (trace ref.jsonl) and its ``launch --lockstep`` in two worker processes
+    on a fresh domain (results.json, trace ros.jsonl), with extra ``LaunchOptions`` fields in ``options``."""
+    from world_sim.mission.runner import run_mission
+    from world_sim.ros.launcher import LaunchOptions, launch
+
+    ref = run_mission(scenario, trace_path=str(tmp_path / "ref.jsonl"))
+    got = launch(scenario, LaunchOptions(lockstep=True, processes=2, domain_id=fresh_domain_id(), **options),
+                 out=str(tmp_path / "results.json"), trace=str(tmp_path / "ros.jsonl"))
+    return ref, got
+
+
+def assert_same_mission(ref: dict, got: dict, tmp_path: Any, keys: tuple[str, ...]) -> None:
+    """The launch's results (returned and on disk) equal ``run_mission``'s under ``keys``, and the traces are
+    equal line for line (as :func:`launch_beside_run` wrote them)."""
+    from world_sim.mission.results import read_trace
+
+    on_disk = json.loads((tmp_path / "results.json").read_text())
+    for key in keys:
+        assert got[key] == ref[key], key
+        assert on_disk[key] == json.loads(json.dumps(ref[key])), key
+    assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
 
 
 # ----------------------------------------------------------------------------

@@ -13,8 +13,13 @@ import os
 from typing import Any, Callable
 
 from world_sim.ros.domains import PICKED_RANGE, lease_domain
+from world_sim.sim.scenario import Scenario
 # The generators live with the fuzz command (python -m world_sim.tools.fuzz), which runs them at volume.
 from world_sim.tools.fuzz_cases import JSON, WRONG_KEY, garbage, mutated_payload, sign_raw  # noqa: F401
+
+#: A small quick mission (40 sensors, 200 x 200) that decides and reaches within 120 epochs: the ROS tests' workhorse.
+QUICK = Scenario(n_sensors=40, area_width=200.0, area_height=200.0, target=(150.0, 150.0), max_epochs=120,
+                 plan_iterations=500, d_bar=6, robot_range=100.0, seed=3)
 
 _counter = itertools.count()
 _used: set[int] = set()

@@ -11,7 +11,7 @@ from sensor_agent.agent import SensorBelief
 from msgs_json.ros import LATCHED_QOS, SENSOR_QOS
 from msgs_json.topics import sensor_topic
 from sensor_agent.node import SensorAgentNode
-from tests.ros_support import Inbox, ros  # noqa: F401 (fixture)
+from tests.ros_support import QUICK, Inbox, ros  # noqa: F401 (fixture)
 from world_sim.mission.runner import run_mission
 from world_sim.sim.setup import setup_mission
 from world_sim.mission.core import MissionCore
@@ -22,8 +22,6 @@ from world_sim.sim.scenario import Scenario
 
 pytestmark = pytest.mark.ros
 
-QUICK = Scenario(n_sensors=40, area_width=200.0, area_height=200.0, target=(150.0, 150.0), max_epochs=120,
-                 plan_iterations=500, d_bar=6, robot_range=100.0, seed=3)
 
 
 def _system(ros, scenario, *, sensors=None, trace=None, key=None, **kw):

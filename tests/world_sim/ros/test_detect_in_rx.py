@@ -3,10 +3,7 @@ sensor and epoch instead of two, no detect writers), and the mission is still ex
 
 import pytest
 
-from tests.ros_support import fresh_domain_id
-from world_sim.mission.results import read_trace
-from world_sim.mission.runner import run_mission
-from world_sim.ros.launcher import LaunchOptions, launch
+from tests.ros_support import assert_same_mission, launch_beside_run
 from world_sim.sim.scenario import Scenario
 
 pytestmark = pytest.mark.ros
@@ -16,14 +13,9 @@ SAME = ("success", "reason", "epochs", "waypoints", "waypoint_beliefs", "distanc
 
 
 def test_lockstep_launch_with_detect_in_rx_equals_run_mission_at_150_sensors(tmp_path):
-    scenario = Scenario(n_sensors=150, max_epochs=60, seed=0)
-    ref = run_mission(scenario, trace_path=str(tmp_path / "ref.jsonl"))
-    got = launch(scenario, LaunchOptions(lockstep=True, processes=2, domain_id=fresh_domain_id(), detect_in_rx=True),
-                 trace=str(tmp_path / "ros.jsonl"))
+    ref, got = launch_beside_run(Scenario(n_sensors=150, max_epochs=60, seed=0), tmp_path, detect_in_rx=True)
     assert ref["waypoints"], "the scenario must reach a decision for the comparison to mean something"
-    for key in SAME:
-        assert got[key] == ref[key], key
-    assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
+    assert_same_mission(ref, got, tmp_path, SAME)
     assert got["launch"]["detect_in_rx"] is True
     sec = got["security"]
     assert sec["sensors"]["accepted"] == 150 * got["epochs"]  # one rx per sensor and epoch, no detect
@@ -35,11 +27,8 @@ def test_lockstep_launch_with_detect_in_rx_equals_run_mission_with_three_moving_
     """K = 3 detections (``detected`` and ``more_detected``) inside each rx."""
     s = Scenario(n_sensors=60, area_width=250.0, area_height=250.0, robot_range=120.0, max_epochs=300, seed=0,
                  targets=((200.0, 100.0), (60.0, 200.0), (200.0, 220.0)), target_speed=2.0, plan_iterations=1000)
-    ref = run_mission(s, trace_path=str(tmp_path / "ref.jsonl"))
-    got = launch(s, LaunchOptions(lockstep=True, processes=2, domain_id=fresh_domain_id(), detect_in_rx=True),
-                 trace=str(tmp_path / "ros.jsonl"))
+    ref, got = launch_beside_run(s, tmp_path, detect_in_rx=True)
     assert ref["targets_visited"] >= 2, "the comparison must cover several targets"
-    for key in ("success", "reason", "epochs", "waypoints", "trajectory", "messages", "targets"):
-        assert got[key] == ref[key], key
-    assert read_trace(tmp_path / "ros.jsonl") == read_trace(tmp_path / "ref.jsonl")
+    assert_same_mission(ref, got, tmp_path, ("success", "reason", "epochs", "waypoints", "trajectory", "messages",
+                                             "targets"))
     assert got["security"]["sensors"]["accepted"] == 60 * got["epochs"]
