@@ -411,36 +411,35 @@ def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | 
         if log is not None:
             log(f"{name}: {data['timings'][name]:.1f} s")
 
-    if "fig2_voronoi" in which:
-        timed("fig2_voronoi", lambda: _fig2(out, base, st, data))
-    if which & {"fig4_surfaces", "fig5_progress"}:
-        timed("fig4_surfaces+fig5_progress", lambda: _fig4_fig5(out, base, st, missions, data, which))
     gauss = base.replace(kernel="gaussian", obstacles=())
-    if "fig6_rrt" in which:
-        timed("fig6_rrt", lambda: _rrt(out, "fig6_rrt", gauss, st, missions, data, False))
-    if "fig7_rrt_obstacles" in which:
+
+    def fig7() -> None:
         obstacles = base.obstacles or DEFAULT_OBSTACLES + (_leg_obstacle(gauss, missions),)
-        timed("fig7_rrt_obstacles", lambda: _rrt(out, "fig7_rrt_obstacles", gauss.replace(obstacles=obstacles),
-                                                 st, missions, data, True))
-    if "fig8_theta" in which:
-        timed("fig8_theta", lambda: _fig8(out, base, missions, data))
-    if "fig9_ml_paths" in which:
-        timed("fig9_ml_paths", lambda: _fig9(out, base, st, missions, data))
-    if "fig_tracking" in which:
-        timed("fig_tracking", lambda: _fig_tracking(out, base, missions, data))
-    if "smoothing_density" in which:
-        timed("smoothing_density", lambda: _smoothing_density(out, st, data))
-    if "shadows_network" in which:
+        _rrt(out, "fig7_rrt_obstacles", gauss.replace(obstacles=obstacles), st, missions, data, True)
+
+    def shadows() -> None:
         from world_sim.tools.figures.shadows import draw_shadows  # beyond the paper: its own module
 
-        timed("shadows_network", lambda: draw_shadows(out, base, data))
-    if "targets_k" in which:
-        timed("targets_k", lambda: _targets_k(out, st, data))
-    if "targets_speed" in which:
-        timed("targets_speed", lambda: _targets_speed(out, st, data))
-    if "insiders_robust" in which:
-        timed("insiders_robust", lambda: _insiders(out, st, data))
-    if "ros_scaling" in which:
-        timed("ros_scaling", lambda: _scaling(out, st, data))
+        draw_shadows(out, base, data)
+
+    # In drawing order; a name joined by "+" draws those figures at once (fig 5 is fig 4's missions).
+    drawers: list[tuple[str, Callable[[], None]]] = [
+        ("fig2_voronoi", lambda: _fig2(out, base, st, data)),
+        ("fig4_surfaces+fig5_progress", lambda: _fig4_fig5(out, base, st, missions, data, which)),
+        ("fig6_rrt", lambda: _rrt(out, "fig6_rrt", gauss, st, missions, data, False)),
+        ("fig7_rrt_obstacles", fig7),
+        ("fig8_theta", lambda: _fig8(out, base, missions, data)),
+        ("fig9_ml_paths", lambda: _fig9(out, base, st, missions, data)),
+        ("fig_tracking", lambda: _fig_tracking(out, base, missions, data)),
+        ("smoothing_density", lambda: _smoothing_density(out, st, data)),
+        ("shadows_network", shadows),
+        ("targets_k", lambda: _targets_k(out, st, data)),
+        ("targets_speed", lambda: _targets_speed(out, st, data)),
+        ("insiders_robust", lambda: _insiders(out, st, data)),
+        ("ros_scaling", lambda: _scaling(out, st, data)),
+    ]
+    for name, draw in drawers:
+        if which & set(name.split("+")):
+            timed(name, draw)
     data["timings"]["missions"] = round(missions.wall_s, 3)
     return data

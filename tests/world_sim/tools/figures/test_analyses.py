@@ -6,7 +6,7 @@ from numpy.testing import assert_allclose
 
 from world_sim.mission.runner import run_mission
 from world_sim.sim.scenario import load_scenario
-from world_sim.tools.figures import FigureSettings, make_figures, progress_series
+from world_sim.tools.figures import FIGURES, FigureSettings, make_figures, progress_series
 from tests.world_sim.tools.figures.cases import REDUCED
 
 
@@ -77,6 +77,13 @@ def test_only_and_unknown_figure(tmp_path):
     with pytest.raises(ValueError, match=r"only: unknown figure\(s\) fig3"):
         make_figures(s, tmp_path, only=["fig3"])
 
+
+
+def test_every_figure_is_drawn_once_in_the_order_of_figures(drawn):
+    out, data = drawn
+    drawn_names = [n for n in data["timings"] if n not in ("missions", "total")]
+    assert [f for n in drawn_names for f in n.split("+")] == list(FIGURES)
+    assert {p.stem for p in out.glob("*.png")} >= set(FIGURES)
 
 
 def test_the_tracking_figure_is_the_two_loops_missions(drawn):
