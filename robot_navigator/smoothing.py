@@ -46,6 +46,8 @@ from numpy.typing import ArrayLike
 from scipy.optimize import minimize_scalar
 from scipy.spatial.distance import cdist
 
+from robot_navigator.checks import one_of, points_and_values
+
 __all__ = ["AUTO", "AUTO_PARAMETER", "RELATIVE_GRID", "kernel_matrix", "loo_residuals", "loocv_cost", "loocv_smoothing"]
 
 #: The value of ``rbf_smoothing`` (and of ``smoothing`` in the surface functions) that asks for LOOCV.
@@ -64,22 +66,8 @@ _MIN_FREE = 2
 _XATOL = 0.01
 
 
-def _points_values(points: ArrayLike, values: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-    p = np.asarray(points, dtype=float)
-    f = np.asarray(values, dtype=float)
-    if p.ndim != 2 or p.shape[1] != 2 or p.shape[0] < 1:
-        raise ValueError(f"points: expected shape (M, 2) with M >= 1, got {p.shape}")
-    if f.shape != (p.shape[0],):
-        raise ValueError(f"values: expected shape ({p.shape[0]},) to match points, got {f.shape}")
-    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(f))):
-        raise ValueError("points, values: must be finite")
-    return p, f
-
-
 def _kernel_name(kernel: str) -> str:
-    if kernel not in _EPSILON_OF:
-        raise ValueError(f"kernel: expected one of {tuple(_EPSILON_OF)}, got {kernel!r}")
-    return kernel
+    return one_of("kernel", kernel, tuple(_EPSILON_OF))
 
 
 def kernel_matrix(points: ArrayLike, *, kernel: str, sigma: float) -> np.ndarray:
@@ -171,7 +159,7 @@ def loo_residuals(points: ArrayLike, values: ArrayLike, *, kernel: str, sigma: f
     ndarray, shape (L, M)
         ``out[l, k]``: value k minus the fit with ``smoothing[l]`` to the other M - 1 points, at point k.
     """
-    p, f = _points_values(points, values)
+    p, f = points_and_values(points, values)
     kernel = _kernel_name(kernel)
     lam = _smoothings("smoothing", smoothing)
     if len(p) - (3 if kernel == "tps" else 0) < 1:
@@ -206,7 +194,7 @@ def loocv_smoothing(points: ArrayLike, values: ArrayLike, *, kernel: str, sigma:
         0.0 when there is nothing to cross-validate (fewer than 2 free coefficients: M < 2, or M < 5
         with tps); otherwise a value in [grid[0], grid[-1]] * s_max. Ties go to the smallest smoothing.
     """
-    p, f = _points_values(points, values)
+    p, f = points_and_values(points, values)
     kernel = _kernel_name(kernel)
     rel = _smoothings("grid", grid)
     if np.any(np.diff(rel) <= 0):

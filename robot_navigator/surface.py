@@ -62,6 +62,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from robot_navigator.checks import one_of, points_and_values
 from robot_navigator.smoothing import AUTO, loocv_smoothing
 
 __all__ = ["KERNELS", "Surface", "fit_surface"]
@@ -85,26 +86,11 @@ _COLLINEAR = 1e-6
 # Validation
 
 def _points_beliefs(points: ArrayLike, beliefs: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-    try:
-        p = np.asarray(points, dtype=float)
-        b = np.asarray(beliefs, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError("points, beliefs: expected arrays of numbers") from None
-    if p.ndim != 2 or p.shape[1] != 2 or p.shape[0] < 1:
-        raise ValueError(f"points: expected shape (M, 2) with M >= 1, got {p.shape}")
-    if not np.all(np.isfinite(p)):
-        raise ValueError("points: must be finite")
-    if b.shape != (p.shape[0],):
-        raise ValueError(f"beliefs: expected shape ({p.shape[0]},) to match points, got {b.shape}")
-    if not np.all(np.isfinite(b)) or np.any(b < 0):
-        raise ValueError("beliefs: must be finite and >= 0")
-    return p, b
+    return points_and_values(points, beliefs, name="beliefs", nonnegative=True)
 
 
 def _kernel(kernel: str) -> str:
-    if kernel not in KERNELS:
-        raise ValueError(f"kernel: expected one of {KERNELS}, got {kernel!r}")
-    return kernel
+    return one_of("kernel", kernel, KERNELS)
 
 
 def _positive(name: str, value: float) -> float:
