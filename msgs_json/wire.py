@@ -59,8 +59,9 @@ import orjson
 from .auth import Codec
 from .keys import NodeKey, SwarmKey, TopicKeys
 from .replay import FutureEpochError, ReplayState, future_epoch
-from .cdr import from_cdr
-from .jsontext import MAX_MESSAGE_BYTES, MessageError, canonical_json
+from .bodies import canonical_body, detect_body, rx_body, rx_item
+from .cdr import from_cdr, string_bytes
+from .jsontext import MAX_MESSAGE_BYTES, MessageError
 from .schemas import KINDS, TOP_LEVEL_FIELDS, fast_valid, schema_id
 
 __all__ = ["Wire", "Topic", "topic_key", "reject_reason", "canonical_body", "rx_item", "rx_body",
@@ -74,13 +75,12 @@ _AUTH_REASONS = {"rejected_unsigned": "unsigned", "rejected_forged": "forged", "
 _LABELS = {"belief": "tx"}
 _INT_MAX = 2**63 - 1
 _MAX_SENDER = 128
-# The canonical auth object that opens every signed message (keys sorted; mac, then the rest of the message).
-_SIGNED_HEAD = re.compile(r'\{"auth":\{"epoch":(0|[1-9][0-9]{0,18}),"mac":"([0-9a-f]{64})",'
-                          r'"nonce":"([0-9a-fA-F]{1,64})","sender":"([A-Za-z0-9_./-]{1,128})"\},')
+# The canonical auth object that opens every signed message (keys sorted; mac, then the rest of the message),
+# matched on the text's bytes (the fast path reads ASCII texts as bytes: no decoding, no re-encoding to hash).
+_SIGNED_HEAD = re.compile(rb'\{"auth":\{"epoch":(0|[1-9][0-9]{0,18}),"mac":"([0-9a-f]{64})",'
+                          rb'"nonce":"([0-9a-fA-F]{1,64})","sender":"([A-Za-z0-9_./-]{1,128})"\},')
 # Senders whose JSON form is the name in quotes (no escaping): every name the swarm's nodes sign with.
 _PLAIN_NAME = re.compile(r"[A-Za-z0-9_./-]{1,128}")
-# The canonical form of msgs_json.jsontext.canonical_json, as one encoder object.
-_dumps = json.JSONEncoder(sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False).encode
 
 
 def topic_key(key: NodeKey, topic: str) -> SwarmKey:
@@ -122,73 +122,6 @@ def add_counters(*blocks: Mapping[str, int]) -> dict[str, int]:
 _SCHEMA_IDS = {kind: schema_id(kind) for kind in KINDS}
 
 
-# Canonical JSON (msgs_json.canonical_json) of a fast_valid payload, without the outer braces, built by
-# string formatting for the kinds every epoch carries. float repr is what json writes for a float, and
-# every key of every schema sorts after "auth", so a signed message is '{"auth":{...},' + body + '}'.
-def _floats(values: list) -> str:
-    return "[" + ",".join(repr(v) for v in values) + "]"
-
-
-def _more(name: str, p: dict) -> str:
-    """The several targets' field ``name`` with its comma (nothing with one target)."""
-    return f'"{name}":{_floats(p[name])},' if name in p else ""
-
-
-def _body_belief(p: dict) -> str:
-    d_bar = f'"d_bar":{p["d_bar"]},' if "d_bar" in p else ""  # the hello's
-    host = f'"host":{canonical_json(p["host"])},' if "host" in p else ""  # the hello's
-    return (f'"belief":{p["belief"]!r},{d_bar}"epoch":{p["epoch"]},{host}{_more("more_beliefs", p)}'
-            f'"schema":"belief/1","sender":{p["sender"]}')
-
-
-def rx_item(sender: int, belief: float, more: list[float] | None = None) -> str:
-    """One entry of an rx message's ``messages``, canonical: ``{"belief":<float>,"sender":<int>}``.
-
-    ``more``: with several targets, the beliefs of targets 1..K-1 (``more_beliefs``).
-    """
-    if more is not None:
-        return f'{{"belief":{belief!r},"more_beliefs":{_floats(more)},"sender":{sender}}}'
-    return f'{{"belief":{belief!r},"sender":{sender}}}'
-
-
-def rx_body(epoch: int, items: list[str], detected: bool | None = None, more: list[bool] | None = None) -> str:
-    """The canonical body of an rx message whose ``messages`` are ``items`` (from :func:`rx_item`).
-
-    ``detected`` (and ``more``, targets 1..K-1's): the epoch's detection carried in the rx (detect_in_rx).
-    """
-    if detected is None:
-        return f'"epoch":{epoch},"messages":[{",".join(items)}],"schema":"rx/1"'
-    return (f'"detected":{"true" if detected else "false"},"epoch":{epoch},"messages":[{",".join(items)}],'
-            f'{_bools("more_detected", more)}"schema":"rx/1"')
-
-
-def _bools(name: str, values: list[bool] | None) -> str:
-    """The field ``name`` of booleans with its comma (nothing for None)."""
-    return "" if values is None else f'"{name}":[' + ",".join("true" if d else "false" for d in values) + "],"
-
-
-def detect_body(epoch: int, detected: bool, more: list[bool] | None = None) -> str:
-    """The canonical body of a detect message (``more``: targets 1..K-1's, with several targets)."""
-    return f'"detected":{"true" if detected else "false"},"epoch":{epoch},{_bools("more_detected", more)}"schema":"detect/1"'
-
-
-def _body_rx(p: dict) -> str:
-    return rx_body(p["epoch"], [rx_item(m["sender"], m["belief"], m.get("more_beliefs")) for m in p["messages"]],
-                   p.get("detected"), p.get("more_detected"))
-
-
-def _body_detect(p: dict) -> str:
-    return detect_body(p["epoch"], p["detected"], p.get("more_detected"))
-
-
-_BODIES: dict[str, Callable[[dict], str]] = {"belief": _body_belief, "rx": _body_rx, "detect": _body_detect}
-
-
-def canonical_body(kind: str, payload: dict) -> str:
-    """``canonical_json(payload)`` without its braces, for a payload :func:`~msgs_json.schemas.fast_valid` accepts."""
-    body = _BODIES.get(kind)
-    return body(payload) if body is not None else _dumps(payload)[1:-1]
-
 
 # ----------------------------------------------------------------------------
 class Topic:
@@ -221,11 +154,20 @@ class Topic:
 
     def mac(self, data: bytes) -> str:
         """``self.key.mac(data)``: HMAC-SHA256 of ``data`` under this topic's key, lower-case hex."""
+        return self.mac_hex(data).decode("ascii")
+
+    def mac_hex(self, data: bytes, more: bytes = b"") -> bytes:
+        """:meth:`mac` of ``data + more`` as ASCII bytes: what the fast paths splice into, or find in, a message.
+
+        In two parts so that neither a sender nor a receiver joins the bytes around the mac field to hash them.
+        """
         inner = self._inner.copy()
         inner.update(data)
+        if more:
+            inner.update(more)
         outer = self._outer.copy()
         outer.update(inner.digest())
-        return outer.hexdigest()
+        return outer.hexdigest().encode("ascii")
 
     def next_nonce(self) -> str:
         self._nonce_count += 1
@@ -356,9 +298,12 @@ class Wire:
         it enters the replay state: otherwise one such message from a key holder would make the real
         sender's next messages look like replays.
         """
+        text: Any = None
         if type(msg) is bytes:
             try:
-                text = from_cdr(msg)
+                data = string_bytes(msg)
+                if not data.isascii():  # not what any canonical sender writes: the strict path words it
+                    text, data = from_cdr(msg), None
             except MessageError as exc:
                 topic.counters["rejected_invalid"] += 1
                 label = _LABELS.get(kind, kind)
@@ -367,49 +312,51 @@ class Wire:
                 return None
         else:
             text = getattr(msg, "data", msg)
+            # Canonical JSON is ASCII (ensure_ascii), so the fast path accepts nothing else.
+            data = text.encode("ascii") if type(text) is str and text.isascii() else None
         obj = None
-        if type(text) is str and len(text) <= MAX_MESSAGE_BYTES:
+        if data is not None and len(data) <= MAX_MESSAGE_BYTES:
             try:
                 # orjson parses a message about four times faster than json; it refuses NaN, infinity
                 # and lone surrogates and turns integers beyond 64 bits into floats, all of which
                 # fast_valid then refuses, so such texts take the strict path, which parses with json.
-                obj = orjson.loads(text)
+                obj = orjson.loads(data)
             except ValueError:  # orjson.JSONDecodeError, also for nesting too deep
                 obj = None
             if type(obj) is dict:
-                out = self._fast(topic, kind, text, obj, max_epoch)
+                out = self._fast(topic, kind, data, obj, max_epoch)
                 if out is not None:
                     return out if out is not _DROPPED else None
+        if text is None:
+            text = data.decode("ascii")
         return self._strict(topic, kind, text, obj, max_epoch)
 
-    def _fast(self, topic: Topic, kind: str, text: str, obj: dict, max_epoch: int | None) -> Any:
-        """The payload, :data:`_DROPPED`, or None (not sure: take the strict path)."""
+    def _fast(self, topic: Topic, kind: str, data: bytes, obj: dict, max_epoch: int | None) -> Any:
+        """The payload, :data:`_DROPPED`, or None (not sure: take the strict path). ``data``: an ASCII text."""
         if topic.key is None:
             # fast_valid admits no NaN, no infinity, no extra key; equal to its canonical form = no re-formatting,
             # no duplicate key.
-            if not fast_valid(kind, obj) or text != f"{{{canonical_body(kind, obj)}}}":
+            if not fast_valid(kind, obj) or data != f"{{{canonical_body(kind, obj)}}}".encode("ascii"):
                 return None
             topic.counters["accepted"] += 1
             self.fast += 1
             return obj
-        head = _SIGNED_HEAD.match(text)
-        if head is None or not text.isascii():
+        head = _SIGNED_HEAD.match(data)
+        # A second "auth" key (the parser keeps the last one) would make the parsed auth differ from the head;
+        # without one, the parsed auth is the head's (canonical, so these exact four fields).
+        if head is None or data.find(b'"auth"', head.end()) >= 0:
             return None
         # The MAC covers the received text less its mac field; an honest sender's text is the canonical
         # form sign() makes, so this is sign()'s MAC input without re-formatting the payload (which cost
-        # more than the hash). The header is the canonical auth object, so auth is exactly these fields.
-        epoch, mac, nonce, sender = int(head[1]), head[2], head[3], head[4]
-        if epoch > _INT_MAX:
-            return None
-        unsigned = text[:head.start(2) - 7] + text[head.end(2) + 2:]
-        if not hmac.compare_digest(topic.mac(unsigned.encode("ascii")), mac):
+        # more than the hash).
+        if not hmac.compare_digest(topic.mac_hex(data[:head.start(2) - 7], data[head.end(2) + 2:]), head[2]):
             return None  # the strict path counts and words the forgery
-        payload = dict(obj)  # obj stays whole for the strict path's replay bookkeeping
-        auth = payload.pop("auth", None)
-        if (type(auth) is not dict or len(auth) != 4 or auth.get("epoch") != epoch or auth.get("nonce") != nonce
-                or auth.get("sender") != sender or not fast_valid(kind, payload)):
-            return None  # a duplicate "auth" key, or a payload the check is not sure about
-        if self._future(topic, kind, max_epoch, epoch, payload):
+        auth = obj.pop("auth")
+        epoch, nonce, sender = auth["epoch"], auth["nonce"], auth["sender"]
+        if epoch > _INT_MAX or not fast_valid(kind, obj):
+            obj["auth"] = auth  # whole again for the strict path's replay bookkeeping
+            return None
+        if max_epoch is not None and self._future(topic, kind, max_epoch, epoch, obj):
             return _DROPPED
         if topic.replay.admit(sender, epoch, nonce) is not None:
             topic.counters["rejected_replayed"] += 1
@@ -418,7 +365,7 @@ class Wire:
             return _DROPPED
         topic.counters["accepted"] += 1
         self.fast += 1
-        return payload
+        return obj
 
     def _future(self, topic: Topic, kind: str, max_epoch: int | None, epoch: int, payload: dict) -> bool:
         future = future_epoch(_SCHEMA_IDS[kind], epoch, payload, max_epoch)

@@ -9,7 +9,7 @@ from std_msgs.msg import String
 
 from msgs_json import MessageError, SwarmKey, canonical_json, decode, encode, sign
 from msgs_json.auth import Codec
-from msgs_json.cdr import from_cdr, to_cdr
+from msgs_json.cdr import from_cdr, string_bytes, to_cdr
 from msgs_json.schemas import fast_valid, validate
 from msgs_json.wire import Wire, canonical_body, reject_reason, topic_key
 from tests.support import JSON, garbage
@@ -357,3 +357,58 @@ def test_a_node_with_its_own_topic_keys_talks_to_the_world_and_cannot_sign_for_a
     with pytest.raises(AuthError, match=r"^topic keys: holds no key for topic sensors/s7/rx \(it holds the keys "
                                         r"of sensor:5\)$"):
         s5.topic("sensors/s7/rx")
+
+
+@given(st.text(max_size=300).filter(lambda t: "\x00" not in t))
+@SETTINGS
+def test_string_bytes_is_the_cdr_string_undecoded(text):
+    """The fast path reads the CDR string as bytes: exactly what from_cdr decodes."""
+    assert string_bytes(to_cdr(text)) == text.encode("utf-8") == from_cdr(to_cdr(text)).encode("utf-8")
+
+
+@pytest.mark.parametrize("raw, match", [
+    (b"", r"bad CDR header"), (b"\x00\x01\x00\x00\x09\x00\x00\x00abc\x00", r"bad string length"),
+])
+def test_string_bytes_refuses_what_from_cdr_refuses(raw, match):
+    with pytest.raises(MessageError, match=match):
+        string_bytes(raw)
+
+
+def _signed_by_hand(body: str, epoch: int = 7, nonce: str = "ab", sender: str = "s") -> str:
+    """A text a key holder MACs as the fast path checks it (the text less its mac field), however odd its body."""
+    unsigned = f'{{"auth":{{"epoch":{epoch},"nonce":"{nonce}","sender":"{sender}"}},{body}}}'
+    mac = topic_key(KEY, "t").mac(unsigned.encode("ascii"))
+    return f'{{"auth":{{"epoch":{epoch},"mac":"{mac}","nonce":"{nonce}","sender":"{sender}"}},{body}}}'
+
+
+def test_a_second_auth_key_is_judged_by_the_strict_path():
+    """The parser keeps the last of two "auth" keys: such a text never passes the fast path, however signed."""
+    body = ('"auth":{"epoch":9,"mac":"' + "0" * 64 + '","nonce":"ff","sender":"z"},'
+            '"belief":0.5,"epoch":7,"schema":"belief/1","sender":3')
+    text = _signed_by_hand(body)
+    w = Wire(key=KEY, sender="me")
+    assert w.decode(w.topic("t"), "belief", to_cdr(text)) is None
+    assert w.fast == 0 and w.strict == 1 and w.rejected == {"tx:message": 1}
+    with pytest.raises(MessageError, match="duplicate key"):
+        Codec(key=topic_key(KEY, "t"), sender="me").decode("belief", text)
+
+
+def test_a_string_auth_in_the_payload_gives_the_same_payload_by_the_strict_path():
+    payload = {"epoch": 7, "state": "navigating", "waypoint_belief": 0.5, "waypoint": None, "message": "auth"}
+    text = sign(topic_key(KEY, "t"), "status", payload, sender="s", epoch=7)
+    w = Wire(key=KEY, sender="me")
+    assert w.decode(w.topic("t"), "status", to_cdr(text)) == decode("status", encode("status", payload))
+    assert w.fast == 0 and w.strict == 1
+    assert w.decode(w.topic("t"), "status", to_cdr(text)) is None  # and the copy is a replay all the same
+    assert w.rejected == {"status:replayed": 1}
+
+
+@pytest.mark.parametrize("kind", ["belief", "rx", "detect"])
+def test_the_fast_path_gives_the_same_for_bytes_a_string_and_its_text(kind):
+    text = sign(topic_key(KEY, "t"), kind, PAYLOADS[kind], sender="someone", epoch=7)
+    got = []
+    for msg in (to_cdr(text), String(data=text), text):
+        w = Wire(key=KEY, sender="me")
+        got.append(w.decode(w.topic("t"), kind, msg))
+        assert (w.fast, w.strict) == (1, 0)
+    assert got[0] == got[1] == got[2] == decode(kind, encode(kind, PAYLOADS[kind]))
