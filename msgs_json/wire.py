@@ -154,7 +154,11 @@ class Topic:
 
     def mac(self, data: bytes) -> str:
         """``self.key.mac(data)``: HMAC-SHA256 of ``data`` under this topic's key, lower-case hex."""
-        return self.mac_hex(data).decode("ascii")
+        inner = self._inner.copy()
+        inner.update(data)
+        outer = self._outer.copy()
+        outer.update(inner.digest())
+        return outer.hexdigest()
 
     def mac_hex(self, data: bytes, more: bytes = b"") -> bytes:
         """:meth:`mac` of ``data + more`` as ASCII bytes: what the fast paths splice into, or find in, a message.

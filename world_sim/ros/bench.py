@@ -237,7 +237,9 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
         repetitions of each run's median), ``ratio_auth_<on|off>_to_<floor>``; with signed missions also
         ``floor_<floor>_signed_epoch_ms`` (floors of the signed messages' sizes) and
         ``ratio_auth_on_to_<floor>_signed``; ``mission_cycle_ms_auth_<on|off>``; every run under ``runs``;
-        ``mission_epoch_ms`` / ``floor_epoch_ms`` / ``ratio`` are those of the first mode of each.
+        ``mission_epoch_ms`` / ``floor_epoch_ms`` / ``ratio`` are those of the first mode of each; what ran:
+        ``floor_epochs``, ``mission_max_epochs`` and ``mission_epochs`` (each mission's epochs, in run order:
+        ``max_epochs`` is checked at decision points, so a mission may run a few more).
     """
     from world_sim.ros.launcher import LaunchOptions, launch, use_tuned_dds_profile
     from world_sim.sim.scenario import Scenario
@@ -277,8 +279,11 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
         values = [r[key] for r in runs if r["kind"] == kind and r[key] is not None]
         return float(np.median(values)) if values else None  # no cycle in a mission without a leg
 
+    # What ran: the floors ``epochs`` epochs each; the missions under max_epochs = ``epochs``, which the
+    # mission checks at its decision points (the leg in progress runs to its end: N = 150, 60 -> 70 epochs).
     out: dict[str, Any] = {"n_sensors": n_sensors, "epochs": epochs, "processes": processes, "repeat": repeat,
-                           "detect_in_rx": detect_in_rx}
+                           "detect_in_rx": detect_in_rx, "floor_epochs": epochs, "mission_max_epochs": epochs,
+                           "mission_epochs": [r["epochs"] for r in runs if "epochs" in r]}
     for f, signed in floor_kinds:
         kind = f"floor_{f}" + ("_signed" if signed else "")
         out[f"{kind}_epoch_ms"] = median(kind)
@@ -354,8 +359,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--floor-max", type=int, default=None, metavar="N",
                    help="the scaling table: no floor above N sensors (its hub of 3N endpoints is slow to set up)")
     p.add_argument("--max-epochs", type=int, default=600,
-                   help="the scaling table's missions: max_epochs (default 600, the scenario's)")
-    p.add_argument("--epochs", type=int, default=60)
+                   help="the scaling table's missions: max_epochs (default 600, the scenario's; checked at "
+                        "decision points, so a capped mission may run a few epochs more)")
+    p.add_argument("--epochs", type=int, default=60,
+                   help="epochs of each floor, and the missions' max_epochs (checked at decision points: a "
+                        "mission may run a few more, which the report gives as mission_epochs)")
     p.add_argument("--processes", type=int, default=2)
     p.add_argument("--auth", choices=("on", "off", "both"), default="both",
                    help="missions with signed messages, unsigned, or both (default)")

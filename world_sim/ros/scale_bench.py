@@ -13,7 +13,11 @@ For every N and discovery protocol (``simple``: multicast; ``server``: a Fast DD
 - *mission*: ``swarmnav launch --lockstep`` (signed) of the default scenario at N (``max_epochs`` = E):
   discovery seconds (the world's own measure), epoch median, the largest resident memory of each worker
   process (sampled from /proc every half second; the median over workers is printed), the mission's wall
-  time (start to results, discovery included), and whether it reached the target;
+  time (start to results, discovery included; ``mission_after_discovery_s``: the mission's own
+  ``wall_s``, from the end of discovery), the epochs it ran, and whether it reached the target. The
+  mission checks ``max_epochs`` at its decision points, so the leg in progress when E passes runs to its
+  end: a capped mission may run more than E epochs (N = 150, E = 60: 70), and the table says
+  ``70 (cap 60)``;
 - *endpoints per sensor*: what one hosted sensor node announces (writers, readers; services count as a
   request reader and a reply writer), counted by a probe participant (a super client under the server).
 
@@ -167,7 +171,7 @@ def _mission(n: int, discovery: str, *, epochs: int, processes: int, detect_in_r
             "wall_s": wall, "reached": bool(r["success"]), "reason": r["reason"],
             "worker_mib": peaks[len(peaks) // 2] if peaks else None, "workers": len(peaks),
             "worker_threads": threads[-1] if threads else None, "dead_total": t["dead_total"],
-            "resent": t["resent"], "mission_s": r["wall_s"]}
+            "resent": t["resent"], "after_discovery_s": r["wall_s"], "max_epochs": epochs}
 
 
 def _child(kind: str, n: int, discovery: str, *, epochs: int, processes: int,
@@ -252,10 +256,18 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
                      f"{f(r['mission_discovery_s'], '.1f')} ({f(r['floor_discovery_s'], '.1f')}) | "
                      f"{f(r['mission_epoch_ms_median'], '.0f')} ({f(r['floor_epoch_ms'], '.0f')}) | "
                      f"{f(r['mission_worker_mib'], '.0f')} | {f(r.get('mission_worker_threads'), 'd')} | "
-                     f"{r['mission_wall_s']:.1f} | {r['mission_epochs']} | "
+                     f"{r['mission_wall_s']:.1f} | {_epochs(r)} | "
                      f"{'yes' if r['mission_reached'] else 'no'} | "
                      f"{r['loadavg_before'][0]:.1f}/{r['loadavg_after'][0]:.1f} |")
     return "\n".join(lines)
+
+
+def _epochs(row: dict[str, Any]) -> str:
+    """The epochs a mission ran, and its cap when the cap ended it (checked at decision points: it may run past)."""
+    cap = row.get("mission_max_epochs")
+    capped = cap is not None and not row["mission_reached"] and str(row.get("mission_reason", "")).startswith(
+        "max_epochs")
+    return f"{row['mission_epochs']} (cap {cap})" if capped else str(row["mission_epochs"])
 
 
 def main_scale(sizes: Sequence[int], discovery: str, *, epochs: int, processes: int,

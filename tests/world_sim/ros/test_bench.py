@@ -25,6 +25,9 @@ def test_a_small_measurement_reports_every_floor_and_ratio():
     assert r["ratio_auth_on_to_string"] == r["mission_epoch_ms_auth_on"] / r["floor_string_epoch_ms"]
     assert r["ratio_auth_on_to_string_signed"] == r["mission_epoch_ms_auth_on"] / r["floor_string_signed_epoch_ms"]
     assert [run["kind"] for run in r["runs"]] == ["floor_string", "floor_string_signed", "auth_on"]
+    # What ran: max_epochs is checked at decision points, so the mission may run past it.
+    assert r["floor_epochs"] == 5 and r["mission_max_epochs"] == 5
+    assert r["mission_epochs"] == [r["runs"][2]["epochs"]] and r["mission_epochs"][0] >= 1
 
 
 @pytest.mark.ros
@@ -67,8 +70,20 @@ def test_a_small_scaling_table_has_a_row_per_size_and_protocol():
         assert r["mission_discovery_s"] > 0 and r["floor_discovery_s"] > 0 and r["mission_epoch_ms_median"] > 0
         assert r["mission_workers"] == 1 and r["mission_worker_mib"] > 10 and r["mission_epochs"] == 15
         assert r["mission_worker_threads"] > 1 and r["mission_dead_total"] == 0
+        assert r["mission_max_epochs"] == 15 and 0 < r["mission_after_discovery_s"] < r["mission_wall_s"]
         assert len(r["loadavg_before"]) == 3
     table = format_table(rows).splitlines()
     assert len(table) == 6 and [line.split(" | ")[:4] for line in table[2:]] == [
         ["| 12", "simple", "no", "3"], ["| 12", "simple", "yes", "2"], ["| 12", "server", "no", "3"],
         ["| 12", "server", "yes", "2"]]
+
+
+def test_a_capped_mission_says_its_epochs_and_its_cap():
+    """max_epochs is checked at decision points: a capped mission runs its leg out, past the cap."""
+    from world_sim.ros.scale_bench import _epochs
+
+    capped = {"mission_epochs": 70, "mission_max_epochs": 60, "mission_reached": False,
+              "mission_reason": "max_epochs (60) reached at distance 169.4"}
+    assert _epochs(capped) == "70 (cap 60)"
+    assert _epochs({**capped, "mission_epochs": 57, "mission_reached": True, "mission_reason": "reached"}) == "57"
+    assert _epochs({"mission_epochs": 127, "mission_reached": True}) == "127"  # a row from before the cap was kept
