@@ -128,9 +128,11 @@ _SCHEMAS: dict[str, tuple[int, _Object]] = {
     })),
     "epoch": (1, _Object({"epoch": _EPOCH, "done": _Bool(), "reason": _Str()})),
     # The world's mission config, latched, for sensor hosts started by hand to check before they start:
-    # a digest of the resolved scenario, its d_bar and size, and the key's fingerprint (never the key).
+    # a digest of the resolved scenario, its d_bar and size, and the key's fingerprint (never the key);
+    # detect_in_rx (present only when true) says the world sends each detection inside the rx.
     "config": (1, _Object({"digest": _Str(max_len=64), "n_sensors": _Int(lo=1), "d_bar": _Int(lo=1),
-                           "seed": _Int(), "key_fingerprint": _Nullable(_Str(max_len=64))})),
+                           "seed": _Int(), "key_fingerprint": _Nullable(_Str(max_len=64))},
+                          optional={"detect_in_rx": _Bool()})),
 }
 
 #: Message kinds, in the order of the design document.

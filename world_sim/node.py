@@ -109,7 +109,8 @@ class WorldSimNode(Node):
         self.watched = WatchedTopics(self, w, core, marker_every=o.marker_every)
         # Latched, for sensor hosts started by hand (swarmnav worker) to check before they start.
         self._config_pub = self.create_publisher(String, topics.CONFIG, LATCHED_QOS)
-        self._config_pub.publish(to_cdr(encode("config", config_payload(s.to_dict(), w.fingerprint))))
+        self._config_pub.publish(to_cdr(encode("config", config_payload(s.to_dict(), w.fingerprint,
+                                                                        detect_in_rx=o.detect_in_rx))))
         self._discovery_timer = self.create_timer(0.05, self._check_discovery)
         self._resend_timer = self.create_timer(self.options.resend_period / 2.0, self._resend)
         self._tick_timer = None

@@ -31,7 +31,8 @@ def scenario_digest(scenario_dict: Mapping[str, Any]) -> str:
     return hashlib.sha256(canonical_json(dict(scenario_dict)).encode("ascii")).hexdigest()
 
 
-def config_payload(scenario_dict: Mapping[str, Any], key_fingerprint: str | None) -> dict[str, Any]:
+def config_payload(scenario_dict: Mapping[str, Any], key_fingerprint: str | None, *,
+                   detect_in_rx: bool = False) -> dict[str, Any]:
     """The ``config/1`` payload of a mission: digest, ``n_sensors``, ``d_bar``, ``seed`` and the key fingerprint.
 
     Parameters
@@ -40,12 +41,19 @@ def config_payload(scenario_dict: Mapping[str, Any], key_fingerprint: str | None
         The resolved scenario (``Scenario.to_dict()`` after ``setup_mission``: ``d_bar`` >= 1).
     key_fingerprint : str, optional
         ``SwarmKey.fingerprint``; None for an unsigned mission.
+    detect_in_rx : bool
+        The world sends each detection inside the rx (``launch --detect-in-rx``): ``"detect_in_rx": true``
+        tells a worker to make no detect readers. Absent when false, so a world without it announces
+        what it always did.
     """
+    if not isinstance(detect_in_rx, bool):
+        raise ValueError(f"detect_in_rx: expected a bool, got {detect_in_rx!r}")
     d_bar = scenario_dict.get("d_bar") if isinstance(scenario_dict, Mapping) else None
     if not isinstance(d_bar, int) or d_bar < 1:
         raise ValueError(f"scenario_dict: d_bar must be resolved (an integer >= 1), got {d_bar!r}")
     return {"digest": scenario_digest(scenario_dict), "n_sensors": int(scenario_dict["n_sensors"]),
-            "d_bar": d_bar, "seed": int(scenario_dict["seed"]), "key_fingerprint": key_fingerprint}
+            "d_bar": d_bar, "seed": int(scenario_dict["seed"]), "key_fingerprint": key_fingerprint,
+            **({"detect_in_rx": True} if detect_in_rx else {})}
 
 
 def refusal(mine: Mapping[str, Any], world: Mapping[str, Any], ids: Sequence[int]) -> str | None:

@@ -7,7 +7,9 @@ each, :mod:`world_sim.ros.workers`), started by hand on any host of the domain. 
 does for the launch (``--scenario FILE`` / ``--params FILE``, a flat or ROS params YAML, and ``--set``); the
 worker resolves it as the world does (``setup_mission``: the same ``d_bar``, the same insiders), then waits
 for the world's latched ``world/config`` and starts no sensor unless the scenario digest, ``d_bar`` and the
-key's fingerprint agree (:mod:`world_sim.ros.remote`); else one line says why, exit status 2. It ends, and
+key's fingerprint agree (:mod:`world_sim.ros.remote`); else one line says why, exit status 2. The config
+also says whether the world sends each detection inside the rx (``launch --detect-in-rx``): then the sensors
+make no detect readers (2 endpoints each instead of 3), as a local launch's would. It ends, and
 ends its processes, when the world says the mission is over (``world/epoch`` ``done``), when the world has
 been gone from the graph for ``--world-gone`` seconds, on SIGINT/SIGTERM (exit status 0), or when one of its
 processes exits (exit status 1). It prints what its sensors accepted and rejected.
@@ -200,13 +202,17 @@ def _serve(args: argparse.Namespace, ids: list[int], domain: int, setup: Any, mi
             print(f"swarmnav worker: refused: {reason}", file=sys.stderr)
             return 2
         s = setup.scenario
+        # The world's layout, not this host's choice: a world that sends the detection inside the rx has
+        # no detect writers, so detect readers would be endpoints to announce that nothing ever matches.
+        merged = bool(world.get("detect_in_rx", False))
         workers = make_workers(s, processes=args.processes, domain=domain, run_dir=run_dir,
                                key=key, insiders=set(setup.world.insider_ids.tolist()), crashing=[],
-                               env=worker_env(domain), ids=ids)
+                               env=worker_env(domain), ids=ids, detect_in_rx=merged)
         for w in workers:
             w.start()
         print(f"swarmnav worker: {label} in {len(workers)} processes joined the world on domain {domain} "
-              f"(d_bar {s.d_bar}, key {world['key_fingerprint'] or 'none'})", file=sys.stderr, flush=True)
+              f"(d_bar {s.d_bar}, key {world['key_fingerprint'] or 'none'}"
+              f"{', the detection inside the rx' if merged else ''})", file=sys.stderr, flush=True)
         code = _until_the_end(executor, node, workers, ended, stop, args.world_gone)
     finally:
         for w in workers:

@@ -62,3 +62,14 @@ def test_an_unresolved_scenario_is_refused_up_front():
         config_payload({**Scenario(n_sensors=30).to_dict(), "d_bar": 0}, None)
     with pytest.raises(ValueError, match=r"^scenario_dict: expected a mapping, got list$"):
         scenario_digest([1, 2])
+
+
+def test_the_config_says_detect_in_rx_only_when_the_world_does_it():
+    s = setup_mission(Scenario(n_sensors=30)).scenario.to_dict()
+    plain, merged = config_payload(s, None), config_payload(s, None, detect_in_rx=True)
+    assert "detect_in_rx" not in plain  # a world without it announces what it always did
+    assert merged == {**plain, "detect_in_rx": True}
+    assert decode("config", encode("config", merged))["detect_in_rx"] is True
+    assert refusal(plain, merged, range(30)) is None  # the layout is the world's, not a disagreement
+    with pytest.raises(ValueError, match=r"^detect_in_rx: expected a bool, got 1$"):
+        config_payload(s, None, detect_in_rx=1)
