@@ -16,9 +16,11 @@ The wire format is exactly that of :func:`msgs_json.auth.sign` / :func:`msgs_jso
   generated from the schema table) and serialised once; the MAC is spliced into the canonical text.
   Anything the check does not accept goes through the Codec (which raises a one-line
   :class:`~msgs_json.MessageError`).
-- *decode*, signed: a text is accepted on the fast path only if it opens with the canonical ``auth``
-  object, the MAC matches the received text less its ``mac`` field, the payload passes the fast check
-  and it is not a replay. The MAC is checked over the bytes as received rather than over a re-formatted
+- *decode*, signed: a text is accepted on the fast path only if it is ASCII, opens with the canonical ``auth``
+  object and holds no second ``"auth"``, the MAC matches the received text less its ``mac`` field, the
+  payload passes the fast check and it is not a replay. The path reads the CDR string as bytes
+  (:func:`msgs_json.cdr.string_bytes`: parsed, matched and hashed without decoding it to a str or
+  encoding it back) and takes ``auth`` from the parse (no second key, so the parse's is the head's). The MAC is checked over the bytes as received rather than over a re-formatted
   payload: sign() MACs the canonical text and an honest sender's text *is* that text, so the two inputs
   are the same bytes — and re-formatting every belief of an rx cost more than the hash. Only a key
   holder can make a text whose own bytes verify but which is not canonical; the fast path accepts it
@@ -38,7 +40,9 @@ dropped message by reason (``"rx:unsigned"``, ``"rx:forged"``, ``"rx:replayed"``
 and rate-limits its warnings: at most one per kind of message per ``warn_period`` seconds.
 
 The nodes publish and subscribe their JSON topics *serialized* (``publish(bytes)``, ``raw=True``
-subscriptions): :meth:`Wire.decode` takes the CDR bytes of a std_msgs/String (:mod:`msgs_json.cdr`).
+subscriptions): :meth:`Wire.decode` takes the CDR bytes of a std_msgs/String (:mod:`msgs_json.cdr`). The
+canonical bodies (:func:`rx_item`, :func:`rx_body`, :func:`detect_body`, :func:`canonical_body`) live in
+:mod:`msgs_json.bodies` and are re-exported here. What each step costs: ``docs/scripts/wire_costs.py``.
 
 Nothing here imports rclpy.
 """
