@@ -17,7 +17,9 @@ Mission: ``swarmnav launch --lockstep`` of the same N for ``epochs`` epochs, wit
 epoch's rx/detect to receiving its last tx (decision points and start-up excluded), so both numbers time
 the same span. Beside it, the *cycle*: start to start of consecutive epochs within a leg, which adds
 what the world does per epoch outside that span (physics, formatting the bodies, the trace). ``--repeat`` runs floors and missions that many times, interleaved, and reports every run
-and the median of the runs' medians (the machine's load varies between runs).
+(with its repetition and the 1-minute load at its start) and the median of the runs' medians (the machine's
+load varies between runs). ``--rows FILE`` appends the report as one JSON line (``--label`` names the tree
+it measured): the rows of ``swarmnav figures --only ros_ratio``.
 
     python -m world_sim.ros.bench --sensors 150 --epochs 60 --processes 2 --auth both --floor both --repeat 3
 
@@ -257,13 +259,16 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
     runs: list[dict[str, Any]] = []
     # Signed missions send bigger messages: beside them, floors of those sizes too ("floor_<f>_signed").
     floor_kinds = [(f, False) for f in floors] + ([(f, True) for f in floors] if "on" in modes else [])
-    for _ in range(repeat):
+    for rep in range(repeat):
         for f, signed in floor_kinds:
+            load = os.getloadavg()[0]  # the machine may be shared: each run says how busy it was
             r = measure_floor(n_sensors, epochs, processes, serialized=f == "serialized", signed_sizes=signed,
                               merged=detect_in_rx)
             runs.append({"kind": f"floor_{f}" + ("_signed" if signed else ""), "epoch_ms_median": r["epoch_ms_median"],
-                         "epoch_ms_p90": r["epoch_ms_p90"], "discovery_s": r["discovery_s"]})
+                         "epoch_ms_p90": r["epoch_ms_p90"], "discovery_s": r["discovery_s"], "repetition": rep,
+                         "load_1min": load})
         for mode in modes:
+            load = os.getloadavg()[0]
             r = launch(Scenario(n_sensors=n_sensors, max_epochs=epochs),
                        LaunchOptions(lockstep=True, processes=processes, discovery_timeout=300.0,
                                      dds_profile="tuned", auth=mode == "on", detect_in_rx=detect_in_rx))
@@ -273,7 +278,7 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
             runs.append({"kind": f"auth_{mode}", "epoch_ms_median": t["epoch_ms_median"],
                          "epoch_ms_p90": t["epoch_ms_p90"], "cycle_ms_median": t["epoch_cycle_ms_median"], "discovery_s": t["discovery_s"],
                          "epochs": r["epochs"], "wall_s": r["wall_s"], "reason": r["reason"],
-                         "dds_profile": r["launch"]["dds_profile"]})
+                         "dds_profile": r["launch"]["dds_profile"], "repetition": rep, "load_1min": load})
 
     def median(kind: str, key: str = "epoch_ms_median") -> float | None:
         values = [r[key] for r in runs if r["kind"] == kind and r[key] is not None]
@@ -370,6 +375,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--floor", choices=("string", "serialized", "both"), default="both",
                    help="the floor publishes String objects, serialized bytes, or both (default)")
     p.add_argument("--repeat", type=int, default=1, help="interleaved repetitions of floors and missions")
+    p.add_argument("--rows", metavar="FILE", default=None,
+                   help="append the epoch report as one JSON line here (docs/sweeps/ros_ratio.jsonl)")
+    p.add_argument("--label", default="", help="--rows: what the row measured (e.g. the tree and its commit)")
     p.add_argument("--detect-in-rx", choices=("off", "on", "both"), default="off",
                    help="missions with launch --detect-in-rx (and floors of the same messages); the scaling "
                         "table takes both (a row each)")
@@ -408,8 +416,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     if args.detect_in_rx == "both":
         p.error("--detect-in-rx both: only with the scaling table (--sensors a list or --discovery)")
-    print(json.dumps(measure_ros_epoch(args.sensors, args.epochs, args.processes, auth=args.auth, floor=args.floor,
-                                       repeat=args.repeat, detect_in_rx=args.detect_in_rx == "on"), indent=1))
+    if args.rows is not None and not Path(args.rows).resolve().parent.is_dir():
+        p.error(f"--rows: the directory of {args.rows} does not exist")
+    report = measure_ros_epoch(args.sensors, args.epochs, args.processes, auth=args.auth, floor=args.floor,
+                               repeat=args.repeat, detect_in_rx=args.detect_in_rx == "on")
+    print(json.dumps(report, indent=1))
+    if args.rows is not None:
+        with open(args.rows, "a") as fh:
+            fh.write(json.dumps({"label": args.label, **report}) + "\n")
     return 0
 
 

@@ -87,3 +87,12 @@ def test_a_capped_mission_says_its_epochs_and_its_cap():
     assert _epochs(capped) == "70 (cap 60)"
     assert _epochs({**capped, "mission_epochs": 57, "mission_reached": True, "mission_reason": "reached"}) == "57"
     assert _epochs({"mission_epochs": 127, "mission_reached": True}) == "127"  # a row from before the cap was kept
+
+
+def test_rows_into_a_missing_directory_is_a_usage_error(capsys, tmp_path):
+    from world_sim.ros.bench import main
+
+    with pytest.raises(SystemExit) as info:
+        main(["--sensors", "150", "--rows", str(tmp_path / "no" / "rows.jsonl")])
+    assert info.value.code == 2
+    assert f"--rows: the directory of {tmp_path / 'no' / 'rows.jsonl'} does not exist" in capsys.readouterr().err

@@ -16,11 +16,12 @@ shadows_network.png    beyond the paper: one mission among discs, radio through 
 fig_tracking.png       noisy motion: open loop beside Kanayama's closed-loop tracker (beyond the paper)
 insiders_robust.png    success and path ratio with careful insiders, robust or not (docs/sweeps)
 ros_scaling.png        ROS discovery and lockstep epoch against N, per protocol, beside the floor (docs/sweeps)
+ros_ratio.png          N = 150 authenticated lockstep epoch beside its String floor, run by run (docs/sweeps)
 =====================  =====================================================================
 
 Modules: :mod:`.analyses` (what each figure shows, computed; :func:`make_figures`), :mod:`.insiders`
 (the careful-insiders table and figure, from the sweep CSVs), :mod:`.scaling` (the ROS scaling figure, from
-the bench's rows), :mod:`.network`
+the bench's rows), :mod:`.ratio` (the N = 150 ratio figure, from the bench's rows), :mod:`.network`
 (Fig. 2's frozen network), :mod:`.missions` (the missions behind Figs. 4-9, their plan calls recorded),
 :mod:`.drawing` (matplotlib), :mod:`.smoothing` (the density figure of ``rbf_smoothing``), :mod:`.cli` (the
 subcommand).

@@ -36,7 +36,7 @@ __all__ = ["FIGURES", "DEFAULT_OBSTACLES", "THETAS", "FigureSettings", "make_fig
 #: Figure names, in the paper's order, then those beyond the paper; each is written as ``<name>.png``.
 FIGURES = ("fig2_voronoi", "fig4_surfaces", "fig5_progress", "fig6_rrt", "fig7_rrt_obstacles",
            "fig8_theta", "fig9_ml_paths", "fig_tracking", "smoothing_density", "shadows_network", "targets_k",
-           "targets_speed", "insiders_robust", "ros_scaling")
+           "targets_speed", "insiders_robust", "ros_scaling", "ros_ratio")
 #: Obstacles of the tracking figure when the scenario has none (those of the tracking sweep, RESULTS).
 TRACKING_OBSTACLES = ((200.0, 130.0, 35.0), (300.0, 190.0, 30.0), (120.0, 60.0, 20.0))
 #: actuation_noise = odometry_noise of the tracking figure when the scenario sets neither.
@@ -363,6 +363,15 @@ def _insiders(out: Path, st: FigureSettings, data: dict) -> None:
     data["insiders_robust"] = [{k: v for k, v in s.items()} for s in summary]
 
 
+def _ratio(out: Path, st: FigureSettings, data: dict) -> None:
+    """The N = 150 authenticated epoch beside its String floor, from the bench's rows (docs/sweeps)."""
+    from world_sim.tools.figures.ratio import ROWS_FILE, load_ratio_rows, ratio_figure, ratio_series
+
+    series = ratio_series(load_ratio_rows(Path(st.sweeps) / ROWS_FILE))
+    ratio_figure(series, out / "ros_ratio.png")
+    data["ros_ratio"] = series
+
+
 def _scaling(out: Path, st: FigureSettings, data: dict) -> None:
     """From the ROS bench's rows (docs/sweeps): an hour of launches is the bench's work, not a figure's."""
     from world_sim.tools.figures.scaling import ROWS_FILE, load_scaling_rows, scaling_figure, scaling_series
@@ -442,5 +451,7 @@ def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | 
         timed("insiders_robust", lambda: _insiders(out, st, data))
     if "ros_scaling" in which:
         timed("ros_scaling", lambda: _scaling(out, st, data))
+    if "ros_ratio" in which:
+        timed("ros_ratio", lambda: _ratio(out, st, data))
     data["timings"]["missions"] = round(missions.wall_s, 3)
     return data

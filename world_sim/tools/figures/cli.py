@@ -35,10 +35,11 @@ def _check_sweeps(args: argparse.Namespace) -> None:
 
     from world_sim.tools.figures import targets as several
 
+    from world_sim.tools.figures.ratio import ROWS_FILE as RATIO_ROWS
     from world_sim.tools.figures.scaling import ROWS_FILE
 
     for name, csv_name in (("targets_k", several.K_SWEEP), ("targets_speed", several.SPEED_SWEEP),
-                           ("ros_scaling", ROWS_FILE)):
+                           ("ros_scaling", ROWS_FILE), ("ros_ratio", RATIO_ROWS)):
         path = Path(args.sweeps) / csv_name
         if (not args.only or name in args.only) and not path.is_file():
             raise CliError(f"--sweeps: {path} is missing ({name} is drawn from it; docs/RESULTS.md gives its "

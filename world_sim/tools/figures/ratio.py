@@ -1,0 +1,110 @@
+"""The N = 150 authenticated lockstep epoch beside its bare-rclpy String floor, run by run, per tree measured.
+
+Drawn from the rows ``python -m world_sim.ros_bench --sensors 150 --auth on --floor string --repeat 5 --rows
+docs/sweeps/ros_ratio.jsonl --label TREE`` appends (one JSON line per bench run:
+:func:`world_sim.ros.bench.measure_ros_epoch`'s report and its label); RESULTS §15 gives the commands and the
+load they ran under.
+
+    python -m world_sim.tools.figures.ratio [--rows docs/sweeps/ros_ratio.jsonl] [--out PNG]
+
+prints each row's runs and ratio and draws the figure (also ``swarmnav figures --only ros_ratio``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any, Sequence
+
+__all__ = ["ROWS_FILE", "GOAL", "load_ratio_rows", "ratio_series", "ratio_figure"]
+
+#: The rows' file in the sweeps directory.
+ROWS_FILE = "ros_ratio.jsonl"
+#: The issue's goal: the authenticated epoch at most this many times the String floor of the same messages.
+GOAL = 1.2
+_NEEDED = ("label", "runs", "mission_epoch_ms_auth_on", "floor_string_signed_epoch_ms")
+
+
+def load_ratio_rows(path: str | Path) -> list[dict[str, Any]]:
+    """The bench rows of ``path`` (JSON lines; blank lines skipped), each checked for the fields drawn."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"{path}: missing (see docs/RESULTS.md §15 for the bench command)")
+    rows = []
+    for number, line in enumerate(path.read_text().splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{path}:{number}: not JSON ({exc.msg})") from None
+        missing = [k for k in _NEEDED if not isinstance(row, dict) or k not in row]
+        if missing:
+            raise ValueError(f"{path}:{number}: missing {', '.join(missing)}")
+        rows.append(row)
+    if not rows:
+        raise ValueError(f"{path}: no rows")
+    return rows
+
+
+def ratio_series(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per row: its label, each repetition's mission span and String floor (signed sizes) medians in ms,
+    the medians of those, their ratio, and the 1-minute loads the runs started at."""
+    out = []
+    for r in rows:
+        mission = [run for run in r["runs"] if run["kind"] == "auth_on"]
+        floor = [run for run in r["runs"] if run["kind"] == "floor_string_signed"]
+        out.append({"label": r["label"], "mission_ms": [run["epoch_ms_median"] for run in mission],
+                    "floor_ms": [run["epoch_ms_median"] for run in floor],
+                    "mission_median_ms": r["mission_epoch_ms_auth_on"],
+                    "floor_median_ms": r["floor_string_signed_epoch_ms"],
+                    "ratio": r["mission_epoch_ms_auth_on"] / r["floor_string_signed_epoch_ms"],
+                    "loads": [run.get("load_1min") for run in r["runs"]]})
+    return out
+
+
+def ratio_figure(series: Sequence[dict[str, Any]], path: str | Path) -> None:
+    """One panel per row: each repetition's mission span (circles) and floor (squares), the medians (lines)
+    and the goal, ``GOAL`` x the floor's median (dashed)."""
+    from world_sim.tools.figures.drawing import plt, save_figure
+
+    fig, axes = plt.subplots(1, len(series), figsize=(4.2 * len(series), 4.0), sharey=True, squeeze=False)
+    for ax, s in zip(axes[0], series):
+        ax.plot(range(1, len(s["mission_ms"]) + 1), s["mission_ms"], "o", color="C0", label="mission span, signed")
+        ax.plot(range(1, len(s["floor_ms"]) + 1), s["floor_ms"], "s", color="C1",
+                label="String floor, signed sizes")
+        ax.axhline(s["mission_median_ms"], color="C0", lw=1)
+        ax.axhline(s["floor_median_ms"], color="C1", lw=1)
+        ax.axhline(GOAL * s["floor_median_ms"], color="k", ls="--", lw=1, label=f"goal: {GOAL} x floor")
+        ax.set_title(f"{s['label']}\nratio {s['ratio']:.2f}", fontsize=9)
+        ax.set_xlabel("repetition")
+        ax.grid(True, alpha=0.3)
+    axes[0][0].set_ylabel("epoch median, ms")
+    axes[0][0].legend(loc="upper left", fontsize=7)
+    fig.suptitle("N = 150 lockstep, authentication on, beside bare rclpy (2 shared cores; load in RESULTS §15)")
+    save_figure(fig, path)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m world_sim.tools.figures.ratio", description=__doc__.split("\n")[0])
+    p.add_argument("--rows", default=f"docs/sweeps/{ROWS_FILE}", help="the bench rows (JSON lines)")
+    p.add_argument("--out", default=None, metavar="PNG", help="also draw the figure here")
+    args = p.parse_args(argv)
+    try:
+        series = ratio_series(load_ratio_rows(args.rows))
+    except ValueError as exc:
+        print(f"ratio: {exc}", file=sys.stderr)
+        return 2
+    if args.out:
+        ratio_figure(series, args.out)
+    for s in series:
+        print(f"{s['label']}: mission " + ", ".join(f"{v:.1f}" for v in s["mission_ms"]) + " ms; floor "
+              + ", ".join(f"{v:.1f}" for v in s["floor_ms"]) + f" ms; medians {s['mission_median_ms']:.1f} / "
+              f"{s['floor_median_ms']:.1f} ms: ratio {s['ratio']:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
