@@ -50,6 +50,10 @@ def string_bytes(raw: bytes) -> bytes:
     msgs_json.MessageError
         If ``raw`` is not one (bad header, length or terminator).
     """
+    if len(raw) >= 9 and raw[:4] == _CDR_LE:  # what rclpy writes here, checked with one unpack: the same as below, sooner
+        n = _U32.unpack_from(raw, 4)[0]
+        if 0 < n and 0 <= len(raw) - 8 - n <= 3 and raw[7 + n] == 0:
+            return raw[8:7 + n]
     if len(raw) < 9 or raw[0] != 0 or raw[1] not in (0, 1, 6, 7):
         raise MessageError("message: not a serialized std_msgs/String (bad CDR header)")
     n = int.from_bytes(raw[4:8], "little" if raw[1] & 1 else "big")

@@ -368,10 +368,14 @@ def test_string_bytes_is_the_cdr_string_undecoded(text):
 
 @pytest.mark.parametrize("raw, match", [
     (b"", r"bad CDR header"), (b"\x00\x01\x00\x00\x09\x00\x00\x00abc\x00", r"bad string length"),
+    (b"\x00\x01\x00\x00\x01", r"bad CDR header"), (b"\x00\x01\x00\x00\x00\x00\x00\x00\x00", r"bad string length"),
+    (b"\x00\x01\x00\x00\x01\x00\x00\x00a\x00\x00\x00\x00\x00", r"bad string length"),
 ])
 def test_string_bytes_refuses_what_from_cdr_refuses(raw, match):
     with pytest.raises(MessageError, match=match):
         string_bytes(raw)
+    with pytest.raises(MessageError, match=match):
+        from_cdr(raw)
 
 
 def _signed_by_hand(body: str, epoch: int = 7, nonce: str = "ab", sender: str = "s") -> str:
