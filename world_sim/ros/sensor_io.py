@@ -116,10 +116,9 @@ class SensorChannels:
     def _tx_callback(self, i: int) -> Callable[[bytes | String], None]:
         topic = self._tx_topic[i]
         wire = self.wire
-        decode, max_epoch = wire.decode, self._max_epoch if wire.signed else (lambda: None)
 
         def on_tx(msg: bytes | String) -> None:
-            m = decode(topic, "belief", msg, max_epoch=max_epoch())
+            m = wire.decode(topic, "belief", msg, max_epoch=self._max_epoch() if wire.signed else None)
             if m is None:
                 return
             if m["sender"] != i:
