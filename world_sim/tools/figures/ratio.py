@@ -14,11 +14,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import statistics
 import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-__all__ = ["ROWS_FILE", "GOAL", "load_ratio_rows", "ratio_series", "ratio_figure"]
+__all__ = ["ROWS_FILE", "GOAL", "load_ratio_rows", "ratio_series", "ratio_figure", "median_interval", "pooled"]
 
 #: The rows' file in the sweeps directory.
 ROWS_FILE = "ros_ratio.jsonl"
@@ -61,8 +63,40 @@ def ratio_series(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                     "mission_median_ms": r["mission_epoch_ms_auth_on"],
                     "floor_median_ms": r["floor_string_signed_epoch_ms"],
                     "ratio": r["mission_epoch_ms_auth_on"] / r["floor_string_signed_epoch_ms"],
-                    "loads": [run.get("load_1min") for run in r["runs"]]})
+                    "loads": [run.get("load_1min") for run in r["runs"]],
+                    # Floor and mission of one repetition ran back to back: their ratio is the paired figure.
+                    "repetition_ratios": [m["epoch_ms_median"] / f["epoch_ms_median"] for m, f in zip(mission, floor)]})
     return out
+
+
+def median_interval(values: Sequence[float]) -> tuple[float, float, float]:
+    """An order-statistic interval of the median of ``values``: (low, high, coverage).
+
+    The widest-but-one pair of order statistics (x_(k), x_(n+1-k)) whose coverage, 1 - 2 P(Bin(n, 1/2) < k), is
+    at least 95 %; with fewer than 6 values none is, and the range (k = 1) is given with its coverage
+    (5 values: 93.75 %).
+    """
+    if len(values) < 2:
+        raise ValueError(f"values: expected at least 2, got {len(values)}")
+    x, n = sorted(values), len(values)
+    below = [math.comb(n, j) / 2 ** n for j in range(n + 1)]
+    k = 1
+    while sum(below[:k + 1]) * 2 <= 0.05:  # P(X <= k) small enough: the next pair inward still covers 95 %
+        k += 1
+    return x[k - 1], x[n - k], 1.0 - 2.0 * sum(below[:k])
+
+
+def pooled(series: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Per tree (a row's label up to its first comma): every repetition's ratio, their median and interval."""
+    out: dict[str, list[float]] = {}
+    for s in series:
+        out.setdefault(s["label"].split(",")[0], []).extend(s["repetition_ratios"])
+    result = {}
+    for tree, ratios in out.items():
+        lo, hi, cover = median_interval(ratios) if len(ratios) >= 2 else (math.nan, math.nan, math.nan)
+        result[tree] = {"ratios": ratios, "median": statistics.median(ratios), "low": lo, "high": hi,
+                        "coverage": cover}
+    return result
 
 
 def ratio_figure(series: Sequence[dict[str, Any]], path: str | Path) -> None:
@@ -106,6 +140,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{s['label']}: mission " + ", ".join(f"{v:.1f}" for v in s["mission_ms"]) + " ms; floor "
               + ", ".join(f"{v:.1f}" for v in s["floor_ms"]) + f" ms; medians {s['mission_median_ms']:.1f} / "
               f"{s['floor_median_ms']:.1f} ms: ratio {s['ratio']:.2f}")
+    for tree, p in pooled(series).items():
+        print(f"{tree}: {len(p['ratios'])} repetitions, ratio per repetition (mission / floor run back to back) "
+              f"median {p['median']:.2f}, {100 * p['coverage']:.1f} % interval {p['low']:.2f}-{p['high']:.2f}")
     return 0
 
 

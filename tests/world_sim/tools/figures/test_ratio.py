@@ -44,7 +44,29 @@ def test_the_command_prints_each_row_and_says_what_is_wrong(tmp_path, capsys):
     (tmp_path / "rows.jsonl").write_text(json.dumps(_row("tree", [25.0, 27.0], [20.0, 20.0])) + "\n")
     assert main(["--rows", str(tmp_path / "rows.jsonl"), "--out", str(tmp_path / "f.png")]) == 0
     assert capsys.readouterr().out == ("tree: mission 25.0, 27.0 ms; floor 20.0, 20.0 ms; medians 27.0 / 20.0 ms: "
-                                       "ratio 1.35\n")
+                                       "ratio 1.35\ntree: 2 repetitions, ratio per repetition (mission / floor run "
+                                       "back to back) median 1.30, 50.0 % interval 1.25-1.35\n")
     assert main(["--rows", str(tmp_path / "none.jsonl")]) == 2
     assert capsys.readouterr().err == (f"ratio: {tmp_path / 'none.jsonl'}: missing (see docs/RESULTS.md §15 for "
                                        "the bench command)\n")
+
+
+def test_the_median_interval_is_the_order_statistics_that_cover_95_percent():
+    from world_sim.tools.figures.ratio import median_interval
+
+    assert median_interval([5.0, 1.0, 3.0, 2.0, 4.0]) == (1.0, 5.0, 1 - 2 / 32)  # 5 values: the range, 93.75 %
+    lo, hi, cover = median_interval([float(v) for v in range(1, 16)])  # 15 values: ranks 4 and 12
+    assert (lo, hi) == (4.0, 12.0) and 0.95 <= cover < 0.99
+    with pytest.raises(ValueError, match=r"^values: expected at least 2, got 1$"):
+        median_interval([1.0])
+
+
+def test_repetitions_pool_per_tree_across_rounds():
+    from world_sim.tools.figures.ratio import pooled
+
+    rows = [_row("main (abc), round 1", [30.0, 33.0], [20.0, 22.0]), _row("main (abc), round 2", [24.0], [20.0]),
+            _row("tree (def), round 1", [21.0, 22.0], [20.0, 20.0])]
+    got = pooled(ratio_series(rows))
+    assert list(got) == ["main (abc)", "tree (def)"]
+    assert got["main (abc)"]["ratios"] == [1.5, 1.5, 1.2] and got["main (abc)"]["median"] == 1.5
+    assert got["tree (def)"]["ratios"] == [1.05, 1.1]
