@@ -50,7 +50,7 @@ def string_bytes(raw: bytes) -> bytes:
     msgs_json.MessageError
         If ``raw`` is not one (bad header, length or terminator).
     """
-    if len(raw) >= 9 and raw[:4] == _CDR_LE:  # what rclpy writes here, checked with one unpack: the same as below, sooner
+    if len(raw) >= 9 and raw[:4] == _CDR_LE:  # what rclpy writes here, in one unpack: as below, sooner
         n = _U32.unpack_from(raw, 4)[0]
         if 0 < n and 0 <= len(raw) - 8 - n <= 3 and raw[7 + n] == 0:
             return raw[8:7 + n]

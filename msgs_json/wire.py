@@ -20,9 +20,9 @@ The wire format is exactly that of :func:`msgs_json.auth.sign` / :func:`msgs_jso
   object and holds no second ``"auth"``, the MAC matches the received text less its ``mac`` field, the
   payload passes the fast check and it is not a replay. The path reads the CDR string as bytes
   (:func:`msgs_json.cdr.string_bytes`: parsed, matched and hashed without decoding it to a str or
-  encoding it back) and takes ``auth`` from the parse (no second key, so the parse's is the head's). The MAC is checked over the bytes as received rather than over a re-formatted
-  payload: sign() MACs the canonical text and an honest sender's text *is* that text, so the two inputs
-  are the same bytes — and re-formatting every belief of an rx cost more than the hash. Only a key
+  encoding it back) and takes ``auth`` from the parse (no second key, so the parse's is the head's).
+  The MAC is checked over the bytes as received rather than over a re-formatted payload: sign() MACs
+  the canonical text and an honest sender's text *is* that text, so the two inputs are the same bytes — and re-formatting every belief of an rx cost more than the hash. Only a key
   holder can make a text whose own bytes verify but which is not canonical; the fast path accepts it
   (the strict path would call it forged), which admits nothing such a sender could not sign canonically.
 - *decode*, plain (no key): accepted on the fast path only if the text is the canonical serialisation of
