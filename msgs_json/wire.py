@@ -22,9 +22,10 @@ The wire format is exactly that of :func:`msgs_json.auth.sign` / :func:`msgs_jso
   (:func:`msgs_json.cdr.string_bytes`: parsed, matched and hashed without decoding it to a str or
   encoding it back) and takes ``auth`` from the parse (no second key, so the parse's is the head's).
   The MAC is checked over the bytes as received rather than over a re-formatted payload: sign() MACs
-  the canonical text and an honest sender's text *is* that text, so the two inputs are the same bytes — and re-formatting every belief of an rx cost more than the hash. Only a key
-  holder can make a text whose own bytes verify but which is not canonical; the fast path accepts it
-  (the strict path would call it forged), which admits nothing such a sender could not sign canonically.
+  the canonical text and an honest sender's text *is* that text, so the two inputs are the same bytes —
+  and re-formatting every belief of an rx cost more than the hash. Only a key holder can make a text
+  whose own bytes verify but which is not canonical; the fast path accepts it (the strict path would
+  call it forged), which admits nothing such a sender could not sign canonically.
 - *decode*, plain (no key): accepted on the fast path only if the text is the canonical serialisation of
   what it parses to (so no NaN, no duplicate keys, no re-formatting) and passes the fast check.
 
