@@ -114,9 +114,10 @@ def ratio_figure(series: Sequence[dict[str, Any]], path: str | Path) -> None:
         ax.axhline(GOAL * s["floor_median_ms"], color="k", ls="--", lw=1, label=f"goal: {GOAL} x floor")
         ax.set_title(f"{s['label']}: ratio {s['ratio']:.2f}", fontsize=9)
         ax.set_xticks(range(1, max(len(s["mission_ms"]), len(s["floor_ms"]), 1) + 1))
-        ax.set_ylim(bottom=0)
         ax.set_xlabel("repetition")
         ax.grid(True, alpha=0.3)
+    top = max(v for s in series for v in [*s["mission_ms"], *s["floor_ms"], GOAL * s["floor_median_ms"]])
+    axes[0][0].set_ylim(0, 1.1 * top)  # shared: every point of every panel in view
     axes[0][0].set_ylabel("epoch median, ms")
     axes[0][0].legend(loc="upper left", fontsize=7)
     fig.suptitle("N = 150 lockstep epoch, signed, beside bare rclpy (2 shared cores; load: RESULTS §15)", fontsize=10)
