@@ -17,7 +17,9 @@ Mission: ``swarmnav launch --lockstep`` of the same N for ``epochs`` epochs, wit
 epoch's rx/detect to receiving its last tx (decision points and start-up excluded), so both numbers time
 the same span. Beside it, the *cycle*: start to start of consecutive epochs within a leg, which adds
 what the world does per epoch outside that span (physics, formatting the bodies, the trace). ``--repeat`` runs floors and missions that many times, interleaved, and reports every run
-and the median of the runs' medians (the machine's load varies between runs).
+(with its repetition and the 1-minute load at its start) and the median of the runs' medians (the machine's
+load varies between runs). ``--rows FILE`` appends the report as one JSON line (``--label`` names the tree
+it measured): the rows of ``swarmnav figures --only ros_ratio``.
 
     python -m world_sim.ros.bench --sensors 150 --epochs 60 --processes 2 --auth both --floor both --repeat 3
 
@@ -237,7 +239,9 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
         repetitions of each run's median), ``ratio_auth_<on|off>_to_<floor>``; with signed missions also
         ``floor_<floor>_signed_epoch_ms`` (floors of the signed messages' sizes) and
         ``ratio_auth_on_to_<floor>_signed``; ``mission_cycle_ms_auth_<on|off>``; every run under ``runs``;
-        ``mission_epoch_ms`` / ``floor_epoch_ms`` / ``ratio`` are those of the first mode of each.
+        ``mission_epoch_ms`` / ``floor_epoch_ms`` / ``ratio`` are those of the first mode of each; what ran:
+        ``floor_epochs``, ``mission_max_epochs`` and ``mission_epochs`` (each mission's epochs, in run order:
+        ``max_epochs`` is checked at decision points, so a mission may run a few more).
     """
     from world_sim.ros.launcher import LaunchOptions, launch, use_tuned_dds_profile
     from world_sim.sim.scenario import Scenario
@@ -255,13 +259,16 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
     runs: list[dict[str, Any]] = []
     # Signed missions send bigger messages: beside them, floors of those sizes too ("floor_<f>_signed").
     floor_kinds = [(f, False) for f in floors] + ([(f, True) for f in floors] if "on" in modes else [])
-    for _ in range(repeat):
+    for rep in range(repeat):
         for f, signed in floor_kinds:
+            load = os.getloadavg()[0]  # the machine may be shared: each run says how busy it was
             r = measure_floor(n_sensors, epochs, processes, serialized=f == "serialized", signed_sizes=signed,
                               merged=detect_in_rx)
             runs.append({"kind": f"floor_{f}" + ("_signed" if signed else ""), "epoch_ms_median": r["epoch_ms_median"],
-                         "epoch_ms_p90": r["epoch_ms_p90"], "discovery_s": r["discovery_s"]})
+                         "epoch_ms_p90": r["epoch_ms_p90"], "discovery_s": r["discovery_s"], "repetition": rep,
+                         "load_1min": load})
         for mode in modes:
+            load = os.getloadavg()[0]
             r = launch(Scenario(n_sensors=n_sensors, max_epochs=epochs),
                        LaunchOptions(lockstep=True, processes=processes, discovery_timeout=300.0,
                                      dds_profile="tuned", auth=mode == "on", detect_in_rx=detect_in_rx))
@@ -271,14 +278,17 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
             runs.append({"kind": f"auth_{mode}", "epoch_ms_median": t["epoch_ms_median"],
                          "epoch_ms_p90": t["epoch_ms_p90"], "cycle_ms_median": t["epoch_cycle_ms_median"], "discovery_s": t["discovery_s"],
                          "epochs": r["epochs"], "wall_s": r["wall_s"], "reason": r["reason"],
-                         "dds_profile": r["launch"]["dds_profile"]})
+                         "dds_profile": r["launch"]["dds_profile"], "repetition": rep, "load_1min": load})
 
     def median(kind: str, key: str = "epoch_ms_median") -> float | None:
         values = [r[key] for r in runs if r["kind"] == kind and r[key] is not None]
         return float(np.median(values)) if values else None  # no cycle in a mission without a leg
 
+    # What ran: the floors ``epochs`` epochs each; the missions under max_epochs = ``epochs``, which the
+    # mission checks at its decision points (the leg in progress runs to its end: N = 150, 60 -> 70 epochs).
     out: dict[str, Any] = {"n_sensors": n_sensors, "epochs": epochs, "processes": processes, "repeat": repeat,
-                           "detect_in_rx": detect_in_rx}
+                           "detect_in_rx": detect_in_rx, "floor_epochs": epochs, "mission_max_epochs": epochs,
+                           "mission_epochs": [r["epochs"] for r in runs if "epochs" in r]}
     for f, signed in floor_kinds:
         kind = f"floor_{f}" + ("_signed" if signed else "")
         out[f"{kind}_epoch_ms"] = median(kind)
@@ -354,14 +364,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--floor-max", type=int, default=None, metavar="N",
                    help="the scaling table: no floor above N sensors (its hub of 3N endpoints is slow to set up)")
     p.add_argument("--max-epochs", type=int, default=600,
-                   help="the scaling table's missions: max_epochs (default 600, the scenario's)")
-    p.add_argument("--epochs", type=int, default=60)
+                   help="the scaling table's missions: max_epochs (default 600, the scenario's; checked at "
+                        "decision points, so a capped mission may run a few epochs more)")
+    p.add_argument("--epochs", type=int, default=60,
+                   help="epochs of each floor, and the missions' max_epochs (checked at decision points: a "
+                        "mission may run a few more, which the report gives as mission_epochs)")
     p.add_argument("--processes", type=int, default=2)
     p.add_argument("--auth", choices=("on", "off", "both"), default="both",
                    help="missions with signed messages, unsigned, or both (default)")
     p.add_argument("--floor", choices=("string", "serialized", "both"), default="both",
                    help="the floor publishes String objects, serialized bytes, or both (default)")
     p.add_argument("--repeat", type=int, default=1, help="interleaved repetitions of floors and missions")
+    p.add_argument("--rows", metavar="FILE", default=None,
+                   help="append the epoch report as one JSON line here (docs/sweeps/ros_ratio.jsonl)")
+    p.add_argument("--label", default="", help="--rows: what the row measured (e.g. the tree and its commit)")
     p.add_argument("--detect-in-rx", choices=("off", "on", "both"), default="off",
                    help="missions with launch --detect-in-rx (and floors of the same messages); the scaling "
                         "table takes both (a row each)")
@@ -400,8 +416,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     if args.detect_in_rx == "both":
         p.error("--detect-in-rx both: only with the scaling table (--sensors a list or --discovery)")
-    print(json.dumps(measure_ros_epoch(args.sensors, args.epochs, args.processes, auth=args.auth, floor=args.floor,
-                                       repeat=args.repeat, detect_in_rx=args.detect_in_rx == "on"), indent=1))
+    if args.rows is not None and not Path(args.rows).resolve().parent.is_dir():
+        p.error(f"--rows: the directory of {args.rows} does not exist")
+    report = measure_ros_epoch(args.sensors, args.epochs, args.processes, auth=args.auth, floor=args.floor,
+                               repeat=args.repeat, detect_in_rx=args.detect_in_rx == "on")
+    print(json.dumps(report, indent=1))
+    if args.rows is not None:
+        with open(args.rows, "a") as fh:
+            fh.write(json.dumps({"label": args.label, **report}) + "\n")
     return 0
 
 
