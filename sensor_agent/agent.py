@@ -14,7 +14,7 @@ from typing import Mapping
 import numpy as np
 
 from sensor_agent.gossip import PLAUSIBILITY_SLACK, beta_of
-from sensor_agent.trust import DETECTION_MEMORY, second_source_ok, sparse_listener
+from sensor_agent.trust import DETECTION_MEMORY, grounded_claims, second_source_ok, sparse_listener
 
 __all__ = ["SensorBelief"]
 
@@ -85,9 +85,9 @@ class SensorBelief:
             senders = senders[: self.d_bar]
         own = self.belief
         if self.robust:
-            senders = self._second_sourced(senders, received, own, detected)
+            senders, grounded = self._second_sourced(senders, received, own, detected)
             bound = ((1.0 - self.theta) * self.credible_max + self.theta) * (1.0 + PLAUSIBILITY_SLACK)
-            plausible = [s for s in senders if received[s] <= bound]
+            plausible = [s for s in senders if s in grounded or received[s] <= bound]
             self.rejected_implausible += len(senders) - len(plausible)
             senders = plausible
             self.credible_max = max([own] + [float(received[s]) for s in senders])
@@ -107,9 +107,10 @@ class SensorBelief:
         return self.belief
 
     def _second_sourced(self, senders: list[int], received: Mapping[int, float], own: float,
-                        detected: bool) -> list[int]:
-        """The senders that pass :func:`sensor_agent.trust.second_source_ok` (this sensor as a one-row network);
-        exempt when it detected lately or is a sparse listener (:func:`sensor_agent.trust.sparse_listener`)."""
+                        detected: bool) -> tuple[list[int], set[int]]:
+        """The senders that pass :func:`sensor_agent.trust.second_source_ok` (this sensor as a one-row network;
+        exempt when it detected lately or is a sparse listener, :func:`sensor_agent.trust.sparse_listener`), and
+        those of them that are grounded (:func:`sensor_agent.trust.grounded_claims`: free of the rate bound)."""
         epoch = self.epoch + 1
         if detected:
             self.last_detection = epoch
@@ -117,7 +118,8 @@ class SensorBelief:
         near = self.last_detection is not None and epoch - self.last_detection < DETECTION_MEMORY
         near = near or bool(sparse_listener(self.heard_total, epoch))
         heard = np.array([float(received[s]) for s in senders])
-        ok = second_source_ok(heard, np.zeros(len(senders), dtype=np.intp), np.array([own]), np.array([near]),
-                              theta=self.theta, d_bar=self.d_bar)
+        rows = np.zeros(len(senders), dtype=np.intp)
+        ok = second_source_ok(heard, rows, np.array([own]), np.array([near]), theta=self.theta, d_bar=self.d_bar)
+        grounded = grounded_claims(heard, rows, np.array([own]), theta=self.theta, d_bar=self.d_bar)
         self.rejected_implausible += len(senders) - int(np.count_nonzero(ok))
-        return [s for s, keep in zip(senders, ok) if keep]
+        return [s for s, keep in zip(senders, ok) if keep], {s for s, g in zip(senders, ok & grounded) if g}

@@ -308,7 +308,7 @@ def _gossip_channels(belief: np.ndarray, detected: np.ndarray, adjacency: sp.csr
 
 
 def plausible_links(belief: np.ndarray, adjacency: sp.csr_matrix | Links, credible_max: np.ndarray, *,
-                    theta: float) -> tuple[sp.csr_matrix | Links, np.ndarray, int]:
+                    theta: float, free: np.ndarray | None = None) -> tuple[sp.csr_matrix | Links, np.ndarray, int]:
     """The robust option: drop the beliefs that a sensor's neighbourhood cannot explain.
 
     Under Algorithm 1 a belief rises by at most theta per epoch above (1 - theta) times the highest belief
@@ -325,6 +325,9 @@ def plausible_links(belief: np.ndarray, adjacency: sp.csr_matrix | Links, credib
     adjacency : csr_matrix or Links, shape (N, N)
     credible_max : ndarray, shape (N,)
         Per receiver, from the previous epoch (zeros at the start).
+    free : ndarray of bool, shape (nnz,), optional
+        Links exempt from the bound, in the adjacency's order (the grounded claims of
+        :func:`sensor_agent.trust.grounded_claims`); they still count in the next ``credible_max``.
 
     Returns
     -------
@@ -345,6 +348,11 @@ def plausible_links(belief: np.ndarray, adjacency: sp.csr_matrix | Links, credib
         cols = adj.indices
     bound = (1.0 - theta) * credible_max + theta
     ok = belief[cols] <= bound[rows] * (1.0 + PLAUSIBILITY_SLACK)
+    if free is not None:
+        free = np.asarray(free, dtype=bool)
+        if free.shape != ok.shape:
+            raise ValueError(f"free: expected shape {ok.shape}, got {free.shape}")
+        ok |= free
     kept_rows, kept_cols = rows[ok], cols[ok]
     new_max = belief.copy()
     np.maximum.at(new_max, kept_rows, belief[kept_cols])

@@ -30,8 +30,8 @@ import numpy as np
 
 from sensor_agent.gossip import Links
 
-__all__ = ["DETECTION_MEMORY", "SPARSE_HEARING", "sparse_listener", "rho_star", "corroboration_ratio", "second_source_ok", "second_sourced_links",
-           "clipped_beliefs"]
+__all__ = ["DETECTION_MEMORY", "SPARSE_HEARING", "sparse_listener", "rho_star", "corroboration_ratio", "second_source_ok", "grounded_claims",
+           "second_sourced_links", "clipped_beliefs"]
 
 #: Epochs after its own detection during which a sensor counts as near the target (exempt from the rule).
 DETECTION_MEMORY = 10
@@ -105,36 +105,79 @@ def second_source_ok(heard: np.ndarray, rows: np.ndarray, own: np.ndarray, near_
     -------
     ndarray of bool, shape (M,)
     """
-    heard = np.asarray(heard, dtype=float)
-    rows = np.asarray(rows, dtype=np.intp)
-    own = np.asarray(own, dtype=float)
+    heard, rows, own = _check_claims(heard, rows, own)
     near_target = np.asarray(near_target, dtype=bool)
-    if heard.ndim != 1 or rows.shape != heard.shape:
-        raise ValueError(f"rows: expected shape {heard.shape}, got {rows.shape}")
-    if own.ndim != 1 or near_target.shape != own.shape:
+    if near_target.shape != own.shape:
         raise ValueError(f"near_target: expected shape {own.shape}, got {near_target.shape}")
-    if rows.size and (rows.min() < 0 or rows.max() >= own.shape[0] or (np.diff(rows) < 0).any()):
-        raise ValueError(f"rows: must be ascending receivers in [0, {own.shape[0]})")
-    n = own.shape[0]
-    top = np.full(n, -1.0)
-    np.maximum.at(top, rows, heard)
-    # The first link of each row holding its top claim stands for it; every other link of the row has the top
-    # as an "other" claim. Ties make both the same value, so which one is first does not matter.
-    at_top = np.flatnonzero(heard == top[rows])
-    first = np.zeros(heard.shape, dtype=bool)
-    if at_top.size:
-        r = rows[at_top]
-        first[at_top[np.concatenate([[True], r[1:] != r[:-1]])]] = True
-    second = np.full(n, -1.0)
-    np.maximum.at(second, rows, np.where(first, -1.0, heard))
-    others = np.where(first, second[rows], top[rows])
-    bound = np.maximum(own[rows], others) / rho_star(theta, d_bar)
+    a1, _ = _top_others(heard, rows, own.shape[0])
+    bound = np.maximum(own[rows], a1) / rho_star(theta, d_bar)
     return near_target[rows] | (heard <= bound * (1.0 + _SLACK))
 
 
+def _check_claims(heard: np.ndarray, rows: np.ndarray, own: np.ndarray) -> tuple[np.ndarray, ...]:
+    heard = np.asarray(heard, dtype=float)
+    rows = np.asarray(rows, dtype=np.intp)
+    own = np.asarray(own, dtype=float)
+    if heard.ndim != 1 or rows.shape != heard.shape:
+        raise ValueError(f"rows: expected shape {heard.shape}, got {rows.shape}")
+    if own.ndim != 1:
+        raise ValueError(f"own: expected shape (N,), got {own.shape}")
+    if rows.size and (rows.min() < 0 or rows.max() >= own.shape[0] or (np.diff(rows) < 0).any()):
+        raise ValueError(f"rows: must be ascending receivers in [0, {own.shape[0]})")
+    return heard, rows, own
+
+
+def _top_others(heard: np.ndarray, rows: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per claim, the highest and second-highest claim of the *other* links of its row (-1 where none),
+    shape (M,) each. Ties are broken by link position; tied values are equal, so which link wins does not matter."""
+    order = np.lexsort((-heard, rows))  # by row, then by claim descending
+    start = np.searchsorted(rows, np.arange(n))
+    rank = np.empty(rows.size, dtype=np.intp)
+    rank[order] = np.arange(rows.size) - start[rows[order]]
+    tops = np.full((n, 3), -1.0)
+    best = rank < 3
+    tops[rows[best], rank[best]] = heard[best]
+    t = tops[rows]
+    a1 = np.where(rank == 0, t[:, 1], t[:, 0])
+    a2 = np.where(rank <= 1, t[:, 2], t[:, 1])
+    return a1, a2
+
+
+def grounded_claims(heard: np.ndarray, rows: np.ndarray, own: np.ndarray, *, theta: float, d_bar: int
+                    ) -> np.ndarray:
+    """Which claims have a second source that is itself explained without them (free of the rate bound).
+
+    A claim c is grounded at its receiver if ``c <= g``, or if ``c <= a1 / rho*`` and ``a1 <= g``, where
+    ``a1 >= a2`` are the two highest claims of the receiver's *other* links and ``g = max(own, a2) / rho*``:
+    its second source is the receiver's own belief, or a claim that a third value (or the receiver's own
+    belief) explains in turn. Two claims that stand together above everything else their receiver hears (two
+    liars sharing a receiver, or an honest detector and its one believer) are not grounded; they keep the
+    rate bound of :func:`sensor_agent.gossip.plausible_links`, and every other claim is free of it.
+
+    Parameters
+    ----------
+    heard : ndarray, shape (M,)
+        The claims received, one per link.
+    rows : ndarray of int, shape (M,)
+        The receiver of each claim, ascending.
+    own : ndarray, shape (N,)
+        Each receiver's own belief of the previous epoch.
+
+    Returns
+    -------
+    ndarray of bool, shape (M,)
+    """
+    heard, rows, own = _check_claims(heard, rows, own)
+    scale = 1.0 / rho_star(theta, d_bar)  # validates theta and d_bar
+    a1, a2 = _top_others(heard, rows, own.shape[0])
+    ground = np.maximum(own[rows], a2) * scale * (1.0 + _SLACK)
+    return (heard <= ground) | ((heard <= a1 * scale * (1.0 + _SLACK)) & (a1 <= ground))
+
+
 def second_sourced_links(belief: np.ndarray, links: Links, near_target: np.ndarray, *, theta: float,
-                         d_bar: int) -> tuple[Links, int]:
-    """The links of an epoch whose claims pass :func:`second_source_ok`, and how many did not.
+                         d_bar: int) -> tuple[Links, np.ndarray, int]:
+    """The links of an epoch whose claims pass :func:`second_source_ok`, which of them are grounded, and how
+    many did not pass.
 
     Parameters
     ----------
@@ -142,17 +185,26 @@ def second_sourced_links(belief: np.ndarray, links: Links, near_target: np.ndarr
         The claims of the previous epoch (each receiver's own belief among them).
     links : Links, shape (N, N)
     near_target : ndarray of bool, shape (N,)
+
+    Returns
+    -------
+    kept : Links, shape (N, N)
+    grounded : ndarray of bool, shape (kept.nnz,)
+        Per kept link, :func:`grounded_claims` over every claim heard (free of the rate bound).
+    rejected : int
     """
     belief = np.asarray(belief, dtype=float)
     if not isinstance(links, Links) or links.n != belief.shape[0]:
         raise ValueError(f"links: expected Links of {belief.shape[0]} sensors")
-    ok = second_source_ok(belief[links.indices], links.rows, belief, near_target, theta=theta, d_bar=d_bar)
+    heard = belief[links.indices]
+    ok = second_source_ok(heard, links.rows, belief, near_target, theta=theta, d_bar=d_bar)
+    grounded = grounded_claims(heard, links.rows, belief, theta=theta, d_bar=d_bar)[ok]
     rows, cols = links.rows[ok], links.indices[ok]
     degree = np.bincount(rows, minlength=links.n)
     # A subset of sorted rows stays sorted, and no longer than the rows it came from.
     kept = Links(np.concatenate([[0], np.cumsum(degree)]), cols, rows=rows, degree=degree, check=False,
                  degree_bound=links.degree_bound)
-    return kept, int(links.nnz - rows.size)
+    return kept, grounded, int(links.nnz - rows.size)
 
 
 def clipped_beliefs(points: np.ndarray, beliefs: np.ndarray, *, theta: float, d_bar: int, sensor_range: float

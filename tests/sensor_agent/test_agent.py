@@ -93,7 +93,7 @@ def test_bad_received_belief_is_rejected_and_state_kept(value):
 @settings(max_examples=20, deadline=None)
 def test_robust_agents_equal_the_vectorised_rules_bit_for_bit(seed, theta, mode):
     """N agents, insiders among them, are the in-process swarm's pipeline: second source (with its
-    exemptions, sparse listeners among them), rate bound, gossip."""
+    exemptions, sparse listeners among them), rate bound (grounded claims free of it), gossip."""
     rng = np.random.default_rng(seed)
     n, d_bar = 40, 6
     liars = [7, 8]
@@ -112,8 +112,8 @@ def test_robust_agents_equal_the_vectorised_rules_bit_for_bit(seed, theta, mode)
         last[chi] = k
         heard += adj.degree
         exempt = (k - last < DETECTION_MEMORY) | sparse_listener(heard, k)
-        kept, dropped = second_sourced_links(belief, adj, exempt, theta=theta, d_bar=d_bar)
-        kept, cmax, r = plausible_links(belief, kept, cmax, theta=theta)
+        kept, grounded, dropped = second_sourced_links(belief, adj, exempt, theta=theta, d_bar=d_bar)
+        kept, cmax, r = plausible_links(belief, kept, cmax, theta=theta, free=grounded)
         rejected += dropped + r
         new = gossip_step(belief, chi, kept, theta=theta, d_bar=d_bar)
         for i, agent in enumerate(agents):

@@ -301,3 +301,15 @@ def test_channels_are_checked_like_one():
         gossip_step(np.zeros((10, 2)), np.zeros(10, bool), adj, theta=0.1, d_bar=3)
     with pytest.raises(ValueError, match=r"adjacency: expected shape \(9, 9\), got \(10, 10\)"):
         gossip_step(np.zeros((9, 2)), np.zeros((9, 2), bool), adj, theta=0.1, d_bar=3)
+
+
+def test_free_links_skip_the_bound_and_raise_the_credible_max():
+    # 0 <- 1 (0.9, above the bound), 0 <- 2 (0.05): freeing the first keeps it and lifts 0's credible max.
+    links = Links(np.array([0, 2, 2, 2]), np.array([1, 2]))
+    belief, cmax = np.array([0.0, 0.9, 0.05]), np.zeros(3)
+    kept, new_max, rejected = plausible_links(belief, links, cmax, theta=0.02)
+    assert (kept.indices.tolist(), rejected, new_max[0]) == ([], 2, 0.0)
+    kept, new_max, rejected = plausible_links(belief, links, cmax, theta=0.02, free=np.array([True, False]))
+    assert (kept.indices.tolist(), rejected, new_max[0]) == ([1], 1, 0.9)
+    with pytest.raises(ValueError, match=r"free: expected shape \(2,\), got \(1,\)"):
+        plausible_links(belief, links, cmax, theta=0.02, free=np.array([True]))

@@ -5,8 +5,8 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from sensor_agent.gossip import Links
-from sensor_agent.trust import (SPARSE_HEARING, clipped_beliefs, corroboration_ratio, rho_star, second_source_ok,
-                                second_sourced_links, sparse_listener)
+from sensor_agent.trust import (SPARSE_HEARING, clipped_beliefs, corroboration_ratio, grounded_claims, rho_star,
+                                second_source_ok, second_sourced_links, sparse_listener)
 
 
 def test_rho_star_is_the_steady_share_of_a_listener():
@@ -47,12 +47,62 @@ def test_rows_are_judged_apart_and_the_links_keep_their_order():
     # 0 <- 1, 2 ; 1 <- 0 ; 2 <- 0, 1
     links = Links(np.array([0, 2, 3, 5]), np.array([1, 2, 0, 0, 1]))
     belief = np.array([0.0, 0.8, 0.0])
-    kept, dropped = second_sourced_links(belief, links, np.zeros(3, dtype=bool), theta=0.02, d_bar=10)
-    # Sensor 1's lone 0.8 is dropped by 0 and by 2 (nobody else believes it); the zeros pass.
+    kept, grounded, dropped = second_sourced_links(belief, links, np.zeros(3, dtype=bool), theta=0.02, d_bar=10)
+    # Sensor 1's lone 0.8 is dropped by 0 and by 2 (nobody else believes it); the zeros pass, grounded.
     assert dropped == 2
+    assert grounded.tolist() == [True, True, True]
     assert_array_equal(kept.indptr, [0, 1, 2, 3])
     assert_array_equal(kept.indices, [2, 0, 0])
     assert_array_equal(kept.rows, [0, 1, 2])
+
+
+def test_a_pair_that_stands_alone_is_not_grounded():
+    # Two equal claims far above the receiver's own belief and everything else it hears vouch for each other
+    # (they pass the second-source rule) but neither is grounded: they keep the rate bound.
+    rows = np.zeros(3, dtype=np.intp)
+    own = np.array([0.1])
+    pair = np.array([0.9, 0.9, 0.05])
+    assert second_source_ok(pair, rows, own, np.array([False]), theta=0.02, d_bar=10).all()
+    assert grounded_claims(pair, rows, own, theta=0.02, d_bar=10).tolist() == [False, False, True]
+
+
+def test_a_claim_is_grounded_by_a_chain_to_a_third_value_or_the_receiver():
+    rho = rho_star(0.02, 10)
+    rows = np.zeros(3, dtype=np.intp)
+    # 0.5 -> 0.5 rho -> 0.5 rho^2: each backed by the next; the lowest by the one above it, which the lowest
+    # backs in turn through the third claim (a gradient, as an honest field is heard).
+    chain = np.array([0.5, 0.5 * rho, 0.5 * rho ** 2])
+    assert grounded_claims(chain, rows, np.zeros(1), theta=0.02, d_bar=10).all()
+    # A claim within 1/rho* of the receiver's own belief needs nothing else.
+    assert grounded_claims(np.array([0.5]), rows[:1], np.array([0.5 * rho]), theta=0.02, d_bar=10).all()
+    # Two of them: the pair is grounded by the receiver's own belief.
+    assert grounded_claims(np.array([0.5, 0.5 * rho]), rows[:2], np.array([0.5 * rho * rho]), theta=0.02,
+                           d_bar=10).all()
+    # Above 1/rho* of its voucher, or with an ungrounded voucher, not.
+    assert not grounded_claims(np.array([0.5, 0.5 * rho * 0.99]), rows[:2], np.array([0.5 * rho ** 2 * 0.99]),
+                               theta=0.02, d_bar=10)[0]
+
+
+def test_grounding_is_per_row_and_matches_a_direct_count():
+    rng = np.random.default_rng(4)
+    rho = rho_star(0.02, 10)
+    for _ in range(200):
+        rows = np.sort(rng.integers(0, 4, size=rng.integers(0, 9)))
+        heard = rng.choice([0.0, 0.3, 0.3 * rho, 0.3 * rho ** 2, 0.9, 1.0], size=rows.size)
+        own = rng.choice([0.0, 0.2, 0.5], size=4)
+        got = grounded_claims(heard, rows, own, theta=0.02, d_bar=10)
+        for j in range(rows.size):
+            mine = np.flatnonzero((rows == rows[j]) & (np.arange(rows.size) != j))
+            o = own[rows[j]]
+
+            def backed(value, by):  # value <= by / rho*, with the rule's slack
+                return value <= by / rho * (1 + 1e-9)
+
+            def grounded_voucher(k):
+                third = [heard[m] for m in mine if m != k]
+                return backed(heard[k], max([o] + third))
+            want = backed(heard[j], o) or any(backed(heard[j], heard[k]) and grounded_voucher(k) for k in mine)
+            assert got[j] == want, (heard, rows, own, j)
 
 
 def test_second_source_arguments_are_checked():
@@ -64,6 +114,8 @@ def test_second_source_arguments_are_checked():
     with pytest.raises(ValueError, match=r"near_target: expected shape \(1,\)"):
         second_source_ok(np.zeros(1), np.zeros(1, dtype=np.intp), np.zeros(1), np.zeros(2, dtype=bool),
                          theta=0.02, d_bar=3)
+    with pytest.raises(ValueError, match=r"own: expected shape \(N,\)"):
+        grounded_claims(np.zeros(1), np.zeros(1, dtype=np.intp), np.zeros((1, 1)), theta=0.02, d_bar=3)
     with pytest.raises(ValueError, match="theta: must be in"):
         rho_star(1.0, 3)
     with pytest.raises(ValueError, match="d_bar: must be an integer >= 1"):

@@ -98,8 +98,9 @@ class InProcessSwarm:
         Second source first, over every claim heard: a claim the rate bound drops still corroborates.
         """
         s = self.scenario
-        links, rejected = second_sourced_links(belief, links, near, theta=s.theta, d_bar=s.d_bar)
-        links, credible_max, implausible = plausible_links(belief, links, credible_max, theta=s.theta)
+        links, grounded, rejected = second_sourced_links(belief, links, near, theta=s.theta, d_bar=s.d_bar)
+        links, credible_max, implausible = plausible_links(belief, links, credible_max, theta=s.theta,
+                                                           free=grounded)
         return links, credible_max, rejected + implausible
 
     def _claims(self, e: Epoch) -> np.ndarray:
