@@ -14,6 +14,13 @@ only by that sender's own detections. The rule here:
   sparse listener (:func:`sparse_listener`) and is exempt too: where a sensor seldom hears two at once, an honest
   detector seldom has a second source, and the rule would stop the field at the detector (§16 of
   docs/RESULTS.md: N = 60 succeeded 3 % with it). The rate bound still holds there;
+* :func:`sensor_agent.gossip.plausible_links`' rate bound holds only for the claims that are not *grounded*
+  (:func:`grounded_claims`): a claim is grounded when its second source is the receiver's own belief, or a
+  claim that a third value (or the receiver's own belief) explains in turn. What stays under the rate bound is
+  the liars' failure mode: two claims that stand together above everything else their receiver hears vouch
+  for each other, and a pair of constant liars would otherwise do so at 1.0. Everywhere else, where an honest
+  gradient is heard, the rate bound held honest beliefs back (it cost the honest mission as much path ratio as
+  the whole rule, docs/RESULTS.md §16);
 * the robot clips each heard belief to ``(the highest belief of another heard sensor within R_s) / (rho*/2)``
   (:func:`clipped_beliefs`), so a spike is flattened to what its neighbourhood explains, not removed. A heard
   sensor with no other heard sensor within R_s has no neighbourhood to be judged by and is kept as heard.
@@ -37,9 +44,10 @@ __all__ = ["DETECTION_MEMORY", "SPARSE_HEARING", "sparse_listener", "rho_star", 
 DETECTION_MEMORY = 10
 
 #: Mean neighbours heard per epoch below which a sensor is a sparse listener (exempt from the second-source rule).
-#: Over their first 100 epochs, between 1 and 5 % of the sensors of the paper's N = 150 hear fewer on average, just
-#: under half at N = 60; 2.0 saved more sparse missions but let three ramping insiders win more (docs/RESULTS.md §16).
-SPARSE_HEARING = 1.5
+#: Over their first 100 epochs about 5 % of the sensors of the paper's N = 150 hear fewer on average, about two
+#: thirds at N = 60. With the rate bound on every claim 2.0 let three ramping insiders win more than 1.5 did;
+#: with grounded claims free of it, 2.0 keeps them below 10 % and saves more sparse missions (docs/RESULTS.md §16).
+SPARSE_HEARING = 2.0
 
 #: Relative slack of the bound, so that rounding never drops an honest neighbour (as in gossip).
 _SLACK = 1e-9
