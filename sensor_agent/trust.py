@@ -44,10 +44,11 @@ __all__ = ["DETECTION_MEMORY", "SPARSE_HEARING", "sparse_listener", "rho_star", 
 DETECTION_MEMORY = 10
 
 #: Mean neighbours heard per epoch below which a sensor is a sparse listener (exempt from the second-source rule).
-#: Over their first 100 epochs about 5 % of the sensors of the paper's N = 150 hear fewer on average, about two
-#: thirds at N = 60. With the rate bound on every claim 2.0 let three ramping insiders win more than 1.5 did;
-#: with grounded claims free of it, 2.0 keeps them below 10 % and saves more sparse missions (docs/RESULTS.md §16).
-SPARSE_HEARING = 2.0
+#: Over their first 100 epochs between 1 and 5 % of the sensors of the paper's N = 150 hear fewer than 1.5 on
+#: average, 5 % fewer than 2.0; at N = 60 just under half fewer than 1.5, about two thirds fewer than 2.0. A trade-off
+#: between sparse swarms and careful insiders: 1.5 saved fewer sparse missions, 2.0 more, but let a ramping
+#: insider lure the robot in a two-target mission that 1.75 and 1.5 complete (docs/RESULTS.md §16).
+SPARSE_HEARING = 1.75
 
 #: Relative slack of the bound, so that rounding never drops an honest neighbour (as in gossip).
 _SLACK = 1e-9
