@@ -2,11 +2,13 @@
 
 Read from the ``swarmnav sweep`` CSVs of docs/RESULTS.md (one row per mission). The robust=false rows of
 constant insiders come from §4's ``insiders.csv``: robust=false missions are byte-identical to those. The
-robust=true rows are today's rule's (``trust_*.csv``); ``--before`` reads those of §16's first rule instead
-(the second-source rule without its sparse-listener exemption, the robot's clip of a lone sensor to 0).
+robust=true rows are today's rule's (``trust_*.csv``: grounded claims free of the rate bound); ``--previous``
+reads those of §16's second rule instead (``trust2_*.csv``: the rate bound on every claim), ``--before`` those of
+its first rule (the second-source rule without its sparse-listener exemption, the robot's clip of a lone sensor
+to 0).
 
     python -m world_sim.tools.figures.insiders [--sweeps docs/sweeps] [--out docs/figures/insiders_robust.png]
-                                               [--before]
+                                               [--previous | --before]
 
 prints the Markdown table and draws the figure (also ``swarmnav figures --only insiders_robust``).
 """
@@ -25,7 +27,7 @@ from scipy.stats import binom
 
 from world_sim.tools.sweep import wilson_interval
 
-__all__ = ["SOURCES", "BEFORE_SOURCES", "median_interval", "load_rows", "insider_summary", "insider_table", "insiders_figure"]
+__all__ = ["SOURCES", "PREVIOUS_SOURCES", "BEFORE_SOURCES", "median_interval", "load_rows", "insider_summary", "insider_table", "insiders_figure"]
 
 #: (file in the sweeps directory, the insider_mode of rows without one, the robust values taken from it).
 SOURCES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
@@ -34,6 +36,15 @@ SOURCES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("insiders.csv", "constant", ("false",)),
     ("careful_insiders.csv", "ramp", ("false",)),
     ("trust_robust.csv", "ramp", ("true",)),
+)
+
+#: The same for §16's second rule (the rate bound on every claim heard; measured before grounded claims).
+PREVIOUS_SOURCES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
+    ("careful_insiders_honest.csv", "none", ("false",)),
+    ("trust2_honest.csv", "none", ("true",)),
+    ("insiders.csv", "constant", ("false",)),
+    ("careful_insiders.csv", "ramp", ("false",)),
+    ("trust2_robust.csv", "ramp", ("true",)),
 )
 
 #: The same for §16's first rule (its robust=true missions, measured before the sparse-listener exemption).
@@ -165,10 +176,13 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m world_sim.tools.figures.insiders", description=__doc__.split("\n")[0])
     p.add_argument("--sweeps", default="docs/sweeps", help="directory of the sweep CSVs")
     p.add_argument("--out", default=None, metavar="PNG", help="also draw the figure here")
-    p.add_argument("--before", action="store_true", help="robust=true rows of §16's first rule")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--previous", action="store_true", help="robust=true rows of §16's second rule")
+    which.add_argument("--before", action="store_true", help="robust=true rows of §16's first rule")
     args = p.parse_args(argv)
+    sources = BEFORE_SOURCES if args.before else PREVIOUS_SOURCES if args.previous else SOURCES
     try:
-        summary = insider_summary(load_rows(args.sweeps, BEFORE_SOURCES if args.before else SOURCES))
+        summary = insider_summary(load_rows(args.sweeps, sources))
         if args.out:
             insiders_figure(summary, args.out)
     except ValueError as exc:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.stats import binom
 
-from world_sim.tools.figures.insiders import (BEFORE_SOURCES, SOURCES, insider_summary, insider_table, insiders_figure, load_rows,
+from world_sim.tools.figures.insiders import (BEFORE_SOURCES, PREVIOUS_SOURCES, SOURCES, insider_summary, insider_table, insiders_figure, load_rows,
                                               main, median_interval)
 from world_sim.tools.sweep import ROW_FIELDS
 
@@ -68,6 +68,15 @@ def test_summary_reads_every_source_and_keeps_only_what_each_stands_for(tmp_path
     assert keys == [("none", 0, "false", 4, 0.75), ("none", 0, "true", 4, 0.75), ("constant", 1, "false", 4, 0.5),
                     ("constant", 1, "true", 4, 1.0), ("ramp", 3, "false", 4, 0.75), ("ramp", 3, "true", 4, 0.75)]
     assert main(["--sweeps", str(tmp_path), "--before"]) == 0
+    # The second rule's files (trust2_*) stand for its robust=true rows only, as today's do for today's.
+    _write(tmp_path / "trust2_honest.csv", [], [_row(s, s < 2) for s in range(4)])
+    _write(tmp_path / "trust2_robust.csv", ["insider_mode", "insiders"],
+           [_row(s, s < 1, insider_mode="ramp", insiders=3) for s in range(4)])
+    previous = insider_summary(load_rows(tmp_path, PREVIOUS_SOURCES))
+    keys = [(s["insider_mode"], s["insiders"], s["robust"], s["n"], s["success"]) for s in previous]
+    assert keys == [("none", 0, "false", 4, 0.75), ("none", 0, "true", 4, 0.5), ("constant", 1, "false", 4, 0.5),
+                    ("ramp", 3, "false", 4, 0.75), ("ramp", 3, "true", 4, 0.25)]
+    assert main(["--sweeps", str(tmp_path), "--previous"]) == 0
 
 
 def test_a_missing_sweep_is_a_one_line_error(tmp_path, capsys):
