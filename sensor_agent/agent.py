@@ -34,7 +34,8 @@ class SensorBelief:
     weighting : {"beta", "degree"}
     robust : bool
         Ignore neighbours' beliefs that this sensor's neighbourhood cannot explain (see
-        :func:`sensor_agent.trust.second_source_ok`, then :func:`sensor_agent.gossip.plausible_links`);
+        :func:`sensor_agent.trust.second_source_ok`, then :func:`sensor_agent.gossip.plausible_links` for the
+        claims that are not grounded, :func:`sensor_agent.trust.grounded_claims`);
         counted in ``rejected_implausible``.
     """
 

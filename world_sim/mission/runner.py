@@ -34,7 +34,8 @@ class InProcessSwarm:
     Insiders hold the key but lie: they broadcast :func:`sensor_agent.insider.insider_claim` (mode
     ``insider_mode``), to sensors and robot alike. With ``robust``, each sensor first drops the beliefs
     its neighbourhood cannot explain (:func:`sensor_agent.trust.second_source_ok`, then
-    :func:`sensor_agent.gossip.plausible_links`). With K targets the beliefs have shape (N, K), one
+    :func:`sensor_agent.gossip.plausible_links` for the claims that are not grounded,
+    :func:`sensor_agent.trust.grounded_claims`). With K targets the beliefs have shape (N, K), one
     channel per target: each rule, and each insider's claim, applies to every channel on its own, as the
     sensor node applies it to each of its K beliefs.
     """
@@ -95,7 +96,8 @@ class InProcessSwarm:
                       ) -> tuple[Links, np.ndarray, int]:
         """One channel's links that pass both rules, the next credible_max, and how many were dropped.
 
-        Second source first, over every claim heard: a claim the rate bound drops still corroborates.
+        Second source first, over every claim heard: a claim the rate bound drops still corroborates. Grounded
+        claims are free of the rate bound.
         """
         s = self.scenario
         links, grounded, rejected = second_sourced_links(belief, links, near, theta=s.theta, d_bar=s.d_bar)
