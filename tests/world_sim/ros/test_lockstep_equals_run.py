@@ -149,3 +149,17 @@ def test_ramping_insiders_on_two_targets_lockstep_launch_equals_run_mission(tmp_
     assert (claims[:, :, 0] != claims[:, :, 1]).any(), "the channels' claims must differ"
     assert ref["implausible_rejected"] > 0 and ref["targets_visited"] == 2, "the comparison must mean something"
     assert_same_mission(ref, got, tmp_path, MISSION + ("implausible_rejected", "targets"))
+
+
+def test_grounded_claims_under_robust_lockstep_launch_equal_run_mission(tmp_path, monkeypatch):
+    """The robust option's grounded claims (free of the rate bound): every sensor node frees the same claims as
+    ``InProcessSwarm``, so the launch is ``run_mission``'s mission, drops included."""
+    import sensor_agent.trust as trust
+
+    s = QUICK.replace(max_epochs=60, robust=True, insiders=2, insider_mode="collude")
+    ref, got = launch_beside_run(s, tmp_path)
+    with monkeypatch.context() as m:  # grounding acts here: with nothing grounded the rate bound drops more
+        m.setattr(trust, "grounded_claims", lambda heard, rows, own, **kw: np.zeros(np.shape(heard), dtype=bool))
+        strict = run_mission(s)
+    assert strict["implausible_rejected"] > ref["implausible_rejected"] > 0, "the comparison must mean something"
+    assert_same_mission(ref, got, tmp_path, MISSION + ("implausible_rejected",))
