@@ -58,6 +58,22 @@ class Inbox:
         self.items.append(msg.data if hasattr(msg, "data") and isinstance(msg.data, str) else msg)
 
 
+def start_worker(ids: str, domain: int, *extra: str) -> Any:
+    """``swarmnav worker --ids IDS --domain-id DOMAIN [extra]`` started by hand, as on a remote host (this tree
+    on its PYTHONPATH, no ROS_DOMAIN_ID of whoever runs the tests); stdout and stderr piped, as text."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    env.pop("ROS_DOMAIN_ID", None)
+    return subprocess.Popen([sys.executable, "-m", "world_sim.cli", "worker", "--ids", ids, "--domain-id",
+                             str(domain), *extra], cwd=root, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
 def launch_beside_run(scenario: Any, tmp_path: Any, **options: Any) -> tuple[dict, dict]:
     """``run_mission`` of ``scenario`` (trace ref.jsonl) and its ``launch --lockstep`` in two worker processes
     on a fresh domain (results.json, trace ros.jsonl), with extra ``LaunchOptions`` fields in ``options``."""

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from msgs_json import write_key
-from tests.ros_support import fresh_domain_id, ros  # noqa: F401 (fixture)
+from tests.ros_support import fresh_domain_id, ros, start_worker  # noqa: F401 (fixture)
 from world_sim.cli import main
 from world_sim.mission.core import MissionCore
 from world_sim.mission.results import read_trace
@@ -29,14 +29,6 @@ SAME = ("success", "reason", "epochs", "waypoints", "waypoint_beliefs", "distanc
         "controls", "first_aware_epoch", "messages", "deliveries", "path_length", "d_bar")
 
 
-def _worker(ids: str, domain: int, *extra: str) -> subprocess.Popen:
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    env.pop("ROS_DOMAIN_ID", None)
-    return subprocess.Popen([sys.executable, "-m", "world_sim.cli", "worker", "--ids", ids, "--domain-id",
-                             str(domain), *extra], cwd=ROOT, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-
-
 def test_lockstep_launch_with_remote_workers_equals_run_mission(tmp_path):
     key = tmp_path / "swarm.key"
     write_key(key)
@@ -49,8 +41,8 @@ def test_lockstep_launch_with_remote_workers_equals_run_mission(tmp_path):
     write_topic_keys(tmp_path / "hostb.key", keys_for(load_swarm_key(key), "sensor:75-149"))
     sets = ["--set", "n_sensors=150", "--set", "max_epochs=60", "--seed", "0"]
     # Started before the world: they wait for its config.
-    workers = [_worker("0-74", domain, *sets, "--key", str(key)),
-               _worker("75-149", domain, *sets, "--key", str(tmp_path / "hostb.key"), "--processes", "2")]
+    workers = [start_worker("0-74", domain, *sets, "--key", str(key)),
+               start_worker("75-149", domain, *sets, "--key", str(tmp_path / "hostb.key"), "--processes", "2")]
     try:
         got = launch(scenario, LaunchOptions(lockstep=True, workers="remote", key_file=str(key), domain_id=domain),
                      trace=str(tmp_path / "ros.jsonl"))
@@ -99,7 +91,7 @@ def test_a_worker_that_disagrees_with_the_world_is_refused_in_one_line(ros, tmp_
         "scenario": ([*base, "--set", "theta=0.05", "--key", str(right)], "scenario "),
         "ids": (["--key", str(right), *base], "sensor ids 30..31 are beyond the world's 30 sensors (ids 0-29)"),
     }
-    procs = {name: _worker("28-31" if name == "ids" else "0-9", ros.domain_id, *argv)
+    procs = {name: start_worker("28-31" if name == "ids" else "0-9", ros.domain_id, *argv)
              for name, (argv, _) in cases.items()}
     assert ros.spin_until(lambda: all(p.poll() is not None for p in procs.values()), timeout=120)
     for name, proc in procs.items():
@@ -113,7 +105,7 @@ def test_two_workers_hosting_one_id_end_the_mission_saying_which(ros):
     hellos of 8 and 9 until the world answers, so the world hears those ids from two processes in turn."""
     world = _world(ros, None, n_sensors=15)
     sets = ["--set", "n_sensors=15", "--set", "d_bar=5", "--wait", "60", "--no-auth", "--world-gone", "5"]
-    procs = [_worker("0-9", ros.domain_id, *sets), _worker("8-14", ros.domain_id, *sets)]
+    procs = [start_worker("0-9", ros.domain_id, *sets), start_worker("8-14", ros.domain_id, *sets)]
     try:
         assert ros.spin_until(world.done.done, timeout=120)
         outs = [p.communicate(timeout=60) for p in procs]
@@ -135,11 +127,11 @@ def test_a_second_worker_started_mid_mission_for_ids_already_hosted_ends_it_sayi
     scenario = Scenario(n_sensors=15, latency=0.2, max_epochs=600, seed=0)
     sets = ["--set", "n_sensors=15", "--set", "latency=0.2", "--set", "max_epochs=600", "--seed", "0",
             "--no-auth", "--world-gone", "5"]
-    procs = [_worker("0-14", domain, *sets)]
+    procs = [start_worker("0-14", domain, *sets)]
 
     def join(p: dict) -> None:
         if p["epoch"] == 3:
-            procs.append(_worker("10-12", domain, *sets))
+            procs.append(start_worker("10-12", domain, *sets))
 
     try:
         got = launch(scenario, LaunchOptions(lockstep=True, workers="remote", auth=False, domain_id=domain),

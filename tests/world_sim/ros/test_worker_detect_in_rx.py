@@ -1,23 +1,17 @@
 """swarmnav worker against a world that sends each detection inside the rx: it learns so from the world's config,
 its sensors make no detect readers (2 endpoints each), and the mission is still swarmnav run's."""
 
-import os
-import subprocess
-import sys
-from pathlib import Path
-
 import pytest
 
 from robot_navigator.navigator import Navigator, NavigatorConfig
 from robot_navigator.node import RobotNavigatorNode
-from tests.ros_support import ros  # noqa: F401 (fixture)
+from tests.ros_support import ros, start_worker  # noqa: F401 (fixture)
 from world_sim.mission.core import MissionCore
 from world_sim.mission.runner import run_mission
 from world_sim.node import WorldSimNode
 from world_sim.sim.scenario import Scenario
 from world_sim.sim.setup import setup_mission
 
-ROOT = Path(__file__).resolve().parents[3]  # the repository: subprocesses import this tree
 
 pytestmark = pytest.mark.ros
 
@@ -26,14 +20,6 @@ SCENARIO = {"n_sensors": 30, "d_bar": 5, "max_epochs": 60, "seed": 0, "area_widt
             "target": [160.0, 80.0], "robot_range": 120.0, "plan_iterations": 1000}
 SAME = ("success", "reason", "epochs", "waypoints", "waypoint_beliefs", "trajectory", "controls",
         "first_aware_epoch", "messages", "deliveries", "d_bar")
-
-
-def _worker(ids: str, domain: int, *extra: str) -> subprocess.Popen:
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    env.pop("ROS_DOMAIN_ID", None)
-    return subprocess.Popen([sys.executable, "-m", "world_sim.cli", "worker", "--ids", ids, "--domain-id",
-                             str(domain), *extra], cwd=ROOT, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
 
 
 @pytest.mark.parametrize("merged", [True, False], ids=["detect-in-rx", "apart"])
@@ -50,7 +36,7 @@ def test_a_worker_takes_the_worlds_layout_and_the_mission_equals_run(ros, merged
                                seed=s.seed, context=ros.context, key=None))
     sets = [a for k, v in SCENARIO.items() if k != "seed" for a in ("--set", f"{k}={v}")]
     sets += ["--seed", "0", "--wait", "60", "--no-auth", "--processes", "2"]
-    proc = _worker("0-29", ros.domain_id, *sets)
+    proc = start_worker("0-29", ros.domain_id, *sets)
     readers: dict[str, int] = {}
 
     def done() -> bool:

@@ -13,12 +13,13 @@ prints each row's runs and ratio and draws the figure (also ``swarmnav figures -
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import statistics
 import sys
 from pathlib import Path
 from typing import Any, Sequence
+
+from world_sim.tools.figures.bench_rows import load_bench_rows
 
 __all__ = ["ROWS_FILE", "GOAL", "load_ratio_rows", "ratio_series", "ratio_figure", "median_interval", "pooled"]
 
@@ -31,24 +32,7 @@ _NEEDED = ("label", "runs", "mission_epoch_ms_auth_on", "floor_string_signed_epo
 
 def load_ratio_rows(path: str | Path) -> list[dict[str, Any]]:
     """The bench rows of ``path`` (JSON lines; blank lines skipped), each checked for the fields drawn."""
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"{path}: missing (see docs/RESULTS.md §15 for the bench command)")
-    rows = []
-    for number, line in enumerate(path.read_text().splitlines(), start=1):
-        if not line.strip():
-            continue
-        try:
-            row = json.loads(line)
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{path}:{number}: not JSON ({exc.msg})") from None
-        missing = [k for k in _NEEDED if not isinstance(row, dict) or k not in row]
-        if missing:
-            raise ValueError(f"{path}:{number}: missing {', '.join(missing)}")
-        rows.append(row)
-    if not rows:
-        raise ValueError(f"{path}: no rows")
-    return rows
+    return load_bench_rows(path, _NEEDED)
 
 
 def ratio_series(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:

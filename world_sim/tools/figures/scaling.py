@@ -13,10 +13,11 @@ prints the series and draws the figure (also ``swarmnav figures --only ros_scali
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any, Sequence
+
+from world_sim.tools.figures.bench_rows import load_bench_rows
 
 __all__ = ["ROWS_FILE", "GOALS", "load_scaling_rows", "scaling_series", "scaling_figure"]
 
@@ -29,24 +30,7 @@ _NEEDED = ("n_sensors", "discovery", "mission_discovery_s", "mission_epoch_ms_me
 
 def load_scaling_rows(path: str | Path) -> list[dict[str, Any]]:
     """The bench rows of ``path`` (JSON lines; blank lines skipped), each checked for the fields drawn."""
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"{path}: missing (see docs/RESULTS.md §15 for the bench command)")
-    rows = []
-    for number, line in enumerate(path.read_text().splitlines(), start=1):
-        if not line.strip():
-            continue
-        try:
-            row = json.loads(line)
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{path}:{number}: not JSON ({exc.msg})") from None
-        missing = [k for k in _NEEDED if not isinstance(row, dict) or k not in row]
-        if missing:
-            raise ValueError(f"{path}:{number}: missing {', '.join(missing)}")
-        rows.append(row)
-    if not rows:
-        raise ValueError(f"{path}: no rows")
-    return rows
+    return load_bench_rows(path, _NEEDED)
 
 
 def scaling_series(rows: Sequence[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
