@@ -150,10 +150,10 @@ def experiment(workdir: str | os.PathLike[str], *, domain: int, processes: int =
         ``kinds``: kind -> {receiver, reason, sent, rejected}; ``equal``: result key -> bool; ``trace_equal``;
         ``reasons``: each receiver's rejection reasons; ``insider``: the scenario's insider ids.
     """
-    from world_sim.cli import main as cli
+    from swarmnav.cli import main as cli
     from world_sim.mission.results import read_trace
     from world_sim.mission.runner import run_mission
-    from world_sim.ros.launcher import LaunchOptions, launch
+    from swarmnav.launch.launcher import LaunchOptions, launch
     from world_sim.sim.setup import setup_mission
 
     work = Path(workdir)

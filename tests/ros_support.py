@@ -69,7 +69,7 @@ def start_worker(ids: str, domain: int, *extra: str) -> Any:
     root = Path(__file__).resolve().parents[1]
     env = {**os.environ, "PYTHONPATH": str(root)}
     env.pop("ROS_DOMAIN_ID", None)
-    return subprocess.Popen([sys.executable, "-m", "world_sim.cli", "worker", "--ids", ids, "--domain-id",
+    return subprocess.Popen([sys.executable, "-m", "swarmnav.cli", "worker", "--ids", ids, "--domain-id",
                              str(domain), *extra], cwd=root, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
 
@@ -78,7 +78,7 @@ def launch_beside_run(scenario: Any, tmp_path: Any, **options: Any) -> tuple[dic
     """``run_mission`` of ``scenario`` (trace ref.jsonl) and its ``launch --lockstep`` in two worker processes
     on a fresh domain (results.json, trace ros.jsonl), with extra ``LaunchOptions`` fields in ``options``."""
     from world_sim.mission.runner import run_mission
-    from world_sim.ros.launcher import LaunchOptions, launch
+    from swarmnav.launch.launcher import LaunchOptions, launch
 
     ref = run_mission(scenario, trace_path=str(tmp_path / "ref.jsonl"))
     got = launch(scenario, LaunchOptions(lockstep=True, processes=2, domain_id=fresh_domain_id(), **options),

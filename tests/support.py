@@ -12,10 +12,10 @@ import itertools
 import os
 from typing import Any, Callable
 
-from world_sim.ros.domains import PICKED_RANGE, lease_domain
+from swarmnav.launch.domains import PICKED_RANGE, lease_domain
 from world_sim.sim.scenario import Scenario
-# The generators live with the fuzz command (python -m world_sim.tools.fuzz), which runs them at volume.
-from world_sim.tools.fuzz_cases import JSON, WRONG_KEY, garbage, mutated_payload, sign_raw  # noqa: F401
+# The generators live with the fuzz command (python -m swarmnav.tools.fuzz), which runs them at volume.
+from swarmnav.tools.fuzz_cases import JSON, WRONG_KEY, garbage, mutated_payload, sign_raw  # noqa: F401
 
 #: A small quick mission (40 sensors, 200 x 200) that decides and reaches within 120 epochs: the ROS tests' workhorse.
 QUICK = Scenario(n_sensors=40, area_width=200.0, area_height=200.0, target=(150.0, 150.0), max_epochs=120,
@@ -31,7 +31,7 @@ KEEP_LEASED = 8
 def fresh_domain_id() -> int:
     """A ROS domain id in [100, 199] not used earlier by this test process, leased from every other one.
 
-    The lease (:func:`world_sim.ros.domains.lease_domain`) keeps tests, launches and benchmarks that run at
+    The lease (:func:`swarmnav.launch.domains.lease_domain`) keeps tests, launches and benchmarks that run at
     the same time on this machine out of each other's domains; the process keeps its latest
     ``KEEP_LEASED`` leased.
     """

@@ -1,6 +1,6 @@
-"""``python -m world_sim.ros_bench``: kept as the documented command; the benchmark is :mod:`world_sim.ros.bench`."""
+"""``python -m world_sim.ros_bench``: kept as the documented command; the benchmark is :mod:`swarmnav.bench.ros_epoch`."""
 
-from world_sim.ros.bench import main
+from swarmnav.bench.ros_epoch import main
 
 if __name__ == "__main__":
     raise SystemExit(main())

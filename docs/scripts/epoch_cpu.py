@@ -7,7 +7,7 @@
 (``v_max`` 1, ``v_min`` 0.5, ``max_epochs`` 3000: a long run of epochs, few decision points), waits until
 its trace holds 20 epochs, then reads utime + stime of each process and thread from /proc over ``--window``
 seconds and divides by the epochs the trace gained (the trace costs the world a line per epoch). ``floor``
-runs :func:`world_sim.ros.bench.measure_floor` (String messages of the signed mission's sizes, 1200 epochs)
+runs :func:`swarmnav.bench.ros_epoch.measure_floor` (String messages of the signed mission's sizes, 1200 epochs)
 and divides the window's CPU by the epochs its median epoch time implies. Threads are named as the kernel
 names them: ``python`` (the interpreter's), ``dds.shm.*`` (Fast DDS's shared-memory receive thread),
 ``dds.ev.*`` (its event thread: heartbeats and acknowledgements), and so on. The machine's 1-minute load is
@@ -57,7 +57,7 @@ def _threads(pid: int) -> dict[tuple[str, str], float]:
 def _label(pid: int, root: int) -> str:
     argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
     if pid == root:
-        return "main (world + navigator)" if b"world_sim.cli" in argv else "main (floor hub)"
+        return "main (world + navigator)" if b"swarmnav.cli" in argv else "main (floor hub)"
     flag = b"--ids" if b"--ids" in argv else b"--floor-worker"
     ids = argv[argv.index(flag) + 1].decode() if flag in argv else "?"
     return f"worker {ids}" if b"sensor_agent.host" in argv else f"floor worker {ids}"
@@ -84,7 +84,7 @@ def _report(labels: dict[int, str], before: dict, after: dict, epochs: float, la
 def mission(n: int, window: float, auth: bool) -> None:
     with tempfile.TemporaryDirectory(prefix="epoch-cpu-") as tmp:
         trace = Path(tmp) / "trace.jsonl"
-        argv = [sys.executable, "-m", "world_sim.cli", "launch", "--lockstep", "--set", f"n_sensors={n}", "--set",
+        argv = [sys.executable, "-m", "swarmnav.cli", "launch", "--lockstep", "--set", f"n_sensors={n}", "--set",
                 "v_max=1", "--set", "v_min=0.5", "--set", "max_epochs=3000", "--quiet", "--trace", str(trace),
                 "--out", str(Path(tmp) / "r.json")] + ([] if auth else ["--no-auth"])
         proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -108,8 +108,8 @@ def mission(n: int, window: float, auth: bool) -> None:
 
 
 def floor(n: int, window: float, signed: bool) -> None:
-    code = ("import json, sys\nfrom world_sim.ros.launcher import use_tuned_dds_profile\nuse_tuned_dds_profile()\n"
-            "from world_sim.ros.bench import measure_floor\n"
+    code = ("import json, sys\nfrom swarmnav.launch.launcher import use_tuned_dds_profile\nuse_tuned_dds_profile()\n"
+            "from swarmnav.bench.ros_epoch import measure_floor\n"
             f"print(json.dumps(measure_floor({n}, 1200, 2, signed_sizes={signed})), flush=True)\n")
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     time.sleep(8.0)  # discovery and the hellos' drain

@@ -4,7 +4,7 @@
     PYTHONPATH=<tree> python docs/scripts/reference_missions.py launch DIR
     python docs/scripts/reference_missions.py compare DIR_A DIR_B
 
-``record`` runs ``swarmnav run`` (through ``world_sim.cli.main``, the stable entry point) on a fixed set of
+``record`` runs ``swarmnav run`` (through ``swarmnav.cli.main``, the stable entry point) on a fixed set of
 settings x seeds -- the kernels, both gossips, both weightings, the ML waypoint, packet loss and radio
 failures, insiders with and without ``robust``, obstacles, a denser network, a larger theta, smoothing and a
 mission that runs out of epochs -- writing ``<name>.json`` (results, ``wall_s`` removed) and
@@ -41,7 +41,7 @@ SETTINGS: list[tuple[str, list[str], range]] = [
 
 def _mission(command: list[str], stem: Path, seed: int, sets: list[str]) -> dict:
     """Run ``swarmnav <command>`` writing ``stem``.json and ``stem``.jsonl; return the results."""
-    from world_sim.cli import main
+    from swarmnav.cli import main
 
     argv = [*command, "--quiet", "--seed", str(seed), "--out", f"{stem}.json", "--trace", f"{stem}.jsonl"]
     for s in sets:

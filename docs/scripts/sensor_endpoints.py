@@ -61,7 +61,7 @@ def main() -> int:
                "--scenario-json", json.dumps({"theta": 0.02, "d_bar": 9}), "--domain-id", str(args.domain_id),
                "--parent-pid", str(os.getpid())]
     else:
-        cmd = [sys.executable, "-m", "world_sim.cli", "launch", "--no-lockstep", "--epoch-rate", "1",
+        cmd = [sys.executable, "-m", "swarmnav.cli", "launch", "--no-lockstep", "--epoch-rate", "1",
                "--set", f"n_sensors={n}", "--set", "max_epochs=200", "--domain-id", str(args.domain_id),
                "--quiet"]
     ctx = Context()

@@ -19,7 +19,7 @@ from collections import defaultdict
 import numpy as np
 from scipy.stats import binom
 
-from world_sim.tools.sweep import wilson_interval
+from swarmnav.tools.sweep import wilson_interval
 
 
 def median_interval(values: list[float]) -> tuple[float, float, float] | None:

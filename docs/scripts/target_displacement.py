@@ -7,7 +7,7 @@ The numbers of docs/RESULTS.md, section on several and moving targets.
 import numpy as np
 from world_sim.mission.runner import run_mission
 from world_sim.sim.scenario import Scenario
-from world_sim.tools.figures.targets import median_interval
+from swarmnav.figures.targets import median_interval
 
 for speed in (2.0, 10.0, 20.0):
     moved = []

@@ -38,6 +38,7 @@ from foxglove.websocket import Capability
 
 from msgs_json.planar import shown_belief
 from robot_navigator.kinematics import rollout
+from world_sim.errors import InputError
 from world_sim.mission.core import Decided, EpochRecord, Finish
 from world_sim.sim.scenario import Scenario
 
@@ -66,7 +67,7 @@ _AREA = fm.Color(r=0.3, g=0.3, b=0.8, a=1.0)
 _CIRCLE_POINTS = 64
 
 
-class ViewError(RuntimeError):
+class ViewError(InputError):
     """The view cannot serve (the port is taken, or cannot be bound): one line naming the address."""
 
 
@@ -308,18 +309,16 @@ def open_view(port: int, scenario: Scenario, *, epoch_rate_hz: float | None = No
 
     Raises
     ------
-    world_sim.cli_common.CliError
+    ViewError
         A bad port, or one in use (one line naming ``option``).
     """
     import sys
 
-    from world_sim.cli_common import CliError  # the command line's error type; nothing else here needs it
-
     try:
         view = FoxgloveView(port=check_port(port, option), scenario=scenario, epoch_rate_hz=epoch_rate_hz)
-    except (ValueError, ViewError) as exc:
+    except ValueError as exc:
         message = str(exc)
-        raise CliError(message if message.startswith(option) else f"{option}: {message}") from None
+        raise ViewError(message if message.startswith(option) else f"{option}: {message}") from None
     stream = sys.stderr if stream is None else stream
     pace = f", {epoch_rate_hz:g} epochs/s" if epoch_rate_hz else ""
     stream.write(f"foxglove: serving the mission live on {view.url}{pace} (Foxglove WebSocket, subprotocol "

@@ -1,4 +1,4 @@
-"""``swarmnav replay BAG``: a mission's results and figure from its bag alone (:mod:`world_sim.record.bag`).
+"""A mission's results from its bag alone (:mod:`world_sim.record.bag`), for ``swarmnav replay BAG``.
 
 What results.json says that the bag shows is derived from the bag's messages: the outcome and the epochs
 from the last ``/mission/status``, the waypoints from ``/robot/waypoint`` and the decisions' statuses,
@@ -9,7 +9,6 @@ What a bag does not hold (message counts, d_bar's estimate, wall times, transpor
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 from pathlib import Path
@@ -18,13 +17,13 @@ from typing import Any
 import numpy as np
 import yaml
 
-from world_sim.cli_common import CliError
+from world_sim.errors import InputError
 from world_sim.mission.summary import path_metrics
 
-__all__ = ["read_bag", "replay_results", "add_replay_arguments", "run_replay", "BagError"]
+__all__ = ["read_bag", "replay_results", "BagError"]
 
 
-class BagError(ValueError):
+class BagError(InputError):
     """Not a bag this recorder wrote (one line)."""
 
 
@@ -118,34 +117,3 @@ def replay_results(scenario: dict[str, Any], by_topic: dict[str, list]) -> dict[
         "bag": {topic: len(msgs) for topic, msgs in by_topic.items()},
         "scenario": scenario,
     }
-
-
-def add_replay_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("bag", metavar="DIR", help="a bag of swarmnav run/launch --bag")
-    p.add_argument("--figure", metavar="mission.png", help="draw the mission from the bag")
-    p.add_argument("--out", metavar="results.json", help="write the results the bag shows here (atomically)")
-
-
-def run_replay(args: argparse.Namespace) -> int:
-    """``swarmnav replay``: exit status 0, or 2 for a bad bag."""
-    from world_sim.mission.results import write_results
-    from world_sim.record import messages as m
-
-    try:
-        scenario, by_topic = read_bag(args.bag)
-        results = replay_results(scenario, by_topic)
-    except BagError as exc:
-        raise CliError(str(exc)) from None
-    if args.out:
-        write_results(args.out, results)
-    if args.figure:
-        from world_sim.tools.figures.drawing import mission_figure
-
-        clouds = by_topic["/world/swarm"]
-        positions, beliefs = m.cloud_of(clouds[-1][1]) if clouds else (None, None)
-        mission_figure(results, args.figure, final_positions=positions, final_beliefs=beliefs)
-    ratio = results["path_ratio"]
-    print(f"success={results['success']} reason={results['reason']} epochs={results['epochs']} "
-          f"waypoints={len(results['waypoints'])} path_ratio={'n/a' if ratio is None else f'{ratio:.3f}'} "
-          f"final_distance={results['final_distance']:.1f} messages={sum(results['bag'].values())}")
-    return 0

@@ -22,6 +22,7 @@ from msgs_json.files import read_yaml
 from robot_navigator.tracking import TRACKING_MODES
 from sensor_agent.insider import INSIDER_MODES
 
+from world_sim.errors import InputError
 from world_sim.sim.rules import Rule, at_least, interval, key, non_negative, one_of, positive
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_overrides", "parameter_table", "KERNELS"]
@@ -46,7 +47,7 @@ _TARGETS = Rule("[] or [[x, y], ...] inside the area", "each target must lie ins
                 lambda v, s: all(_inside_area(p, s) for p in v))
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InputError):
     """A scenario key is unknown, of the wrong type or out of range.
 
     The message is one line and names the key.

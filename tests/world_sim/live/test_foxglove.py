@@ -28,7 +28,7 @@ SMALL_ARGS = [a for k, v in SMALL.items() for a in ("--set", f"{k}={v}".replace(
 def start_watched(argv: list[str]) -> tuple[subprocess.Popen, str]:
     """A ``swarmnav`` subprocess serving on a free port, and the URL it said it serves on."""
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    proc = subprocess.Popen([sys.executable, "-m", "world_sim.cli", *argv, "--foxglove", "0", "--quiet"], cwd=ROOT,
+    proc = subprocess.Popen([sys.executable, "-m", "swarmnav.cli", *argv, "--foxglove", "0", "--quiet"], cwd=ROOT,
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = proc.stderr.readline()
     m = re.search(r"ws://127\.0\.0\.1:(\d+)", line)
@@ -122,7 +122,7 @@ def test_views_argument_checks_and_a_port_in_use():
 ])
 def test_cli_refuses_bad_live_options_before_any_work(argv, message, tmp_path):
     out = tmp_path / "r.json"
-    proc = subprocess.run([sys.executable, "-m", "world_sim.cli", "run", "--quiet", "--out", str(out), *argv],
+    proc = subprocess.run([sys.executable, "-m", "swarmnav.cli", "run", "--quiet", "--out", str(out), *argv],
                           cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT)), capture_output=True, text=True,
                           timeout=60)
     assert proc.returncode == 2
@@ -135,7 +135,7 @@ def test_cli_port_in_use_is_one_line_before_any_work(tmp_path):
         taken.bind(("127.0.0.1", 0))
         taken.listen()
         port = taken.getsockname()[1]
-        proc = subprocess.run([sys.executable, "-m", "world_sim.cli", "run", "--quiet", "--out",
+        proc = subprocess.run([sys.executable, "-m", "swarmnav.cli", "run", "--quiet", "--out",
                                str(tmp_path / "r.json"), "--foxglove", str(port)], cwd=ROOT,
                               env=dict(os.environ, PYTHONPATH=str(ROOT)), capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2

@@ -130,7 +130,7 @@ def test_an_existing_bag_is_an_error_before_any_work(tmp_path):
     with pytest.raises(ValueError, match="marker_every: must be an integer >= 1"):
         BagRecorder(tmp_path / "c", SCENARIO, marker_every=0)
     env = {"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}
-    proc = subprocess.run([sys.executable, "-m", "world_sim.cli", "run", "--quiet", "--bag", str(tmp_path / "b"),
+    proc = subprocess.run([sys.executable, "-m", "swarmnav.cli", "run", "--quiet", "--bag", str(tmp_path / "b"),
                            "--out", str(tmp_path / "r.json")], capture_output=True, text=True, env=env, timeout=60)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [f"swarmnav: error: --bag: {tmp_path / 'b'} exists already "
@@ -140,7 +140,7 @@ def test_an_existing_bag_is_an_error_before_any_work(tmp_path):
 
 @pytest.mark.ros
 def test_a_lockstep_launch_bag_equals_the_run_bag_message_for_message(mission, tmp_path):
-    from world_sim.ros.launcher import LaunchOptions, launch
+    from swarmnav.launch.launcher import LaunchOptions, launch
 
     results, bag, _ = mission
     launched = launch(SCENARIO, LaunchOptions(lockstep=True, processes=2), bag=str(tmp_path / "lbag"))

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from world_sim.cli import main
+from swarmnav.cli import main
 from world_sim.mission.runner import run_mission
 from world_sim.record.replay import BagError, read_bag, replay_results
 from world_sim.sim.scenario import Scenario

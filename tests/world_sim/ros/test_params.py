@@ -92,7 +92,7 @@ def test_every_node_reads_its_own_section_of_the_example_params_file():
 
 
 def test_swarmnav_run_takes_the_example_params_file(tmp_path, capsys):
-    from world_sim.cli import main
+    from swarmnav.cli import main
 
     out = tmp_path / "r.json"
     try:

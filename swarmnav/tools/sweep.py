@@ -1,0 +1,470 @@
+"""``swarmnav sweep``: Monte Carlo over a grid of scenario parameters.
+
+Every scenario key can be a parameter (``--param theta=0.02,0.2,0.8``); the grid is their product and each
+grid point runs ``--seeds`` seeds, in parallel over processes. Rows are appended to the CSV as missions
+finish, one whole line per write, so a killed sweep run again keeps the rows already written (a torn last
+line is dropped) and runs only the rest. ``disc_coverage`` is a parameter of the sweep, not of a scenario: each mission gets its own random obstacle
+layout covering that fraction of the area (:mod:`swarmnav.tools.discs`, seeded by the mission's seed).
+The summary per grid point — success rate with a 95 % Wilson
+interval, median path ratio with a 95 % order-statistic interval, epochs to first awareness and to the goal, the
+median time of a navigating decision — is printed and written beside the
+CSV as ``<out>.summary.csv`` and ``<out>.summary.md``.
+
+Ctrl-C or SIGTERM end a sweep cleanly: the missions under way are abandoned (their pool workers, which
+ignore the terminal's SIGINT, are terminated), the rows already written stay, and ``swarmnav sweep`` says
+how far it got and exits with status 130; the same command resumes it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import itertools
+import math
+import multiprocessing
+import os
+import signal
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from swarmnav.cli_common import StopFlag, add_scenario_arguments, check_output_path, scenario_from_args
+from world_sim.mission.results import atomic_write_text
+from world_sim.sim.scenario import Scenario, ScenarioError, from_mapping, parse_overrides
+from swarmnav.tools.discs import coverage_obstacles, parse_coverage
+
+__all__ = ["parse_params", "grid_points", "sweep_grid", "summarise", "summary_table", "wilson_interval",
+           "median_interval", "DecisionClock",
+           "add_sweep_arguments", "run_sweep"]
+
+ROW_FIELDS = ("seed", "success", "reason", "epochs", "first_aware_epoch", "waypoints", "path_length",
+              "straight_line", "path_ratio", "final_distance", "monotone", "messages", "wall_s", "decision_s")
+#: Columns of a sweep over the motion keys (``actuation_noise``, ``odometry_noise``, ``tracking``), after
+#: ROW_FIELDS: mean tracking error (true position vs the plan), final odometry error, obstacle-disc entries.
+MOTION_FIELDS = ("tracking_error", "odometry_error", "collisions")
+MOTION_KEYS = ("actuation_noise", "odometry_noise", "tracking")
+
+
+def parse_params(items: Sequence[str]) -> dict[str, list[str]]:
+    """``key=v1,v2,...`` strings to an ordered mapping of key to its values (still strings).
+
+    A value containing brackets (e.g. obstacles) is split on ``;`` instead of ``,``. Keys joined by ``+``
+    (``actuation_noise+odometry_noise=0,0.1``) are one axis of the grid: each value is given to all of them.
+    """
+    params: dict[str, list[str]] = {}
+    for item in items:
+        key, sep, values = item.partition("=")
+        key = key.strip()
+        if not sep or not key or not values.strip():
+            raise ScenarioError(f"--param {item!r}: expected key=value1,value2,...")
+        for one in key.split("+"):
+            if one.strip() not in SWEEP_ONLY:
+                parse_overrides([f"{one.strip()}=0"])  # unknown key -> the scenario's own one-line error
+        if key in params:
+            raise ScenarioError(f"--param {key}: given twice")
+        sep_char = ";" if "[" in values else ","
+        params[key] = [v.strip() for v in values.split(sep_char) if v.strip()]
+    return params
+
+
+#: Parameters of the sweep that are no scenario keys: each value is checked once, and turned into scenario
+#: overrides per mission (scenario, value, seed) -> overrides.
+SWEEP_ONLY: dict[str, tuple[Callable[[str], Any], Callable[[Scenario, Any, int], dict[str, Any]]]] = {
+    "disc_coverage": (parse_coverage, lambda s, c, seed: {"obstacles": coverage_obstacles(s, c, seed)}),
+}
+
+
+def _mission_overrides(values: Mapping[str, str], scenario: Scenario, seed: int) -> dict[str, Any]:
+    """The scenario overrides the sweep-only parameters of a grid point give mission ``seed``."""
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        if key in SWEEP_ONLY:
+            check, apply = SWEEP_ONLY[key]
+            out.update(apply(scenario, check(value), seed))
+    return out
+
+
+def grid_points(base: Scenario, params: Mapping[str, Sequence[str]]) -> list[tuple[dict[str, str], Scenario]]:
+    """Every grid point as (its parameter strings, the validated scenario without seed applied)."""
+    keys = list(params)
+    points = []
+    for combo in itertools.product(*(params[k] for k in keys)):
+        values = dict(zip(keys, combo))
+        given = {one.strip(): v for k, v in values.items() for one in k.split("+")}
+        try:
+            for k in given:
+                if k in SWEEP_ONLY:
+                    SWEEP_ONLY[k][0](given[k])
+            scenario = from_mapping({**base.to_dict(), **{k: v for k, v in given.items() if k not in SWEEP_ONLY}})
+        except ScenarioError as exc:
+            raise ScenarioError(f"--param {exc}") from None
+        points.append((values, scenario))
+    return points
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """95 % Wilson score interval of a binomial proportion."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def _motion_summary(rs: Sequence[Mapping[str, str]], ok: Sequence[Mapping[str, str]]) -> dict[str, Any]:
+    """Collision rate (missions entering a disc at least once, Wilson interval) and median errors (intervals)."""
+    hit = sum(int(r["collisions"]) > 0 for r in rs)
+    lo, hi = wilson_interval(hit, len(rs))
+    track = [float(r["tracking_error"]) for r in rs]
+    ratio = [float(r["path_ratio"]) for r in ok if r["path_ratio"]]
+    return {"collision_rate": hit / len(rs), "collision_ci_low": lo, "collision_ci_high": hi,
+            "median_tracking_error": float(np.median(track)), "tracking_error_ci": _interval_or_none(track),
+            "path_ratio_ci": _interval_or_none(ratio)}
+
+
+def _interval_or_none(values: Sequence[float]) -> tuple[float, float] | None:
+    lo, hi = median_interval(values)
+    return None if lo is None else (lo, hi)
+
+
+def _worker_signals() -> None:
+    """Pool worker initializer: the terminal's Ctrl-C reaches the whole process group, and the parent decides;
+    SIGTERM ends the worker (a forked worker would otherwise inherit the parent's flag-setting handler)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _motion_sweep(keys: Iterable[str]) -> bool:
+    """Whether a grid over ``keys`` varies a motion key (its rows then carry MOTION_FIELDS)."""
+    return any(one.strip() in MOTION_KEYS for k in keys for one in k.split("+"))
+
+
+def _motion_cells(r: Mapping[str, Any], obstacles: Any) -> dict[str, str]:
+    """The MOTION_FIELDS of one mission's results; the paper's exact robot drives its plan exactly."""
+    from world_sim.mission.summary import obstacle_collisions
+
+    hits = r["collisions"] if "collisions" in r else obstacle_collisions(r["trajectory"], obstacles)
+    track = r.get("tracking_error", {"mean": 0.0})["mean"]
+    odo = r.get("odometry_error", {"final": 0.0})["final"]
+    return {"tracking_error": f"{track:.4f}", "odometry_error": f"{odo:.4f}", "collisions": hits["entries"]}
+
+
+def _one(args: tuple[dict[str, str], dict[str, Any], int],
+         should_stop: Callable[[], bool] | None = None) -> dict[str, Any] | None:
+    """Run one mission (in a worker process) and return its CSV row; None if ``should_stop`` ended it."""
+    values, scenario_dict, seed = args
+    # Imported in the worker, for start-up speed of the cli (the runner pulls in scipy and OMPL).
+    from world_sim.mission.runner import run_mission
+
+    scenario = from_mapping({**scenario_dict, "seed": seed})
+    if any(k in SWEEP_ONLY for k in values):
+        scenario = scenario.replace(**_mission_overrides(values, scenario, seed))
+    clock = DecisionClock()
+    r = run_mission(scenario, should_stop=should_stop, observers=[clock])
+    if should_stop is not None and should_stop():
+        return None  # cut short: not a row, or a resumed sweep would take it for done
+    return {**values, "seed": seed, "success": int(r["success"]), "reason": r["reason"], "epochs": r["epochs"],
+            "first_aware_epoch": "" if r["first_aware_epoch"] is None else r["first_aware_epoch"],
+            "waypoints": len(r["waypoints"]), "path_length": f"{r['path_length']:.3f}",
+            "straight_line": f"{r['straight_line']:.3f}",
+            "path_ratio": "" if r["path_ratio"] is None else f"{r['path_ratio']:.4f}",
+            "final_distance": f"{r['final_distance']:.3f}", "monotone": int(r["waypoint_beliefs_monotone"]),
+            "messages": r["messages"], "wall_s": f"{r['wall_s']:.3f}",
+            "decision_s": "" if clock.median() is None else f"{clock.median():.4f}",
+            **(_motion_cells(r, scenario.obstacles) if _motion_sweep(values) else {})}
+
+
+class DecisionClock:
+    """A mission observer timing each navigating decision: from ``AskNavigator`` to its ``Decided``.
+
+    What it measures is the navigator's whole decision (the fit, the waypoint, the plan) plus the core's
+    bookkeeping of it; waiting decisions (no positive belief heard, no fit) are not counted.
+    """
+
+    def __init__(self) -> None:
+        self.seconds: list[float] = []
+        self._asked: float | None = None
+
+    def see(self, action: Any) -> None:
+        from world_sim.mission.core import AskNavigator, Decided
+
+        if isinstance(action, AskNavigator):
+            self._asked = time.perf_counter()
+        elif isinstance(action, Decided) and self._asked is not None:
+            if action.waypoint is not None:
+                self.seconds.append(time.perf_counter() - self._asked)
+            self._asked = None
+
+    def close(self, results: Any) -> None:
+        pass
+
+    def median(self) -> float | None:
+        """Median seconds per navigating decision; None if there was none."""
+        return float(np.median(self.seconds)) if self.seconds else None
+
+
+def _read_done(path: Path, header: list[str]) -> list[dict[str, str]]:
+    """Rows already in ``path``; a torn last line is dropped and the file rewritten without it."""
+    if not path.exists() or path.stat().st_size == 0:
+        return []
+    text = path.read_text()
+    lines = text.splitlines(keepends=True)
+    if not lines:
+        return []
+    found = next(csv.reader([lines[0]]))
+    if found != header:
+        raise ScenarioError(f"--out {path}: holds a sweep over other columns ({', '.join(found)}); "
+                            f"choose another file")
+    rows = []
+    good = [lines[0]]
+    for line in lines[1:]:
+        if not line.endswith("\n"):
+            break  # torn by a kill mid-write
+        cells = next(csv.reader([line]))
+        if len(cells) != len(header):
+            break
+        rows.append(dict(zip(header, cells)))
+        good.append(line)
+    if len(good) != len(lines):
+        atomic_write_text(path, "".join(good))
+    return rows
+
+
+def _csv_line(row: Mapping[str, Any], header: Sequence[str]) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow([row.get(k, "") for k in header])
+    return buf.getvalue()
+
+
+def _progress(done: int, total: int, started: float, stream=sys.stderr) -> None:
+    width = 30
+    frac = done / total if total else 1.0
+    elapsed = time.perf_counter() - started
+    eta = elapsed / done * (total - done) if done else float("nan")
+    bar = "#" * int(round(frac * width))
+    line = f"[{bar:<{width}}] {done}/{total} missions  {elapsed:6.0f}s elapsed  eta {eta:6.0f}s"
+    if stream.isatty():
+        stream.write("\r" + line + ("\n" if done == total else ""))
+    elif done == total or done % max(1, total // 20) == 0:
+        stream.write(line + "\n")
+    stream.flush()
+
+
+def sweep_grid(base: Scenario, params: Mapping[str, Sequence[str]], *, seeds: Iterable[int], out: str | Path,
+               jobs: int = 1, progress: bool = True,
+               should_stop: Callable[[], bool] | None = None) -> list[dict[str, str]]:
+    """Run (or resume) a sweep and return every row of the CSV.
+
+    ``should_stop`` (polled; e.g. a :class:`~swarmnav.cli_common.StopFlag`) ends it early: missions under
+    way are abandoned (pool workers terminated) and only finished rows are in the CSV.
+    """
+    points = grid_points(base, params)
+    seeds = list(seeds)
+    out = Path(out)
+    header = list(params) + list(ROW_FIELDS) + (list(MOTION_FIELDS) if _motion_sweep(params) else [])
+    done_rows = _read_done(out, header)
+    done = {tuple(r[k] for k in list(params) + ["seed"]) for r in done_rows}
+    todo = [(values, scenario.to_dict(), seed) for values, scenario in points for seed in seeds
+            if tuple(values[k] for k in params) + (str(seed),) not in done]
+    total = len(points) * len(seeds)
+    stopped = should_stop if should_stop is not None else (lambda: False)
+    if not out.exists() or out.stat().st_size == 0:
+        atomic_write_text(out, _csv_line(dict(zip(header, header)), header))
+    started = time.perf_counter()
+    count = total - len(todo)
+    with open(out, "a") as fh:
+        def write(row: dict) -> None:
+            nonlocal count
+            fh.write(_csv_line(row, header))  # one write per whole line
+            fh.flush()
+            count += 1
+            if progress:
+                _progress(count, total, started)
+
+        if jobs <= 1:
+            for task in todo:
+                row = _one(task, should_stop)
+                if row is None or stopped():
+                    break
+                write(row)
+        else:
+            _run_pool(todo, jobs, write, stopped)
+    return _read_done(out, header)
+
+
+def _run_pool(todo: list, jobs: int, write: Callable[[dict], None], stopped: Callable[[], bool]) -> None:
+    """The missions of ``todo`` over ``jobs`` processes, each row to ``write`` as it finishes, until ``stopped``."""
+    others = set(multiprocessing.active_children())  # children that are not this pool's
+    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_signals)
+    abandon = True  # on any way out but a normal end (an exception, KeyboardInterrupt, the stop flag)
+    try:
+        pending = set()
+        queue = iter(todo)
+        for task in itertools.islice(queue, jobs * 2):
+            pending.add(pool.submit(_one, task))
+        while pending and not stopped():
+            # A timeout, so that a signal's flag is seen while every worker is busy.
+            finished, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+            for f in finished:
+                write(f.result())
+            for task in itertools.islice(queue, len(finished)):
+                pending.add(pool.submit(_one, task))
+        abandon = stopped()
+    finally:
+        if abandon:
+            pool.shutdown(wait=False, cancel_futures=True)
+            # The executor has no public way to end running tasks; its workers are multiprocessing children
+            # of this process, ended here so that none outlives the sweep.
+            mine = [c for c in multiprocessing.active_children() if c not in others]
+            for child in mine:
+                child.terminate()
+            for child in mine:
+                child.join(timeout=5)
+                if child.is_alive():
+                    child.kill()
+                    child.join(timeout=5)
+        pool.shutdown(wait=True)
+
+
+def summarise(rows: Sequence[Mapping[str, str]], keys: Sequence[str]) -> list[dict[str, Any]]:
+    """One summary per grid point (in first-seen order)."""
+    groups: dict[tuple, list[Mapping[str, str]]] = {}
+    for r in rows:
+        groups.setdefault(tuple(r[k] for k in keys), []).append(r)
+
+    def median(values: list[float]) -> float | None:
+        return float(np.median(values)) if values else None
+
+    out = []
+    for point, rs in groups.items():
+        ok = [r for r in rs if r["success"] == "1"]
+        lo, hi = wilson_interval(len(ok), len(rs))
+        ratios = [float(r["path_ratio"]) for r in ok if r["path_ratio"]]
+        ratio_lo, ratio_hi = median_interval(ratios)
+        decision = [float(r["decision_s"]) for r in rs if r.get("decision_s")]
+        out.append({**dict(zip(keys, point)), "n": len(rs), "success_rate": len(ok) / len(rs),
+                    "ci_low": lo, "ci_high": hi,
+                    "median_path_ratio": median(ratios), "path_ratio_ci_low": ratio_lo,
+                    "path_ratio_ci_high": ratio_hi,
+                    "median_decision_ms": None if not decision else 1000 * median(decision),
+                    "median_first_aware": median([float(r["first_aware_epoch"]) for r in rs
+                                                  if r["first_aware_epoch"]]),
+                    "median_epochs_to_goal": median([float(r["epochs"]) for r in ok]),
+                    "monotone_rate": (sum(r["monotone"] == "1" for r in ok) / len(ok)) if ok else None,
+                    **(_motion_summary(rs, ok) if "collisions" in rs[0] else {})})
+    return out
+
+
+def median_interval(values: Sequence[float]) -> tuple[float | None, float | None]:
+    """95 % distribution-free interval of the median: order statistics (``scipy.stats.quantile_test``).
+
+    For n = 10 it is [x_(2), x_(9)], for n = 100 [x_(40), x_(61)]; (None, None) for n < 6, where no pair of
+    order statistics covers the median with 95 %.
+    """
+    if len(values) < 6:
+        return None, None
+    from scipy.stats import quantile_test
+
+    x = np.asarray(values, dtype=float)
+    ci = quantile_test(x, q=float(np.median(x)), p=0.5).confidence_interval(0.95)
+    return float(ci.low), float(ci.high)
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, float):
+        return f"{v:.3f}"
+    return str(v)
+
+
+def summary_table(summary: Sequence[Mapping[str, Any]], keys: Sequence[str]) -> str:
+    """A Markdown table of the summary."""
+    cols = list(keys) + ["n", "success", "95% CI", "median path ratio", "95% CI of median",
+                         "median first aware", "median epochs to goal", "ν_W monotone", "decision ms"]
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for s in summary:
+        cells = [str(s[k]) for k in keys] + [str(s["n"]), f"{100 * s['success_rate']:.1f} %",
+                                             f"[{100 * s['ci_low']:.1f}, {100 * s['ci_high']:.1f}] %",
+                                             _fmt(s["median_path_ratio"]),
+                                             _fmt(None if s["path_ratio_ci_low"] is None else
+                                                  f"[{s['path_ratio_ci_low']:.3f}, {s['path_ratio_ci_high']:.3f}]"),
+                                             _fmt(s["median_first_aware"]), _fmt(s["median_epochs_to_goal"]),
+                                             _fmt(None if s["monotone_rate"] is None else
+                                                  f"{100 * s['monotone_rate']:.0f} %"),
+                                             _fmt(None if s["median_decision_ms"] is None else
+                                                  f"{s['median_decision_ms']:.1f}")]
+        if "collision_rate" in s:
+            cells += _motion_cells_md(s)
+        lines.append("| " + " | ".join(cells) + " |")
+    if summary and "collision_rate" in summary[0]:
+        extra = ["path ratio 95% CI", "median tracking error [95% CI]", "collisions", "collision 95% CI"]
+        lines[0] = lines[0] + " " + " | ".join(extra) + " |"
+        lines[1] = lines[1] + "---|" * len(extra)
+    return "\n".join(lines) + "\n"
+
+
+def _motion_cells_md(s: Mapping[str, Any]) -> list[str]:
+    def interval(ci: tuple[float, float] | None) -> str:
+        return "–" if ci is None else f"[{ci[0]:.3f}, {ci[1]:.3f}]"
+
+    return [interval(s["path_ratio_ci"]), f"{s['median_tracking_error']:.2f} {interval(s['tracking_error_ci'])}",
+            f"{100 * s['collision_rate']:.1f} %",
+            f"[{100 * s['collision_ci_low']:.1f}, {100 * s['collision_ci_high']:.1f}] %"]
+
+
+def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
+    add_scenario_arguments(p)
+    p.add_argument("--param", action="append", default=[], metavar="KEY=V1,V2,...",
+                   help="a scenario key and its values (repeatable; the grid is their product)")
+    p.add_argument("--seeds", type=int, default=100, help="seeds per grid point (default 100)")
+    p.add_argument("--seed-start", type=int, default=0, help="first seed (default 0)")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker processes")
+    p.add_argument("--out", required=True, metavar="sweep.csv", help="CSV of one row per mission (resumable)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run_sweep(args: argparse.Namespace) -> int:
+    """``swarmnav sweep``."""
+    if args.seeds < 1:
+        raise ScenarioError(f"--seeds: must be >= 1, got {args.seeds}")
+    if args.jobs < 1:
+        raise ScenarioError(f"--jobs: must be >= 1, got {args.jobs}")
+    base = scenario_from_args(args)
+    params = parse_params(args.param)
+    out = Path(args.out)
+    summary_md, summary_csv = (out.with_suffix(out.suffix + ext) for ext in (".summary.md", ".summary.csv"))
+    for path in (out, summary_md, summary_csv):
+        check_output_path(path, "--out")
+    stop = StopFlag()
+    stop.install()
+    try:
+        rows = sweep_grid(base, params, seeds=range(args.seed_start, args.seed_start + args.seeds), out=out,
+                          jobs=args.jobs, progress=not args.no_progress, should_stop=stop)
+    finally:
+        stop.restore()
+    if stop():
+        total = len(grid_points(base, params)) * args.seeds
+        sys.stderr.write(f"{'' if not sys.stderr.isatty() else chr(10)}sweep: interrupted; {len(rows)} of {total} "
+                         f"missions in {out} (run the same command again to resume)\n")
+        return 130
+    keys = list(params)
+    summary = summarise(rows, keys)
+    table = summary_table(summary, keys)
+    atomic_write_text(summary_md, table)
+    buf = io.StringIO()
+    if summary:
+        w = csv.DictWriter(buf, fieldnames=list(summary[0]), lineterminator="\n")
+        w.writeheader()
+        w.writerows(summary)
+    atomic_write_text(summary_csv, buf.getvalue())
+    print(table, end="")
+    return 0
+
