@@ -57,6 +57,11 @@ def _terms(a: np.ndarray, b: np.ndarray, d: np.ndarray) -> _Terms:
     return _Terms(a, b, d, np.sin(a), np.cos(a), np.sin(b), np.cos(b), np.cos(a - b), d * d)
 
 
+#: A squared straight length this far below 0 is a rounded 0 (a word whose straight segment vanishes), as in
+#: OMPL's DubinsStateSpace (DUBINS_ZERO): a start heading of -6e-14 instead of 0 must not lose the word.
+_ZERO = -1e-7
+
+
 def _where(exists: np.ndarray, t: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Rows (t, p, q), shape (N, 3), NaN where the word does not exist."""
     return np.where(exists[:, None], np.stack([t, p, q], 1), np.nan)
@@ -65,27 +70,27 @@ def _where(exists: np.ndarray, t: np.ndarray, p: np.ndarray, q: np.ndarray) -> n
 def _lsl(w: _Terms) -> np.ndarray:
     p2 = 2 + w.d2 - 2 * w.cab + 2 * w.d * (w.sa - w.sb)
     tmp = np.arctan2(w.cb - w.ca, w.d + w.sa - w.sb)
-    return _where(p2 >= 0, mod2pi(tmp - w.a), np.sqrt(p2), mod2pi(w.b - tmp))
+    return _where(p2 >= _ZERO, mod2pi(tmp - w.a), np.sqrt(np.maximum(p2, 0.0)), mod2pi(w.b - tmp))
 
 
 def _rsr(w: _Terms) -> np.ndarray:
     p2 = 2 + w.d2 - 2 * w.cab + 2 * w.d * (w.sb - w.sa)
     tmp = np.arctan2(w.ca - w.cb, w.d - w.sa + w.sb)
-    return _where(p2 >= 0, mod2pi(w.a - tmp), np.sqrt(p2), mod2pi(tmp - w.b))
+    return _where(p2 >= _ZERO, mod2pi(w.a - tmp), np.sqrt(np.maximum(p2, 0.0)), mod2pi(tmp - w.b))
 
 
 def _lsr(w: _Terms) -> np.ndarray:
     p2 = -2 + w.d2 + 2 * w.cab + 2 * w.d * (w.sa + w.sb)
-    p = np.sqrt(p2)
+    p = np.sqrt(np.maximum(p2, 0.0))
     tmp = np.arctan2(-w.ca - w.cb, w.d + w.sa + w.sb) - np.arctan2(-2.0, p)
-    return _where(p2 >= 0, mod2pi(tmp - w.a), p, mod2pi(tmp - w.b))
+    return _where(p2 >= _ZERO, mod2pi(tmp - w.a), p, mod2pi(tmp - w.b))
 
 
 def _rsl(w: _Terms) -> np.ndarray:
     p2 = -2 + w.d2 + 2 * w.cab - 2 * w.d * (w.sa + w.sb)
-    p = np.sqrt(p2)
+    p = np.sqrt(np.maximum(p2, 0.0))
     tmp = np.arctan2(w.ca + w.cb, w.d - w.sa - w.sb) - np.arctan2(2.0, p)
-    return _where(p2 >= 0, mod2pi(w.a - tmp), p, mod2pi(w.b - tmp))
+    return _where(p2 >= _ZERO, mod2pi(w.a - tmp), p, mod2pi(w.b - tmp))
 
 
 def _rlr(w: _Terms) -> np.ndarray:

@@ -19,6 +19,7 @@ from tests.robot_navigator.planning.cases import BLOCKING, GOAL, KW, START, ang_
        st.floats(-math.pi, math.pi), st.sampled_from([0.1, 1.0, 3.0]))
 @example(30.0, 0.0, 0.0, 0.0, 1.0)  # dead ahead: LSL and RSR are the straight line
 @example(1.0, 0.0, 3.0, -5.960464477539063e-08, 0.1)  # OMPL's length is 1.1e-6 (8e-9 relative) shorter
+@example(40.0, 40.0, -6.195921577625332e-14, 0.0, 1.0)  # two quarter turns: LSR's straight rounds below 0
 def test_dubins_words_reach_their_target_and_match_ompl(x, y, yaw0, yaw1, scale):
     # OMPL rounds the distance between (nearly) coincident poses to 0 (its DUBINS_EPS).
     assume(math.hypot(x, y) * scale > 1e-3)
