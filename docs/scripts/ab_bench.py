@@ -3,7 +3,8 @@
     python docs/scripts/ab_bench.py BEFORE_TREE AFTER_TREE [ROUNDS] [bench,ros,missions] > table.md
 
 Each measurement runs in a fresh process with PYTHONPATH=<tree>; the raw figures go to ab.json beside the
-table. Used for the "one mission, one loop" refactor (docs/RESULTS.md §8).
+table. How a change is checked: docs/RESULTS.md, "Does launch --lockstep reproduce run, and does a change
+keep behaviour?".
 """
 import json, os, subprocess, sys, statistics, time
 PY = sys.executable

@@ -1,7 +1,7 @@
 """What one message costs the swarm's nodes on the wire, per step, isolated (µs of CPU per message).
 
     PYTHONPATH=<tree> python docs/scripts/wire_costs.py                      # the tree's costs, a Markdown table
-    python docs/scripts/wire_costs.py --compare /work/main /work/wt-scale --rounds 3   # two trees side by side
+    python docs/scripts/wire_costs.py --compare TREE_A TREE_B --rounds 3    # two working trees side by side
 
 Each row times what a node does per message at N = 150 (an rx of 5 neighbours, a detect, a tx), signed
 (authentication on, the launch's default) and plain: the world signing an epoch's rx and detect as it
