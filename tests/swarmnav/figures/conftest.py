@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from tests.world_sim.tools.figures.cases import REDUCED
+from tests.swarmnav.figures.cases import REDUCED
 from swarmnav.cli import main
 
 

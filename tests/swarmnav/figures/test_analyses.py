@@ -8,7 +8,7 @@ from world_sim.mission.runner import run_mission
 from world_sim.sim.scenario import load_scenario
 from swarmnav.figures.analyses import FIGURES, FigureSettings, make_figures
 from swarmnav.figures.missions import progress_series
-from tests.world_sim.tools.figures.cases import REDUCED
+from tests.swarmnav.figures.cases import REDUCED
 
 
 def test_fig5_data_is_the_missions_and_is_deterministic(drawn):

@@ -7,7 +7,7 @@ from world_sim.sim.scenario import load_scenario
 from world_sim.sim.shadows import as_discs, segments_blocked
 from swarmnav.tools.discs import coverage_obstacles
 from swarmnav.figures.shadows import FIGURE_COVERAGE, shadow_panels
-from tests.world_sim.tools.figures.cases import REDUCED
+from tests.swarmnav.figures.cases import REDUCED
 
 
 def test_the_panels_are_the_sweeps_missions_and_draw_no_used_link_through_a_disc(drawn):
