@@ -37,7 +37,7 @@ import sys
 import time
 from typing import Any, Callable, Mapping, Sequence
 
-__all__ = ["run_sensor_host", "parse_ids", "format_ids", "HostTicker", "main"]
+__all__ = ["run_sensor_host", "parse_ids", "format_ids", "HostTicker", "die_with_parent", "main"]
 
 _PR_SET_PDEATHSIG = 1
 
@@ -131,8 +131,9 @@ class HostTicker:
         self.owner = self.timer = None
 
 
-def _die_with_parent(parent_pid: int | None) -> None:
-    """Ask the kernel for SIGTERM when the parent exits; exit now if it already has."""
+def die_with_parent(parent_pid: int | None = None) -> None:
+    """Ask the kernel for SIGTERM when the parent exits, however it exits (even SIGKILL); with ``parent_pid``,
+    exit now if it already has. Safe in a ``preexec_fn`` (between fork and exec)."""
     try:
         libc = ctypes.CDLL("libc.so.6", use_errno=True)
         libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
@@ -201,7 +202,7 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
         for i in ids:  # before DDS starts: a missing key is one line naming the topic, not a half-started host
             for leaf in SENSOR_LEAVES:
                 key.topic_secret(sensor_topic(i, leaf))
-    _die_with_parent(parent_pid)
+    die_with_parent(parent_pid)
     agents = [SensorBelief(i, theta=float(scenario_dict["theta"]), d_bar=int(scenario_dict["d_bar"]),
                            gossip=str(scenario_dict.get("gossip", "biased")),
                            weighting=str(scenario_dict.get("weighting", "beta")),

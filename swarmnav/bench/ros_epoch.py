@@ -69,11 +69,11 @@ def _floor_worker(ids: list[int], domain_id: int, parent_pid: int, serialized: b
     from rclpy.signals import SignalHandlerOptions
     from std_msgs.msg import String
 
-    from sensor_agent.host import _die_with_parent
+    from sensor_agent.host import die_with_parent
     from msgs_json.ros import SENSOR_QOS, spin_until
     from msgs_json.topics import sensor_topic
 
-    _die_with_parent(parent_pid)
+    die_with_parent(parent_pid)
     stopped: list[int] = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda s, f: stopped.append(s))

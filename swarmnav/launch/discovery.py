@@ -26,6 +26,8 @@ import time
 from pathlib import Path
 from typing import Mapping
 
+from sensor_agent.host import die_with_parent
+
 __all__ = ["SERVER_ENV", "SUPER_CLIENT_ENV", "parse_server", "server_binary", "server_command", "DiscoveryServer",
            "DiscoveryServerError"]
 
@@ -90,17 +92,6 @@ def server_command(host: str, port: int, env: Mapping[str, str] | None = None) -
     return [str(server_binary()), "-i", "0", "-l", host, "-p", str(port)], env
 
 
-def _die_with_parent() -> None:
-    """In the server's process before exec: SIGTERM when the launcher dies, however it dies (even SIGKILL)."""
-    import ctypes
-    import signal
-
-    try:
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGTERM), 0, 0, 0)  # PR_SET_PDEATHSIG
-    except OSError:  # not Linux: the launcher's own stop() still applies
-        pass
-
-
 class DiscoveryServer:
     """One ``fast-discovery-server`` subprocess: :meth:`start` waits until it says it runs; :meth:`stop` ends it.
 
@@ -126,7 +117,7 @@ class DiscoveryServer:
         # Own session: a Ctrl-C at the terminal reaches the launcher only, which then stops the server.
         self.proc = subprocess.Popen(argv, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                      stderr=subprocess.STDOUT, text=True, start_new_session=True,
-                                     preexec_fn=_die_with_parent)
+                                     preexec_fn=die_with_parent)
         end = time.monotonic() + timeout
         seen: list[str] = []
         while time.monotonic() < end:
