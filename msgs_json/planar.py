@@ -13,7 +13,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-__all__ = ["yaw_quaternion", "quaternion_yaw", "belief_colors", "shown_belief", "MarkerLayer", "marker_layers",
+__all__ = ["yaw_quaternion", "quaternion_yaw", "belief_colors", "shown_belief", "cloud_points", "CLOUD_FIELDS",
+           "CLOUD_DTYPE", "MarkerLayer", "marker_layers",
            "SPHERE", "LINE_STRIP", "LINE_LIST", "SPHERE_LIST", "POINTS", "ADD", "DELETE"]
 
 # visualization_msgs/Marker type and action constants (the message definition's values).
@@ -111,6 +112,34 @@ def shown_belief(beliefs: np.ndarray) -> np.ndarray:
     """
     b = np.asarray(beliefs, dtype=float)
     return b.max(axis=1) if b.ndim == 2 and b.shape[1] else b
+
+
+#: The swarm cloud's point layout (bag, live graph and Foxglove view alike): x, y, z (0) and belief, float32
+#: little-endian, 16 bytes a point.
+CLOUD_FIELDS = ("x", "y", "z", "belief")
+CLOUD_DTYPE = np.dtype([(name, "<f4") for name in CLOUD_FIELDS])
+
+
+def cloud_points(positions: np.ndarray, beliefs: np.ndarray) -> np.ndarray:
+    """The swarm cloud's points: one record of :data:`CLOUD_DTYPE` per sensor (z = 0).
+
+    Parameters
+    ----------
+    positions : ndarray, shape (N, 2)
+    beliefs : ndarray, shape (N,)
+
+    Returns
+    -------
+    ndarray, shape (N,), dtype CLOUD_DTYPE
+        ``.view(np.uint8)`` is a PointCloud2's ``data``, ``.tobytes()`` a foxglove.PointCloud's.
+    """
+    pos = array(positions, "positions", (None, 2))
+    bel = array(beliefs, "beliefs", (None,))
+    if len(bel) != len(pos):
+        raise ValueError(f"beliefs: expected shape ({len(pos)},) to match positions, got {bel.shape}")
+    pts = np.zeros(len(pos), dtype=CLOUD_DTYPE)
+    pts["x"], pts["y"], pts["belief"] = pos[:, 0], pos[:, 1], bel
+    return pts
 
 
 def belief_colors(beliefs: np.ndarray) -> np.ndarray:

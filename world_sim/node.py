@@ -27,6 +27,7 @@ from msgs_json.wire import Wire
 from world_sim.mission.core import AskNavigator, EpochRecord, Finish, MissionCore, NextEpoch
 from world_sim.mission.results import TraceWriter, write_results
 from world_sim.ros.ledger import TxLedger
+from world_sim.ros.live_graph import LiveGraphView
 from world_sim.ros.navigator_io import NavigatorLink, decision_of
 from world_sim.ros.remote import config_payload
 from world_sim.ros.params import (WorldNodeOptions, declare_scenario_parameters, declare_world_parameters,
@@ -69,7 +70,8 @@ class WorldSimNode(Node):
         super().__init__(node_name, context=context, start_parameter_services=parameter_services)
         self.core = core
         s = core.scenario
-        self.trace, self.observers = trace, tuple(observers)
+        # The bag's swarm cloud and plan on the live graph (world/swarm, world/plan), an observer like the bag.
+        self.trace, self.observers = trace, (*observers, LiveGraphView(self, s))
         self.progress = progress
         self.options = o = declare_world_parameters(self, s, defaults)
         self.lockstep, self.latency, self.dead_after = o.lockstep, o.latency, o.dead_after

@@ -36,7 +36,7 @@ from foxglove import channels as fc
 from foxglove import messages as fm
 from foxglove.websocket import Capability
 
-from msgs_json.planar import shown_belief
+from msgs_json.planar import CLOUD_DTYPE, CLOUD_FIELDS, cloud_points, shown_belief
 from robot_navigator.kinematics import rollout
 from world_sim.mission.core import Decided, EpochRecord, Finish
 from world_sim.sim.scenario import Scenario
@@ -55,7 +55,7 @@ TOPICS = {
 }
 
 #: The float32 fields of each point of ``/world/swarm``, in order.
-POINT_FIELDS = ("x", "y", "z", "belief")
+POINT_FIELDS = CLOUD_FIELDS
 _POINT_FIELDS = [fm.PackedElementField(name=name, offset=4 * i, type=fm.PackedElementFieldNumericType.Float32)
                  for i, name in enumerate(POINT_FIELDS)]
 _RED = fm.Color(r=0.85, g=0.1, b=0.1, a=1.0)
@@ -236,11 +236,9 @@ class FoxgloveView:
         ts = _stamp(t)
         self.server.broadcast_time(ns)
         if self._swarm.has_sinks():
-            pts = np.zeros((e.positions.shape[0], len(POINT_FIELDS)), dtype="<f4")
-            pts[:, :2] = e.positions
-            pts[:, 3] = shown_belief(rec.belief)  # several targets: the highest belief
+            pts = cloud_points(e.positions, shown_belief(rec.belief))  # several targets: the highest belief
             self._publish(self._swarm, "/world/swarm", ns, fm.PointCloud(
-                timestamp=ts, frame_id="world", pose=_pose(0.0, 0.0), point_stride=pts.itemsize * pts.shape[1],
+                timestamp=ts, frame_id="world", pose=_pose(0.0, 0.0), point_stride=CLOUD_DTYPE.itemsize,
                 fields=_POINT_FIELDS, data=pts.tobytes()))
         self._publish(self._pose, "/world/robot_pose", ns,
                       fm.PoseInFrame(timestamp=ts, frame_id="world", pose=_pose(x, y, yaw)))

@@ -15,7 +15,8 @@ from typing import Any, Sequence
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
-from msgs_json.planar import ADD, DELETE, MarkerLayer, array, finite, quaternion_yaw, yaw_quaternion
+from msgs_json.planar import (ADD, CLOUD_DTYPE, CLOUD_FIELDS, DELETE, MarkerLayer, array, cloud_points, finite,
+                              quaternion_yaw, yaw_quaternion)
 
 __all__ = ["TYPESTORE", "serialize", "deserialize", "stamp_ns", "pose_msg", "pose_of", "point_msg", "point_of",
            "path_msg", "path_of", "cloud_msg", "cloud_of", "markers_msg", "markers_of", "tf_static_msg",
@@ -36,9 +37,9 @@ CompressedImage = _T["sensor_msgs/msg/CompressedImage"]
 Marker, MarkerArray, MeshFile = (_T["visualization_msgs/msg/Marker"], _T["visualization_msgs/msg/MarkerArray"],
                                  _T["visualization_msgs/msg/MeshFile"])
 
-#: The swarm cloud's point layout: x, y, z (0) and belief, float32 little-endian, 16 bytes a point.
-CLOUD_FIELDS = ("x", "y", "z", "belief")
-_CLOUD_DTYPE = np.dtype([(name, "<f4") for name in CLOUD_FIELDS])
+_CLOUD_DTYPE = CLOUD_DTYPE
+_CLOUD_FIELDS = [PointField(name=name, offset=4 * i, datatype=PointField.FLOAT32, count=1)
+                 for i, name in enumerate(CLOUD_FIELDS)]
 _EMPTY_BYTES = np.zeros(0, dtype=np.uint8)
 
 
@@ -140,17 +141,10 @@ def cloud_msg(positions: np.ndarray, beliefs: np.ndarray, *, frame_id: str, stam
     positions : ndarray, shape (N, 2)
     beliefs : ndarray, shape (N,)
     """
-    pos = array(positions, "positions", (None, 2))
-    bel = array(beliefs, "beliefs", (None,))
-    if len(bel) != len(pos):
-        raise ValueError(f"beliefs: expected shape ({len(pos)},) to match positions, got {bel.shape}")
-    pts = np.zeros(len(pos), dtype=_CLOUD_DTYPE)
-    pts["x"], pts["y"], pts["belief"] = pos[:, 0], pos[:, 1], bel
-    fields = [PointField(name=name, offset=4 * i, datatype=PointField.FLOAT32, count=1)
-              for i, name in enumerate(CLOUD_FIELDS)]
-    return PointCloud2(header=_header(frame_id, stamp), height=1, width=len(pos), fields=fields,
+    pts = cloud_points(positions, beliefs)
+    return PointCloud2(header=_header(frame_id, stamp), height=1, width=len(pts), fields=_CLOUD_FIELDS,
                        is_bigendian=False, point_step=_CLOUD_DTYPE.itemsize,
-                       row_step=_CLOUD_DTYPE.itemsize * len(pos), data=pts.view(np.uint8).copy(), is_dense=True)
+                       row_step=_CLOUD_DTYPE.itemsize * len(pts), data=pts.view(np.uint8), is_dense=True)
 
 
 def cloud_of(msg: Any) -> tuple[np.ndarray, np.ndarray]:
