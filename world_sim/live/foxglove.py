@@ -34,7 +34,7 @@ import foxglove
 import numpy as np
 from foxglove import channels as fc
 from foxglove import messages as fm
-from foxglove.websocket import Capability
+from foxglove.websocket import Capability, StatusLevel
 
 from msgs_json.planar import CLOUD_DTYPE, CLOUD_FIELDS, cloud_points, shown_belief
 from robot_navigator.kinematics import rollout
@@ -197,6 +197,11 @@ class FoxgloveView:
         if self.closed:
             return
         self.closed = True
+        # The SDK closes every connection without a close code (1005) and viewers then report a failed
+        # connection; a status message first tells the person watching that the end was meant.
+        ended = "broke off" if results is None else f"over after {results.get('epochs', self._epoch)} epochs"
+        self.server.publish_status(f"swarmnav: the mission is {ended}; the live view stops serving",
+                                   StatusLevel.Info, id="swarmnav-end")
         if self.linger_s:
             self._sleep(self.linger_s)
         self.server.stop()

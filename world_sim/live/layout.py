@@ -1,14 +1,17 @@
-"""The shipped viewer layout (``resource/world_sim/config/foxglove_layout.json``), generated from the SDK's types.
+"""The shipped viewer layouts (``resource/world_sim/config/{foxglove,lichtblick}_layout.json``), from the SDK's types.
 
 A 3D panel (top-down, frame ``world``) with the swarm coloured by belief, the robot's pose, the plan as a
-line, the waypoints, the scene (area, target and its ε circle, obstacles, the trail) and the frames, beside
-a Log panel of ``/mission/status``. Each panel's configuration is built with ``foxglove.layouts`` (the SDK's
+line, the waypoints, the scene (area, target and its ε circle, obstacles, the trail) and the frames (axes
+and labels; no line from a frame to its parent: it would draw the robot's ``odom -> base_link`` as a
+line from the origin), beside a log panel of ``/mission/status``. One file per viewer because the log
+panel's type differs: ``Log`` in Foxglove, ``RosOut`` in Lichtblick (whose own panel list has no ``Log``:
+"Unknown panel type"); everything else is the same. Each panel's configuration is built with ``foxglove.layouts`` (the SDK's
 typed panel settings); the file around them is the layout JSON that the apps' "Import from file…" reads
 (``configById``, ``globalVariables``, ``userNodes``, ``playbackConfig``, ``layout``): the SDK's own
 ``Layout.to_json`` writes a newer shape that Lichtblick's importer (``validateLayoutData``) refuses.
 
-``python -m world_sim.live.layout [PATH]`` writes it (default: the file in the source tree); a test checks
-that the shipped file is what this module makes.
+``python -m world_sim.live.layout [DIR]`` writes both (default: the folder in the source tree); a test checks
+that the shipped files are what this module makes.
 """
 
 from __future__ import annotations
@@ -22,11 +25,25 @@ import foxglove.layouts as fl
 
 from world_sim.sim.scenario import Scenario
 
-__all__ = ["foxglove_layout", "layout_text", "LAYOUT_PATH", "THREE_D", "LOG"]
+__all__ = ["foxglove_layout", "layout_text", "LAYOUT_DIR", "LAYOUT_PATH", "VIEWERS", "THREE_D", "LOG", "ROS_OUT",
+           "layout_path"]
 
-#: Where the layout lives in the source tree (installed under share/world_sim/config).
-LAYOUT_PATH = Path(__file__).resolve().parents[2] / "resource" / "world_sim" / "config" / "foxglove_layout.json"
-THREE_D, LOG = "3D!swarmnav", "Log!swarmnav"
+#: Where the layouts live in the source tree (installed under share/world_sim/config).
+LAYOUT_DIR = Path(__file__).resolve().parents[2] / "resource" / "world_sim" / "config"
+THREE_D, LOG, ROS_OUT = "3D!swarmnav", "Log!swarmnav", "RosOut!swarmnav"
+#: viewer -> the id of its log panel (the panel type before the ``!``).
+VIEWERS = {"foxglove": LOG, "lichtblick": ROS_OUT}
+
+
+def layout_path(viewer: str = "foxglove", folder: Path = LAYOUT_DIR) -> Path:
+    """``folder/<viewer>_layout.json``."""
+    if viewer not in VIEWERS:
+        raise ValueError(f"viewer: expected one of {', '.join(VIEWERS)}, got {viewer!r}")
+    return Path(folder) / f"{viewer}_layout.json"
+
+
+#: The Foxglove layout (the file earlier versions shipped alone).
+LAYOUT_PATH = layout_path("foxglove")
 
 
 def _config(model: Any) -> dict[str, Any]:
@@ -34,8 +51,12 @@ def _config(model: Any) -> dict[str, Any]:
     return json.loads(model.to_json())
 
 
-def foxglove_layout(scenario: Scenario | None = None) -> dict[str, Any]:
-    """The layout as a JSON-ready dict, framed on ``scenario``'s area (default: the paper's)."""
+def foxglove_layout(scenario: Scenario | None = None, viewer: str = "foxglove") -> dict[str, Any]:
+    """``viewer``'s layout (foxglove or lichtblick) as a JSON-ready dict, framed on ``scenario``'s area
+    (default: the paper's)."""
+    log_id = VIEWERS.get(viewer)
+    if log_id is None:
+        raise ValueError(f"viewer: expected one of {', '.join(VIEWERS)}, got {viewer!r}")
     s = Scenario() if scenario is None else scenario
     w, h = float(s.area_width), float(s.area_height)
     three_d = fl.ThreeDeeConfig(
@@ -55,29 +76,32 @@ def foxglove_layout(scenario: Scenario | None = None) -> dict[str, Any]:
             "/robot/waypoints": fl.BaseRendererSceneUpdateTopicSettings(visible=True),
             "/world/scene": fl.BaseRendererSceneUpdateTopicSettings(visible=True),
         },
-        scene=fl.BaseRendererSceneSettings(transforms=fl.BaseRendererTransforms(show_label=True, axis_size=10.0)),
+        scene=fl.BaseRendererSceneSettings(transforms=fl.BaseRendererTransforms(show_label=True, axis_size=10.0,
+                                                                                  line_width=0.0)),
     )
     log = fl.LogConfig(topic_to_render="/mission/status", show_level=True, show_name=True)
     return {
-        "configById": {THREE_D: _config(three_d), LOG: _config(log)},
+        "configById": {THREE_D: _config(three_d), log_id: _config(log)},
         "globalVariables": {},
         "userNodes": {},
         "playbackConfig": {"speed": 1.0},
-        "layout": {"first": THREE_D, "second": LOG, "direction": "row", "splitPercentage": 72},
+        "layout": {"first": THREE_D, "second": log_id, "direction": "row", "splitPercentage": 72},
     }
 
 
-def layout_text(scenario: Scenario | None = None) -> str:
+def layout_text(scenario: Scenario | None = None, viewer: str = "foxglove") -> str:
     """The layout file's text (indented JSON, newline at the end)."""
-    return json.dumps(foxglove_layout(scenario), indent=2, sort_keys=True) + "\n"
+    return json.dumps(foxglove_layout(scenario, viewer), indent=2, sort_keys=True) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    path = Path(argv[0]) if argv else LAYOUT_PATH
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(layout_text(), encoding="utf-8")
-    print(f"wrote {path}")
+    folder = Path(argv[0]) if argv else LAYOUT_DIR
+    folder.mkdir(parents=True, exist_ok=True)
+    for viewer in VIEWERS:
+        path = layout_path(viewer, folder)
+        path.write_text(layout_text(viewer=viewer), encoding="utf-8")
+        print(f"wrote {path}")
     return 0
 
 

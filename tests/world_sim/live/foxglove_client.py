@@ -125,6 +125,8 @@ class FoxgloveClient:
         #: topic -> the advertised channel (schema decoded into ``types``).
         self.channels: dict[str, dict[str, Any]] = {}
         self.times: list[int] = []
+        #: The server's status messages (``op: status``), in order.
+        self.statuses: list[dict[str, Any]] = []
         self._subs: dict[int, dict[str, Any]] = {}
 
     def __enter__(self) -> FoxgloveClient:
@@ -168,6 +170,8 @@ class FoxgloveClient:
             msg = json.loads(frame)
             if msg["op"] == "serverInfo":
                 self.server_info = msg
+            elif msg["op"] == "status":
+                self.statuses.append(msg)
             elif msg["op"] == "advertise":
                 for ch in msg["channels"]:
                     ch = dict(ch)

@@ -207,3 +207,13 @@ def test_server_speaks_foxglove_sdk_v1_only():
             assert ws.subprotocol == SUBPROTOCOL
     finally:
         view.close()
+
+
+def test_the_end_is_announced_before_the_server_closes():
+    view = FoxgloveView(port=0, scenario=Scenario(), linger_s=0.2)
+    with FoxgloveClient(view.url) as client:
+        client.read_advertised(set(TOPICS))
+        view.close({"epochs": 7, "success": True, "reason": "reached"})
+        client.receive(timeout=5)
+    assert [(m["level"], m["message"]) for m in client.statuses] == [
+        (0, "swarmnav: the mission is over after 7 epochs; the live view stops serving")]

@@ -6,17 +6,37 @@ import tomllib
 from pathlib import Path
 
 from world_sim.live.foxglove import POINT_FIELDS, TOPICS
-from world_sim.live.layout import LAYOUT_PATH, LOG, THREE_D, foxglove_layout, layout_text
+import pytest
+
+from world_sim.live.layout import LOG, ROS_OUT, THREE_D, VIEWERS, foxglove_layout, layout_path, layout_text
 from world_sim.sim.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[3]
 
 
-def test_shipped_layout_is_the_generated_one_and_installed():
-    assert LAYOUT_PATH.read_text(encoding="utf-8") == layout_text(), \
+@pytest.mark.parametrize("viewer", VIEWERS)
+def test_shipped_layout_is_the_generated_one_and_installed(viewer):
+    path = layout_path(viewer)
+    assert path.read_text(encoding="utf-8") == layout_text(viewer=viewer), \
         "regenerate it: python -m world_sim.live.layout"
     data_files = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["data-files"]
-    assert str(LAYOUT_PATH.relative_to(ROOT)) in data_files["share/world_sim/config"]
+    assert str(path.relative_to(ROOT)) in data_files["share/world_sim/config"]
+
+
+def test_each_viewer_gets_its_own_log_panel_type_and_the_rest_is_the_same():
+    fox, lb = foxglove_layout(viewer="foxglove"), foxglove_layout(viewer="lichtblick")
+    assert fox["layout"]["second"] == LOG and lb["layout"]["second"] == ROS_OUT
+    assert fox["configById"][LOG] == lb["configById"][ROS_OUT]
+    assert fox["configById"][THREE_D] == lb["configById"][THREE_D]
+    with pytest.raises(ValueError, match=r"^viewer: expected one of foxglove, lichtblick, got 'rviz'$"):
+        foxglove_layout(viewer="rviz")
+    with pytest.raises(ValueError, match=r"^viewer: expected one of foxglove, lichtblick, got 'rviz'$"):
+        layout_path("rviz")
+
+
+def test_no_line_is_drawn_from_a_frame_to_its_parent():
+    # Else the viewer draws odom -> base_link as a line from the origin to the robot.
+    assert foxglove_layout()["configById"][THREE_D]["scene"]["transforms"]["lineWidth"] == 0.0
 
 
 def test_layout_has_what_the_importers_require():
