@@ -19,7 +19,7 @@ import argparse
 import importlib
 import os
 import sys
-from typing import Sequence
+from typing import NoReturn, Sequence
 
 from world_sim.cli_common import (PROG, CliError, StopFlag, add_mission_output_arguments,
                                   add_scenario_arguments, check_mission_outputs, check_output_path,
@@ -148,8 +148,7 @@ def version() -> str:
 
 def build_parser() -> argparse.ArgumentParser:
     # The module docstring is markup for the API docs; --help gets plain text with its line breaks kept.
-    parser = argparse.ArgumentParser(prog=PROG, description=_DESCRIPTION,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = OneLineParser(prog=PROG, description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"{PROG} {version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
@@ -191,6 +190,13 @@ def build_parser() -> argparse.ArgumentParser:
             add_scenario_arguments(p)
         p.set_defaults(func=run)
     return parser
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line (what is wrong, and where the help is), exit 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

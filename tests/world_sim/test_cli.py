@@ -33,11 +33,15 @@ def test_run_writes_results_trace_and_figure(tmp_path, capsys):
 
 @pytest.mark.parametrize("argv, message", [
     (["run", "--set", "theta=2"], r"swarmnav: error: theta: must be in (0, 1), got 2.0"),
-    (["run", "--set", "kernal=imq"], "swarmnav: error: kernal: unknown scenario key"),
+    (["run", "--set", "kernal=imq"], "swarmnav: error: kernal: unknown scenario key in --set (did you mean kernel?)"),
+    (["run", "--set", "zzzzz=1"], "swarmnav: error: zzzzz: unknown scenario key in --set (none is close; "
+                                  "README's scenario table lists every key)"),
     (["run", "--set", "theta"], "swarmnav: error: --set 'theta': expected key=value"),
     (["run", "--scenario", "/nonexistent.yaml"], "swarmnav: error: --scenario /nonexistent.yaml: cannot read"),
     (["sweep", "--param", "theta=0.1,5", "--out", "x.csv"], "swarmnav: error: --param theta: must be in"),
-    (["sweep", "--param", "nope=1", "--out", "x.csv"], "swarmnav: error: nope: unknown scenario key"),
+    (["sweep", "--param", "nope=1", "--out", "x.csv"], "swarmnav: error: nope: unknown scenario key in --param"),
+    (["sweep", "--param", "thetta=1", "--out", "x.csv"],
+     "swarmnav: error: thetta: unknown scenario key in --param (did you mean theta?)"),
 ])
 def test_bad_input_is_one_line_and_exit_2(argv, message, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
@@ -51,6 +55,27 @@ def test_bad_flag_value_is_a_usage_error():
     with pytest.raises(SystemExit) as info:
         main(["run", "--seed", "-3"])
     assert info.value.code == 2
+
+
+@pytest.mark.parametrize("argv, line", [
+    (["run", "--seed", "-1"], "swarmnav run: error: argument --seed: expected a non-negative integer, got '-1' "
+                              "(see swarmnav run --help)"),
+    (["bogus"], "swarmnav: error: argument COMMAND: invalid choice: 'bogus' (choose from 'run', 'keygen', "
+                "'launch', 'worker', 'inspect', 'figures', 'sweep', 'bench', 'replay') (see swarmnav --help)"),
+    (["run", "--nope"], "swarmnav: error: unrecognized arguments: --nope (see swarmnav --help)"),
+])
+def test_a_usage_error_is_one_line(argv, line, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2 and capsys.readouterr().err == line + "\n"
+
+
+def test_an_unknown_key_in_a_scenario_file_names_the_file_and_the_nearest_key(tmp_path, capsys):
+    path = tmp_path / "mine.yaml"
+    path.write_text("thetaa: 0.2\n")
+    assert main(["run", "--scenario", str(path)]) == 2
+    assert capsys.readouterr().err == \
+        f"swarmnav: error: thetaa: unknown scenario key in --scenario {path} (did you mean theta?)\n"
 
 
 def test_sigterm_leaves_valid_trace_and_interrupted_results(tmp_path):

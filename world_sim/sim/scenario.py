@@ -11,6 +11,7 @@ Nothing here imports rclpy.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -368,6 +369,13 @@ def _free_fraction(s: Scenario, cells: int = 100) -> float:
 # ----------------------------------------------------------------------
 # Construction.
 
+def unknown_key_message(key: Any, source: str | None = None) -> str:
+    """One line: ``key`` is no scenario key, where it came from (``source``), and the nearest known key."""
+    near = difflib.get_close_matches(str(key), list(_DEFAULTS), n=1, cutoff=0.6)
+    hint = f"did you mean {near[0]}?" if near else "none is close; README's scenario table lists every key"
+    return f"{key}: unknown scenario key{f' in {source}' if source else ''} ({hint})"
+
+
 def from_mapping(values: Mapping[str, Any], *, source: str = "scenario") -> Scenario:
     """Build a scenario from a mapping of keys to YAML-ish values.
 
@@ -381,13 +389,13 @@ def from_mapping(values: Mapping[str, Any], *, source: str = "scenario") -> Scen
     kwargs = {}
     for key, value in values.items():
         if key not in _DEFAULTS:
-            raise ScenarioError(f"{key}: unknown scenario key (known: {', '.join(sorted(_DEFAULTS))})")
+            raise ScenarioError(unknown_key_message(key, None if source == "scenario" else source))
         kwargs[key] = _coerce(key, value)
     return Scenario(**kwargs)
 
 
-def parse_overrides(items: list[str] | tuple[str, ...]) -> dict[str, Any]:
-    """Parse ``key=value`` strings into a mapping (values still strings)."""
+def parse_overrides(items: list[str] | tuple[str, ...], option: str = "--set") -> dict[str, Any]:
+    """Parse ``key=value`` strings into a mapping (values still strings); ``option`` names them in errors."""
     out: dict[str, Any] = {}
     for item in items:
         key, sep, value = item.partition("=")
@@ -395,7 +403,7 @@ def parse_overrides(items: list[str] | tuple[str, ...]) -> dict[str, Any]:
         if not sep or not key:
             raise ScenarioError(f"--set {item!r}: expected key=value")
         if key not in _DEFAULTS:
-            raise ScenarioError(f"{key}: unknown scenario key (known: {', '.join(sorted(_DEFAULTS))})")
+            raise ScenarioError(unknown_key_message(key, option))
         out[key] = value
     return out
 
@@ -452,6 +460,9 @@ def load_scenario(path: str | Path | None = None, overrides: Mapping[str, Any] |
             raise ScenarioError(f"--scenario {p}: expected a mapping of scenario keys")
         if any(isinstance(v, dict) and "ros__parameters" in v for v in loaded.values()):
             loaded = _world_section(loaded, f"--scenario {p}")
+        for key in loaded:
+            if key not in _DEFAULTS:
+                raise ScenarioError(unknown_key_message(key, f"--scenario {p}"))
         values.update(loaded)
     if overrides:
         values.update(overrides)

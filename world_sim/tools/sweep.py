@@ -64,7 +64,8 @@ def parse_params(items: Sequence[str]) -> dict[str, list[str]]:
             raise ScenarioError(f"--param {item!r}: expected key=value1,value2,...")
         for one in key.split("+"):
             if one.strip() not in SWEEP_ONLY:
-                parse_overrides([f"{one.strip()}=0"])  # unknown key -> the scenario's own one-line error
+                # An unknown key: the scenario's own one-line error.
+                parse_overrides([f"{one.strip()}=0"], option="--param")
         if key in params:
             raise ScenarioError(f"--param {key}: given twice")
         sep_char = ";" if "[" in values else ","

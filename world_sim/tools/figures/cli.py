@@ -17,13 +17,13 @@ __all__ = ["add_figures_arguments", "run_figures"]
 
 def add_figures_arguments(p: argparse.ArgumentParser) -> None:
     """Arguments of ``swarmnav figures`` (the scenario arguments are added by world_sim.cli)."""
-    p.add_argument("--out", default="docs/figures", metavar="DIR", help="directory of the PNGs (default: "
-                   "docs/figures)")
+    p.add_argument("--out", default="figures", metavar="DIR", help="directory of the PNGs (default: ./figures; "
+                   "the repository's own are regenerated with --out docs/figures)")
     p.add_argument("--quick", action="store_true",
                    help="less work (fewer gossip epochs for Fig. 2, one ML seed with 60 samples, coarser "
                         "contours) for tests and previews")
-    p.add_argument("--only", action="append", default=[], metavar="NAME", choices=FIGURES,
-                   help="draw only this figure (repeatable)")
+    p.add_argument("--only", action="extend", nargs="+", default=[], metavar="NAME", choices=FIGURES,
+                   help="draw only these figures (one or more names; repeatable)")
     p.add_argument("--data", metavar="FILE.json", help="also write the numbers behind the figures here")
     p.add_argument("--sweeps", default="docs/sweeps", metavar="DIR",
                    help="the sweeps behind targets_k and targets_speed (default: docs/sweeps)")
@@ -60,6 +60,6 @@ def run_figures(args: argparse.Namespace) -> int:
     data["timings"]["total"] = round(time.perf_counter() - t0, 3)
     if args.data:
         write_results(args.data, data)
-    print(f"wrote {len([f for f in FIGURES if not args.only or f in args.only])} figures to {args.out} in "
-          f"{data['timings']['total']:.1f} s")
+    n = len([f for f in FIGURES if not args.only or f in args.only])
+    print(f"wrote {n} figure{'' if n == 1 else 's'} to {args.out} in {data['timings']['total']:.1f} s")
     return 0

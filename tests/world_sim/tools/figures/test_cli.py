@@ -19,9 +19,23 @@ def test_every_figure_is_a_png(drawn):
 
 def test_cli_adds_the_figure_options():
     args = build_parser().parse_args(["figures", "--quick", "--only", "fig8_theta", "--set", "theta=0.1"])
-    assert (args.out, args.quick, args.only, args.overrides) == ("docs/figures", True, ["fig8_theta"],
+    assert (args.out, args.quick, args.only, args.overrides) == ("figures", True, ["fig8_theta"],
                                                                    ["theta=0.1"])
+    # Several names after one --only, and --only again: all of them, in order.
+    args = build_parser().parse_args(["figures", "--only", "fig8_theta", "fig6_rrt", "--only", "fig2_voronoi"])
+    assert args.only == ["fig8_theta", "fig6_rrt", "fig2_voronoi"]
     with pytest.raises(SystemExit) as info:  # --only takes the figures' names only: a usage error
         build_parser().parse_args(["figures", "--only", "fig3"])
     assert info.value.code == 2
 
+
+
+@pytest.mark.parametrize("only, said", [(["fig8_theta"], "wrote 1 figure to "),
+                                        (["fig8_theta", "fig6_rrt"], "wrote 2 figures to ")])
+def test_the_count_of_figures_written_is_in_words(only, said, tmp_path, monkeypatch, capsys):
+    from world_sim.tools.figures import cli
+
+    monkeypatch.setattr(cli, "make_figures", lambda *a, **k: {"timings": {}})
+    args = build_parser().parse_args(["figures", "--out", str(tmp_path / "f"), "--only", *only])
+    assert cli.run_figures(args) == 0
+    assert capsys.readouterr().out.startswith(said + str(tmp_path / "f"))
