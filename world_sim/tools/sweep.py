@@ -386,6 +386,11 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
+def _fmt_epochs(v: float | None) -> str:
+    """A median of epochs: an integer as one (18), a midpoint with its half (18.5)."""
+    return "–" if v is None else f"{v:g}"
+
+
 def summary_table(summary: Sequence[Mapping[str, Any]], keys: Sequence[str]) -> str:
     """A Markdown table of the summary."""
     cols = list(keys) + ["n", "success", "95% CI", "median path ratio", "95% CI of median",
@@ -397,7 +402,8 @@ def summary_table(summary: Sequence[Mapping[str, Any]], keys: Sequence[str]) -> 
                                              _fmt(s["median_path_ratio"]),
                                              _fmt(None if s["path_ratio_ci_low"] is None else
                                                   f"[{s['path_ratio_ci_low']:.3f}, {s['path_ratio_ci_high']:.3f}]"),
-                                             _fmt(s["median_first_aware"]), _fmt(s["median_epochs_to_goal"]),
+                                             _fmt_epochs(s["median_first_aware"]),
+                                             _fmt_epochs(s["median_epochs_to_goal"]),
                                              _fmt(None if s["monotone_rate"] is None else
                                                   f"{100 * s['monotone_rate']:.0f} %"),
                                              _fmt(None if s["median_decision_ms"] is None else

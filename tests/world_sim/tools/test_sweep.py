@@ -199,3 +199,14 @@ def test_disc_coverage_gives_each_mission_its_own_layout(tmp_path):
     ref = run_mission(s.replace(seed=3, obstacles=coverage_obstacles(s, 0.2, 3)))
     assert (row["epochs"], row["first_aware_epoch"] or None, row["path_length"]) == \
         (ref["epochs"], ref["first_aware_epoch"], f"{ref['path_length']:.3f}")
+
+
+def test_summary_prints_median_epochs_as_integers_or_halves():
+    from world_sim.tools.sweep import summary_table
+
+    row = {"theta": 0.1, "n": 3, "success_rate": 1.0, "ci_low": 0.4, "ci_high": 1.0, "median_path_ratio": 1.0,
+           "path_ratio_ci_low": 1.0, "path_ratio_ci_high": 1.1, "median_first_aware": 18.0,
+           "median_epochs_to_goal": 40.5, "monotone_rate": 1.0, "median_decision_ms": 2.0}
+    line = summary_table([row], ["theta"]).splitlines()[-1]
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    assert cells[6:8] == ["18", "40.5"] and cells[4] == "1.000"
