@@ -112,7 +112,8 @@ def add_mission_output_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--trace", metavar="trace.jsonl", help="write the per-epoch trace here")
     p.add_argument("--figure", metavar="mission.png", help="draw the mission (Fig. 4/6 view)")
     add_bag_argument(p)
-    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--quiet", action="store_true", help="no progress line (launch: of rcl's log lines, only "
+                   "warnings and errors)")
     p.add_argument("--foxglove", type=int, metavar="PORT", default=None,
                    help="serve the mission live on ws://127.0.0.1:PORT (Foxglove WebSocket; 0 = any free port)")
 

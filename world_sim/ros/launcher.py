@@ -469,11 +469,26 @@ def _rejected(counters: dict[str, int]) -> int:
     return int(sum(v for k, v in counters.items() if k.startswith("rejected_")))
 
 
+#: rcl's console lines with a readable local time instead of seconds since 1970 (a user's own setting wins).
+LOG_FORMAT = "[{severity}] [{date_time_with_ms}] [{name}]: {message}"
+
+
+def quiet_ros_logs(quiet: bool) -> None:
+    """Readable rcl log lines here and in the workers started from here; with ``quiet`` warnings and errors
+    only (this process: the world and the navigator)."""
+    os.environ.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", LOG_FORMAT)
+    if quiet:
+        import rclpy.logging
+
+        rclpy.logging.set_logger_level("", rclpy.logging.LoggingSeverity.WARN)  # "": the default level
+
+
 def run_launch(args: argparse.Namespace) -> int:
     """``swarmnav launch``; exit status 0, 1 (worker failed / discovery timeout) or 130 (interrupted)."""
     scenario = scenario_from_args(args)
     options = LaunchOptions.from_args(args)
     check_mission_outputs(args)
+    quiet_ros_logs(args.quiet)
     observers = []
     if args.foxglove is not None:
         from world_sim.live.foxglove import open_view  # start-up speed: only when asked for

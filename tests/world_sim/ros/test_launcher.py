@@ -393,3 +393,21 @@ def test_consecutive_unsigned_launches_in_one_process_do_not_hear_each_other():
             assert again.id == d
     for r in (first, second):
         assert r["epochs"] == ref["epochs"] and r["waypoints"] == ref["waypoints"], r["reason"]
+
+
+@pytest.mark.parametrize("quiet", [True, False])
+def test_rcl_lines_are_readable_and_quiet_keeps_only_warnings(tmp_path, quiet):
+    import re
+
+    root = Path(__file__).resolve().parents[3]
+    env = {k: v for k, v in os.environ.items() if k != "RCUTILS_CONSOLE_OUTPUT_FORMAT"}
+    env["PYTHONPATH"] = str(root)
+    proc = subprocess.run([sys.executable, "-m", "world_sim.cli", "launch", "--lockstep", "--set", "n_sensors=20",
+                           "--set", "max_epochs=5", "--domain-id", str(fresh_domain_id()), "--out",
+                           str(tmp_path / "r.json"), *(["--quiet"] if quiet else [])],
+                          cwd=root, env=env, capture_output=True, text=True, timeout=180)
+    assert proc.returncode == 0, proc.stderr
+    rcl = [line for line in proc.stderr.splitlines() if line.startswith("[")]
+    assert rcl and all(re.match(r"^\[(INFO|WARN|ERROR)\] \[\d{4}-\d\d-\d\d \d\d:\d\d:\d\d\.\d{3}\] \[", line)
+                       for line in rcl), rcl
+    assert any(line.startswith("[INFO]") for line in rcl) is not quiet
