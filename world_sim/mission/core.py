@@ -238,6 +238,7 @@ class MissionCore:
         self._leg: tuple[np.ndarray, Leg] | None = None
         self._leg_epoch = 0
         self._open: Epoch | None = None
+        self._broken_off = False  # interrupted with an epoch open
 
     # ------------------------------------------------------------------ queries
     @property
@@ -396,6 +397,8 @@ class MissionCore:
         if self.finished:
             return []
         self.out.update(success=False, reason=reason)
+        # An epoch opened but never closed is not one of the mission's: the trace and the bag end before it.
+        self._broken_off = self._open is not None
         return [self._finish()]
 
     def results(self, *, wall_s: float) -> dict[str, Any]:
@@ -404,6 +407,8 @@ class MissionCore:
             raise MissionStateError(f"results: the mission is still {self.phase}")
         out = finish_results(self.out, scenario=self.scenario, world=self.world, pose=self.pose,
                              d_bar_stats=self._d_bar_stats, wall_s=wall_s)
+        if self._broken_off:
+            out["epochs"] = self.world.epoch - 1
         if self.book is not None:
             s = self.scenario
             self.book.summarise(out, robot_start=s.robot_start, epsilon=s.epsilon, final_distance=self.distance())

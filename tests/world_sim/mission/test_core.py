@@ -278,3 +278,19 @@ def test_distance_to_target_is_measured_from_where_the_odometrys_waypoint_truly_
         truly = np.asarray(true[:2]) + rot @ (wp - np.asarray(odo[:2]))
         np.testing.assert_allclose(got, np.linalg.norm(truly - target), rtol=1e-12)
     assert any(abs(got - np.linalg.norm(wp - target)) > 1.0 for (wp, _, _), got in zip(seen, r["distance_to_target"]))
+
+
+def test_interrupted_with_an_epoch_open_counts_only_the_closed_epochs():
+    core = _core()
+    n = SMALL.n_sensors
+    pending = core.start(np.zeros(n))
+    pending = core.decided(waypoint=[1.0, 1.0], waypoint_belief=0.1, controls=[[1.0, 0.1, 5.0]])
+    closed = 0
+    for _ in range(3):
+        assert isinstance(pending[-1], NextEpoch)
+        core.open_epoch()
+        pending = core.epoch_closed(np.zeros(n))
+        closed += isinstance(pending[0], EpochRecord)
+    core.open_epoch()  # the fourth epoch opens, and the mission is interrupted before it closes
+    assert core.interrupt() == [Finish(success=False, reason="interrupted")]
+    assert core.results(wall_s=0.0)["epochs"] == closed == 3

@@ -139,8 +139,8 @@ def mission_figure(results: dict[str, Any], path: str | Path, *, decisions: Sequ
         ax.plot(met[:, 0], met[:, 1], "x", color="red", markersize=9, zorder=6, label="targets when visited")
     ratio = results.get("path_ratio")
     ax.set_title(f"{'reached' if results['success'] else 'failed: ' + results['reason']} in "
-                 f"{results['epochs']} epochs; θ={scenario['theta']}, kernel={scenario['kernel']}, "
-                 f"path/straight={ratio:.2f}" if ratio else f"{results['reason']}", fontsize=9)
+                 f"{results['epochs']} epochs; θ={scenario['theta']}, kernel={scenario['kernel']}"
+                 + (f", path/straight={ratio:.2f}" if ratio else ""), fontsize=9)
     ax.legend(loc="upper left", fontsize=7, framealpha=0.8)
     ax.set_xlabel("x")
     ax.set_ylabel("y")
