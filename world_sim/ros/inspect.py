@@ -88,10 +88,20 @@ def fold_topics(topics: list[tuple[str, list[str]]]) -> list[tuple[str, str]]:
 
 
 def graph(node: Any) -> dict[str, Any]:
-    """Nodes and topics the node sees: ``{"nodes": [...], "topics": [(name, [types], pubs, subs)]}``."""
-    nodes = sorted(f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces())
-    topics = [(name, list(types), node.count_publishers(name), node.count_subscribers(name))
-              for name, types in node.get_topic_names_and_types()]
+    """Nodes and topics the node sees, without its own: ``{"nodes": [...], "topics": [(name, [types], pubs,
+    subs)]}`` (rclpy gives every node a ``/parameter_events`` publisher; the looker is not the graph)."""
+    me, my_ns = node.get_name(), node.get_namespace()
+
+    def others(infos: list[Any]) -> int:
+        return sum(1 for i in infos if (i.node_name, i.node_namespace) != (me, my_ns))
+
+    nodes = sorted(f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces()
+                   if (name, ns) != (me, my_ns))
+    topics = []
+    for name, types in node.get_topic_names_and_types():
+        pubs, subs = others(node.get_publishers_info_by_topic(name)), others(node.get_subscriptions_info_by_topic(name))
+        if pubs or subs:
+            topics.append((name, list(types), pubs, subs))
     return {"nodes": nodes, "topics": sorted(topics)}
 
 
@@ -237,7 +247,6 @@ def run_inspect(args: argparse.Namespace, *, out: TextIO | None = None) -> int:
         if not args.echo:
             spin(args.wait)
             g = graph(node)
-            g["nodes"] = [n for n in g["nodes"] if not n.endswith(node.get_name())]
             out.write(f"domain {domain}\n")
             _print_graph(g, out, fold=not args.all)
             return 0

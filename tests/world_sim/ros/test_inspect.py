@@ -48,6 +48,9 @@ def test_lists_nodes_and_folded_topics(live):
     assert "/world_sim" in text
     assert "/mission/status  std_msgs/msg/String  (pub 1, sub 0)" in text
     assert "/sensors/s{0-2}/tx  [3 topics]  std_msgs/msg/String" in text
+    # The looker's own endpoints are not the graph's: only the world's /parameter_events publisher counts.
+    assert "/parameter_events  rcl_interfaces/msg/ParameterEvent  (pub 1, sub 0)" in text
+    assert "swarmnav_inspect" not in text and "nodes (1):" in text
 
 
 def test_echo_decodes_json_and_typed_messages(live):
