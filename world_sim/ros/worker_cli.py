@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import sys
 import tempfile
 import time
@@ -220,10 +221,8 @@ def _serve(args: argparse.Namespace, ids: list[int], domain: int, setup: Any, mi
         node.destroy_node()
         if ctx.ok():
             rclpy.shutdown(context=ctx)
-    stats = sum_worker_stats([w.stats_file for w in workers])
-    import shutil
-
-    shutil.rmtree(run_dir, ignore_errors=True)
+        stats = sum_worker_stats([w.stats_file for w in workers])
+        shutil.rmtree(run_dir, ignore_errors=True)  # however the worker ends: refused, no world, a signal
     rejected = sum(v for k, v in stats.items() if k.startswith("rejected_") and isinstance(v, int))
     end = f"the world ended the mission ({ended[0]})" if ended else "stopped"
     print(f"swarmnav worker: {label}: {end}; accepted={stats['accepted']} rejected={rejected} "

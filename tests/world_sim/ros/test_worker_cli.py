@@ -149,12 +149,16 @@ def test_a_second_worker_started_mid_mission_for_ids_already_hosted_ends_it_sayi
     assert not got["success"] and 3 < got["epochs"] < 600
 
 
-def test_a_worker_with_no_world_says_so_and_its_flags_are_checked(capfd):
+def test_a_worker_with_no_world_says_so_and_its_flags_are_checked(capfd, tmp_path, monkeypatch):
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     domain = fresh_domain_id()
     t0 = time.monotonic()
     assert main(["worker", "--ids", "0-4", "--domain-id", str(domain), "--no-auth", "--wait", "1",
                  "--set", "n_sensors=5"]) == 1
     assert capfd.readouterr().err == f"swarmnav worker: no world on domain {domain} after 1 s\n"
+    assert not list(tmp_path.glob("swarmnav-worker-*")), "the worker left its folder behind"
     assert time.monotonic() - t0 < 60
     for argv, message in (
             (["--ids", "0-4", "--domain-id", "1"], "--key FILE or --no-auth: say which key the launch uses (its "
