@@ -53,6 +53,11 @@ def pytest_ignore_collect(collection_path: Path, config: pytest.Config) -> bool 
 
 
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    if _selects_ros(session.config):
+        # Shared memory of the processes the ROS tests killed outright (only files no live process holds).
+        from world_sim.ros.shm import clean_zombies
+
+        clean_zombies()
     if not _selects_ros(session.config) and "rclpy" in sys.modules:
         reporter = session.config.pluginmanager.get_plugin("terminalreporter")
         line = ("rclpy was imported by a run that deselects the ros marker: mark the test that needs it "

@@ -52,6 +52,7 @@ from sensor_agent.host import format_ids
 from world_sim.cli_common import StopFlag, check_mission_outputs, progress_printer, scenario_from_args
 from world_sim.ros.discovery import SERVER_ENV, DiscoveryServer
 from world_sim.ros.domains import DomainLease, NoFreeDomain, lease_domain
+from world_sim.ros.shm import clean_zombies
 from world_sim.ros.options import DOMAIN_ENV, LaunchOptions, RosDiscovery, add_launch_arguments
 from world_sim.ros.workers import (WorkerPool, crash_ids, drop_key_files, make_workers, split_ids, sum_worker_stats,
                                    worker_env)
@@ -282,6 +283,7 @@ def _launch_in_domain(setup: Any, options: LaunchOptions, domain: int, *, discov
     if server is not None:
         env[SERVER_ENV] = server.address
     try:
+        clean_zombies()  # segments of processes killed outright, this launch's or others' (no live one's)
         files = _RunFiles.create(options)
         try:
             workers = [] if options.workers == "remote" else make_workers(

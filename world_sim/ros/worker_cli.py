@@ -28,6 +28,7 @@ import time
 from typing import Any
 
 from world_sim.cli_common import CliError, StopFlag, add_scenario_arguments, scenario_from_args
+from world_sim.ros.shm import clean_zombies
 from world_sim.ros.options import RosDiscovery, add_discovery_arguments, domain_from_env, LaunchOptionError
 
 __all__ = ["add_worker_arguments", "run_worker"]
@@ -179,6 +180,7 @@ def _serve(args: argparse.Namespace, ids: list[int], domain: int, setup: Any, mi
         if isinstance(obj, dict) and obj.get("done") is True:
             ended.append(str(obj.get("reason", "")))
 
+    clean_zombies()  # shared memory of processes killed outright (Fast DDS's rule: no live holder)
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain, args=[], signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(f"swarmnav_worker_{os.getpid()}", context=ctx, start_parameter_services=False,
