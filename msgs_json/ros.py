@@ -32,7 +32,7 @@ from .keys import NodeKey, TopicKeys
 from .files import read_yaml
 
 __all__ = ["PrivateRos", "AUTO_KEY", "SENSOR_QOS", "LATCHED_QOS", "STREAM_QOS", "RosArgumentError", "check_params_file",
-           "ros_session", "spin_until", "declare_checked", "resolve_key", "run_node"]
+           "ros_session", "spin_until", "declare_checked", "resolve_key", "run_node", "check_misspelled_parameters"]
 
 #: ``key=AUTO_KEY``: the ``key_file`` parameter, else ``$SWARMNAV_KEY``, else no authentication.
 AUTO_KEY = "auto"
@@ -223,6 +223,24 @@ def resolve_key(node: Node, key: NodeKey | str | None) -> NodeKey | None:
     return load_key(path) if path else load_key()
 
 
+def check_misspelled_parameters(node: Node, cutoff: float = 0.8) -> None:
+    """Refuse a parameter given to ``node`` (``-p``, ``--params-file``) that it does not declare but that is
+    close to one it does (a misspelling); a ValueError names both.
+
+    Other undeclared names are left alone: rcl gives every node the ``/**`` section and every plain ``-p``,
+    so a node cannot tell a name meant for another node from a mistake unless it looks like its own.
+    ``cutoff`` is :func:`difflib.get_close_matches`'s: at 0.8 no parameter of one swarmnav node is taken for a
+    misspelling of another's (``sensor_id`` and ``sensor_speed`` are 0.76 apart).
+    """
+    import difflib
+
+    declared = set(node.list_parameters([], 0).names)
+    for name in sorted(set(getattr(node, "_parameter_overrides", {})) - declared):
+        near = difflib.get_close_matches(name, sorted(declared), n=1, cutoff=cutoff)
+        if near:
+            raise ValueError(f"{name}: no such parameter of {node.get_name()} (did you mean {near[0]}?)")
+
+
 def run_node(make_node: Callable[[], _N], args: list[str] | None, name: str, *,
              stop: Callable[[_N], bool] | None = None, future: Callable[[_N], Any] | None = None,
              finish: Callable[[_N], None] | None = None) -> None:
@@ -264,6 +282,7 @@ def run_node(make_node: Callable[[], _N], args: list[str] | None, name: str, *,
             try:
                 session.enter_context(ros_session(args, own_signals=True))
                 node = make_node()
+                check_misspelled_parameters(node)
             except ValueError as exc:
                 print(f"{name}: {exc}", file=sys.stderr)
                 raise SystemExit(2) from None

@@ -22,7 +22,8 @@ from std_msgs.msg import String
 
 from msgs_json import SwarmKey, encode, topics
 from msgs_json.cdr import to_cdr
-from msgs_json.ros import AUTO_KEY, LATCHED_QOS, declare_checked, resolve_key, run_node
+from msgs_json.ros import (AUTO_KEY, LATCHED_QOS, check_misspelled_parameters, declare_checked, resolve_key,
+                           run_node)
 from msgs_json.wire import Wire
 from world_sim.mission.core import AskNavigator, EpochRecord, Finish, MissionCore, NextEpoch
 from world_sim.mission.results import TraceWriter, write_results
@@ -355,6 +356,7 @@ def _node_from_parameters() -> WorldSimNode:
     node = WorldSimNode(core=core, trace=TraceWriter(trace_path, s.to_dict()) if trace_path else None)
     node.declare_parameter("out", out_path)
     node.declare_parameter("trace", trace_path)
+    check_misspelled_parameters(node)  # before the first log line: a refusal is the only line
     node.get_logger().info(f"d_bar = {s.d_bar}; waiting for {s.n_sensors} sensors")
     return node
 

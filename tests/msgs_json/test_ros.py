@@ -80,6 +80,15 @@ def test_run_node_reports_a_bad_parameter_in_one_line(capsys):
     ("world_sim.node", ["-p", "kernel:=foo"], "world_sim: kernel: must be one of imq, gaussian, tps, got 'foo'"),
     ("world_sim.node", ["-p", "n_sensors:=5", "-p", "lockstep:=2"],
      "world_sim: lockstep: expected true or false, got 2"),
+    # A misspelled name is refused, naming the one meant.
+    ("world_sim.node", ["-p", "n_sensor:=5"], "world_sim: n_sensor: no such parameter of world_sim (did you mean "
+                                             "n_sensors?)"),
+    ("world_sim.node", ["-p", "lockstpe:=true"], "world_sim: lockstpe: no such parameter of world_sim (did you "
+                                                "mean lockstep?)"),
+    ("robot_navigator.node", ["-p", "kernal:=imq"], "robot_navigator: kernal: no such parameter of robot_navigator "
+                                                   "(did you mean kernel?)"),
+    ("sensor_agent.node", ["-p", "sensor_id:=3", "-p", "d_bar:=3", "-p", "gosip:=biased"],
+     "sensor_agent: gosip: no such parameter of sensor_3 (did you mean gossip?)"),
 ])
 def test_node_mains_exit_2_on_a_bad_parameter(module, params, message):
     env = {**os.environ, "PYTHONPATH": str(ROOT), "ROS_DOMAIN_ID": str(fresh_domain_id())}
@@ -158,3 +167,14 @@ def test_a_params_file_that_cannot_be_used_is_one_line(tmp_path):
                                                r"Cannot have a value before ros__parameters at line 1$"):
         with ros_session(["--ros-args", "--params-file", str(flat)]):
             pass
+
+
+def test_another_nodes_parameter_is_not_taken_for_a_misspelling():
+    # rcl gives every node the /** section and each plain -p: a sensor started with the world's sensor_speed
+    # (close to its own sensor_id) or an unrelated name runs.
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "ROS_DOMAIN_ID": str(fresh_domain_id())}
+    env.pop("SWARMNAV_KEY", None)
+    with pytest.raises(subprocess.TimeoutExpired):
+        subprocess.run([sys.executable, "-m", "sensor_agent.node", "--ros-args", "-p", "sensor_id:=3", "-p",
+                        "d_bar:=3", "-p", "sensor_speed:=2.0", "-p", "foo:=1"], capture_output=True, text=True,
+                       env=env, cwd=ROOT, timeout=8)
