@@ -32,7 +32,7 @@ def test_make_installs_only_when_a_source_is_newer_than_the_last_install(tmp_pat
     newest = max(p.stat().st_mtime for p in sources)
     os.utime(stamp, (newest + 10, newest + 10))
     assert not any("pip install" in line for line in _dry_run(venv, target))
-    os.utime(stamp, (newest - 10, newest - 10))
+    os.utime(stamp, (0, 0))  # older than every source
     assert any("pip install" in line for line in _dry_run(venv, target))
 
 
