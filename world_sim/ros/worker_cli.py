@@ -21,12 +21,14 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import sys
 import tempfile
 import time
 from typing import Any
 
 from world_sim.cli_common import CliError, StopFlag, add_scenario_arguments, scenario_from_args
+from world_sim.ros.shm import clean_zombies
 from world_sim.ros.options import RosDiscovery, add_discovery_arguments, domain_from_env, LaunchOptionError
 
 __all__ = ["add_worker_arguments", "run_worker"]
@@ -178,6 +180,7 @@ def _serve(args: argparse.Namespace, ids: list[int], domain: int, setup: Any, mi
         if isinstance(obj, dict) and obj.get("done") is True:
             ended.append(str(obj.get("reason", "")))
 
+    clean_zombies()  # shared memory of processes killed outright (Fast DDS's rule: no live holder)
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain, args=[], signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(f"swarmnav_worker_{os.getpid()}", context=ctx, start_parameter_services=False,
@@ -220,10 +223,8 @@ def _serve(args: argparse.Namespace, ids: list[int], domain: int, setup: Any, mi
         node.destroy_node()
         if ctx.ok():
             rclpy.shutdown(context=ctx)
-    stats = sum_worker_stats([w.stats_file for w in workers])
-    import shutil
-
-    shutil.rmtree(run_dir, ignore_errors=True)
+        stats = sum_worker_stats([w.stats_file for w in workers])
+        shutil.rmtree(run_dir, ignore_errors=True)  # however the worker ends: refused, no world, a signal
     rejected = sum(v for k, v in stats.items() if k.startswith("rejected_") and isinstance(v, int))
     end = f"the world ended the mission ({ended[0]})" if ended else "stopped"
     print(f"swarmnav worker: {label}: {end}; accepted={stats['accepted']} rejected={rejected} "
