@@ -9,7 +9,9 @@ topic                schema                 frame      what
 ==================== ====================== =========  ===========================================================
 ``/world/swarm``     foxglove.PointCloud    world      every sensor: x, y, z = 0 and ``belief`` (float32)
 ``/world/robot_pose`` foxglove.PoseInFrame  world      the robot's true pose at the end of the epoch
-``/world/scene``     foxglove.SceneUpdate   world      area, target and its ε circle, obstacles, the driven trail
+``/world/scene``     foxglove.SceneUpdate   world      area, target and its ε circle, obstacles, the driven trail;
+                                                       several or moving targets: each where it is this epoch,
+                                                       red until visited, then green
 ``/robot/plan``      foxglove.PosesInFrame  odom       the leg being driven: the plan's controls rolled out from
                                                        the decision's pose (empty while waiting)
 ``/robot/waypoints`` foxglove.SceneUpdate   odom       every waypoint so far, joined in order
@@ -63,6 +65,7 @@ _GREY = fm.Color(r=0.5, g=0.5, b=0.5, a=0.8)
 _BLACK = fm.Color(r=0.1, g=0.1, b=0.1, a=1.0)
 _ORANGE = fm.Color(r=1.0, g=0.55, b=0.0, a=1.0)
 _AREA = fm.Color(r=0.3, g=0.3, b=0.8, a=1.0)
+_GREEN = fm.Color(r=0.1, g=0.7, b=0.2, a=1.0)
 _CIRCLE_POINTS = 64
 
 
@@ -254,9 +257,11 @@ class FoxgloveView:
         if self._scene.has_sinks():
             trail = fm.SceneEntity(timestamp=ts, frame_id="world", id="trail",
                                    lines=[_strip(np.asarray(self._trail), _BLACK, 1.0)])
+            moving = [] if rec.visited is None or e.targets is None else \
+                [fm.SceneEntity(timestamp=ts, frame_id="world", id="target", **self._targets_now(e.targets, rec.visited))]
             self._publish(self._scene, "/world/scene", ns, fm.SceneUpdate(
                 entities=[fm.SceneEntity(timestamp=ts, frame_id="world", id=k, **v) for k, v in self._static]
-                + [trail]))
+                + moving + [trail]))
         if self._waypoints.has_sinks() and self._waypoint_xy:
             xy = np.asarray(self._waypoint_xy)
             spheres = [fm.SpherePrimitive(pose=_pose(wx, wy), size=fm.Vector3(x=6.0, y=6.0, z=6.0), color=_ORANGE)
@@ -280,20 +285,26 @@ class FoxgloveView:
         if self._due > now:
             self._sleep(self._due - now)
 
+    def _targets_now(self, where: Any, visited: Any) -> dict[str, Any]:
+        """The ``target`` entity's primitives: each target and its ε circle at ``where`` (K, 2), by ``visited``."""
+        eps = float(self.scenario.epsilon)
+        pts = [(float(x), float(y), _GREEN if seen else _RED) for (x, y), seen in zip(np.asarray(where), visited)]
+        return {"spheres": [fm.SpherePrimitive(pose=_pose(tx, ty), size=fm.Vector3(x=8.0, y=8.0, z=8.0), color=c)
+                            for tx, ty, c in pts],
+                "lines": [_circle(tx, ty, eps, c) for tx, ty, c in pts]}
+
     def _static_entities(self) -> list[tuple[str, dict[str, Any]]]:
-        """The world's fixed entities (frame world): area bounds, target and its ε circle, obstacles."""
+        """The world's fixed entities (frame world): area bounds, the one target and its ε circle, obstacles.
+
+        Several or moving targets are drawn each epoch where they are instead (:meth:`_targets_now`).
+        """
         s = self.scenario
         w, h = float(s.area_width), float(s.area_height)
-        # Several targets: each where it starts (a moving target's walk is not drawn).
-        starts = [(float(x), float(y)) for x, y in s.target_points]
         area = fm.LinePrimitive(type=fm.LinePrimitiveLineType.LineLoop, thickness=1.0, color=_AREA,
                                 points=[fm.Point3(x=px, y=py) for px, py in ((0, 0), (w, 0), (w, h), (0, h))])
-        out: list[tuple[str, dict[str, Any]]] = [
-            ("area", {"lines": [area]}),
-            ("target", {"spheres": [fm.SpherePrimitive(pose=_pose(tx, ty), size=fm.Vector3(x=8.0, y=8.0, z=8.0),
-                                                       color=_RED) for tx, ty in starts],
-                        "lines": [_circle(tx, ty, float(s.epsilon), _RED) for tx, ty in starts]}),
-        ]
+        out: list[tuple[str, dict[str, Any]]] = [("area", {"lines": [area]})]
+        if not (s.targets or s.target_speed > 0):
+            out.append(("target", self._targets_now(s.target_points, (False,))))
         obstacles = np.asarray(s.obstacles, dtype=float).reshape(-1, 3)
         if obstacles.size:
             out.append(("obstacles", {"cylinders": [

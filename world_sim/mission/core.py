@@ -152,6 +152,9 @@ class EpochRecord:
 
     #: Whether the targets walk (the trace then carries where they are).
     moving_targets: bool = False
+    #: With several or moving targets: per target, whether it was visited before this epoch closed (the
+    #: epoch's own visit shows from the next record on); None with the paper's one standing target.
+    visited: tuple[bool, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -350,7 +353,8 @@ class MissionCore:
         out["deliveries"] += int(e.links.nnz)
         record = EpochRecord(epoch=e, belief=self.belief, robot_pose=self._pose_along_leg(), progress={
             "epoch": e.index, "state": self.robot_state, "waypoint_belief": self.waypoint_belief,
-            "distance": self.distance()}, moving_targets=self.scenario.target_speed > 0)
+            "distance": self.distance()}, moving_targets=self.scenario.target_speed > 0,
+            visited=None if self.book is None else tuple(v is not None for v in self.book.visited_epoch))
         self._epochs_left -= 1
         if self._leg is not None:
             self._leg_epoch += 1

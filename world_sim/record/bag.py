@@ -17,6 +17,8 @@ topic                  type                            when
 ``/world/robot_pose``  geometry_msgs/PoseStamped       each closed epoch, frame ``world``
 ``/world/swarm``       sensor_msgs/PointCloud2         each closed epoch: x, y, z = 0, belief (float32)
 ``/world/markers``     visualization_msgs/MarkerArray  every ``marker_every`` epochs, and at the end
+``/world/targets``     geometry_msgs/PoseArray         several or moving targets only: at 0 (the starts)
+                                                       and each closed epoch, where each target is
 =====================  ==============================  =============================================
 
 The robot's odometry frame coincides with the world frame in simulation (it starts knowing its pose on
@@ -24,7 +26,10 @@ its own map), hence the identity transform. The plan is the decision's controls 
 decision's pose at ``plan_step`` (:func:`robot_navigator.kinematics.rollout`, the samples the world
 drives, the plan's control ends among them), every pose stamped at the decision. The markers between
 decisions draw the robot's pose of every epoch so far; the final ones the whole driven trajectory of
-results.json. The scenario is in metadata.yaml's ``custom_data`` (``swarmnav/scenario``, JSON).
+results.json. With several or moving targets the markers draw every target where it is (red until
+visited, then green) instead of the one target, and ``/world/targets`` lets ``swarmnav replay`` judge the
+visits again (:mod:`world_sim.record.replay`); a bag of the paper's one standing target has no such topic.
+The scenario is in metadata.yaml's ``custom_data`` (``swarmnav/scenario``, JSON).
 """
 
 from __future__ import annotations
@@ -47,7 +52,7 @@ from world_sim.record import messages as m
 from world_sim.sim.scenario import Scenario
 from world_sim.sim.world import blocked_links
 
-__all__ = ["BagRecorder", "TOPICS", "LATCHED", "SCENARIO_KEY", "BAG_SCHEMA_KEY", "BAG_SCHEMA"]
+__all__ = ["BagRecorder", "TOPICS", "TARGETS_TOPIC", "TARGETS_TYPE", "LATCHED", "SCENARIO_KEY", "BAG_SCHEMA_KEY", "BAG_SCHEMA"]
 
 #: Every topic of a bag and its type.
 TOPICS: dict[str, str] = {
@@ -60,6 +65,8 @@ TOPICS: dict[str, str] = {
     "/world/swarm": "sensor_msgs/msg/PointCloud2",
     "/world/markers": "visualization_msgs/msg/MarkerArray",
 }
+#: Besides, only in the bags of missions with several or moving targets: where each target is.
+TARGETS_TOPIC, TARGETS_TYPE = "/world/targets", "geometry_msgs/msg/PoseArray"
 #: Offered as the live system offers them: latched (transient local, keep last 1) ...
 LATCHED = frozenset({"/tf_static", "/mission/status", "/robot/waypoint", "/robot/plan", "/world/markers"})
 # ... the rest reliable, volatile, keep last 10 (msgs_json.ros's STREAM_QOS).
@@ -92,7 +99,10 @@ class BagRecorder:
         self.path = check_new_bag(path)
         self.scenario = s = scenario
         self.marker_every = marker_every
-        self.counts: dict[str, int] = dict.fromkeys(TOPICS, 0)
+        #: Several or moving targets (the mission keeps a target book): drawn and recorded where they are.
+        self._many = bool(s.targets) or s.target_speed > 0
+        topics = {**TOPICS, TARGETS_TOPIC: TARGETS_TYPE} if self._many else dict(TOPICS)
+        self.counts: dict[str, int] = dict.fromkeys(topics, 0)
         self._dt = float(s.epoch_duration)
         self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         self._writer.set_custom_data(SCENARIO_KEY, json.dumps(to_jsonable(s.to_dict()), sort_keys=True))
@@ -100,7 +110,7 @@ class BagRecorder:
         self._writer.open()
         self._conn = {topic: self._writer.add_connection(topic, msgtype, typestore=m.TYPESTORE,
                                                          offered_qos_profiles=[_QOS[topic in LATCHED]])
-                      for topic, msgtype in TOPICS.items()}
+                      for topic, msgtype in topics.items()}
         self._closed = False
         self._heard = 0
         self._poses: list[tuple[float, float, float]] = [(float(s.robot_start[0]), float(s.robot_start[1]),
@@ -108,7 +118,11 @@ class BagRecorder:
         self._waypoints: list[list[float]] = []
         self._waypoint_belief = 0.0
         self._sensors: tuple[np.ndarray, np.ndarray] = (np.zeros((0, 2)), np.zeros(0))
+        #: Where the targets are and which are visited (several or moving targets).
+        self._targets = (np.asarray(s.target_points, dtype=float).reshape(-1, 2), (False,) * s.channels)
         self._write("/tf_static", 0, m.tf_static_msg("world", "odom", stamp=0))
+        if self._many:
+            self._write(TARGETS_TOPIC, 0, m.targets_msg(self._targets[0], frame_id="world", stamp=0))
 
     def _write(self, topic: str, ns: int, msg: Any) -> None:
         self._writer.write(self._conn[topic], ns, m.serialize(msg))
@@ -153,6 +167,9 @@ class BagRecorder:
         self._write("/clock", t, m.clock_msg(t))
         self._write("/world/robot_pose", t, m.pose_msg(*rec.robot_pose, frame_id="world", stamp=t))
         self._write("/world/swarm", t, m.cloud_msg(e.positions, self._sensors[1], frame_id="world", stamp=t))
+        if self._many:
+            self._targets = (np.asarray(e.targets, dtype=float), rec.visited)
+            self._write(TARGETS_TOPIC, t, m.targets_msg(self._targets[0], frame_id="world", stamp=t))
         if e.index % self.marker_every == 0:
             self._markers(t, np.asarray(self._poses), self._waypoints)
 
@@ -161,7 +178,9 @@ class BagRecorder:
 
     def _markers(self, t: int, trajectory: np.ndarray, waypoints: Any, odometry: Any = None) -> None:
         s = self.scenario
-        layers = marker_layers(sensor_positions=self._sensors[0], beliefs=self._sensors[1], target=s.target,
+        many = {"target": None, "targets": self._targets[0], "visited": self._targets[1]} if self._many \
+            else {"target": s.target}
+        layers = marker_layers(sensor_positions=self._sensors[0], beliefs=self._sensors[1], **many,
                                obstacles=np.asarray(s.obstacles, dtype=float).reshape(-1, 3),
                                trajectory=trajectory, waypoints=np.asarray(waypoints, dtype=float).reshape(-1, 2),
                                odometry=None if odometry is None else np.asarray(odometry, dtype=float),
@@ -180,6 +199,9 @@ class BagRecorder:
         try:
             if results is not None:
                 t = self._ns(int(results["epochs"]))
+                if self._many and results.get("targets"):
+                    self._targets = (self._targets[0], tuple(e["visited_epoch"] is not None
+                                                             for e in results["targets"]))
                 self._status(t, {"epoch": int(results["epochs"]),
                                  "state": "reached" if results["success"] else "failed",
                                  "waypoint_belief": self._waypoint_belief,

@@ -19,7 +19,7 @@ from msgs_json.planar import ADD, DELETE, MarkerLayer, array, finite, quaternion
 
 __all__ = ["TYPESTORE", "serialize", "deserialize", "stamp_ns", "pose_msg", "pose_of", "point_msg", "point_of",
            "path_msg", "path_of", "cloud_msg", "cloud_of", "markers_msg", "markers_of", "tf_static_msg",
-           "clock_msg", "string_msg", "CLOUD_FIELDS"]
+           "clock_msg", "string_msg", "targets_msg", "targets_of", "CLOUD_FIELDS"]
 
 #: The Jazzy message definitions (every message of the bag is one of these).
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -28,6 +28,7 @@ Time, Duration = _T["builtin_interfaces/msg/Time"], _T["builtin_interfaces/msg/D
 Header, String, ColorRGBA = _T["std_msgs/msg/Header"], _T["std_msgs/msg/String"], _T["std_msgs/msg/ColorRGBA"]
 Point, Quaternion, Pose = _T["geometry_msgs/msg/Point"], _T["geometry_msgs/msg/Quaternion"], _T["geometry_msgs/msg/Pose"]
 PoseStamped, PointStamped = _T["geometry_msgs/msg/PoseStamped"], _T["geometry_msgs/msg/PointStamped"]
+PoseArray = _T["geometry_msgs/msg/PoseArray"]
 Vector3, Transform = _T["geometry_msgs/msg/Vector3"], _T["geometry_msgs/msg/Transform"]
 TransformStamped, TFMessage = _T["geometry_msgs/msg/TransformStamped"], _T["tf2_msgs/msg/TFMessage"]
 Path, Clock = _T["nav_msgs/msg/Path"], _T["rosgraph_msgs/msg/Clock"]
@@ -130,6 +131,17 @@ def path_of(msg: Any) -> tuple[np.ndarray, np.ndarray]:
     """(states (P, 3) of (x, y, yaw), stamps (P,) int64 ns) of a Path."""
     states = np.array([_xy_yaw(p.pose) for p in msg.poses], dtype=float).reshape(-1, 3)
     return states, np.array([_ns(p.header.stamp) for p in msg.poses], dtype=np.int64)
+
+
+def targets_msg(points: np.ndarray, *, frame_id: str, stamp: int) -> Any:
+    """Where the targets are, (K, 2), as a geometry_msgs/PoseArray (target k is pose k; identity orientation)."""
+    arr = array(points, "points", (None, 2))
+    return PoseArray(header=_header(frame_id, stamp), poses=[_pose(x, y, 0.0) for x, y in arr])
+
+
+def targets_of(msg: Any) -> np.ndarray:
+    """(K, 2) of a PoseArray of :func:`targets_msg`."""
+    return np.array([(float(p.position.x), float(p.position.y)) for p in msg.poses], dtype=float).reshape(-1, 2)
 
 
 def cloud_msg(positions: np.ndarray, beliefs: np.ndarray, *, frame_id: str, stamp: int) -> Any:

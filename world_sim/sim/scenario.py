@@ -30,6 +30,8 @@ __all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_overrides", "par
 KERNELS = ("imq", "gaussian", "tps")
 GOSSIPS = ("biased", "unbiased")
 WEIGHTINGS = ("beta", "degree")
+#: How a moving target moves (``target_motion``).
+TARGET_MOTIONS = ("random_walk", "heading")
 
 
 def _inside_area(point: tuple[float, float], s: "Scenario") -> bool:
@@ -71,8 +73,12 @@ class Scenario:
     targets: tuple[tuple[float, float], ...] = key(
         (), "several targets [[x, y], ...], each a channel of its own; when given it replaces target and the "
         "robot must visit every one", _TARGETS, beyond_paper=True)
-    target_speed: float = key(0.0, "speed of each target's random walk (0: the targets stand still)",
+    target_speed: float = key(0.0, "speed of each target's motion (0: the targets stand still)",
                               non_negative(), beyond_paper=True)
+    target_motion: str = key("random_walk", "how a moving target moves: random_walk: a fresh uniform heading "
+                             "every step, as the sensors; heading: constant speed and heading (a vehicle), "
+                             "turning at the area's edge and at obstacles", one_of(TARGET_MOTIONS),
+                             beyond_paper=True)
     p_d_max: float = key(0.9, "detection probability P_D at the target's centre", interval(0.5, 1, closed="hi"))
     r_hs: float = key(20.0, "P_D(r_hs) = 0.5; P_D decays linearly with distance", positive())
     # --- gossip (§2.2, Algorithm 1) ---

@@ -6,7 +6,8 @@ within ``sensor_range`` of each other after any of those steps (Definition 2.2.1
 each sensor detects the target with probability P_D(distance), P_D decaying linearly from ``p_d_max`` at
 the target to 0, with P_D(r_hs) = 0.5. With several targets (``targets``) a sensor detects each on its own
 (one draw per sensor and target: the sources are told apart); with ``target_speed`` > 0 the targets walk
-like the sensors, within the area and outside the obstacles, and detection follows them.
+like the sensors (``target_motion: random_walk``) or keep their heading like vehicles (``heading``), within
+the area and outside the obstacles, and detection follows them.
 
 The d_bar cap: a sensor keeps at most d_bar neighbours per epoch, the d_bar it came closest to during the
 epoch (ties broken by lower id) — a radio keeps the strongest links. How often the cap bites is counted.
@@ -34,7 +35,8 @@ from world_sim.sim.scenario import Scenario
 from world_sim.sim.shadows import NO_DISCS, as_discs, place_outside, reflect_off_discs, segments_blocked
 
 __all__ = ["World", "Epoch", "detection_probability", "estimate_d_bar", "random_walk_step", "shadow_discs",
-           "blocked_links", "walk_targets"]
+           "blocked_links", "walk_targets",
+           "drive_targets"]
 
 
 def detection_probability(distance: np.ndarray, *, p_d_max: float, r_hs: float) -> np.ndarray:
@@ -108,6 +110,69 @@ def walk_targets(positions: np.ndarray, rng: np.random.Generator, *, speed: floa
             moved[inside] = pos[inside]
         pos = moved
     return pos
+
+
+def drive_targets(positions: np.ndarray, headings: np.ndarray, *, speed: float, dt: float, steps: int,
+                  width: float, height: float, obstacles: tuple = ()) -> tuple[np.ndarray, np.ndarray]:
+    """The targets after ``steps`` steps at constant speed and heading (``target_motion: heading``).
+
+    Each step moves a target ``speed * dt`` along its heading. At the area's edge the step is mirrored and
+    the heading with it (a specular bounce). A step that would end inside an obstacle is not taken: the
+    heading is mirrored about that disc's normal at the target (so it points away from the disc) and the
+    step is taken along the new heading if that one is free (else the target waits this step). Nothing is
+    drawn: the motion is deterministic once the headings are (the world draws them from the targets' stream).
+
+    Parameters
+    ----------
+    positions : ndarray, shape (K, 2)
+    headings : ndarray, shape (K,)
+        Radians.
+    obstacles : sequence of (x, y, r)
+
+    Returns
+    -------
+    (ndarray of shape (K, 2), ndarray of shape (K,))
+        Positions and headings after the steps.
+    """
+    pos = np.asarray(positions, dtype=float).reshape(-1, 2).copy()
+    head = np.asarray(headings, dtype=float).reshape(-1).copy()
+    if head.shape[0] != pos.shape[0]:
+        raise ValueError(f"headings: expected shape ({pos.shape[0]},), got {head.shape}")
+    circles = np.asarray(obstacles, dtype=float).reshape(-1, 3)
+    size = np.array((float(width), float(height)))
+    length = float(speed) * float(dt)
+    for _ in range(int(steps)):
+        u = np.column_stack((np.cos(head), np.sin(head)))
+        moved, u = _bounce(pos + length * u, u, size)
+        if circles.size:
+            blocked = _inside_any(moved, circles)
+            for k in np.flatnonzero(blocked):
+                # The disc the step entered; a target heading away from its centre (a step longer than the
+                # disc) turns back.
+                c = circles[int(np.argmax(np.hypot(*(moved[k] - circles[:, :2]).T) <= circles[:, 2]))]
+                n = pos[k] - c[:2]
+                n /= max(float(np.hypot(*n)), 1e-12)
+                uk = u[k] - 2.0 * float(u[k] @ n) * n if float(u[k] @ n) < 0 else -u[k]
+                again, uk2 = _bounce(pos[k:k + 1] + length * uk[None, :], uk[None, :], size)
+                u[k] = uk2[0]
+                moved[k] = again[0] if not _inside_any(again, circles)[0] else pos[k]
+        head = np.arctan2(u[:, 1], u[:, 0])
+        pos = moved
+    return pos, head
+
+
+def _bounce(moved: np.ndarray, u: np.ndarray, size: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mirror positions beyond the area's edges back in, and the headings' components with them."""
+    moved, u = moved.copy(), u.copy()
+    low, high = moved < 0.0, moved > size
+    moved = np.where(low, -moved, np.where(high, 2.0 * size - moved, moved))
+    u = np.where(low | high, -u, u)
+    return np.clip(moved, 0.0, size), u
+
+
+def _inside_any(points: np.ndarray, circles: np.ndarray) -> np.ndarray:
+    d = np.hypot(points[:, None, 0] - circles[None, :, 0], points[:, None, 1] - circles[None, :, 1])
+    return (d <= circles[None, :, 2]).any(axis=1)
 
 
 @lru_cache(maxsize=16)
@@ -297,6 +362,9 @@ class World:
         self._target_rng = target_rng
         # _target_path[k]: where the targets are in epoch k (0: the start), drawn ahead when asked.
         self._target_path = [np.asarray(scenario.target_points, dtype=float).reshape(-1, 2)]
+        #: ``target_motion: heading``: each target's heading, drawn once (uniform) from the targets' stream.
+        self._target_heading = target_rng.uniform(0.0, 2.0 * np.pi, size=scenario.channels) \
+            if scenario.target_speed > 0 and scenario.target_motion == "heading" else None
 
     def _pick_failures(self) -> np.ndarray:
         s = self.scenario
@@ -323,7 +391,11 @@ class World:
         s = self.scenario
         path = self._target_path
         while len(path) <= epoch:
-            if s.target_speed > 0:
+            if self._target_heading is not None:
+                nxt, self._target_heading = drive_targets(
+                    path[-1], self._target_heading, speed=s.target_speed, dt=s.dt, steps=s.message_lifetime,
+                    width=s.area_width, height=s.area_height, obstacles=s.obstacles)
+            elif s.target_speed > 0:
                 nxt = walk_targets(path[-1], self._target_rng, speed=s.target_speed, dt=s.dt,
                                    steps=s.message_lifetime, width=s.area_width, height=s.area_height,
                                    obstacles=s.obstacles)

@@ -207,3 +207,25 @@ def test_server_speaks_foxglove_sdk_v1_only():
             assert ws.subprotocol == SUBPROTOCOL
     finally:
         view.close()
+
+
+def test_moving_targets_are_drawn_where_they_are_each_epoch():
+    # Two targets driving at constant heading: the scene's ``target`` entity follows them, red until visited.
+    sets = [*SMALL_ARGS, "--set", "targets=[[150,120],[60,160]]", "--set", "target_speed=2",
+            "--set", "target_motion=heading", "--set", "max_epochs=60"]
+    client, got, proc = watch(["run", *sets, "--epoch-rate", "30"], ["/world/scene"])
+    assert proc.returncode in (0, 1), proc.stderr
+    drawn = []
+    for topic, _, msg in got:
+        entity = next(e for e in msg["entities"] if e["id"] == "target")
+        spheres = entity["spheres"]
+        assert len(spheres) == 2 and len(entity["lines"]) == 2  # every target, each with its ε circle
+        drawn.append([(s["pose"]["position"]["x"], s["pose"]["position"]["y"], s["color"].get("g", 0.0))
+                      for s in spheres])
+    assert len(drawn) >= 10
+    xy = np.asarray(drawn)[:, :, :2]
+    step = np.hypot(*np.diff(xy, axis=0).transpose(2, 0, 1))
+    assert step.max() > 0 and step.max() <= 2.0 + 1e-9  # they move, at most target_speed x dt an epoch
+    colour = np.asarray(drawn)[:, :, 2]
+    assert colour[0].max() < 0.5  # red at first
+    assert colour[-1, 1] > 0.5 and colour[-1, 0] < 0.5  # this seed visits the second (epoch 18), not the first

@@ -88,3 +88,34 @@ def test_a_bag_with_an_unknown_topic_is_refused(tmp_path):
         w.write(c, 0, m.serialize(m.string_msg("hi")))
     with pytest.raises(BagError, match=r"unknown topic /chatter \(std_msgs/msg/String\)"):
         read_bag(tmp_path / "b")
+
+
+THREE = ((400.0, 200.0), (100.0, 400.0), (300.0, 450.0))
+
+
+@pytest.mark.parametrize("sets", [
+    {"targets": THREE},
+    {"targets": THREE, "target_speed": 2.0, "target_motion": "random_walk"},
+    {"targets": THREE, "target_speed": 20.0, "target_motion": "random_walk"},
+    {"targets": THREE, "target_speed": 2.0, "target_motion": "heading"},
+    {"targets": THREE, "target_speed": 20.0, "target_motion": "heading", "seed": 1},
+    {"target_speed": 10.0, "target_motion": "heading", "max_epochs": 40},  # one moving target, not reached
+], ids=["k3", "walk2", "walk20", "heading2", "heading20", "one_moving_short"])
+def test_replay_of_several_and_moving_targets_equals_the_run(sets, tmp_path):
+    s = Scenario(**{"seed": 0, **sets})
+    results = json.loads(json.dumps(run_mission(s, bag_path=str(tmp_path / "bag"))))
+    got = replay_results(*read_bag(tmp_path / "bag"))
+    for key in (*EXACT, "targets", "targets_visited", "shortest_tour"):
+        assert got[key] == results[key], key
+    traj, want = np.asarray(got["trajectory"]), np.asarray(results["trajectory"])
+    assert traj.shape == want.shape and np.array_equal(traj[:, :2], want[:, :2])
+    assert_allclose(traj[:, 2], want[:, 2], atol=1e-12)
+    if "targets" in sets:
+        assert results["success"] == (results["targets_visited"] == 3)
+    epochs = [ns for ns, _ in read_bag(tmp_path / "bag")[1]["/world/targets"]]
+    assert len(epochs) == results["epochs"] + 1  # the starts, then where they are each closed epoch
+
+
+def test_a_bag_of_the_one_standing_target_has_no_targets_topic(recorded):
+    _, bag = recorded
+    assert "/world/targets" not in (bag / "metadata.yaml").read_text()

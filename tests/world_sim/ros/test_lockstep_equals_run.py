@@ -92,6 +92,18 @@ def test_lockstep_launch_equals_run_mission_with_three_moving_targets(tmp_path):
     assert sum(v for k, v in sec["total"].items() if k.startswith("rejected_")) == 0
 
 
+def test_lockstep_launch_equals_run_mission_with_three_targets_keeping_their_heading(tmp_path):
+    """``target_motion: heading`` (vehicles bouncing off the edges): the world node draws the same headings
+    from the targets' stream and drives them the same way, so the visits and the mission are ``run``'s."""
+    s = Scenario(n_sensors=60, area_width=250.0, area_height=250.0, robot_range=120.0, max_epochs=300, seed=1,
+                 targets=((200.0, 100.0), (60.0, 200.0), (200.0, 220.0)), target_speed=5.0, target_motion="heading",
+                 robust=True, insiders=1, packet_loss=0.1, plan_iterations=1000)
+    ref, got = launch_beside_run(s, tmp_path)
+    assert ref["success"] and ref["targets_visited"] == 3, "the comparison must cover every target"
+    assert_same_mission(ref, got, tmp_path, MISSION + ("distance_to_target", "implausible_rejected", "targets",
+                                                       "shortest_tour", "path_ratio", "scenario"))
+
+
 def test_lockstep_launch_equals_run_mission_with_every_key_of_the_world_in_the_way(tmp_path):
     """Issue 11's keys at once: discs that block radio and sensing, noisy motion tracked in closed loop from
     odometry, and the smoothing chosen by leave-one-out at each decision."""

@@ -305,12 +305,13 @@ def test_several_targets_detect_per_target_and_leave_the_walk_alone():
         assert_array_equal(b.targets, three.target_positions(0))
 
 
-@given(seed=st.integers(0, 500), speed=st.sampled_from([0.5, 2.0, 30.0]))
-@settings(max_examples=15, deadline=None)
-def test_moving_targets_stay_in_the_area_and_out_of_obstacles(seed, speed):
+@given(seed=st.integers(0, 500), speed=st.sampled_from([0.5, 2.0, 30.0]),
+       motion=st.sampled_from(["random_walk", "heading"]))
+@settings(max_examples=25, deadline=None)
+def test_moving_targets_stay_in_the_area_and_out_of_obstacles(seed, speed, motion):
     obstacles = ((200.0, 130.0, 35.0), (300.0, 190.0, 30.0), (380.0, 220.0, 15.0))
     s = Scenario(n_sensors=20, d_bar=5, seed=seed, targets=((400.0, 200.0), (150.0, 150.0)), target_speed=speed,
-                 obstacles=obstacles, message_lifetime=2)
+                 obstacles=obstacles, message_lifetime=2, target_motion=motion)
     w = _world(s)
     path = np.stack([w.target_positions(k) for k in range(60)])  # (E, K, 2)
     assert ((path >= 0) & (path <= 500)).all()
@@ -322,6 +323,48 @@ def test_moving_targets_stay_in_the_area_and_out_of_obstacles(seed, speed):
     again = _world(s)
     assert_array_equal(again.target_positions(59), path[59])
     assert_array_equal(again.positions, w.positions)
+
+
+@given(seed=st.integers(0, 10_000), speed=st.sampled_from([2.0, 20.0]))
+@settings(max_examples=25, deadline=None)
+def test_a_heading_target_drives_straight_and_turns_only_at_edges_and_obstacles(seed, speed):
+    from world_sim.sim.world import drive_targets
+
+    obstacles = np.array([(200.0, 130.0, 35.0), (300.0, 190.0, 30.0)])
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(0, 500, size=(3, 2))
+    pos = pos[(np.hypot(pos[:, None, 0] - obstacles[:, 0], pos[:, None, 1] - obstacles[:, 1])
+               > obstacles[:, 2] + 1).all(axis=1)]
+    head = rng.uniform(0, 2 * np.pi, size=pos.shape[0])
+    turns = 0
+    for _ in range(300):
+        nxt, new = drive_targets(pos, head, speed=speed, dt=1.0, steps=1, width=500, height=500,
+                                 obstacles=tuple(map(tuple, obstacles)))
+        assert ((nxt >= 0) & (nxt <= 500)).all()
+        assert (np.hypot(nxt[:, None, 0] - obstacles[:, 0], nxt[:, None, 1] - obstacles[:, 1]) > obstacles[:, 2]).all()
+        straight = np.isclose(np.cos(new), np.cos(head), atol=1e-12) & np.isclose(np.sin(new), np.sin(head), atol=1e-12)
+        # Without a turn: exactly speed x dt along the same heading.
+        want = pos + speed * np.column_stack((np.cos(head), np.sin(head)))
+        assert_allclose(nxt[straight], want[straight], atol=1e-9)
+        # A turn only where the straight step would have left the area or entered a disc.
+        out = ((want < 0) | (want > 500)).any(axis=1) | \
+            (np.hypot(want[:, None, 0] - obstacles[:, 0], want[:, None, 1] - obstacles[:, 1]) <= obstacles[:, 2]).any(axis=1)
+        assert (out[~straight]).all()
+        turns += int((~straight).sum())
+        pos, head = nxt, new
+    assert turns > 0  # 300 steps at >= 2 in 500 x 500: every target meets an edge
+
+
+def test_heading_targets_are_seeded_and_leave_the_other_streams_alone():
+    s = Scenario(n_sensors=40, d_bar=6, seed=3, targets=((400.0, 200.0), (100.0, 400.0)), target_speed=20.0,
+                 target_motion="heading")
+    a, b, walk = _world(s), _world(s), _world(s.replace(target_motion="random_walk"))
+    assert_array_equal(a.target_positions(30), b.target_positions(30))
+    assert not np.array_equal(a.target_positions(30), walk.target_positions(30))
+    for _ in range(3):
+        ea, ew = a.step_epoch(), walk.step_epoch()
+        assert_array_equal(ea.positions, ew.positions)  # the sensors' walk does not change
+    assert s.to_dict()["target_motion"] == "heading" and "target_motion" not in Scenario().to_dict()
 
 
 def test_detection_follows_a_moving_target():

@@ -5,11 +5,15 @@ The sweeps are ordinary ``swarmnav sweep`` CSVs (one row per mission, 100 seeds 
 * ``targets.csv``, over ``targets`` (K = 1, 2, 3, 5 fixed targets): success, epochs to the last visit and
   the path against the shortest tour (``path_ratio``: the path over the shortest straight-line tour a robot
   that knew the targets would drive, :func:`world_sim.mission.targets.shortest_tour`);
-* ``target_speed.csv``, over ``targets`` (one and three) x ``target_speed`` (0 to v_min): success, epochs.
+* ``target_speed.csv``, over ``targets`` (one and three) x ``target_speed`` (0 to v_min): success, epochs;
+* ``target_motion.csv``, K = 3 moving targets over ``target_motion`` (random_walk, heading) x
+  ``target_speed`` (2, 20): success, epochs, path against the shortest tour of the targets' starts.
 
 Rates carry 95 % Wilson intervals, medians 95 % order-statistic intervals (the binomial ranks around the
-median, distribution-free). ``python -m world_sim.tools.figures.targets [SWEEPS_DIR]`` prints both tables;
-``swarmnav figures`` draws ``targets_k.png`` and ``targets_speed.png`` from the same CSVs.
+median, distribution-free). ``python -m world_sim.tools.figures.targets [SWEEPS_DIR]`` prints the first two
+tables; ``swarmnav figures`` draws ``targets_k.png`` and ``targets_speed.png`` from the same CSVs.
+``python -m world_sim.tools.figures.targets --motion [SWEEPS_DIR] [--figure PNG]`` prints the third and
+draws ``targets_motion.png``.
 """
 
 from __future__ import annotations
@@ -26,10 +30,10 @@ from scipy.stats import binom
 from world_sim.tools.sweep import wilson_interval
 
 __all__ = ["K_SWEEP", "SPEED_SWEEP", "median_interval", "group_stats", "read_sweep", "k_table", "speed_table",
-           "targets_k_figure", "targets_speed_figure"]
+           "targets_k_figure", "targets_speed_figure", "MOTION_SWEEP", "motion_table", "targets_motion_figure"]
 
 #: The CSV files, in the sweeps directory.
-K_SWEEP, SPEED_SWEEP = "targets.csv", "target_speed.csv"
+K_SWEEP, SPEED_SWEEP, MOTION_SWEEP = "targets.csv", "target_speed.csv", "target_motion.csv"
 
 
 def median_interval(values: Sequence[float], level: float = 0.95) -> tuple[float | None, float | None, float | None]:
@@ -121,6 +125,24 @@ def speed_table(rows: Sequence[Mapping[str, str]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def motion_stats(rows: Sequence[Mapping[str, str]]) -> list[dict[str, Any]]:
+    """Per (motion, speed), motion then speed ascending: ``motion``, ``speed``, ``k`` and :func:`group_stats`."""
+    groups = _groups(rows, ["target_motion", "target_speed"])
+    stats = [{"motion": m, "speed": float(v), "k": _k_of(rs[0]["targets"]) if "targets" in rs[0] else 3,
+              **group_stats(rs)} for (m, v), rs in groups.items()]
+    return sorted(stats, key=lambda s: (s["motion"], s["speed"]))
+
+
+def motion_table(rows: Sequence[Mapping[str, str]]) -> str:
+    """Markdown: per target motion and speed, success, epochs and path / tour, with 95 % intervals."""
+    lines = ["| target_motion | target_speed | K | n | success [95 % CI] | median epochs [95 % CI] | "
+             "median path / shortest tour [95 % CI] |", "|---|---|---|---|---|---|---|"]
+    for s in motion_stats(rows):
+        lines.append(f"| {s['motion']} | {s['speed']:g} | {s['k']} | {s['n']} | {_rate(s)} | "
+                     f"{_cell(s['epochs'], 0)} | {_cell(s['path_ratio'], 2)} |")
+    return "\n".join(lines) + "\n"
+
+
 # ---------------------------------------------------------------------------- figures
 def _errorbars(ax: Any, x: np.ndarray, triples: Sequence[tuple], **kw: Any) -> None:
     med = np.array([np.nan if t[0] is None else t[0] for t in triples])
@@ -195,9 +217,62 @@ def targets_speed_figure(path: str | Path, rows: Sequence[Mapping[str, str]], *,
     return stats
 
 
+def targets_motion_figure(path: str | Path, rows: Sequence[Mapping[str, str]], *, title: str) -> list[dict[str, Any]]:
+    """Success, epochs and path / tour against target_speed, one line per target_motion (95 % intervals)."""
+    from world_sim.tools.figures.drawing import plt, save_figure
+
+    stats = motion_stats(rows)
+    fig, (a, b, c) = plt.subplots(1, 3, figsize=(13.0, 3.8))
+    for i, motion in enumerate(sorted({s["motion"] for s in stats})):
+        mine = [s for s in stats if s["motion"] == motion]
+        v = np.array([s["speed"] for s in mine]) * (1.0 + 0.04 * (2 * i - 1))  # side by side
+        _rates(a, v, mine, label=motion)
+        _errorbars(b, v, [s["epochs"] for s in mine], label=motion)
+        _errorbars(c, v, [s["path_ratio"] for s in mine], label=motion)
+    a.set_ylabel("success (%)")
+    a.set_ylim(0, 105)
+    b.set_ylabel("epochs, median")
+    b.set_title("epochs until every target is visited", fontsize=9)
+    c.axhline(1.0, color="0.5", lw=0.8, ls="--")
+    c.set_ylabel("path / shortest tour, median")
+    c.set_title("path against the tour of the targets' starts", fontsize=9)
+    for ax in (a, b, c):
+        ax.set_xscale("log")
+        ax.set_xticks([2, 20], labels=["2", "20"])
+        ax.set_xlabel("target_speed")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    save_figure(fig, path)
+    return stats
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Print both tables from the sweeps in ``argv[0]`` (default docs/sweeps)."""
+    """Print both tables from the sweeps in ``argv[0]`` (default docs/sweeps); ``--motion``: the third."""
     args = list(sys.argv[1:] if argv is None else argv)
+    if "--motion" in args:
+        args.remove("--motion")
+        figure = None
+        if "--figure" in args:
+            i = args.index("--figure")
+            if i + 1 >= len(args):
+                print("targets: --figure: expected a PNG path", file=sys.stderr)
+                return 2
+            figure = args[i + 1]
+            del args[i:i + 2]
+        folder = Path(args[0] if args else "docs/sweeps")
+        try:
+            rows = read_sweep(folder / MOTION_SWEEP)
+        except ValueError as exc:
+            print(f"targets: {exc}", file=sys.stderr)
+            return 2
+        print(f"K = 3 moving targets ({folder / MOTION_SWEEP}):\n")
+        print(motion_table(rows), end="")
+        if figure:
+            targets_motion_figure(figure, rows, title="K = 3 moving targets: a random walk or a constant heading "
+                                  "(100 seeds per point; 95 % Wilson / order-statistic intervals)")
+        return 0
     folder = Path(args[0] if args else "docs/sweeps")
     try:
         k_rows, v_rows = read_sweep(folder / K_SWEEP), read_sweep(folder / SPEED_SWEEP)

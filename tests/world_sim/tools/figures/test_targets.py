@@ -67,7 +67,7 @@ def test_the_figures_draw_from_the_sweeps_given(tmp_path):
     assert [s["k"] for s in drawn] == [1, 3]
 
 
-def test_run_draws_several_moving_targets_and_replay_refuses_them_in_one_line(tmp_path, capsys):
+def test_run_draws_several_moving_targets_and_replay_rebuilds_their_visits(tmp_path, capsys):
     sets = ["--set", "targets=[[150,150],[40,170]]", "--set", "target_speed=3", "--set", "n_sensors=40",
             "--set", "area_width=200", "--set", "area_height=200", "--set", "d_bar=5", "--set", "robot_range=100",
             "--set", "max_epochs=200"]
@@ -76,5 +76,6 @@ def test_run_draws_several_moving_targets_and_replay_refuses_them_in_one_line(tm
     assert code == 0 and (tmp_path / "m.png").read_bytes()[:4] == b"\x89PNG"
     assert json.loads((tmp_path / "r.json").read_text())["targets_visited"] == 2
     capsys.readouterr()
-    assert main(["replay", str(tmp_path / "bag"), "--out", str(tmp_path / "rr.json")]) == 2
-    assert "several or moving targets" in capsys.readouterr().err
+    assert main(["replay", str(tmp_path / "bag"), "--out", str(tmp_path / "rr.json")]) == 0
+    run, replayed = (json.loads((tmp_path / name).read_text()) for name in ("r.json", "rr.json"))
+    assert replayed["targets"] == run["targets"] and replayed["epochs"] == run["epochs"]
