@@ -1,6 +1,6 @@
 """An upper bound on closed-loop success under the clearance rule, from the odometry's own covariance.
 
-    PYTHONPATH=. python docs/scripts/drift_bound.py [--runs 200] [--seed 0]
+    PYTHONPATH=. python docs/scripts/drift_bound.py [--runs 200] [--seed 0] [--figure docs/figures/drift_bound.png]
 
 The mission of docs/RESULTS.md §14 (start (1, 1), target (400, 200), epsilon 20, discs (200, 130, 35),
 (300, 190, 30), (120, 60, 20)). The target lies 70.5 from the edge of the disc (300, 190, 30), so every
@@ -77,12 +77,15 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--runs", type=int, default=200)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--figure", metavar="PNG", help="draw the margins against c_max")
     a = p.parse_args(argv)
+    drawn: dict[str, np.ndarray] = {}
     print("| sigma | k | feasible runs [95 % CI] | sigma across the track at c = 90.5: median, 99th percentile |\n"
           "|---|---|---|---|")
     for sigma in SIGMAS:
         rng = np.random.default_rng([a.seed, int(round(sigma * 1000))])
         m = np.array([least_margins(sigma, rng) for _ in range(a.runs)])  # (runs, C)
+        drawn[f"σ = {sigma:g}\nstraight"] = 3.0 * m[:, -1]
         for k in MULTIPLES:
             ok = int(np.count_nonzero((k * m <= CLEARANCES[None, :]).any(axis=1)))
             lo, hi = wilson_interval(ok, a.runs)
@@ -94,7 +97,22 @@ def main(argv: list[str] | None = None) -> int:
         rng = np.random.default_rng([a.seed, int(round(sigma * 1000)), 1])
         for turn in (math.pi / 2, math.pi):
             m = 3.0 * np.array([turned_margin(sigma, rng, turn) for _ in range(a.runs)])
+            drawn[f"σ = {sigma:g}\n{math.degrees(turn):.0f}° turn"] = m
             print(f"| {sigma:g} | {math.degrees(turn):.0f}° | {np.median(m):.1f}, {np.percentile(m, 99):.1f} |")
+    if a.figure:
+        from world_sim.tools.figures.drawing import plt, save_figure
+
+        fig, ax = plt.subplots(figsize=(9.0, 3.8))
+        ax.boxplot(list(drawn.values()), whis=(1, 99), showfliers=False)
+        ax.set_xticks(range(1, len(drawn) + 1), labels=list(drawn))
+        ax.axhline(C_MAX, color="tab:red", lw=1.0, ls="--", label=f"c_max = {C_MAX} (the target's edge + ε)")
+        ax.set_ylabel("3σ across the track where the path passes\nthe disc (300, 190, 30) at clearance c_max")
+        ax.set_title(f"The clearance rule's margin after the shortest drive there ({a.runs} runs each; "
+                     "whiskers 1-99 %)", fontsize=9)
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3, axis="y")
+        fig.tight_layout()
+        save_figure(fig, a.figure)
     return 0
 
 

@@ -70,3 +70,16 @@ def test_the_prediction_is_the_covariance_the_odometry_will_have(noise, omega, d
         sigmas.append(position_sigma(cov))
     got = predicted_sigma((10.0, 20.0, 0.4), np.diag([1.0, 0.5, 0.02]), controls, step=0.5, odometry_noise=noise)
     assert_allclose(got, max(sigmas))
+
+
+@given(turn=st.floats(0.1, 2 * np.pi), omega=st.floats(0.05, 0.5), noise=st.floats(0.01, 0.3))
+def test_a_turn_adds_heading_variance_in_proportion_to_its_rate(turn, omega, noise):
+    # A turn of `turn` rad at rate omega, measured in periods of 0.5: each increment's error is relative, so
+    # the heading variance is noise^2 * turn * omega * 0.5 -- the turn budget of docs/RESULTS.md's drift bound.
+    periods = max(1, int(np.ceil(turn / (omega * 0.5))))
+    cov = np.zeros((3, 3))
+    pose = (0.0, 0.0, 0.0)
+    for _ in range(periods):
+        pose, cov = odometry_update(pose, cov, 1.0, turn / periods, odometry_noise=noise)
+    assert_allclose(cov[2, 2], noise ** 2 * turn ** 2 / periods, rtol=1e-9)
+    assert cov[2, 2] <= noise ** 2 * turn * omega * 0.5 * (1 + 1e-9)

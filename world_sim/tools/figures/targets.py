@@ -238,6 +238,7 @@ def targets_motion_figure(path: str | Path, rows: Sequence[Mapping[str, str]], *
     c.set_title("path against the tour of the targets' starts", fontsize=9)
     for ax in (a, b, c):
         ax.set_xscale("log")
+        ax.minorticks_off()
         ax.set_xticks([2, 20], labels=["2", "20"])
         ax.set_xlabel("target_speed")
         ax.grid(alpha=0.3)
