@@ -26,14 +26,18 @@ ROWS = [(motion, speed) for motion in ("random_walk", "heading") for speed in (2
 
 def _one(job: tuple[str, float, int]) -> tuple[str, float, int, bool, bool]:
     from world_sim.mission.runner import run_mission
-    from world_sim.record.replay import read_bag, replay_results
+    from world_sim.record.replay import BagError, read_bag, replay_results
     from world_sim.sim.scenario import Scenario
 
     motion, speed, seed = job
     s = Scenario(targets=THREE, target_speed=speed, target_motion=motion, seed=seed)
     with tempfile.TemporaryDirectory() as d:
         run = json.loads(json.dumps(run_mission(s, bag_path=str(Path(d) / "bag"))))
-        got = replay_results(*read_bag(Path(d) / "bag"))
+        try:
+            got = replay_results(*read_bag(Path(d) / "bag"))
+        except BagError as exc:
+            print(f"{motion} {speed:g} seed {seed}: {exc}", file=sys.stderr)
+            return motion, speed, seed, bool(run["success"]), False
     same = all(got[k] == run[k] for k in ("success", "epochs", "targets", "targets_visited", "path_length"))
     a, b = np.asarray(got["trajectory"]), np.asarray(run["trajectory"])
     same = same and a.shape == b.shape and np.array_equal(a[:, :2], b[:, :2]) and \

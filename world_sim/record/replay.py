@@ -84,7 +84,9 @@ def _trajectory(scenario: dict[str, Any], by_topic: dict[str, list], final_marke
     of each leg's last row (one per plan; empty when broken off).
 
     ``legs_may_end_early``: several or moving targets, where a leg stops at a visit: each plan then drives
-    the longest prefix of its poses that the drawn trajectory follows (the next plan starts where it stopped).
+    a prefix of its poses, up to the first pose where the next plan starts (a plan starts at the robot's
+    pose when it decides; the next plan's first controls may repeat this one's, so the trajectory alone
+    does not tell where the leg ended), the last one the rest of the drawn trajectory.
     """
     from world_sim.record import messages as m
 
@@ -100,11 +102,16 @@ def _trajectory(scenario: dict[str, Any], by_topic: dict[str, list], final_marke
             raise BagError("the final markers' trajectory is not the one the plans drove")
         ends = np.cumsum([len(p) for p in plans]).tolist()
         return rows, [min(e, len(rows) - 1) for e in ends]
+    full = [m.path_of(msg)[0] for _, msg in by_topic["/robot/plan"]]
     rows, ends, at = [start], [], 1
-    for plan in plans:
-        ahead = drawn[at:at + len(plan)]
-        same = np.all(plan[: len(ahead), :2] == ahead, axis=1)
-        n = int(np.argmin(same)) if not same.all() else len(ahead)
+    for j, plan in enumerate(plans):
+        if j + 1 < len(full):
+            where = np.flatnonzero(np.all(full[j][:, :2] == full[j + 1][0, :2], axis=1))
+            n = int(where[0]) if where.size else -1
+        else:
+            n = len(drawn) - at
+        if n < 0 or n > len(plan) or not np.array_equal(plan[:n, :2], drawn[at:at + n]):
+            raise BagError("the final markers' trajectory is not the one the plans drove")
         rows.append(plan[:n])
         at += n
         ends.append(at - 1)

@@ -100,7 +100,10 @@ THREE = ((400.0, 200.0), (100.0, 400.0), (300.0, 450.0))
     {"targets": THREE, "target_speed": 2.0, "target_motion": "heading"},
     {"targets": THREE, "target_speed": 20.0, "target_motion": "heading", "seed": 1},
     {"target_speed": 10.0, "target_motion": "heading", "max_epochs": 40},  # one moving target, not reached
-], ids=["k3", "walk2", "walk20", "heading2", "heading20", "one_moving_short"])
+    # A leg ends at a visit and the next plan's first samples repeat the rest of its own: the leg's end is
+    # where the next plan starts, not where the trajectory leaves the plan.
+    {"targets": THREE, "target_speed": 20.0, "target_motion": "heading", "seed": 22},
+], ids=["k3", "walk2", "walk20", "heading2", "heading20", "one_moving_short", "heading20_same_first_controls"])
 def test_replay_of_several_and_moving_targets_equals_the_run(sets, tmp_path):
     s = Scenario(**{"seed": 0, **sets})
     results = json.loads(json.dumps(run_mission(s, bag_path=str(tmp_path / "bag"))))
