@@ -1,6 +1,7 @@
 """Success of K = 3 target missions under careful insiders with ``robust``, from its sweep (with 95 % intervals).
 
-    python docs/scripts/trust_targets_figure.py [docs/sweeps/trust_targets.csv] [--figure docs/figures/trust_targets.png]
+    python docs/scripts/trust_targets_figure.py [docs/sweeps/trust_targets.csv] \
+        [--figure docs/figures/trust_targets.png]
 
 Prints the table of docs/RESULTS.md ("Do careful insiders lure the robot away from several targets?") and
 draws the figure.

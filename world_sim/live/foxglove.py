@@ -257,8 +257,8 @@ class FoxgloveView:
         if self._scene.has_sinks():
             trail = fm.SceneEntity(timestamp=ts, frame_id="world", id="trail",
                                    lines=[_strip(np.asarray(self._trail), _BLACK, 1.0)])
-            moving = [] if rec.visited is None or e.targets is None else \
-                [fm.SceneEntity(timestamp=ts, frame_id="world", id="target", **self._targets_now(e.targets, rec.visited))]
+            moving = [] if rec.visited is None or e.targets is None else [fm.SceneEntity(
+                timestamp=ts, frame_id="world", id="target", **self._targets_now(e.targets, rec.visited))]
             self._publish(self._scene, "/world/scene", ns, fm.SceneUpdate(
                 entities=[fm.SceneEntity(timestamp=ts, frame_id="world", id=k, **v) for k, v in self._static]
                 + moving + [trail]))

@@ -52,7 +52,8 @@ from world_sim.record import messages as m
 from world_sim.sim.scenario import Scenario
 from world_sim.sim.world import blocked_links
 
-__all__ = ["BagRecorder", "TOPICS", "TARGETS_TOPIC", "TARGETS_TYPE", "LATCHED", "SCENARIO_KEY", "BAG_SCHEMA_KEY", "BAG_SCHEMA"]
+__all__ = ["BagRecorder", "TOPICS", "TARGETS_TOPIC", "TARGETS_TYPE", "LATCHED", "SCENARIO_KEY", "BAG_SCHEMA_KEY",
+           "BAG_SCHEMA"]
 
 #: Every topic of a bag and its type.
 TOPICS: dict[str, str] = {

@@ -95,14 +95,14 @@ def _trajectory(scenario: dict[str, Any], by_topic: dict[str, list], final_marke
         poses = [m.pose_of(msg) for _, msg in by_topic["/world/robot_pose"]]
         return np.vstack([start, np.asarray(poses, dtype=float).reshape(-1, 3)]), []
     drawn = m.markers_of(final_markers).get("trajectory", start[:, :2])
-    plans = [m.path_of(msg)[0][1:] for _, msg in by_topic["/robot/plan"]]
+    full = [m.path_of(msg)[0] for _, msg in by_topic["/robot/plan"]]
+    plans = [states[1:] for states in full]
     if not legs_may_end_early:
         rows = np.vstack([start, *plans])[: len(drawn)]
         if len(rows) != len(drawn) or not np.array_equal(rows[:, :2], drawn):
             raise BagError("the final markers' trajectory is not the one the plans drove")
         ends = np.cumsum([len(p) for p in plans]).tolist()
         return rows, [min(e, len(rows) - 1) for e in ends]
-    full = [m.path_of(msg)[0] for _, msg in by_topic["/robot/plan"]]
     rows, ends, at = [start], [], 1
     for j, plan in enumerate(plans):
         if j + 1 < len(full):

@@ -347,8 +347,8 @@ def test_a_heading_target_drives_straight_and_turns_only_at_edges_and_obstacles(
         want = pos + speed * np.column_stack((np.cos(head), np.sin(head)))
         assert_allclose(nxt[straight], want[straight], atol=1e-9)
         # A turn only where the straight step would have left the area or entered a disc.
-        out = ((want < 0) | (want > 500)).any(axis=1) | \
-            (np.hypot(want[:, None, 0] - obstacles[:, 0], want[:, None, 1] - obstacles[:, 1]) <= obstacles[:, 2]).any(axis=1)
+        into = np.hypot(want[:, None, 0] - obstacles[:, 0], want[:, None, 1] - obstacles[:, 1]) <= obstacles[:, 2]
+        out = ((want < 0) | (want > 500)).any(axis=1) | into.any(axis=1)
         assert (out[~straight]).all()
         turns += int((~straight).sum())
         pos, head = nxt, new
