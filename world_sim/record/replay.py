@@ -5,10 +5,10 @@ from the last ``/mission/status``, the waypoints from ``/robot/waypoint`` and th
 the trajectory from the final ``/world/markers`` (its positions, float64 as written) with the headings of
 the ``/robot/plan`` poses it was driven along, the sensors of the figure from the last ``/world/swarm``.
 With several or moving targets the visits are judged again by the mission's rule from the bag: a leg ends
-where the trajectory leaves its plan (or at the plan's end), and it reached the unvisited target within
-epsilon of its last point, where ``/world/targets`` has that target in the epoch the leg closed (the next
-decision's); each target's visit epoch, path length and position, the shortest tour and the final
-distance follow (:class:`world_sim.mission.targets.TargetBook`, as the run fills them).
+at its plan's pose where the next plan starts (the last one at the trajectory's end), and it reached the
+unvisited target within epsilon of its last point, where ``/world/targets`` has that target in the epoch
+the leg closed (the next decision's); each target's visit epoch, path length and position, the shortest
+tour and the final distance follow (:class:`world_sim.mission.targets.TargetBook`, as the run fills them).
 What a bag does not hold (message counts, d_bar's estimate, wall times, transport) is left out.
 """
 
