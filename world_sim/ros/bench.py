@@ -35,6 +35,12 @@ memory per worker and the mission's wall time per N and discovery protocol, besi
 (:mod:`world_sim.ros.scale_bench`).
 
     python -m world_sim.ros_bench --sensors 150,1000,2000,5000 --discovery both
+
+Real time (``--realtime``): missions on the clock at ``--rate`` epochs per second, per N: the fraction of tx
+that missed their epoch or came late, the achieved epoch rate and its jitter, CPU per process, and the
+largest N that keeps up (:mod:`world_sim.ros.realtime_bench`).
+
+    python -m world_sim.ros_bench --realtime --sensors 150,1000,2000 --rate 10 --epochs 100
 """
 
 from __future__ import annotations
@@ -218,7 +224,8 @@ def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int
 
 
 def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str = "on", floor: str = "string",
-                      repeat: int = 1, detect_in_rx: bool = False) -> dict[str, Any]:
+                      repeat: int = 1, detect_in_rx: bool = False,
+                      overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     """Lockstep epoch time of the mission at ``n_sensors`` beside the bare-rclpy floor.
 
     Parameters
@@ -231,6 +238,8 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
         Floors and missions are each run this many times, interleaved.
     detect_in_rx : bool
         Missions with ``LaunchOptions.detect_in_rx``, beside floors of the same messages (one rx, no detect).
+    overrides : dict, optional
+        Scenario keys of the missions (``--set``), besides ``n_sensors`` and ``max_epochs``.
 
     Returns
     -------
@@ -244,7 +253,7 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
         ``max_epochs`` is checked at decision points, so a mission may run a few more).
     """
     from world_sim.ros.launcher import LaunchOptions, launch, use_tuned_dds_profile
-    from world_sim.sim.scenario import Scenario
+    from world_sim.sim.scenario import load_scenario
 
     use_tuned_dds_profile()  # the floor runs with the mission's DDS settings (before any participant here)
     if n_sensors < 1 or epochs < 1 or processes < 1 or repeat < 1:
@@ -269,7 +278,8 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
                          "load_1min": load})
         for mode in modes:
             load = os.getloadavg()[0]
-            r = launch(Scenario(n_sensors=n_sensors, max_epochs=epochs),
+            scenario = load_scenario(None, {**dict(overrides or {}), "n_sensors": n_sensors, "max_epochs": epochs})
+            r = launch(scenario,
                        LaunchOptions(lockstep=True, processes=processes, discovery_timeout=300.0,
                                      dds_profile="tuned", auth=mode == "on", detect_in_rx=detect_in_rx))
             if r["reason"] == "interrupted":  # Ctrl-C or SIGTERM reached the launcher: stop measuring
@@ -381,6 +391,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--detect-in-rx", choices=("off", "on", "both"), default="off",
                    help="missions with launch --detect-in-rx (and floors of the same messages); the scaling "
                         "table takes both (a row each)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="a scenario key of the missions (repeatable), e.g. rbf_smoothing=auto")
+    p.add_argument("--realtime", action="store_true",
+                   help="missions on the clock (no lockstep) per N: missed and late tx, epoch rate and jitter, "
+                        "CPU per process, the largest N that keeps up (world_sim.ros.realtime_bench)")
+    p.add_argument("--rate", type=float, default=10.0, help="--realtime: epochs per second (default 10)")
+    p.add_argument("--max-missed", type=float, default=0.05,
+                   help="--realtime: the fraction of missed tx that still keeps up (default 0.05)")
+    p.add_argument("--seed", type=int, default=None, help="--realtime: the missions' seed (default the scenario's)")
     p.add_argument("--merged", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--serialized", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--faults", action="store_true", help="success rate under packet loss and sensor crashes")
@@ -403,6 +422,32 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError
     except ValueError:
         p.error(f"--sensors: expected positive integers separated by commas, got {args.sensors!r}")
+    if args.rows is not None and not Path(args.rows).resolve().parent.is_dir():
+        p.error(f"--rows: the directory of {args.rows} does not exist")
+    try:
+        from world_sim.sim.scenario import ScenarioError, load_scenario, parse_overrides
+
+        overrides = parse_overrides(args.overrides)
+        load_scenario(None, overrides)  # a bad value is one line now, not a traceback in the first mission
+    except ScenarioError as exc:
+        p.error(f"--set: {exc}")
+    if args.realtime:
+        if not args.rate > 0:
+            p.error(f"--rate: must be > 0, got {args.rate}")
+        if not 0 <= args.max_missed <= 1:
+            p.error(f"--max-missed: must be in [0, 1], got {args.max_missed}")
+        if args.detect_in_rx == "both":
+            p.error("--detect-in-rx both: not with --realtime")
+        from world_sim.ros.realtime_bench import realtime_table
+
+        report = realtime_table(sizes, rate_hz=args.rate, epochs=args.epochs, processes=args.processes,
+                                auth=args.auth != "off", detect_in_rx=args.detect_in_rx == "on",
+                                overrides=overrides, seed=args.seed, max_missed=args.max_missed)
+        print(json.dumps(report, indent=1))
+        if args.rows is not None:
+            with open(args.rows, "a") as fh:
+                fh.write(json.dumps({"label": args.label, "kind": "realtime", **report}) + "\n")
+        return 0
     if len(sizes) > 1 or args.discovery is not None:
         from world_sim.ros.scale_bench import main_scale
 
@@ -416,10 +461,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     if args.detect_in_rx == "both":
         p.error("--detect-in-rx both: only with the scaling table (--sensors a list or --discovery)")
-    if args.rows is not None and not Path(args.rows).resolve().parent.is_dir():
-        p.error(f"--rows: the directory of {args.rows} does not exist")
     report = measure_ros_epoch(args.sensors, args.epochs, args.processes, auth=args.auth, floor=args.floor,
-                               repeat=args.repeat, detect_in_rx=args.detect_in_rx == "on")
+                               repeat=args.repeat, detect_in_rx=args.detect_in_rx == "on", overrides=overrides)
     print(json.dumps(report, indent=1))
     if args.rows is not None:
         with open(args.rows, "a") as fh:

@@ -1,0 +1,202 @@
+"""Does a mission keep up in real time? ``swarmnav launch`` on the clock, and what came in time.
+
+Without ``--lockstep`` the world closes an epoch on its own timer (``epoch_rate_hz``), whether every tx
+came or not; a tx that missed its epoch counts in ``missed_tx`` (the sensor-epochs closed without it) and,
+when it arrives after all, in ``late_tx``. For each N this runs such a mission and reports, over the
+epochs within legs (decision points, where the world waits for the navigator, left out):
+
+- ``missed_tx_fraction`` and ``late_tx_fraction``: missed and late tx over the sensor-epochs (N x epochs);
+- ``epoch_rate_hz``: epochs per second achieved, beside the rate asked for;
+- ``epoch_jitter_ms``: the spread of the start-to-start interval of consecutive epochs (standard
+  deviation, 90th percentile and maximum of ``|interval - 1/rate|``);
+- ``cpu``: CPU per process over the mission (the launcher, which hosts the world and navigator nodes, and
+  each worker), as a fraction of one core, read from ``/proc``;
+- ``keeps_up``: missed tx at most ``max_missed`` and the rate (when there were legs) within 5 % of the one
+  asked for.
+
+The largest N that keeps up is ``largest_n_keeping_up``; the mission's own outcome (reached, path ratio)
+is beside it, since a swarm that misses many tx may still guide the robot on stale beliefs.
+
+    python -m world_sim.ros_bench --realtime --sensors 150,1000,2000 --rate 10 --epochs 100
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+__all__ = ["EpochClock", "ProcessCpu", "measure_realtime", "realtime_table", "summarise_intervals"]
+
+_TICK = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+
+
+def _cpu_seconds(pid: int) -> float | None:
+    """utime + stime of process ``pid`` in seconds (all its threads), or None if it is gone."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return None
+    return (int(fields[11]) + int(fields[12])) / _TICK
+
+
+def _children(pid: int) -> dict[int, str]:
+    """The processes whose parent is ``pid``, with what they run (a worker: ``worker <ids>``)."""
+    out: dict[int, str] = {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            stat = Path(f"/proc/{entry}/stat").read_text()
+            if int(stat.rsplit(")", 1)[1].split()[1]) != pid:
+                continue
+            argv = Path(f"/proc/{entry}/cmdline").read_bytes().split(b"\0")
+        except (OSError, IndexError, ValueError):
+            continue
+        words = [a.decode(errors="replace") for a in argv if a]
+        if "sensor_agent.host" in words and "--ids" in words:
+            out[int(entry)] = f"worker {words[words.index('--ids') + 1]}"
+        else:
+            out[int(entry)] = " ".join(words)[:60]
+    return out
+
+
+class ProcessCpu:
+    """CPU seconds of this process and its children between :meth:`start` and :meth:`stop`."""
+
+    def __init__(self) -> None:
+        self._t0 = self._t1 = 0.0
+        self._before: dict[int, tuple[str, float]] = {}
+        self._after: dict[int, float] = {}
+
+    def start(self) -> None:
+        self._t0 = time.perf_counter()
+        procs = {os.getpid(): "launcher (world, navigator)", **_children(os.getpid())}
+        self._before = {pid: (name, cpu) for pid, name in procs.items()
+                        if (cpu := _cpu_seconds(pid)) is not None}
+
+    def stop(self) -> None:
+        self._t1 = time.perf_counter()
+        self._after = {pid: cpu for pid in self._before if (cpu := _cpu_seconds(pid)) is not None}
+
+    def report(self) -> list[dict[str, Any]]:
+        """One row per process: its name, CPU seconds and the fraction of one core over the span."""
+        wall = self._t1 - self._t0
+        rows = []
+        for pid, (name, before) in self._before.items():
+            if pid in self._after and wall > 0:
+                used = self._after[pid] - before
+                rows.append({"process": name, "cpu_s": round(used, 3), "cores": round(used / wall, 3)})
+        return rows
+
+
+class EpochClock:
+    """A world-node observer: the clock time each epoch opened, and the CPU over the mission's epochs.
+
+    ``see(action)`` is called before the node acts on it; an epoch within a leg (``NextEpoch(first=False)``)
+    opens at the world's tick, so the intervals between consecutive ones are the epoch clock's.
+    """
+
+    def __init__(self) -> None:
+        from world_sim.mission.core import NextEpoch
+
+        self._next_epoch = NextEpoch
+        #: perf_counter of every NextEpoch, and whether it was the first of a leg.
+        self.opened: list[tuple[float, bool]] = []
+        self.cpu = ProcessCpu()
+
+    def see(self, action: Any) -> None:
+        if isinstance(action, self._next_epoch):
+            if not self.opened:
+                self.cpu.start()
+            self.opened.append((time.perf_counter(), bool(action.first)))
+
+    def close(self, results: Any) -> None:  # noqa: ARG002 - the protocol of observers
+        if self.opened:
+            self.cpu.stop()
+
+    def intervals(self) -> np.ndarray:
+        """Start-to-start seconds of consecutive epochs within a leg."""
+        out = [b[0] - a[0] for a, b in zip(self.opened, self.opened[1:]) if not b[1]]
+        return np.asarray(out, dtype=float)
+
+
+def summarise_intervals(intervals: np.ndarray, rate_hz: float) -> dict[str, float | None]:
+    """Achieved rate and jitter of epoch start-to-start ``intervals`` (s) against ``1 / rate_hz``.
+
+    Parameters
+    ----------
+    intervals : ndarray, shape (M,)
+        Seconds between consecutive epoch starts within legs.
+    rate_hz : float
+        The rate asked for, > 0.
+
+    Returns
+    -------
+    dict
+        ``epoch_rate_hz`` (1 / mean interval), ``epoch_interval_ms_median``, ``epoch_jitter_ms_std`` (of the
+        intervals), ``epoch_jitter_ms_p90`` and ``epoch_jitter_ms_max`` (of ``|interval - 1/rate|``); None
+        each with no interval.
+    """
+    if not rate_hz > 0:
+        raise ValueError(f"rate_hz: must be > 0, got {rate_hz!r}")
+    intervals = np.asarray(intervals, dtype=float).reshape(-1)
+    if intervals.size == 0:
+        return dict.fromkeys(("epoch_rate_hz", "epoch_interval_ms_median", "epoch_jitter_ms_std",
+                              "epoch_jitter_ms_p90", "epoch_jitter_ms_max"))
+    dev = np.abs(intervals - 1.0 / rate_hz)
+    return {"epoch_rate_hz": float(1.0 / intervals.mean()),
+            "epoch_interval_ms_median": 1000 * float(np.median(intervals)),
+            "epoch_jitter_ms_std": 1000 * float(intervals.std()),
+            "epoch_jitter_ms_p90": 1000 * float(np.percentile(dev, 90)),
+            "epoch_jitter_ms_max": 1000 * float(dev.max())}
+
+
+def measure_realtime(n_sensors: int, *, rate_hz: float = 10.0, epochs: int = 100, processes: int = 2,
+                     auth: bool = True, detect_in_rx: bool = False, overrides: Mapping[str, Any] | None = None,
+                     seed: int | None = None, max_missed: float = 0.05) -> dict[str, Any]:
+    """One real-time mission of ``n_sensors`` at ``rate_hz`` (``max_epochs`` = ``epochs``); see the module.
+
+    ``overrides``: further scenario keys (``--set``), applied before ``n_sensors`` and ``max_epochs``.
+    """
+    from world_sim.ros.launcher import LaunchOptions, launch
+    from world_sim.sim.scenario import load_scenario
+
+    if n_sensors < 1 or epochs < 1 or processes < 1:
+        raise ValueError(f"n_sensors, epochs, processes: must be >= 1, got {n_sensors}, {epochs}, {processes}")
+    if not rate_hz > 0:
+        raise ValueError(f"rate_hz: must be > 0, got {rate_hz!r}")
+    values = {**dict(overrides or {}), "n_sensors": n_sensors, "max_epochs": epochs}
+    scenario = load_scenario(None, values, seed=seed)
+    clock = EpochClock()
+    load = os.getloadavg()[0]
+    r = launch(scenario, LaunchOptions(lockstep=False, epoch_rate_hz=float(rate_hz), processes=processes,
+                                       discovery_timeout=max(300.0, 0.3 * n_sensors), dds_profile="tuned",
+                                       auth=auth, detect_in_rx=detect_in_rx), observers=[clock])
+    if r["reason"] == "interrupted":  # Ctrl-C or SIGTERM reached the launcher: stop measuring
+        raise KeyboardInterrupt
+    t = r["transport"]
+    sensor_epochs = n_sensors * max(int(r["epochs"]), 1)
+    row: dict[str, Any] = {
+        "n_sensors": n_sensors, "rate_hz": float(rate_hz), "processes": processes, "auth": auth,
+        "detect_in_rx": detect_in_rx, "epochs": r["epochs"], "discovery_s": t["discovery_s"],
+        "missed_tx": t["missed_tx"], "late_tx": t["late_tx"],
+        "missed_tx_fraction": t["missed_tx"] / sensor_epochs, "late_tx_fraction": t["late_tx"] / sensor_epochs,
+        **summarise_intervals(clock.intervals(), rate_hz),
+        "cpu": clock.cpu.report(), "success": r["success"], "reason": r["reason"],
+        "path_ratio": r.get("path_ratio"), "load_1min": load}
+    rate = row["epoch_rate_hz"]
+    # No rate without a leg (a sparse swarm's robot decides every epoch): then the missed tx alone say it.
+    row["keeps_up"] = bool(row["missed_tx_fraction"] <= max_missed and (rate is None or rate >= 0.95 * rate_hz))
+    return row
+
+
+def realtime_table(sizes: Sequence[int], **kwargs: Any) -> dict[str, Any]:
+    """:func:`measure_realtime` per N in ``sizes``; ``largest_n_keeping_up`` (None if none did)."""
+    rows = [measure_realtime(int(n), **kwargs) for n in sizes]
+    kept = [row["n_sensors"] for row in rows if row["keeps_up"]]
+    return {"rows": rows, "largest_n_keeping_up": max(kept) if kept else None,
+            "max_missed": kwargs.get("max_missed", 0.05)}
