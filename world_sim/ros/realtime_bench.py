@@ -10,7 +10,7 @@ epochs within legs (decision points, where the world waits for the navigator, le
 - ``epoch_jitter_ms``: the spread of the start-to-start interval of consecutive epochs (standard
   deviation, 90th percentile and maximum of ``|interval - 1/rate|``);
 - ``cpu``: CPU per process over the mission (the launcher, which hosts the world and navigator nodes, and
-  each worker), as a fraction of one core, read from ``/proc``;
+  each worker), as a fraction of one core, and its resident memory at the end, read from ``/proc``;
 - ``keeps_up``: missed tx at most ``max_missed`` and the rate (when there were legs) within 5 % of the one
   asked for.
 
@@ -43,6 +43,17 @@ def _cpu_seconds(pid: int) -> float | None:
     return (int(fields[11]) + int(fields[12])) / _TICK
 
 
+def _rss_mib(pid: int) -> float | None:
+    """Resident memory of process ``pid`` in MiB (``VmRSS``), or None if it is gone."""
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
 def _children(pid: int) -> dict[int, str]:
     """The processes whose parent is ``pid``, with what they run (a worker: ``worker <ids>``)."""
     out: dict[int, str] = {}
@@ -71,6 +82,7 @@ class ProcessCpu:
         self._t0 = self._t1 = 0.0
         self._before: dict[int, tuple[str, float]] = {}
         self._after: dict[int, float] = {}
+        self._rss: dict[int, float | None] = {}
 
     def start(self) -> None:
         self._t0 = time.perf_counter()
@@ -81,15 +93,18 @@ class ProcessCpu:
     def stop(self) -> None:
         self._t1 = time.perf_counter()
         self._after = {pid: cpu for pid in self._before if (cpu := _cpu_seconds(pid)) is not None}
+        self._rss = {pid: _rss_mib(pid) for pid in self._after}
 
     def report(self) -> list[dict[str, Any]]:
-        """One row per process: its name, CPU seconds and the fraction of one core over the span."""
+        """One row per process: its name, CPU seconds, the fraction of one core over the span, MiB resident at the end."""
         wall = self._t1 - self._t0
         rows = []
         for pid, (name, before) in self._before.items():
             if pid in self._after and wall > 0:
                 used = self._after[pid] - before
-                rows.append({"process": name, "cpu_s": round(used, 3), "cores": round(used / wall, 3)})
+                rss = self._rss.get(pid)
+                rows.append({"process": name, "cpu_s": round(used, 3), "cores": round(used / wall, 3),
+                             "rss_mib": None if rss is None else round(rss, 1)})
         return rows
 
 

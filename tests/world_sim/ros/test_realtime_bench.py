@@ -55,6 +55,7 @@ def test_cpu_of_this_process_is_counted():
     rows = cpu.report()
     mine = [r for r in rows if r["process"].startswith("launcher")]
     assert len(mine) == 1 and mine[0]["cpu_s"] >= 0.1 and 0 < mine[0]["cores"] <= 1.5
+    assert mine[0]["rss_mib"] > 10  # this interpreter with numpy loaded
     assert os.getpid() > 0
 
 
