@@ -42,7 +42,7 @@ class NavigatorConfig:
     robot_range: float = 150.0
     kernel: str = "imq"
     rbf_sigma: float = 50.0
-    rbf_smoothing: float | str = 0.0  # or "auto": leave-one-out cross-validation at each decision
+    rbf_smoothing: float | str = "auto"  # leave-one-out cross-validation at each decision; 0: the paper's
     waypoint_grid: float = 5.0
     loc_noise: float = 0.0
     ml_samples: int = 1000

@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 from typing import Any, Callable, TextIO
 
+from world_sim.scenarios import scenario_path
 from world_sim.sim.scenario import Scenario, load_scenario, parse_overrides
 
 __all__ = ["PROG", "CliError", "add_scenario_arguments", "nonneg_int", "scenario_from_args", "StopFlag",
@@ -30,7 +31,8 @@ class CliError(Exception):
 
 def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     """--scenario, --set and --seed, shared by every subcommand that runs missions."""
-    p.add_argument("--scenario", metavar="FILE", help="YAML scenario file (flat keys, or ROS params layout)")
+    p.add_argument("--scenario", metavar="FILE", help="YAML scenario file (flat keys, or ROS params layout), or "
+                   "a named one: paper (the paper's own settings, rbf_smoothing 0)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override one scenario key (repeatable)")
     p.add_argument("--seed", type=nonneg_int, default=None, help="random seed (overrides the scenario's)")
@@ -49,7 +51,7 @@ def nonneg_int(text: str) -> int:
 
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
     """The scenario that --scenario, --set and --seed describe."""
-    return load_scenario(args.scenario, parse_overrides(args.overrides), seed=args.seed)
+    return load_scenario(scenario_path(args.scenario), parse_overrides(args.overrides), seed=args.seed)
 
 
 def check_output_path(path: str | os.PathLike | None, option: str, *, directory: bool = False,

@@ -4,7 +4,8 @@ The core decides; this node does the I/O: it discovers the sensors, turns the co
 (``robot/neighbours`` at a decision point, each sensor's ``rx`` and ``detect`` for an epoch), turns messages into
 the core's events (``robot/cmd`` → a decision, every sensor's ``tx`` → the epoch closed), runs the timers
 (wall-clock epochs without lockstep, re-sends, latency) and supervises the sensors (one silent for ``dead_after``
-seconds is marked dead). docs/DESIGN.md has the topics, the lockstep protocol and the dead-sensor rules.
+seconds is marked dead; by default both that and the discovery timeout scale with N and the epochs measured,
+:mod:`world_sim.ros.timeouts`). docs/DESIGN.md has the topics, the lockstep protocol and the dead-sensor rules.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from world_sim.ros.remote import config_payload
 from world_sim.ros.params import (WorldNodeOptions, declare_scenario_parameters, declare_world_parameters,
                                   scenario_from_parameters)
 from world_sim.ros.sensor_io import SensorChannels
+from world_sim.ros.timeouts import AUTO, DiscoveryWatch, auto_dead_after
 from world_sim.ros.watched import WatchedTopics
 from world_sim.sim.setup import setup_mission
 
@@ -72,7 +74,10 @@ class WorldSimNode(Node):
         self.trace, self.observers = trace, tuple(observers)
         self.progress = progress
         self.options = o = declare_world_parameters(self, s, defaults)
-        self.lockstep, self.latency, self.dead_after = o.lockstep, o.latency, o.dead_after
+        self.lockstep, self.latency = o.lockstep, o.latency
+        self._dead_after_auto = o.dead_after == AUTO
+        #: Seconds a sensor may keep the world waiting (0 = never): the option, or its rule's value now.
+        self.dead_after = auto_dead_after(s.n_sensors) if self._dead_after_auto else o.dead_after
         #: Signing and verification per topic; what was dropped and why.
         self.wire = Wire(key=resolve_key(self, key), sender=node_name, log=self.get_logger().warning)
         #: What each sensor said and when; the rules of an epoch's tx.
@@ -99,6 +104,7 @@ class WorldSimNode(Node):
         self._open_bodies: list[tuple[str, str]] = []  # canonical rx and detect bodies of the open epoch
         self._opened_at = self._opened_first = 0.0
         self._t0 = time.perf_counter()
+        self._discovery_watch = DiscoveryWatch(s.n_sensors, o.discovery_timeout, self._t0)
         self._mission_t0 = 0.0
         w = self.wire
         self.sensors = SensorChannels(self, w, n, on_tx=self._on_tx, max_epoch=lambda: self.world.epoch,
@@ -159,8 +165,14 @@ class WorldSimNode(Node):
             self.get_logger().info(f"all {self.n} sensors discovered in {self.discovery_s:.1f} s; mission starts")
             self._start()
             return
-        if self.options.discovery_timeout > 0 and time.perf_counter() - self._t0 > self.options.discovery_timeout:
-            self.interrupt(self.ledger.discovery_timeout(self.missing_sensors(), self.options.discovery_timeout))
+        now, watch = time.perf_counter(), self._discovery_watch
+        found = int(np.count_nonzero(self.sensors.subscribed)) + int(np.count_nonzero(self.ledger.seen0))
+        if watch.expired(found, now):
+            if watch.auto:
+                reason = self.ledger.discovery_timeout(self.missing_sensors(), round(now - self._t0, 1))
+                self.interrupt(f"{reason}; {watch.describe()}")
+            else:
+                self.interrupt(self.ledger.discovery_timeout(self.missing_sensors(), watch.limit))
 
     def missing_sensors(self) -> np.ndarray:
         """Ids of sensors not discovered yet (during discovery) or not answered the open epoch."""
@@ -252,6 +264,8 @@ class WorldSimNode(Node):
             return
         if self.phase != "advancing" or self._open is None:
             return
+        if self._dead_after_auto:
+            self.dead_after = auto_dead_after(self.n, self.epoch_wall)
         if self.dead_after > 0:
             silent = self.ledger.silent(self.dead, now=now, longer_than=self.dead_after, lockstep=self.lockstep)
             if silent.size:
@@ -318,6 +332,7 @@ class WorldSimNode(Node):
             "missing_tx": self.options.missing_tx, "discovery_s": self.discovery_s, "late_tx": self.ledger.late_tx,
             "missed_tx": self.ledger.missed_tx, "resent": self.resent, "rejected": dict(self.rejected),
             "ignored": dict(sorted(self.ignored.items())), "dead_after": self.dead_after,
+            **({"dead_after_auto": True} if self._dead_after_auto else {}),
             "dead": list(self.core.dead_log), "dead_total": int(np.count_nonzero(self.dead)),
             "epoch_ms_median": 1000 * float(np.median(wall)) if wall else None,
             "epoch_ms_p90": 1000 * float(np.percentile(wall, 90)) if wall else None,

@@ -9,6 +9,11 @@ settings x seeds -- the kernels, both gossips, both weightings, the ML waypoint,
 failures, insiders with and without ``robust``, obstacles, a denser network, a larger theta, smoothing and a
 mission that runs out of epochs -- writing ``<name>.json`` (results, ``wall_s`` removed) and
 ``<name>.jsonl`` (the trace). ``compare`` reports every file that differs.
+
+The references reproduce the paper's surface and the two-message transport: every mission pins
+``rbf_smoothing=0`` (:data:`PINNED`; the default is auto) and every launch ``--no-detect-in-rx`` and
+``--dead-after 10`` (:data:`LAUNCH_PINNED`; the defaults are the detection inside the rx and a dead_after
+that scales), so they stay comparable with references recorded before those defaults.
 """
 
 from __future__ import annotations
@@ -19,6 +24,10 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 OBST = "obstacles=[[200,130,35],[300,190,30],[120,60,20]]"
+#: Scenario keys every reference mission sets first (a setting's own keys come after, and win).
+PINNED = ["rbf_smoothing=0"]
+#: Launch options every reference launch gives.
+LAUNCH_PINNED = ["--no-detect-in-rx", "--dead-after", "10"]
 SETTINGS: list[tuple[str, list[str], range]] = [
     ("imq", [], range(0, 20)),
     ("gaussian", ["kernel=gaussian"], range(0, 8)),
@@ -44,7 +53,7 @@ def _mission(command: list[str], stem: Path, seed: int, sets: list[str]) -> dict
     from world_sim.cli import main
 
     argv = [*command, "--quiet", "--seed", str(seed), "--out", f"{stem}.json", "--trace", f"{stem}.jsonl"]
-    for s in sets:
+    for s in [*PINNED, *sets]:
         argv += ["--set", s]
     try:
         main(argv)
@@ -81,7 +90,7 @@ def record_launches(out_dir: str) -> None:
     Path(out_dir).mkdir(parents=True, exist_ok=True)
     for name, sets, seed in LAUNCHES:
         stem = Path(out_dir) / name
-        res = _mission(["launch", "--lockstep"], stem, seed, sets)
+        res = _mission(["launch", "--lockstep", *LAUNCH_PINNED], stem, seed, sets)
         for k in _VOLATILE:
             res.pop(k, None)
         for k in _VOLATILE_TRANSPORT:

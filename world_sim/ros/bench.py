@@ -9,8 +9,9 @@ gossip step, world physics or trace. The floor publishes std_msgs/String objects
 plain rclpy idiom) or, like the mission's nodes, pre-serialized bytes with raw subscriptions
 (``floor="serialized"``, the cheapest rclpy path; the fair floor for the mission's transport). Beside
 signed missions it also runs at the signed messages' sizes (the auth object adds ~140 bytes a message).
-Beside missions with ``detect_in_rx`` (``--detect-in-rx``) the floor sends the same messages: one rx per
-node and epoch (17 bytes longer, for the detection) and no detect, and each node answers the rx.
+Beside missions with ``detect_in_rx`` (``--detect-in-rx on``, the default, as for ``swarmnav launch``) the
+floor sends the same messages: one rx per node and epoch (17 bytes longer, for the detection) and no detect,
+and each node answers the rx; ``--detect-in-rx off`` measures the two-message transport and its floor.
 
 Mission: ``swarmnav launch --lockstep`` of the same N for ``epochs`` epochs, with authentication on
 (signed, verified messages), off, or both; the epoch time is the world node's own measure from sending an
@@ -218,7 +219,7 @@ def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int
 
 
 def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str = "on", floor: str = "string",
-                      repeat: int = 1, detect_in_rx: bool = False) -> dict[str, Any]:
+                      repeat: int = 1, detect_in_rx: bool = True) -> dict[str, Any]:
     """Lockstep epoch time of the mission at ``n_sensors`` beside the bare-rclpy floor.
 
     Parameters
@@ -230,7 +231,8 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
     repeat : int
         Floors and missions are each run this many times, interleaved.
     detect_in_rx : bool
-        Missions with ``LaunchOptions.detect_in_rx``, beside floors of the same messages (one rx, no detect).
+        Missions with ``LaunchOptions.detect_in_rx`` (the default), beside floors of the same messages (one rx,
+        no detect); False: the two-message transport and its floor (rx and detect).
 
     Returns
     -------
@@ -378,9 +380,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--rows", metavar="FILE", default=None,
                    help="append the epoch report as one JSON line here (docs/sweeps/ros_ratio.jsonl)")
     p.add_argument("--label", default="", help="--rows: what the row measured (e.g. the tree and its commit)")
-    p.add_argument("--detect-in-rx", choices=("off", "on", "both"), default="off",
-                   help="missions with launch --detect-in-rx (and floors of the same messages); the scaling "
-                        "table takes both (a row each)")
+    p.add_argument("--detect-in-rx", choices=("off", "on", "both"), default="on",
+                   help="missions with the detection inside the rx (on, launch's default) or the two-message "
+                        "transport (off, launch --no-detect-in-rx), and floors of the same messages; the "
+                        "scaling table takes both (a row each)")
     p.add_argument("--merged", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--serialized", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--faults", action="store_true", help="success rate under packet loss and sensor crashes")

@@ -396,7 +396,7 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
                             observers=observers + ((recorder,) if recorder is not None else ()),
                             epoch_rate_hz=options.epoch_rate_hz,
                             discovery_timeout=options.discovery_timeout_for(s.n_sensors),
-                            missing_tx=options.missing_tx, dead_after=options.dead_after, key=files.key,
+                            missing_tx=options.missing_tx, dead_after=options.dead_after_parameter, key=files.key,
                             detect_in_rx=options.detect_in_rx)
         nav = RobotNavigatorNode(navigator=Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed),
                                  seed=s.seed, context=ctx, key=files.navigator_key)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from world_sim.cli_common import CliError, add_mission_output_arguments, add_scenario_arguments
+from world_sim.ros.timeouts import AUTO
 
 __all__ = ["LaunchOptions", "LaunchOptionError", "add_launch_arguments", "add_discovery_arguments", "RosDiscovery", "domain_from_env",
            "DOMAIN_ENV", "DISCOVERY_ENV", "DISCOVERY_RANGES", "DOMAIN_SOURCES"]
@@ -160,8 +161,9 @@ class LaunchOptions:
         Where ``domain_id`` came from, for the start line and results.json (without a ``domain_id`` the
         source is "picked").
     discovery_timeout : float, optional
-        Seconds to wait for every sensor's epoch-0 tx (0: forever); default max(60, N / 10) (N = 1000
-        takes 35-40 s here), see :meth:`discovery_timeout_for`.
+        Seconds to wait for every sensor's epoch-0 tx (0: forever); default (None) auto: the world waits
+        while discovery progresses and gives up after max(60, N / 10) s without a further sensor
+        (:mod:`world_sim.ros.timeouts`), see :meth:`discovery_timeout_for`.
     restart : {"never", "on-failure"}
         What to do when a worker exits during the mission.
     max_restarts : int
@@ -183,8 +185,9 @@ class LaunchOptions:
         How ``failure_fraction`` fails sensors: simulated by the world's radio (as ``swarmnav run``), or
         for real (:func:`world_sim.ros.workers.crash_ids` go silent at ``failure_epoch`` and their nodes
         are destroyed).
-    dead_after : float
-        Seconds a sensor may keep the world waiting before it is marked dead (>= 0; 0 = never).
+    dead_after : float, optional
+        Seconds a sensor may keep the world waiting before it is marked dead (>= 0; 0 = never); default
+        (None) auto: max(10, N / 100, 3 x the median epoch so far) (:func:`world_sim.ros.timeouts.auto_dead_after`).
     workers : {"local", "remote"}
         "local": ``processes`` worker subprocesses host the sensors; "remote": none, the sensors come from
         ``swarmnav worker`` processes started by hand (on this or other hosts), and the launch waits for
@@ -197,7 +200,8 @@ class LaunchOptions:
         port); remote workers are given the same (``swarmnav worker --discovery-server``).
     detect_in_rx : bool
         The world sends each epoch's detection inside the sensor's rx: one message per sensor and epoch
-        instead of two, and no detect writers (the mission is the same; see DESIGN, Transport).
+        instead of two, and no detect writers (the default; the mission is the same; see DESIGN, Transport).
+        False: the two-message transport, a ``detect`` topic per sensor.
 
     Raises
     ------
@@ -221,11 +225,11 @@ class LaunchOptions:
     key_file: str | None = None
     worker_loss: str = "fail"
     failures: str = "radio"
-    dead_after: float = 10.0
+    dead_after: float | None = None
     workers: str = "local"
     discovery: str = "simple"
     discovery_server: str | None = None
-    detect_in_rx: bool = False
+    detect_in_rx: bool = True
 
     def __post_init__(self) -> None:
         # The order is that of the checks the command line made first, then those of launch() and the
@@ -251,9 +255,13 @@ class LaunchOptions:
             raise LaunchOptionError(f"failures: must be 'radio' or 'crash', got {self.failures!r}")
         if self.key_file is not None and not self.auth:
             raise LaunchOptionError("key_file: given with auth=False", "--key: cannot be combined with --no-auth")
-        if not (isinstance(self.dead_after, (int, float)) and self.dead_after >= 0):
+        if self.dead_after is not None and not (isinstance(self.dead_after, (int, float)) and self.dead_after >= 0):
             raise LaunchOptionError(f"dead_after: must be >= 0 (0 = never), got {self.dead_after!r}",
                                     f"--dead-after: must be >= 0, got {self.dead_after}")
+        if self.discovery_timeout is not None and not (isinstance(self.discovery_timeout, (int, float))
+                                                       and self.discovery_timeout >= 0):
+            raise LaunchOptionError(f"discovery_timeout: must be >= 0 (0 = forever), got {self.discovery_timeout!r}",
+                                    f"--discovery-timeout: must be >= 0, got {self.discovery_timeout}")
         if self.missing_tx not in ("drop", "last"):
             raise LaunchOptionError(f"missing_tx: must be 'drop' or 'last', got {self.missing_tx!r}")
         if self.workers not in ("local", "remote"):
@@ -281,8 +289,14 @@ class LaunchOptions:
             load_swarm_key(self.key_file)  # a bad key is a one-line error now, not a traceback from a worker
 
     def discovery_timeout_for(self, n_sensors: int) -> float:
-        """Seconds to wait for ``n_sensors`` sensors to appear: ``discovery_timeout``, or max(60, N / 10)."""
-        return max(60.0, 0.1 * n_sensors) if self.discovery_timeout is None else self.discovery_timeout
+        """The world's ``discovery_timeout`` parameter: the option, or -1 (auto; the patience then
+        :func:`world_sim.ros.timeouts.discovery_patience` of ``n_sensors``)."""
+        return AUTO if self.discovery_timeout is None else float(self.discovery_timeout)
+
+    @property
+    def dead_after_parameter(self) -> float:
+        """The world's ``dead_after`` parameter: the option, or -1 (auto)."""
+        return AUTO if self.dead_after is None else float(self.dead_after)
 
     @property
     def resolved_domain_source(self) -> str:
@@ -332,7 +346,8 @@ def add_launch_arguments(p: argparse.ArgumentParser) -> None:
                         "$ROS_AUTOMATIC_DISCOVERY_RANGE, $ROS_STATIC_PEERS and $ROS_LOCALHOST_ONLY apply as in "
                         "any ROS 2 program")
     p.add_argument("--discovery-timeout", type=float, default=None, metavar="S",
-                   help="seconds to wait for every sensor to appear (default max(60, N/10), 0 = forever)")
+                   help="seconds to wait for every sensor to appear (0 = forever; default auto: wait while "
+                        "sensors keep appearing, give up after max(60, N/10) s without a new one)")
     p.add_argument("--restart", choices=("never", "on-failure"), default="never",
                    help="restart a worker that dies (its sensors resume from belief 0)")
     p.add_argument("--missing-tx", choices=("drop", "last"), default="drop",
@@ -350,12 +365,13 @@ def add_launch_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--failures", choices=("radio", "crash"), default="radio",
                    help="failure_fraction as the radio failure of `swarmnav run` (default), or real crashes: "
                         "those sensors' nodes are destroyed at failure_epoch and the world must notice")
-    p.add_argument("--detect-in-rx", action="store_true",
+    p.add_argument("--detect-in-rx", action=argparse.BooleanOptionalAction, default=True,
                    help="send each epoch's detection inside the sensor's rx: one message per sensor and epoch "
-                        "instead of two (the same mission)")
-    p.add_argument("--dead-after", type=float, default=10.0, metavar="S",
-                   help="seconds a sensor may keep the world waiting before it is marked dead (default 10, "
-                        "0 = never)")
+                        "(default); --no-detect-in-rx: the two-message transport, a detect topic per sensor "
+                        "(the same mission)")
+    p.add_argument("--dead-after", type=float, default=None, metavar="S",
+                   help="seconds a sensor may keep the world waiting before it is marked dead (0 = never; "
+                        "default auto: max(10, N/100, 3 x the median epoch so far))")
     p.add_argument("--workers", choices=("local", "remote"), default="local",
                    help="local: --processes worker processes host the sensors (default); remote: none, start "
                         "`swarmnav worker --ids A-B` by hand on any host of the domain (needs --key or --no-auth)")

@@ -18,6 +18,7 @@ from rclpy.parameter import Parameter
 
 from msgs_json.ros import declare_checked
 from robot_navigator.smoothing import AUTO_PARAMETER as AUTO_SMOOTHING
+from world_sim.ros.timeouts import AUTO, check_timeout
 from world_sim.sim.scenario import KINDS, Scenario, from_mapping
 
 __all__ = ["declare_scenario_parameters", "scenario_from_parameters", "WorldNodeOptions", "declare_world_parameters"]
@@ -90,24 +91,25 @@ def scenario_from_parameters(values: dict[str, Any]) -> Scenario:
 class WorldNodeOptions:
     """How the world node runs the mission over ROS (the defaults of its node parameters).
 
-    ``latency`` None means the scenario's; ``dead_after`` (seconds, 0 = never) is how long a sensor may keep
-    the world waiting before it is marked dead; ``detect_in_rx``: each epoch's detection goes inside the
-    sensor's rx (one message per sensor and epoch instead of two; the mission is the same).
+    ``latency`` None means the scenario's; ``dead_after`` (seconds, 0 = never, -1 = auto) is how long a sensor
+    may keep the world waiting before it is marked dead; ``discovery_timeout`` (seconds, 0 = never, -1 = auto)
+    how long it waits for every sensor to appear (auto: :mod:`world_sim.ros.timeouts`, both scale with N);
+    ``detect_in_rx``: each epoch's detection goes inside the sensor's rx (one message per sensor and epoch
+    instead of two, the default; false adds a ``detect`` topic per sensor; the mission is the same).
     """
 
     lockstep: bool = True
     epoch_rate_hz: float = 10.0
     latency: float | None = None
-    discovery_timeout: float = 60.0
+    discovery_timeout: float = AUTO
     resend_period: float = 2.0
     marker_every: int = 5
     missing_tx: str = "drop"
-    dead_after: float = 10.0
-    detect_in_rx: bool = False
+    dead_after: float = AUTO
+    detect_in_rx: bool = True
 
     def __post_init__(self) -> None:
-        if not self.dead_after >= 0:
-            raise ValueError(f"dead_after: must be >= 0 (0 = never), got {self.dead_after!r}")
+        check_timeout("dead_after", self.dead_after)
         if not self.epoch_rate_hz > 0:
             raise ValueError(f"epoch_rate_hz: must be > 0, got {self.epoch_rate_hz!r}")
         if self.latency is not None and self.latency < 0:
@@ -116,8 +118,7 @@ class WorldNodeOptions:
             raise ValueError(f"resend_period: must be > 0, got {self.resend_period!r}")
         if self.missing_tx not in ("drop", "last"):
             raise ValueError(f"missing_tx: must be 'drop' or 'last', got {self.missing_tx!r}")
-        if not self.discovery_timeout >= 0:
-            raise ValueError(f"discovery_timeout: must be >= 0 (0 = never), got {self.discovery_timeout!r}")
+        check_timeout("discovery_timeout", self.discovery_timeout)
         if not self.marker_every >= 0:
             raise ValueError(f"marker_every: must be >= 0 (0 = never), got {self.marker_every!r}")
 

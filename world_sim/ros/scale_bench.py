@@ -1,7 +1,7 @@
 """How the ROS mission scales with N, per discovery protocol, beside bare rclpy measured in the same run.
 
     python -m world_sim.ros_bench --sensors 150,1000,2000,5000 --discovery both [--processes P] [--epochs E]
-        [--detect-in-rx off|on|both]
+        [--detect-in-rx on|off|both]
 
 For every N and discovery protocol (``simple``: multicast; ``server``: a Fast DDS Discovery Server,
 :mod:`world_sim.ros.discovery`), one after the other:
@@ -21,8 +21,9 @@ For every N and discovery protocol (``simple``: multicast; ``server``: a Fast DD
 - *endpoints per sensor*: what one hosted sensor node announces (writers, readers; services count as a
   request reader and a reply writer), counted by a probe participant (a super client under the server).
 
-With ``--detect-in-rx both`` every (N, protocol) runs twice, without and with the detection inside the rx
-(``LaunchOptions.detect_in_rx``; the floor then sends the same messages); the threads column is the most any
+Missions send the detection inside the rx (``LaunchOptions.detect_in_rx``, launch's default; the floor then
+sends the same messages); ``--detect-in-rx off`` the two-message transport, and ``both`` every (N, protocol)
+twice, without and with it; the threads column is the most any
 worker process held (sampled with its memory).
 
 ``os.getloadavg()`` is printed beside each row: the machine may be shared, and the numbers are only as good
@@ -154,7 +155,7 @@ def sensor_endpoints(discovery: str = "simple", timeout: float = 30.0, detect_in
     return {"writers": writers + services, "readers": readers + services, "total": writers + readers + 2 * services}
 
 
-def _mission(n: int, discovery: str, *, epochs: int, processes: int, detect_in_rx: bool = False) -> dict[str, Any]:
+def _mission(n: int, discovery: str, *, epochs: int, processes: int, detect_in_rx: bool = True) -> dict[str, Any]:
     from world_sim.ros.launcher import LaunchOptions, launch
     from world_sim.sim.scenario import Scenario
 
@@ -214,7 +215,7 @@ def _one(kind: str, n: int, discovery: str, epochs: int, processes: int, floor_e
 
 def measure_scale(sizes: Sequence[int], discoveries: Sequence[str], *, epochs: int = 600, processes: int = 2,
                   floor_epochs: int = 20, floor_max: int | None = None, progress: Any = None,
-                  detect_in_rx: Sequence[bool] = (False,)) -> list[dict[str, Any]]:
+                  detect_in_rx: Sequence[bool] = (True,)) -> list[dict[str, Any]]:
     """One row per (N, discovery, detect_in_rx): floor and mission as in the module docstring, and the load average.
 
     ``floor_max``: no floor above this N (None in the row); a floor that fails (its discovery timed out) is
@@ -271,7 +272,7 @@ def _epochs(row: dict[str, Any]) -> str:
 
 
 def main_scale(sizes: Sequence[int], discovery: str, *, epochs: int, processes: int,
-               floor_max: int | None = None, detect_in_rx: str = "off") -> int:
+               floor_max: int | None = None, detect_in_rx: str = "on") -> int:
     import json
 
     discoveries = ["simple", "server"] if discovery == "both" else [discovery]

@@ -99,8 +99,9 @@ class Scenario:
     omega_max: float = key(0.5, "ψ: the robot's greatest turn rate, rad per time unit", positive())
     kernel: str = key("imq", "the RBF kernel of the belief surface (Table 1)", one_of(KERNELS))
     rbf_sigma: float = key(50.0, "σ of the imq and gaussian kernels", positive())
-    rbf_smoothing: float | str = key(0.0, "RBF smoothing (0: the surface interpolates the heard beliefs); auto: "
-                                     "chosen at each decision by leave-one-out cross-validation (Rippa)",
+    rbf_smoothing: float | str = key("auto", "RBF smoothing (0: the surface interpolates the heard beliefs, the "
+                                     "paper's); auto: chosen at each decision by leave-one-out cross-validation "
+                                     "(Rippa)",
                                      _SMOOTHING)
     waypoint_grid: float = key(5.0, "spacing of the grid over which argmax F is taken", positive())
     loc_noise: float = key(0.0, "d: σ per axis of the sensors' relative positions as the robot hears them; "

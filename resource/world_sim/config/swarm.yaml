@@ -19,7 +19,9 @@ world_sim:
     robot_range: 150.0
     max_epochs: 300
     lockstep: true        # every epoch waits for every sensor (what `swarmnav launch --lockstep` does)
-    discovery_timeout: 120.0
+    detect_in_rx: true    # the default: each epoch's detection inside the rx; false adds a detect topic per sensor
+    discovery_timeout: -1.0   # the default, auto: give up after max(60, N/10) s without a new sensor; 0 = never
+    dead_after: -1.0      # the default, auto: max(10, N/100, 3 x the median epoch) s of silence; 0 = never
     out: results.json
 robot_navigator:
   ros__parameters:

@@ -26,6 +26,7 @@ from world_sim.sim.scenario import Scenario
     ({"failures": "both"}, "failures: must be 'radio' or 'crash', got 'both'"),
     ({"auth": False, "key_file": "swarm.key"}, "key_file: given with auth=False"),
     ({"dead_after": -1.0}, "dead_after: must be >= 0 (0 = never), got -1.0"),
+    ({"discovery_timeout": -1.0}, "discovery_timeout: must be >= 0 (0 = forever), got -1.0"),
     ({"missing_tx": "keep"}, "missing_tx: must be 'drop' or 'last', got 'keep'"),
     ({"workers": "cloud"}, "workers: must be 'local' or 'remote', got 'cloud'"),
     ({"workers": "remote"}, "workers: 'remote' needs key_file or auth=False (the workers must hold the key)"),
@@ -48,6 +49,7 @@ def test_a_bad_option_is_one_line_naming_the_field(changes, message):
     (["--epoch-rate", "0"], "--epoch-rate: must be > 0, got 0.0"),
     (["--domain-id", "300"], "--domain-id: must be in [0, 232], got 300"),
     (["--dead-after", "-1"], "--dead-after: must be >= 0, got -1.0"),
+    (["--discovery-timeout", "-5"], "--discovery-timeout: must be >= 0, got -5.0"),
     (["--key", "swarm.key", "--no-auth"], "--key: cannot be combined with --no-auth"),
     (["--workers", "remote"], "--workers remote: give --key FILE (the key file the workers get too) or --no-auth"),
     (["--discovery-server", "1.2.3.4:5"], "--discovery-server: give it with --discovery server"),
@@ -97,10 +99,20 @@ def test_cli_defaults_are_the_options_defaults_but_lockstep():
                                 worker_loss="continue", failures="crash", dead_after=0.0)
 
 
-def test_discovery_timeout_defaults_to_a_tenth_of_a_second_per_sensor_at_least_a_minute():
-    assert LaunchOptions().discovery_timeout_for(150) == 60.0
-    assert LaunchOptions().discovery_timeout_for(1000) == 100.0
+def test_the_timeouts_are_auto_unless_given_and_the_world_gets_minus_one_for_auto():
+    o = LaunchOptions()
+    assert (o.discovery_timeout, o.dead_after) == (None, None)
+    assert o.discovery_timeout_for(150) == o.discovery_timeout_for(5000) == -1.0 == o.dead_after_parameter
     assert LaunchOptions(discovery_timeout=0).discovery_timeout_for(1000) == 0  # 0: forever
+    assert LaunchOptions(discovery_timeout=30).discovery_timeout_for(1000) == 30.0
+    assert LaunchOptions(dead_after=10).dead_after_parameter == 10.0
+
+
+def test_the_detection_goes_inside_the_rx_by_default_and_the_two_message_transport_is_a_flag():
+    assert LaunchOptions().detect_in_rx is True
+    assert LaunchOptions.from_args(_parse(), env={}).detect_in_rx is True
+    assert LaunchOptions.from_args(_parse("--detect-in-rx"), env={}).detect_in_rx is True  # still accepted
+    assert LaunchOptions.from_args(_parse("--no-detect-in-rx"), env={}).detect_in_rx is False
 
 
 def test_options_are_frozen_and_launch_takes_only_them():

@@ -22,17 +22,22 @@ pytestmark = pytest.mark.ros
 
 
 @pytest.mark.parametrize("kw, message", [
-    ({"dead_after": -1.0}, r"^dead_after: must be >= 0 \(0 = never\), got -1\.0$"),
+    ({"dead_after": -2.0}, r"^dead_after: must be >= 0 \(0 = never\) or -1 \(auto\), got -2\.0$"),
     ({"epoch_rate_hz": 0.0}, r"^epoch_rate_hz: must be > 0, got 0\.0$"),
     ({"latency": -0.5}, r"^latency: must be >= 0, got -0\.5$"),
     ({"resend_period": 0.0}, r"^resend_period: must be > 0, got 0\.0$"),
     ({"missing_tx": "keep"}, r"^missing_tx: must be 'drop' or 'last', got 'keep'$"),
-    ({"discovery_timeout": -1.0}, r"^discovery_timeout: must be >= 0 \(0 = never\), got -1\.0$"),
+    ({"discovery_timeout": -0.5}, r"^discovery_timeout: must be >= 0 \(0 = never\) or -1 \(auto\), got -0\.5$"),
     ({"marker_every": -1}, r"^marker_every: must be >= 0 \(0 = never\), got -1$"),
 ])
 def test_bad_options_are_named(kw, message):
     with pytest.raises(ValueError, match=message):
         WorldNodeOptions(**kw)
+
+
+def test_the_node_defaults_are_the_best_configuration():
+    o = WorldNodeOptions()
+    assert o.detect_in_rx is True and o.dead_after == -1.0 and o.discovery_timeout == -1.0  # -1: auto
 
 
 def test_parameters_take_the_options_and_the_scenario_latency(ros):
@@ -76,7 +81,8 @@ def test_every_node_reads_its_own_section_of_the_example_params_file():
         loader = r.node("world_sim")
         assert scenario_from_parameters(declare_scenario_parameters(loader)) == expected
         world = r.add(_world_node(r.context, expected))
-        assert (world.options.lockstep, world.options.discovery_timeout) == (True, 120.0)
+        o = world.options  # the file says the defaults: -1 is auto
+        assert (o.lockstep, o.discovery_timeout, o.dead_after, o.detect_in_rx) == (True, -1.0, -1.0, True)
         assert world.get_parameter("n_sensors").value == 12
         navigator = r.add(RobotNavigatorNode(context=r.context, parameter_services=False, key=None))
         # The robot is told what the world's scenario gives it, no more.
