@@ -3,7 +3,8 @@
     python docs/scripts/ab_bench.py BEFORE_TREE AFTER_TREE [ROUNDS] [bench,ros,missions] > table.md
 
 Each measurement runs in a fresh process with PYTHONPATH=<tree>; the raw figures go to ab.json beside the
-table. Used for the "one mission, one loop" refactor (docs/RESULTS.md §8).
+table. Used for the "one mission, one loop" refactor (docs/RESULTS.md §8). The missions pin the paper's surface
+(rbf_smoothing 0), so that trees of either default time the same missions.
 """
 import json, os, subprocess, sys, statistics, time
 PY = sys.executable
@@ -55,7 +56,7 @@ def table(d):
 
 MISSIONS = ("import json,sys,time; from world_sim.mission.runner import run_mission; "
             "from world_sim.sim.scenario import Scenario; "
-            "w=[run_mission(Scenario(seed=s))['wall_s'] for s in range(20)]; print(json.dumps(w))")
+            "w=[run_mission(Scenario(seed=s, rbf_smoothing=0.0))['wall_s'] for s in range(20)]; print(json.dumps(w))")
 MISSIONS_OLD = MISSIONS.replace("world_sim.mission.runner", "world_sim.mission").replace("world_sim.sim.scenario", "world_sim.scenario")
 for r in range(rounds):
     for name, tree in (TREES.items() if r % 2 == 0 else reversed(list(TREES.items()))):

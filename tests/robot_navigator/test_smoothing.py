@@ -145,7 +145,8 @@ def test_ml_waypoint_fits_every_sample_with_the_unperturbed_choice():
 def test_the_navigator_reports_its_choice_only_when_auto():
     pose = (100.0, 100.0, 0.3)
     pts, nu = sensor_data()
-    fixed = Navigator(config=NavigatorConfig(bounds=(0.0, 0.0, 500.0, 500.0)), seed=0).decide(pose, pts, nu)
+    fixed = Navigator(config=NavigatorConfig(bounds=(0.0, 0.0, 500.0, 500.0), rbf_smoothing=0.0),
+                      seed=0).decide(pose, pts, nu)
     auto = Navigator(config=NavigatorConfig(bounds=(0.0, 0.0, 500.0, 500.0), rbf_smoothing="auto"),
                      seed=0).decide(pose, pts, nu)
     assert fixed.smoothing is None and auto.smoothing > 0

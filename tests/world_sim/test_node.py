@@ -81,6 +81,18 @@ def test_discovery_timeout_names_the_missing_sensors(ros):
     assert node.results["reason"].startswith("discovery timeout: 2 of 3 sensors not heard after 0.5 s (ids 0, 2)")
 
 
+def test_an_auto_discovery_gives_up_once_no_sensor_appeared_for_its_patience(ros, monkeypatch):
+    import world_sim.ros.timeouts as timeouts
+
+    monkeypatch.setattr(timeouts, "DISCOVERY_FLOOR", 0.5)  # max(0.5, N / 10): 0.5 s for 3 sensors
+    node = _system(ros, QUICK.replace(n_sensors=3), sensors=[1])  # discovery_timeout: auto, the default
+    assert node.options.discovery_timeout == -1.0
+    assert ros.spin_until(node.done.done, timeout=10)
+    reason = node.results["reason"]
+    assert reason.startswith("discovery timeout: 2 of 3 sensors not heard after ") and reason.endswith(
+        " s (ids 0, 2); none new for 0.5 s"), reason
+
+
 def test_a_sensor_with_another_d_bar_is_refused_with_the_value_to_use(ros):
     node = _system(ros, QUICK.replace(n_sensors=2), sensors=[0], discovery_timeout=1.0)
     ros.add(SensorAgentNode(agent=SensorBelief(1, theta=QUICK.theta, d_bar=9), context=ros.context,
@@ -100,14 +112,14 @@ def test_wall_clock_epochs_drop_a_silent_sensor(ros):
     # Sensor 2 announces itself and then never answers.
     tx2 = peer.create_publisher(String, sensor_topic(2, "tx"), SENSOR_QOS)
     rx0 = Inbox(ros, peer, sensor_topic(0, "rx"), SENSOR_QOS)
-    heard2 = [Inbox(ros, peer, sensor_topic(2, leaf), SENSOR_QOS) for leaf in ("rx", "detect")]
+    heard2 = Inbox(ros, peer, sensor_topic(2, "rx"), SENSOR_QOS)  # its detection goes inside (the default)
     hello = String(data=encode("belief", {"sender": 2, "epoch": 0, "belief": 0.0}))
     assert ros.spin_until(lambda: tx2.publish(hello) or node.phase != "discovery", timeout=10)
     assert ros.spin_until(node.done.done, timeout=20)
     r = node.results
     assert r["epochs"] >= tiny.max_epochs
     assert r["transport"]["missed_tx"] >= r["epochs"]  # sensor 2, every epoch
-    assert len(heard2[1].items) >= r["epochs"] - 1  # it was asked every epoch
+    assert len(heard2.items) >= r["epochs"] - 1  # it was asked every epoch
     senders = [{m["sender"] for m in decode("rx", t)["messages"]} for t in rx0.items]
     assert len(senders) >= r["epochs"] - 1
     assert all(2 not in s for s in senders[1:])  # dropped once its first tx was missing

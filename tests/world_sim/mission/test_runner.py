@@ -131,7 +131,8 @@ def test_auto_smoothing_is_reported_per_decision_and_only_when_asked_for():
     chosen = auto["rbf_smoothing_chosen"]
     assert len(chosen) == len(auto["waypoints"]) and all(isinstance(v, float) and v >= 0 for v in chosen)
     assert auto["scenario"]["rbf_smoothing"] == "auto"
-    assert "rbf_smoothing_chosen" not in run_mission(Scenario(**small))
+    assert "rbf_smoothing_chosen" not in run_mission(Scenario(**small, rbf_smoothing=0.0))
+    assert Scenario().rbf_smoothing == "auto"  # the default
 
 
 @pytest.mark.parametrize("mode", ["ramp", "collude", "constant"])

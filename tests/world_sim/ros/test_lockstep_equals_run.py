@@ -23,16 +23,21 @@ def _insider_claims(s: Scenario, tmp_path) -> np.ndarray:
 
 
 def test_lockstep_launch_equals_run_mission_at_150_sensors(tmp_path):
+    """At the defaults: rbf_smoothing auto, the detection inside the rx, the timeouts that scale."""
     ref, got = launch_beside_run(Scenario(n_sensors=150, max_epochs=60, seed=0), tmp_path)
     assert ref["waypoints"], "the scenario must reach a decision for the comparison to mean something"
+    assert ref["scenario"]["rbf_smoothing"] == "auto" and len(ref["rbf_smoothing_chosen"]) == len(ref["waypoints"])
     assert_same_mission(ref, got, tmp_path, MISSION + ("distance_to_target", "first_aware_epoch", "path_length",
-                                                       "d_bar"))
+                                                       "d_bar", "rbf_smoothing_chosen", "scenario"))
     assert got["launch"]["processes"] == 2 and got["launch"]["failures"] == []
+    assert got["launch"]["detect_in_rx"] is True
+    t = got["transport"]
+    assert t["dead_after_auto"] is True and t["dead_after"] == 10.0 and t["dead_total"] == 0  # N = 150: the floor
     assert [w["sensors"] for w in got["launch"]["workers"]] == ["0-74", "75-149"]
     # With authentication on (the default): every message signed, verified, none rejected.
     sec = got["security"]
     assert sec["auth"] and sec["key"]["source"] == "generated" and sec["sensors"]["reported_by"] == "2 of 2 workers"
-    assert sec["sensors"]["accepted"] == 2 * 150 * got["epochs"]
+    assert sec["sensors"]["accepted"] == 150 * got["epochs"]  # one rx per sensor and epoch, the detection in it
     assert sec["sensors"]["strict_path"] == sec["world"]["strict_path"] == 0  # all canonical: the fast path
     assert sum(v for k, v in sec["total"].items() if k.startswith("rejected_")) == 0
 

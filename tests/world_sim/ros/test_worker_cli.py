@@ -60,9 +60,9 @@ def test_lockstep_launch_with_remote_workers_equals_run_mission(tmp_path):
     for w, (_, err) in zip(workers, outs):
         assert w.returncode == 0, err
         assert "the world ended the mission" in err and "rejected=0" in err, err
-    # Every rx and detect of every epoch reached the hand-started sensors: 2 per sensor and epoch.
+    # Every rx of every epoch reached the hand-started sensors, the detection inside: 1 per sensor and epoch.
     accepted = [int(err.split("accepted=")[1].split()[0]) for _, err in outs]
-    assert accepted == [2 * 75 * got["epochs"], 2 * 75 * got["epochs"]]
+    assert accepted == [75 * got["epochs"], 75 * got["epochs"]]
 
 
 def _world(ros, key, **changes):

@@ -1,5 +1,8 @@
 """``swarmnav figures``: the figures of §4-§5 of Jha et al. (2016), regenerated from seeded runs.
 
+The paper's figures (fig2 to fig9) draw the paper's own surface: they pin ``rbf_smoothing: 0`` whatever the
+scenario says (the default is auto); the figures beyond the paper take the scenario as given.
+
 =====================  =====================================================================
 file                   what it shows (paper figure)
 =====================  =====================================================================

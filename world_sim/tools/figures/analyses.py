@@ -4,7 +4,9 @@ drawn by :mod:`world_sim.tools.figures.drawing`.
 Every figure comes from the mission runner (:func:`world_sim.mission.runner.run_mission`) or from the world
 and the gossip alone (Fig. 2), seeded by the scenario's seed: the same seed draws the same figures. Each
 figure fixes only what the paper fixes for it (e.g. θ = 0.8 for Fig. 9, the Gaussian kernel for
-Figs. 6-7); everything else comes from ``--scenario``/``--set``. The RRT of Figs. 6-7 is the tree of the
+Figs. 6-7); everything else comes from ``--scenario``/``--set``. The paper's figures (Figs. 2-9) draw the
+paper's own surface: they pin ``rbf_smoothing`` to 0 (:data:`PAPER_SURFACE`) whatever the scenario says (the
+default is auto); the figures beyond the paper take the scenario's. The RRT of Figs. 6-7 is the tree of the
 plan the navigator actually used: the mission is run with its planner recorded
 (:class:`~world_sim.tools.figures.missions.PlanRecorder`), and the chosen leg is re-planned with the
 recorded arguments and ``with_tree=True``, which must return the same controls.
@@ -45,6 +47,8 @@ TRACKING_NOISE = 0.1
 DEFAULT_OBSTACLES = ((200.0, 120.0, 35.0), (300.0, 170.0, 30.0))
 #: The gossip parameters of Fig. 8.
 THETAS = (0.02, 0.2, 0.8)
+#: What the paper's figures pin: its surface interpolates the heard beliefs (the default smoothing is auto).
+PAPER_SURFACE = {"rbf_smoothing": 0.0}
 
 
 @dataclass(frozen=True)
@@ -156,8 +160,8 @@ def _fig4_fig5(out: Path, base: Scenario, st: FigureSettings, missions: MissionC
         panels, checks = _surface_panels(results, s, st.surface_points, 4)
         data["fig4_surfaces"] = {"panels": checks, "outcome": outcome(results)}
         drawing.surfaces_figure(out / "fig4_surfaces.png", scenario=scen, panels=panels,
-                                title=f"Implicit imq surfaces F at successive waypoints; θ={s.theta}, "
-                                      f"seed {s.seed}; mission {outcome(results)}")
+                                title=f"Implicit imq surfaces F at successive waypoints (the paper's, "
+                                      f"rbf_smoothing 0); θ={s.theta}, seed {s.seed}; mission {outcome(results)}")
     if "fig5_progress" in which:
         series = progress_series(results)
         data["fig5_progress"] = {**series, "outcome": outcome(results),
@@ -412,6 +416,8 @@ def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | 
     out.mkdir(parents=True, exist_ok=True)
     missions = MissionCache()
     data: dict[str, Any] = {"scenario": base.to_dict(), "timings": {}}
+    beyond = base  # the figures beyond the paper: the scenario as given
+    base = base.replace(**PAPER_SURFACE)  # the paper's figures: its own surface
 
     def timed(name: str, fn: Callable[[], None]) -> None:
         t0 = time.perf_counter()
@@ -429,7 +435,7 @@ def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | 
     def shadows() -> None:
         from world_sim.tools.figures.shadows import draw_shadows  # beyond the paper: its own module
 
-        draw_shadows(out, base, data)
+        draw_shadows(out, beyond, data)
 
     # In drawing order; a name joined by "+" draws those figures at once (fig 5 is fig 4's missions).
     drawers: list[tuple[str, Callable[[], None]]] = [
@@ -439,7 +445,7 @@ def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | 
         ("fig7_rrt_obstacles", fig7),
         ("fig8_theta", lambda: _fig8(out, base, missions, data)),
         ("fig9_ml_paths", lambda: _fig9(out, base, st, missions, data)),
-        ("fig_tracking", lambda: _fig_tracking(out, base, missions, data)),
+        ("fig_tracking", lambda: _fig_tracking(out, beyond, missions, data)),
         ("smoothing_density", lambda: _smoothing_density(out, st, data)),
         ("shadows_network", shadows),
         ("targets_k", lambda: _targets_k(out, st, data)),

@@ -13,7 +13,8 @@ from tests.world_sim.tools.figures.cases import REDUCED
 def test_fig5_data_is_the_missions_and_is_deterministic(drawn):
     _, data = drawn
     scenario = load_scenario(None, {k: v for k, v in (i.split("=") for i in REDUCED)}, seed=3)
-    again = progress_series(run_mission(scenario.replace(kernel="imq"), keep_decisions=True))
+    assert scenario.rbf_smoothing == "auto"  # the default; the paper's figures pin its own surface, 0
+    again = progress_series(run_mission(scenario.replace(kernel="imq", rbf_smoothing=0.0), keep_decisions=True))
     assert again == {k: data["fig5_progress"][k] for k in again}
     assert data["fig5_progress"]["T"] == list(range(1, len(again["nu_w"]) + 1))
     # The robot chose its first waypoint from where it started.
