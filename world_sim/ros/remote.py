@@ -42,7 +42,7 @@ def config_payload(scenario_dict: Mapping[str, Any], key_fingerprint: str | None
     key_fingerprint : str, optional
         ``SwarmKey.fingerprint``; None for an unsigned mission.
     detect_in_rx : bool
-        The world sends each detection inside the rx (``launch --detect-in-rx``): ``"detect_in_rx": true``
+        The world sends each detection inside the rx (launch's default): ``"detect_in_rx": true``
         tells a worker to make no detect readers. Absent when false, so a world without it announces
         what it always did.
     """

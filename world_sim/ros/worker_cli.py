@@ -8,7 +8,7 @@ does for the launch (``--scenario FILE`` / ``--params FILE``, a flat or ROS para
 worker resolves it as the world does (``setup_mission``: the same ``d_bar``, the same insiders), then waits
 for the world's latched ``world/config`` and starts no sensor unless the scenario digest, ``d_bar`` and the
 key's fingerprint agree (:mod:`world_sim.ros.remote`); else one line says why, exit status 2. The config
-also says whether the world sends each detection inside the rx (``launch --detect-in-rx``): then the sensors
+also says whether the world sends each detection inside the rx (the default; not ``launch --no-detect-in-rx``): then the sensors
 make no detect readers (2 endpoints each instead of 3), as a local launch's would. It ends, and
 ends its processes, when the world says the mission is over (``world/epoch`` ``done``), when the world has
 been gone from the graph for ``--world-gone`` seconds, on SIGINT/SIGTERM (exit status 0), or when one of its
