@@ -154,7 +154,10 @@ def test_integers_are_taken_for_doubles():
 
 
 def _values(**changes):
+    """CONFIG's fields as parameter values (rbf_smoothing auto, the default, is -1 there)."""
     config = {f.name: getattr(CONFIG, f.name) for f in dataclasses.fields(NavigatorConfig)}
+    if config["rbf_smoothing"] == "auto":
+        config["rbf_smoothing"] = -1.0
     return {**config, "bounds": list(CONFIG.bounds), "obstacles": [], **changes}
 
 
