@@ -181,7 +181,10 @@ def experiment(workdir: str | os.PathLike[str], *, domain: int, processes: int =
     try:
         if rogue.stdout.readline().strip() != "ready":
             raise RuntimeError(f"the rogue did not start: {rogue.stderr.read()}")
-        got = launch(s, LaunchOptions(lockstep=True, processes=processes, domain_id=domain, key_file=str(master)),
+        # The two-message transport: the detect topics exist, so every kind the rogue forges has its receiver
+        # (with the detection inside the rx, the default, there is no detect topic to attack).
+        got = launch(s, LaunchOptions(lockstep=True, processes=processes, domain_id=domain, key_file=str(master),
+                                      detect_in_rx=False),
                      trace=str(work / "ros.jsonl"), progress=hold_until_matched)
         out, _ = rogue.communicate(timeout=30)  # it stops when the world announces the end
     finally:
