@@ -15,6 +15,8 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, TextIO
 
+from world_sim.scenarios import scenario_path
+
 if TYPE_CHECKING:
     from world_sim.sim.scenario import Scenario
 
@@ -31,7 +33,8 @@ class CliError(Exception):
 
 def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     """--scenario, --set and --seed, shared by every subcommand that runs missions."""
-    p.add_argument("--scenario", metavar="FILE", help="YAML scenario file (flat keys, or ROS params layout)")
+    p.add_argument("--scenario", metavar="FILE", help="YAML scenario file (flat keys, or ROS params layout), or "
+                   "a named one: paper (the paper's own settings, rbf_smoothing 0)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override one scenario key (repeatable)")
     p.add_argument("--seed", type=nonneg_int, default=None, help="random seed (overrides the scenario's)")
@@ -53,7 +56,7 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     # Imported here for start-up speed: the scenario's checks pull in numpy and scipy, --help needs neither.
     from world_sim.sim.scenario import load_scenario, parse_overrides
 
-    return load_scenario(args.scenario, parse_overrides(args.overrides), seed=args.seed)
+    return load_scenario(scenario_path(args.scenario), parse_overrides(args.overrides), seed=args.seed)
 
 
 def check_output_path(path: str | os.PathLike | None, option: str, *, directory: bool = False,
@@ -116,7 +119,8 @@ def add_mission_output_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--trace", metavar="trace.jsonl", help="write the per-epoch trace here")
     p.add_argument("--figure", metavar="mission.png", help="draw the mission (Fig. 4/6 view)")
     add_bag_argument(p)
-    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--quiet", action="store_true", help="no progress line (launch: of rcl's log lines, only "
+                   "warnings and errors)")
     p.add_argument("--foxglove", type=int, metavar="PORT", default=None,
                    help="serve the mission live on ws://127.0.0.1:PORT (Foxglove WebSocket; 0 = any free port)")
 

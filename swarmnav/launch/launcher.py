@@ -52,6 +52,7 @@ from sensor_agent.host import format_ids
 from swarmnav.cli_common import StopFlag, check_mission_outputs, progress_printer, scenario_from_args
 from swarmnav.launch.discovery import SERVER_ENV, DiscoveryServer
 from swarmnav.launch.domains import DomainLease, NoFreeDomain, lease_domain
+from swarmnav.launch.shm import clean_zombies
 from swarmnav.launch.options import DOMAIN_ENV, LaunchOptions, RosDiscovery, add_launch_arguments
 from swarmnav.launch.workers import (WorkerPool, crash_ids, drop_key_files, make_workers, split_ids, sum_worker_stats,
                                    worker_env)
@@ -282,6 +283,7 @@ def _launch_in_domain(setup: Any, options: LaunchOptions, domain: int, *, discov
     if server is not None:
         env[SERVER_ENV] = server.address
     try:
+        clean_zombies()  # segments of processes killed outright, this launch's or others' (no live one's)
         files = _RunFiles.create(options)
         try:
             workers = [] if options.workers == "remote" else make_workers(
@@ -396,7 +398,7 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
                             observers=observers + ((recorder,) if recorder is not None else ()),
                             epoch_rate_hz=options.epoch_rate_hz,
                             discovery_timeout=options.discovery_timeout_for(s.n_sensors),
-                            missing_tx=options.missing_tx, dead_after=options.dead_after, key=files.key,
+                            missing_tx=options.missing_tx, dead_after=options.dead_after_parameter, key=files.key,
                             detect_in_rx=options.detect_in_rx)
         nav = RobotNavigatorNode(navigator=Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed),
                                  seed=s.seed, context=ctx, key=files.navigator_key)
@@ -469,11 +471,26 @@ def _rejected(counters: dict[str, int]) -> int:
     return int(sum(v for k, v in counters.items() if k.startswith("rejected_")))
 
 
+#: rcl's console lines with a readable local time instead of seconds since 1970 (a user's own setting wins).
+LOG_FORMAT = "[{severity}] [{date_time_with_ms}] [{name}]: {message}"
+
+
+def quiet_ros_logs(quiet: bool) -> None:
+    """Readable rcl log lines here and in the workers started from here; with ``quiet`` warnings and errors
+    only (this process: the world and the navigator)."""
+    os.environ.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", LOG_FORMAT)
+    if quiet:
+        import rclpy.logging
+
+        rclpy.logging.set_logger_level("", rclpy.logging.LoggingSeverity.WARN)  # "": the default level
+
+
 def run_launch(args: argparse.Namespace) -> int:
     """``swarmnav launch``; exit status 0, 1 (worker failed / discovery timeout) or 130 (interrupted)."""
     scenario = scenario_from_args(args)
     options = LaunchOptions.from_args(args)
     check_mission_outputs(args)
+    quiet_ros_logs(args.quiet)
     observers = []
     if args.foxglove is not None:
         from world_sim.live.foxglove import open_view  # start-up speed: only when asked for

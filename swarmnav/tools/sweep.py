@@ -64,7 +64,8 @@ def parse_params(items: Sequence[str]) -> dict[str, list[str]]:
             raise ScenarioError(f"--param {item!r}: expected key=value1,value2,...")
         for one in key.split("+"):
             if one.strip() not in SWEEP_ONLY:
-                parse_overrides([f"{one.strip()}=0"])  # unknown key -> the scenario's own one-line error
+                # An unknown key: the scenario's own one-line error.
+                parse_overrides([f"{one.strip()}=0"], option="--param")
         if key in params:
             raise ScenarioError(f"--param {key}: given twice")
         sep_char = ";" if "[" in values else ","
@@ -385,6 +386,11 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
+def _fmt_epochs(v: float | None) -> str:
+    """A median of epochs: an integer as one (18), a midpoint with its half (18.5)."""
+    return "–" if v is None else f"{v:g}"
+
+
 def summary_table(summary: Sequence[Mapping[str, Any]], keys: Sequence[str]) -> str:
     """A Markdown table of the summary."""
     cols = list(keys) + ["n", "success", "95% CI", "median path ratio", "95% CI of median",
@@ -396,7 +402,8 @@ def summary_table(summary: Sequence[Mapping[str, Any]], keys: Sequence[str]) -> 
                                              _fmt(s["median_path_ratio"]),
                                              _fmt(None if s["path_ratio_ci_low"] is None else
                                                   f"[{s['path_ratio_ci_low']:.3f}, {s['path_ratio_ci_high']:.3f}]"),
-                                             _fmt(s["median_first_aware"]), _fmt(s["median_epochs_to_goal"]),
+                                             _fmt_epochs(s["median_first_aware"]),
+                                             _fmt_epochs(s["median_epochs_to_goal"]),
                                              _fmt(None if s["monotone_rate"] is None else
                                                   f"{100 * s['monotone_rate']:.0f} %"),
                                              _fmt(None if s["median_decision_ms"] is None else

@@ -152,6 +152,9 @@ class EpochRecord:
 
     #: Whether the targets walk (the trace then carries where they are).
     moving_targets: bool = False
+    #: With several or moving targets: per target, whether it was visited before this epoch closed (the
+    #: epoch's own visit shows from the next record on); None with the paper's one standing target.
+    visited: tuple[bool, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -238,6 +241,7 @@ class MissionCore:
         self._leg: tuple[np.ndarray, Leg] | None = None
         self._leg_epoch = 0
         self._open: Epoch | None = None
+        self._broken_off = False  # interrupted with an epoch open
 
     # ------------------------------------------------------------------ queries
     @property
@@ -350,7 +354,8 @@ class MissionCore:
         out["deliveries"] += int(e.links.nnz)
         record = EpochRecord(epoch=e, belief=self.belief, robot_pose=self._pose_along_leg(), progress={
             "epoch": e.index, "state": self.robot_state, "waypoint_belief": self.waypoint_belief,
-            "distance": self.distance()}, moving_targets=self.scenario.target_speed > 0)
+            "distance": self.distance()}, moving_targets=self.scenario.target_speed > 0,
+            visited=None if self.book is None else tuple(v is not None for v in self.book.visited_epoch))
         self._epochs_left -= 1
         if self._leg is not None:
             self._leg_epoch += 1
@@ -396,6 +401,8 @@ class MissionCore:
         if self.finished:
             return []
         self.out.update(success=False, reason=reason)
+        # An epoch opened but never closed is not one of the mission's: the trace and the bag end before it.
+        self._broken_off = self._open is not None
         return [self._finish()]
 
     def results(self, *, wall_s: float) -> dict[str, Any]:
@@ -404,6 +411,8 @@ class MissionCore:
             raise MissionStateError(f"results: the mission is still {self.phase}")
         out = finish_results(self.out, scenario=self.scenario, world=self.world, pose=self.pose,
                              d_bar_stats=self._d_bar_stats, wall_s=wall_s)
+        if self._broken_off:
+            out["epochs"] = self.world.epoch - 1
         if self.book is not None:
             s = self.scenario
             self.book.summarise(out, robot_start=s.robot_start, epsilon=s.epsilon, final_distance=self.distance())

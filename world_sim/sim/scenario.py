@@ -11,6 +11,7 @@ Nothing here imports rclpy.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -31,6 +32,8 @@ __all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_overrides", "par
 KERNELS = ("imq", "gaussian", "tps")
 GOSSIPS = ("biased", "unbiased")
 WEIGHTINGS = ("beta", "degree")
+#: How a moving target moves (``target_motion``).
+TARGET_MOTIONS = ("random_walk", "heading")
 
 
 def _inside_area(point: tuple[float, float], s: "Scenario") -> bool:
@@ -72,8 +75,12 @@ class Scenario:
     targets: tuple[tuple[float, float], ...] = key(
         (), "several targets [[x, y], ...], each a channel of its own; when given it replaces target and the "
         "robot must visit every one", _TARGETS, beyond_paper=True)
-    target_speed: float = key(0.0, "speed of each target's random walk (0: the targets stand still)",
+    target_speed: float = key(0.0, "speed of each target's motion (0: the targets stand still)",
                               non_negative(), beyond_paper=True)
+    target_motion: str = key("random_walk", "how a moving target moves: random_walk: a fresh uniform heading "
+                             "every step, as the sensors; heading: constant speed and heading (a vehicle), "
+                             "turning at the area's edge and at obstacles", one_of(TARGET_MOTIONS),
+                             beyond_paper=True)
     p_d_max: float = key(0.9, "detection probability P_D at the target's centre", interval(0.5, 1, closed="hi"))
     r_hs: float = key(20.0, "P_D(r_hs) = 0.5; P_D decays linearly with distance", positive())
     # --- gossip (§2.2, Algorithm 1) ---
@@ -100,8 +107,9 @@ class Scenario:
     omega_max: float = key(0.5, "ψ: the robot's greatest turn rate, rad per time unit", positive())
     kernel: str = key("imq", "the RBF kernel of the belief surface (Table 1)", one_of(KERNELS))
     rbf_sigma: float = key(50.0, "σ of the imq and gaussian kernels", positive())
-    rbf_smoothing: float | str = key(0.0, "RBF smoothing (0: the surface interpolates the heard beliefs); auto: "
-                                     "chosen at each decision by leave-one-out cross-validation (Rippa)",
+    rbf_smoothing: float | str = key("auto", "RBF smoothing (0: the surface interpolates the heard beliefs, the "
+                                     "paper's); auto: chosen at each decision by leave-one-out cross-validation "
+                                     "(Rippa)",
                                      _SMOOTHING)
     waypoint_grid: float = key(5.0, "spacing of the grid over which argmax F is taken", positive())
     loc_noise: float = key(0.0, "d: σ per axis of the sensors' relative positions as the robot hears them; "
@@ -369,6 +377,13 @@ def _free_fraction(s: Scenario, cells: int = 100) -> float:
 # ----------------------------------------------------------------------
 # Construction.
 
+def unknown_key_message(key: Any, source: str | None = None) -> str:
+    """One line: ``key`` is no scenario key, where it came from (``source``), and the nearest known key."""
+    near = difflib.get_close_matches(str(key), list(_DEFAULTS), n=1, cutoff=0.6)
+    hint = f"did you mean {near[0]}?" if near else "none is close; README's scenario table lists every key"
+    return f"{key}: unknown scenario key{f' in {source}' if source else ''} ({hint})"
+
+
 def from_mapping(values: Mapping[str, Any], *, source: str = "scenario") -> Scenario:
     """Build a scenario from a mapping of keys to YAML-ish values.
 
@@ -382,13 +397,13 @@ def from_mapping(values: Mapping[str, Any], *, source: str = "scenario") -> Scen
     kwargs = {}
     for key, value in values.items():
         if key not in _DEFAULTS:
-            raise ScenarioError(f"{key}: unknown scenario key (known: {', '.join(sorted(_DEFAULTS))})")
+            raise ScenarioError(unknown_key_message(key, None if source == "scenario" else source))
         kwargs[key] = _coerce(key, value)
     return Scenario(**kwargs)
 
 
-def parse_overrides(items: list[str] | tuple[str, ...]) -> dict[str, Any]:
-    """Parse ``key=value`` strings into a mapping (values still strings)."""
+def parse_overrides(items: list[str] | tuple[str, ...], option: str = "--set") -> dict[str, Any]:
+    """Parse ``key=value`` strings into a mapping (values still strings); ``option`` names them in errors."""
     out: dict[str, Any] = {}
     for item in items:
         key, sep, value = item.partition("=")
@@ -396,7 +411,7 @@ def parse_overrides(items: list[str] | tuple[str, ...]) -> dict[str, Any]:
         if not sep or not key:
             raise ScenarioError(f"--set {item!r}: expected key=value")
         if key not in _DEFAULTS:
-            raise ScenarioError(f"{key}: unknown scenario key (known: {', '.join(sorted(_DEFAULTS))})")
+            raise ScenarioError(unknown_key_message(key, option))
         out[key] = value
     return out
 
@@ -453,6 +468,9 @@ def load_scenario(path: str | Path | None = None, overrides: Mapping[str, Any] |
             raise ScenarioError(f"--scenario {p}: expected a mapping of scenario keys")
         if any(isinstance(v, dict) and "ros__parameters" in v for v in loaded.values()):
             loaded = _world_section(loaded, f"--scenario {p}")
+        for key in loaded:
+            if key not in _DEFAULTS:
+                raise ScenarioError(unknown_key_message(key, f"--scenario {p}"))
         values.update(loaded)
     if overrides:
         values.update(overrides)
