@@ -18,7 +18,9 @@ how far it got and exits with status 130; the same command resumes it.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
+import functools
 import io
 import itertools
 import math
@@ -29,11 +31,11 @@ import sys
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence, TextIO
 
 import numpy as np
 
-from world_sim.cli_common import StopFlag, add_scenario_arguments, check_output_path, scenario_from_args
+from world_sim.cli_common import CliError, StopFlag, add_scenario_arguments, check_output_path, scenario_from_args
 from world_sim.mission.results import atomic_write_text
 from world_sim.sim.scenario import Scenario, ScenarioError, from_mapping, parse_overrides
 from world_sim.tools.discs import coverage_obstacles, parse_coverage
@@ -156,20 +158,17 @@ def _motion_cells(r: Mapping[str, Any], obstacles: Any) -> dict[str, str]:
     return {"tracking_error": f"{track:.4f}", "odometry_error": f"{odo:.4f}", "collisions": hits["entries"]}
 
 
-def _one(args: tuple[dict[str, str], dict[str, Any], int],
-         should_stop: Callable[[], bool] | None = None) -> dict[str, Any] | None:
-    """Run one mission (in a worker process) and return its CSV row; None if ``should_stop`` ended it."""
-    values, scenario_dict, seed = args
-    # Imported in the worker, for start-up speed of the cli (the runner pulls in scipy and OMPL).
-    from world_sim.mission.runner import run_mission
-
+def mission_scenario(values: Mapping[str, str], scenario_dict: Mapping[str, Any], seed: int) -> Scenario:
+    """The scenario of mission ``seed`` at a grid point: its seed and its sweep-only parameters applied."""
     scenario = from_mapping({**scenario_dict, "seed": seed})
     if any(k in SWEEP_ONLY for k in values):
         scenario = scenario.replace(**_mission_overrides(values, scenario, seed))
-    clock = DecisionClock()
-    r = run_mission(scenario, should_stop=should_stop, observers=[clock])
-    if should_stop is not None and should_stop():
-        return None  # cut short: not a row, or a resumed sweep would take it for done
+    return scenario
+
+
+def mission_row(values: Mapping[str, str], seed: int, r: Mapping[str, Any], decision_s: float | None,
+                scenario: Scenario) -> dict[str, Any]:
+    """The CSV row of one mission's results ``r`` (``swarmnav run``'s or ``swarmnav launch``'s)."""
     return {**values, "seed": seed, "success": int(r["success"]), "reason": r["reason"], "epochs": r["epochs"],
             "first_aware_epoch": "" if r["first_aware_epoch"] is None else r["first_aware_epoch"],
             "waypoints": len(r["waypoints"]), "path_length": f"{r['path_length']:.3f}",
@@ -177,8 +176,23 @@ def _one(args: tuple[dict[str, str], dict[str, Any], int],
             "path_ratio": "" if r["path_ratio"] is None else f"{r['path_ratio']:.4f}",
             "final_distance": f"{r['final_distance']:.3f}", "monotone": int(r["waypoint_beliefs_monotone"]),
             "messages": r["messages"], "wall_s": f"{r['wall_s']:.3f}",
-            "decision_s": "" if clock.median() is None else f"{clock.median():.4f}",
+            "decision_s": "" if decision_s is None else f"{decision_s:.4f}",
             **(_motion_cells(r, scenario.obstacles) if _motion_sweep(values) else {})}
+
+
+def _one(args: tuple[dict[str, str], dict[str, Any], int],
+         should_stop: Callable[[], bool] | None = None) -> dict[str, Any] | None:
+    """Run one mission (in a worker process) and return its CSV row; None if ``should_stop`` ended it."""
+    values, scenario_dict, seed = args
+    # Imported in the worker, for start-up speed of the cli (the runner pulls in scipy and OMPL).
+    from world_sim.mission.runner import run_mission
+
+    scenario = mission_scenario(values, scenario_dict, seed)
+    clock = DecisionClock()
+    r = run_mission(scenario, should_stop=should_stop, observers=[clock])
+    if should_stop is not None and should_stop():
+        return None  # cut short: not a row, or a resumed sweep would take it for done
+    return mission_row(values, seed, r, clock.median(), scenario)
 
 
 class DecisionClock:
@@ -243,63 +257,108 @@ def _csv_line(row: Mapping[str, Any], header: Sequence[str]) -> str:
     return buf.getvalue()
 
 
-def _progress(done: int, total: int, started: float, stream=sys.stderr) -> None:
-    width = 30
-    frac = done / total if total else 1.0
-    elapsed = time.perf_counter() - started
-    eta = elapsed / done * (total - done) if done else float("nan")
-    bar = "#" * int(round(frac * width))
-    line = f"[{bar:<{width}}] {done}/{total} missions  {elapsed:6.0f}s elapsed  eta {eta:6.0f}s"
-    if stream.isatty():
-        stream.write("\r" + line + ("\n" if done == total else ""))
-    elif done == total or done % max(1, total // 20) == 0:
-        stream.write(line + "\n")
-    stream.flush()
+class _Progress:
+    """A progress bar (tqdm) on a terminal; else a plain line every 5 % of the missions."""
+
+    def __init__(self, done: int, total: int, stream: TextIO = sys.stderr) -> None:
+        self.done, self.total, self.stream = done, total, stream
+        self.started = time.perf_counter()
+        self.bar = None
+        if stream.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, initial=done, unit="mission", file=stream, dynamic_ncols=True)
+
+    def step(self) -> None:
+        self.done += 1
+        if self.bar is not None:
+            self.bar.update(1)
+        elif self.done == self.total or self.done % max(1, self.total // 20) == 0:
+            elapsed = time.perf_counter() - self.started
+            self.stream.write(f"{self.done}/{self.total} missions  {elapsed:.0f} s\n")
+            self.stream.flush()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 def sweep_grid(base: Scenario, params: Mapping[str, Sequence[str]], *, seeds: Iterable[int], out: str | Path,
-               jobs: int = 1, progress: bool = True,
-               should_stop: Callable[[], bool] | None = None) -> list[dict[str, str]]:
+               jobs: int = 1, progress: bool = True, should_stop: Callable[[], bool] | None = None,
+               executor: str = "local", scheduler: str | None = None,
+               launch_flags: Sequence[str] | None = None) -> list[dict[str, str]]:
     """Run (or resume) a sweep and return every row of the CSV.
 
     ``should_stop`` (polled; e.g. a :class:`~world_sim.cli_common.StopFlag`) ends it early: missions under
-    way are abandoned (pool workers terminated) and only finished rows are in the CSV.
+    way are abandoned (pool workers terminated, Dask tasks cancelled) and only finished rows are in the CSV.
+
+    Parameters
+    ----------
+    executor : {"local", "dask"}
+        A local process pool of ``jobs`` processes, or Dask (:mod:`world_sim.tools.sweep_dask`): a
+        ``LocalCluster`` of ``jobs`` workers, or the running scheduler at ``scheduler``.
+    launch_flags : sequence of str, optional
+        Run each mission as ``swarmnav launch`` with these flags (:mod:`world_sim.tools.sweep_ros`); the
+        rows then carry the transport's columns. Default: in-process missions (``swarmnav run``).
     """
+    if executor not in ("local", "dask"):
+        raise ValueError(f"executor: must be 'local' or 'dask', got {executor!r}")
     points = grid_points(base, params)
     seeds = list(seeds)
     out = Path(out)
     header = list(params) + list(ROW_FIELDS) + (list(MOTION_FIELDS) if _motion_sweep(params) else [])
+    fn: Callable[..., dict[str, Any] | None] = _one
+    if launch_flags is not None:
+        from world_sim.tools.sweep_ros import TRANSPORT_FIELDS, launch_row
+
+        header += list(TRANSPORT_FIELDS)
+        fn = functools.partial(launch_row, launch_flags=tuple(launch_flags))
     done_rows = _read_done(out, header)
     done = {tuple(r[k] for k in list(params) + ["seed"]) for r in done_rows}
     todo = [(values, scenario.to_dict(), seed) for values, scenario in points for seed in seeds
             if tuple(values[k] for k in params) + (str(seed),) not in done]
     total = len(points) * len(seeds)
     stopped = should_stop if should_stop is not None else (lambda: False)
-    if not out.exists() or out.stat().st_size == 0:
-        atomic_write_text(out, _csv_line(dict(zip(header, header)), header))
-    started = time.perf_counter()
-    count = total - len(todo)
-    with open(out, "a") as fh:
-        def write(row: dict) -> None:
-            nonlocal count
+    with contextlib.ExitStack() as stack:
+        if executor == "dask" and todo:
+            from world_sim.tools.sweep_dask import DaskRunner
+
+            # Connected and checked before the CSV is touched: a bad scheduler writes nothing.
+            runner = stack.enter_context(DaskRunner(jobs=jobs, scheduler=scheduler))
+        if not out.exists() or out.stat().st_size == 0:
+            atomic_write_text(out, _csv_line(dict(zip(header, header)), header))
+        bar = _Progress(total - len(todo), total) if progress else None
+        if bar is not None:
+            stack.callback(bar.close)
+        fh = stack.enter_context(open(out, "a"))
+
+        def write(row: dict | None) -> None:
+            if row is None:
+                return  # a mission a signal cut short
+            key = tuple(str(row[k]) for k in list(params) + ["seed"])
+            if key in done:
+                return  # a retried task finished twice: the row is there already
+            done.add(key)
             fh.write(_csv_line(row, header))  # one write per whole line
             fh.flush()
-            count += 1
-            if progress:
-                _progress(count, total, started)
+            if bar is not None:
+                bar.step()
 
-        if jobs <= 1:
+        if executor == "dask" and todo:
+            runner.run(todo, fn, write, stopped)
+        elif jobs <= 1:
             for task in todo:
-                row = _one(task, should_stop)
+                row = fn(task, should_stop)
                 if row is None or stopped():
                     break
                 write(row)
         else:
-            _run_pool(todo, jobs, write, stopped)
+            _run_pool(todo, jobs, write, stopped, fn)
     return _read_done(out, header)
 
 
-def _run_pool(todo: list, jobs: int, write: Callable[[dict], None], stopped: Callable[[], bool]) -> None:
+def _run_pool(todo: list, jobs: int, write: Callable[[dict | None], None], stopped: Callable[[], bool],
+              fn: Callable[..., dict[str, Any] | None] = _one) -> None:
     """The missions of ``todo`` over ``jobs`` processes, each row to ``write`` as it finishes, until ``stopped``."""
     others = set(multiprocessing.active_children())  # children that are not this pool's
     pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_signals)
@@ -308,14 +367,14 @@ def _run_pool(todo: list, jobs: int, write: Callable[[dict], None], stopped: Cal
         pending = set()
         queue = iter(todo)
         for task in itertools.islice(queue, jobs * 2):
-            pending.add(pool.submit(_one, task))
+            pending.add(pool.submit(fn, task))
         while pending and not stopped():
             # A timeout, so that a signal's flag is seen while every worker is busy.
             finished, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
             for f in finished:
                 write(f.result())
             for task in itertools.islice(queue, len(finished)):
-                pending.add(pool.submit(_one, task))
+                pending.add(pool.submit(fn, task))
         abandon = stopped()
     finally:
         if abandon:
@@ -429,6 +488,18 @@ def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker processes")
     p.add_argument("--out", required=True, metavar="sweep.csv", help="CSV of one row per mission (resumable)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--executor", choices=("local", "dask"), default="local",
+                   help="local: a process pool of --jobs processes (default); dask: Dask tasks, on a LocalCluster "
+                        "of --jobs workers or on the running --scheduler (needs swarmnav[cluster])")
+    p.add_argument("--scheduler", metavar="ADDR", default=None,
+                   help="with --executor dask: a running Dask scheduler (tcp://host:8786) whose workers run "
+                        "this version of swarmnav")
+    p.add_argument("--transport", choices=("inprocess", "ros"), default="inprocess",
+                   help="inprocess: each mission as `swarmnav run` (default); ros: as `swarmnav launch`, each on "
+                        "a ROS domain of its own, with the transport's figures as columns")
+    from world_sim.tools.sweep_ros import add_ros_sweep_arguments
+
+    add_ros_sweep_arguments(p)
 
 
 def run_sweep(args: argparse.Namespace) -> int:
@@ -437,17 +508,32 @@ def run_sweep(args: argparse.Namespace) -> int:
         raise ScenarioError(f"--seeds: must be >= 1, got {args.seeds}")
     if args.jobs < 1:
         raise ScenarioError(f"--jobs: must be >= 1, got {args.jobs}")
+    if args.scheduler is not None and args.executor != "dask":
+        raise CliError("--scheduler: give it with --executor dask")
+    if args.executor == "dask":
+        from world_sim.tools.sweep_dask import _distributed
+
+        _distributed()  # not installed: one line now
     base = scenario_from_args(args)
     params = parse_params(args.param)
     out = Path(args.out)
     summary_md, summary_csv = (out.with_suffix(out.suffix + ext) for ext in (".summary.md", ".summary.csv"))
     for path in (out, summary_md, summary_csv):
         check_output_path(path, "--out")
+    launch_flags = None
+    if args.transport == "ros":
+        from world_sim.tools.sweep_ros import check_dds, launch_argv
+
+        launch_flags = launch_argv(args)
+        why = check_dds()
+        if why is not None:
+            raise CliError(f"--transport ros: DDS cannot start here: {why}")
     stop = StopFlag()
     stop.install()
     try:
         rows = sweep_grid(base, params, seeds=range(args.seed_start, args.seed_start + args.seeds), out=out,
-                          jobs=args.jobs, progress=not args.no_progress, should_stop=stop)
+                          jobs=args.jobs, progress=not args.no_progress, should_stop=stop,
+                          executor=args.executor, scheduler=args.scheduler, launch_flags=launch_flags)
     finally:
         stop.restore()
     if stop():
