@@ -417,7 +417,23 @@ def summarise(rows: Sequence[Mapping[str, str]], keys: Sequence[str]) -> list[di
                                                   if r["first_aware_epoch"]]),
                     "median_epochs_to_goal": median([float(r["epochs"]) for r in ok]),
                     "monotone_rate": (sum(r["monotone"] == "1" for r in ok) / len(ok)) if ok else None,
-                    **(_motion_summary(rs, ok) if "collisions" in rs[0] else {})})
+                    **(_motion_summary(rs, ok) if "collisions" in rs[0] else {}),
+                    **(_transport_summary(rs) if "missed_tx_frac" in rs[0] else {})})
+    return out
+
+
+def _transport_summary(rs: Sequence[Mapping[str, str]]) -> dict[str, Any]:
+    """Medians of the transport's columns (a ROS sweep), the missed and late tx with their 95 % intervals."""
+    def column(key: str) -> list[float]:
+        return [float(r[key]) for r in rs if r[key] != ""]
+
+    out: dict[str, Any] = {}
+    for key in ("missed_tx_frac", "late_tx_frac", "discovery_s", "epoch_ms_median", "epoch_ms_p90"):
+        values = column(key)
+        out[f"median_{key}"] = float(np.median(values)) if values else None
+        if key in ("missed_tx_frac", "late_tx_frac"):
+            out[f"{key}_ci"] = _interval_or_none(values)
+    out["dead_missions"] = sum(int(r["dead"]) > 0 for r in rs)
     return out
 
 
@@ -467,7 +483,25 @@ def summary_table(summary: Sequence[Mapping[str, Any]], keys: Sequence[str]) -> 
         extra = ["path ratio 95% CI", "median tracking error [95% CI]", "collisions", "collision 95% CI"]
         lines[0] = lines[0] + " " + " | ".join(extra) + " |"
         lines[1] = lines[1] + "---|" * len(extra)
+    if summary and "median_missed_tx_frac" in summary[0]:
+        extra = ["missed tx [95% CI]", "late tx [95% CI]", "discovery s", "epoch ms", "epoch p90 ms",
+                 "missions with dead"]
+        lines[0] = lines[0] + " " + " | ".join(extra) + " |"
+        lines[1] = lines[1] + "---|" * len(extra)
+        for i, s in enumerate(summary):
+            lines[2 + i] += " " + " | ".join(_transport_cells_md(s)) + " |"
     return "\n".join(lines) + "\n"
+
+
+def _transport_cells_md(s: Mapping[str, Any]) -> list[str]:
+    def pct(key: str) -> str:
+        v, ci = s[f"median_{key}"], s[f"{key}_ci"]
+        if v is None:
+            return "–"
+        return f"{100 * v:.2f} %" + ("" if ci is None else f" [{100 * ci[0]:.2f}, {100 * ci[1]:.2f}]")
+
+    return [pct("missed_tx_frac"), pct("late_tx_frac"), _fmt(s["median_discovery_s"]),
+            _fmt(s["median_epoch_ms_median"]), _fmt(s["median_epoch_ms_p90"]), str(s["dead_missions"])]
 
 
 def _motion_cells_md(s: Mapping[str, Any]) -> list[str]:

@@ -28,9 +28,10 @@ __all__ = ["TRANSPORT_FIELDS", "add_ros_sweep_arguments", "launch_argv", "check_
 
 #: Columns of a ``--transport ros`` sweep after the mission's: seconds until every sensor was heard, tx
 #: missed and late as fractions of the N x epochs sensor-epochs, the epoch's wall time (median, 90th
-#: percentile), messages rejected (world, navigator and sensors), sensors dead at the end, worker processes.
+#: percentile), messages rejected (world, navigator and sensors), sensors dead at the end, and the machine's
+#: 1-minute load average when the launch started (a real-time figure depends on what else runs).
 TRANSPORT_FIELDS = ("lockstep", "epoch_rate_hz", "discovery_s", "missed_tx_frac", "late_tx_frac", "epoch_ms_median",
-                    "epoch_ms_p90", "rejected", "dead")
+                    "epoch_ms_p90", "rejected", "dead", "load_1min")
 
 
 def add_ros_sweep_arguments(p: argparse.ArgumentParser) -> None:
@@ -133,6 +134,7 @@ def launch_row(task: tuple[dict[str, str], dict[str, Any], int], should_stop: Ca
         argv = [sys.executable, "-m", "world_sim.cli", "launch", "--scenario", spec, "--quiet", "--out", out,
                 *launch_flags]
         env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}  # each launch leases its own
+        load = os.getloadavg()[0]
         with open(os.path.join(tmp, "stderr"), "w+") as err:
             proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=err, env=env,
                                     preexec_fn=_die_with_parent)
@@ -156,7 +158,8 @@ def launch_row(task: tuple[dict[str, str], dict[str, Any], int], should_stop: Ca
             r = json.load(fh)
     if r["reason"] == "interrupted":
         return None  # a signal reached the launch: not a row, or a resumed sweep would take it for done
-    return {**mission_row(values, seed, r, None, scenario), **transport_cells(r, scenario.n_sensors)}
+    return {**mission_row(values, seed, r, None, scenario), **transport_cells(r, scenario.n_sensors),
+            "load_1min": f"{load:.2f}"}
 
 
 def transport_cells(r: dict[str, Any], n_sensors: int) -> dict[str, str]:

@@ -17,6 +17,7 @@ fig_tracking.png       noisy motion: open loop beside Kanayama's closed-loop tra
 insiders_robust.png    success and path ratio with careful insiders, robust or not (docs/sweeps)
 ros_scaling.png        ROS discovery and lockstep epoch against N, per protocol, beside the floor (docs/sweeps)
 ros_ratio.png          N = 150 authenticated lockstep epoch beside its String floor, run by run (docs/sweeps)
+ros_realtime.png       ROS at 10 Hz: success and missed tx against N, from a --transport ros sweep (docs/sweeps)
 =====================  =====================================================================
 
 Modules: :mod:`.analyses` (what each figure shows, computed; :func:`make_figures`), :mod:`.insiders`

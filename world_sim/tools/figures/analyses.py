@@ -36,7 +36,7 @@ __all__ = ["FIGURES", "DEFAULT_OBSTACLES", "THETAS", "FigureSettings", "make_fig
 #: Figure names, in the paper's order, then those beyond the paper; each is written as ``<name>.png``.
 FIGURES = ("fig2_voronoi", "fig4_surfaces", "fig5_progress", "fig6_rrt", "fig7_rrt_obstacles",
            "fig8_theta", "fig9_ml_paths", "fig_tracking", "smoothing_density", "shadows_network", "targets_k",
-           "targets_speed", "insiders_robust", "ros_scaling", "ros_ratio")
+           "targets_speed", "insiders_robust", "ros_scaling", "ros_ratio", "ros_realtime")
 #: Obstacles of the tracking figure when the scenario has none (those of the tracking sweep, RESULTS).
 TRACKING_OBSTACLES = ((200.0, 130.0, 35.0), (300.0, 190.0, 30.0), (120.0, 60.0, 20.0))
 #: actuation_noise = odometry_noise of the tracking figure when the scenario sets neither.
@@ -372,6 +372,13 @@ def _ratio(out: Path, st: FigureSettings, data: dict) -> None:
     data["ros_ratio"] = series
 
 
+def _realtime(out: Path, st: FigureSettings, data: dict) -> None:
+    """Success and missed tx against N at 10 Hz, from the --transport ros sweep (docs/sweeps)."""
+    from world_sim.tools.figures.realtime import draw
+
+    draw(out, st.sweeps, data)
+
+
 def _scaling(out: Path, st: FigureSettings, data: dict) -> None:
     """From the ROS bench's rows (docs/sweeps): an hour of launches is the bench's work, not a figure's."""
     from world_sim.tools.figures.scaling import ROWS_FILE, load_scaling_rows, scaling_figure, scaling_series
@@ -447,6 +454,7 @@ def make_figures(base: Scenario, out: str | Path, *, settings: FigureSettings | 
         ("insiders_robust", lambda: _insiders(out, st, data)),
         ("ros_scaling", lambda: _scaling(out, st, data)),
         ("ros_ratio", lambda: _ratio(out, st, data)),
+        ("ros_realtime", lambda: _realtime(out, st, data)),
     ]
     for name, draw in drawers:
         if which & set(name.split("+")):
