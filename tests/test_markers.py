@@ -15,7 +15,7 @@ ROS_FILES = {"tests/world_sim/ros/test_launcher.py", "tests/world_sim/ros/test_i
              "tests/world_sim/ros/test_worker_cli.py", "tests/world_sim/ros/test_discovery.py",
              "tests/world_sim/tools/test_netns.py", "tests/world_sim/ros/test_watched.py",
              "tests/world_sim/ros/test_detect_in_rx.py", "tests/world_sim/ros/test_lockstep_equals_run.py",
-             "tests/world_sim/ros/test_worker_detect_in_rx.py"}
+             "tests/world_sim/ros/test_worker_detect_in_rx.py", "tests/world_sim/tools/test_sweep_ros.py"}
 
 
 def test_the_pure_run_collects_no_ros_file_and_never_imports_rclpy():

@@ -183,14 +183,18 @@ def test_a_worker_killed_mid_mission_costs_a_retry_not_a_row(tmp_path, loopback_
     sweep = subprocess.Popen(_sweep_cmd(out, "--executor", "dask", "--scheduler", address, "--seeds", "6", *SLOW),
                              cwd=ROOT, env=dask_hosts.env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                              text=True)
+    client = distributed.Client(address, timeout="10s")
     try:
         deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and not out.exists():
+        busy = {}
+        while time.monotonic() < deadline and len(busy) < 2:
+            busy = {w: k for w, k in client.processing().items() if k}
             time.sleep(0.05)
-        time.sleep(1.0)  # a mission under way on each worker
+        assert len(busy) == 2  # a mission under way on each worker: the kill costs a retry
         doomed.kill()
         _, err = sweep.communicate(timeout=300)
     finally:
+        client.close()
         if sweep.poll() is None:
             sweep.kill()
     assert sweep.returncode == 0, err

@@ -4,6 +4,7 @@ not a row. Skipped, with the reason, where namespaces cannot be made (not root).
 
 import csv
 import functools
+import json
 import subprocess
 import sys
 import time
@@ -22,8 +23,11 @@ pytestmark = pytest.mark.skipif(_UNAVAILABLE is not None, reason=f"no network na
 
 SEEDS = 6
 #: Missions of about 2 s each here (the target is heard late or never), so that a kill lands mid-mission.
-SLOW = Scenario(n_sensors=20, target=(499.0, 499.0), max_epochs=2500)
-SLOW_SETS = ["--set", "n_sensors=20", "--set", "target=[499,499]", "--set", "max_epochs=2500"]
+SLOW = Scenario(n_sensors=20, target=(499.0, 499.0), max_epochs=4000)
+SLOW_SETS = ["--set", "n_sensors=20", "--set", "target=[499,499]", "--set", "max_epochs=4000"]
+#: Run on the client host: the missions each worker is processing, as JSON.
+_PROCESSING = ("import json, sys; from distributed import Client; c = Client(sys.argv[1], timeout='10s'); "
+               "print(json.dumps({w: list(k) for w, k in c.processing().items()})); c.close()")
 
 
 def _strip(rows):
@@ -78,7 +82,11 @@ def test_a_sweep_on_two_worker_hosts_gives_the_rows_of_the_local_pool(tmp_path, 
     rows = _rows(out)
     assert _strip(rows) == _strip(local_rows)
     # The work went over the bridge to both worker hosts.
-    assert all(net.traffic(name)["tx_bytes"] > 10_000 for name in ("hosta", "hostb"))
+    traffic = {name: net.traffic(name)["tx_bytes"] for name in ("hosta", "hostb")}
+    assert all(b > 10_000 for b in traffic.values())
+    print(f"\nnamespace cluster ({address}, workers on {net.hosts['hosta'].address} and {net.hosts['hostb'].address}, "
+          f"sweep from {net.hosts['client'].address}): {len(rows)} rows, {len({r['seed'] for r in rows})} seeds, "
+          f"equal to the local pool's but for timings; worker hosts sent {traffic} bytes")
 
 
 def test_a_worker_host_killed_mid_mission_costs_a_retry_not_a_row(tmp_path, cluster, local_rows):
@@ -88,7 +96,10 @@ def test_a_worker_host_killed_mid_mission_costs_a_retry_not_a_row(tmp_path, clus
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not out.exists():
         time.sleep(0.05)
-    time.sleep(1.0)  # a mission under way on each worker host
+    probe = start_client([sys.executable, "-c", _PROCESSING, address], stdout=subprocess.PIPE, text=True)
+    processing = json.loads(probe.communicate(timeout=60)[0])
+    doomed = next(w for w in processing if w.startswith(f"tcp://{net.hosts['hosta'].address}:"))
+    assert processing[doomed], processing  # a mission under way on hosta: its kill costs a retry
     workers["hosta"].kill()
     assert workers["hosta"].wait(timeout=10) is not None
     assert sweep.wait(timeout=300) == 0, (tmp_path / "sweep.log").read_text()
@@ -96,3 +107,5 @@ def test_a_worker_host_killed_mid_mission_costs_a_retry_not_a_row(tmp_path, clus
     assert sorted(int(r["seed"]) for r in rows) == list(range(SEEDS))  # every mission once, none twice
     assert _strip(rows) == _strip(local_rows)
     assert "remove worker" in (tmp_path / "scheduler.log").read_text().lower()
+    print(f"\nworker on hosta killed while processing {processing[doomed]}: {len(rows)} rows for {SEEDS} missions, "
+          f"{len(rows) - len({r['seed'] for r in rows})} duplicates, equal to the local pool's but for timings")
