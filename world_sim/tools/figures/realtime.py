@@ -3,7 +3,7 @@
 Drawn from the rows of ``swarmnav sweep --transport ros --epoch-rate 10 --param n_sensors=150,500,1000 ...``
 (docs/RESULTS.md gives the whole command): per N, the success rate with its 95 % Wilson interval, and the
 fraction of sensor-epochs whose tx missed its epoch: every mission's, their mean, and their median with its
-95 % order-statistic interval.
+95 % order-statistic interval; and the machine's load when the launches started (real time shares the CPU).
 
     python -m world_sim.tools.figures.realtime [--rows docs/sweeps/realtime_10hz.csv] [--out PNG]
 
@@ -55,21 +55,30 @@ def realtime_table(rows: Sequence[dict[str, str]]) -> list[dict[str, Any]]:
                     "missed_median_ci": None if mlo is None else (mlo, mhi),
                     "late_mean": float(np.mean([float(r["late_tx_frac"]) for r in rs])),
                     "epoch_p90_ms_median": float(np.median([float(r["epoch_ms_p90"]) for r in rs])),
-                    "discovery_s_median": float(np.median([float(r["discovery_s"]) for r in rs]))})
+                    "discovery_s_median": float(np.median([float(r["discovery_s"]) for r in rs])),
+                    "load_1min_range": _range([float(r["load_1min"]) for r in rs if r.get("load_1min")])})
     return out
+
+
+def _range(values: Sequence[float]) -> tuple[float, float, float] | None:
+    """(min, median, max), or None without values."""
+    import numpy as np
+
+    return None if not values else (min(values), float(np.median(values)), max(values))
 
 
 def table_markdown(table: Sequence[dict[str, Any]]) -> str:
     """The table as Markdown (percentages)."""
     lines = ["| N | missions | success [95% CI] | missed tx: mean | missed tx: median [95% CI] | late tx: mean | "
-             "epoch p90 ms (median) | discovery s (median) |", "|---|---|---|---|---|---|---|---|"]
+             "epoch p90 ms (median) | discovery s (median) | load: min, median, max |", "|---|---|---|---|---|---|---|---|---|"]
     for t in table:
         ci = t["missed_median_ci"]
         lines.append(f"| {t['n_sensors']} | {t['missions']} | {100 * t['success_rate']:.0f} % "
                      f"[{100 * t['success_ci'][0]:.0f}, {100 * t['success_ci'][1]:.0f}] | "
                      f"{100 * t['missed_mean']:.2f} % | {100 * t['missed_median']:.2f} % "
                      f"{'–' if ci is None else f'[{100 * ci[0]:.2f}, {100 * ci[1]:.2f}]'} | "
-                     f"{100 * t['late_mean']:.2f} % | {t['epoch_p90_ms_median']:.0f} | {t['discovery_s_median']:.1f} |")
+                     f"{100 * t['late_mean']:.2f} % | {t['epoch_p90_ms_median']:.0f} | {t['discovery_s_median']:.1f} | "
+                     f"{'–' if t['load_1min_range'] is None else ', '.join(f'{v:.1f}' for v in t['load_1min_range'])} |")
     return "\n".join(lines) + "\n"
 
 

@@ -34,7 +34,7 @@ def test_the_table_per_n_counts_successes_and_missed_tx(tmp_path):
     assert t500["missed_median"] == pytest.approx(0.045) and t500["missed_mean"] == pytest.approx(0.045)
     assert t500["missed_median_ci"] == (0.01, 0.08)  # [x_(2), x_(9)] of 10
     md = table_markdown([t150, t500])
-    assert "| 500 | 10 | 70 % [40, 89] | 4.50 % | 4.50 % [1.00, 8.00] | 2.25 % | 110 | 3.0 |" in md
+    assert "| 500 | 10 | 70 % [40, 89] | 4.50 % | 4.50 % [1.00, 8.00] | 2.25 % | 110 | 3.0 | – |" in md
     assert main(["--rows", str(tmp_path / "rt.csv"), "--out", str(tmp_path / "rt.png")]) == 0
     assert (tmp_path / "rt.png").stat().st_size > 10_000
     # The sweep's own summary carries the transport's medians too.
