@@ -6,7 +6,8 @@ runs ``--missions`` missions (a 30-sensor scenario on a 200 m square, 0.1-0.3 s 
 make the scheduling's share large) with ``--executor local`` and with ``--executor dask`` (a LocalCluster of
 ``--jobs`` workers, its start included), alternating which goes first, each into a fresh CSV; checks that the
 rows are the same but for their timings; and measures each executor's floor, ``--missions`` tasks that do
-nothing, on the same pool or cluster: the per-mission scheduling overhead. Prints JSON.
+nothing, on a pool or cluster of the same size (a Dask task's scheduling; the sweep pays it once per batch
+of missions), and the LocalCluster's start. Prints JSON.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import sys
 import tempfile
 import time
@@ -44,18 +46,21 @@ def _floor_local(n: int, jobs: int) -> float:
         return (time.perf_counter() - t0) / n
 
 
-def _floor_dask(n: int, jobs: int) -> float:
-    """Seconds per task of ``n`` tasks that do nothing on a warm LocalCluster of ``jobs`` workers."""
+def _floor_dask(n: int, jobs: int) -> tuple[float, float]:
+    """Seconds to start (and check) a LocalCluster of ``jobs`` workers, and per task of ``n`` tasks that do
+    nothing on it once warm."""
     from distributed import as_completed
 
     from world_sim.tools.sweep_dask import DaskRunner
 
+    t0 = time.perf_counter()
     with DaskRunner(jobs=jobs) as runner:
+        start = time.perf_counter() - t0
         runner.client.gather(runner.client.map(_nothing, range(jobs * 4), pure=False))
         t0 = time.perf_counter()
         for _ in as_completed(runner.client.map(_nothing, range(n), pure=False), loop=runner.client.loop):
             pass
-        return (time.perf_counter() - t0) / n
+        return start, (time.perf_counter() - t0) / n
 
 
 def measure(missions: int, jobs: int, repeat: int = 1) -> dict[str, Any]:
@@ -77,10 +82,10 @@ def measure(missions: int, jobs: int, repeat: int = 1) -> dict[str, Any]:
         strip = [sorted(tuple((k, v) for k, v in r.items() if k not in ("wall_s", "decision_s")) for r in rows[e])
                  for e in ("local", "dask")]
         same = same and strip[0] == strip[1] and len(strip[0]) == missions
-    floor_local, floor_dask = _floor_local(missions, jobs), _floor_dask(missions, jobs)
+    floor_local, (start_dask, floor_dask) = _floor_local(missions, jobs), _floor_dask(missions, jobs)
 
     def median(xs: Sequence[float]) -> float:
-        return sorted(xs)[len(xs) // 2]
+        return float(statistics.median(xs))
 
     local, dask = median(walls["local"]), median(walls["dask"])
     return {"missions": missions, "jobs": jobs, "repeat": repeat, "cpus": os.cpu_count(),
@@ -88,6 +93,7 @@ def measure(missions: int, jobs: int, repeat: int = 1) -> dict[str, Any]:
             "ratio_dask_to_local": dask / local, "rows_equal": same,
             "per_mission_s_local": local / missions, "per_mission_s_dask": dask / missions,
             "floor_task_ms_local": 1000 * floor_local, "floor_task_ms_dask": 1000 * floor_dask,
+            "dask_cluster_start_s": start_dask,
             "overhead_ms_per_mission": 1000 * (dask - local) / missions}
 
 
