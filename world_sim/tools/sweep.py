@@ -323,7 +323,7 @@ def sweep_grid(base: Scenario, params: Mapping[str, Sequence[str]], *, seeds: It
                 bar.step()
 
         if executor == "dask" and todo:
-            runner.run(todo, fn, write, stopped, batch=launch_flags is None)
+            runner.run(todo, fn, write, stopped)
         elif jobs <= 1:
             for task in todo:
                 row = fn(task, should_stop)

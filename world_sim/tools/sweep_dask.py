@@ -3,14 +3,12 @@
 :class:`DaskRunner` starts a ``distributed.LocalCluster`` of ``jobs`` single-threaded worker processes, or
 connects to the running scheduler ``scheduler`` (``tcp://host:8786``) and its workers on other machines.
 Before any task it checks that the scheduler answers and that every worker runs this version of swarmnav
-(a worker without it, or with another, is a one-line error, exit 2). Rows reach the sweep's writer as tasks
-finish (``as_completed``). Short in-process missions go a few to a task (at most 16, and at least 8 tasks
-per worker thread), so that a task's scheduling, a few milliseconds, is paid once per batch; a
-``--transport ros`` mission is a task of its own.
+(a worker without it, or with another, is a one-line error, exit 2). Each mission is one task; rows reach
+the sweep's writer as tasks finish (``as_completed``).
 
-A worker that dies mid-mission costs a retry, not a row: the scheduler gives its task (the missions of its
-batch) to another worker (up to ``distributed.scheduler.allowed-failures`` times), and the writer drops a
-row it has already written. A stop (Ctrl-C, SIGTERM, a ``should_stop``) sets a Dask ``Event`` that every running mission polls
+A worker that dies mid-mission costs a retry, not a row: the scheduler gives its task to another worker
+(up to ``distributed.scheduler.allowed-failures`` times), and the writer drops a row it has already
+written. A stop (Ctrl-C, SIGTERM, a ``should_stop``) sets a Dask ``Event`` that every running mission polls
 (so missions under way end within an epoch and write nothing), cancels the outstanding tasks, and waits
 until the scheduler holds none of them.
 """
@@ -63,9 +61,8 @@ def _worker_version() -> str:
         return "swarmnav is not installed"
 
 
-def _missions(tasks: Sequence[Any], fn: Callable[..., Any], event: str) -> list[Any]:
-    """On a worker: missions ``tasks`` one after the other, their rows; ended early once the sweep's stop
-    ``event`` is set (the mission under way then returns None, and the rest are not run)."""
+def _mission(task: Any, fn: Callable[..., Any], event: str) -> Any:
+    """On a worker: one mission, ended early (None) once the sweep's stop ``event`` is set."""
     from distributed import Event
 
     stop = Event(event)
@@ -77,18 +74,7 @@ def _missions(tasks: Sequence[Any], fn: Callable[..., Any], event: str) -> list[
             last[0], last[1] = now, stop.is_set()
         return bool(last[1])
 
-    rows = []
-    for task in tasks:
-        if should_stop():
-            break
-        rows.append(fn(task, should_stop))
-    return rows
-
-
-#: At most this many in-process missions per task (a mission takes 0.05-0.5 s here, a task's scheduling
-#: a few ms); each worker thread still gets at least _TASKS_PER_THREAD tasks, so the load stays balanced.
-_MAX_BATCH = 16
-_TASKS_PER_THREAD = 8
+    return fn(task, should_stop)
 
 
 class DaskRunner:
@@ -159,31 +145,23 @@ class DaskRunner:
                            f"{f' (and {len(wrong) - 1} more)' if len(wrong) > 1 else ''}")
 
     def run(self, todo: Sequence[Any], fn: Callable[..., Any], write: Callable[[Any], None],
-            stopped: Callable[[], bool], *, batch: bool = True) -> None:
-        """Each task of ``todo`` as ``fn(task, should_stop)`` on the cluster, each result to ``write``.
-
-        With ``batch`` (short missions) a Dask task runs up to :data:`_MAX_BATCH` missions, so that the
-        scheduling is paid once per batch; its rows are written when it ends. Without it, one per task.
-        """
+            stopped: Callable[[], bool]) -> None:
+        """Each task of ``todo`` as ``fn(task, should_stop)`` on the cluster, each result to ``write``."""
         from distributed import Event, as_completed
 
-        threads = max(1, sum(self.client.nthreads().values()))
-        size = max(1, min(_MAX_BATCH, len(todo) // (_TASKS_PER_THREAD * threads))) if batch else 1
-        chunks = [list(todo[i:i + size]) for i in range(0, len(todo), size)]
         event = Event(self.tag, client=self.client)
-        keys = [f"{self.tag}-{i}" for i in range(len(chunks))]
-        futures = self.client.map(_missions, chunks, fn=fn, event=self.tag, key=keys, pure=False)
+        keys = [f"{self.tag}-{i}" for i in range(len(todo))]
+        futures = self.client.map(_mission, list(todo), fn=fn, event=self.tag, key=keys, pure=False)
         finished = False
         try:
             ac = as_completed(futures, loop=self.client.loop)
             while not ac.is_empty() and not stopped():
-                done = ac.next_batch(block=False)
-                if not done:
+                batch = ac.next_batch(block=False)
+                if not batch:
                     time.sleep(0.02)
                     continue
-                for f in done:
-                    for row in f.result():
-                        write(row)
+                for f in batch:
+                    write(f.result())
             finished = not stopped()
         finally:
             if not finished:
