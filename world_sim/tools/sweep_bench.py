@@ -6,8 +6,8 @@ runs ``--missions`` missions (a 30-sensor scenario on a 200 m square, 0.1-0.3 s 
 make the scheduling's share large) with ``--executor local`` and with ``--executor dask`` (a LocalCluster of
 ``--jobs`` workers, its start included), alternating which goes first, each into a fresh CSV; checks that the
 rows are the same but for their timings; and measures each executor's floor, ``--missions`` tasks that do
-nothing, on a pool or cluster of the same size (a Dask task's scheduling; the sweep pays it once per batch
-of missions), and the LocalCluster's start. Prints JSON.
+nothing, on a pool or cluster of the same size (a Dask task's scheduling, paid once per mission), and the
+LocalCluster's start. Prints JSON.
 """
 
 from __future__ import annotations
