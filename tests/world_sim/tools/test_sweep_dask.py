@@ -85,6 +85,9 @@ def test_a_signal_ends_a_dask_sweep_leaving_no_process_and_its_rows(tmp_path, si
     assert proc.returncode == 130, err
     assert "Traceback" not in err and err.endswith(f"sweep: interrupted; 3 of 6 missions in {out} (run the same "
                                                    "command again to resume)\n"), err
+    deadline = time.monotonic() + 15  # the cluster's processes end as it closes; under load that takes a moment
+    while time.monotonic() < deadline and any(_alive(p) for p in cluster):
+        time.sleep(0.1)
     assert not any(_alive(p) for p in cluster)
     assert sorted((r["max_epochs"], r["seed"], r["epochs"]) for r in _rows(out)) == [("5", str(s), "5")
                                                                                     for s in range(3)]
