@@ -15,7 +15,7 @@ ROS_FILES = {"tests/swarmnav/launch/test_launcher.py", "tests/swarmnav/test_insp
              "tests/swarmnav/launch/test_worker_cli.py", "tests/swarmnav/launch/test_discovery.py",
              "tests/swarmnav/tools/test_netns.py", "tests/world_sim/ros/test_watched.py",
              "tests/swarmnav/launch/test_detect_in_rx.py", "tests/swarmnav/launch/test_lockstep_equals_run.py",
-             "tests/swarmnav/launch/test_worker_detect_in_rx.py"}
+             "tests/swarmnav/launch/test_worker_detect_in_rx.py", "tests/swarmnav/tools/test_sweep_ros.py"}
 
 
 def test_the_pure_run_collects_no_ros_file_and_never_imports_rclpy():
