@@ -7,7 +7,7 @@
 (``v_max`` 1, ``v_min`` 0.5, ``max_epochs`` 3000: a long run of epochs, few decision points), waits until
 its trace holds 20 epochs, then reads utime + stime of each process and thread from /proc over ``--window``
 seconds and divides by the epochs the trace gained (the trace costs the world a line per epoch). ``floor``
-runs :func:`swarmnav.bench.ros_epoch.measure_floor` (String messages of the signed mission's sizes, 1200 epochs)
+runs :func:`swarmnav.bench.ros_floor.measure_floor` (String messages of the signed mission's sizes, 1200 epochs)
 and divides the window's CPU by the epochs its median epoch time implies. Threads are named as the kernel
 names them: ``python`` (the interpreter's), ``dds.shm.*`` (Fast DDS's shared-memory receive thread),
 ``dds.ev.*`` (its event thread: heartbeats and acknowledgements), and so on. The machine's 1-minute load is
@@ -109,7 +109,7 @@ def mission(n: int, window: float, auth: bool) -> None:
 
 def floor(n: int, window: float, signed: bool) -> None:
     code = ("import json, sys\nfrom swarmnav.launch.launcher import use_tuned_dds_profile\nuse_tuned_dds_profile()\n"
-            "from swarmnav.bench.ros_epoch import measure_floor\n"
+            "from swarmnav.bench.ros_floor import measure_floor\n"
             f"print(json.dumps(measure_floor({n}, 1200, 2, signed_sizes={signed})), flush=True)\n")
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     time.sleep(8.0)  # discovery and the hellos' drain

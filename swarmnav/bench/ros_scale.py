@@ -6,7 +6,7 @@
 For every N and discovery protocol (``simple``: multicast; ``server``: a Fast DDS Discovery Server,
 :mod:`swarmnav.launch.discovery`), one after the other:
 
-- *floor*: :func:`swarmnav.bench.ros_epoch.measure_floor` (bare rclpy nodes of one publisher and two subscriptions
+- *floor*: :func:`swarmnav.bench.ros_floor.measure_floor` (bare rclpy nodes of one publisher and two subscriptions
   in ``P`` processes against one hub node, String messages of the signed mission's sizes) under the same
   discovery: the seconds until the hub has heard every node and every node's subscriptions are matched,
   and the epoch median;
@@ -200,7 +200,7 @@ def _child(kind: str, n: int, discovery: str, *, epochs: int, processes: int,
 def _one(kind: str, n: int, discovery: str, epochs: int, processes: int, floor_epochs: int,
          detect_in_rx: bool = False) -> dict[str, Any]:
     """What :func:`_child` runs: ``endpoints``, ``floor`` or ``mission`` under ``discovery``."""
-    from swarmnav.bench.ros_epoch import measure_floor
+    from swarmnav.bench.ros_floor import measure_floor
     from swarmnav.launch.launcher import use_tuned_dds_profile
 
     use_tuned_dds_profile()  # floors and missions alike, before any participant of this process
