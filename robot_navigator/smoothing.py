@@ -2,7 +2,7 @@
 
 An interpolating surface (smoothing 0, the paper's) must pass through every heard belief; in a dense swarm
 the robot hears hundreds of sensors, many close together with different beliefs, and F oscillates between
-them (docs/RESULTS.md, "Density and RBF smoothing"). A ridge ``lam`` on the kernel matrix
+them (docs/RESULTS.md, "How dense may the swarm be, and which rbf_smoothing?"). A ridge ``lam`` on the kernel matrix
 (``RBFInterpolator(smoothing=lam)``) removes that, but the right amount depends on what is heard. Here it is
 chosen at each decision by leave-one-out cross-validation (LOOCV): the ``lam`` whose fit, refitted without
 sensor k, best predicts sensor k's belief, summed over k.

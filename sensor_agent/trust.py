@@ -12,15 +12,15 @@ only by that sender's own detections. The rule here:
   should hear, and keeps only the rate bound;
 * a sensor that hears fewer than :data:`SPARSE_HEARING` neighbours per epoch on average (since it started) is a
   sparse listener (:func:`sparse_listener`) and is exempt too: where a sensor seldom hears two at once, an honest
-  detector seldom has a second source, and the rule would stop the field at the detector (§16 of
-  docs/RESULTS.md: N = 60 succeeded 3 % with it). The rate bound still holds there;
+  detector seldom has a second source, and the rule would stop the field at the detector (docs/RESULTS.md,
+  "Does trust stop insiders?": N = 60 succeeded 3 % with it). The rate bound still holds there;
 * :func:`sensor_agent.gossip.plausible_links`' rate bound holds only for the claims that are not *grounded*
   (:func:`grounded_claims`): a claim is grounded when its second source is the receiver's own belief, or a
   claim that a third value (or the receiver's own belief) explains in turn. What stays under the rate bound is
   the liars' failure mode: two claims that stand together above everything else their receiver hears vouch
   for each other, and a pair of constant liars would otherwise do so at 1.0. Everywhere else, where an honest
   gradient is heard, the rate bound held honest beliefs back (it cost the honest mission as much path ratio as
-  the whole rule, docs/RESULTS.md §16);
+  the whole rule, docs/RESULTS.md, "Does trust stop insiders?");
 * the robot clips each heard belief to ``(the highest belief of another heard sensor within R_s) / (rho*/2)``
   (:func:`clipped_beliefs`), so a spike is flattened to what its neighbourhood explains, not removed. A heard
   sensor with no other heard sensor within R_s has no neighbourhood to be judged by and is kept as heard.
@@ -47,7 +47,7 @@ DETECTION_MEMORY = 10
 #: Over their first 100 epochs between 1 and 5 % of the sensors of the paper's N = 150 hear fewer than 1.5 on
 #: average, 5 % fewer than 2.0; at N = 60 just under half fewer than 1.5, about two thirds fewer than 2.0. A trade-off
 #: between sparse swarms and careful insiders: 1.5 saved fewer sparse missions, 2.0 more, but let a ramping
-#: insider lure the robot in a two-target mission that 1.75 and 1.5 complete (docs/RESULTS.md §16).
+#: insider lure the robot in a two-target mission that 1.75 and 1.5 complete (docs/RESULTS.md, "Does trust stop insiders?").
 SPARSE_HEARING = 1.75
 
 #: Relative slack of the bound, so that rounding never drops an honest neighbour (as in gossip).
@@ -222,7 +222,7 @@ def clipped_beliefs(points: np.ndarray, beliefs: np.ndarray, *, theta: float, d_
 
     ``min(nu_j, max(nu_k : k != j, |p_k - p_j| <= sensor_range) / (rho*/2))``; a sensor with no other heard
     sensor within ``sensor_range`` is kept as heard (clipping it to 0 cost honest missions more than it
-    stopped liars: docs/RESULTS.md §16). A spike, such as an insider among sensors that do not believe it, is
+    stopped liars: docs/RESULTS.md, "Does trust stop insiders?"). A spike, such as an insider among sensors that do not believe it, is
     flattened to 2/rho* (about 2.4) times what its neighbourhood holds; an honest peak, whose neighbours
     hold about rho* of it, is left as it is.
 

@@ -106,14 +106,14 @@ def cmd_keygen(args: argparse.Namespace) -> int:
     return 0
 
 
-def _delegate(module: str, adder: str, runner: str):
+def _delegate(args_module: str, run_module: str, adder: str, runner: str):
     """Subcommands that live in their own modules, imported only when used."""
 
     def add(p: argparse.ArgumentParser) -> None:
-        getattr(importlib.import_module(module), adder)(p)
+        getattr(importlib.import_module(args_module), adder)(p)
 
     def run(args: argparse.Namespace) -> int:
-        return int(getattr(importlib.import_module(module), runner)(args))
+        return int(getattr(importlib.import_module(run_module), runner)(args))
 
     return add, run
 
@@ -144,16 +144,18 @@ def version() -> str:
             return "unknown"
 
 
-#: The subcommands that live in their own modules: (name, module, help). A module is imported only when its
-#: subcommand is the one given (start-up speed: ``swarmnav --help`` imports none of them).
-SUBCOMMANDS: tuple[tuple[str, str, str], ...] = (
-    ("launch", "swarmnav.launch.launcher", "run the mission as a ROS 2 system"),
-    ("worker", "swarmnav.launch.worker_cli", "host sensor nodes A..B here for a launch --workers remote"),
-    ("inspect", "swarmnav.inspector", "list the live ROS graph; echo a topic decoded"),
-    ("figures", "swarmnav.figures.cli", "regenerate the paper's figures"),
-    ("sweep", "swarmnav.tools.sweep", "Monte Carlo over a parameter grid"),
-    ("bench", "swarmnav.bench.suite", "benchmarks against their floors"),
-    ("replay", "swarmnav.replay", "results and the mission figure from a bag alone"),
+#: The subcommands that live in their own modules: (name, module of its arguments, module that runs it, help).
+#: A module is imported only when its subcommand is the one given (start-up speed: ``swarmnav --help`` imports
+#: none of them, ``swarmnav launch --help`` only the launch's options).
+SUBCOMMANDS: tuple[tuple[str, str, str, str], ...] = (
+    ("launch", "swarmnav.launch.options", "swarmnav.launch.launcher", "run the mission as a ROS 2 system"),
+    ("worker", "swarmnav.launch.worker_cli", "swarmnav.launch.worker_cli",
+     "host sensor nodes A..B here for a launch --workers remote"),
+    ("inspect", "swarmnav.inspector", "swarmnav.inspector", "list the live ROS graph; echo a topic decoded"),
+    ("figures", "swarmnav.figures.cli", "swarmnav.figures.cli", "regenerate the paper's figures"),
+    ("sweep", "swarmnav.tools.sweep", "swarmnav.tools.sweep", "Monte Carlo over a parameter grid"),
+    ("bench", "swarmnav.bench.suite", "swarmnav.bench.suite", "benchmarks against their floors"),
+    ("replay", "swarmnav.replay", "swarmnav.replay", "results and the mission figure from a bag alone"),
 )
 
 
@@ -190,13 +192,13 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace an existing key file")
     p.set_defaults(func=cmd_keygen)
 
-    chosen = None if argv is None else _chosen(argv, {name for name, _, _ in SUBCOMMANDS})
-    for name, module, help_text in SUBCOMMANDS:
+    chosen = None if argv is None else _chosen(argv, {name for name, *_ in SUBCOMMANDS})
+    for name, args_module, run_module, help_text in SUBCOMMANDS:
         p = sub.add_parser(name, help=help_text)
         if argv is not None and name != chosen:
             continue  # listed in --help; its arguments only when it is the subcommand given
         try:
-            add, run = _delegate(module, f"add_{name}_arguments", f"run_{name}")
+            add, run = _delegate(args_module, run_module, f"add_{name}_arguments", f"run_{name}")
             add(p)
         except (ImportError, AttributeError) as exc:
             # A subcommand whose module failed to import still shows in --help and says why when run.

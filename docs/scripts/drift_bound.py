@@ -2,7 +2,7 @@
 
     PYTHONPATH=. python docs/scripts/drift_bound.py [--runs 200] [--seed 0] [--figure docs/figures/drift_bound.png]
 
-The mission of docs/RESULTS.md §14 (start (1, 1), target (400, 200), epsilon 20, discs (200, 130, 35),
+The mission of docs/RESULTS.md ("Does closed-loop tracking keep a noisy robot off the obstacles?") (start (1, 1), target (400, 200), epsilon 20, discs (200, 130, 35),
 (300, 190, 30), (120, 60, 20)). The target lies 70.5 from the edge of the disc (300, 190, 30), so every
 point within epsilon of it is at most c_max = 90.5 from that edge, and every path from the start to the
 target passes that disc at some least clearance c <= c_max. At the point of least clearance the path was

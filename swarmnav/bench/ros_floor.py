@@ -105,7 +105,8 @@ def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int
     from sensor_agent.host import format_ids
     from msgs_json.ros import SENSOR_QOS
     from msgs_json.topics import sensor_topic
-    from swarmnav.launch.launcher import pick_domain_id, split_ids
+    from swarmnav.launch.launcher import pick_domain_id
+    from swarmnav.launch.workers import split_ids
 
     domain = pick_domain_id(n_sensors + 17) if domain_id is None else domain_id
     sizes = SIGNED_BYTES if signed_sizes else PLAIN_BYTES

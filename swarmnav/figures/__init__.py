@@ -30,3 +30,10 @@ the bench's rows), :mod:`.ratio` (the N = 150 ratio figure, from the bench's row
 :mod:`.drawing` (matplotlib), :mod:`.smoothing` (the density figure of ``rbf_smoothing``), :mod:`.cli` (the
 subcommand).
 """
+
+__all__ = ["FIGURES"]
+
+#: Every figure ``swarmnav figures`` draws, in the order it draws them (``--only`` names some of them).
+FIGURES = ("fig2_voronoi", "fig4_surfaces", "fig5_progress", "fig6_rrt", "fig7_rrt_obstacles",
+           "fig8_theta", "fig9_ml_paths", "fig_tracking", "smoothing_density", "shadows_network", "targets_k",
+           "targets_speed", "insiders_robust", "ros_scaling", "ros_ratio", "ros_realtime")

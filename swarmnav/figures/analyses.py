@@ -27,6 +27,7 @@ from robot_navigator.kinematics import rollout
 from robot_navigator.planning import plan_path
 from world_sim.sim.scenario import Scenario
 import swarmnav.figures.drawing as drawing
+from swarmnav.figures import FIGURES
 from swarmnav.figures.missions import (MissionCache, PlanCall, fitted_points, outcome, progress_series,
                                               surface_grid, trajectory_until)
 from swarmnav.figures.network import frozen_network, local_maxima
@@ -36,9 +37,6 @@ __all__ = ["FIGURES", "DEFAULT_OBSTACLES", "THETAS", "FigureSettings", "make_fig
 
 
 #: Figure names, in the paper's order, then those beyond the paper; each is written as ``<name>.png``.
-FIGURES = ("fig2_voronoi", "fig4_surfaces", "fig5_progress", "fig6_rrt", "fig7_rrt_obstacles",
-           "fig8_theta", "fig9_ml_paths", "fig_tracking", "smoothing_density", "shadows_network", "targets_k",
-           "targets_speed", "insiders_robust", "ros_scaling", "ros_ratio", "ros_realtime")
 #: Obstacles of the tracking figure when the scenario has none (those of the tracking sweep, RESULTS).
 TRACKING_OBSTACLES = ((200.0, 130.0, 35.0), (300.0, 190.0, 30.0), (120.0, 60.0, 20.0))
 #: actuation_noise = odometry_noise of the tracking figure when the scenario sets neither.

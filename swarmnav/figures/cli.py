@@ -10,7 +10,7 @@ import time
 
 from swarmnav.cli_common import CliError, check_output_path, scenario_from_args
 from world_sim.mission.results import write_results
-from swarmnav.figures.analyses import FIGURES, FigureSettings, make_figures
+from swarmnav.figures import FIGURES
 
 __all__ = ["add_figures_arguments", "run_figures"]
 
@@ -48,6 +48,10 @@ def _check_sweeps(args: argparse.Namespace) -> None:
 
 def run_figures(args: argparse.Namespace) -> int:
     """``swarmnav figures``: draw the figures; 0 on success."""
+    # Imported here for start-up speed: the analyses pull in matplotlib and scipy, --help and a bad
+    # argument need neither.
+    from swarmnav.figures.analyses import FigureSettings, make_figures
+
     base = scenario_from_args(args)
     check_output_path(args.out, "--out", directory=True)  # created if missing; its parent must exist
     check_output_path(args.data, "--data")

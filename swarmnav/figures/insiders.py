@@ -1,9 +1,9 @@
 """The careful-insiders table and figure: success and path ratio by insider mode, count and ``robust``.
 
 Read from the ``swarmnav sweep`` CSVs of docs/RESULTS.md (one row per mission). The robust=false rows of
-constant insiders come from §4's ``insiders.csv``: robust=false missions are byte-identical to those. The
-robust=true rows are today's rule's (``trust_*.csv``: grounded claims free of the rate bound); ``--previous``
-reads those of §16's second rule instead (``trust2_*.csv``: the rate bound on every claim), ``--before`` those of
+constant insiders come from the insiders sweep's ``insiders.csv``: robust=false missions are byte-identical to
+those. The robust=true rows are today's rule's (``trust_*.csv``: grounded claims free of the rate bound); ``--previous``
+reads those of an earlier rule instead (``trust2_*.csv``: the rate bound on every claim), ``--before`` those of
 its first rule (the second-source rule without its sparse-listener exemption, the robot's clip of a lone sensor
 to 0).
 
@@ -38,7 +38,7 @@ SOURCES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("trust_robust.csv", "ramp", ("true",)),
 )
 
-#: The same for §16's second rule (the rate bound on every claim heard; measured before grounded claims).
+#: The same for an earlier rule (the rate bound on every claim heard; measured before grounded claims).
 PREVIOUS_SOURCES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("careful_insiders_honest.csv", "none", ("false",)),
     ("trust2_honest.csv", "none", ("true",)),
@@ -47,7 +47,7 @@ PREVIOUS_SOURCES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("trust2_robust.csv", "ramp", ("true",)),
 )
 
-#: The same for §16's first rule (its robust=true missions, measured before the sparse-listener exemption).
+#: The same for the first rule (its robust=true missions, measured before the sparse-listener exemption).
 BEFORE_SOURCES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("careful_insiders_honest.csv", "none", ("false", "true")),
     ("insiders.csv", "constant", ("false",)),
@@ -177,8 +177,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sweeps", default="docs/sweeps", help="directory of the sweep CSVs")
     p.add_argument("--out", default=None, metavar="PNG", help="also draw the figure here")
     which = p.add_mutually_exclusive_group()
-    which.add_argument("--previous", action="store_true", help="robust=true rows of §16's second rule")
-    which.add_argument("--before", action="store_true", help="robust=true rows of §16's first rule")
+    which.add_argument("--previous", action="store_true", help="robust=true rows of the rule before the grounded claims")
+    which.add_argument("--before", action="store_true", help="robust=true rows of the first rule")
     args = p.parse_args(argv)
     sources = BEFORE_SOURCES if args.before else PREVIOUS_SOURCES if args.previous else SOURCES
     try:

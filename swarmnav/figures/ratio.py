@@ -2,7 +2,7 @@
 
 Drawn from the rows ``python -m world_sim.ros_bench --sensors 150 --auth on --floor string --repeat 5 --rows
 docs/sweeps/ros_ratio.jsonl --label TREE`` appends (one JSON line per bench run:
-:func:`swarmnav.bench.ros_epoch.measure_ros_epoch`'s report and its label); RESULTS §15 gives the commands and the
+:func:`swarmnav.bench.ros_epoch.measure_ros_epoch`'s report and its label); docs/RESULTS.md ("What does the ROS transport cost?") gives the commands and the
 load they ran under.
 
     python -m swarmnav.figures.ratio [--rows docs/sweeps/ros_ratio.jsonl] [--out PNG]
@@ -104,7 +104,7 @@ def ratio_figure(series: Sequence[dict[str, Any]], path: str | Path) -> None:
     axes[0][0].set_ylim(0, 1.1 * top)  # shared: every point of every panel in view
     axes[0][0].set_ylabel("epoch median, ms")
     axes[0][0].legend(loc="upper left", fontsize=7)
-    fig.suptitle("N = 150 lockstep epoch, signed, beside bare rclpy (2 shared cores; load: RESULTS §15)", fontsize=10)
+    fig.suptitle("N = 150 lockstep epoch, signed, beside bare rclpy (2 shared cores; load: docs/RESULTS.md)", fontsize=10)
     fig.subplots_adjust(top=0.84)
     save_figure(fig, path)
 

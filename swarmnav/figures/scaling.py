@@ -3,7 +3,7 @@ layout, beside the bare-rclpy floor and the issue's goals.
 
 Drawn from the rows ``python -m world_sim.ros_bench --sensors ... --discovery both --detect-in-rx both``
 prints on stderr (one JSON object per line; :func:`swarmnav.bench.ros_scale.measure_scale`), collected
-into ``docs/sweeps/ros_scaling.jsonl`` (RESULTS §15 gives the commands and the load they ran under).
+into ``docs/sweeps/ros_scaling.jsonl`` (docs/RESULTS.md, "How does the ROS system scale with N?", gives the commands and the load they ran under).
 
     python -m swarmnav.figures.scaling [--rows docs/sweeps/ros_scaling.jsonl] [--out PNG]
 
@@ -71,7 +71,7 @@ def scaling_figure(series: dict[str, list[dict[str, Any]]], path: str | Path) ->
                 ax.plot(*zip(*floor), "s:", color=colour, alpha=0.6, label=f"{name}: bare-rclpy floor")
     for ax, key, label in ((axes[0], "discovery_s", "discovery, s"), (axes[1], "epoch_s", "lockstep epoch median, s")):
         goals = GOALS[key]
-        ax.plot([n for n, _ in goals], [g for _, g in goals], "kx", markersize=10, mew=2, label="goal (issue 12)")
+        ax.plot([n for n, _ in goals], [g for _, g in goals], "kx", markersize=10, mew=2, label="goal")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ns = sorted({p["n"] for points in series.values() for p in points} | {n for n, _ in goals})
@@ -81,7 +81,7 @@ def scaling_figure(series: dict[str, list[dict[str, Any]]], path: str | Path) ->
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
     axes[0].legend(loc="upper left", fontsize=7)
-    fig.suptitle("swarmnav launch --lockstep on 2 shared cores: discovery and epoch against N (load in RESULTS §15)")
+    fig.suptitle("swarmnav launch --lockstep on 2 shared cores: discovery and epoch against N (load in docs/RESULTS.md)")
     save_figure(fig, path)
 
 

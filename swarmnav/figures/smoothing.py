@@ -1,4 +1,4 @@
-"""The density figure of ``rbf_smoothing`` (docs/RESULTS.md, "rbf_smoothing: auto"), from the sweeps' CSVs.
+"""The density figure of ``rbf_smoothing`` (docs/RESULTS.md, "How dense may the swarm be, and which rbf_smoothing?"), from the sweeps' CSVs.
 
 Denser swarms in the same area bend the interpolating surface's path; a fixed smoothing or the one chosen by
 leave-one-out cross-validation (:mod:`robot_navigator.smoothing`) straightens it. The figure reads the rows

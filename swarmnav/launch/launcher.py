@@ -53,15 +53,14 @@ from swarmnav.cli_common import StopFlag, check_mission_outputs, progress_printe
 from swarmnav.launch.discovery import SERVER_ENV, DiscoveryServer
 from swarmnav.launch.domains import DomainLease, NoFreeDomain, lease_domain
 from swarmnav.launch.shm import clean_zombies
-from swarmnav.launch.options import DOMAIN_ENV, LaunchOptions, RosDiscovery, add_launch_arguments
-from swarmnav.launch.workers import (WorkerPool, crash_ids, drop_key_files, make_workers, split_ids, sum_worker_stats,
-                                   worker_env)
+from swarmnav.launch.options import DOMAIN_ENV, LaunchOptions, RosDiscovery
+from swarmnav.launch.workers import (WorkerPool, crash_ids, drop_key_files, make_workers, sum_worker_stats,
+                                     worker_env)
 from world_sim.sim.scenario import Scenario
 
-# crash_ids, split_ids and add_launch_arguments live in workers / options; they stay importable from here
-# (the cli's subcommand table finds add_launch_arguments and run_launch in this module).
-__all__ = ["launch", "LaunchOptions", "pick_domain_id", "split_ids", "add_launch_arguments", "run_launch",
-           "LaunchError", "use_tuned_dds_profile", "DDS_PROFILE_ENV", "crash_ids"]
+# The cli's subcommand table takes the arguments from swarmnav.launch.options and run_launch from here.
+__all__ = ["launch", "LaunchOptions", "pick_domain_id", "run_launch", "LaunchError", "use_tuned_dds_profile",
+           "DDS_PROFILE_ENV"]
 
 #: Fast DDS reads its default XML profiles from this file when a process creates its first participant.
 DDS_PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"

@@ -42,7 +42,7 @@ def test_summary_reads_every_source_and_keeps_only_what_each_stands_for(tmp_path
            [_row(s, s > 0, insiders=0, robust=r) for s in range(4) for r in ("false", "true")])
     # Today's files were swept with --set insiders=0 / --set robust=true: no such columns, the source implies them.
     _write(tmp_path / "trust_honest.csv", [], [_row(s, True) for s in range(4)])
-    # §4's file also holds robust=true rows of the old rule and honest ones: neither may be read.
+    # The insiders sweep's file also holds robust=true rows of the old rule and honest ones: neither may be read.
     _write(tmp_path / "insiders.csv", ["insiders", "robust"],
            [_row(s, s % 2 == 0, insiders=n, robust=r) for s in range(4) for n in (0, 1) for r in ("false", "true")])
     _write(tmp_path / "careful_insiders.csv", ["insider_mode", "insiders", "robust"],

@@ -19,7 +19,8 @@ from tests.ros_support import QUICK, Inbox, fresh_domain_id, ros  # noqa: F401 (
 from swarmnav.cli import main
 import swarmnav.launch.launcher as launcher_module
 from swarmnav.launch.domains import lease_domain
-from swarmnav.launch.launcher import LaunchOptions, crash_ids, launch, pick_domain_id
+from swarmnav.launch.launcher import LaunchOptions, launch, pick_domain_id
+from swarmnav.launch.workers import crash_ids
 from world_sim.mission.runner import run_mission
 from world_sim.mission.results import read_trace
 from world_sim.sim.scenario import Scenario

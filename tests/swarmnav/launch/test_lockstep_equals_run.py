@@ -110,7 +110,7 @@ def test_lockstep_launch_equals_run_mission_with_three_targets_keeping_their_hea
 
 
 def test_lockstep_launch_equals_run_mission_with_every_key_of_the_world_in_the_way(tmp_path):
-    """Issue 11's keys at once: discs that block radio and sensing, noisy motion tracked in closed loop from
+    """The motion and shadow keys at once: discs that block radio and sensing, noisy motion tracked in closed loop from
     odometry, and the smoothing chosen by leave-one-out at each decision."""
     s = QUICK.replace(obstacles=((80.0, 80.0, 20.0), (150.0, 125.0, 8.0), (60.0, 140.0, 15.0)),
                       obstacles_block_radio=True, actuation_noise=0.1, odometry_noise=0.1, tracking="closed_loop",
