@@ -1,15 +1,15 @@
 """How far a noisy robot drives a plan: never toward a disc it may, by its own error, already be near.
 
-Under ``closed_loop`` the navigator plans against discs inflated by 3 sigma of the robot's position error
-over the whole leg (:func:`robot_navigator.tracking.inflation`), but near the robot a disc cannot be
-inflated past the robot itself: the planner needs a free start, so the disc is capped just short of it,
-and a plan may then run along that cap, thinner than the error, for the whole leg (docs/RESULTS.md, "Does
-closed-loop tracking keep a noisy robot off the obstacles?": every closed-loop collision began so). Here
-the plan is checked sample by sample, as the world will drive it (:func:`robot_navigator.kinematics.rollout`
-at ``plan_step`` from the odometry pose), against the *map's* discs and the error the robot predicts at that sample (the odometry's covariance propagated over the
-planned increments, as :func:`robot_navigator.odometry.odometry_update` will propagate it, and the
-tracker's part for the distance driven so far): the *margin* ``q_kj`` is 3 sigma of the sample's
-clearance to disc j (:func:`sample_margins`: the covariance seen along the direction to the disc, the
+Under ``closed_loop`` the navigator plans against discs inflated by 3 sigma of the robot's position error over
+the whole leg (:func:`robot_navigator.tracking.inflation`), but near the robot a disc cannot be inflated past
+the robot itself: the planner needs a free start, so the disc is capped just short of it, and a plan may then
+run along that cap, thinner than the error, for the whole leg (docs/RESULTS.md, "Does closed-loop tracking
+keep a noisy robot off the obstacles?": every closed-loop collision began so). Here the plan is checked sample
+by sample, as the world will drive it (:func:`robot_navigator.kinematics.rollout` at ``plan_step`` from the
+odometry pose), against the *map's* discs and the error the robot predicts at that sample (the odometry's
+covariance propagated over the planned increments, as :func:`robot_navigator.odometry.odometry_update` will
+propagate it, and the tracker's part for the distance driven so far): the *margin* ``q_kj`` is 3 sigma of the
+sample's clearance to disc j (:func:`sample_margins`: the covariance seen along the direction to the disc, the
 only direction that moves the clearance).
 
 The rule (:func:`kept_samples`): a sample whose clearance ``c_kj = |p_k - o_j| - r_j`` to some disc is
