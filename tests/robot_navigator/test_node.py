@@ -28,8 +28,8 @@ REL = np.array([[10.0, 0.0], [40.0, 20.0], [60.0, -30.0], [-20.0, 50.0], [80.0, 
 BELIEFS = np.array([0.01, 0.05, 0.02, 0.0, 0.08])
 
 
-def _rig(ros):
-    node = ros.add(RobotNavigatorNode(navigator=Navigator(config=CONFIG, seed=4), seed=4, context=ros.context))
+def _rig(ros, config=CONFIG):
+    node = ros.add(RobotNavigatorNode(navigator=Navigator(config=config, seed=4), seed=4, context=ros.context))
     peer = ros.node("world")
     pub = peer.create_publisher(String, "robot/neighbours", LATCHED_QOS)
     boxes = {t: Inbox(ros, peer, t, LATCHED_QOS, m) for t, m in
@@ -119,7 +119,7 @@ def test_rbf_smoothing_auto_is_minus_one_and_the_cmd_carries_the_choice(ros):
         assert decode("cmd", cmds.items[-1])["smoothing"] == want.smoothing > 0
     finally:
         r.close()
-    node, pub, boxes = _rig(ros)  # a fixed smoothing: no choice to report
+    node, pub, boxes = _rig(ros, dataclasses.replace(CONFIG, rbf_smoothing=0.0))  # fixed: no choice to report
     pub.publish(_neighbours(7, REL, BELIEFS))
     assert ros.spin_until(lambda: boxes["robot/cmd"].items)
     assert "smoothing" not in decode("cmd", boxes["robot/cmd"].items[-1])

@@ -296,7 +296,8 @@ def test_a_rogue_without_the_key_changes_nothing(tmp_path, monkeypatch, capfd):
 
     try:
         assert rogue.stdout.readline().strip() == "ready"
-        got = launch(QUICK, LaunchOptions(lockstep=True, processes=2, domain_id=domain),
+        # The two-message transport: the rogue floods the detect topics too, which need their readers.
+        got = launch(QUICK, LaunchOptions(lockstep=True, processes=2, domain_id=domain, detect_in_rx=False),
                      trace=str(tmp_path / "ros.jsonl"), progress=hold_until_matched)
         out, err = rogue.communicate(timeout=20)  # it stops when the world announces the end
     finally:
