@@ -47,7 +47,6 @@ that epoch arrives (it never answers it), as a crashed sensor would; a host then
 
 from __future__ import annotations
 
-import math
 import os
 import secrets
 import socket
@@ -66,12 +65,10 @@ from msgs_json.ros import AUTO_KEY, SENSOR_QOS, declare_checked, resolve_key, ru
 from msgs_json.topics import sensor_topic
 from msgs_json.wire import Wire
 from sensor_agent.agent import SensorBelief
-from sensor_agent.insider import initial_claim, insider_claim
+from sensor_agent.insider import initial_claim
+from sensor_agent.protocol import DropDiscoveryTimer, PublishTx, Reject, ResendTx, SensorProtocol, Stop
 
 __all__ = ["SensorAgentNode", "signer_name", "host_tag", "node_from_parameters", "main"]
-
-#: Pending (incomplete) epochs kept at most; more means the world is far ahead and old ones are useless.
-_MAX_PENDING = 16
 
 #: Ticks per ``discovery_period``: a hello goes out at the first tick after it is due, so a tick
 #: every fifth of the period keeps each re-send within a fifth of a period of its time.
@@ -116,7 +113,7 @@ class _Unannounced:
 
 
 class SensorAgentNode(Node):
-    """A ROS 2 node wrapping one :class:`SensorBelief`.
+    """A ROS 2 node wrapping one :class:`SensorBelief`: decode, :class:`~sensor_agent.protocol.SensorProtocol`, publish.
 
     Parameters
     ----------
@@ -209,51 +206,34 @@ class SensorAgentNode(Node):
         #: Signing and verification, per topic; what was dropped and why.
         self.wire = Wire(key=resolve_key(self, key), sender=signer_name(agent.sensor_id),
                          log=self.get_logger().warning)
-        #: True once the sensor went silent (``stop_epoch``).
-        self.stopped = False
+        #: The sensor's epoch protocol: it steps the beliefs and says what to publish.
+        self.protocol = SensorProtocol(agent, channels=self.channels, stop_epoch=self.stop_epoch,
+                                       insider_belief=insider if insider >= 0.0 else None, insider_mode=mode,
+                                       discovery_period=discovery_period, host=host_tag())
         self.agent = agent
         #: One belief per target: ``agent`` (target 0) and one more like it per further target.
-        self.agents = [agent] + [SensorBelief(agent.sensor_id, theta=agent.theta, d_bar=agent.d_bar,
-                                              gossip=agent.gossip, weighting=agent.weighting, robust=agent.robust)
-                                 for _ in range(self.channels - 1)]
+        self.agents = self.protocol.agents
         #: The most this sensor claims regardless of the truth, or None for an honest sensor.
-        self.insider_belief = insider if insider >= 0.0 else None
+        self.insider_belief = self.protocol.insider_belief
         #: How it lies (:data:`sensor_agent.insider.INSIDER_MODES`).
         self.insider_mode = mode
         self.sensor_id = agent.sensor_id
-        if self.insider_belief is not None:
-            # An insider's belief is its claim, as in world_sim.mission.run_mission: with the robust option
-            # its own plausibility bound then starts from the claim, so its rejection count is the same too.
-            for a in self.agents:
-                a.belief = initial_claim(mode, self.insider_belief)
         #: Dropped messages by reason, e.g. ``{"rx:messages": 2, "detect:unsigned": 1}`` (``wire.rejected``).
         self.rejected: Counter[str] = self.wire.rejected
-        self.stale = 0  # messages of an epoch older than the last one stepped
-        self.duplicates = 0  # repeats of the last epoch, answered by re-sending its tx
-        self.skipped = 0  # incomplete epochs abandoned because a newer one completed
-        self.last_epoch = 0
-        self._pending: dict[int, list[dict | None]] = {}
         topics = {leaf: sensor_topic(agent.sensor_id, leaf) for leaf in ("tx", "rx", "detect")}
         self._tx_topic = self.wire.topic(topics["tx"])
         self._rx_topic = self.wire.topic(topics["rx"])
         self._detect_topic = self.wire.topic(topics["detect"])
-        # The hello says this sensor's d_bar (the world refuses a sensor that caps its neighbours otherwise)
-        # and its process (the world says so when one id answers from two).
-        self._tx_payload = {"sender": agent.sensor_id, "epoch": 0, "belief": agent.belief,
-                            "d_bar": int(agent.d_bar), "host": host_tag(), **self._more()}
         self._pub = self.create_publisher(String, topics["tx"], SENSOR_QOS)
         # raw=True: the callbacks get the serialized String and decode it themselves (msgs_json.wire).
         self.create_subscription(String, topics["rx"], self._on_rx, SENSOR_QOS, raw=True)
         if detect_reader:
             self.create_subscription(String, topics["detect"], self._on_detect, SENSOR_QOS, raw=True)
         self.discovery_period = float(discovery_period)
-        #: True once the world's first message arrived: it has heard the hello.
-        self.heard = False
-        self._publish_tx()
+        self._discovery = None
         # Monotonic like a host's ticks: the hellos keep the phase of the node's creation, so a host's
         # nodes, created one after another, do not all re-send at the same tick.
-        self._hello_due = time.monotonic() + self.discovery_period
-        self._discovery = None
+        self._apply(self.protocol.start(time.monotonic()))
         if own_timer:
             self._discovery = self.create_timer(self.discovery_period / TICKS_PER_PERIOD, self._own_tick)
 
@@ -272,38 +252,52 @@ class SensorAgentNode(Node):
         """Beliefs dropped as implausible (``robust``), over every channel."""
         return sum(a.rejected_implausible for a in self.agents)
 
+    # The protocol's state, as the node has always exposed it (read-only: the protocol keeps it).
+    @property
+    def stopped(self) -> bool:
+        """True once the sensor went silent (``stop_epoch``, :meth:`stop`)."""
+        return self.protocol.stopped
+
+    @property
+    def heard(self) -> bool:
+        """True once the world's first message arrived: it has heard the hello."""
+        return self.protocol.heard
+
+    @property
+    def last_epoch(self) -> int:
+        """The last epoch stepped (0 before the first)."""
+        return self.protocol.last_epoch
+
+    @property
+    def stale(self) -> int:
+        """Messages of an epoch older than the last one stepped."""
+        return self.protocol.stale
+
+    @property
+    def duplicates(self) -> int:
+        """Repeats of the last epoch, answered by re-sending its tx."""
+        return self.protocol.duplicates
+
+    @property
+    def skipped(self) -> int:
+        """Incomplete epochs abandoned because a newer one completed (or too many were pending)."""
+        return self.protocol.skipped
+
+    @property
+    def _tx_payload(self) -> dict:
+        return self.protocol.tx
+
     # ------------------------------------------------------------------
-    def _insider_claim(self, agent: SensorBelief, epoch: int, previous: float, received: dict) -> float:
-        """One channel's claim (:func:`sensor_agent.insider.insider_claim`), kept as that channel's belief."""
-        heard = [float(v) for sender, v in received.items() if sender != self.sensor_id]
-        agent.belief = insider_claim(self.insider_mode, epoch=int(epoch), previous=previous,
-                                     heard_max=max(heard, default=0.0), claim=self.insider_belief,
-                                     theta=agent.theta, d_bar=agent.d_bar)
-        return agent.belief
-
-    def _more(self) -> dict:
-        """``more_beliefs`` of the tx: the beliefs of targets 1..K-1 (nothing with one target).
-
-        An insider's beliefs are its claims (set after every step), so what it sends is what it holds.
-        """
-        if self.channels == 1:
-            return {}
-        return {"more_beliefs": [a.belief for a in self.agents[1:]]}
-
-    def _channel_inputs(self, rx: dict, detect: dict) -> list | None:
-        """Per channel (detected, received); None (and the rejection counted) if a message lacks channels."""
-        more = self.channels - 1
-        if more == 0:
-            return [(detect["detected"], {m["sender"]: m["belief"] for m in rx["messages"]})]
-        if len(detect.get("more_detected", ())) != more:
-            self.wire.reject("detect", f"detect/1: more_detected: expected {more} values", reason="detect:channels")
-            return None
-        if any(len(m.get("more_beliefs", ())) != more for m in rx["messages"]):
-            self.wire.reject("rx", f"rx/1: more_beliefs: expected {more} values per sender", reason="rx:channels")
-            return None
-        chis = [detect["detected"], *detect["more_detected"]]
-        return [(chis[c], {m["sender"]: (m["belief"] if c == 0 else m["more_beliefs"][c - 1]) for m in rx["messages"]})
-                for c in range(self.channels)]
+    def _apply(self, actions: tuple) -> None:
+        """Carry out the protocol's actions, in order."""
+        for action in actions:
+            kind = type(action)
+            if kind is PublishTx or kind is ResendTx:
+                self._publish_tx()  # the protocol's latest tx: what the action carries
+            elif kind is Reject:
+                self.wire.reject(action.kind, action.error, reason=action.reason)
+            elif kind is DropDiscoveryTimer or kind is Stop:
+                self._drop_timer()
 
     def _publish_tx(self) -> None:
         # Signed afresh every time: a re-sent text would carry a nonce the world has seen (a replay).
@@ -317,12 +311,8 @@ class SensorAgentNode(Node):
         ``discovery_period`` after the node's creation, a missed time skipped rather than caught up with a
         burst. False, for good, once the world has answered or the node went silent.
         """
-        if self.stopped or self.heard:
-            return False
-        if now >= self._hello_due:
-            self._publish_tx()
-            self._hello_due += self.discovery_period * (math.floor((now - self._hello_due) / self.discovery_period) + 1)
-        return True
+        self._apply(self.protocol.tick(now))
+        return self.protocol.discovering
 
     def _own_tick(self) -> None:
         if not self.tick(time.monotonic()):
@@ -341,78 +331,23 @@ class SensorAgentNode(Node):
             detect = {"epoch": payload["epoch"], "detected": payload["detected"]}
             if "more_detected" in payload:
                 detect["more_detected"] = payload["more_detected"]
-            self._offer(payload["epoch"], 0, payload, detect)
+            self._apply(self.protocol.receive_rx(payload["epoch"], payload, detect))
             return
-        self._offer(payload["epoch"], 0, payload)
+        self._apply(self.protocol.receive_rx(payload["epoch"], payload))
 
     def _on_detect(self, msg: bytes | String) -> None:
         payload = self.wire.decode(self._detect_topic, "detect", msg)
         if payload is not None:
-            self._offer(payload["epoch"], 1, payload)
+            self._apply(self.protocol.receive_detect(payload["epoch"], payload))
 
     def stop(self) -> None:
         """Go silent for good: no tx any more, every input ignored (a crashed sensor)."""
-        self.stopped = True
-        self._pending.clear()
-        self._drop_timer()
+        self._apply(self.protocol.stop())
 
     def destroy_node(self) -> None:
         # An executor may still hand this node samples that were queued before it went away.
         self.stop()
         super().destroy_node()
-
-    def _offer(self, epoch: int, slot: int, payload: dict, detect: dict | None = None) -> None:
-        if self.stopped:
-            return
-        if self.stop_epoch and epoch >= self.stop_epoch:
-            self.stop()
-            return
-        if not self.heard:
-            # The world is talking to us, so it has heard our epoch-0 tx.
-            self.heard = True
-            self._drop_timer()
-        if epoch <= self.last_epoch:
-            if epoch == self.last_epoch and epoch > 0:
-                self.duplicates += 1
-                self._publish_tx()
-            else:
-                self.stale += 1
-            return
-        entry = self._pending.setdefault(epoch, [None, None])
-        entry[slot] = payload
-        if detect is not None:
-            entry[1] = detect
-        if entry[0] is None or entry[1] is None:
-            if len(self._pending) > _MAX_PENDING:
-                del self._pending[min(self._pending)]
-                self.skipped += 1
-            return
-        rx, detect = entry
-        inputs = self._channel_inputs(rx, detect)
-        if inputs is None:
-            del self._pending[epoch]
-            return
-        previous = [a.belief for a in self.agents]
-        try:
-            # The schema bounds every value, so no channel steps on a value another one refuses.
-            beliefs = [a.step(chi, received) for a, (chi, received) in zip(self.agents, inputs)]
-        except ValueError as exc:  # the schema already bounds beliefs; this is a last line of defence
-            del self._pending[epoch]
-            self.wire.reject("rx", exc, reason="rx:agent")
-            return
-        belief = beliefs[0]
-        for k in [k for k in self._pending if k <= epoch]:
-            if k < epoch:
-                self.skipped += 1
-            del self._pending[k]
-        self.last_epoch = epoch
-        if self.insider_belief is not None:
-            # The insider's claim, channel by channel: each from that channel's previous claim and what it heard.
-            beliefs = [self._insider_claim(a, epoch, before, received)
-                       for a, before, (_, received) in zip(self.agents, previous, inputs)]
-            belief = beliefs[0]
-        self._tx_payload = {"sender": self.sensor_id, "epoch": epoch, "belief": belief, **self._more()}
-        self._publish_tx()
 
 
 def main(args: list[str] | None = None) -> None:

@@ -176,18 +176,18 @@ def test_tick_sends_the_hello_each_period_on_the_creation_phase_and_stops_when_h
     node = nodes[0]
     sent = []
     node._publish_tx = lambda: sent.append(1)  # count what tick sends, without DDS timing
-    due = node._hello_due
+    due = node.protocol.hello_due
     assert node.tick(due - 0.01) and sent == []
     assert node.tick(due) and len(sent) == 1
     assert node.tick(due + 0.49) and len(sent) == 1  # once per period
     assert node.tick(due + 2.2) and len(sent) == 2  # late: one hello, not a burst of the missed ones
-    assert node._hello_due == pytest.approx(due + 2.5)  # and the creation phase kept
-    node.heard = True
+    assert node.protocol.hello_due == pytest.approx(due + 2.5)  # and the creation phase kept
+    node.protocol.heard = True
     assert not node.tick(due + 10.0) and len(sent) == 2
     other = _hosted(ros, [8], period=0.5)[0][0]
     other._publish_tx = lambda: sent.append(8)
     other.stop()
-    assert not other.tick(other._hello_due + 1.0) and 8 not in sent
+    assert not other.tick(other.protocol.hello_due + 1.0) and 8 not in sent
 
 
 def test_a_sensor_on_its_own_drives_its_tick_from_its_own_timer(ros):

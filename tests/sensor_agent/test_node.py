@@ -227,7 +227,7 @@ def _callbacks(node):
 
 def _state(node):
     return (node.agent.belief, node.agent.epoch, node.last_epoch, node.stopped,
-            repr(sorted(node._pending.items())))
+            repr(sorted(node.protocol.pending.items())))
 
 
 def _handled(node):

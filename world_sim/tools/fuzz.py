@@ -161,7 +161,7 @@ def _sensor_targets(rig: PrivateRos, key: SwarmKey | None) -> list[_Target]:
         raise RuntimeError(f"sensor set-up: epoch {node.last_epoch}, rejected {dict(node.rejected)}")
 
     def state() -> Any:
-        return (node.agent.belief, node.agent.epoch, node.last_epoch, node.stopped, repr(sorted(node._pending.items())))
+        return (node.agent.belief, node.agent.epoch, node.last_epoch, node.stopped, repr(sorted(node.protocol.pending.items())))
 
     def ignored() -> dict[str, int]:
         return {"stale": node.stale, "duplicates": node.duplicates}
