@@ -7,6 +7,10 @@ digit, hence the ``s`` before the id):
   ``sensors/s<id>/detect`` (``detect/1``: chi of the epoch),
 - publishes ``sensors/s<id>/tx`` (``belief/1``: the belief after the epoch).
 
+The epoch rules below are those of :class:`sensor_agent.protocol.SensorProtocol`, the node's sans-I/O core:
+the node decodes each message, hands the body to it and carries out what it answers (publish, re-send,
+drop the discovery timer, go silent, count a rejection).
+
 The node steps its :class:`~sensor_agent.agent.SensorBelief` once it holds both the rx and the detect
 of an epoch newer than the last one it stepped; an rx that carries the epoch's ``detected`` (a world run
 with ``detect_in_rx``: one message per sensor and epoch instead of two) is both. Older epochs are stale and dropped; a repeat of the
