@@ -243,10 +243,14 @@ class SensorProtocol:
             The epoch's detection when the rx carries it (a ``detect/1`` body: ``detected``
             [, ``more_detected``]): the rx then completes the epoch alone.
         """
-        _check_input("payload", payload)
-        if detect is not None:
+        # Checked inline: this runs for every message.
+        if type(epoch) is not int or epoch < 0:
+            _bad_epoch(epoch)
+        if type(payload) is not dict:
+            _check_input("payload", payload)
+        if detect is not None and type(detect) is not dict:
             _check_input("detect", detect)
-        return self._offer(_check_epoch(epoch), 0, payload, detect)
+        return self._offer(epoch, 0, payload, detect)
 
     def receive_detect(self, epoch: int, payload: Mapping[str, Any]) -> tuple[Action, ...]:
         """The world's detect of ``epoch``: chi of the epoch.
@@ -258,8 +262,11 @@ class SensorProtocol:
         payload : mapping
             A decoded ``detect/1`` body: ``detected`` [, ``more_detected``].
         """
-        _check_input("payload", payload)
-        return self._offer(_check_epoch(epoch), 1, payload)
+        if type(epoch) is not int or epoch < 0:
+            _bad_epoch(epoch)
+        if type(payload) is not dict:
+            _check_input("payload", payload)
+        return self._offer(epoch, 1, payload)
 
     def stop(self) -> tuple[Action, ...]:
         """Go silent for good: no tx any more, every input ignored (a crashed sensor)."""
@@ -356,14 +363,13 @@ def _is_int(value: Any) -> bool:
     return isinstance(value, int) and not isinstance(value, bool)
 
 
-def _check_epoch(epoch: Any) -> int:
-    if type(epoch) is not int or epoch < 0:  # the schema gives plain ints; anything else is a caller's bug
-        raise ValueError(f"epoch: must be an integer >= 0, got {epoch!r}")
-    return epoch
+def _bad_epoch(epoch: Any) -> None:
+    # The schema gives plain ints >= 0; anything else is a caller's bug.
+    raise ValueError(f"epoch: must be an integer >= 0, got {epoch!r}")
 
 
 def _check_input(name: str, body: Any) -> None:
-    if type(body) is not dict and not isinstance(body, Mapping):
+    if not isinstance(body, Mapping):
         raise ValueError(f"{name}: expected a decoded message body (a mapping), got {type(body).__name__}")
 
 
