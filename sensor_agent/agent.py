@@ -3,20 +3,37 @@
 A sensor knows its id, whether it detected the target this epoch, and the beliefs its neighbours sent it
 (their beliefs of the previous epoch). It never knows its position. :meth:`SensorBelief.step` is exactly
 one row of :func:`sensor_agent.gossip.gossip_step`, with the same order of floating-point operations, so
-N of these objects reproduce the vectorised update bit for bit.
+N of these objects reproduce the vectorised update bit for bit; with ``robust`` they reproduce its vector twin,
+:class:`sensor_agent.swarm.InProcessSwarm`, through the same rules (:func:`sensor_agent.gossip.rate_bound`,
+:func:`sensor_agent.trust.near_target`).
 """
 
 from __future__ import annotations
 
 import math
-from typing import Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from sensor_agent.gossip import PLAUSIBILITY_SLACK, beta_of
-from sensor_agent.trust import DETECTION_MEMORY, grounded_claims, second_source_ok, sparse_listener
+from sensor_agent.gossip import beta_of, rate_bound
+from sensor_agent.trust import DETECTION_MEMORY, grounded_claims, near_target, second_source_ok
 
-__all__ = ["SensorBelief"]
+__all__ = ["SensorBelief", "channel_count"]
+
+
+def channel_count(targets: Sequence[Any] | None) -> int:
+    """K, the number of belief channels a sensor keeps: one per target, one when no list of targets is given.
+
+    Parameters
+    ----------
+    targets : sequence or None
+        The scenario's ``targets`` (empty or None: the one ``target``).
+
+    Returns
+    -------
+    int
+    """
+    return len(targets) if targets else 1
 
 
 class SensorBelief:
@@ -61,7 +78,7 @@ class SensorBelief:
         self.robust = bool(robust)
         self.dropped_over_cap = 0  # neighbours ignored because more than d_bar were heard
         self.credible_max = 0.0  # robust option: highest credible belief of the previous epoch
-        self.last_detection: int | None = None  # robust option: the last epoch this sensor detected
+        self.last_detection = -DETECTION_MEMORY  # robust option: the last epoch this sensor detected (never yet)
         self.heard_total = 0  # robust option: neighbours heard (after the cap) over every epoch so far
         self.rejected_implausible = 0
 
@@ -87,7 +104,7 @@ class SensorBelief:
         own = self.belief
         if self.robust:
             senders, grounded = self._second_sourced(senders, received, own, detected)
-            bound = ((1.0 - self.theta) * self.credible_max + self.theta) * (1.0 + PLAUSIBILITY_SLACK)
+            bound = rate_bound(self.credible_max, self.theta)
             plausible = [s for s in senders if s in grounded or received[s] <= bound]
             self.rejected_implausible += len(senders) - len(plausible)
             senders = plausible
@@ -116,8 +133,7 @@ class SensorBelief:
         if detected:
             self.last_detection = epoch
         self.heard_total += len(senders)
-        near = self.last_detection is not None and epoch - self.last_detection < DETECTION_MEMORY
-        near = near or bool(sparse_listener(self.heard_total, epoch))
+        near = bool(near_target(epoch, self.last_detection, self.heard_total))
         heard = np.array([float(received[s]) for s in senders])
         rows = np.zeros(len(senders), dtype=np.intp)
         ok = second_source_ok(heard, rows, np.array([own]), np.array([near]), theta=self.theta, d_bar=self.d_bar)

@@ -27,9 +27,10 @@ import scipy.sparse as sp
 import scipy.sparse.linalg  # noqa: F401  (sp.linalg)
 
 __all__ = ["gossip_step", "interaction_matrix", "closed_form", "edge_weights", "beta_of", "plausible_links",
-           "Links", "PLAUSIBILITY_SLACK"]
+           "rate_bound", "Links", "PLAUSIBILITY_SLACK"]
 
-#: Relative slack of the plausibility bound, so that rounding never rejects an honest neighbour.
+#: Relative slack of the robust option's bounds (the rate bound here, the second-source bounds of
+#: :mod:`sensor_agent.trust`), so that rounding never rejects an honest neighbour.
 PLAUSIBILITY_SLACK = 1e-9
 
 
@@ -307,6 +308,27 @@ def _gossip_channels(belief: np.ndarray, detected: np.ndarray, adjacency: sp.csr
     return np.ascontiguousarray(out.reshape(k, n).T)
 
 
+def rate_bound(credible_max: np.ndarray | float, theta: float) -> np.ndarray | float:
+    """The highest claim a receiver accepts under the rate bound (see :func:`plausible_links`).
+
+    ``((1 - theta) * credible_max + theta) * (1 + PLAUSIBILITY_SLACK)``, in this order of operations, so
+    that one sensor (:class:`sensor_agent.agent.SensorBelief`, floats) and the vectorised swarm (arrays)
+    decide alike, bit for bit.
+
+    Parameters
+    ----------
+    credible_max : float or ndarray, shape (N,)
+        Per receiver: the highest of its own belief and the claims it accepted in the previous epoch.
+    theta : float
+        The generalising parameter, in (0, 1).
+
+    Returns
+    -------
+    float or ndarray, shape (N,)
+    """
+    return ((1.0 - theta) * credible_max + theta) * (1.0 + PLAUSIBILITY_SLACK)
+
+
 def plausible_links(belief: np.ndarray, adjacency: sp.csr_matrix | Links, credible_max: np.ndarray, *,
                     theta: float, free: np.ndarray | None = None) -> tuple[sp.csr_matrix | Links, np.ndarray, int]:
     """The robust option: drop the beliefs that a sensor's neighbourhood cannot explain.
@@ -346,8 +368,7 @@ def plausible_links(belief: np.ndarray, adjacency: sp.csr_matrix | Links, credib
         adj = _sorted_csr(adjacency)
         rows = np.repeat(np.arange(n), np.diff(adj.indptr))
         cols = adj.indices
-    bound = (1.0 - theta) * credible_max + theta
-    ok = belief[cols] <= bound[rows] * (1.0 + PLAUSIBILITY_SLACK)
+    ok = belief[cols] <= rate_bound(credible_max, theta)[rows]
     if free is not None:
         free = np.asarray(free, dtype=bool)
         if free.shape != ok.shape:

@@ -180,7 +180,7 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
     from msgs_json import load_key
     from msgs_json.keys import TopicKeys
     from msgs_json.topics import SENSOR_LEAVES, sensor_topic
-    from sensor_agent.agent import SensorBelief
+    from sensor_agent.agent import SensorBelief, channel_count
     from msgs_json.ros import AUTO_KEY, spin_until
     from sensor_agent.node import SensorAgentNode
 
@@ -222,7 +222,7 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
     crashed: list[Any] = []
     try:
         nodes = [SensorAgentNode(agent=a, context=ctx, swarm_only=True, discovery_period=discovery_period,
-                                 channels=len(scenario_dict.get("targets") or ()) or 1,
+                                 channels=channel_count(scenario_dict.get("targets")),
                                  insider_belief=lie if a.sensor_id in liars else None, insider_mode=lie_mode,
                                  key=key, own_timer=False, detect_reader=not detect_in_rx,
                                  stop_epoch=crash_epoch if a.sensor_id in crash else 0) for a in agents]

@@ -1,7 +1,7 @@
 """What an insider claims: a sensor that holds the key and lies (the threat model of the robust option).
 
 One pure function, :func:`insider_claim`, used by the in-process swarm
-(:class:`world_sim.mission.runner.InProcessSwarm`) and by a sensor node run as an insider
+(:class:`sensor_agent.swarm.InProcessSwarm`) and by a sensor node run as an insider
 (:mod:`sensor_agent.node`), from what both have at hand: the epoch, the insider's own previous claim and
 the beliefs its neighbours sent it this epoch (its rx). Modes (scenario key ``insider_mode``):
 

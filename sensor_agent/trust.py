@@ -35,10 +35,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from sensor_agent.gossip import Links
+from sensor_agent.gossip import PLAUSIBILITY_SLACK, Links
 
-__all__ = ["DETECTION_MEMORY", "SPARSE_HEARING", "sparse_listener", "rho_star", "corroboration_ratio", "second_source_ok", "grounded_claims",
-           "second_sourced_links", "clipped_beliefs"]
+__all__ = ["DETECTION_MEMORY", "SPARSE_HEARING", "sparse_listener", "near_target", "rho_star", "corroboration_ratio",
+           "second_source_ok", "grounded_claims", "second_sourced_links", "clipped_beliefs"]
 
 #: Epochs after its own detection during which a sensor counts as near the target (exempt from the rule).
 DETECTION_MEMORY = 10
@@ -49,9 +49,6 @@ DETECTION_MEMORY = 10
 #: between sparse swarms and careful insiders: 1.5 saved fewer sparse missions, 2.0 more, but let a ramping
 #: insider lure the robot in a two-target mission that 1.75 and 1.5 complete (docs/RESULTS.md §16).
 SPARSE_HEARING = 1.75
-
-#: Relative slack of the bound, so that rounding never drops an honest neighbour (as in gossip).
-_SLACK = 1e-9
 
 
 def rho_star(theta: float, d_bar: int) -> float:
@@ -95,6 +92,33 @@ def sparse_listener(heard_total: np.ndarray | int, epochs: int) -> np.ndarray:
     return heard_total < SPARSE_HEARING * int(epochs)
 
 
+def near_target(epoch: int, last_detection: np.ndarray | int, heard_total: np.ndarray | int) -> np.ndarray:
+    """Which sensors are exempt from the second-source rule at ``epoch``: near the target, or sparse listeners.
+
+    A sensor is near the target on a channel when it detected that target within the last
+    :data:`DETECTION_MEMORY` epochs (this one included); a sparse listener (:func:`sparse_listener`) is
+    exempt on every channel. Integer arithmetic only: one sensor and the vectorised swarm decide alike.
+
+    Parameters
+    ----------
+    epoch : int
+        k >= 1, the epoch being stepped.
+    last_detection : int or ndarray of int, shape (N,) or (N, K)
+        The last epoch each sensor detected (per channel), ``-DETECTION_MEMORY`` or less for never.
+    heard_total : int or ndarray of int, shape (N,)
+        Neighbours heard (after the d_bar cap) summed over the epochs so far, this one included.
+
+    Returns
+    -------
+    bool or ndarray of bool, the shape of ``last_detection``
+    """
+    sparse = sparse_listener(heard_total, epoch)  # validates epoch and heard_total
+    near = epoch - np.asarray(last_detection) < DETECTION_MEMORY
+    if near.ndim == 2 and np.ndim(sparse) != 1:
+        raise ValueError(f"heard_total: expected shape ({near.shape[0]},), got {np.shape(sparse)}")
+    return near | (sparse if near.ndim <= 1 else sparse[:, None])
+
+
 def second_source_ok(heard: np.ndarray, rows: np.ndarray, own: np.ndarray, near_target: np.ndarray, *,
                      theta: float, d_bar: int) -> np.ndarray:
     """Which claims have a second source: the sensors' side of the rule (see the module docstring).
@@ -120,7 +144,7 @@ def second_source_ok(heard: np.ndarray, rows: np.ndarray, own: np.ndarray, near_
         raise ValueError(f"near_target: expected shape {own.shape}, got {near_target.shape}")
     a1, _ = _top_others(heard, rows, own.shape[0])
     bound = np.maximum(own[rows], a1) / rho_star(theta, d_bar)
-    return near_target[rows] | (heard <= bound * (1.0 + _SLACK))
+    return near_target[rows] | (heard <= bound * (1.0 + PLAUSIBILITY_SLACK))
 
 
 def _check_claims(heard: np.ndarray, rows: np.ndarray, own: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -179,8 +203,8 @@ def grounded_claims(heard: np.ndarray, rows: np.ndarray, own: np.ndarray, *, the
     heard, rows, own = _check_claims(heard, rows, own)
     scale = 1.0 / rho_star(theta, d_bar)  # validates theta and d_bar
     a1, a2 = _top_others(heard, rows, own.shape[0])
-    ground = np.maximum(own[rows], a2) * scale * (1.0 + _SLACK)
-    return (heard <= ground) | ((heard <= a1 * scale * (1.0 + _SLACK)) & (a1 <= ground))
+    ground = np.maximum(own[rows], a2) * scale * (1.0 + PLAUSIBILITY_SLACK)
+    return (heard <= ground) | ((heard <= a1 * scale * (1.0 + PLAUSIBILITY_SLACK)) & (a1 <= ground))
 
 
 def second_sourced_links(belief: np.ndarray, links: Links, near_target: np.ndarray, *, theta: float,

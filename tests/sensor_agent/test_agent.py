@@ -170,3 +170,13 @@ def test_a_lone_rising_neighbour_needs_the_receiver_near_the_target():
     assert near.rejected_implausible == 0 and near.belief > 0.3
     assert sparse.heard_total == 30 < SPARSE_HEARING * 30
     assert sparse.rejected_implausible == 0 and sparse.belief > 0.3
+
+
+def test_channel_count_is_one_per_target_and_one_without_a_list():
+    from sensor_agent.agent import channel_count
+    from world_sim.sim.scenario import Scenario
+
+    assert [channel_count(t) for t in (None, (), [], [[1, 2]], ((1, 2), (3, 4), (5, 6)))] == [1, 1, 1, 1, 3]
+    # The scenario and a sensor host (from the scenario's dict) count alike.
+    for s in (Scenario(), Scenario(targets=((100.0, 100.0), (200.0, 50.0)))):
+        assert s.channels == channel_count(s.to_dict().get("targets")) == len(s.target_points)

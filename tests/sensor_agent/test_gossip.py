@@ -6,8 +6,8 @@ import scipy.sparse as sp
 from hypothesis import given, settings, strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
-from sensor_agent.gossip import (Links, _beta_sums, beta_of, closed_form, edge_weights, gossip_step,
-                                 interaction_matrix, plausible_links)
+from sensor_agent.gossip import (PLAUSIBILITY_SLACK, Links, _beta_sums, beta_of, closed_form, edge_weights,
+                                 gossip_step, interaction_matrix, plausible_links, rate_bound)
 
 
 def random_network(rng, n, p=0.15, d_bar=None, symmetric=True):
@@ -313,3 +313,17 @@ def test_free_links_skip_the_bound_and_raise_the_credible_max():
     assert (kept.indices.tolist(), rejected, new_max[0]) == ([1], 1, 0.9)
     with pytest.raises(ValueError, match=r"free: expected shape \(2,\), got \(1,\)"):
         plausible_links(belief, links, cmax, theta=0.02, free=np.array([True]))
+
+
+@given(credible_max=st.lists(st.floats(0.0, 1.0), min_size=1, max_size=20), theta=st.floats(1e-3, 1 - 1e-3))
+@settings(max_examples=50, deadline=None)
+def test_the_rate_bound_of_one_sensor_is_its_element_of_the_vector(credible_max, theta):
+    """One sensor's float and the swarm's array give the same bits, and it is the bound plausible_links applies."""
+    vector = rate_bound(np.array(credible_max), theta)
+    assert [float(rate_bound(c, theta)) for c in credible_max] == vector.tolist()
+    assert vector.tolist() == [((1 - theta) * c + theta) * (1 + PLAUSIBILITY_SLACK) for c in credible_max]
+    heard = Links(np.array([0, 1, 1]), np.array([1]))  # sensor 0 hears sensor 1
+    for c, bound in zip(credible_max, vector):
+        for claim, rejected in ((bound, 0), (np.nextafter(bound, 2.0), 1)):  # at the bound, and one float above
+            if claim <= 1.0:
+                assert plausible_links(np.array([0.0, claim]), heard, np.array([c, 0.0]), theta=theta)[2] == rejected

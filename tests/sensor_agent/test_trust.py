@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from sensor_agent.gossip import Links
-from sensor_agent.trust import (SPARSE_HEARING, clipped_beliefs, corroboration_ratio, grounded_claims, rho_star,
-                                second_source_ok, second_sourced_links, sparse_listener)
+from sensor_agent.gossip import PLAUSIBILITY_SLACK, Links
+from sensor_agent.trust import (DETECTION_MEMORY, SPARSE_HEARING, clipped_beliefs, corroboration_ratio, grounded_claims,
+                                near_target, rho_star, second_source_ok, second_sourced_links, sparse_listener)
 
 
 def test_rho_star_is_the_steady_share_of_a_listener():
@@ -153,3 +153,36 @@ def test_sparse_listener_arguments_are_checked():
         sparse_listener(np.array([1.5]), 3)
     with pytest.raises(ValueError, match="heard_total: must be integers >= 0"):
         sparse_listener(np.array([-1]), 3)
+
+
+def test_near_target_is_a_recent_detection_per_channel_or_a_sparse_listener_on_every_channel():
+    epoch = 20
+    heard = np.array([100, 100, 0])  # sensor 2 is a sparse listener
+    last = np.array([[epoch - DETECTION_MEMORY + 1, epoch - DETECTION_MEMORY],
+                     [-DETECTION_MEMORY, epoch],
+                     [-DETECTION_MEMORY, -DETECTION_MEMORY]])
+    got = near_target(epoch, last, heard)
+    assert got.tolist() == [[True, False], [False, True], [True, True]]
+    # One channel (N,) and one sensor's integers, as a node holds them, decide as their column and row do.
+    assert near_target(epoch, last[:, 0], heard).tolist() == got[:, 0].tolist()
+    assert [[bool(near_target(epoch, int(last[i, k]), int(heard[i]))) for k in range(2)] for i in range(3)] \
+        == got.tolist()
+
+
+def test_near_target_arguments_are_checked():
+    with pytest.raises(ValueError, match="epochs: must be an integer >= 1, got 0"):
+        near_target(0, np.zeros(2, dtype=int), np.zeros(2, dtype=int))
+    with pytest.raises(ValueError, match=r"heard_total: expected shape \(2,\), got \(\)"):
+        near_target(3, np.zeros((2, 2), dtype=int), 4)
+
+
+def test_both_trust_bounds_use_the_one_slack():
+    import sensor_agent.trust as trust
+
+    assert not hasattr(trust, "_SLACK") and trust.PLAUSIBILITY_SLACK is PLAUSIBILITY_SLACK
+    # A claim just inside the slack passes the second-source bound; one just outside does not.
+    bound = 0.1 / rho_star(0.1, 4)
+    inside, outside = bound * (1.0 + PLAUSIBILITY_SLACK), bound * (1.0 + 3 * PLAUSIBILITY_SLACK)
+    ok = second_source_ok(np.array([0.1, inside, 0.1, outside]), np.array([0, 0, 1, 1]), np.zeros(2),
+                          np.zeros(2, dtype=bool), theta=0.1, d_bar=4)
+    assert ok.tolist() == [True, True, True, False]

@@ -21,6 +21,7 @@ import yaml
 
 from msgs_json.files import read_yaml
 from robot_navigator.tracking import TRACKING_MODES
+from sensor_agent.agent import channel_count
 from sensor_agent.insider import INSIDER_MODES
 
 from world_sim.sim.rules import Rule, at_least, interval, key, non_negative, one_of, positive
@@ -170,7 +171,7 @@ class Scenario:
     @property
     def channels(self) -> int:
         """K, the number of targets (belief channels)."""
-        return len(self.target_points)
+        return channel_count(self.targets)
 
     @property
     def epoch_duration(self) -> float:

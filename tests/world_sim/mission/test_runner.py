@@ -135,31 +135,15 @@ def test_auto_smoothing_is_reported_per_decision_and_only_when_asked_for():
     assert Scenario().rbf_smoothing == "auto"  # the default
 
 
-@pytest.mark.parametrize("mode", ["ramp", "collude", "constant"])
-def test_each_channel_of_the_robust_swarm_with_insiders_is_the_one_channel_swarm(mode):
-    """K targets, robust, insiders: every rule (second source, rate bound, the insider's claim) applies to each
-    channel's column alone, so channel k is bit for bit the one-target swarm fed that channel's detections."""
-    import dataclasses
-
-    from world_sim.mission.runner import InProcessSwarm
+def test_the_runner_builds_the_swarm_from_the_scenario():
+    from world_sim.mission.runner import swarm_of
     from world_sim.sim.setup import setup_mission
 
-    s = Scenario(n_sensors=60, area_width=220.0, area_height=220.0, seed=2, targets=((170.0, 90.0), (60.0, 170.0)),
-                 robust=True, insiders=3, insider_mode=mode)
-    setup = setup_mission(s)
-    s, world = setup.scenario, setup.world  # d_bar resolved
-    several = InProcessSwarm(s, world)
-    ones = [InProcessSwarm(s.replace(targets=(), target=tuple(t)), world) for t in s.targets]
-    rejected = 0
-    for _ in range(80):
-        e = world.step_epoch()
-        belief, dropped = several.step(e)
-        alone = [one.step(dataclasses.replace(e, detected=e.detected[:, k]))
-                 for k, one in enumerate(ones)]
-        assert np.array_equal(belief, np.column_stack([b for b, _ in alone]))
-        assert dropped == sum(d for _, d in alone)
-        rejected += dropped
-    claims = belief[world.insider_ids]
-    assert rejected > 0 and e.detected.any(axis=0).all(), "both rules and both targets must act"
-    # A ramping claim follows what the insider hears on each channel (constant and collude claim alike on all).
-    assert mode != "ramp" or (claims[:, 0] != claims[:, 1]).any(), "the channels' claims must differ"
+    setup = setup_mission(Scenario(n_sensors=30, robust=True, insiders=2, insider_mode="ramp", theta=0.1,
+                                   targets=((100.0, 100.0), (200.0, 50.0)), gossip="unbiased", weighting="degree"))
+    s, world = setup.scenario, setup.world
+    swarm = swarm_of(s, world)
+    assert (swarm.n_sensors, swarm.theta, swarm.d_bar, swarm.gossip, swarm.weighting, swarm.robust, swarm.channels,
+            swarm.insider_mode, swarm.insider_belief) == (30, 0.1, s.d_bar, "unbiased", "degree", True, 2, "ramp",
+                                                          s.insider_belief)
+    assert swarm.insiders.tolist() == world.insider_ids.tolist() and len(swarm.insiders) == 2
