@@ -19,7 +19,7 @@ def load_bench_rows(path: str | Path, needed: Sequence[str]) -> list[dict[str, A
     """
     path = Path(path)
     if not path.is_file():
-        raise ValueError(f"{path}: missing (docs/RESULTS.md, "What does the ROS transport cost?", gives the bench command)")
+        raise ValueError(f"{path}: missing (docs/RESULTS.md, 'What does the ROS transport cost?', gives the bench command)")
     rows = []
     for number, line in enumerate(path.read_text().splitlines(), start=1):
         if not line.strip():

@@ -47,7 +47,7 @@ def test_the_command_prints_each_row_and_says_what_is_wrong(tmp_path, capsys):
                                        "ratio 1.35\ntree: 2 repetitions, ratio per repetition (mission / floor run "
                                        "back to back) median 1.30, 50.0 % interval 1.25-1.35\n")
     assert main(["--rows", str(tmp_path / "none.jsonl")]) == 2
-    assert capsys.readouterr().err == (f"ratio: {tmp_path / 'none.jsonl'}: missing (docs/RESULTS.md, "What does the ROS transport cost?", gives "
+    assert capsys.readouterr().err == (f"ratio: {tmp_path / 'none.jsonl'}: missing (docs/RESULTS.md, 'What does the ROS transport cost?', gives "
                                        "the bench command)\n")
 
 

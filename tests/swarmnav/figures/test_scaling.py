@@ -51,5 +51,5 @@ def test_the_command_prints_the_series_and_says_what_is_wrong(tmp_path, capsys):
     assert capsys.readouterr().out == "simple: N=150 discovery 2.0 s epoch 0.040 s (load 3.5)\n"
     assert (tmp_path / "f.png").is_file()
     assert main(["--rows", str(tmp_path / "none.jsonl")]) == 2
-    assert capsys.readouterr().err == (f"scaling: {tmp_path / 'none.jsonl'}: missing (docs/RESULTS.md, "What does the ROS transport cost?", gives "
+    assert capsys.readouterr().err == (f"scaling: {tmp_path / 'none.jsonl'}: missing (docs/RESULTS.md, 'What does the ROS transport cost?', gives "
                                        "the bench command)\n")
