@@ -1,5 +1,5 @@
 # Two entry points, each self-installing into ./.venv (again only when a source file changed):
-#   make run   - the main job on the paper's scenario
+#   make run   - the main job: the mission of the paper's §5 as a ROS 2 system, at the defaults
 #   make test  - the whole test suite
 # make install reinstalls whatever changed.
 PYTHON ?= python3.11
@@ -7,7 +7,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 # What the installed package is built from: a change to any of these reinstalls.
-SOURCES := pyproject.toml README.md $(shell find sensor_agent robot_navigator world_sim msgs_json resource -type f \
+SOURCES := pyproject.toml README.md $(shell find swarmnav sensor_agent robot_navigator world_sim msgs_json resource -type f \
              ! -name '*.pyc' ! -path '*/__pycache__/*' 2>/dev/null)
 
 .PHONY: venv install run run-inprocess test bench figures clean
