@@ -11,8 +11,8 @@ import time
 
 import pytest
 
-from tests.world_sim.tools import dask_hosts
-from tests.world_sim.tools.dask_hosts import ROOT
+from tests.swarmnav.tools import dask_hosts
+from tests.swarmnav.tools.dask_hosts import ROOT
 from world_sim.sim.scenario import Scenario
 from swarmnav.tools.netns import NetnsHosts, namespaces_unavailable
 from swarmnav.tools.sweep import sweep_grid
