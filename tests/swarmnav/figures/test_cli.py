@@ -33,9 +33,9 @@ def test_cli_adds_the_figure_options():
 @pytest.mark.parametrize("only, said", [(["fig8_theta"], "wrote 1 figure to "),
                                         (["fig8_theta", "fig6_rrt"], "wrote 2 figures to ")])
 def test_the_count_of_figures_written_is_in_words(only, said, tmp_path, monkeypatch, capsys):
-    from swarmnav.figures import cli
+    from swarmnav.figures import analyses, cli
 
-    monkeypatch.setattr(cli, "make_figures", lambda *a, **k: {"timings": {}})
+    monkeypatch.setattr(analyses, "make_figures", lambda *a, **k: {"timings": {}})  # run_figures imports it when run
     args = build_parser().parse_args(["figures", "--out", str(tmp_path / "f"), "--only", *only])
     assert cli.run_figures(args) == 0
     assert capsys.readouterr().out.startswith(said + str(tmp_path / "f"))
