@@ -41,20 +41,14 @@ import numpy as np
 from swarmnav.cli_common import CliError, StopFlag, add_scenario_arguments, check_output_path, scenario_from_args
 from world_sim.mission.results import atomic_write_text
 from world_sim.sim.scenario import Scenario, ScenarioError, from_mapping, parse_overrides
-from swarmnav.tools.discs import coverage_obstacles, parse_coverage
 # The summary lives in its own module; its functions stay importable from here (they were public here first).
+from swarmnav.tools.sweep_rows import (MOTION_FIELDS, ROW_FIELDS, SWEEP_ONLY, mission_row, mission_scenario,
+                                      motion_sweep)
 from swarmnav.tools.sweep_summary import median_interval, summarise, summary_table, wilson_interval
 
-__all__ = ["parse_params", "grid_points", "sweep_grid", "summarise", "summary_table", "wilson_interval",
+__all__ = ["ROW_FIELDS", "parse_params", "grid_points", "sweep_grid", "summarise", "summary_table", "wilson_interval",
            "median_interval", "DecisionClock",
            "add_sweep_arguments", "run_sweep"]
-
-ROW_FIELDS = ("seed", "success", "reason", "epochs", "first_aware_epoch", "waypoints", "path_length",
-              "straight_line", "path_ratio", "final_distance", "monotone", "messages", "wall_s", "decision_s")
-#: Columns of a sweep over the motion keys (``actuation_noise``, ``odometry_noise``, ``tracking``), after
-#: ROW_FIELDS: mean tracking error (true position vs the plan), final odometry error, obstacle-disc entries.
-MOTION_FIELDS = ("tracking_error", "odometry_error", "collisions")
-MOTION_KEYS = ("actuation_noise", "odometry_noise", "tracking")
 
 
 def parse_params(items: Sequence[str]) -> dict[str, list[str]]:
@@ -80,23 +74,6 @@ def parse_params(items: Sequence[str]) -> dict[str, list[str]]:
     return params
 
 
-#: Parameters of the sweep that are no scenario keys: each value is checked once, and turned into scenario
-#: overrides per mission (scenario, value, seed) -> overrides.
-SWEEP_ONLY: dict[str, tuple[Callable[[str], Any], Callable[[Scenario, Any, int], dict[str, Any]]]] = {
-    "disc_coverage": (parse_coverage, lambda s, c, seed: {"obstacles": coverage_obstacles(s, c, seed)}),
-}
-
-
-def _mission_overrides(values: Mapping[str, str], scenario: Scenario, seed: int) -> dict[str, Any]:
-    """The scenario overrides the sweep-only parameters of a grid point give mission ``seed``."""
-    out: dict[str, Any] = {}
-    for key, value in values.items():
-        if key in SWEEP_ONLY:
-            check, apply = SWEEP_ONLY[key]
-            out.update(apply(scenario, check(value), seed))
-    return out
-
-
 def grid_points(base: Scenario, params: Mapping[str, Sequence[str]]) -> list[tuple[dict[str, str], Scenario]]:
     """Every grid point as (its parameter strings, the validated scenario without seed applied)."""
     keys = list(params)
@@ -120,43 +97,6 @@ def _worker_signals() -> None:
     SIGTERM ends the worker (a forked worker would otherwise inherit the parent's flag-setting handler)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-
-
-def _motion_sweep(keys: Iterable[str]) -> bool:
-    """Whether a grid over ``keys`` varies a motion key (its rows then carry MOTION_FIELDS)."""
-    return any(one.strip() in MOTION_KEYS for k in keys for one in k.split("+"))
-
-
-def _motion_cells(r: Mapping[str, Any], obstacles: Any) -> dict[str, str]:
-    """The MOTION_FIELDS of one mission's results; the paper's exact robot drives its plan exactly."""
-    from world_sim.mission.summary import obstacle_collisions
-
-    hits = r["collisions"] if "collisions" in r else obstacle_collisions(r["trajectory"], obstacles)
-    track = r.get("tracking_error", {"mean": 0.0})["mean"]
-    odo = r.get("odometry_error", {"final": 0.0})["final"]
-    return {"tracking_error": f"{track:.4f}", "odometry_error": f"{odo:.4f}", "collisions": hits["entries"]}
-
-
-def mission_scenario(values: Mapping[str, str], scenario_dict: Mapping[str, Any], seed: int) -> Scenario:
-    """The scenario of mission ``seed`` at a grid point: its seed and its sweep-only parameters applied."""
-    scenario = from_mapping({**scenario_dict, "seed": seed})
-    if any(k in SWEEP_ONLY for k in values):
-        scenario = scenario.replace(**_mission_overrides(values, scenario, seed))
-    return scenario
-
-
-def mission_row(values: Mapping[str, str], seed: int, r: Mapping[str, Any], decision_s: float | None,
-                scenario: Scenario) -> dict[str, Any]:
-    """The CSV row of one mission's results ``r`` (``swarmnav run``'s or ``swarmnav launch``'s)."""
-    return {**values, "seed": seed, "success": int(r["success"]), "reason": r["reason"], "epochs": r["epochs"],
-            "first_aware_epoch": "" if r["first_aware_epoch"] is None else r["first_aware_epoch"],
-            "waypoints": len(r["waypoints"]), "path_length": f"{r['path_length']:.3f}",
-            "straight_line": f"{r['straight_line']:.3f}",
-            "path_ratio": "" if r["path_ratio"] is None else f"{r['path_ratio']:.4f}",
-            "final_distance": f"{r['final_distance']:.3f}", "monotone": int(r["waypoint_beliefs_monotone"]),
-            "messages": r["messages"], "wall_s": f"{r['wall_s']:.3f}",
-            "decision_s": "" if decision_s is None else f"{decision_s:.4f}",
-            **(_motion_cells(r, scenario.obstacles) if _motion_sweep(values) else {})}
 
 
 def _one(args: tuple[dict[str, str], dict[str, Any], int],
@@ -285,7 +225,7 @@ def sweep_grid(base: Scenario, params: Mapping[str, Sequence[str]], *, seeds: It
     points = grid_points(base, params)
     seeds = list(seeds)
     out = Path(out)
-    header = list(params) + list(ROW_FIELDS) + (list(MOTION_FIELDS) if _motion_sweep(params) else [])
+    header = list(params) + list(ROW_FIELDS) + (list(MOTION_FIELDS) if motion_sweep(params) else [])
     fn: Callable[..., dict[str, Any] | None] = _one
     if launch_flags is not None:
         from swarmnav.tools.sweep_ros import TRANSPORT_FIELDS, launch_row

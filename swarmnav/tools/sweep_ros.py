@@ -123,7 +123,7 @@ def launch_row(task: tuple[dict[str, str], dict[str, Any], int], should_stop: Ca
     """
     import yaml
 
-    from swarmnav.tools.sweep import mission_row, mission_scenario
+    from swarmnav.tools.sweep_rows import mission_row, mission_scenario
 
     values, scenario_dict, seed = task
     scenario = mission_scenario(values, scenario_dict, seed)
