@@ -13,13 +13,9 @@ __all__ = ["ROW_FIELDS", "MOTION_FIELDS", "MOTION_KEYS", "SWEEP_ONLY", "mission_
 
 ROW_FIELDS = ("seed", "success", "reason", "epochs", "first_aware_epoch", "waypoints", "path_length",
               "straight_line", "path_ratio", "final_distance", "monotone", "messages", "wall_s", "decision_s")
-
-
 #: Columns of a sweep over the motion keys (``actuation_noise``, ``odometry_noise``, ``tracking``), after
 #: ROW_FIELDS: mean tracking error (true position vs the plan), final odometry error, obstacle-disc entries.
 MOTION_FIELDS = ("tracking_error", "odometry_error", "collisions")
-
-
 MOTION_KEYS = ("actuation_noise", "odometry_noise", "tracking")
 
 
