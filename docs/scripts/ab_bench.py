@@ -62,7 +62,8 @@ MISSIONS_OLD = MISSIONS.replace("world_sim.mission.runner", "world_sim.mission")
 for r in range(rounds):
     for name, tree in (TREES.items() if r % 2 == 0 else reversed(list(TREES.items()))):
         if "bench" in what:
-            out[name]["bench"].append(json.loads(run(tree, ["-c", "from swarmnav.cli import main; main()", "bench", "--json"])))
+            cli = "swarmnav.cli" if os.path.isdir(os.path.join(tree, "swarmnav")) else "world_sim.cli"  # the older layout
+            out[name]["bench"].append(json.loads(run(tree, ["-c", f"from {cli} import main; main()", "bench", "--json"])))
         if "ros" in what:
             out[name]["ros"].append(json.loads(run(tree, ["-m", "world_sim.ros_bench", "--sensors", "150", "--epochs", "40", "--repeat", "2"])))
         if "missions" in what:
