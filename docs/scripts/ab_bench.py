@@ -67,7 +67,8 @@ for r in range(rounds):
         if "ros" in what:
             out[name]["ros"].append(json.loads(run(tree, ["-m", "world_sim.ros_bench", "--sensors", "150", "--epochs", "40", "--repeat", "2"])))
         if "missions" in what:
-            out[name]["missions"].append(json.loads(run(tree, ["-c", MISSIONS_OLD if name == "before" else MISSIONS])))
+            old = not os.path.exists(os.path.join(tree, "world_sim", "mission", "runner.py"))  # the layout before runner.py
+            out[name]["missions"].append(json.loads(run(tree, ["-c", MISSIONS_OLD if old else MISSIONS])))
         print(f"round {r} {name} done", file=sys.stderr, flush=True)
 json.dump(out, open("ab.json", "w"), indent=1)
 print("raw figures in ab.json", file=sys.stderr)
