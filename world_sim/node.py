@@ -48,8 +48,8 @@ class WorldSimNode(Node):
     Parameters
     ----------
     core : MissionCore
-        Fresh (not started); built from :func:`world_sim.sim.setup.setup_mission` with
-        ``count_implausible=False`` (the sensors count what they drop; a launcher sums their reports).
+        Fresh (not started): ``MissionCore.from_setup(setup, count_implausible=False)`` (the sensors count
+        what they drop; a launcher sums their reports).
     trace, progress, observers : optional
         trace.jsonl; ``progress(dict)`` each epoch; ``see(action)`` each core action, ``close(results)`` at the end.
     context, node_name, parameter_services
@@ -366,8 +366,7 @@ def _node_from_parameters() -> WorldSimNode:
         loader.destroy_node()
     setup = setup_mission(scenario)
     s = setup.scenario
-    core = MissionCore(scenario=s, world=setup.world, **setup.streams.core_streams(),
-                       d_bar_stats=setup.d_bar_stats, count_implausible=False)
+    core = MissionCore.from_setup(setup, count_implausible=False)
     node = WorldSimNode(core=core, trace=TraceWriter(trace_path, s.to_dict()) if trace_path else None)
     node.declare_parameter("out", out_path)
     node.declare_parameter("trace", trace_path)

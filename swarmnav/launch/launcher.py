@@ -392,8 +392,7 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
             recorder = BagRecorder(bag, s)
         pool.start()
         rclpy.init(context=ctx, domain_id=domain, args=[], signal_handler_options=SignalHandlerOptions.NO)
-        core = MissionCore(scenario=s, world=setup.world, **setup.streams.core_streams(),
-                           d_bar_stats=setup.d_bar_stats, count_implausible=False)
+        core = MissionCore.from_setup(setup, count_implausible=False)
         node = WorldSimNode(core=core, lockstep=options.lockstep, trace=trace_writer, progress=show, context=ctx,
                             observers=observers + ((recorder,) if recorder is not None else ()),
                             epoch_rate_hz=options.epoch_rate_hz,

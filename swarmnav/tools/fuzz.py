@@ -225,8 +225,7 @@ def _world_targets(rig: PrivateRos, key: SwarmKey | None) -> list[_Target]:
                         plan_iterations=500, d_bar=6, robot_range=100.0, seed=3)
     setup = setup_mission(scenario)
     s = setup.scenario
-    core = MissionCore(scenario=s, world=setup.world, **setup.streams.core_streams(),
-                       d_bar_stats=setup.d_bar_stats, count_implausible=False)
+    core = MissionCore.from_setup(setup, count_implausible=False)
     node = rig.add(WorldSimNode(core=core, context=rig.context, parameter_services=False, key=key))
     rig.add(RobotNavigatorNode(navigator=Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed),
                                context=rig.context, parameter_services=False, key=key))

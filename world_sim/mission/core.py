@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Union
+from typing import TYPE_CHECKING, Any, Union
 
 import numpy as np
 
@@ -40,6 +40,9 @@ from world_sim.sim.ranging import Heard, hear_sensors
 from world_sim.sim.robot import Leg, Motion, drive
 from world_sim.sim.scenario import Scenario
 from world_sim.sim.world import Epoch, World
+
+if TYPE_CHECKING:
+    from world_sim.sim.setup import MissionSetup
 
 __all__ = ["MissionCore", "MissionStateError", "AskNavigator", "Decided", "NextEpoch", "Deliver", "EpochRecord",
            "Finish", "Action"]
@@ -242,6 +245,22 @@ class MissionCore:
         self._leg_epoch = 0
         self._open: Epoch | None = None
         self._broken_off = False  # interrupted with an epoch open
+
+    @classmethod
+    def from_setup(cls, setup: MissionSetup, *, count_implausible: bool = True) -> MissionCore:
+        """The core of the mission ``setup`` describes: its resolved scenario, its fresh world, its random
+        streams and d_bar's statistics (:func:`world_sim.sim.setup.setup_mission`).
+
+        Parameters
+        ----------
+        setup : MissionSetup
+            Fresh: its world not stepped yet.
+        count_implausible : bool
+            True where the driver's swarm reports what it drops to :meth:`epoch_closed` (the in-process
+            swarm); False where the sensors count it themselves (the world node; a launcher sums their reports).
+        """
+        return cls(scenario=setup.scenario, world=setup.world, **setup.streams.core_streams(),
+                   d_bar_stats=setup.d_bar_stats, count_implausible=count_implausible)
 
     # ------------------------------------------------------------------ queries
     @property

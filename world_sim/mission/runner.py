@@ -155,7 +155,7 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None, bag_path: 
     t0 = time.perf_counter()
     setup = setup_mission(scenario)
     s, world = setup.scenario, setup.world
-    core = MissionCore(scenario=s, world=world, **setup.streams.core_streams(), d_bar_stats=setup.d_bar_stats)
+    core = MissionCore.from_setup(setup)
     navigator = Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed, planner=planner)
     swarm = InProcessSwarm(s, world)
     observers = list(observers)

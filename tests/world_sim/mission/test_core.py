@@ -294,3 +294,23 @@ def test_interrupted_with_an_epoch_open_counts_only_the_closed_epochs():
     core.open_epoch()  # the fourth epoch opens, and the mission is interrupted before it closes
     assert core.interrupt() == [Finish(success=False, reason="interrupted")]
     assert core.results(wall_s=0.0)["epochs"] == closed == 3
+
+
+@pytest.mark.parametrize("count", [True, False])
+def test_from_setup_takes_the_setups_world_streams_and_d_bar_statistics(count):
+    setup = setup_mission(SMALL.replace(d_bar=None, odometry_noise=0.1, actuation_noise=0.1))
+    core = MissionCore.from_setup(setup, count_implausible=count)
+    assert core.scenario is setup.scenario and core.world is setup.world and core.scenario.d_bar is not None
+    _drive(core, lambda a: {"waypoint": [a.pose[0] + 5, a.pose[1] + 5], "controls": _straight()},
+           beliefs=np.full(30, 0.5))
+    r = core.results(wall_s=0.0)
+    assert r["d_bar_estimate"] == setup.d_bar_stats and r["d_bar_estimate"]["estimated"] is True
+    assert r["implausible_rejected"] == (0 if count else None)
+    assert r["odometry_error"]["final"] > 0  # the odometry stream came along
+
+
+def test_from_setup_refuses_a_setup_already_stepped():
+    setup = setup_mission(SMALL)
+    setup.world.step_epoch()
+    with pytest.raises(ValueError, match="^world: expected a fresh World"):
+        MissionCore.from_setup(setup)
