@@ -26,7 +26,7 @@ from msgs_json.cdr import to_cdr
 from msgs_json.ros import (AUTO_KEY, LATCHED_QOS, check_misspelled_parameters, declare_checked, resolve_key,
                            run_node)
 from msgs_json.wire import Wire
-from world_sim.mission.core import AskNavigator, EpochRecord, Finish, MissionCore, NextEpoch
+from world_sim.mission.core import AskNavigator, EpochRecord, Finish, MissionCore, NextEpoch, Phase
 from world_sim.mission.results import TraceWriter, write_results
 from world_sim.ros.ledger import TxLedger
 from world_sim.ros.live_graph import LiveGraphView
@@ -67,7 +67,7 @@ class WorldSimNode(Node):
                  key: SwarmKey | str | None = AUTO_KEY, **options: Any) -> None:
         if not isinstance(core, MissionCore):
             raise ValueError(f"core: expected a MissionCore, got {type(core).__name__}")
-        if core.phase != "ready":
+        if core.phase != Phase.READY:
             raise ValueError(f"core: expected a mission not started, got one {core.phase}")
         defaults = WorldNodeOptions(**options)
         super().__init__(node_name, context=context, start_parameter_services=parameter_services)
@@ -156,7 +156,7 @@ class WorldSimNode(Node):
             return "done"
         if not self._started:
             return "discovery"
-        return "deciding" if self.core.phase == "deciding" else "advancing"
+        return "deciding" if self.core.phase == Phase.DECIDING else "advancing"
 
     # ------------------------------------------------------------------ discovery
     def _check_discovery(self) -> None:

@@ -27,6 +27,7 @@ event                                  actions
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Union
@@ -44,7 +45,7 @@ from world_sim.sim.world import Epoch, World
 if TYPE_CHECKING:
     from world_sim.sim.setup import MissionSetup
 
-__all__ = ["MissionCore", "MissionStateError", "AskNavigator", "Decided", "NextEpoch", "Deliver", "EpochRecord",
+__all__ = ["MissionCore", "Phase", "MissionStateError", "AskNavigator", "Decided", "NextEpoch", "Deliver", "EpochRecord",
            "Finish", "Action"]
 
 Pose = tuple[float, float, float]
@@ -170,7 +171,22 @@ class Finish:
 
 Action = Union[AskNavigator, Decided, NextEpoch, Deliver, EpochRecord, Finish]
 
-_READY, _DECIDING, _ADVANCING, _OPEN, _DONE = "ready", "deciding", "advancing", "open", "done"
+class Phase(enum.StrEnum):
+    """Where a mission is between two events (:attr:`MissionCore.phase`), and which event it takes next.
+
+    A :class:`enum.StrEnum`: each phase is also its word, the one the core's errors name.
+    """
+
+    READY = "ready"
+    """Built, not started: :meth:`MissionCore.start` next."""
+    DECIDING = "deciding"
+    """An :class:`AskNavigator` is out: :meth:`MissionCore.decided` next."""
+    ADVANCING = "advancing"
+    """A :class:`NextEpoch` is out: :meth:`MissionCore.open_epoch` next."""
+    OPEN = "open"
+    """An epoch is open (its :class:`Deliver` out): :meth:`MissionCore.epoch_closed` next."""
+    DONE = "done"
+    """Finished (a :class:`Finish` out): :meth:`MissionCore.results`."""
 
 
 class MissionCore:
@@ -239,7 +255,8 @@ class MissionCore:
         self.dead = np.zeros(s.n_sensors, dtype=bool)
         #: One entry per :meth:`sensors_dead` that marked someone: epoch, ids, reason.
         self.dead_log: list[dict[str, Any]] = []
-        self.phase = _READY
+        #: Which event the mission takes next.
+        self.phase = Phase.READY
         self._epochs_left = 0
         self._leg: tuple[np.ndarray, Leg] | None = None
         self._leg_epoch = 0
@@ -265,7 +282,7 @@ class MissionCore:
     # ------------------------------------------------------------------ queries
     @property
     def finished(self) -> bool:
-        return self.phase == _DONE
+        return self.phase == Phase.DONE
 
     @property
     def epoch(self) -> int:
@@ -289,7 +306,7 @@ class MissionCore:
     # ------------------------------------------------------------------ events
     def start(self, beliefs: np.ndarray) -> list[Action]:
         """The swarm is up with beliefs nu_0, shape (N,) (0, or an insider's claim)."""
-        self._expect(_READY, "start")
+        self._expect(Phase.READY, "start")
         self.belief = self._beliefs(beliefs)
         if self.book is not None:
             self._visit_at_start()
@@ -320,7 +337,7 @@ class MissionCore:
         channel : int, optional
             With several targets: the channel the navigator worked on (for the record only).
         """
-        self._expect(_DECIDING, "decided")
+        self._expect(Phase.DECIDING, "decided")
         if waypoint is None:
             self.out["waiting_epochs"] += 1
             self._leg = None
@@ -352,8 +369,8 @@ class MissionCore:
 
     def open_epoch(self) -> Deliver:
         """Step the world one epoch (after a :class:`NextEpoch`)."""
-        self._expect(_ADVANCING, "open_epoch")
-        self.phase = _OPEN
+        self._expect(Phase.ADVANCING, "open_epoch")
+        self.phase = Phase.OPEN
         self._open = self.world.step_epoch()
         return Deliver(self._open)
 
@@ -363,7 +380,7 @@ class MissionCore:
         ``rejected`` counts the beliefs the sensors dropped as implausible this epoch (``robust``).
         The core keeps ``beliefs`` as its own: do not change the array afterwards.
         """
-        self._expect(_OPEN, "epoch_closed")
+        self._expect(Phase.OPEN, "epoch_closed")
         e, self._open = self._open, None
         self.belief = self._beliefs(beliefs)
         out = self.out
@@ -379,7 +396,7 @@ class MissionCore:
         if self._leg is not None:
             self._leg_epoch += 1
         if self._epochs_left > 0:
-            self.phase = _ADVANCING
+            self.phase = Phase.ADVANCING
             return [record, NextEpoch(first=False)]
         if self._leg is not None:
             controls, leg = self._leg
@@ -448,7 +465,7 @@ class MissionCore:
         heard = hear_sensors(self.world.positions, self.belief, self.world.alive, self.pose,
                              robot_range=s.robot_range, noise=s.loc_noise, rng=self._ranging,
                              blockers=self.world.discs)
-        self.phase = _DECIDING
+        self.phase = Phase.DECIDING
         unvisited = self.book.unvisited if self.channels > 1 else None
         cov = None if self._motion.ideal else self.odometry_cov.copy()
         return AskNavigator(epoch=self.world.epoch, pose=self.odometry_pose, heard=heard, unvisited=unvisited,
@@ -497,7 +514,7 @@ class MissionCore:
 
     def _advance(self, epochs: int) -> list[Action]:
         self._epochs_left = epochs
-        self.phase = _ADVANCING
+        self.phase = Phase.ADVANCING
         return [NextEpoch(first=True)]
 
     def _pose_along_leg(self) -> Pose:
@@ -509,7 +526,7 @@ class MissionCore:
         return tuple(float(v) for v in leg.trajectory[idx])
 
     def _finish(self) -> Finish:
-        self.phase = _DONE
+        self.phase = Phase.DONE
         return Finish(success=bool(self.out["success"]), reason=str(self.out["reason"]))
 
     def _beliefs(self, beliefs: np.ndarray) -> np.ndarray:
@@ -519,6 +536,6 @@ class MissionCore:
             raise ValueError(f"beliefs: expected shape ({shape}), got {b.shape}")
         return b
 
-    def _expect(self, phase: str, event: str) -> None:
+    def _expect(self, phase: Phase, event: str) -> None:
         if self.phase != phase:
             raise MissionStateError(f"{event}: not expected while the mission is {self.phase}")

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from world_sim.mission.core import (AskNavigator, Decided, Deliver, EpochRecord, Finish, MissionCore,
-                                    MissionStateError, NextEpoch)
+                                    MissionStateError, NextEpoch, Phase)
 from world_sim.sim.scenario import Scenario
 from world_sim.sim.setup import setup_mission
 
@@ -314,3 +314,29 @@ def test_from_setup_refuses_a_setup_already_stepped():
     setup.world.step_epoch()
     with pytest.raises(ValueError, match="^world: expected a fresh World"):
         MissionCore.from_setup(setup)
+
+
+def test_the_phase_follows_the_events_and_names_itself_in_the_errors():
+    core = _core()
+    assert core.phase is Phase.READY
+    phases = []
+    pending = list(core.start(np.full(30, 0.5)))
+    phases.append(core.phase)
+    while pending:
+        a = pending.pop(0)
+        if isinstance(a, AskNavigator):
+            assert core.phase is Phase.DECIDING
+            pending.extend(core.decided(waypoint=[a.pose[0] + 5, a.pose[1] + 5], controls=_straight()))
+        elif isinstance(a, NextEpoch):
+            assert core.phase is Phase.ADVANCING
+            core.open_epoch()
+            assert core.phase is Phase.OPEN
+            pending.extend(core.epoch_closed(np.full(30, 0.5)))
+        phases.append(core.phase)
+    assert core.phase is Phase.DONE and core.finished
+    assert set(phases) == {Phase.DECIDING, Phase.ADVANCING, Phase.DONE}
+    with pytest.raises(MissionStateError, match="^open_epoch: not expected while the mission is done$"):
+        core.open_epoch()
+    fresh = _core()
+    with pytest.raises(MissionStateError, match="^results: the mission is still ready$"):
+        fresh.results(wall_s=0.0)
