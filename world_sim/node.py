@@ -28,6 +28,7 @@ from msgs_json.ros import (AUTO_KEY, LATCHED_QOS, check_misspelled_parameters, d
 from msgs_json.wire import Wire
 from world_sim.mission.core import AskNavigator, EpochRecord, Finish, MissionCore, NextEpoch, Phase
 from world_sim.mission.results import TraceWriter, write_results
+from world_sim.mission.summary import results_document
 from world_sim.ros.ledger import TxLedger
 from world_sim.ros.live_graph import LiveGraphView
 from world_sim.ros.navigator_io import NavigatorLink, decision_of
@@ -316,9 +317,9 @@ class WorldSimNode(Node):
         self.sensors.cancel()
         if self.trace is not None:
             self.trace.close()
-        out = self.core.results(wall_s=time.perf_counter() - (self._mission_t0 or time.perf_counter()))
-        out["transport"] = self._transport_report()
-        out["security"] = {"world": self.wire.report()}
+        wall_s = time.perf_counter() - (self._mission_t0 or time.perf_counter())
+        out = results_document(self.core.results(wall_s=wall_s), transport=self._transport_report(),
+                               security={"world": self.wire.report()})
         self.results = out
         for observer in self.observers:
             observer.close(out)

@@ -266,6 +266,7 @@ def _launch_in_domain(setup: Any, options: LaunchOptions, domain: int, *, discov
                       observers: Sequence[Any]) -> dict:
     """:func:`launch` once its domain is chosen (and leased): the nodes, their run and the results."""
     from world_sim.mission.results import write_results
+    from world_sim.mission.summary import results_document
 
     s = setup.scenario
     source = options.resolved_domain_source
@@ -303,22 +304,22 @@ def _launch_in_domain(setup: Any, options: LaunchOptions, domain: int, *, discov
         if server is not None:
             server.stop()
 
-    results = node.results
+    mission = node.results
     # run_mission counts the links plausible_links drops; here each sensor counted its own. A worker that
     # could not report, or was restarted (its report is of the last start only), leaves the sum unknown;
     # remote workers report on their own hosts (swarmnav worker prints it).
     complete = worker_stats["complete"] and not pool.restarted and options.workers == "local"
-    results["implausible_rejected"] = worker_stats["implausible_rejected"] if complete else None
-    _add_security(results, nav=nav, worker_stats=worker_stats, files=files)
-    results["launch"] = {
+    mission = {**mission, "implausible_rejected": worker_stats["implausible_rejected"] if complete else None}
+    security = _security(mission.get("security", {}), nav=nav, worker_stats=worker_stats, files=files)
+    results = results_document(mission, security=security, launch={
         "processes": len(workers), "domain_id": domain, "domain_source": source, "sensor_hosts": options.workers,
         "discovery": discovery.to_dict(), "discovery_server": None if server is None else server.address,
         "lockstep": bool(options.lockstep), "dds_profile": profile, "detect_in_rx": options.detect_in_rx,
         "workers": pool.report(), "failures": pool.failed, "worker_loss": options.worker_loss,
         "failure_mode": options.failures, "crashed": format_ids(crashing) if crashing else "",
         "total_s": time.perf_counter() - t0,
-        "epoch_s": results["wall_s"] / results["epochs"] if results["epochs"] else None,
-    }
+        "epoch_s": mission["wall_s"] / mission["epochs"] if mission["epochs"] else None,
+    })
     if results["reason"].startswith("discovery timeout"):
         stream.write(f"swarmnav launch: {results['reason']}\n")
     if out:
@@ -444,16 +445,17 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
     return node, nav, worker_stats
 
 
-def _add_security(results: dict[str, Any], *, nav: Any, worker_stats: dict[str, Any], files: _RunFiles) -> None:
-    """results.json's ``security``: the world's block (there already), the navigator's, the sensors', their sum."""
+def _security(world: dict[str, Any], *, nav: Any, worker_stats: dict[str, Any], files: _RunFiles) -> dict[str, Any]:
+    """results.json's ``security``: the world node's block (``world``), the navigator's, the sensors', their sum."""
     from msgs_json.wire import add_counters  # start-up speed: the wire pulls in the msgs_json package
 
-    sec = results.setdefault("security", {})
+    sec = dict(world)
     sec["navigator"] = nav.wire.report() if nav is not None else None
     sec["sensors"] = worker_stats
     sec["total"] = add_counters(*(b for b in (sec.get("world"), sec["navigator"], worker_stats) if b))
     sec["auth"] = files.key is not None
     sec["key"] = {"source": files.key_source, "fingerprint": None if files.key is None else files.key.fingerprint}
+    return sec
 
 
 def _draw(results: dict[str, Any], figure: str, *, positions: Any, beliefs: Any) -> None:

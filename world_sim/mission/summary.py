@@ -18,8 +18,11 @@ from world_sim.sim.robot import Leg
 from world_sim.sim.scenario import Scenario
 from world_sim.sim.world import World
 
-__all__ = ["new_results", "record_decision", "record_leg", "path_metrics", "finish_results", "executed_controls",
-           "new_motion_results", "record_motion", "motion_metrics", "obstacle_collisions"]
+__all__ = ["new_results", "record_decision", "record_leg", "path_metrics", "finish_results", "results_document",
+           "executed_controls", "new_motion_results", "record_motion", "motion_metrics", "obstacle_collisions"]
+
+#: The blocks a mission's carriers add to results.json after the mission's own fields, in this order.
+RESULT_BLOCKS = ("transport", "security", "launch")
 
 
 def new_results(pose: tuple[float, float, float]) -> dict[str, Any]:
@@ -109,6 +112,36 @@ def finish_results(out: dict[str, Any], *, scenario: Scenario, world: World, pos
         out.update(motion_metrics(out, s.obstacles))
     out["wall_s"] = float(wall_s)
     out["scenario"] = s.to_dict()
+    return out
+
+
+def results_document(mission: Mapping[str, Any], *, transport: Mapping[str, Any] | None = None,
+                     security: Mapping[str, Any] | None = None,
+                     launch: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """results.json's content: the mission's own fields, then the blocks of whoever carried it.
+
+    Parameters
+    ----------
+    mission : mapping
+        The mission's results (:meth:`world_sim.mission.core.MissionCore.results`), or a document this
+        function returned: a block given again keeps its place and takes the new content.
+    transport : mapping, optional
+        The world node's: how the epochs travelled over DDS (``swarmnav run`` has none).
+    security : mapping, optional
+        The signatures checked and what was dropped: the world node's ``world``; a launcher adds the
+        navigator's, the sensors', their total and the key.
+    launch : mapping, optional
+        A launcher's: its processes, domain, discovery and workers.
+
+    Returns
+    -------
+    dict
+        A new dict (``mission`` is not changed); the blocks given follow :data:`RESULT_BLOCKS`' order.
+    """
+    out = dict(mission)
+    for key, block in zip(RESULT_BLOCKS, (transport, security, launch)):
+        if block is not None:
+            out[key] = dict(block)
     return out
 
 
