@@ -27,6 +27,7 @@ from msgs_json.ros import (AUTO_KEY, LATCHED_QOS, check_misspelled_parameters, d
                            run_node)
 from msgs_json.wire import Wire
 from world_sim.mission.core import AskNavigator, EpochRecord, Finish, MissionCore, NextEpoch, Phase
+from world_sim.mission.outputs import MissionOutputs
 from world_sim.mission.results import TraceWriter, write_results
 from world_sim.mission.summary import results_document
 from world_sim.ros.ledger import TxLedger
@@ -52,6 +53,7 @@ class WorldSimNode(Node):
         Fresh (not started): ``MissionCore.from_setup(setup, count_implausible=False)`` (the sensors count
         what they drop; a launcher sums their reports).
     trace, progress, observers : optional
+        The mission's outputs (:class:`~world_sim.mission.outputs.MissionOutputs`, as for ``run_mission``):
         trace.jsonl; ``progress(dict)`` each epoch; ``see(action)`` each core action, ``close(results)`` at the end.
     context, node_name, parameter_services
         As for :class:`rclpy.node.Node`.
@@ -75,8 +77,7 @@ class WorldSimNode(Node):
         self.core = core
         s = core.scenario
         # The bag's swarm cloud and plan on the live graph (world/swarm, world/plan), an observer like the bag.
-        self.trace, self.observers = trace, (*observers, LiveGraphView(self, s))
-        self.progress = progress
+        self.outputs = MissionOutputs(trace=trace, progress=progress, observers=(*observers, LiveGraphView(self, s)))
         self.options = o = declare_world_parameters(self, s, defaults)
         self.lockstep, self.latency = o.lockstep, o.latency
         self._dead_after_auto = o.dead_after == AUTO
@@ -151,6 +152,11 @@ class WorldSimNode(Node):
         return self.core.dead
 
     @property
+    def observers(self) -> tuple:
+        """The mission's observers (:attr:`outputs`), the live graph's view last."""
+        return self.outputs.observers
+
+    @property
     def phase(self) -> str:
         """discovery, deciding, advancing or done."""
         if self.core.finished:
@@ -212,10 +218,9 @@ class WorldSimNode(Node):
     # ------------------------------------------------------------------ the core's actions
     def _do(self, actions: list) -> None:
         for action in actions:
-            for observer in self.observers:
-                observer.see(action)
+            self.outputs.see(action)
             if isinstance(action, EpochRecord):
-                self._record(action)
+                self.watched.epoch(action)
             elif isinstance(action, NextEpoch):
                 self._open_epoch(first=action.first)
             elif isinstance(action, AskNavigator):
@@ -251,13 +256,6 @@ class WorldSimNode(Node):
         self._open = None
         self.epoch_wall.append(time.perf_counter() - self._opened_first)
         self._do(self.core.epoch_closed(self.ledger.close()))
-
-    def _record(self, rec: EpochRecord) -> None:
-        if self.trace is not None:
-            self.trace.epoch(**rec.trace_fields())
-        if self.progress is not None:
-            self.progress(rec.progress)
-        self.watched.epoch(rec)
 
     # ------------------------------------------------------------------ supervision
     def _resend(self) -> None:
@@ -315,14 +313,11 @@ class WorldSimNode(Node):
                 self.destroy_timer(timer)
         self._tick_timer = self._resend_timer = None
         self.sensors.cancel()
-        if self.trace is not None:
-            self.trace.close()
         wall_s = time.perf_counter() - (self._mission_t0 or time.perf_counter())
         out = results_document(self.core.results(wall_s=wall_s), transport=self._transport_report(),
                                security={"world": self.wire.report()})
         self.results = out
-        for observer in self.observers:
-            observer.close(out)
+        self.outputs.close(out)
         if self.context.ok():  # else shut down under us (Ctrl-C in ros2 run): nobody to tell
             self._announce_end(out)
         if not self.done.done():

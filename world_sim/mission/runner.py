@@ -20,6 +20,7 @@ from sensor_agent.gossip import Links, gossip_step, plausible_links
 from sensor_agent.insider import initial_claim, insider_claim
 from sensor_agent.trust import DETECTION_MEMORY, second_sourced_links, sparse_listener
 from world_sim.mission.core import AskNavigator, EpochRecord, MissionCore, NextEpoch
+from world_sim.mission.outputs import MissionOutputs
 from world_sim.mission.results import TraceWriter
 from world_sim.sim.scenario import Scenario
 from world_sim.sim.setup import setup_mission
@@ -163,7 +164,8 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None, bag_path: 
         from world_sim.record.bag import BagRecorder  # here: rosbags loads only for a bag
 
         observers.append(BagRecorder(bag_path, s))
-    trace = TraceWriter(trace_path, s.to_dict()) if trace_path else None
+    outputs = MissionOutputs(trace=TraceWriter(trace_path, s.to_dict()) if trace_path else None, progress=progress,
+                             observers=observers)
     decisions: list[dict] = []
     beliefs_log: list[np.ndarray] = []
     out: dict[str, Any] | None = None
@@ -171,8 +173,7 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None, bag_path: 
         actions = deque(core.start(swarm.belief))
         while actions:
             action = actions.popleft()
-            for observer in observers:
-                observer.see(action)
+            outputs.see(action)
             if isinstance(action, AskNavigator):
                 heard = action.heard
                 decision = navigator.decide(action.pose, heard.rel, heard.beliefs, epoch=action.epoch,
@@ -193,19 +194,11 @@ def run_mission(scenario: Scenario, *, trace_path: str | None = None, bag_path: 
                     continue
                 belief, rejected = swarm.step(core.open_epoch().epoch)
                 actions.extend(core.epoch_closed(belief, rejected=rejected))
-            elif isinstance(action, EpochRecord):
-                if keep_decisions:
-                    beliefs_log.append(action.belief.copy())
-                if trace is not None:
-                    trace.epoch(**action.trace_fields())
-                if progress is not None:
-                    progress(action.progress)
+            elif isinstance(action, EpochRecord) and keep_decisions:
+                beliefs_log.append(action.belief.copy())
         out = core.results(wall_s=time.perf_counter() - t0)
     finally:
-        if trace is not None:
-            trace.close()
-        for observer in observers:
-            observer.close(out)
+        outputs.close(out)
     if keep_decisions:
         out["_decisions"] = decisions
         out["_beliefs"] = beliefs_log
