@@ -1,13 +1,19 @@
 """The mission's rules as a sans-I/O state machine: events in, actions out.
 
-:class:`MissionCore` owns everything the mission decides -- when the robot asks the navigator, how a
-decision becomes a leg of epochs, when an epoch opens and closes, when the mission ends and why, and
-what results.json and the trace hold -- and does no I/O: no clock, no sockets, no rclpy, no files. Its
-drivers own those. :func:`world_sim.mission.runner.run_mission` drives it in a plain loop with the
-vectorised gossip; :class:`world_sim.node.WorldSimNode` drives it from DDS callbacks and timers. Both
-feed it the same events in the same order for the same seed, so ``launch --lockstep`` equals ``run``
-by construction. The shape follows h11 (an HTTP/1.1 state machine driven by whoever owns the socket);
-``docs/DESIGN.md`` ("The mission core") has the event/action table.
+:class:`MissionCore` owns the mission's rules -- when the robot asks the navigator, how a decision becomes a
+leg of epochs, whether another epoch follows, when the mission ends and why, and the mission's own fields of
+results.json and the trace -- and does no I/O: no clock, no sockets, no rclpy, no files. Its drivers own
+those, and with them what needs a clock or a transport to decide: when an open epoch may close
+(:meth:`~MissionCore.epoch_closed`: the in-process swarm after its gossip step; the world node once every live
+sensor's tx is in under lockstep, else at its wall-clock tick), which sensors are dead
+(:meth:`~MissionCore.sensors_dead`) and when to give up (:meth:`~MissionCore.interrupt`). results.json's other
+blocks (transport, security, launch) are their carriers' (:func:`world_sim.mission.summary.results_document`).
+Build one with :meth:`MissionCore.from_setup`; :class:`Phase` says which event it takes next.
+:func:`world_sim.mission.runner.run_mission` drives it in a plain loop with the vectorised gossip;
+:class:`world_sim.node.WorldSimNode` drives it from DDS callbacks and timers. Both feed it the same events in
+the same order for the same seed, so ``launch --lockstep`` equals ``run`` by construction. The shape follows
+h11 (an HTTP/1.1 state machine driven by whoever owns the socket); ``docs/DESIGN.md`` ("The mission core") has
+the event/action table.
 
 Events (methods) and the actions they return:
 
@@ -45,8 +51,8 @@ from world_sim.sim.world import Epoch, World
 if TYPE_CHECKING:
     from world_sim.sim.setup import MissionSetup
 
-__all__ = ["MissionCore", "Phase", "MissionStateError", "AskNavigator", "Decided", "NextEpoch", "Deliver", "EpochRecord",
-           "Finish", "Action"]
+__all__ = ["MissionCore", "Phase", "MissionStateError", "AskNavigator", "Decided", "NextEpoch", "Deliver",
+           "EpochRecord", "Finish", "Action"]
 
 Pose = tuple[float, float, float]
 
@@ -305,7 +311,7 @@ class MissionCore:
 
     # ------------------------------------------------------------------ events
     def start(self, beliefs: np.ndarray) -> list[Action]:
-        """The swarm is up with beliefs nu_0, shape (N,) (0, or an insider's claim)."""
+        """The swarm is up with beliefs nu_0 (0, or an insider's claim), shape (N,), or (N, K) with K targets."""
         self._expect(Phase.READY, "start")
         self.belief = self._beliefs(beliefs)
         if self.book is not None:
@@ -375,7 +381,7 @@ class MissionCore:
         return Deliver(self._open)
 
     def epoch_closed(self, beliefs: np.ndarray, *, rejected: int | None = None) -> list[Action]:
-        """The open epoch's gossip is done: every sensor's belief after it, shape (N,).
+        """The open epoch's gossip is done: every sensor's belief after it, shape (N,), or (N, K) with K targets.
 
         ``rejected`` counts the beliefs the sensors dropped as implausible this epoch (``robust``).
         The core keeps ``beliefs`` as its own: do not change the array afterwards.

@@ -1,8 +1,10 @@
-"""The results of a mission, assembled the same way by the in-process runner and the ROS world node.
+"""results.json: the mission's own fields, kept by the mission core, and the document assembled whole.
 
-Both drive the same loop (decision point, leg of epochs, decision point, ...); these functions are the
-bookkeeping of that loop, so ``swarmnav run`` and ``swarmnav launch --lockstep`` write results.json
-from one piece of code and can only differ if the missions themselves differ.
+:class:`world_sim.mission.core.MissionCore` keeps its results with these functions (the dict started, each
+decision, each leg and its motion, the summary at the end), so ``swarmnav run`` and ``swarmnav launch
+--lockstep`` write those fields from one piece of code and can only differ if the missions themselves
+differ. :func:`results_document` then puts the mission's fields and the blocks of whoever carried it
+(the world node's transport and security, a launcher's security and launch) into one dict, in one order.
 
 Nothing here imports rclpy.
 """
