@@ -1,13 +1,19 @@
 """The mission's rules as a sans-I/O state machine: events in, actions out.
 
-:class:`MissionCore` owns everything the mission decides -- when the robot asks the navigator, how a
-decision becomes a leg of epochs, when an epoch opens and closes, when the mission ends and why, and
-what results.json and the trace hold -- and does no I/O: no clock, no sockets, no rclpy, no files. Its
-drivers own those. :func:`world_sim.mission.runner.run_mission` drives it in a plain loop with the
-vectorised gossip; :class:`world_sim.node.WorldSimNode` drives it from DDS callbacks and timers. Both
-feed it the same events in the same order for the same seed, so ``launch --lockstep`` equals ``run``
-by construction. The shape follows h11 (an HTTP/1.1 state machine driven by whoever owns the socket);
-``docs/DESIGN.md`` ("The mission core") has the event/action table.
+:class:`MissionCore` owns the mission's rules -- when the robot asks the navigator, how a decision becomes a
+leg of epochs, whether another epoch follows, when the mission ends and why, and the mission's own fields of
+results.json and the trace -- and does no I/O: no clock, no sockets, no rclpy, no files. Its drivers own
+those, and with them what needs a clock or a transport to decide: when an open epoch may close
+(:meth:`~MissionCore.epoch_closed`: the in-process swarm after its gossip step; the world node once every live
+sensor's tx is in under lockstep, else at its wall-clock tick), which sensors are dead
+(:meth:`~MissionCore.sensors_dead`) and when to give up (:meth:`~MissionCore.interrupt`). results.json's other
+blocks (transport, security, launch) are their carriers' (:func:`world_sim.mission.summary.results_document`).
+Build one with :meth:`MissionCore.from_setup`; :class:`Phase` says which event it takes next.
+:func:`world_sim.mission.runner.run_mission` drives it in a plain loop with the vectorised gossip;
+:class:`world_sim.node.WorldSimNode` drives it from DDS callbacks and timers. Both feed it the same events in
+the same order for the same seed, so ``launch --lockstep`` equals ``run`` by construction. The shape follows
+h11 (an HTTP/1.1 state machine driven by whoever owns the socket); ``docs/DESIGN.md`` ("The mission core") has
+the event/action table.
 
 Events (methods) and the actions they return:
 
@@ -27,9 +33,10 @@ event                                  actions
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass
-from typing import Any, Union
+from typing import TYPE_CHECKING, Any, Union
 
 import numpy as np
 
@@ -41,8 +48,11 @@ from world_sim.sim.robot import Leg, Motion, drive
 from world_sim.sim.scenario import Scenario
 from world_sim.sim.world import Epoch, World
 
-__all__ = ["MissionCore", "MissionStateError", "AskNavigator", "Decided", "NextEpoch", "Deliver", "EpochRecord",
-           "Finish", "Action"]
+if TYPE_CHECKING:
+    from world_sim.sim.setup import MissionSetup
+
+__all__ = ["MissionCore", "Phase", "MissionStateError", "AskNavigator", "Decided", "NextEpoch", "Deliver",
+           "EpochRecord", "Finish", "Action"]
 
 Pose = tuple[float, float, float]
 
@@ -167,7 +177,22 @@ class Finish:
 
 Action = Union[AskNavigator, Decided, NextEpoch, Deliver, EpochRecord, Finish]
 
-_READY, _DECIDING, _ADVANCING, _OPEN, _DONE = "ready", "deciding", "advancing", "open", "done"
+class Phase(enum.StrEnum):
+    """Where a mission is between two events (:attr:`MissionCore.phase`), and which event it takes next.
+
+    A :class:`enum.StrEnum`: each phase is also its word, the one the core's errors name.
+    """
+
+    READY = "ready"
+    """Built, not started: :meth:`MissionCore.start` next."""
+    DECIDING = "deciding"
+    """An :class:`AskNavigator` is out: :meth:`MissionCore.decided` next."""
+    ADVANCING = "advancing"
+    """A :class:`NextEpoch` is out: :meth:`MissionCore.open_epoch` next."""
+    OPEN = "open"
+    """An epoch is open (its :class:`Deliver` out): :meth:`MissionCore.epoch_closed` next."""
+    DONE = "done"
+    """Finished (a :class:`Finish` out): :meth:`MissionCore.results`."""
 
 
 class MissionCore:
@@ -236,17 +261,34 @@ class MissionCore:
         self.dead = np.zeros(s.n_sensors, dtype=bool)
         #: One entry per :meth:`sensors_dead` that marked someone: epoch, ids, reason.
         self.dead_log: list[dict[str, Any]] = []
-        self.phase = _READY
+        #: Which event the mission takes next.
+        self.phase = Phase.READY
         self._epochs_left = 0
         self._leg: tuple[np.ndarray, Leg] | None = None
         self._leg_epoch = 0
         self._open: Epoch | None = None
         self._broken_off = False  # interrupted with an epoch open
 
+    @classmethod
+    def from_setup(cls, setup: MissionSetup, *, count_implausible: bool = True) -> MissionCore:
+        """The core of the mission ``setup`` describes: its resolved scenario, its fresh world, its random
+        streams and d_bar's statistics (:func:`world_sim.sim.setup.setup_mission`).
+
+        Parameters
+        ----------
+        setup : MissionSetup
+            Fresh: its world not stepped yet.
+        count_implausible : bool
+            True where the driver's swarm reports what it drops to :meth:`epoch_closed` (the in-process
+            swarm); False where the sensors count it themselves (the world node; a launcher sums their reports).
+        """
+        return cls(scenario=setup.scenario, world=setup.world, **setup.streams.core_streams(),
+                   d_bar_stats=setup.d_bar_stats, count_implausible=count_implausible)
+
     # ------------------------------------------------------------------ queries
     @property
     def finished(self) -> bool:
-        return self.phase == _DONE
+        return self.phase == Phase.DONE
 
     @property
     def epoch(self) -> int:
@@ -269,8 +311,8 @@ class MissionCore:
 
     # ------------------------------------------------------------------ events
     def start(self, beliefs: np.ndarray) -> list[Action]:
-        """The swarm is up with beliefs nu_0, shape (N,) (0, or an insider's claim)."""
-        self._expect(_READY, "start")
+        """The swarm is up with beliefs nu_0 (0, or an insider's claim), shape (N,), or (N, K) with K targets."""
+        self._expect(Phase.READY, "start")
         self.belief = self._beliefs(beliefs)
         if self.book is not None:
             self._visit_at_start()
@@ -301,7 +343,7 @@ class MissionCore:
         channel : int, optional
             With several targets: the channel the navigator worked on (for the record only).
         """
-        self._expect(_DECIDING, "decided")
+        self._expect(Phase.DECIDING, "decided")
         if waypoint is None:
             self.out["waiting_epochs"] += 1
             self._leg = None
@@ -333,18 +375,18 @@ class MissionCore:
 
     def open_epoch(self) -> Deliver:
         """Step the world one epoch (after a :class:`NextEpoch`)."""
-        self._expect(_ADVANCING, "open_epoch")
-        self.phase = _OPEN
+        self._expect(Phase.ADVANCING, "open_epoch")
+        self.phase = Phase.OPEN
         self._open = self.world.step_epoch()
         return Deliver(self._open)
 
     def epoch_closed(self, beliefs: np.ndarray, *, rejected: int | None = None) -> list[Action]:
-        """The open epoch's gossip is done: every sensor's belief after it, shape (N,).
+        """The open epoch's gossip is done: every sensor's belief after it, shape (N,), or (N, K) with K targets.
 
         ``rejected`` counts the beliefs the sensors dropped as implausible this epoch (``robust``).
         The core keeps ``beliefs`` as its own: do not change the array afterwards.
         """
-        self._expect(_OPEN, "epoch_closed")
+        self._expect(Phase.OPEN, "epoch_closed")
         e, self._open = self._open, None
         self.belief = self._beliefs(beliefs)
         out = self.out
@@ -360,7 +402,7 @@ class MissionCore:
         if self._leg is not None:
             self._leg_epoch += 1
         if self._epochs_left > 0:
-            self.phase = _ADVANCING
+            self.phase = Phase.ADVANCING
             return [record, NextEpoch(first=False)]
         if self._leg is not None:
             controls, leg = self._leg
@@ -429,7 +471,7 @@ class MissionCore:
         heard = hear_sensors(self.world.positions, self.belief, self.world.alive, self.pose,
                              robot_range=s.robot_range, noise=s.loc_noise, rng=self._ranging,
                              blockers=self.world.discs)
-        self.phase = _DECIDING
+        self.phase = Phase.DECIDING
         unvisited = self.book.unvisited if self.channels > 1 else None
         cov = None if self._motion.ideal else self.odometry_cov.copy()
         return AskNavigator(epoch=self.world.epoch, pose=self.odometry_pose, heard=heard, unvisited=unvisited,
@@ -478,7 +520,7 @@ class MissionCore:
 
     def _advance(self, epochs: int) -> list[Action]:
         self._epochs_left = epochs
-        self.phase = _ADVANCING
+        self.phase = Phase.ADVANCING
         return [NextEpoch(first=True)]
 
     def _pose_along_leg(self) -> Pose:
@@ -490,7 +532,7 @@ class MissionCore:
         return tuple(float(v) for v in leg.trajectory[idx])
 
     def _finish(self) -> Finish:
-        self.phase = _DONE
+        self.phase = Phase.DONE
         return Finish(success=bool(self.out["success"]), reason=str(self.out["reason"]))
 
     def _beliefs(self, beliefs: np.ndarray) -> np.ndarray:
@@ -500,6 +542,6 @@ class MissionCore:
             raise ValueError(f"beliefs: expected shape ({shape}), got {b.shape}")
         return b
 
-    def _expect(self, phase: str, event: str) -> None:
+    def _expect(self, phase: Phase, event: str) -> None:
         if self.phase != phase:
             raise MissionStateError(f"{event}: not expected while the mission is {self.phase}")

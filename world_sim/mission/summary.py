@@ -1,8 +1,10 @@
-"""The results of a mission, assembled the same way by the in-process runner and the ROS world node.
+"""results.json: the mission's own fields, kept by the mission core, and the document assembled whole.
 
-Both drive the same loop (decision point, leg of epochs, decision point, ...); these functions are the
-bookkeeping of that loop, so ``swarmnav run`` and ``swarmnav launch --lockstep`` write results.json
-from one piece of code and can only differ if the missions themselves differ.
+:class:`world_sim.mission.core.MissionCore` keeps its results with these functions (the dict started, each
+decision, each leg and its motion, the summary at the end), so ``swarmnav run`` and ``swarmnav launch
+--lockstep`` write those fields from one piece of code and can only differ if the missions themselves
+differ. :func:`results_document` then puts the mission's fields and the blocks of whoever carried it
+(the world node's transport and security, a launcher's security and launch) into one dict, in one order.
 
 Nothing here imports rclpy.
 """
@@ -18,8 +20,11 @@ from world_sim.sim.robot import Leg
 from world_sim.sim.scenario import Scenario
 from world_sim.sim.world import World
 
-__all__ = ["new_results", "record_decision", "record_leg", "path_metrics", "finish_results", "executed_controls",
-           "new_motion_results", "record_motion", "motion_metrics", "obstacle_collisions"]
+__all__ = ["new_results", "record_decision", "record_leg", "path_metrics", "finish_results", "results_document",
+           "executed_controls", "new_motion_results", "record_motion", "motion_metrics", "obstacle_collisions"]
+
+#: The blocks a mission's carriers add to results.json after the mission's own fields, in this order.
+RESULT_BLOCKS = ("transport", "security", "launch")
 
 
 def new_results(pose: tuple[float, float, float]) -> dict[str, Any]:
@@ -109,6 +114,36 @@ def finish_results(out: dict[str, Any], *, scenario: Scenario, world: World, pos
         out.update(motion_metrics(out, s.obstacles))
     out["wall_s"] = float(wall_s)
     out["scenario"] = s.to_dict()
+    return out
+
+
+def results_document(mission: Mapping[str, Any], *, transport: Mapping[str, Any] | None = None,
+                     security: Mapping[str, Any] | None = None,
+                     launch: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """results.json's content: the mission's own fields, then the blocks of whoever carried it.
+
+    Parameters
+    ----------
+    mission : mapping
+        The mission's results (:meth:`world_sim.mission.core.MissionCore.results`), or a document this
+        function returned: a block given again keeps its place and takes the new content.
+    transport : mapping, optional
+        The world node's: how the epochs travelled over DDS (``swarmnav run`` has none).
+    security : mapping, optional
+        The signatures checked and what was dropped: the world node's ``world``; a launcher adds the
+        navigator's, the sensors', their total and the key.
+    launch : mapping, optional
+        A launcher's: its processes, domain, discovery and workers.
+
+    Returns
+    -------
+    dict
+        A new dict (``mission`` is not changed); the blocks given follow :data:`RESULT_BLOCKS`' order.
+    """
+    out = dict(mission)
+    for key, block in zip(RESULT_BLOCKS, (transport, security, launch)):
+        if block is not None:
+            out[key] = dict(block)
     return out
 
 
