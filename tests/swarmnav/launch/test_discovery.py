@@ -12,7 +12,7 @@ import pytest
 from tests.ros_support import fresh_domain_id
 from world_sim.mission.results import read_trace
 from world_sim.mission.runner import run_mission
-from world_sim.ros import launcher
+from swarmnav.launch import launcher
 from swarmnav.launch.discovery import DiscoveryServer, DiscoveryServerError, parse_server, server_command
 from swarmnav.launch.launcher import LaunchError, LaunchOptions, launch
 from world_sim.sim.scenario import Scenario
@@ -95,7 +95,7 @@ def test_the_server_binary_is_the_wheels_and_a_bad_address_is_one_line(monkeypat
     assert "FASTRTPS_DEFAULT_PROFILES_FILE" not in env and "ros_fastrtps.libs" in env["LD_LIBRARY_PATH"]
     with pytest.raises(ValueError, match=r"^expected IPV4_ADDRESS:PORT, e\.g\. 127\.0\.0\.1:11811, got 'x:1'$"):
         parse_server("x:1")
-    from world_sim.ros import discovery
+    from swarmnav.launch import discovery
 
     monkeypatch.setattr(discovery, "server_binary", lambda: Path("/bin/false"))  # a server that exits at once
     with pytest.raises(DiscoveryServerError, match=r"^fast-discovery-server on 127\.0\.0\.1:11811 did not start: "
