@@ -21,7 +21,6 @@ Every claim is capped at ``insider_belief``.
 
 from __future__ import annotations
 
-from sensor_agent.trust import corroboration_ratio
 
 __all__ = ["INSIDER_MODES", "initial_claim", "insider_claim"]
 
@@ -58,6 +57,8 @@ def insider_claim(mode: str, *, epoch: int, previous: float, heard_max: float, c
     d_bar : int
     """
     _check_mode(mode)
+    from sensor_agent.trust import corroboration_ratio  # here: the scenario's checks import INSIDER_MODES
+
     ratio = corroboration_ratio(theta, d_bar)  # validates theta and d_bar
     if not isinstance(epoch, int) or epoch < 1:
         raise ValueError(f"epoch: must be an integer >= 1, got {epoch!r}")

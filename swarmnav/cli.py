@@ -38,16 +38,16 @@ def _summary_line(r: dict) -> str:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    # Imported here, not at the top, for start-up speed: the mission pulls in scipy and OMPL, the figure
-    # matplotlib, and every other subcommand (and --help) needs neither.
-    from world_sim.mission.runner import run_mission
-    from world_sim.mission.results import write_results
-
     scenario = scenario_from_args(args)
     check_mission_outputs(args)
     if args.epoch_rate is not None and (args.foxglove is None or args.epoch_rate <= 0):
         raise CliError(f"--epoch-rate: must be > 0, got {args.epoch_rate:g}" if args.foxglove is not None
                        else "--epoch-rate: paces a watched run; give it with --foxglove PORT")
+    # Imported here, after the checks, for start-up speed: the mission pulls in scipy and OMPL, the figure
+    # matplotlib, and neither --help nor a bad argument needs them.
+    from world_sim.mission.runner import run_mission
+    from world_sim.mission.results import write_results
+
     observers = []
     if args.foxglove is not None:
         from world_sim.live.foxglove import open_view

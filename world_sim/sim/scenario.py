@@ -21,7 +21,6 @@ import yaml
 
 from msgs_json.files import read_yaml
 from robot_navigator.tracking import TRACKING_MODES
-from sensor_agent.agent import channel_count
 from sensor_agent.insider import INSIDER_MODES
 
 from world_sim.errors import InputError
@@ -172,6 +171,8 @@ class Scenario:
     @property
     def channels(self) -> int:
         """K, the number of targets (belief channels)."""
+        from sensor_agent.agent import channel_count  # here: checking a scenario needs no gossip (scipy)
+
         return channel_count(self.targets)
 
     @property
