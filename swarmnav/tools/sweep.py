@@ -308,7 +308,14 @@ def _run_pool(todo: list, jobs: int, write: Callable[[dict | None], None], stopp
                 if child.is_alive():
                     child.kill()
                     child.join(timeout=5)
+        manager = getattr(pool, "_executor_manager_thread", None)
         pool.shutdown(wait=True)
+        if abandon and manager is not None:
+            # CPython's exit hook wakes every executor it still knows; one whose workers were ended here can
+            # have closed its wake-up pipe already (an OSError traceback at exit): forget it once it is done.
+            from concurrent.futures import process
+
+            getattr(process, "_threads_wakeups", {}).pop(manager, None)
 
 
 def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
