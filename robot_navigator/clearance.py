@@ -34,7 +34,15 @@ from robot_navigator.kinematics import rollout
 from robot_navigator.odometry import odometry_update
 from robot_navigator.tracking import INFLATION_SIGMAS, tracking_sigma
 
-__all__ = ["sample_margins", "clearances", "kept_samples", "cut_controls", "escape_controls", "held_controls"]
+__all__ = ["sample_margins", "clearances", "kept_samples", "cut_controls", "escape_controls", "held_controls",
+           "ESCAPE_AIMS", "TANGENT_ANGLE"]
+
+#: Where an escape turns (the ``escape_turn`` scenario key): ``away`` from the disc's centre, or only past the
+#: ``tangent``.
+ESCAPE_AIMS = ("away", "tangent")
+#: A tangent escape turns until its heading makes this angle with the direction to the disc's centre: past
+#: the right angle (where the clearance stops falling) by 20 degrees, so that the straight part gains room.
+TANGENT_ANGLE = math.radians(110.0)
 
 
 def _periods(controls: np.ndarray, step: float) -> list[tuple[float, float, float]]:
@@ -159,17 +167,29 @@ def cut_controls(controls: np.ndarray, periods: int, *, step: float) -> np.ndarr
 
 
 def escape_controls(pose: tuple[float, float, float], disc: tuple[float, float, float], *, v_min: float,
-                    v_max: float, omega_max: float, length: float) -> np.ndarray:
+                    v_max: float, omega_max: float, length: float, aim: str = "away") -> np.ndarray:
     """Turn toward the direction pointing away from ``disc``'s centre, then drive straight ``length``.
 
     The turn is at the tightest radius (``v_min``, ``omega_max``) toward the side the away direction lies
     on, through the angle between the heading and the away direction at the start (the car moves while
     it turns, so it ends pointing roughly, not exactly, away). Rows (v, omega, duration), shape (K, 3),
     K <= 2.
+
+    With ``aim="tangent"`` the turn is the least that stops the robot closing in: on the side the heading
+    already lies, until the heading makes :data:`TANGENT_ANGLE` with the direction to the centre (none if it
+    makes that much already). Every radian turned adds to the odometry's heading variance (in proportion to
+    the turn rate: :func:`robot_navigator.odometry.odometry_update`), which every later unit driven turns into
+    cross-track error; pointing away costs up to pi, pointing past the tangent at most ``TANGENT_ANGLE``.
     """
+    if aim not in ESCAPE_AIMS:
+        raise ValueError(f"aim: must be one of {', '.join(ESCAPE_AIMS)}, got {aim!r}")
     x, y, yaw = pose
     away = math.atan2(y - disc[1], x - disc[0])
     turn = math.remainder(away - yaw, 2.0 * math.pi)
+    if aim == "tangent":
+        off = math.remainder(yaw - away, 2.0 * math.pi)  # heading from the away direction, in (-pi, pi]
+        bearing = math.pi - abs(off)  # the heading's angle to the direction toward the centre
+        turn = (-1.0 if off > 0 else 1.0) * max(0.0, TANGENT_ANGLE - bearing)  # toward away, the short way
     rows = []
     if omega_max > 0 and abs(turn) > 1e-9:
         rows.append((v_min, math.copysign(omega_max, turn), abs(turn) / omega_max))
@@ -180,7 +200,8 @@ def escape_controls(pose: tuple[float, float, float], disc: tuple[float, float, 
 
 def held_controls(pose: tuple[float, float, float], cov: np.ndarray, controls: np.ndarray,
                   discs: tuple, *, step: float, actuation_noise: float, odometry_noise: float, v_min: float,
-                  v_max: float, omega_max: float, escape_length: float) -> tuple[np.ndarray, str]:
+                  v_max: float, omega_max: float, escape_length: float, escape_aim: str = "away"
+                  ) -> tuple[np.ndarray, str]:
     """The part of a plan the robot drives under the rule of the module docstring, or its escape.
 
     Parameters
@@ -193,6 +214,8 @@ def held_controls(pose: tuple[float, float, float], cov: np.ndarray, controls: n
         The map's discs (not inflated).
     escape_length : float
         The longest straight part of an escape.
+    escape_aim : {"away", "tangent"}
+        Where an escape turns (:func:`escape_controls`' ``aim``).
 
     Returns
     -------
@@ -214,17 +237,18 @@ def held_controls(pose: tuple[float, float, float], cov: np.ndarray, controls: n
         return controls, "whole"
     if keep > 0:
         return cut_controls(controls, keep, step=step), "cut"
-    return _escape(pose, cov, c[0] - margins[0], discs_a, v_min=v_min, escape_length=escape_length, **common), "escape"
+    return _escape(pose, cov, c[0] - margins[0], discs_a, v_min=v_min, escape_length=escape_length,
+                   aim=escape_aim, **common), "escape"
 
 
 def _escape(pose: tuple[float, float, float], cov: np.ndarray, slack: np.ndarray, discs: np.ndarray, *,
-            v_min: float, escape_length: float, **common: float) -> np.ndarray:
+            v_min: float, escape_length: float, aim: str = "away", **common: float) -> np.ndarray:
     """The escape from the disc with the least room (clearance minus margin, ``slack`` (M,)): its turn,
     then straight until out of that disc's margin, and no farther than the rule allows for every disc."""
     step = common["step"]
     j = int(np.argmin(slack))
     rows = escape_controls(pose, tuple(discs[j]), v_min=v_min, v_max=common["v_max"],
-                           omega_max=common["omega_max"], length=escape_length)
+                           omega_max=common["omega_max"], length=escape_length, aim=aim)
     samples, margins = sample_margins(pose, cov, rows, discs, **common)
     c = clearances(samples, discs)
     turn = len(_periods(rows[:1], step)) if len(rows) == 2 else 0

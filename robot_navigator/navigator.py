@@ -63,12 +63,13 @@ class NavigatorConfig:
     tracking: str = "open_loop"
     actuation_noise: float = 0.0
     odometry_noise: float = 0.0
+    escape_turn: str = "away"  # where closed_loop's escape turns (robot_navigator.clearance.ESCAPE_AIMS)
 
     #: Scenario keys a navigator takes; ``target`` and sensor positions are not among them.
     KEYS = ("obstacles", "robot_range", "kernel", "rbf_sigma", "rbf_smoothing", "waypoint_grid",
             "loc_noise", "ml_samples", "v_min", "v_max", "omega_max", "plan_iterations", "plan_step",
             "plan_min_steps", "plan_max_steps", "goal_tolerance", "robust", "theta", "sensor_range",
-            "tracking", "actuation_noise", "odometry_noise")
+            "tracking", "actuation_noise", "odometry_noise", "escape_turn")
 
     @classmethod
     def from_scenario(cls, scenario: Any) -> "NavigatorConfig":
@@ -225,7 +226,7 @@ class Navigator:
         controls, how = held_controls(pose, cov, plan.controls, c.obstacles, step=c.plan_step,
                                       actuation_noise=c.actuation_noise, odometry_noise=c.odometry_noise,
                                       v_min=c.v_min, v_max=c.v_max, omega_max=c.omega_max,
-                                      escape_length=c.robot_range)
+                                      escape_length=c.robot_range, escape_aim=c.escape_turn)
         if how == "whole":
             return plan
         states = chain_states(tuple(float(v) for v in pose), controls)

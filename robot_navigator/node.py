@@ -51,6 +51,7 @@ from msgs_json.wire import Wire
 from robot_navigator.navigator import Decision, Navigator, NavigatorConfig
 from robot_navigator.smoothing import AUTO, AUTO_PARAMETER
 from robot_navigator.surface import KERNELS
+from robot_navigator.clearance import ESCAPE_AIMS
 from robot_navigator.tracking import TRACKING_MODES
 
 __all__ = ["RobotNavigatorNode", "declare_navigator_parameters", "config_from_parameters", "beliefs_of", "main"]
@@ -107,6 +108,7 @@ _RULES: dict[str, tuple[str, Any]] = {
     "sensor_range": _POSITIVE, "d_bar": _AT_LEAST_1,
     "tracking": (f"must be one of {', '.join(TRACKING_MODES)}", lambda v, c: v in TRACKING_MODES),
     "actuation_noise": _NON_NEGATIVE, "odometry_noise": _NON_NEGATIVE,
+    "escape_turn": (f"must be one of {', '.join(ESCAPE_AIMS)}", lambda v, c: v in ESCAPE_AIMS),
 }
 
 

@@ -20,6 +20,7 @@ from typing import Any, Mapping
 import yaml
 
 from msgs_json.files import read_yaml
+from robot_navigator.clearance import ESCAPE_AIMS
 from robot_navigator.tracking import TRACKING_MODES
 from sensor_agent.insider import INSIDER_MODES
 
@@ -135,6 +136,9 @@ class Scenario:
                                 "per unit driven); the navigator knows only odometry", non_negative())
     tracking: str = key("open_loop", "open_loop: the plan's controls as sent (the paper); closed_loop: "
                         "Kanayama's tracker on odometry, discs inflated", one_of(TRACKING_MODES))
+    escape_turn: str = key("away", "closed_loop's escape from inside a margin: away: turn to point away from the "
+                           "disc; tangent: turn only until past the tangent (less heading error)",
+                           one_of(ESCAPE_AIMS), beyond_paper=True)
     # --- radio and faults ---
     packet_loss: float = key(0.0, "probability that one delivery of one epoch is lost",
                              interval(0, 1, closed="both"))
