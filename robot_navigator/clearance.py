@@ -19,7 +19,15 @@ never runs into or along a margin. When that leaves nothing to drive (the robot,
 in), the leg is an escape (:func:`escape_controls`): turn toward the direction away from that disc at
 the tightest turn (``v_min``, ``omega_max`` -- the only loss of clearance the car cannot avoid, within
 the turn's diameter ``2 v_min / omega_max``), then straight away until out of the margin (or until going
-on gains no room).
+on gains no room). With ``escape_aim="tangent"`` (the ``escape_turn`` key) the turn is the least one that
+stops the robot closing in, to :data:`TANGENT_ANGLE` off the direction to the disc's centre.
+
+The guarantee, both aims (property-tested in tests/robot_navigator/test_clearance.py): at every sample k of
+a leg the robot drives, past an escape's turn, and for every map disc j, either ``c_kj > q_kj`` or
+``c_kj > c_(k-1)j``; an escape's turn loses at most its diameter ``2 v_min / omega_max`` of clearance. It is
+a promise about the robot's *predicted* clearance, k = 3 sigma of the odometry's reported covariance: the
+true pose lies outside it with a small probability per sample, and nothing bounds the covariance itself
+over a mission (no position fix), so the guarantee keeps the robot off the discs, not on its way.
 
 Pure functions, no rclpy: the navigator calls :func:`held_controls` in ``run`` and ``launch`` alike.
 """

@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from robot_navigator.clearance import (clearances, cut_controls, escape_controls, held_controls, kept_samples,
-                                       sample_margins)
+from robot_navigator.clearance import (TANGENT_ANGLE, clearances, cut_controls, escape_controls, held_controls,
+                                       kept_samples, sample_margins)
 from robot_navigator.kinematics import rollout
 from robot_navigator.odometry import predicted_sigma
 from robot_navigator.tracking import inflation, tracking_sigma
@@ -73,7 +73,29 @@ def test_an_escape_turns_the_tightest_way_to_point_away_then_drives_straight(yaw
     assert c.min() >= c[0] - 2 * 2.0 / 0.5 - 1e-9 and c[-1] > c[0]
 
 
+@pytest.mark.parametrize("yaw", [0.0, 0.3, -0.3, 1.0, -1.2, 0.5 * math.pi, 2.5, math.pi])
+def test_a_tangent_escape_turns_the_least_that_stops_closing_in(yaw):
+    pose = (200.0, 250.0, yaw)  # west of the disc: the centre lies at heading 0, away at pi
+    rows = escape_controls(pose, DISC, length=40.0, aim="tangent", **LIMITS)
+    bearing = abs(math.remainder(yaw, 2 * math.pi))  # the heading's angle to the direction to the centre
+    turned = float(np.sum(rows[:, 1] * rows[:, 2]))
+    away = escape_controls(pose, DISC, length=40.0, **LIMITS)
+    assert abs(turned) <= abs(float(np.sum(away[:, 1] * away[:, 2]))) + 1e-9  # never more than pointing away
+    if bearing >= TANGENT_ANGLE:
+        assert_allclose(rows, [[10.0, 0.0, 4.0]])  # already past the tangent: straight on
+    else:
+        # Toward the away direction, the short way, until the heading is TANGENT_ANGLE off the centre.
+        assert_allclose(abs(turned), TANGENT_ANGLE - bearing)
+        assert rows[0, 0] == 2.0 and abs(rows[0, 1]) == 0.5
+        assert abs(math.remainder(yaw + turned, 2 * math.pi)) == pytest.approx(TANGENT_ANGLE)
+    end = rollout(pose, rows, 0.5)
+    c = clearances(end, [DISC])[:, 0]
+    assert c.min() >= c[0] - 2 * 2.0 / 0.5 - 1e-9 and c[-1] > c[0]
+
+
 def test_bad_arguments_name_themselves():
+    with pytest.raises(ValueError, match=r"^aim: must be one of away, tangent, got 'sideways'$"):
+        escape_controls((0.0, 0.0, 0.0), DISC, length=1.0, aim="sideways", **LIMITS)
     with pytest.raises(ValueError, match=r"cov: expected shape \(3, 3\), got \(2, 2\)"):
         sample_margins((0.0, 0.0, 0.0), np.eye(2), np.array([[1.0, 0.0, 1.0]]), [DISC], **NOISE)
     with pytest.raises(ValueError, match=r"points: expected shape \(P, 2\), got \(3,\)"):
@@ -96,14 +118,15 @@ _controls = st.lists(st.tuples(st.floats(2.0, 10.0), st.floats(-0.5, 0.5), st.fl
 
 @settings(max_examples=60, deadline=None)
 @given(st.floats(0.5, 60.0), st.floats(-math.pi, math.pi), st.floats(-math.pi, math.pi), _controls,
-       st.floats(0.0, 12.0), st.floats(0.02, 0.2))
-def test_inside_a_margin_the_clearance_of_a_held_leg_only_grows(clear, bearing, yaw, rows, sigma, noise):
+       st.floats(0.0, 12.0), st.floats(0.02, 0.2), st.sampled_from(["away", "tangent"]))
+def test_inside_a_margin_the_clearance_of_a_held_leg_only_grows(clear, bearing, yaw, rows, sigma, noise, aim):
     # A robot at ``clear`` from the disc's edge, anywhere around it, any heading, any plan.
     r = DISC[2] + clear
     pose = (DISC[0] + r * math.cos(bearing), DISC[1] + r * math.sin(bearing), yaw)
     cov = np.diag([sigma ** 2 / 2, sigma ** 2 / 2, (noise * 0.1) ** 2])
     common = dict(step=0.5, actuation_noise=noise, odometry_noise=noise, v_max=10.0, omega_max=0.5)
-    held, how = held_controls(pose, cov, np.asarray(rows), (DISC,), v_min=2.0, escape_length=150.0, **common)
+    held, how = held_controls(pose, cov, np.asarray(rows), (DISC,), v_min=2.0, escape_length=150.0,
+                              escape_aim=aim, **common)
     assert len(held) > 0
     samples, margins = sample_margins(pose, cov, held, [DISC], **common)
     c, margins = clearances(samples, [DISC])[:, 0], margins[:, 0]

@@ -165,7 +165,7 @@ def _values(**changes):
     ("kernel", "foo"), ("robot_range", 0.0), ("rbf_sigma", -1.0), ("rbf_smoothing", -0.5), ("waypoint_grid", 0.0),
     ("loc_noise", -1.0), ("ml_samples", 0), ("v_min", 20.0), ("v_max", 0.0), ("omega_max", 0.0),
     ("plan_iterations", 0), ("plan_step", 0.0), ("plan_min_steps", 0), ("plan_max_steps", 0),
-    ("goal_tolerance", 0.0), ("theta", 1.0), ("sensor_range", 0.0),
+    ("goal_tolerance", 0.0), ("theta", 1.0), ("sensor_range", 0.0), ("escape_turn", "sideways"),
 ])
 def test_values_are_checked_in_the_scenarios_words(key, bad):
     with pytest.raises(ScenarioError) as expected:
