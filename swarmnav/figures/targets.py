@@ -185,6 +185,19 @@ def targets_k_figure(path: str | Path, rows: Sequence[Mapping[str, str]], *, tit
     return stats
 
 
+def _speed_panels(a: Any, b: Any, c: Any, v: np.ndarray, stats: Sequence[Mapping[str, Any]], label: str) -> None:
+    """One line of the three panels against target_speed (success, epochs, path / tour), the panels labelled."""
+    _rates(a, v, stats, label=label)
+    _errorbars(b, v, [s["epochs"] for s in stats], label=label)
+    _errorbars(c, v, [s["path_ratio"] for s in stats], label=label)
+    a.set_ylabel("success (%)")
+    a.set_ylim(0, 105)
+    b.set_ylabel("epochs, median")
+    b.set_title("epochs until every target is visited", fontsize=9)
+    c.set_ylabel("path / shortest tour, median")
+    c.set_title("path against the tour of the targets' starts", fontsize=9)
+
+
 def targets_speed_figure(path: str | Path, rows: Sequence[Mapping[str, str]], *, title: str,
                          v_min: float = 2.0) -> list[dict[str, Any]]:
     """Success, epochs and path / tour against target_speed, one line per K (95 % intervals); returns the
@@ -197,15 +210,7 @@ def targets_speed_figure(path: str | Path, rows: Sequence[Mapping[str, str]], *,
         mine = [s for s in stats if s["k"] == k]
         v = np.array([s["speed"] for s in mine])
         label = f"K = {k}"
-        _rates(a, v, mine, label=label)
-        _errorbars(b, v, [s["epochs"] for s in mine], label=label)
-        _errorbars(c, v, [s["path_ratio"] for s in mine], label=label)
-    a.set_ylabel("success (%)")
-    a.set_ylim(0, 105)
-    b.set_ylabel("epochs, median")
-    b.set_title("epochs until every target is visited", fontsize=9)
-    c.set_ylabel("path / shortest tour, median")
-    c.set_title("path against the tour of the targets' starts", fontsize=9)
+        _speed_panels(a, b, c, v, mine, label)
     for ax in (a, b, c):
         ax.axvline(v_min, color="0.5", lw=0.8, ls=":")
         ax.set_xlabel(f"target_speed (dotted: the robot's v_min = {v_min:g})")
@@ -226,16 +231,8 @@ def targets_motion_figure(path: str | Path, rows: Sequence[Mapping[str, str]], *
     for i, motion in enumerate(sorted({s["motion"] for s in stats})):
         mine = [s for s in stats if s["motion"] == motion]
         v = np.array([s["speed"] for s in mine]) * (1.0 + 0.04 * (2 * i - 1))  # side by side
-        _rates(a, v, mine, label=motion)
-        _errorbars(b, v, [s["epochs"] for s in mine], label=motion)
-        _errorbars(c, v, [s["path_ratio"] for s in mine], label=motion)
-    a.set_ylabel("success (%)")
-    a.set_ylim(0, 105)
-    b.set_ylabel("epochs, median")
-    b.set_title("epochs until every target is visited", fontsize=9)
+        _speed_panels(a, b, c, v, mine, motion)
     c.axhline(1.0, color="0.5", lw=0.8, ls="--")
-    c.set_ylabel("path / shortest tour, median")
-    c.set_title("path against the tour of the targets' starts", fontsize=9)
     for ax in (a, b, c):
         ax.set_xscale("log")
         ax.minorticks_off()
