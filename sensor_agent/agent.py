@@ -16,7 +16,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from sensor_agent.gossip import beta_of, rate_bound
-from sensor_agent.trust import DETECTION_MEMORY, grounded_claims, near_target, second_source_ok
+from sensor_agent.trust import NEVER_DETECTED, grounded_claims, near_target, second_source_ok, trust_rule
 
 __all__ = ["SensorBelief", "channel_count"]
 
@@ -54,10 +54,13 @@ class SensorBelief:
         :func:`sensor_agent.trust.second_source_ok`, then :func:`sensor_agent.gossip.plausible_links` for the
         claims that are not grounded, :func:`sensor_agent.trust.grounded_claims`);
         counted in ``rejected_implausible``.
+    trust : {"second_source", "heard"}
+        Which rule ``robust`` applies (:func:`sensor_agent.trust.trust_rule`).
     """
 
     def __init__(self, sensor_id: int, *, theta: float, d_bar: int, gossip: str = "biased",
-                 weighting: str = "beta", robust: bool = False) -> None:
+                 weighting: str = "beta", robust: bool = False, trust: str = "second_source") -> None:
+        self.trust_rule = trust_rule(trust)  # validates trust
         if not isinstance(sensor_id, int) or sensor_id < 0:
             raise ValueError(f"sensor_id: must be an integer >= 0, got {sensor_id!r}")
         if not 0.0 < theta < 1.0:
@@ -78,7 +81,7 @@ class SensorBelief:
         self.robust = bool(robust)
         self.dropped_over_cap = 0  # neighbours ignored because more than d_bar were heard
         self.credible_max = 0.0  # robust option: highest credible belief of the previous epoch
-        self.last_detection = -DETECTION_MEMORY  # robust option: the last epoch this sensor detected (never yet)
+        self.last_detection = NEVER_DETECTED  # robust option: the last epoch this sensor detected (never yet)
         self.heard_total = 0  # robust option: neighbours heard (after the cap) over every epoch so far
         self.rejected_implausible = 0
 
@@ -133,7 +136,7 @@ class SensorBelief:
         if detected:
             self.last_detection = epoch
         self.heard_total += len(senders)
-        near = bool(near_target(epoch, self.last_detection, self.heard_total))
+        near = bool(near_target(epoch, self.last_detection, self.heard_total, self.trust_rule))
         heard = np.array([float(received[s]) for s in senders])
         rows = np.zeros(len(senders), dtype=np.intp)
         ok = second_source_ok(heard, rows, np.array([own]), np.array([near]), theta=self.theta, d_bar=self.d_bar)

@@ -155,7 +155,7 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
     ids : sequence of int
         Sensor ids to host.
     scenario_dict : mapping
-        At least ``theta``, ``d_bar`` (resolved, >= 1); also ``gossip``, ``weighting``, ``robust``,
+        At least ``theta``, ``d_bar`` (resolved, >= 1); also ``gossip``, ``weighting``, ``robust``, ``trust``,
         ``insider_belief``, ``insider_mode`` when not the defaults.
     domain_id : int
         ROS domain of the mission.
@@ -206,7 +206,8 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
     agents = [SensorBelief(i, theta=float(scenario_dict["theta"]), d_bar=int(scenario_dict["d_bar"]),
                            gossip=str(scenario_dict.get("gossip", "biased")),
                            weighting=str(scenario_dict.get("weighting", "beta")),
-                           robust=bool(scenario_dict.get("robust", False))) for i in ids]
+                           robust=bool(scenario_dict.get("robust", False)),
+                           trust=str(scenario_dict.get("trust", "second_source"))) for i in ids]
     liars = {int(i) for i in insiders}
     lie = float(scenario_dict.get("insider_belief", 1.0))
     lie_mode = str(scenario_dict.get("insider_mode", "constant"))

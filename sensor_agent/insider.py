@@ -22,9 +22,12 @@ Every claim is capped at ``insider_belief``.
 from __future__ import annotations
 
 
-__all__ = ["INSIDER_MODES", "initial_claim", "insider_claim"]
+__all__ = ["INSIDER_MODES", "TRUST_RULES", "initial_claim", "insider_claim"]
 
 INSIDER_MODES = ("constant", "ramp", "collude")
+
+#: The rules the robust option can apply against them (scenario key ``trust``; :func:`sensor_agent.trust.trust_rule`).
+TRUST_RULES = ("second_source", "heard")
 
 
 def _check_mode(mode: str) -> None:

@@ -190,13 +190,14 @@ class SensorAgentNode(Node):
         gossip = declare_checked(self, "gossip", str(defaults.gossip))
         weighting = declare_checked(self, "weighting", str(defaults.weighting))
         robust = declare_checked(self, "robust", bool(defaults.robust))
+        trust = declare_checked(self, "trust", str(defaults.trust_rule.name))
         insider = float(declare_checked(self, "insider_belief",
                                         -1.0 if insider_belief is None else float(insider_belief)))
         if agent is None:
             if d_bar == 0:
                 raise ValueError("d_bar: parameter must be set to the world's degree bound (>= 1)")
             agent = SensorBelief(int(sensor_id), theta=float(theta), d_bar=int(d_bar), gossip=str(gossip),
-                                 weighting=str(weighting), robust=bool(robust))
+                                 weighting=str(weighting), robust=bool(robust), trust=str(trust))
         if insider > 1.0 or (insider < 0.0 and insider != -1.0):
             raise ValueError(f"insider_belief: must be in [0, 1] or -1 (honest), got {insider!r}")
         self.channels = int(declare_checked(self, "channels", int(channels)))

@@ -161,7 +161,8 @@ class SensorProtocol:
         self.sensor_id = agent.sensor_id
         self.channels = int(channels)
         self.agents = [agent] + [SensorBelief(agent.sensor_id, theta=agent.theta, d_bar=agent.d_bar,
-                                              gossip=agent.gossip, weighting=agent.weighting, robust=agent.robust)
+                                              gossip=agent.gossip, weighting=agent.weighting, robust=agent.robust,
+                                              trust=agent.trust_rule.name)
                                  for _ in range(self.channels - 1)]
         self.stop_epoch = int(stop_epoch)
         self.insider_belief = None if insider_belief is None else float(insider_belief)

@@ -15,7 +15,7 @@ import numpy as np
 
 from sensor_agent.gossip import Links, gossip_step, plausible_links
 from sensor_agent.insider import initial_claim, insider_claim
-from sensor_agent.trust import DETECTION_MEMORY, near_target, second_sourced_links
+from sensor_agent.trust import NEVER_DETECTED, near_target, second_sourced_links, trust_rule
 
 __all__ = ["InProcessSwarm"]
 
@@ -43,6 +43,8 @@ class InProcessSwarm:
     weighting : {"beta", "degree"}
     robust : bool
         Apply the robust option's rules (second source, rate bound) before the gossip.
+    trust : {"second_source", "heard"}
+        Which rule ``robust`` applies (:func:`sensor_agent.trust.trust_rule`).
     channels : int
         K, one belief channel per target (>= 1); the beliefs have shape (N,) when K = 1, else (N, K).
     insider_ids : sequence of int
@@ -55,7 +57,8 @@ class InProcessSwarm:
     def __init__(self, n_sensors: int, *, theta: float, d_bar: int, gossip: str = "biased",
                  weighting: str = "beta", robust: bool = False, channels: int = 1,
                  insider_ids: Sequence[int] | np.ndarray = (), insider_mode: str = "constant",
-                 insider_belief: float = 1.0) -> None:
+                 insider_belief: float = 1.0, trust: str = "second_source") -> None:
+        self.trust_rule = trust_rule(trust)  # validates trust
         if not isinstance(n_sensors, (int, np.integer)) or n_sensors < 1:
             raise ValueError(f"n_sensors: must be an integer >= 1, got {n_sensors!r}")
         if not 0.0 < theta < 1.0:
@@ -88,7 +91,7 @@ class InProcessSwarm:
         self.belief = np.zeros(shape)
         self.belief[self.insiders] = initial_claim(insider_mode, insider_belief)  # validates insider_mode
         self._credible_max = np.zeros(shape)
-        self._last_detection = np.full(shape, -DETECTION_MEMORY, dtype=np.int64)
+        self._last_detection = np.full(shape, NEVER_DETECTED, dtype=np.int64)
         self._heard_total = np.zeros(n_sensors, dtype=np.int64)  # robust: neighbours heard so far, per sensor
 
     def step(self, epoch: int, detected: np.ndarray, links: Links) -> tuple[np.ndarray, int]:
@@ -146,7 +149,7 @@ class InProcessSwarm:
         (:func:`sensor_agent.trust.near_target`), after recording this epoch's detections and hearing."""
         self._last_detection[detected] = epoch
         self._heard_total += links.degree
-        return near_target(epoch, self._last_detection, self._heard_total)
+        return near_target(epoch, self._last_detection, self._heard_total, self.trust_rule)
 
     def _robust_links(self, belief: np.ndarray, credible_max: np.ndarray, near: np.ndarray, links: Links
                       ) -> tuple[Links, np.ndarray, int]:

@@ -33,12 +33,16 @@ message (body-frame offsets and beliefs).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from sensor_agent.gossip import PLAUSIBILITY_SLACK, Links
+from sensor_agent.insider import TRUST_RULES
 
-__all__ = ["DETECTION_MEMORY", "SPARSE_HEARING", "sparse_listener", "near_target", "rho_star", "corroboration_ratio",
-           "second_source_ok", "grounded_claims", "second_sourced_links", "clipped_beliefs"]
+__all__ = ["DETECTION_MEMORY", "SPARSE_HEARING", "NEVER_DETECTED", "TRUST_RULES", "TrustRule", "trust_rule",
+           "sparse_listener", "near_target", "rho_star", "corroboration_ratio", "second_source_ok",
+           "grounded_claims", "second_sourced_links", "clipped_beliefs"]
 
 #: Epochs after its own detection during which a sensor counts as near the target (exempt from the rule).
 DETECTION_MEMORY = 10
@@ -49,6 +53,51 @@ DETECTION_MEMORY = 10
 #: between sparse swarms and careful insiders: 1.5 saved fewer sparse missions, 2.0 more, but let a ramping
 #: insider lure the robot in a two-target mission that 1.75 and 1.5 complete (docs/RESULTS.md, "Does trust stop insiders?").
 SPARSE_HEARING = 1.75
+
+#: The ``heard`` rule's detection memory and sparse-listener bound (see the module docstring).
+HEARD_SPARSE_HEARING = 3.0
+HEARD_PRIOR_EPOCHS = 50
+HEARD_PRIOR_HEARING = 4
+
+#: The last detection of a sensor that never detected: older than any memory.
+NEVER_DETECTED = -(2 ** 31)
+
+
+
+@dataclass(frozen=True)
+class TrustRule:
+    """The constants of one ``trust`` rule: how long a detection exempts, who is a sparse listener, what that frees.
+
+    Attributes
+    ----------
+    name : str
+    detection_memory : int
+        Epochs after its own detection during which a sensor is exempt from the second-source rule.
+    sparse_hearing : float
+        Mean neighbours heard per epoch below which a sensor is a sparse listener.
+    prior_epochs, prior_hearing : int
+        The mean counts ``prior_epochs`` epochs before the start at which the sensor is taken to have heard
+        ``prior_hearing`` neighbours each (0, 0: no prior): a sensor is not a sparse listener until it has heard
+        few for long enough to outweigh them.
+    """
+
+    name: str
+    detection_memory: int
+    sparse_hearing: float
+    prior_epochs: int = 0
+    prior_hearing: int = 0
+
+
+def trust_rule(name: str) -> TrustRule:
+    """The rule called ``name`` (one of :data:`TRUST_RULES`), its constants read now.
+
+    ``second_source`` reads :data:`DETECTION_MEMORY` and :data:`SPARSE_HEARING` at each call.
+    """
+    if name == "second_source":
+        return TrustRule(name, DETECTION_MEMORY, SPARSE_HEARING)
+    if name == "heard":
+        return TrustRule(name, DETECTION_MEMORY, HEARD_SPARSE_HEARING, HEARD_PRIOR_EPOCHS, HEARD_PRIOR_HEARING)
+    raise ValueError(f"trust: must be one of {', '.join(TRUST_RULES)}, got {name!r}")
 
 
 def rho_star(theta: float, d_bar: int) -> float:
@@ -69,8 +118,8 @@ def corroboration_ratio(theta: float, d_bar: int) -> float:
     return 0.5 * rho_star(theta, d_bar)
 
 
-def sparse_listener(heard_total: np.ndarray | int, epochs: int) -> np.ndarray:
-    """Which sensors heard fewer than :data:`SPARSE_HEARING` neighbours per epoch, on average over ``epochs``.
+def sparse_listener(heard_total: np.ndarray | int, epochs: int, rule: TrustRule | None = None) -> np.ndarray:
+    """Which sensors heard fewer than the rule's ``sparse_hearing`` neighbours per epoch, on average over ``epochs``.
 
     Parameters
     ----------
@@ -78,6 +127,8 @@ def sparse_listener(heard_total: np.ndarray | int, epochs: int) -> np.ndarray:
         Neighbours heard (after the d_bar cap) summed over the epochs so far, this one included.
     epochs : int
         Epochs so far, this one included (>= 1).
+    rule : TrustRule, optional
+        The ``trust`` rule (default ``second_source``: :data:`SPARSE_HEARING`).
 
     Returns
     -------
@@ -88,15 +139,19 @@ def sparse_listener(heard_total: np.ndarray | int, epochs: int) -> np.ndarray:
     heard_total = np.asarray(heard_total)
     if heard_total.dtype.kind not in "iu" or (heard_total < 0).any():
         raise ValueError("heard_total: must be integers >= 0")
+    rule = trust_rule("second_source") if rule is None else rule
     # Integer counts against a product of exact values: the vectorised swarm and one node decide alike.
-    return heard_total < SPARSE_HEARING * int(epochs)
+    if rule.prior_epochs == 0:
+        return heard_total < rule.sparse_hearing * int(epochs)
+    return heard_total + rule.prior_hearing * rule.prior_epochs < rule.sparse_hearing * (int(epochs) + rule.prior_epochs)
 
 
-def near_target(epoch: int, last_detection: np.ndarray | int, heard_total: np.ndarray | int) -> np.ndarray:
+def near_target(epoch: int, last_detection: np.ndarray | int, heard_total: np.ndarray | int,
+                rule: TrustRule | None = None) -> np.ndarray:
     """Which sensors are exempt from the second-source rule at ``epoch``: near the target, or sparse listeners.
 
     A sensor is near the target on a channel when it detected that target within the last
-    :data:`DETECTION_MEMORY` epochs (this one included); a sparse listener (:func:`sparse_listener`) is
+    ``rule.detection_memory`` epochs (this one included); a sparse listener (:func:`sparse_listener`) is
     exempt on every channel. Integer arithmetic only: one sensor and the vectorised swarm decide alike.
 
     Parameters
@@ -104,16 +159,19 @@ def near_target(epoch: int, last_detection: np.ndarray | int, heard_total: np.nd
     epoch : int
         k >= 1, the epoch being stepped.
     last_detection : int or ndarray of int, shape (N,) or (N, K)
-        The last epoch each sensor detected (per channel), ``-DETECTION_MEMORY`` or less for never.
+        The last epoch each sensor detected (per channel), :data:`NEVER_DETECTED` for never.
     heard_total : int or ndarray of int, shape (N,)
         Neighbours heard (after the d_bar cap) summed over the epochs so far, this one included.
+    rule : TrustRule, optional
+        The ``trust`` rule (default ``second_source``).
 
     Returns
     -------
     bool or ndarray of bool, the shape of ``last_detection``
     """
-    sparse = sparse_listener(heard_total, epoch)  # validates epoch and heard_total
-    near = epoch - np.asarray(last_detection) < DETECTION_MEMORY
+    rule = trust_rule("second_source") if rule is None else rule
+    sparse = sparse_listener(heard_total, epoch, rule)  # validates epoch and heard_total
+    near = epoch - np.asarray(last_detection) < rule.detection_memory
     if near.ndim == 2 and np.ndim(sparse) != 1:
         raise ValueError(f"heard_total: expected shape ({near.shape[0]},), got {np.shape(sparse)}")
     return near | (sparse if near.ndim <= 1 else sparse[:, None])

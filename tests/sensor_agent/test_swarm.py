@@ -20,13 +20,15 @@ def _links(rng, n, d_bar, density):
 
 
 def _twins_agree(seed, *, n, channels, robust, gossip="biased", weighting="beta", theta=0.2, d_bar=3,
-                 insiders=(), mode="constant", claim=1.0, epochs=25, density=0.35):
+                 insiders=(), mode="constant", claim=1.0, epochs=25, density=0.35, trust="second_source"):
     """Step one InProcessSwarm and N x K SensorBelief side by side (K per sensor, as the node keeps them),
     insiders claiming as the node does; assert the same bits every epoch. Returns the claims dropped."""
     rng = np.random.default_rng(seed)
     swarm = InProcessSwarm(n, theta=theta, d_bar=d_bar, gossip=gossip, weighting=weighting, robust=robust,
-                           channels=channels, insider_ids=list(insiders), insider_mode=mode, insider_belief=claim)
-    agents = [[SensorBelief(i, theta=theta, d_bar=d_bar, gossip=gossip, weighting=weighting, robust=robust)
+                           channels=channels, insider_ids=list(insiders), insider_mode=mode, insider_belief=claim,
+                           trust=trust)
+    agents = [[SensorBelief(i, theta=theta, d_bar=d_bar, gossip=gossip, weighting=weighting, robust=robust,
+                            trust=trust)
                for _ in range(channels)] for i in range(n)]
     for i in insiders:
         for a in agents[i]:
@@ -60,20 +62,31 @@ def _twins_agree(seed, *, n, channels, robust, gossip="biased", weighting="beta"
        robust=st.booleans(), gossip=st.sampled_from(["biased", "unbiased"]),
        weighting=st.sampled_from(["beta", "degree"]), theta=st.sampled_from([0.02, 0.2, 0.8]),
        d_bar=st.integers(1, 4), n_insiders=st.integers(0, 2), mode=st.sampled_from(["constant", "ramp", "collude"]),
-       density=st.sampled_from([0.15, 0.5]))
-@settings(max_examples=60, deadline=None)
+       density=st.sampled_from([0.15, 0.5]), trust=st.sampled_from(["second_source", "heard"]))
+@settings(max_examples=80, deadline=None)
 def test_the_vector_twin_is_n_scalar_twins_bit_for_bit(seed, n, channels, robust, gossip, weighting, theta, d_bar,
-                                                       n_insiders, mode, density):
+                                                       n_insiders, mode, density, trust):
     _twins_agree(seed, n=n, channels=channels, robust=robust, gossip=gossip, weighting=weighting, theta=theta,
-                 d_bar=d_bar, insiders=tuple(range(min(n_insiders, n))), mode=mode, density=density)
+                 d_bar=d_bar, insiders=tuple(range(min(n_insiders, n))), mode=mode, density=density, trust=trust)
+
+
+@pytest.mark.parametrize("trust", ["second_source", "heard"])
+@pytest.mark.parametrize("channels", [1, 3])
+@pytest.mark.parametrize("mode", ["constant", "ramp", "collude"])
+def test_the_twins_agree_where_both_robust_rules_drop_claims(channels, mode, trust):
+    """The property above is not idle: here insiders lie and the rules drop claims on every channel count."""
+    assert _twins_agree(3, n=12, channels=channels, robust=True, theta=0.1, insiders=(4, 5), mode=mode,
+                        epochs=40, trust=trust) > 0
 
 
 @pytest.mark.parametrize("channels", [1, 3])
-@pytest.mark.parametrize("mode", ["constant", "ramp", "collude"])
-def test_the_twins_agree_where_both_robust_rules_drop_claims(channels, mode):
-    """The property above is not idle: here insiders lie and the rules drop claims on every channel count."""
-    assert _twins_agree(3, n=12, channels=channels, robust=True, theta=0.1, insiders=(4, 5), mode=mode,
-                        epochs=40) > 0
+def test_the_twins_agree_where_the_heard_rule_exempts_more_listeners(channels):
+    """A sparse network under ``trust=heard``: the listeners stay strict while the prior outweighs what they heard,
+    then more of them are exempt than under ``second_source``; alike in both twins, and the drops differ."""
+    common = dict(n=12, channels=channels, robust=True, theta=0.1, insiders=(4,), mode="ramp", epochs=120,
+                  density=0.25)
+    heard = _twins_agree(5, trust="heard", **common)
+    assert heard > 0 and heard != _twins_agree(5, trust="second_source", **common)
 
 
 @pytest.mark.parametrize("mode", ["ramp", "collude", "constant"])

@@ -31,7 +31,7 @@ def swarm_of(scenario: Scenario, world: World) -> InProcessSwarm:
     """The in-process swarm of a mission: the scenario's gossip settings and the world's insiders."""
     s = scenario
     return InProcessSwarm(s.n_sensors, theta=s.theta, d_bar=s.d_bar, gossip=s.gossip, weighting=s.weighting,
-                          robust=s.robust, channels=s.channels, insider_ids=world.insider_ids,
+                          robust=s.robust, trust=s.trust, channels=s.channels, insider_ids=world.insider_ids,
                           insider_mode=s.insider_mode, insider_belief=s.insider_belief)
 
 

@@ -21,7 +21,7 @@ import yaml
 
 from msgs_json.files import read_yaml
 from robot_navigator.tracking import TRACKING_MODES
-from sensor_agent.insider import INSIDER_MODES
+from sensor_agent.insider import INSIDER_MODES, TRUST_RULES
 
 from world_sim.errors import InputError
 from world_sim.sim.rules import Rule, at_least, interval, key, non_negative, one_of, positive
@@ -150,6 +150,11 @@ class Scenario:
                             "rules allow; collude: insiders share one ramp and corroborate each other",
                             one_of(INSIDER_MODES))
     robust: bool = key(False, "ignore beliefs the neighbourhood cannot explain (sensors and robot)")
+    trust: str = key("second_source", "the robust option's rule at the sensors: second_source: a high claim needs a "
+                     "second believer unless the receiver detected lately or hears under 1.75 neighbours per epoch; "
+                     "heard: the same, a sparse listener hearing under 3 per epoch once that outweighs a prior of "
+                     "50 epochs at 4",
+                     one_of(TRUST_RULES), beyond_paper=True)
     # --- mission ---
     max_epochs: int = key(600, "the mission fails after this many epochs", at_least(1))
     seed: int = key(0, "seeds every random stream of the mission", non_negative())

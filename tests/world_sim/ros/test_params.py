@@ -91,8 +91,8 @@ def test_every_node_reads_its_own_section_of_the_example_params_file():
         sensor = r.add(sensor_node_from_parameters(r.context))
         a = sensor.agent
         assert sensor.get_name() == "sensor_3"
-        assert (a.theta, a.d_bar, a.gossip, a.weighting, a.robust) == (
-            expected.theta, expected.d_bar, expected.gossip, expected.weighting, expected.robust)
+        assert (a.theta, a.d_bar, a.gossip, a.weighting, a.robust, a.trust_rule.name) == (
+            expected.theta, expected.d_bar, expected.gossip, expected.weighting, expected.robust, expected.trust)
     finally:
         r.close()
 
