@@ -138,6 +138,7 @@ def test_initial_beliefs_are_zero_but_a_constant_insiders_claim():
     (dict(insider_ids=[-1]), r"insider_ids: must be sensor ids in \[0, 4\), got \[-1\]"),
     (dict(insider_belief=1.5), r"insider_belief: must be in \[0, 1\], got 1.5"),
     (dict(insider_mode="sly"), r"insider_mode: must be one of constant, ramp, collude, got 'sly'"),
+    (dict(trust="strict"), r"trust: must be one of second_source, heard, got 'strict'"),
 ])
 def test_constructor_errors_name_the_argument(kwargs, match):
     args = dict(n_sensors=4, theta=0.1, d_bar=2) | kwargs

@@ -186,3 +186,43 @@ def test_both_trust_bounds_use_the_one_slack():
     ok = second_source_ok(np.array([0.1, inside, 0.1, outside]), np.array([0, 0, 1, 1]), np.zeros(2),
                           np.zeros(2, dtype=bool), theta=0.1, d_bar=4)
     assert ok.tolist() == [True, True, True, False]
+
+
+def test_the_trust_rules_and_their_one_line_complaint():
+    import sensor_agent.trust as trust
+    from sensor_agent.trust import TRUST_RULES, trust_rule
+
+    assert TRUST_RULES == ("second_source", "heard")
+    old = trust_rule("second_source")
+    assert (old.detection_memory, old.sparse_hearing, old.prior_epochs) == (DETECTION_MEMORY, SPARSE_HEARING, 0)
+    new = trust_rule("heard")
+    assert (new.detection_memory, new.sparse_hearing, new.prior_epochs, new.prior_hearing) == (DETECTION_MEMORY, 3.0,
+                                                                                               50, 4)
+    with pytest.raises(ValueError, match="trust: must be one of second_source, heard, got 'strict'"):
+        trust_rule("strict")
+    # second_source reads the module's constants when asked (what a test that moves them relies on).
+    assert trust.trust_rule("second_source").sparse_hearing is trust.SPARSE_HEARING
+
+
+def test_under_heard_a_listener_is_sparse_once_its_hearing_outweighs_the_prior():
+    from sensor_agent.trust import trust_rule
+
+    heard = trust_rule("heard")  # sparse iff total + 4 * 50 < 3 * (k + 50)
+    one = [bool(sparse_listener(k, k, heard)) for k in (1, 25, 26, 200)]  # one neighbour per epoch
+    assert one == [False, False, True, True]
+    assert not sparse_listener(250, 100, heard) and sparse_listener(250, 101, heard)  # 2.5 a epoch: after 100
+    assert not sparse_listener(4 * 10_000, 10_000, heard)  # a dense swarm's 4 a epoch: never
+    # Without the prior, one neighbour per epoch is sparse from the first epoch, as under second_source.
+    assert sparse_listener(1, 1) and sparse_listener(1, 1, trust_rule("second_source"))
+    assert sparse_listener(np.array([1, 27, 28]), 26, heard).tolist() == [True, True, False]
+
+
+def test_near_target_follows_the_rule_it_is_given():
+    from sensor_agent.trust import NEVER_DETECTED, trust_rule
+
+    last = np.array([NEVER_DETECTED, 20])
+    heard_total = np.array([26, 26 * 5])
+    # Epoch 26, one neighbour a epoch for sensor 0: sparse under both rules; sensor 1 hears 5 and detected now.
+    assert near_target(26, last, heard_total, trust_rule("heard")).tolist() == [True, True]
+    assert near_target(20, last, np.array([20, 100]), trust_rule("heard")).tolist() == [False, True]
+    assert near_target(20, last, np.array([20, 100])).tolist() == [True, True]

@@ -173,7 +173,10 @@ def test_targets_parse_from_text_and_yaml_and_replace_target():
 
 def test_new_keys_at_their_defaults_leave_the_scenario_dict_as_it_was():
     d = Scenario().to_dict()
-    assert "targets" not in d and "target_speed" not in d
+    assert "targets" not in d and "target_speed" not in d and "trust" not in d
+    assert Scenario(trust="heard").to_dict()["trust"] == "heard"
+    with pytest.raises(ScenarioError, match="trust: must be one of second_source, heard, got 'strict'"):
+        load_scenario(overrides={"trust": "strict"})
     d = Scenario(targets=((1.0, 2.0),), target_speed=0.5).to_dict()
     assert d["targets"] == [[1.0, 2.0]] and d["target_speed"] == 0.5
     assert Scenario.replace(Scenario(targets=((1.0, 2.0),)), seed=3).targets == ((1.0, 2.0),)
