@@ -25,6 +25,32 @@ only by that sender's own detections. The rule here:
   (:func:`clipped_beliefs`), so a spike is flattened to what its neighbourhood explains, not removed. A heard
   sensor with no other heard sensor within R_s has no neighbourhood to be judged by and is kept as heard.
 
+**Two rules** (scenario key ``trust``, :func:`trust_rule`) differ only in who is a sparse listener:
+
+* ``second_source`` (the default): a sensor that heard fewer than :data:`SPARSE_HEARING` (1.75) neighbours per
+  epoch since it started;
+* ``heard``: strictness follows what a sensor can know of its own neighbourhood. A sensor is a sparse listener
+  when it heard fewer than :data:`HEARD_SPARSE_HEARING` (3) per epoch, its mean counting a prior of
+  :data:`HEARD_PRIOR_EPOCHS` (50) epochs at :data:`HEARD_PRIOR_HEARING` (4, what a sensor of the paper's N = 150
+  hears): every sensor starts strict and stops demanding a second believer only once it has heard few for long
+  enough to outweigh the prior (one neighbour per epoch: after 25 epochs; 2.5 per epoch: after 100; 4: never).
+  Where a swarm is sparse everywhere, nearly every sensor becomes exempt; in a dense one a sensor that hears
+  few for a while stays strict.
+
+*Assumptions* (both rules): an honest high belief is heard with a second believer holding at least rho* of it,
+or by a sensor that detected within :data:`DETECTION_MEMORY` epochs, or by a sparse listener; insiders are few
+and random sensors (they do not choose where to be); a sensor's count of what it hears is its own and cannot be
+inflated by others (a liar can only add itself). ``heard`` assumes too that a sensor's long-run hearing says how
+dense the swarm around it is (the sensors random-walk, so each one's mean tends to the swarm's).
+
+*What it cannot stop*: a sparse listener keeps only the rate bound, which a ramping liar passes, so where the
+swarm is sparse a careful insider is relayed like a detector (under ``heard`` in more of a sparse swarm than
+under ``second_source``: the price of its success there); two liars heard by one receiver are each other's
+second source, three are grounded by each other and free of the rate bound there; a liar whose claim a higher
+honest belief explains is taken as the field; a liar near the target raises receivers that are exempt anyway;
+one that claims less than the truth is not addressed. Neither rule tells an honest sensor from a liar: they bound
+what one sender, alone, can make others believe.
+
 The factor 1/rho* is the one at which a neighbour cannot be raised beyond what it already hears: a sensor
 of belief nu that keeps hearing nu/rho* stays at nu. Everything here is computed from what the rule's holder
 receives: a sensor from its rx (sender ids and beliefs) and detect messages, the robot from its neighbours
@@ -54,7 +80,8 @@ DETECTION_MEMORY = 10
 #: insider lure the robot in a two-target mission that 1.75 and 1.5 complete (docs/RESULTS.md, "Does trust stop insiders?").
 SPARSE_HEARING = 1.75
 
-#: The ``heard`` rule's detection memory and sparse-listener bound (see the module docstring).
+#: The ``heard`` rule's sparse-listener bound and its prior: fewer than 3 a epoch, against 50 epochs at 4 (see the
+#: module docstring; chosen over 24-seed trials of 1.75 to 3 with and without a prior, docs/RESULTS.md).
 HEARD_SPARSE_HEARING = 3.0
 HEARD_PRIOR_EPOCHS = 50
 HEARD_PRIOR_HEARING = 4
