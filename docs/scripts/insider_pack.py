@@ -38,7 +38,7 @@ def _packed_setup(scenario, **kwargs):
     return setup
 
 
-def _one(job: tuple[str, str, dict, int]) -> tuple[str, str, int, bool, float | None]:
+def _one(job: tuple[str, str, dict, int]) -> tuple[str, str, int, int, float | None]:
     import world_sim.mission.runner as runner
     from world_sim.sim.scenario import load_scenario
 
@@ -47,7 +47,7 @@ def _one(job: tuple[str, str, dict, int]) -> tuple[str, str, int, bool, float | 
     paper = Path(__file__).resolve().parents[2] / "world_sim" / "scenarios" / "paper.yaml"
     s = load_scenario(paper, overrides={"insiders": 3, "insider_mode": mode, **keys}, seed=seed)
     r = runner.run_mission(s)
-    return mode, rule, seed, bool(r["success"]), r.get("path_ratio")
+    return mode, rule, seed, int(bool(r["success"])), r.get("path_ratio")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,103 @@
+"""The two trust rules side by side, from their sweeps (95 % intervals): the table of docs/RESULTS.md and a figure.
+
+    python docs/scripts/trust_heard_figure.py [--figure docs/figures/trust_heard.png]
+
+Reads, from docs/sweeps/: trust_sparse.csv, insiders.csv, trust_honest.csv, trust_robust.csv and
+trust_targets.csv (``trust=second_source`` and plain, measured before), and trust_heard_sparse.csv,
+trust_heard_honest.csv, trust_heard_insiders.csv, trust_heard_targets.csv and trust_pack.csv (the commands are
+in docs/RESULTS.md, "Can trust follow what a sensor can know?"). Seeds 0-99 in every row, so rows are paired.
+"""
+
+from __future__ import annotations
+
+import csv
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+
+from swarmnav.figures.targets import group_stats  # noqa: E402
+
+SWEEPS = ROOT / "docs" / "sweeps"
+
+
+def _rows(name: str, **where: str) -> list[dict]:
+    path = SWEEPS / name
+    if not path.exists():
+        return []
+    with open(path, newline="") as fh:
+        return [r for r in csv.DictReader(fh) if all(r.get(k) == v for k, v in where.items())]
+
+
+def settings() -> list[tuple[str, dict[str, list[dict]]]]:
+    """(setting, {rule: rows}) in the order of the table; a rule with no rows is left out."""
+    out = [("N = 60, no insiders", {"plain": _rows("trust_sparse.csv", robust="false"),
+                                    "second_source": _rows("trust_sparse.csv", robust="true"),
+                                    "heard": _rows("trust_heard_sparse.csv")}),
+           ("N = 150, no insiders", {"plain": _rows("insiders.csv", insiders="0", robust="false"),
+                                     "second_source": _rows("trust_honest.csv"),
+                                     "heard": _rows("trust_heard_honest.csv")})]
+    for mode in ("ramp", "collude"):
+        for k in ("1", "3"):
+            out.append((f"N = 150, {mode} × {k}", {
+                "second_source": _rows("trust_robust.csv", insider_mode=mode, insiders=k),
+                "heard": _rows("trust_heard_insiders.csv", insider_mode=mode, insiders=k)}))
+    for mode in ("ramp", "collude"):
+        for k in ("1", "3"):
+            out.append((f"K = 3, {mode} × {k}", {
+                "second_source": _rows("trust_targets.csv", insider_mode=mode, insiders=k),
+                "heard": _rows("trust_heard_targets.csv", insider_mode=mode, insiders=k)}))
+    for mode in ("collude", "ramp"):
+        out.append((f"pack of 3, {mode}", {r: _rows("trust_pack.csv", insider_mode=mode, rule=r)
+                                          for r in ("second_source", "heard")}))
+    return [(name, {r: rs for r, rs in rules.items() if rs}) for name, rules in out]
+
+
+def main(argv: list[str]) -> int:
+    figure = argv[argv.index("--figure") + 1] if "--figure" in argv else None
+    table = settings()
+    print("| setting | rule | n | success [95 % CI] | median path ratio [95 % CI] | median epochs |")
+    print("|---|---|---|---|---|---|")
+    drawn = []
+    for name, rules in table:
+        for rule, rows in rules.items():
+            st = group_stats(rows)
+            lo, hi = st["success_ci"]
+            med, plo, phi = st["path_ratio"]
+            ratio = "–" if med is None else f"{med:.3f} [{plo:.3f}, {phi:.3f}]"
+            epochs = "–" if st["epochs"][0] is None else f"{st['epochs'][0]:.0f}"
+            print(f"| {name} | {rule} | {st['n']} | {100 * st['success']:.0f} % [{100 * lo:.1f}, {100 * hi:.1f}] | "
+                  f"{ratio} | {epochs} |")
+            drawn.append((name, rule, st))
+    if figure:
+        import numpy as np
+
+        from swarmnav.figures.drawing import plt, save_figure
+
+        names = [name for name, _ in table]
+        colours = {"plain": "tab:gray", "second_source": "tab:blue", "heard": "tab:orange"}
+        offsets = {"plain": -0.25, "second_source": 0.0, "heard": 0.25}
+        fig, ax = plt.subplots(figsize=(9.0, 4.0))
+        for rule in colours:
+            pts = [(names.index(n), st) for n, r, st in drawn if r == rule]
+            if not pts:
+                continue
+            x = np.array([i for i, _ in pts]) + offsets[rule]
+            rate = np.array([100 * st["success"] for _, st in pts])
+            lo = np.array([100 * st["success_ci"][0] for _, st in pts])
+            hi = np.array([100 * st["success_ci"][1] for _, st in pts])
+            ax.errorbar(x, rate, yerr=[rate - lo, hi - rate], fmt="o", capsize=3, color=colours[rule], label=rule)
+        ax.set_xticks(np.arange(len(names)), labels=names, rotation=35, ha="right", fontsize=8)
+        ax.set_ylabel("success (%)")
+        ax.set_ylim(0, 102)
+        ax.set_title("robust with trust=second_source and trust=heard (100 seeds each; 95 % Wilson)", fontsize=9)
+        ax.legend(fontsize=8, loc="lower left")
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        save_figure(fig, figure)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
