@@ -186,7 +186,7 @@ def test_the_heard_trust_rule_lockstep_launch_equals_run_mission(tmp_path):
     """``trust=heard`` in the sparse swarm with ramping insiders: every sensor node keeps the longer detection memory
     and frees its claims from the rate bound as a sparse listener, as ``InProcessSwarm`` does."""
     s = Scenario(n_sensors=24, area_width=300.0, area_height=300.0, target=(230.0, 230.0), max_epochs=60,
-                 plan_iterations=500, d_bar=6, robot_range=120.0, seed=1, robust=True, insiders=2,
+                 plan_iterations=500, d_bar=6, robot_range=120.0, seed=2, robust=True, insiders=2,
                  insider_mode="ramp", trust="heard")
     ref, got = launch_beside_run(s, tmp_path)
     other = run_mission(s.replace(trust="second_source"))
