@@ -81,7 +81,7 @@ DETECTION_MEMORY = 10
 SPARSE_HEARING = 1.75
 
 #: The ``heard`` rule's sparse-listener bound and its prior: fewer than 3 a epoch, against 50 epochs at 4 (see the
-#: module docstring; chosen over 24-seed trials of 1.75 to 3 with and without a prior, docs/RESULTS.md).
+#: module docstring; the trade-off it makes is in docs/RESULTS.md, "Can trust follow what a sensor can know?").
 HEARD_SPARSE_HEARING = 3.0
 HEARD_PRIOR_EPOCHS = 50
 HEARD_PRIOR_HEARING = 4
