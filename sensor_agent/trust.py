@@ -90,10 +90,9 @@ HEARD_PRIOR_HEARING = 4
 NEVER_DETECTED = -(2 ** 31)
 
 
-
 @dataclass(frozen=True)
 class TrustRule:
-    """The constants of one ``trust`` rule: how long a detection exempts, who is a sparse listener, what that frees.
+    """The constants of one ``trust`` rule: how long a detection exempts, and who is a sparse listener.
 
     Attributes
     ----------
@@ -170,7 +169,8 @@ def sparse_listener(heard_total: np.ndarray | int, epochs: int, rule: TrustRule 
     # Integer counts against a product of exact values: the vectorised swarm and one node decide alike.
     if rule.prior_epochs == 0:
         return heard_total < rule.sparse_hearing * int(epochs)
-    return heard_total + rule.prior_hearing * rule.prior_epochs < rule.sparse_hearing * (int(epochs) + rule.prior_epochs)
+    prior = rule.prior_hearing * rule.prior_epochs
+    return heard_total + prior < rule.sparse_hearing * (int(epochs) + rule.prior_epochs)
 
 
 def near_target(epoch: int, last_detection: np.ndarray | int, heard_total: np.ndarray | int,
