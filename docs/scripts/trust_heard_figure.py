@@ -18,6 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 from swarmnav.figures.targets import group_stats  # noqa: E402
+from swarmnav.tools.sweep_summary import wilson_interval  # noqa: E402
 
 SWEEPS = ROOT / "docs" / "sweeps"
 
@@ -54,6 +55,16 @@ def settings() -> list[tuple[str, dict[str, list[dict]]]]:
     return [(name, {r: rs for r, rs in rules.items() if rs}) for name, rules in out]
 
 
+def _pack_stats(rows: list[dict]) -> dict:
+    """:func:`group_stats` of a sweep that records no epochs (docs/scripts/insider_pack.py)."""
+    from swarmnav.figures.targets import median_interval
+
+    ok = [r for r in rows if r["success"] == "1"]
+    return {"n": len(rows), "success": len(ok) / len(rows), "success_ci": wilson_interval(len(ok), len(rows)),
+            "epochs": (None, None, None),
+            "path_ratio": median_interval([float(r["path_ratio"]) for r in ok if r["path_ratio"]])}
+
+
 def main(argv: list[str]) -> int:
     figure = argv[argv.index("--figure") + 1] if "--figure" in argv else None
     table = settings()
@@ -62,7 +73,7 @@ def main(argv: list[str]) -> int:
     drawn = []
     for name, rules in table:
         for rule, rows in rules.items():
-            st = group_stats(rows)
+            st = group_stats(rows) if "epochs" in rows[0] else _pack_stats(rows)
             lo, hi = st["success_ci"]
             med, plo, phi = st["path_ratio"]
             ratio = "–" if med is None else f"{med:.3f} [{plo:.3f}, {phi:.3f}]"
