@@ -153,12 +153,22 @@ def test_a_bad_insider_mode_is_a_one_line_error(ros):
 
 def test_agent_from_parameters():
     r = Ros(fresh_domain_id(), args=["--ros-args", "-p", "sensor_id:=7", "-p", "d_bar:=5", "-p", "theta:=0.05",
-                                     "-p", "gossip:=unbiased"])
+                                     "-p", "gossip:=unbiased", "-p", "robust:=true", "-p", "trust:=heard"])
     try:
         node = r.add(SensorAgentNode(context=r.context))
         a = node.agent
         assert (a.sensor_id, a.d_bar, a.theta, a.gossip, a.weighting) == (7, 5, 0.05, "unbiased", "beta")
+        assert a.robust and a.trust_rule.name == "heard"
         assert node.get_name() == "sensor_agent"
+    finally:
+        r.close()
+
+
+def test_a_bad_trust_parameter_is_a_one_line_error():
+    r = Ros(fresh_domain_id(), args=["--ros-args", "-p", "sensor_id:=7", "-p", "d_bar:=5", "-p", "trust:=strict"])
+    try:
+        with pytest.raises(ValueError, match="trust: must be one of second_source, heard, got 'strict'"):
+            SensorAgentNode(context=r.context)
     finally:
         r.close()
 
