@@ -51,7 +51,7 @@ def settings() -> list[tuple[str, dict[str, list[dict]]]]:
                 "heard": _rows("trust_heard_targets.csv", insider_mode=mode, insiders=k)}))
     for mode in ("collude", "ramp"):
         out.append((f"pack of 3, {mode}", {r: _rows("trust_pack.csv", insider_mode=mode, rule=r)
-                                          for r in ("second_source", "heard")}))
+                                          for r in ("plain", "second_source", "heard")}))
     return [(name, {r: rs for r, rs in rules.items() if rs}) for name, rules in out]
 
 
