@@ -43,7 +43,6 @@ import contextlib
 import os
 import shutil
 import sys
-import tempfile
 import time
 from dataclasses import dataclass
 from typing import Any, Callable, Iterator, Sequence, TextIO
@@ -52,6 +51,7 @@ from sensor_agent.host import format_ids
 from swarmnav.cli_common import StopFlag, check_mission_outputs, progress_printer, scenario_from_args
 from swarmnav.launch.discovery import SERVER_ENV, DiscoveryServer
 from swarmnav.launch.domains import DomainLease, NoFreeDomain, lease_domain
+from swarmnav.launch.rundirs import clean_dead, make_run_dir
 from swarmnav.launch.shm import clean_zombies
 from swarmnav.launch.options import DOMAIN_ENV, LaunchOptions, RosDiscovery
 from swarmnav.launch.workers import (WorkerPool, crash_ids, drop_key_files, make_workers, sum_worker_stats,
@@ -177,7 +177,7 @@ class _RunFiles:
         from msgs_json import SwarmKey, generate_key
         from msgs_json.keys import load_swarm_key
 
-        run_dir = tempfile.mkdtemp(prefix="swarmnav-run-")
+        run_dir = make_run_dir("run")
         try:
             if not options.auth:
                 return cls(run_dir, None, None, "none")
@@ -284,6 +284,7 @@ def _launch_in_domain(setup: Any, options: LaunchOptions, domain: int, *, discov
         env[SERVER_ENV] = server.address
     try:
         clean_zombies()  # segments of processes killed outright, this launch's or others' (no live one's)
+        clean_dead()  # and the folders of launches and workers killed outright
         files = _RunFiles.create(options)
         try:
             workers = [] if options.workers == "remote" else make_workers(

@@ -23,11 +23,11 @@ import argparse
 import os
 import shutil
 import sys
-import tempfile
 import time
 from typing import Any
 
 from swarmnav.cli_common import CliError, StopFlag, add_scenario_arguments, scenario_from_args
+from swarmnav.launch.rundirs import clean_dead, make_run_dir
 from swarmnav.launch.shm import clean_zombies
 from swarmnav.launch.options import RosDiscovery, add_discovery_arguments, domain_from_env, LaunchOptionError
 
@@ -181,6 +181,7 @@ def _serve(args: argparse.Namespace, ids: list[int], domain: int, setup: Any, mi
             ended.append(str(obj.get("reason", "")))
 
     clean_zombies()  # shared memory of processes killed outright (Fast DDS's rule: no live holder)
+    clean_dead()  # the folders of launches and workers killed outright (their owner is gone)
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain, args=[], signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(f"swarmnav_worker_{os.getpid()}", context=ctx, start_parameter_services=False,
@@ -190,7 +191,7 @@ def _serve(args: argparse.Namespace, ids: list[int], domain: int, setup: Any, mi
     executor = EventsExecutor(context=ctx)
     executor.add_node(node)
     workers: list[Any] = []
-    run_dir = tempfile.mkdtemp(prefix="swarmnav-worker-")
+    run_dir = make_run_dir("worker")
     try:
         t0 = time.monotonic()
         while not world:

@@ -152,13 +152,18 @@ def test_a_second_worker_started_mid_mission_for_ids_already_hosted_ends_it_sayi
 def test_a_worker_with_no_world_says_so_and_its_flags_are_checked(capfd, tmp_path, monkeypatch):
     import tempfile
 
+    from swarmnav.launch.rundirs import start_time
+
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    # A folder of a worker killed outright (this pid at another start time: an earlier, dead process).
+    left = tmp_path / f"swarmnav-worker-{os.getpid()}-{start_time(os.getpid()) - 1}-x"
+    left.mkdir()
     domain = fresh_domain_id()
     t0 = time.monotonic()
     assert main(["worker", "--ids", "0-4", "--domain-id", str(domain), "--no-auth", "--wait", "1",
                  "--set", "n_sensors=5"]) == 1
     assert capfd.readouterr().err == f"swarmnav worker: no world on domain {domain} after 1 s\n"
-    assert not list(tmp_path.glob("swarmnav-worker-*")), "the worker left its folder behind"
+    assert not list(tmp_path.glob("swarmnav-worker-*")), "a worker's folder was left behind"
     assert time.monotonic() - t0 < 60
     for argv, message in (
             (["--ids", "0-4", "--domain-id", "1"], "--key FILE or --no-auth: say which key the launch uses (its "
