@@ -37,7 +37,10 @@ import sys
 import time
 from typing import Any, Callable, Mapping, Sequence
 
-__all__ = ["run_sensor_host", "parse_ids", "format_ids", "HostTicker", "die_with_parent", "main"]
+__all__ = ["run_sensor_host", "parse_ids", "format_ids", "HostTicker", "die_with_parent", "main", "LOG_LEVELS"]
+
+#: rcl's console severities, least severe first (``--log-level``).
+LOG_LEVELS = ("debug", "info", "warn", "error", "fatal")
 
 _PR_SET_PDEATHSIG = 1
 
@@ -147,7 +150,8 @@ def die_with_parent(parent_pid: int | None = None) -> None:
 def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain_id: int, *,
                     insiders: Sequence[int] = (), parent_pid: int | None = None,
                     discovery_period: float = 0.5, key: Any = "auto", stats_file: str | None = None,
-                    crash: Sequence[int] = (), crash_epoch: int = 0, detect_in_rx: bool = False) -> int:
+                    crash: Sequence[int] = (), crash_epoch: int = 0, detect_in_rx: bool = False,
+                    log_level: str = "info") -> int:
     """Host the sensors ``ids`` in one Context and spin until shutdown; return an exit status.
 
     Parameters
@@ -171,6 +175,8 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
         Sensors that go silent at ``crash_epoch`` (their nodes are then destroyed).
     detect_in_rx : bool
         The world sends each detection inside the rx: the nodes make no detect reader (2 endpoints, not 3).
+    log_level : {"debug", "info", "warn", "error", "fatal"}
+        The least severe rcl console line shown (rcl's ``--log-level``); a launch passes its own.
     """
     import rclpy
     from rclpy.context import Context
@@ -196,6 +202,8 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
     crash = {int(i) for i in crash}
     if crash and not (isinstance(crash_epoch, int) and crash_epoch >= 1):
         raise ValueError(f"crash_epoch: must be an integer >= 1 with crash ids, got {crash_epoch!r}")
+    if log_level not in LOG_LEVELS:
+        raise ValueError(f"log_level: must be one of {', '.join(LOG_LEVELS)}, got {log_level!r}")
     if key == AUTO_KEY:
         key = load_key()  # once for all the host's sensors
     if isinstance(key, TopicKeys):
@@ -218,7 +226,8 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, on_signal)
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain_id, args=[], signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(context=ctx, domain_id=domain_id, args=["--ros-args", "--log-level", log_level],
+               signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[Any] = []
     crashed: list[Any] = []
     try:
@@ -288,6 +297,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--crash-epoch", type=int, default=0)
     parser.add_argument("--detect-in-rx", action="store_true",
                         help="the world sends each detection inside the rx: no detect readers")
+    parser.add_argument("--log-level", choices=LOG_LEVELS, default="info",
+                        help="the least severe rcl console line shown (default info)")
     args = parser.parse_args(argv)
     try:
         ids = parse_ids(args.ids)
@@ -306,7 +317,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             key = "auto"
         return run_sensor_host(ids, scenario, args.domain_id, insiders=insiders, parent_pid=args.parent_pid,
                                key=key, stats_file=args.stats_file, crash=crash, crash_epoch=args.crash_epoch,
-                               detect_in_rx=args.detect_in_rx)
+                               detect_in_rx=args.detect_in_rx, log_level=args.log_level)
     except (ValueError, json.JSONDecodeError) as exc:
         print(f"sensor_agent.host: error: {exc}", file=sys.stderr)
         return 2

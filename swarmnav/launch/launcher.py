@@ -290,7 +290,7 @@ def _launch_in_domain(setup: Any, options: LaunchOptions, domain: int, *, discov
             workers = [] if options.workers == "remote" else make_workers(
                 s, processes=options.processes, domain=domain, run_dir=files.path, key=files.key,
                 insiders=set(setup.world.insider_ids.tolist()), crashing=crashing, env=env,
-                detect_in_rx=options.detect_in_rx)
+                detect_in_rx=options.detect_in_rx, log_level=console_level())
         except BaseException:
             files.remove()  # with the key files written so far
             raise
@@ -476,9 +476,17 @@ def _rejected(counters: dict[str, int]) -> int:
 LOG_FORMAT = "[{severity}] [{date_time_with_ms}] [{name}]: {message}"
 
 
+def console_level() -> str:
+    """This process's rcl console level (its default logger's), which its workers are started with."""
+    import rclpy.logging
+
+    level = rclpy.logging.LoggingSeverity(rclpy.logging.get_logger_effective_level(""))
+    return {rclpy.logging.LoggingSeverity.UNSET: "info"}.get(level, level.name.lower())
+
+
 def quiet_ros_logs(quiet: bool) -> None:
     """Readable rcl log lines here and in the workers started from here; with ``quiet`` warnings and errors
-    only (this process: the world and the navigator)."""
+    only, here (the world and the navigator) and in the workers (:func:`console_level`)."""
     os.environ.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", LOG_FORMAT)
     if quiet:
         import rclpy.logging

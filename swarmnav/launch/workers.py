@@ -105,14 +105,16 @@ def worker_env(domain: int, base: Mapping[str, str] | None = None) -> dict[str, 
 
 def make_workers(scenario: Scenario, *, processes: int, domain: int, run_dir: str, key: Any,
                  insiders: set[int], crashing: list[int], env: dict[str, str],
-                 ids: Sequence[int] | None = None, detect_in_rx: bool = False) -> list[Worker]:
+                 ids: Sequence[int] | None = None, detect_in_rx: bool = False,
+                 log_level: str | None = None) -> list[Worker]:
     """The workers (not started) hosting ``scenario``'s sensors (or only ``ids``) in ``processes`` shares.
 
     ``key`` is the swarm key (a :class:`msgs_json.SwarmKey`), or the topic keys of at least these sensors
     (a ``swarmnav worker`` holds only those; None: unsigned): each worker gets a key file in ``run_dir``
     with its own sensors' topic keys only. Each worker's stats file goes into ``run_dir``;
     ``insiders`` lie, ``crashing`` crash at the scenario's ``failure_epoch``; with ``detect_in_rx`` the
-    sensors make no detect reader (the world sends each detection inside the rx).
+    sensors make no detect reader (the world sends each detection inside the rx); ``log_level`` is the
+    workers' rcl console level (one of :data:`sensor_agent.host.LOG_LEVELS`; None: rcl's default, info).
     """
     scenario_json = json.dumps(scenario.to_dict(), separators=(",", ":"))
     crash_set = set(crashing)
@@ -134,6 +136,8 @@ def make_workers(scenario: Scenario, *, processes: int, domain: int, run_dir: st
             argv += ["--crash", format_ids(mine), "--crash-epoch", str(scenario.failure_epoch)]
         if detect_in_rx:
             argv.append("--detect-in-rx")
+        if log_level is not None:
+            argv += ["--log-level", log_level]
         workers.append(Worker(index=w, ids=ids, argv=argv, env=env, stats_file=stats_file))
         workers[-1].key_file = key_file
     return workers

@@ -203,3 +203,34 @@ def test_a_sensor_on_its_own_drives_its_tick_from_its_own_timer(ros):
     assert ros.spin_until(lambda: _hellos(tx) >= 3)
     _answer(ros, peer, 9)
     assert ros.spin_until(lambda: node.heard and not list(node.timers))
+
+
+@pytest.mark.parametrize("level", ["debug", "warn"])
+def test_a_host_shows_rcl_lines_from_its_log_level_on(ros, level):
+    # rcl says a lot at debug while it starts a node; at warn (a quiet launch) a healthy host says nothing.
+    env = dict(os.environ, PYTHONPATH=str(_ROOT))
+    worker = subprocess.Popen(
+        [sys.executable, "-m", "sensor_agent.host", "--ids", "2", "--no-auth", "--domain-id", str(ros.domain_id),
+         "--scenario-json", json.dumps({"theta": 0.02, "d_bar": 4}), "--log-level", level],
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    probe = ros.node("probe")
+    try:
+        assert ros.spin_until(lambda: "sensor_2" in probe.get_node_names(), timeout=30)
+    finally:
+        worker.send_signal(signal.SIGTERM)
+        _, err = worker.communicate(timeout=20)
+    assert worker.returncode == 0, err
+    lines = err.splitlines()
+    if level == "debug":
+        assert any(line.startswith("[DEBUG]") for line in lines), lines[:5]
+    else:
+        assert lines == []
+
+
+def test_a_hosts_log_level_is_checked():
+    out = subprocess.run([sys.executable, "-m", "sensor_agent.host", "--ids", "2", "--domain-id", "0",
+                          "--scenario-json", "{}", "--log-level", "loud"], capture_output=True, text=True,
+                         env=dict(os.environ, PYTHONPATH=str(_ROOT)), timeout=60)
+    assert out.returncode == 2 and out.stderr.splitlines()[-1] == (
+        "python -m sensor_agent.host: error: argument --log-level: invalid choice: 'loud' (choose from "
+        "'debug', 'info', 'warn', 'error', 'fatal')")

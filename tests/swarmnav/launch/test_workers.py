@@ -157,3 +157,20 @@ def test_each_worker_gets_a_0600_key_file_with_its_own_sensors_topic_keys_only(t
     plain = make_workers(Scenario(n_sensors=4), processes=2, domain=150, run_dir=str(tmp_path), key=None,
                          insiders=set(), crashing=[], env={})
     assert all("--no-auth" in w.argv and w.key_file is None for w in plain) and os.listdir(tmp_path) == []
+
+
+def test_the_workers_are_started_at_the_launchers_console_level(tmp_path):
+    def flags(**kw):
+        (w,) = make_workers(Scenario(n_sensors=2), processes=1, domain=150, run_dir=str(tmp_path), key=None,
+                            insiders=set(), crashing=[], env={}, **kw)
+        return w.argv[w.argv.index("--log-level") + 1:][:1] if "--log-level" in w.argv else []
+
+    assert flags() == [] and flags(log_level="warn") == ["warn"]
+    # What the launcher passes: its own level, "warn" once `launch --quiet` lowered it.
+    code = ("from swarmnav.launch.launcher import console_level, quiet_ros_logs; a = console_level(); "
+            "quiet_ros_logs(True); print(a, console_level())")
+    import subprocess
+
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                         cwd=os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(__file__)))))
+    assert (out.returncode, out.stdout) == (0, "info warn\n"), out.stderr
