@@ -32,7 +32,8 @@ from .keys import NodeKey, TopicKeys
 from .files import read_yaml
 
 __all__ = ["PrivateRos", "AUTO_KEY", "SENSOR_QOS", "LATCHED_QOS", "STREAM_QOS", "RosArgumentError", "check_params_file",
-           "ros_session", "spin_until", "declare_checked", "resolve_key", "run_node", "check_misspelled_parameters"]
+           "ros_session", "spin_until", "declare_checked", "resolve_key", "run_node", "check_parameters",
+           "SWARM_PARAMETERS"]
 
 #: ``key=AUTO_KEY``: the ``key_file`` parameter, else ``$SWARMNAV_KEY``, else no authentication.
 AUTO_KEY = "auto"
@@ -223,22 +224,69 @@ def resolve_key(node: Node, key: NodeKey | str | None) -> NodeKey | None:
     return load_key(path) if path else load_key()
 
 
-def check_misspelled_parameters(node: Node, cutoff: float = 0.8) -> None:
-    """Refuse a parameter given to ``node`` (``-p``, ``--params-file``) that it does not declare but that is
-    close to one it does (a misspelling); a ValueError names both.
+#: Every parameter a swarmnav node declares (world_sim, robot_navigator, sensor_agent): a wildcard section
+#: (``/**``) of a shared params file may hold any of them for another node. A test holds this to what the
+#: three nodes declare.
+SWARM_PARAMETERS = frozenset("""
+    actuation_noise area_height area_width bounds channels d_bar d_bar_epochs d_bar_tail dead_after
+    detect_in_rx discovery_timeout dt epoch_rate_hz epsilon failure_epoch failure_fraction goal_tolerance
+    gossip insider_belief insider_mode insiders kernel key_file latency loc_noise lockstep marker_every
+    max_epochs message_lifetime missing_tx ml_samples n_sensors obstacles obstacles_block_radio
+    odometry_noise omega_max out p_d_max packet_loss plan_iterations plan_max_steps plan_min_steps plan_step
+    r_hs rbf_sigma rbf_smoothing resend_period robot_range robot_start robot_yaw robust seed sensor_id
+    sensor_range sensor_speed start_type_description_service stop_epoch target target_motion target_speed
+    targets theta trace tracking use_sim_time v_max v_min waypoint_grid weighting""".split())
 
-    Other undeclared names are left alone: rcl gives every node the ``/**`` section and every plain ``-p``,
-    so a node cannot tell a name meant for another node from a mistake unless it looks like its own.
-    ``cutoff`` is :func:`difflib.get_close_matches`'s: at 0.8 no parameter of one swarmnav node is taken for a
-    misspelling of another's (``sensor_id`` and ``sensor_speed`` are 0.76 apart).
+
+def check_parameters(node: Node, args: list[str] | None, program: str, *, stream: Any = None) -> list[str]:
+    """Refuse a parameter given to ``node`` by name that it does not declare; warn of a wildcard one that no
+    swarmnav node declares. Returns the warnings (each said once on ``stream``, default stderr).
+
+    Addressed to the node by name (a mistake when it does not take it): a plain ``-p name:=v`` (a
+    ``ros2 run`` process holds one node), ``-p node:name:=v`` and the params file sections keyed by the
+    node's name (:mod:`msgs_json.overrides`). A node may be addressed by more than its own name: its
+    ``addressed_as`` attribute lists the others (a sensor reads the section of the name it was started as).
+    A wildcard section (``/**``) is every node's, so a name there that this node does not take may be
+    another's: refused nowhere, and said in a warning only when no swarmnav node takes it
+    (:data:`SWARM_PARAMETERS`; a user's own nodes may share the file). An override from elsewhere (given in
+    code) counts as addressed. ``args`` None is ``sys.argv``, as for ``rclpy.init``.
+
+    Raises
+    ------
+    ValueError
+        ``"<name>: no such parameter of <node> (did you mean <near>?)"``, naming the file's section when it
+        came from one. A second call on the same node checks nothing and says nothing again.
     """
     import difflib
 
+    from .overrides import override_sources
+
+    if getattr(node, "_swarmnav_checked", None) is not None:
+        return node._swarmnav_checked
     declared = set(node.list_parameters([], 0).names)
-    for name in sorted(set(getattr(node, "_parameter_overrides", {})) - declared):
-        near = difflib.get_close_matches(name, sorted(declared), n=1, cutoff=cutoff)
-        if near:
-            raise ValueError(f"{name}: no such parameter of {node.get_name()} (did you mean {near[0]}?)")
+    given = sorted(set(getattr(node, "_parameter_overrides", {})) - declared)
+    names = [node.get_name(), *getattr(node, "addressed_as", ())]
+    sources = override_sources(sys.argv if args is None else args, names, node.get_namespace()) if given else {}
+    warnings = []
+    for name in given:
+        near = difflib.get_close_matches(name, sorted(declared), n=1, cutoff=0.6)
+        hint = (" (a parameter of another swarmnav node)" if name in SWARM_PARAMETERS
+                else f" (did you mean {near[0]}?)" if near else "")
+        found = sources.get(name, [])
+        named = [src for src in found if src.addressed]
+        if named or not found:
+            where = "" if not named or named[0].path is None else f", in {named[0].describe()}"
+            raise ValueError(f"{name}: no such parameter of {node.get_name()}{hint}{where}")
+        if name not in SWARM_PARAMETERS:
+            near = difflib.get_close_matches(name, sorted(SWARM_PARAMETERS), n=1, cutoff=0.6)
+            hint = f" (did you mean {near[0]}?)" if near else ""
+            warnings.append(f"{program}: warning: {name}: no swarmnav node takes this parameter{hint}, in "
+                            f"{found[0].describe()}; ignored")
+    stream = sys.stderr if stream is None else stream
+    for line in warnings:
+        print(line, file=stream, flush=True)
+    node._swarmnav_checked = warnings
+    return warnings
 
 
 def run_node(make_node: Callable[[], _N], args: list[str] | None, name: str, *,
@@ -282,7 +330,7 @@ def run_node(make_node: Callable[[], _N], args: list[str] | None, name: str, *,
             try:
                 session.enter_context(ros_session(args, own_signals=True))
                 node = make_node()
-                check_misspelled_parameters(node)
+                check_parameters(node, args, name)
             except ValueError as exc:
                 print(f"{name}: {exc}", file=sys.stderr)
                 raise SystemExit(2) from None

@@ -374,13 +374,16 @@ def node_from_parameters(context: Any = None) -> SensorAgentNode:
         if loader.has_parameter("sensor_id"):
             loader.undeclare_parameter("sensor_id")
         sensor_id = declare_checked(loader, "sensor_id", 0)
-        renamed = loader.get_name() != "sensor_agent"
+        started_as = loader.get_name()
     finally:
         loader.destroy_node()
     if sensor_id < 0:
         raise ValueError(f"sensor_id: must be an integer >= 0, got {sensor_id!r}")
-    return SensorAgentNode(node_name="sensor_agent" if renamed else f"sensor_{sensor_id}", context=context,
+    renamed = started_as != "sensor_agent"
+    node = SensorAgentNode(node_name="sensor_agent" if renamed else f"sensor_{sensor_id}", context=context,
                            parameter_overrides=given)
+    node.addressed_as = (started_as,)  # its parameters were given to that name (msgs_json.ros.check_parameters)
+    return node
 
 
 if __name__ == "__main__":

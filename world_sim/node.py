@@ -23,7 +23,7 @@ from std_msgs.msg import String
 
 from msgs_json import SwarmKey, encode, topics
 from msgs_json.cdr import to_cdr
-from msgs_json.ros import (AUTO_KEY, LATCHED_QOS, check_misspelled_parameters, declare_checked, resolve_key,
+from msgs_json.ros import (AUTO_KEY, LATCHED_QOS, check_parameters, declare_checked, resolve_key,
                            run_node)
 from msgs_json.wire import Wire
 from world_sim.mission.core import AskNavigator, EpochRecord, Finish, MissionCore, NextEpoch, Phase
@@ -350,10 +350,11 @@ def main(args: list[str] | None = None) -> None:
     The scenario comes from the node's parameters (every scenario key; ``d_bar`` 0 = estimate);
     the sensors and the navigator run as their own nodes. results.json is written however the mission ends.
     """
-    run_node(_node_from_parameters, args, "world_sim", future=lambda node: node.done, finish=_write_results)
+    run_node(lambda: _node_from_parameters(args), args, "world_sim", future=lambda node: node.done,
+             finish=_write_results)
 
 
-def _node_from_parameters() -> WorldSimNode:
+def _node_from_parameters(args: list[str] | None = None) -> WorldSimNode:
     loader = rclpy.create_node("world_sim", start_parameter_services=False, enable_rosout=False)
     try:
         scenario = scenario_from_parameters(declare_scenario_parameters(loader))
@@ -366,7 +367,7 @@ def _node_from_parameters() -> WorldSimNode:
     node = WorldSimNode(core=core, trace=TraceWriter(trace_path, s.to_dict()) if trace_path else None)
     node.declare_parameter("out", out_path)
     node.declare_parameter("trace", trace_path)
-    check_misspelled_parameters(node)  # before the first log line: a refusal is the only line
+    check_parameters(node, args, "world_sim")  # before the first log line: a refusal is the only line
     node.get_logger().info(f"d_bar = {s.d_bar}; waiting for {s.n_sensors} sensors")
     return node
 

@@ -89,8 +89,25 @@ def test_run_node_reports_a_bad_parameter_in_one_line(capsys):
                                                    "(did you mean kernel?)"),
     ("sensor_agent.node", ["-p", "sensor_id:=3", "-p", "d_bar:=3", "-p", "gosip:=biased"],
      "sensor_agent: gosip: no such parameter of sensor_3 (did you mean gossip?)"),
+    # Any name a plain -p gives the one node of a ros2 run process, close to its own or not.
+    ("world_sim.node", ["-p", "foo:=1"], "world_sim: foo: no such parameter of world_sim"),
+    ("sensor_agent.node", ["-p", "sensor_id:=3", "-p", "d_bar:=3", "-p", "sensor_speed:=2.0"],
+     "sensor_agent: sensor_speed: no such parameter of sensor_3 (a parameter of another swarmnav node)"),
+    ("robot_navigator.node", ["-p", "robot_navigator:kernal:=imq"],
+     "robot_navigator: kernal: no such parameter of robot_navigator (did you mean kernel?)"),
+    ("sensor_agent.node", ["-p", "sensor_id:=3", "-p", "d_bar:=3", "-p", "sensor_agent:weightng:=beta"],
+     "sensor_agent: weightng: no such parameter of sensor_3 (did you mean weighting?)"),
+    # The node's own section of a params file.
+    ("world_sim.node", ["--params-file", "{yaml}"], "world_sim: nsensors: no such parameter of world_sim (did you "
+                                                    "mean n_sensors?), in the world_sim section of {yaml}"),
+    ("sensor_agent.node", ["--params-file", "{yaml}", "-p", "sensor_id:=2"], "sensor_agent: gosip: no such "
+     "parameter of sensor_2 (did you mean gossip?), in the sensor_agent section of {yaml}"),
 ])
-def test_node_mains_exit_2_on_a_bad_parameter(module, params, message):
+def test_node_mains_exit_2_on_a_bad_parameter(module, params, message, tmp_path):
+    yaml = tmp_path / "p.yaml"
+    yaml.write_text("/**:\n  ros__parameters:\n    d_bar: 3\nworld_sim:\n  ros__parameters:\n    nsensors: 3\n"
+                    "sensor_agent:\n  ros__parameters:\n    gosip: biased\n")
+    params, message = [p.format(yaml=yaml) for p in params], message.format(yaml=yaml)
     env = {**os.environ, "PYTHONPATH": str(ROOT), "ROS_DOMAIN_ID": str(fresh_domain_id())}
     env.pop("SWARMNAV_KEY", None)
     out = subprocess.run([sys.executable, "-m", module, "--ros-args", *params], capture_output=True, text=True,
@@ -169,12 +186,46 @@ def test_a_params_file_that_cannot_be_used_is_one_line(tmp_path):
             pass
 
 
-def test_another_nodes_parameter_is_not_taken_for_a_misspelling():
-    # rcl gives every node the /** section and each plain -p: a sensor started with the world's sensor_speed
-    # (close to its own sensor_id) or an unrelated name runs.
+def test_a_shared_files_wildcard_section_and_another_nodes_rules_are_not_refused(tmp_path):
+    # rcl gives every node the /** section: a sensor reads the world's sensor_speed and the robot's
+    # sensor_range there silently, and a name no swarmnav node takes (a user's own node's, or a slip) with
+    # one warning; a -p addressed to the world is not the sensor's business. The sensor runs.
+    shared = tmp_path / "shared.yaml"
+    shared.write_text("/**:\n  ros__parameters:\n    d_bar: 3\n    sensor_speed: 2.0\n    sensor_range: 50.0\n"
+                      "    thetaa: 0.1\n    my_camera_rate: 30\n")
     env = {**os.environ, "PYTHONPATH": str(ROOT), "ROS_DOMAIN_ID": str(fresh_domain_id())}
     env.pop("SWARMNAV_KEY", None)
+    proc = subprocess.Popen([sys.executable, "-m", "sensor_agent.node", "--ros-args", "--params-file", str(shared),
+                             "-p", "sensor_id:=3", "-p", "world_sim:foo:=1"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT)
     with pytest.raises(subprocess.TimeoutExpired):
-        subprocess.run([sys.executable, "-m", "sensor_agent.node", "--ros-args", "-p", "sensor_id:=3", "-p",
-                        "d_bar:=3", "-p", "sensor_speed:=2.0", "-p", "foo:=1"], capture_output=True, text=True,
-                       env=env, cwd=ROOT, timeout=8)
+        proc.wait(timeout=8)
+    proc.terminate()
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0 and out == ""
+    assert err.splitlines() == [
+        f"sensor_agent: warning: my_camera_rate: no swarmnav node takes this parameter, in the /** section of "
+        f"{shared}; ignored",
+        f"sensor_agent: warning: thetaa: no swarmnav node takes this parameter (did you mean theta?), in the /** "
+        f"section of {shared}; ignored"]
+
+
+def test_the_shipped_params_file_starts_every_node_silently_and_swarm_parameters_are_what_they_declare():
+    import robot_navigator.node as navigator
+    import sensor_agent.node as sensor
+    import world_sim.node as world
+    from msgs_json.ros import SWARM_PARAMETERS, check_parameters
+
+    swarm = str(ROOT / "resource" / "world_sim" / "config" / "swarm.yaml")
+    declared = set()
+    for make, extra in ((world._node_from_parameters, []), (lambda _: navigator.RobotNavigatorNode(), []),
+                        (lambda _: sensor.node_from_parameters(), ["-p", "sensor_id:=0"])):
+        args = ["--ros-args", "--params-file", swarm, *extra]
+        with ros_session(args):  # one node a process, as under ros2 run
+            node = make(args)
+            try:
+                assert check_parameters(node, args, "test") == []
+                declared |= set(node.list_parameters([], 0).names)
+            finally:
+                node.destroy_node()
+    assert declared == SWARM_PARAMETERS
