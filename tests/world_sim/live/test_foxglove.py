@@ -215,8 +215,12 @@ def test_the_end_is_announced_before_the_server_closes():
         client.read_advertised(set(TOPICS))
         view.close({"epochs": 7, "success": True, "reason": "reached"})
         client.receive(timeout=5)
+        close = client.ws.protocol.close_rcvd
     assert [(m["level"], m["message"]) for m in client.statuses] == [
         (0, "swarmnav: the mission is over after 7 epochs; the live view stops serving")]
+    # A closing handshake, not a dropped connection; but without a status code (1005, what README says): the
+    # SDK's server has no way to send 1000 (its poller sends Close(None) when the server stops).
+    assert close is not None and (close.code, close.reason) == (1005, "")
 
 
 def test_moving_targets_are_drawn_where_they_are_each_epoch():
