@@ -183,3 +183,7 @@ def _compare_with_run(r: dict, trace: str, args: argparse.Namespace) -> int:
     print(f"equals swarmnav run: results {'yes' if not differ else f'no ({differ})'}, trace "
           f"{'yes' if same_trace else 'no'}")
     return 0 if not differ and same_trace else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

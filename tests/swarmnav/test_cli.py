@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -256,3 +257,26 @@ def test_a_reader_that_goes_away_is_no_error(tmp_path):
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err.decode()
     assert b"Traceback" not in err and b"Broken pipe" not in err and b"Exception ignored" not in err
+
+
+def _readme_commands() -> list[tuple[str, set[str]]]:
+    """(command, the flags its synopsis shows) of each line of README's "Commands" block."""
+    block = (ROOT / "README.md").read_text().split("## Commands", 1)[1].split("```")[1]
+    out: list[tuple[str, set[str]]] = []
+    for line in block.splitlines():
+        head = re.match(r"(swarmnav \w+|python -m [\w.]+)", line)
+        if head:
+            out.append((head.group(1), set()))
+        if out:
+            out[-1][1].update(re.findall(r"(--[a-z][a-z-]*)", line))
+    return out
+
+
+@pytest.mark.parametrize("command, flags", _readme_commands(), ids=lambda v: v if isinstance(v, str) else "")
+def test_every_command_of_the_readme_synopsis_answers_help_with_its_flags(command, flags):
+    exe = command.split()
+    argv = [sys.executable, *exe[1:]] if exe[0] == "python" else [sys.executable, "-m", "swarmnav.cli", *exe[1:]]
+    out = subprocess.run([*argv, "--help"], capture_output=True, text=True, timeout=60, cwd=ROOT,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert out.returncode == 0 and out.stdout.startswith("usage:"), (out.stdout[:200], out.stderr[-500:])
+    assert sorted(f for f in flags if f not in out.stdout) == []
