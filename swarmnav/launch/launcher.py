@@ -43,7 +43,6 @@ import contextlib
 import os
 import shutil
 import sys
-import tempfile
 import time
 from dataclasses import dataclass
 from typing import Any, Callable, Iterator, Sequence, TextIO
@@ -52,6 +51,7 @@ from sensor_agent.host import format_ids
 from swarmnav.cli_common import StopFlag, check_mission_outputs, progress_printer, scenario_from_args
 from swarmnav.launch.discovery import SERVER_ENV, DiscoveryServer
 from swarmnav.launch.domains import DomainLease, NoFreeDomain, lease_domain
+from swarmnav.launch.rundirs import clean_dead, make_run_dir
 from swarmnav.launch.shm import clean_zombies
 from swarmnav.launch.options import DOMAIN_ENV, LaunchOptions, RosDiscovery
 from swarmnav.launch.workers import (WorkerPool, crash_ids, drop_key_files, make_workers, sum_worker_stats,
@@ -177,7 +177,7 @@ class _RunFiles:
         from msgs_json import SwarmKey, generate_key
         from msgs_json.keys import load_swarm_key
 
-        run_dir = tempfile.mkdtemp(prefix="swarmnav-run-")
+        run_dir = make_run_dir("run")
         try:
             if not options.auth:
                 return cls(run_dir, None, None, "none")
@@ -284,12 +284,13 @@ def _launch_in_domain(setup: Any, options: LaunchOptions, domain: int, *, discov
         env[SERVER_ENV] = server.address
     try:
         clean_zombies()  # segments of processes killed outright, this launch's or others' (no live one's)
+        clean_dead()  # and the folders of launches and workers killed outright
         files = _RunFiles.create(options)
         try:
             workers = [] if options.workers == "remote" else make_workers(
                 s, processes=options.processes, domain=domain, run_dir=files.path, key=files.key,
                 insiders=set(setup.world.insider_ids.tolist()), crashing=crashing, env=env,
-                detect_in_rx=options.detect_in_rx)
+                detect_in_rx=options.detect_in_rx, log_level=console_level())
         except BaseException:
             files.remove()  # with the key files written so far
             raise
@@ -475,9 +476,17 @@ def _rejected(counters: dict[str, int]) -> int:
 LOG_FORMAT = "[{severity}] [{date_time_with_ms}] [{name}]: {message}"
 
 
+def console_level() -> str:
+    """This process's rcl console level (its default logger's), which its workers are started with."""
+    import rclpy.logging
+
+    level = rclpy.logging.LoggingSeverity(rclpy.logging.get_logger_effective_level(""))
+    return {rclpy.logging.LoggingSeverity.UNSET: "info"}.get(level, level.name.lower())
+
+
 def quiet_ros_logs(quiet: bool) -> None:
     """Readable rcl log lines here and in the workers started from here; with ``quiet`` warnings and errors
-    only (this process: the world and the navigator)."""
+    only, here (the world and the navigator) and in the workers (:func:`console_level`)."""
     os.environ.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", LOG_FORMAT)
     if quiet:
         import rclpy.logging
