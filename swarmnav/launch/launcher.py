@@ -51,7 +51,7 @@ from sensor_agent.host import format_ids
 from swarmnav.cli_common import StopFlag, check_mission_outputs, progress_printer, scenario_from_args
 from swarmnav.launch.discovery import SERVER_ENV, DiscoveryServer
 from swarmnav.launch.domains import DomainLease, NoFreeDomain, lease_domain
-from swarmnav.launch.rundirs import clean_dead, make_run_dir
+from swarmnav.launch.rundirs import clean_dead, make_run_dir, make_run_file
 from swarmnav.launch.shm import clean_zombies
 from swarmnav.launch.options import DOMAIN_ENV, LaunchOptions, RosDiscovery
 from swarmnav.launch.workers import (WorkerPool, crash_ids, drop_key_files, make_workers, sum_worker_stats,
@@ -109,13 +109,12 @@ def use_tuned_dds_profile(env: dict[str, str] | None = None) -> str | None:
     """
     global _profile_path
     import atexit
-    import tempfile
 
     target = os.environ if env is None else env
     if target.get(DDS_PROFILE_ENV):
         return target[DDS_PROFILE_ENV]
     if _profile_path is None or not os.path.exists(_profile_path):
-        fd, path = tempfile.mkstemp(prefix="swarmnav-fastdds-", suffix=".xml")
+        fd, path = make_run_file("fastdds", suffix=".xml")  # named after this process: clean_dead's if killed
         with os.fdopen(fd, "w") as fh:
             fh.write(_TUNED_PROFILE)
         atexit.register(lambda: os.path.exists(path) and os.unlink(path))

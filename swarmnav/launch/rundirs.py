@@ -1,12 +1,13 @@
-"""The private folders of a launch and a worker (``<tmp>/swarmnav-run-*``, ``<tmp>/swarmnav-worker-*``).
+"""The private folders of a launch and a worker (``<tmp>/swarmnav-run-*``, ``<tmp>/swarmnav-worker-*``), and
+the Fast DDS profile file a launching process writes (``<tmp>/swarmnav-fastdds-*.xml``).
 
 A launch keeps its workers' key files and stats files in one, a ``swarmnav worker`` its processes' stats
 files; each removes its own however it ends, except when it is killed outright (SIGKILL, a crash). So each
-folder is named after its owner, ``swarmnav-<kind>-<pid>-<start>-<random>``, ``<start>`` being the owner's
+folder (and the profile file) is named after its owner, ``swarmnav-<kind>-<pid>-<start>-<random>``, ``<start>`` being the owner's
 start time in clock ticks since boot (``/proc/<pid>/stat``, field 22): a pid can be reused, a pid with its
 start time cannot. :func:`clean_dead` (a launch and a worker call it before they start) removes the folders
-of this form whose owner is no longer running, and only those: a live owner's is never touched, nor a
-folder of another name or another user's.
+and files of this form whose owner is no longer running, and only those: a live owner's is never touched,
+nor one of another name or another user's.
 """
 
 from __future__ import annotations
@@ -17,11 +18,13 @@ import shutil
 import tempfile
 from pathlib import Path
 
-__all__ = ["KINDS", "make_run_dir", "clean_dead", "start_time"]
+__all__ = ["KINDS", "make_run_dir", "make_run_file", "clean_dead", "start_time"]
 
 #: The kinds of folder: a launch's (``run``) and a ``swarmnav worker``'s (``worker``).
 KINDS = ("run", "worker")
-_NAME = re.compile(r"^swarmnav-(?:run|worker)-(\d+)-(\d+)-[^/]+$")
+#: The kinds of file: the tuned Fast DDS profile (``fastdds``).
+FILE_KINDS = ("fastdds",)
+_NAME = re.compile(r"^swarmnav-(run|worker|fastdds)-(\d+)-(\d+)-[^/]+$")
 
 
 def start_time(pid: int) -> int | None:
@@ -46,9 +49,18 @@ def make_run_dir(kind: str, tmp: str | None = None) -> str:
     return tempfile.mkdtemp(prefix=f"swarmnav-{kind}-{pid}-{start_time(pid) or 0}-", dir=tmp)
 
 
+def make_run_file(kind: str, suffix: str = "", tmp: str | None = None) -> tuple[int, str]:
+    """A new private file of ``kind`` (one of :data:`FILE_KINDS`) named after this process: ``(fd, path)``
+    as :func:`tempfile.mkstemp` returns them."""
+    if kind not in FILE_KINDS:
+        raise ValueError(f"kind: must be one of {', '.join(FILE_KINDS)}, got {kind!r}")
+    pid = os.getpid()
+    return tempfile.mkstemp(prefix=f"swarmnav-{kind}-{pid}-{start_time(pid) or 0}-", suffix=suffix, dir=tmp)
+
+
 def clean_dead(tmp: str | None = None) -> list[str]:
-    """Remove the folders of :func:`make_run_dir` in ``tmp`` (default: the temp folder) whose owner has
-    ended; returns the paths removed. Without /proc nothing is removed (no owner can be told dead)."""
+    """Remove the folders of :func:`make_run_dir` and the files of :func:`make_run_file` in ``tmp`` (default:
+    the temp folder) whose owner has ended; returns the paths removed. Without /proc nothing is removed (no owner can be told dead)."""
     if start_time(os.getpid()) is None:
         return []
     root = Path(tempfile.gettempdir() if tmp is None else tmp)
@@ -61,15 +73,23 @@ def clean_dead(tmp: str | None = None) -> list[str]:
         match = _NAME.match(entry.name)
         if match is None:
             continue
+        folder = match.group(1) in KINDS
         try:
-            if not entry.is_dir(follow_symlinks=False) or entry.stat(follow_symlinks=False).st_uid != os.getuid():
+            right_type = entry.is_dir(follow_symlinks=False) if folder else entry.is_file(follow_symlinks=False)
+            if not right_type or entry.stat(follow_symlinks=False).st_uid != os.getuid():
                 continue
         except OSError:
             continue
-        pid, started = int(match.group(1)), int(match.group(2))
+        pid, started = int(match.group(2)), int(match.group(3))
         if start_time(pid) == started:
             continue  # its owner is running
-        shutil.rmtree(entry.path, ignore_errors=True)
+        if folder:
+            shutil.rmtree(entry.path, ignore_errors=True)
+        else:
+            try:
+                os.unlink(entry.path)
+            except OSError:
+                pass
         if not os.path.exists(entry.path):
             removed.append(entry.path)
     return removed

@@ -64,3 +64,28 @@ def test_a_run_dir_is_private_and_its_kind_checked(tmp_path):
     assert path.stat().st_mode & 0o777 == 0o700
     with pytest.raises(ValueError, match=r"^kind: must be one of run, worker, got 'sensor'$"):
         make_run_dir("sensor", str(tmp_path))
+
+
+def test_the_dds_profile_of_a_sigkilled_process_is_removed_and_a_live_ones_kept(tmp_path):
+    code = ("import time; from swarmnav.launch.launcher import use_tuned_dds_profile; "
+            "print(use_tuned_dds_profile({}), flush=True); time.sleep(60)")
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "TMPDIR": str(tmp_path)}
+    env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
+    procs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=env)
+             for _ in range(2)]
+    try:
+        victim, alive = procs
+        dead, live = (Path(p.stdout.readline().strip()) for p in procs)
+        assert dead.is_file() and dead.parent == tmp_path and dead.suffix == ".xml"
+        assert dead.name.startswith(f"swarmnav-fastdds-{victim.pid}-{start_time(victim.pid)}-")
+        (tmp_path / "swarmnav-fastdds-999999999-1-dir").mkdir()  # not a file: not one of ours
+        assert clean_dead(str(tmp_path)) == []
+        victim.send_signal(signal.SIGKILL)
+        victim.wait(timeout=30)
+        assert clean_dead(str(tmp_path)) == [str(dead)]
+        assert not dead.exists() and live.is_file() and (tmp_path / "swarmnav-fastdds-999999999-1-dir").is_dir()
+    finally:
+        for p in procs:
+            p.kill()
+            p.wait(timeout=30)
+            p.stdout.close()
