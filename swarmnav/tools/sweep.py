@@ -205,7 +205,7 @@ class _Progress:
 def sweep_grid(base: Scenario, params: Mapping[str, Sequence[str]], *, seeds: Iterable[int], out: str | Path,
                jobs: int = 1, progress: bool = True, should_stop: Callable[[], bool] | None = None,
                executor: str = "local", scheduler: str | None = None,
-               launch_flags: Sequence[str] | None = None) -> list[dict[str, str]]:
+               launch_flags: Sequence[str] | None = None, dask_chunk: int | None = None) -> list[dict[str, str]]:
     """Run (or resume) a sweep and return every row of the CSV.
 
     ``should_stop`` (polled; e.g. a :class:`~swarmnav.cli_common.StopFlag`) ends it early: missions under
@@ -219,6 +219,10 @@ def sweep_grid(base: Scenario, params: Mapping[str, Sequence[str]], *, seeds: It
     launch_flags : sequence of str, optional
         Run each mission as ``swarmnav launch`` with these flags (:mod:`swarmnav.tools.sweep_ros`); the
         rows then carry the transport's columns. Default: in-process missions (``swarmnav run``).
+    dask_chunk : int, optional
+        With ``executor="dask"``: missions per Dask task (each row is still written as its mission ends).
+        Default :func:`~swarmnav.tools.sweep_dask.chunk_size` of the sweep for in-process missions, 1 for
+        launches (seconds each, where a task's milliseconds do not count).
     """
     if executor not in ("local", "dask"):
         raise ValueError(f"executor: must be 'local' or 'dask', got {executor!r}")
@@ -264,7 +268,8 @@ def sweep_grid(base: Scenario, params: Mapping[str, Sequence[str]], *, seeds: It
                 bar.step()
 
         if executor == "dask" and todo:
-            runner.run(todo, fn, write, stopped)
+            runner.run(todo, fn, write, stopped, chunk=1 if launch_flags is not None and dask_chunk is None
+                       else dask_chunk)
         elif jobs <= 1:
             for task in todo:
                 row = fn(task, should_stop)

@@ -5,9 +5,10 @@
 runs ``--missions`` missions (a 30-sensor scenario on a 200 m square, 0.1-0.3 s each here: short missions
 make the scheduling's share large) with ``--executor local`` and with ``--executor dask`` (a LocalCluster of
 ``--jobs`` workers, its start included), alternating which goes first, each into a fresh CSV; checks that the
-rows are the same but for their timings; and measures each executor's floor, ``--missions`` tasks that do
-nothing, on a pool or cluster of the same size (a Dask task's scheduling, paid once per mission), and the
-LocalCluster's start. Prints JSON.
+rows are the same but for their timings; and measures each executor's floor, ``--missions`` missions that do
+nothing, on a pool or cluster of the same size: on Dask both as the sweep runs them (a few a task, each row
+an event as it finishes) and one a task (a Dask task's scheduling); and the LocalCluster's start. Prints
+JSON.
 """
 
 from __future__ import annotations
@@ -36,6 +37,10 @@ def _nothing(task: Any, should_stop: Any = None) -> None:  # noqa: ARG001
     return None
 
 
+def _nothing_row(task: Any, should_stop: Any = None) -> dict[str, int]:  # noqa: ARG001
+    return {"seed": task}
+
+
 def _floor_local(n: int, jobs: int) -> float:
     """Seconds per task of ``n`` tasks that do nothing on a warm local pool of ``jobs`` processes."""
     with ProcessPoolExecutor(max_workers=jobs) as pool:
@@ -46,9 +51,9 @@ def _floor_local(n: int, jobs: int) -> float:
         return (time.perf_counter() - t0) / n
 
 
-def _floor_dask(n: int, jobs: int) -> tuple[float, float]:
-    """Seconds to start (and check) a LocalCluster of ``jobs`` workers, and per task of ``n`` tasks that do
-    nothing on it once warm."""
+def _floor_dask(n: int, jobs: int) -> tuple[float, float, float]:
+    """Seconds to start (and check) a LocalCluster of ``jobs`` workers; once warm, per mission of ``n``
+    missions that do nothing run as a sweep runs them, and per task of ``n`` tasks that do nothing."""
     from distributed import as_completed
 
     from swarmnav.tools.sweep_dask import DaskRunner
@@ -57,16 +62,24 @@ def _floor_dask(n: int, jobs: int) -> tuple[float, float]:
     with DaskRunner(jobs=jobs) as runner:
         start = time.perf_counter() - t0
         runner.client.gather(runner.client.map(_nothing, range(jobs * 4), pure=False))
+        rows: dict[int, Any] = {}
+        t0 = time.perf_counter()
+        # A row seen as an event and again in its task's result is kept once, as the sweep's writer does.
+        runner.run(list(range(n)), _nothing_row, lambda r: rows.setdefault(r["seed"], r), lambda: False)
+        per_mission = (time.perf_counter() - t0) / n
+        assert sorted(rows) == list(range(n))
         t0 = time.perf_counter()
         for _ in as_completed(runner.client.map(_nothing, range(n), pure=False), loop=runner.client.loop):
             pass
-        return start, (time.perf_counter() - t0) / n
+        return start, per_mission, (time.perf_counter() - t0) / n
 
 
 def measure(missions: int, jobs: int, repeat: int = 1) -> dict[str, Any]:
     """Wall seconds of the same sweep with each executor (median over ``repeat``), their ratio, the floors."""
     from swarmnav.tools.sweep import sweep_grid
+    from swarmnav.tools.sweep_dask import chunk_size
 
+    load_at_start = os.getloadavg()
     seeds = range(missions)
     walls: dict[str, list[float]] = {"local": [], "dask": []}
     same = True
@@ -82,17 +95,20 @@ def measure(missions: int, jobs: int, repeat: int = 1) -> dict[str, Any]:
         strip = [sorted(tuple((k, v) for k, v in r.items() if k not in ("wall_s", "decision_s")) for r in rows[e])
                  for e in ("local", "dask")]
         same = same and strip[0] == strip[1] and len(strip[0]) == missions
-    floor_local, (start_dask, floor_dask) = _floor_local(missions, jobs), _floor_dask(missions, jobs)
+    floor_local, (start_dask, floor_dask, floor_task) = _floor_local(missions, jobs), _floor_dask(missions, jobs)
 
     def median(xs: Sequence[float]) -> float:
         return float(statistics.median(xs))
 
     local, dask = median(walls["local"]), median(walls["dask"])
     return {"missions": missions, "jobs": jobs, "repeat": repeat, "cpus": os.cpu_count(),
-            "load_1min_at_end": os.getloadavg()[0], "local_s": walls["local"], "dask_s": walls["dask"],
+            "load_avg_at_start": load_at_start, "load_avg_at_end": os.getloadavg(),
+            "local_s": walls["local"], "dask_s": walls["dask"],
             "ratio_dask_to_local": dask / local, "rows_equal": same,
             "per_mission_s_local": local / missions, "per_mission_s_dask": dask / missions,
-            "floor_task_ms_local": 1000 * floor_local, "floor_task_ms_dask": 1000 * floor_dask,
+            "floor_mission_ms_local": 1000 * floor_local, "floor_mission_ms_dask": 1000 * floor_dask,
+            "floor_task_ms_dask_one_a_task": 1000 * floor_task,
+            "missions_per_task": chunk_size(missions, jobs),
             "dask_cluster_start_s": start_dask,
             "overhead_ms_per_mission": 1000 * (dask - local) / missions}
 

@@ -234,3 +234,42 @@ def test_a_stopped_sweep_leaves_no_task_on_a_running_cluster(tmp_path, loopback_
         client.close()
         if sweep.poll() is None:
             sweep.kill()
+
+
+def test_a_chunked_sweep_writes_each_row_as_its_mission_ends_and_survives_a_killed_worker(tmp_path, loopback_cluster):
+    import threading
+
+    address, start_worker = loopback_cluster
+    doomed, _ = start_worker(), start_worker()
+    scenario = Scenario(n_sensors=20, target=(499.0, 499.0), max_epochs=2500)
+    out = tmp_path / "dask.csv"
+    done = {}
+    # Two tasks of three missions of about 2 s each, one on each worker.
+    sweep = threading.Thread(target=lambda: done.setdefault("rows", sweep_grid(
+        scenario, {}, seeds=range(6), out=out, jobs=2, progress=False, executor="dask", scheduler=address,
+        dask_chunk=3)))
+    sweep.start()
+    client = distributed.Client(address, timeout="10s")
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and (not out.exists() or len(out.read_text().splitlines()) < 2):
+            time.sleep(0.05)
+        busy = {w: k for w, k in client.processing().items() if k}
+        # A row is in the CSV while both of its tasks still run: it was written as its mission ended.
+        assert len(out.read_text().splitlines()) >= 2 and len(busy) == 2
+        doomed.kill()
+        sweep.join(timeout=300)
+    finally:
+        client.close()
+    assert not sweep.is_alive() and len(done["rows"]) == 6
+    rows = _rows(out)
+    assert sorted(r["seed"] for r in rows) == [str(s) for s in range(6)]  # every mission once, none twice
+    local = sweep_grid(scenario, {}, seeds=range(6), out=tmp_path / "local.csv", jobs=2, progress=False)
+    assert _strip(rows) == _strip(local)
+
+
+def test_chunk_size_is_one_for_small_sweeps_and_at_most_eight():
+    from swarmnav.tools.sweep_dask import chunk_size
+
+    assert [chunk_size(n, 2) for n in (1, 6, 31, 32, 64, 100, 1000, 10**6)] == [1, 1, 1, 1, 2, 3, 8, 8]
+    assert chunk_size(1000, 0) == 8 and chunk_size(1000, 100) == 1
