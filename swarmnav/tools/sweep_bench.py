@@ -82,6 +82,7 @@ def measure(missions: int, jobs: int, repeat: int = 1) -> dict[str, Any]:
     load_at_start = os.getloadavg()
     seeds = range(missions)
     walls: dict[str, list[float]] = {"local": [], "dask": []}
+    own: dict[str, list[float]] = {"local": [], "dask": []}  # the missions' own wall_s, summed
     same = True
     for rep in range(repeat):
         order = ("local", "dask") if rep % 2 == 0 else ("dask", "local")
@@ -92,6 +93,7 @@ def measure(missions: int, jobs: int, repeat: int = 1) -> dict[str, Any]:
                 rows[executor] = sweep_grid(SCENARIO, {}, seeds=seeds, out=Path(tmp) / f"{executor}.csv", jobs=jobs,
                                             progress=False, executor=executor)
                 walls[executor].append(time.perf_counter() - t0)
+                own[executor].append(sum(float(r["wall_s"]) for r in rows[executor]))
         strip = [sorted(tuple((k, v) for k, v in r.items() if k not in ("wall_s", "decision_s")) for r in rows[e])
                  for e in ("local", "dask")]
         same = same and strip[0] == strip[1] and len(strip[0]) == missions
@@ -104,6 +106,7 @@ def measure(missions: int, jobs: int, repeat: int = 1) -> dict[str, Any]:
     return {"missions": missions, "jobs": jobs, "repeat": repeat, "cpus": os.cpu_count(),
             "load_avg_at_start": load_at_start, "load_avg_at_end": os.getloadavg(),
             "local_s": walls["local"], "dask_s": walls["dask"],
+            "missions_wall_s_local": own["local"], "missions_wall_s_dask": own["dask"],
             "ratio_dask_to_local": dask / local, "rows_equal": same,
             "per_mission_s_local": local / missions, "per_mission_s_dask": dask / missions,
             "floor_mission_ms_local": 1000 * floor_local, "floor_mission_ms_dask": 1000 * floor_dask,
