@@ -35,6 +35,9 @@ def main(argv: list[str]) -> int:
     figure = None
     if "--figure" in argv:
         i = argv.index("--figure")
+        if i + 1 >= len(argv):
+            print("escape_turn_figure: --figure: expected a PNG path", file=sys.stderr)
+            return 2
         figure = argv[i + 1]
         del argv[i:i + 2]
     paths = [Path(p) for p in argv] or [Path("docs/sweeps/tracking.csv"), Path("docs/sweeps/escape_turn.csv")]

@@ -66,7 +66,13 @@ def _pack_stats(rows: list[dict]) -> dict:
 
 
 def main(argv: list[str]) -> int:
-    figure = argv[argv.index("--figure") + 1] if "--figure" in argv else None
+    figure = None
+    if "--figure" in argv:
+        i = argv.index("--figure")
+        if i + 1 >= len(argv):
+            print("trust_heard_figure: --figure: expected a PNG path", file=sys.stderr)
+            return 2
+        figure = argv[i + 1]
     table = settings()
     print("| setting | rule | n | success [95 % CI] | median path ratio [95 % CI] | median epochs |")
     print("|---|---|---|---|---|---|")

@@ -22,6 +22,9 @@ def main(argv: list[str]) -> int:
     figure = None
     if "--figure" in argv:
         i = argv.index("--figure")
+        if i + 1 >= len(argv):
+            print("trust_targets_figure: --figure: expected a PNG path", file=sys.stderr)
+            return 2
         figure = argv[i + 1]
         del argv[i:i + 2]
     path = Path(argv[0] if argv else "docs/sweeps/trust_targets.csv")
