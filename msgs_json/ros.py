@@ -229,13 +229,13 @@ def resolve_key(node: Node, key: NodeKey | str | None) -> NodeKey | None:
 #: three nodes declare.
 SWARM_PARAMETERS = frozenset("""
     actuation_noise area_height area_width bounds channels d_bar d_bar_epochs d_bar_tail dead_after
-    detect_in_rx discovery_timeout dt epoch_rate_hz epsilon failure_epoch failure_fraction goal_tolerance
-    gossip insider_belief insider_mode insiders kernel key_file latency loc_noise lockstep marker_every
+    detect_in_rx discovery_timeout dt epoch_rate_hz epsilon escape_turn failure_epoch failure_fraction
+    goal_tolerance gossip insider_belief insider_mode insiders kernel key_file latency loc_noise lockstep marker_every
     max_epochs message_lifetime missing_tx ml_samples n_sensors obstacles obstacles_block_radio
     odometry_noise omega_max out p_d_max packet_loss plan_iterations plan_max_steps plan_min_steps plan_step
     r_hs rbf_sigma rbf_smoothing resend_period robot_range robot_start robot_yaw robust seed sensor_id
     sensor_range sensor_speed start_type_description_service stop_epoch target target_motion target_speed
-    targets theta trace tracking use_sim_time v_max v_min waypoint_grid weighting""".split())
+    targets theta trace tracking trust use_sim_time v_max v_min waypoint_grid weighting""".split())
 
 
 def check_parameters(node: Node, args: list[str] | None, program: str, *, stream: Any = None) -> list[str]:
