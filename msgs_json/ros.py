@@ -31,7 +31,7 @@ from .auth import SwarmKey, load_key
 from .keys import NodeKey, TopicKeys
 from .files import read_yaml
 
-__all__ = ["PrivateRos", "AUTO_KEY", "SENSOR_QOS", "LATCHED_QOS", "STREAM_QOS", "RosArgumentError", "check_params_file",
+__all__ = ["PrivateRos", "close_ros", "AUTO_KEY", "SENSOR_QOS", "LATCHED_QOS", "STREAM_QOS", "RosArgumentError", "check_params_file",
            "ros_session", "spin_until", "declare_checked", "resolve_key", "run_node", "check_parameters",
            "SWARM_PARAMETERS"]
 
@@ -350,6 +350,29 @@ def run_node(make_node: Callable[[], _N], args: list[str] | None, name: str, *,
             signal.signal(sig, handler)
 
 
+def close_ros(executor: Any, nodes: list[Any], context: Any) -> None:
+    """Tear down in the one order that cannot hang: the executor, then the nodes, then the context.
+
+    An EventsExecutor left to the garbage collector releases its entities' QoS event handlers after the
+    context is gone, and that release can spin for ever; so it is shut down first, its nodes removed, and
+    each node destroyed (its DDS participant goes now, not at some collection).
+    """
+    if executor is not None:
+        for node in nodes:
+            try:
+                executor.remove_node(node)
+            except Exception:  # noqa: BLE001 - never added, or already removed
+                pass
+        executor.shutdown()
+    for node in nodes:
+        try:
+            node.destroy_node()
+        except Exception:  # noqa: BLE001 - already destroyed with its context
+            pass
+    if context is not None and context.ok():
+        rclpy.shutdown(context=context)
+
+
 class PrivateRos:
     """A Context of its own on ``domain_id`` (no signal handlers) with an EventsExecutor over its nodes.
 
@@ -383,12 +406,5 @@ class PrivateRos:
         return True
 
     def close(self) -> None:
-        for node in self.nodes:
-            try:
-                node.destroy_node()
-            except Exception:  # noqa: BLE001 - already destroyed with its context
-                pass
-        self.executor.shutdown()
-        if self.context.ok():
-            rclpy.shutdown(context=self.context)
+        close_ros(self.executor, self.nodes, self.context)
 

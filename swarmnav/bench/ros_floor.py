@@ -36,7 +36,7 @@ def floor_worker(ids: list[int], domain_id: int, parent_pid: int, serialized: bo
     from std_msgs.msg import String
 
     from sensor_agent.host import die_with_parent
-    from msgs_json.ros import SENSOR_QOS, spin_until
+    from msgs_json.ros import SENSOR_QOS, close_ros, spin_until
     from msgs_json.topics import sensor_topic
 
     die_with_parent(parent_pid)
@@ -82,9 +82,10 @@ def floor_worker(ids: list[int], domain_id: int, parent_pid: int, serialized: bo
     for node in nodes:
         executor.add_node(node)
 
-    spin_until(executor, context=ctx, stop=lambda: bool(stopped))
-    if ctx.ok():
-        rclpy.shutdown(context=ctx)
+    try:
+        spin_until(executor, context=ctx, stop=lambda: bool(stopped))
+    finally:
+        close_ros(executor, nodes, ctx)
     return 0
 
 
@@ -103,7 +104,7 @@ def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int
 
     import sensor_agent
     from sensor_agent.host import format_ids
-    from msgs_json.ros import SENSOR_QOS
+    from msgs_json.ros import SENSOR_QOS, close_ros
     from msgs_json.topics import sensor_topic
     from swarmnav.launch.launcher import pick_domain_id
     from swarmnav.launch.workers import split_ids
@@ -121,7 +122,7 @@ def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int
              for ids in split_ids(n_sensors, processes)]
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain, args=[], signal_handler_options=SignalHandlerOptions.NO)
-    node = None
+    node = executor = None
     try:
         node = rclpy.create_node("floor_world", context=ctx, start_parameter_services=False, enable_rosout=False)
         rx = [node.create_publisher(String, sensor_topic(i, "rx"), SENSOR_QOS) for i in range(n_sensors)]
@@ -178,7 +179,4 @@ def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int
                     os.killpg(p.pid, signal.SIGKILL)
                 except ProcessLookupError:
                     pass
-        if node is not None:
-            node.destroy_node()  # its participant goes now, not at some garbage collection
-        if ctx.ok():
-            rclpy.shutdown(context=ctx)
+        close_ros(executor, [] if node is None else [node], ctx)

@@ -373,7 +373,7 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
 
     from robot_navigator.navigator import Navigator, NavigatorConfig
     from robot_navigator.node import RobotNavigatorNode
-    from msgs_json.ros import spin_until
+    from msgs_json.ros import close_ros, spin_until
     from world_sim.mission.core import MissionCore
     from world_sim.mission.results import TraceWriter
     from world_sim.node import WorldSimNode
@@ -383,7 +383,7 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
     stop.install()
     trace_writer = recorder = None
     ctx = Context()
-    node = nav = None
+    node = nav = executor = None
     try:
         trace_writer = TraceWriter(trace, s.to_dict()) if trace else None
         if bag:
@@ -426,14 +426,7 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
         files.remove()
         # Destroyed explicitly: a node left to the garbage collector keeps its DDS participant, and with it
         # its latched (transient-local) cmd and neighbours, alive for whoever joins the domain next.
-        for n in (nav, node):
-            if n is not None:
-                try:
-                    n.destroy_node()
-                except Exception:  # noqa: BLE001 - already gone with a failed start-up
-                    pass
-        if ctx.ok():
-            rclpy.shutdown(context=ctx)
+        close_ros(executor, [n for n in (nav, node) if n is not None], ctx)
         if trace_writer is not None:
             trace_writer.close()
         if recorder is not None:  # with the end of the mission, however it ended; else what was recorded

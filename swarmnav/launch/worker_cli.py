@@ -155,7 +155,7 @@ def _serve(args: argparse.Namespace, ids: list[int], domain: int, setup: Any, mi
 
     from msgs_json import MessageError, decode, topics
     from msgs_json.cdr import from_cdr
-    from msgs_json.ros import LATCHED_QOS
+    from msgs_json.ros import LATCHED_QOS, close_ros
     from world_sim.ros.remote import refusal
     from swarmnav.launch.workers import make_workers, sum_worker_stats, worker_env
 
@@ -221,9 +221,7 @@ def _serve(args: argparse.Namespace, ids: list[int], domain: int, setup: Any, mi
     finally:
         for w in workers:
             w.kill()
-        node.destroy_node()
-        if ctx.ok():
-            rclpy.shutdown(context=ctx)
+        close_ros(executor, [node], ctx)
         stats = sum_worker_stats([w.stats_file for w in workers])
         shutil.rmtree(run_dir, ignore_errors=True)  # however the worker ends: refused, no world, a signal
     rejected = sum(v for k, v in stats.items() if k.startswith("rejected_") and isinstance(v, int))
