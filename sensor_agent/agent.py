@@ -15,7 +15,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from sensor_agent.gossip import beta_of, rate_bound
+from sensor_agent.gossip import beta_of, check_gossip_parameters, rate_bound
 from sensor_agent.trust import NEVER_DETECTED, grounded_claims, near_target, second_source_ok, trust_rule
 
 __all__ = ["SensorBelief", "channel_count"]
@@ -63,17 +63,10 @@ class SensorBelief:
         self.trust_rule = trust_rule(trust)  # validates trust
         if not isinstance(sensor_id, int) or sensor_id < 0:
             raise ValueError(f"sensor_id: must be an integer >= 0, got {sensor_id!r}")
-        if not 0.0 < theta < 1.0:
-            raise ValueError(f"theta: must be in (0, 1), got {theta!r}")
-        if not isinstance(d_bar, int) or d_bar < 1:
-            raise ValueError(f"d_bar: must be an integer >= 1, got {d_bar!r}")
-        if gossip not in ("biased", "unbiased"):
-            raise ValueError(f"gossip: must be 'biased' or 'unbiased', got {gossip!r}")
-        if weighting not in ("beta", "degree"):
-            raise ValueError(f"weighting: must be 'beta' or 'degree', got {weighting!r}")
+        check_gossip_parameters(theta=theta, d_bar=d_bar, gossip=gossip, weighting=weighting)
         self.sensor_id = sensor_id
         self.theta = theta
-        self.d_bar = d_bar
+        self.d_bar = int(d_bar)  # a numpy integer is taken as the int it is
         self.gossip = gossip
         self.weighting = weighting
         self.belief = 0.0  # nu_0 = 0

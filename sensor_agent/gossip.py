@@ -26,7 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg  # noqa: F401  (sp.linalg)
 
-__all__ = ["gossip_step", "interaction_matrix", "closed_form", "edge_weights", "beta_of", "plausible_links",
+__all__ = ["check_gossip_parameters", "gossip_step", "interaction_matrix", "closed_form", "edge_weights", "beta_of", "plausible_links",
            "rate_bound", "Links", "PLAUSIBILITY_SLACK"]
 
 #: Relative slack of the robust option's bounds (the rate bound here, the second-source bounds of
@@ -144,6 +144,28 @@ def _sorted_csr(adjacency: sp.spmatrix) -> sp.csr_matrix:
     return adj
 
 
+_UNSET = object()
+
+
+def check_gossip_parameters(*, theta: float = _UNSET, d_bar: int = _UNSET, gossip: str = _UNSET,
+                            weighting: str = _UNSET) -> None:
+    """Raise ValueError naming the first of the given gossip parameters that is out of range.
+
+    The one rule for them, shared by :func:`gossip_step`, :class:`sensor_agent.swarm.VectorSwarm` and
+    :class:`sensor_agent.agent.SensorBelief`: ``theta`` in (0, 1), ``d_bar`` an integer >= 1 (a numpy
+    integer too), ``gossip`` biased or unbiased, ``weighting`` beta or degree. Parameters not given are not
+    checked.
+    """
+    if theta is not _UNSET and not 0.0 < theta < 1.0:
+        raise ValueError(f"theta: must be in (0, 1), got {theta!r}")
+    if d_bar is not _UNSET and (not isinstance(d_bar, (int, np.integer)) or d_bar < 1):
+        raise ValueError(f"d_bar: must be an integer >= 1, got {d_bar!r}")
+    if gossip is not _UNSET and gossip not in ("biased", "unbiased"):
+        raise ValueError(f"gossip: must be 'biased' or 'unbiased', got {gossip!r}")
+    if weighting is not _UNSET and weighting not in ("beta", "degree"):
+        raise ValueError(f"weighting: must be 'beta' or 'degree', got {weighting!r}")
+
+
 def _check(belief: np.ndarray, adjacency: sp.csr_matrix | Links, d_bar: int, gossip: str, weighting: str
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Validate the arguments; the belief as floats and the links as (rows, cols, degree)."""
@@ -161,12 +183,7 @@ def _check(belief: np.ndarray, adjacency: sp.csr_matrix | Links, d_bar: int, gos
         raise ValueError(f"adjacency: expected a scipy.sparse matrix or Links, got {type(adjacency).__name__}")
     if shape != (n, n):
         raise ValueError(f"adjacency: expected shape ({n}, {n}), got {shape}")
-    if not isinstance(d_bar, (int, np.integer)) or d_bar < 1:
-        raise ValueError(f"d_bar: must be an integer >= 1, got {d_bar!r}")
-    if gossip not in ("biased", "unbiased"):
-        raise ValueError(f"gossip: must be 'biased' or 'unbiased', got {gossip!r}")
-    if weighting not in ("beta", "degree"):
-        raise ValueError(f"weighting: must be 'beta' or 'degree', got {weighting!r}")
+    check_gossip_parameters(d_bar=d_bar, gossip=gossip, weighting=weighting)
     if not isinstance(adjacency, Links):
         adj = _sorted_csr(adjacency)
         degree = np.diff(adj.indptr)
@@ -247,8 +264,7 @@ def gossip_step(belief: np.ndarray, detected: np.ndarray, adjacency: sp.csr_matr
     ndarray, shape (N,) or (N, K)
         nu_k.
     """
-    if not 0.0 < theta < 1.0:
-        raise ValueError(f"theta: must be in (0, 1), got {theta!r}")
+    check_gossip_parameters(theta=theta)
     belief = np.asarray(belief, dtype=float)
     detected = np.asarray(detected)
     if detected.shape != belief.shape:
@@ -401,8 +417,7 @@ def closed_form(pi: np.ndarray | sp.spmatrix, chi: np.ndarray, theta: float) -> 
     theta : float
         In (0, 1); the inverse exists for every stochastic Pi.
     """
-    if not 0.0 < theta < 1.0:
-        raise ValueError(f"theta: must be in (0, 1), got {theta!r}")
+    check_gossip_parameters(theta=theta)
     chi = np.asarray(chi, dtype=float)
     n = chi.shape[0]
     if pi.shape != (n, n):

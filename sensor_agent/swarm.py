@@ -13,7 +13,7 @@ from typing import Sequence
 
 import numpy as np
 
-from sensor_agent.gossip import Links, gossip_step, plausible_links
+from sensor_agent.gossip import Links, check_gossip_parameters, gossip_step, plausible_links
 from sensor_agent.insider import initial_claim, insider_claim
 from sensor_agent.trust import NEVER_DETECTED, near_target, second_sourced_links, trust_rule
 
@@ -61,14 +61,7 @@ class InProcessSwarm:
         self.trust_rule = trust_rule(trust)  # validates trust
         if not isinstance(n_sensors, (int, np.integer)) or n_sensors < 1:
             raise ValueError(f"n_sensors: must be an integer >= 1, got {n_sensors!r}")
-        if not 0.0 < theta < 1.0:
-            raise ValueError(f"theta: must be in (0, 1), got {theta!r}")
-        if not isinstance(d_bar, (int, np.integer)) or d_bar < 1:
-            raise ValueError(f"d_bar: must be an integer >= 1, got {d_bar!r}")
-        if gossip not in ("biased", "unbiased"):
-            raise ValueError(f"gossip: must be 'biased' or 'unbiased', got {gossip!r}")
-        if weighting not in ("beta", "degree"):
-            raise ValueError(f"weighting: must be 'beta' or 'degree', got {weighting!r}")
+        check_gossip_parameters(theta=theta, d_bar=d_bar, gossip=gossip, weighting=weighting)
         if not isinstance(channels, (int, np.integer)) or channels < 1:
             raise ValueError(f"channels: must be an integer >= 1, got {channels!r}")
         insiders = np.asarray(insider_ids)

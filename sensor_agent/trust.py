@@ -63,7 +63,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sensor_agent.gossip import PLAUSIBILITY_SLACK, Links
+from sensor_agent.gossip import PLAUSIBILITY_SLACK, Links, check_gossip_parameters
 from sensor_agent.insider import TRUST_RULES
 
 __all__ = ["DETECTION_MEMORY", "SPARSE_HEARING", "NEVER_DETECTED", "TRUST_RULES", "TrustRule", "trust_rule",
@@ -131,10 +131,7 @@ def rho_star(theta: float, d_bar: int) -> float:
 
     The steady belief of a sensor that keeps hearing a neighbour of belief nu is rho* nu (biased gossip).
     """
-    if not 0.0 < theta < 1.0:
-        raise ValueError(f"theta: must be in (0, 1), got {theta!r}")
-    if not isinstance(d_bar, (int, np.integer)) or d_bar < 1:
-        raise ValueError(f"d_bar: must be an integer >= 1, got {d_bar!r}")
+    check_gossip_parameters(theta=theta, d_bar=d_bar)
     beta = 1.0 / (d_bar + 1)
     return (1.0 - theta) * beta / (theta + beta - theta * beta)
 

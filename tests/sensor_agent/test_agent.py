@@ -67,15 +67,27 @@ def test_own_id_in_received_is_ignored():
 @pytest.mark.parametrize("kwargs, match", [
     (dict(sensor_id=-1), "sensor_id: must be an integer >= 0"),
     (dict(theta=1.5), r"theta: must be in \(0, 1\)"),
-    (dict(d_bar=0), "d_bar: must be an integer >= 1"),
-    (dict(gossip="x"), "gossip: must be"),
-    (dict(weighting="x"), "weighting: must be"),
+    (dict(d_bar=0), r"^d_bar: must be an integer >= 1, got 0$"),
+    (dict(d_bar=2.0), r"^d_bar: must be an integer >= 1, got 2.0$"),
+    (dict(gossip="x"), r"^gossip: must be 'biased' or 'unbiased', got 'x'$"),
+    (dict(weighting="x"), r"^weighting: must be 'beta' or 'degree', got 'x'$"),
 ])
 def test_constructor_errors(kwargs, match):
     args = dict(sensor_id=0, theta=0.1, d_bar=3) | kwargs
     sid = args.pop("sensor_id")
     with pytest.raises(ValueError, match=match):
         SensorBelief(sid, **args)
+
+
+def test_a_numpy_integer_d_bar_is_the_int_it_is():
+    """As the vector swarm and gossip_step take it (one rule: sensor_agent.gossip.check_gossip_parameters)."""
+    import numpy as np
+
+    a, b = SensorBelief(0, theta=0.1, d_bar=np.int64(3)), SensorBelief(0, theta=0.1, d_bar=3)
+    assert type(a.d_bar) is int and a.d_bar == 3
+    for agent in (a, b):
+        agent.step(True, {1: 0.4, 2: 0.7})
+    assert a.belief == b.belief
 
 
 @pytest.mark.parametrize("value", [float("nan"), float("inf"), -0.1, 1.5, "0.3"])
