@@ -63,8 +63,8 @@ def _periods(controls: np.ndarray, step: float) -> list[tuple[float, float, floa
 
 
 def sample_margins(pose: tuple[float, float, float], cov: np.ndarray, controls: np.ndarray, discs: np.ndarray, *,
-                   step: float, actuation_noise: float, odometry_noise: float, v_max: float, omega_max: float
-                   ) -> tuple[np.ndarray, np.ndarray]:
+                   step: float, actuation_noise: float, odometry_noise: float, v_max: float, omega_max: float,
+                   sigmas: float = INFLATION_SIGMAS) -> tuple[np.ndarray, np.ndarray]:
     """The samples of ``controls`` driven from ``pose`` and the margin the robot predicts at each, per disc.
 
     Parameters
@@ -83,7 +83,7 @@ def sample_margins(pose: tuple[float, float, float], cov: np.ndarray, controls: 
     samples : ndarray, shape (P, 3)
         (x, y, yaw) at the start and at the end of every period (:func:`robot_navigator.kinematics.rollout`).
     margins : ndarray, shape (P, M)
-        ``INFLATION_SIGMAS`` standard deviations of the sample's clearance to each disc: the odometry's
+        ``sigmas`` (the ``margin_sigmas`` key, 3 by default) standard deviations of the sample's clearance to each disc: the odometry's
         position covariance ``P`` seen along the unit vector ``u`` from the sample to the disc's centre,
         ``u' P u`` (the clearance ``|p - o| - r`` moves by ``u . dp`` to first order), and the tracker's
         :func:`robot_navigator.tracking.tracking_sigma` for the length driven so far, added in variance.
@@ -108,7 +108,7 @@ def sample_margins(pose: tuple[float, float, float], cov: np.ndarray, controls: 
     u = discs[None, :, :2] - samples[:, None, :2]
     u /= np.maximum(np.linalg.norm(u, axis=2, keepdims=True), 1e-12)
     along = np.einsum("pmi,pij,pmj->pm", u, np.asarray(covs), u)
-    return samples, INFLATION_SIGMAS * np.sqrt(track[:, None] + np.maximum(along, 0.0))
+    return samples, sigmas * np.sqrt(track[:, None] + np.maximum(along, 0.0))
 
 
 def clearances(points: np.ndarray, discs: np.ndarray) -> np.ndarray:
@@ -208,8 +208,8 @@ def escape_controls(pose: tuple[float, float, float], disc: tuple[float, float, 
 
 def held_controls(pose: tuple[float, float, float], cov: np.ndarray, controls: np.ndarray,
                   discs: tuple, *, step: float, actuation_noise: float, odometry_noise: float, v_min: float,
-                  v_max: float, omega_max: float, escape_length: float, escape_aim: str = "away"
-                  ) -> tuple[np.ndarray, str]:
+                  v_max: float, omega_max: float, escape_length: float, escape_aim: str = "away",
+                  sigmas: float = INFLATION_SIGMAS) -> tuple[np.ndarray, str]:
     """The part of a plan the robot drives under the rule of the module docstring, or its escape.
 
     Parameters
@@ -224,6 +224,8 @@ def held_controls(pose: tuple[float, float, float], cov: np.ndarray, controls: n
         The longest straight part of an escape.
     escape_aim : {"away", "tangent"}
         Where an escape turns (:func:`escape_controls`' ``aim``).
+    sigmas : float
+        The margin's multiple k of the clearance's standard deviation (:func:`sample_margins`), > 0.
 
     Returns
     -------
@@ -236,8 +238,10 @@ def held_controls(pose: tuple[float, float, float], cov: np.ndarray, controls: n
     discs_a = np.asarray(discs, dtype=float).reshape(-1, 3)
     if not len(controls) or not len(discs_a):
         return controls, "whole"
+    if not sigmas > 0:
+        raise ValueError(f"sigmas: must be > 0, got {sigmas!r}")
     common = dict(step=step, actuation_noise=actuation_noise, odometry_noise=odometry_noise, v_max=v_max,
-                  omega_max=omega_max)
+                  omega_max=omega_max, sigmas=sigmas)
     samples, margins = sample_margins(pose, cov, controls, discs_a, **common)
     c = clearances(samples, discs_a)
     keep = kept_samples(c, margins)

@@ -64,12 +64,13 @@ class NavigatorConfig:
     actuation_noise: float = 0.0
     odometry_noise: float = 0.0
     escape_turn: str = "away"  # where closed_loop's escape turns (robot_navigator.clearance.ESCAPE_AIMS)
+    margin_sigmas: float = 3.0  # closed_loop's margin k: k sigma of the predicted position error
 
     #: Scenario keys a navigator takes; ``target`` and sensor positions are not among them.
     KEYS = ("obstacles", "robot_range", "kernel", "rbf_sigma", "rbf_smoothing", "waypoint_grid",
             "loc_noise", "ml_samples", "v_min", "v_max", "omega_max", "plan_iterations", "plan_step",
             "plan_min_steps", "plan_max_steps", "goal_tolerance", "robust", "theta", "sensor_range",
-            "tracking", "actuation_noise", "odometry_noise", "escape_turn")
+            "tracking", "actuation_noise", "odometry_noise", "escape_turn", "margin_sigmas")
 
     @classmethod
     def from_scenario(cls, scenario: Any) -> "NavigatorConfig":
@@ -167,7 +168,7 @@ class Navigator:
         length = float(np.sum(controls[:, 0] * controls[:, 2]))
         sigma = predicted_sigma(pose, pose_cov, controls, step=c.plan_step, odometry_noise=c.odometry_noise)
         return inflation(actuation_noise=c.actuation_noise, odometry_sigma=sigma, v_max=c.v_max,
-                         omega_max=c.omega_max, step=c.plan_step, leg_length=length)
+                         omega_max=c.omega_max, step=c.plan_step, leg_length=length, sigmas=c.margin_sigmas)
 
     def obstacles_for(self, pose: tuple[float, float, float], grow: float) -> tuple:
         """The discs a decision plans against: the map's, each radius grown by ``grow``.
@@ -226,7 +227,8 @@ class Navigator:
         controls, how = held_controls(pose, cov, plan.controls, c.obstacles, step=c.plan_step,
                                       actuation_noise=c.actuation_noise, odometry_noise=c.odometry_noise,
                                       v_min=c.v_min, v_max=c.v_max, omega_max=c.omega_max,
-                                      escape_length=c.robot_range, escape_aim=c.escape_turn)
+                                      escape_length=c.robot_range, escape_aim=c.escape_turn,
+                                      sigmas=c.margin_sigmas)
         if how == "whole":
             return plan
         states = chain_states(tuple(float(v) for v in pose), controls)

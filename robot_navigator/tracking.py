@@ -124,16 +124,18 @@ def tracking_sigma(*, actuation_noise: float, v_max: float, omega_max: float, st
 
 
 def inflation(*, actuation_noise: float, odometry_sigma: float, v_max: float, omega_max: float, step: float,
-              leg_length: float) -> float:
+              leg_length: float, sigmas: float = INFLATION_SIGMAS) -> float:
     """How much the closed-loop planner grows every obstacle disc, in length units.
 
-    ``INFLATION_SIGMAS`` (3) times the robot's position error over a leg of ``leg_length``, whose two parts
+    ``sigmas`` (the ``margin_sigmas`` key; :data:`INFLATION_SIGMAS`, 3, by default) times the robot's position error over a leg of ``leg_length``, whose two parts
     are independent and add in variance: the tracker's (:func:`tracking_sigma`) and the odometry's,
     ``odometry_sigma`` (what the odometry predicts for the leg:
     :func:`robot_navigator.odometry.predicted_sigma`).
     """
     if not odometry_sigma >= 0:
         raise ValueError(f"odometry_sigma: must be >= 0, got {odometry_sigma!r}")
+    if not sigmas > 0:
+        raise ValueError(f"sigmas: must be > 0, got {sigmas!r}")
     track = tracking_sigma(actuation_noise=actuation_noise, v_max=v_max, omega_max=omega_max, step=step,
                            leg_length=leg_length)
-    return INFLATION_SIGMAS * math.sqrt(track ** 2 + odometry_sigma ** 2)
+    return sigmas * math.sqrt(track ** 2 + odometry_sigma ** 2)

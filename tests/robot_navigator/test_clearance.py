@@ -38,6 +38,16 @@ def test_the_margins_are_three_sigma_of_each_clearance():
     assert np.all(margins[-1] <= whole + 1e-9)
 
 
+@pytest.mark.parametrize("k", [0.5, 2.0, 2.5])
+def test_the_margin_is_k_sigma_of_each_clearance(k):
+    pose, cov = (100.0, 100.0, 0.2), np.diag([4.0, 9.0, 0.001])
+    controls = np.array([[10.0, 0.3, 2.0], [6.0, -0.5, 1.2]])
+    discs = np.array([DISC, (100.0, 300.0, 10.0)])
+    _, three = sample_margins(pose, cov, controls, discs, **NOISE)
+    _, got = sample_margins(pose, cov, controls, discs, sigmas=k, **NOISE)
+    assert_allclose(got, three * k / 3.0)
+
+
 def test_kept_samples_stops_before_the_first_approach_inside_a_margin():
     margins = np.full((6, 1), 10.0)
     # One disc: out of the margin and closing, then inside and still closing at sample 4.
@@ -102,6 +112,9 @@ def test_bad_arguments_name_themselves():
         clearances(np.zeros(3), [DISC])
     with pytest.raises(ValueError, match=r"clearance: expected the margins' shape \(4, 1\), got \(3, 1\)"):
         kept_samples(np.zeros((3, 1)), np.zeros((4, 1)))
+    with pytest.raises(ValueError, match=r"^sigmas: must be > 0, got 0.0$"):
+        held_controls((0.0, 0.0, 0.0), np.eye(3), np.array([[1.0, 0.0, 1.0]]), (DISC,), escape_length=1.0,
+                      sigmas=0.0, **{**NOISE, "v_min": 2.0})
 
 
 def test_a_leg_that_keeps_clear_of_every_margin_is_driven_whole():
@@ -118,13 +131,14 @@ _controls = st.lists(st.tuples(st.floats(2.0, 10.0), st.floats(-0.5, 0.5), st.fl
 
 @settings(max_examples=60, deadline=None)
 @given(st.floats(0.5, 60.0), st.floats(-math.pi, math.pi), st.floats(-math.pi, math.pi), _controls,
-       st.floats(0.0, 12.0), st.floats(0.02, 0.2), st.sampled_from(["away", "tangent"]))
-def test_inside_a_margin_the_clearance_of_a_held_leg_only_grows(clear, bearing, yaw, rows, sigma, noise, aim):
+       st.floats(0.0, 12.0), st.floats(0.02, 0.2), st.sampled_from(["away", "tangent"]),
+       st.sampled_from([3.0, 1.0, 2.5]))
+def test_inside_a_margin_the_clearance_of_a_held_leg_only_grows(clear, bearing, yaw, rows, sigma, noise, aim, k):
     # A robot at ``clear`` from the disc's edge, anywhere around it, any heading, any plan.
     r = DISC[2] + clear
     pose = (DISC[0] + r * math.cos(bearing), DISC[1] + r * math.sin(bearing), yaw)
     cov = np.diag([sigma ** 2 / 2, sigma ** 2 / 2, (noise * 0.1) ** 2])
-    common = dict(step=0.5, actuation_noise=noise, odometry_noise=noise, v_max=10.0, omega_max=0.5)
+    common = dict(step=0.5, actuation_noise=noise, odometry_noise=noise, v_max=10.0, omega_max=0.5, sigmas=k)
     held, how = held_controls(pose, cov, np.asarray(rows), (DISC,), v_min=2.0, escape_length=150.0,
                               escape_aim=aim, **common)
     assert len(held) > 0

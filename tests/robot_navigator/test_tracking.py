@@ -77,6 +77,8 @@ def test_the_inflation_adds_its_parts_in_variance():
     got = inflation(actuation_noise=0.1, odometry_sigma=4.0, v_max=10, omega_max=0.5, step=0.5, leg_length=300)
     track = tracking_sigma(actuation_noise=0.1, v_max=10, omega_max=0.5, step=0.5, leg_length=300)
     assert_allclose(got, INFLATION_SIGMAS * math.hypot(4.0, track))
+    assert_allclose(inflation(actuation_noise=0.1, odometry_sigma=4.0, v_max=10, omega_max=0.5, step=0.5,
+                              leg_length=300, sigmas=2.0), 2.0 * math.hypot(4.0, track))
     along = tracking_sigma(actuation_noise=0.1, v_max=10, omega_max=0.5, step=0.5, leg_length=300)
     across = tracking_sigma(actuation_noise=0.1, v_max=10, omega_max=0.5, step=0.5, leg_length=0)
     assert_allclose(along ** 2 - across ** 2, 0.01 * 300 * 10 * 0.5)
@@ -86,6 +88,7 @@ def test_the_inflation_adds_its_parts_in_variance():
     (dict(actuation_noise=-0.1), "actuation_noise: must be >= 0, got -0.1"),
     (dict(odometry_sigma=float("nan")), "odometry_sigma: must be >= 0, got nan"),
     (dict(leg_length=-5.0), "leg_length: must be >= 0, got -5.0"),
+    (dict(sigmas=0.0), "sigmas: must be > 0, got 0.0"),
 ])
 def test_bad_inflation_arguments_are_named(kwargs, message):
     args = dict(actuation_noise=0.1, odometry_sigma=0.0, v_max=10.0, omega_max=0.5, step=0.5, leg_length=100.0)

@@ -139,6 +139,9 @@ class Scenario:
     escape_turn: str = key("away", "closed_loop's escape from inside a margin: away: turn to point away from the "
                            "disc; tangent: turn only until past the tangent (less heading error)",
                            one_of(ESCAPE_AIMS), beyond_paper=True)
+    margin_sigmas: float = key(3.0, "closed_loop's margin: the discs are inflated, and the clearance rule "
+                               "keeps, this many σ of the robot's predicted position error (fewer: more "
+                               "arrivals, more collisions)", positive(), beyond_paper=True)
     # --- radio and faults ---
     packet_loss: float = key(0.0, "probability that one delivery of one epoch is lost",
                              interval(0, 1, closed="both"))

@@ -52,14 +52,17 @@ def test_lockstep_launch_with_closed_loop_tracking_equals_run_mission(tmp_path):
 
 
 def test_lockstep_launch_with_the_tangent_escape_equals_run_mission(tmp_path):
-    """Every key of closed-loop motion on, ``escape_turn: tangent`` included, on a mission where escapes happen
-    (the same seed with the escape that points away drives another path)."""
+    """Every key of closed-loop motion on, ``escape_turn: tangent`` and ``margin_sigmas`` included, on a
+    mission where escapes happen (the same seed with the escape that points away, or the 3 sigma margin,
+    drives another path)."""
     s = QUICK.replace(obstacles=((80.0, 80.0, 20.0), (150.0, 125.0, 8.0), (60.0, 140.0, 15.0)),
                       obstacles_block_radio=True, actuation_noise=0.2, odometry_noise=0.2, tracking="closed_loop",
-                      escape_turn="tangent", rbf_smoothing="auto", seed=3)
+                      escape_turn="tangent", margin_sigmas=2.5, rbf_smoothing="auto", seed=3)
     ref, got = launch_beside_run(s, tmp_path)
     away = run_mission(s.replace(escape_turn="away"))
+    three = run_mission(s.replace(margin_sigmas=3.0))
     assert ref["success"] and ref["trajectory"] != away["trajectory"], "the key must bite"
+    assert ref["trajectory"] != three["trajectory"], "margin_sigmas must bite"
     assert_same_mission(ref, got, tmp_path, MISSION + ("odometry", "tracking_error", "odometry_error", "collisions",
                                                        "shadows", "rbf_smoothing_chosen", "scenario"))
 
