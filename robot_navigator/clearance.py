@@ -1,16 +1,17 @@
 """How far a noisy robot drives a plan: never toward a disc it may, by its own error, already be near.
 
-Under ``closed_loop`` the navigator plans against discs inflated by 3 sigma of the robot's position error over
-the whole leg (:func:`robot_navigator.tracking.inflation`), but near the robot a disc cannot be inflated past
-the robot itself: the planner needs a free start, so the disc is capped just short of it, and a plan may then
-run along that cap, thinner than the error, for the whole leg (docs/RESULTS.md, "Does closed-loop tracking
-keep a noisy robot off the obstacles?": every closed-loop collision began so). Here the plan is checked sample
-by sample, as the world will drive it (:func:`robot_navigator.kinematics.rollout` at ``plan_step`` from the
-odometry pose), against the *map's* discs and the error the robot predicts at that sample (the odometry's
-covariance propagated over the planned increments, as :func:`robot_navigator.odometry.odometry_update` will
-propagate it, and the tracker's part for the distance driven so far): the *margin* ``q_kj`` is 3 sigma of the
-sample's clearance to disc j (:func:`sample_margins`: the covariance seen along the direction to the disc, the
-only direction that moves the clearance).
+Under ``closed_loop`` the navigator plans against discs inflated by k sigma (``margin_sigmas``, 2.5 by default)
+of the robot's position error over the whole leg (:func:`robot_navigator.tracking.inflation`), but near the
+robot a disc cannot be inflated past the robot itself: the planner needs a free start, so the disc is capped
+just short of it, and a plan may then run along that cap, thinner than the error, for the whole leg
+(docs/RESULTS.md, "Does closed-loop tracking keep a noisy robot off the obstacles?": every closed-loop
+collision began so). Here the plan is checked sample by sample, as the world will drive it
+(:func:`robot_navigator.kinematics.rollout` at ``plan_step`` from the odometry pose), against the *map's* discs
+and the error the robot predicts at that sample (the odometry's covariance propagated over the planned
+increments, as :func:`robot_navigator.odometry.odometry_update` will propagate it, and the tracker's part for
+the distance driven so far): the *margin* ``q_kj`` is k sigma of the sample's clearance to disc j
+(:func:`sample_margins`: the covariance seen along the direction to the disc, the only direction that moves the
+clearance).
 
 The rule (:func:`kept_samples`): a sample whose clearance ``c_kj = |p_k - o_j| - r_j`` to some disc is
 within its margin (``c_kj <= q_kj``) must be strictly farther from that disc than the sample before; the
@@ -25,7 +26,7 @@ stops the robot closing in, to :data:`TANGENT_ANGLE` off the direction to the di
 The guarantee, both aims (property-tested in tests/robot_navigator/test_clearance.py): at every sample k of
 a leg the robot drives, past an escape's turn, and for every map disc j, either ``c_kj > q_kj`` or
 ``c_kj > c_(k-1)j``; an escape's turn loses at most its diameter ``2 v_min / omega_max`` of clearance. It is
-a promise about the robot's *predicted* clearance, k = 3 sigma of the odometry's reported covariance: the
+a promise about the robot's *predicted* clearance, k sigma of the odometry's reported covariance: the
 true pose lies outside it with a small probability per sample, and nothing bounds the covariance itself
 over a mission (no position fix), so the guarantee keeps the robot off the discs, not on its way.
 

@@ -63,8 +63,8 @@ class NavigatorConfig:
     tracking: str = "open_loop"
     actuation_noise: float = 0.0
     odometry_noise: float = 0.0
-    escape_turn: str = "away"  # where closed_loop's escape turns (robot_navigator.clearance.ESCAPE_AIMS)
-    margin_sigmas: float = 3.0  # closed_loop's margin k: k sigma of the predicted position error
+    escape_turn: str = "tangent"  # where closed_loop's escape turns (robot_navigator.clearance.ESCAPE_AIMS)
+    margin_sigmas: float = 2.5  # closed_loop's margin k: k sigma of the predicted position error
 
     #: Scenario keys a navigator takes; ``target`` and sensor positions are not among them.
     KEYS = ("obstacles", "robot_range", "kernel", "rbf_sigma", "rbf_smoothing", "waypoint_grid",

@@ -41,7 +41,14 @@ def groups(frontier: Path, tracking: Path, tangent: Path) -> dict[tuple[str, str
         out[(r[AXIS], "tangent", "3")].append(r)
     for r in _read(frontier):
         out[(r[AXIS], r["escape_turn"], f"{float(r['margin_sigmas']):g}")].append(r)
-    return {k: v for k, v in out.items() if k[0] in SIGMAS}
+    kept: dict[tuple[str, str, str], list[dict]] = {}
+    for key, rs in out.items():
+        if key[0] in SIGMAS:
+            by_seed = {}
+            for r in rs:
+                by_seed.setdefault(int(r["seed"]), r)  # a seed in two sweeps counts once (the first)
+            kept[key] = [by_seed[seed] for seed in sorted(by_seed)]
+    return kept
 
 
 def _order(key: tuple[str, str, str]) -> tuple:
@@ -59,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
         if not path.is_file():
             p.error(f"{path}: no such sweep (its command is in docs/RESULTS.md)")
     rows = groups(*paths)
-    print("| σ | tracking | escape_turn | k | n | success [95 % CI] | collisions [95 % CI] | at max_epochs |")
+    print("| σ | tracking | escape_turn | k | seeds | success [95 % CI] | collisions [95 % CI] | at max_epochs |")
     print("|---|---|---|---|---|---|---|---|")
     points: dict[tuple[str, str], list[tuple[str, float, float]]] = defaultdict(list)
     for key in sorted(rows, key=_order):
@@ -71,14 +78,16 @@ def main(argv: list[str] | None = None) -> int:
         stuck = sum(r["reason"].startswith("max_epochs") for r in rs)
         (slo, shi), (clo, chi) = wilson_interval(ok, n), wilson_interval(hit, n)
         loop = "open" if k == "open" else "closed"
-        print(f"| {sigma} | {loop} | {escape} | {'' if k == 'open' else k} | {n} | {100 * ok / n:.0f} % "
-              f"[{100 * slo:.1f}, {100 * shi:.1f}] | {100 * hit / n:.0f} % [{100 * clo:.1f}, {100 * chi:.1f}] | "
+        seeds = f"{rs[0]['seed']}–{rs[-1]['seed']}" if len(rs) == int(rs[-1]["seed"]) - int(rs[0]["seed"]) + 1 \
+            else f"{n} seeds"
+        print(f"| {sigma} | {loop} | {escape} | {'' if k == 'open' else k} | {seeds} | {100 * ok / n:.1f} % "
+              f"[{100 * slo:.1f}, {100 * shi:.1f}] | {100 * hit / n:.1f} % [{100 * clo:.1f}, {100 * chi:.1f}] | "
               f"{stuck} |")
         points[(sigma, escape)].append((k, 100 * hit / n, 100 * ok / n))
     if args.figure:
         from swarmnav.figures.drawing import plt, save_figure
 
-        fig, axes = plt.subplots(1, len(SIGMAS), figsize=(9.0, 3.8), sharey=True)
+        fig, axes = plt.subplots(1, len(SIGMAS), figsize=(9.0, 3.8))
         styles = {"away": ("tab:blue", "o"), "tangent": ("tab:orange", "s"), "-": ("tab:red", "X")}
         for ax, sigma in zip(axes, SIGMAS):
             for escape in ("away", "tangent", "-"):
@@ -98,15 +107,16 @@ def main(argv: list[str] | None = None) -> int:
             ax.axhline(goal[1], color="tab:green", lw=0.8, ls="--")
             ax.set_xscale("symlog", linthresh=1.0)
             ax.set_xlim(-0.5, 100)
-            ax.set_ylim(0, 105)
+            ax.set_ylim(*((88, 101) if sigma == "0.1" else (0, 105)))  # σ = 0.1 lies within a few points
             ax.set_xlabel("missions with a collision, %")
             ax.set_title(f"both noises at σ = {sigma}", fontsize=9)
             ax.grid(alpha=0.3)
         axes[0].set_ylabel("success, %")
-        axes[-1].legend(fontsize=7, loc="lower right")
+        handles, labels = axes[-1].get_legend_handles_labels()
+        fig.legend(handles, labels, fontsize=7, loc="lower center", ncol=3)
         fig.suptitle("Closed loop under drift: success against collisions as the margin k σ shrinks "
-                     "(100 seeds a point; the goal dashed)", fontsize=9)
-        fig.tight_layout()
+                     "(100 or 200 seeds a point; the goal dashed)", fontsize=9)
+        fig.tight_layout(rect=(0, 0.06, 1, 1))
         save_figure(fig, args.figure)
     return 0
 

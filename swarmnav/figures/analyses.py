@@ -333,8 +333,10 @@ def _targets_speed(out: Path, st: FigureSettings, data: dict) -> None:
 
 def _fig_tracking(out: Path, base: Scenario, missions: MissionCache, data: dict) -> None:
     noise = base.actuation_noise or base.odometry_noise or TRACKING_NOISE
+    # The closed loop of docs/RESULTS.md's section on it: the escape that points away and a 3 sigma margin
+    # (the defaults are the tangent escape and 2.5 sigma, "Where is the frontier of success against collisions").
     s = base.replace(obstacles=base.obstacles or TRACKING_OBSTACLES, actuation_noise=base.actuation_noise or noise,
-                     odometry_noise=base.odometry_noise or noise)
+                     odometry_noise=base.odometry_noise or noise, escape_turn="away", margin_sigmas=3.0)
     panels, rows = [], []
     for tracking in ("open_loop", "closed_loop"):
         r, calls = missions.get(s.replace(tracking=tracking))

@@ -1,5 +1,6 @@
 """The navigator: waits before awareness, follows the belief gradient, knows only relative positions."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -201,10 +202,13 @@ def test_closed_loop_inflates_by_the_odometrys_prediction_for_the_leg():
     controls = np.array([[10.0, 0.3, 4.0], [10.0, 0.0, 6.0]])
     sigma = predicted_sigma(pose, cov, controls, step=0.5, odometry_noise=0.1)
     track = tracking_sigma(actuation_noise=0.1, v_max=10.0, omega_max=0.5, step=0.5, leg_length=100.0)
-    assert_allclose(nav.inflation_for(pose, cov, controls), 3.0 * np.hypot(sigma, track))
+    k = nav.config.margin_sigmas
+    assert_allclose(nav.inflation_for(pose, cov, controls), k * np.hypot(sigma, track))
+    three = Navigator(config=dataclasses.replace(nav.config, margin_sigmas=3.0), seed=0)
+    assert_allclose(three.inflation_for(pose, cov, controls), 3.0 * np.hypot(sigma, track))
     # Before a plan: a straight leg of robot_range; a heading error is a lever over it.
     straight = nav.inflation_for(pose, cov)
-    assert straight > 3.0 * 150.0 * 0.1
+    assert straight > k * 150.0 * 0.1
     assert_allclose(np.asarray(nav.obstacles_for((150.0, 150.0, 0.0), 7.0))[:, 2], [37.0, 17.0])
     # The paper's open loop plans against the map itself.
     open_nav = Navigator(config=NavigatorConfig(bounds=(0.0, 0.0, 500.0, 500.0), obstacles=((260.0, 250.0, 30.0),),
@@ -269,15 +273,17 @@ def _straight_planner(calls):
 def test_a_closed_loop_leg_near_a_disc_is_held_by_the_clearance_rule(var, yaw, how):
     from robot_navigator.clearance import clearances, held_controls, sample_margins
 
-    # 30 from the disc's edge; 3 sigma of the clearance is 3 sqrt(var) (+ the tracker's): inside at 200, not at 50.
+    # 30 from the disc's edge; k sigma of the clearance is k sqrt(var) (+ the tracker's), k the default 2.5 (or 3):
+    # inside at 200, not at 50.
     disc = (260.0, 250.0, 30.0)
     pose, cov = (200.0, 250.0, yaw), np.diag([var, var, 1e-4])
     nav = Navigator(config=_closed(0.1, (disc,)), seed=0, planner=_straight_planner([]))
     rel, b = ramp(0, np.asarray(pose))
     d = nav.decide(pose, rel, b, pose_cov=cov)
-    noise = dict(step=0.5, actuation_noise=0.1, odometry_noise=0.1, v_max=10.0, omega_max=0.5)
+    noise = dict(step=0.5, actuation_noise=0.1, odometry_noise=0.1, v_max=10.0, omega_max=0.5,
+                 sigmas=nav.config.margin_sigmas)
     expected, rule = held_controls(pose, cov, np.array([[10.0, 0.0, 5.0]]), (disc,), v_min=2.0, escape_length=150.0,
-                                   **noise)
+                                   escape_aim=nav.config.escape_turn, **noise)
     assert rule == how
     assert_allclose(d.plan.controls, expected)
     assert_allclose(d.plan.states[-1, :2], _end(pose, d.plan.controls)[:2])

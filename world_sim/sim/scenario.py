@@ -136,10 +136,10 @@ class Scenario:
                                 "per unit driven); the navigator knows only odometry", non_negative())
     tracking: str = key("open_loop", "open_loop: the plan's controls as sent (the paper); closed_loop: "
                         "Kanayama's tracker on odometry, discs inflated", one_of(TRACKING_MODES))
-    escape_turn: str = key("away", "closed_loop's escape from inside a margin: away: turn to point away from the "
+    escape_turn: str = key("tangent", "closed_loop's escape from inside a margin: away: turn to point away from the "
                            "disc; tangent: turn only until past the tangent (less heading error)",
                            one_of(ESCAPE_AIMS), beyond_paper=True)
-    margin_sigmas: float = key(3.0, "closed_loop's margin: the discs are inflated, and the clearance rule "
+    margin_sigmas: float = key(2.5, "closed_loop's margin: the discs are inflated, and the clearance rule "
                                "keeps, this many σ of the robot's predicted position error (fewer: more "
                                "arrivals, more collisions)", positive(), beyond_paper=True)
     # --- radio and faults ---

@@ -97,7 +97,7 @@ def test_the_tracking_figure_is_the_two_loops_missions(drawn):
 
     for run in d["runs"]:
         again = run_mission(scenario.replace(obstacles=TRACKING_OBSTACLES, actuation_noise=0.1, odometry_noise=0.1,
-                                             tracking=run["tracking"]))
+                                             tracking=run["tracking"], escape_turn="away", margin_sigmas=3.0))
         assert again["tracking_error"] == run["tracking_error"] and again["collisions"] == run["collisions"]
     open_run, closed_run = d["runs"]
     assert open_run["inflated_last"] == []
