@@ -56,7 +56,7 @@ def test_lockstep_launch_with_the_tangent_escape_equals_run_mission(tmp_path):
     mission where escapes happen (the same seed with the escape that points away, or the 3 sigma margin,
     drives another path)."""
     s = QUICK.replace(obstacles=((80.0, 80.0, 20.0), (150.0, 125.0, 8.0), (60.0, 140.0, 15.0)),
-                      obstacles_block_radio=True, actuation_noise=0.2, odometry_noise=0.2, tracking="closed_loop",
+                      obstacles_block_radio=True, actuation_noise=0.15, odometry_noise=0.15, tracking="closed_loop",
                       escape_turn="tangent", margin_sigmas=2.5, rbf_smoothing="auto", seed=3)
     ref, got = launch_beside_run(s, tmp_path)
     away = run_mission(s.replace(escape_turn="away"))
