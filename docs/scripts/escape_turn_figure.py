@@ -32,15 +32,15 @@ def rows_of(path: Path, escape: str) -> dict[str, list[dict]]:
 
 
 def main(argv: list[str]) -> int:
-    figure = None
-    if "--figure" in argv:
-        i = argv.index("--figure")
-        if i + 1 >= len(argv):
-            print("escape_turn_figure: --figure: expected a PNG path", file=sys.stderr)
-            return 2
-        figure = argv[i + 1]
-        del argv[i:i + 2]
-    paths = [Path(p) for p in argv] or [Path("docs/sweeps/tracking.csv"), Path("docs/sweeps/escape_turn.csv")]
+    from swarmnav.cli import OneLineParser
+
+    p = OneLineParser(prog="escape_turn_figure", description=__doc__.split("\n", 1)[0])
+    p.add_argument("sweeps", nargs="*", type=Path, help="the escape-away sweep, then the tangent one "
+                   "(default: docs/sweeps/tracking.csv docs/sweeps/escape_turn.csv)")
+    p.add_argument("--figure", metavar="PNG", help="draw the figure to this file")
+    args = p.parse_args(argv)
+    figure = args.figure
+    paths = args.sweeps or [Path("docs/sweeps/tracking.csv"), Path("docs/sweeps/escape_turn.csv")]
     print("| σ | escape_turn | n | success [95 % CI] | collisions [95 % CI] | failures at max_epochs |")
     print("|---|---|---|---|---|---|")
     drawn = []

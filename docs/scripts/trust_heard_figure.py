@@ -66,13 +66,11 @@ def _pack_stats(rows: list[dict]) -> dict:
 
 
 def main(argv: list[str]) -> int:
-    figure = None
-    if "--figure" in argv:
-        i = argv.index("--figure")
-        if i + 1 >= len(argv):
-            print("trust_heard_figure: --figure: expected a PNG path", file=sys.stderr)
-            return 2
-        figure = argv[i + 1]
+    from swarmnav.cli import OneLineParser
+
+    p = OneLineParser(prog="trust_heard_figure", description=__doc__.split("\n", 1)[0])
+    p.add_argument("--figure", metavar="PNG", help="draw the figure to this file")
+    figure = p.parse_args(argv).figure
     table = settings()
     print("| setting | rule | n | success [95 % CI] | median path ratio [95 % CI] | median epochs |")
     print("|---|---|---|---|---|---|")

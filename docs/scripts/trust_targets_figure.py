@@ -19,15 +19,13 @@ from swarmnav.figures.targets import group_stats  # noqa: E402
 
 
 def main(argv: list[str]) -> int:
-    figure = None
-    if "--figure" in argv:
-        i = argv.index("--figure")
-        if i + 1 >= len(argv):
-            print("trust_targets_figure: --figure: expected a PNG path", file=sys.stderr)
-            return 2
-        figure = argv[i + 1]
-        del argv[i:i + 2]
-    path = Path(argv[0] if argv else "docs/sweeps/trust_targets.csv")
+    from swarmnav.cli import OneLineParser
+
+    p = OneLineParser(prog="trust_targets_figure", description=__doc__.split("\n", 1)[0])
+    p.add_argument("sweep", nargs="?", type=Path, default=Path("docs/sweeps/trust_targets.csv"), help="the sweep")
+    p.add_argument("--figure", metavar="PNG", help="draw the figure to this file")
+    args = p.parse_args(argv)
+    figure, path = args.figure, args.sweep
     rows = list(csv.DictReader(open(path, newline="")))
     groups: dict[tuple[str, str], list] = {}
     for r in rows:
