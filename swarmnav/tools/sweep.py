@@ -261,6 +261,7 @@ def sweep_grid(base: Scenario, params: Mapping[str, Sequence[str]], *, seeds: It
             key = tuple(str(row[k]) for k in list(params) + ["seed"])
             if key in done:
                 return  # a retried task finished twice: the row is there already
+            _check_still_open(out, fh)
             done.add(key)
             fh.write(_csv_line(row, header))  # one write per whole line
             fh.flush()
@@ -279,6 +280,18 @@ def sweep_grid(base: Scenario, params: Mapping[str, Sequence[str]], *, seeds: It
         else:
             _run_pool(todo, jobs, write, stopped, fn)
     return _read_done(out, header)
+
+
+def _check_still_open(out: Path, fh: TextIO) -> None:
+    """Raise CliError when ``out`` is no longer the file ``fh`` appends to (replaced or removed meanwhile)."""
+    # A row written to a file that is no longer at --out would be lost without a word.
+    try:
+        same = os.path.samestat(os.fstat(fh.fileno()), os.stat(out))
+    except FileNotFoundError:
+        same = False
+    if not same:
+        raise CliError(f"--out {out}: the file was replaced or removed while the sweep ran (its rows since then "
+                       f"are not in it); run the same command again to resume")
 
 
 def _run_pool(todo: list, jobs: int, write: Callable[[dict | None], None], stopped: Callable[[], bool],

@@ -210,3 +210,34 @@ def test_summary_prints_median_epochs_as_integers_or_halves():
     line = summary_table([row], ["theta"]).splitlines()[-1]
     cells = [c.strip() for c in line.strip("|").split("|")]
     assert cells[6:8] == ["18", "40.5"] and cells[4] == "1.000"
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_csv_replaced_while_the_sweep_runs_stops_it_in_one_line_and_the_same_command_resumes(tmp_path, jobs):
+    """A row appended to a file that is no longer at --out would be lost: the sweep says so and stops."""
+    out = tmp_path / "s.csv"
+    cmd = [sys.executable, "-m", "swarmnav.cli", "sweep", "--set", "n_sensors=20", "--set", "target=[499,499]",
+           "--param", "max_epochs=5,400", "--seeds", "3", "--jobs", str(jobs), "--no-progress", "--out", str(out)]
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and (not out.exists() or len(out.read_text().splitlines()) < 4):
+            time.sleep(0.05)
+        copy = tmp_path / "copy.csv"
+        copy.write_text(out.read_text())
+        os.replace(copy, out)  # what an editor's save or a checkout does: a new file at the path
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 2, err
+    assert err == (f"swarmnav: error: --out {out}: the file was replaced or removed while the sweep ran (its rows "
+                   f"since then are not in it); run the same command again to resume\n")
+    done = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    with open(out) as fh:
+        rows = list(csv.DictReader(fh))
+    assert sorted((r["max_epochs"], r["seed"]) for r in rows) == sorted(
+        (m, str(s)) for m in ("5", "400") for s in range(3))
