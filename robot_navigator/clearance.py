@@ -94,6 +94,8 @@ def sample_margins(pose: tuple[float, float, float], cov: np.ndarray, controls: 
     cov = np.asarray(cov, dtype=float)
     if cov.shape != (3, 3):
         raise ValueError(f"cov: expected shape (3, 3), got {cov.shape}")
+    if not sigmas > 0:
+        raise ValueError(f"sigmas: must be > 0, got {sigmas!r}")
     samples = rollout(tuple(pose), controls, step)
     odo, length, covs, lengths = tuple(pose), 0.0, [cov[:2, :2]], [0.0]
     for v, omega, dt in _periods(controls, step):
@@ -239,8 +241,6 @@ def held_controls(pose: tuple[float, float, float], cov: np.ndarray, controls: n
     discs_a = np.asarray(discs, dtype=float).reshape(-1, 3)
     if not len(controls) or not len(discs_a):
         return controls, "whole"
-    if not sigmas > 0:
-        raise ValueError(f"sigmas: must be > 0, got {sigmas!r}")
     common = dict(step=step, actuation_noise=actuation_noise, odometry_noise=odometry_noise, v_max=v_max,
                   omega_max=omega_max, sigmas=sigmas)
     samples, margins = sample_margins(pose, cov, controls, discs_a, **common)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-from swarmnav.tools.sweep import wilson_interval  # noqa: E402
+from swarmnav.tools.sweep_summary import summarise  # noqa: E402
 
 AXIS = "actuation_noise+odometry_noise"
 SIGMAS = ("0.1", "0.2")
@@ -46,14 +46,13 @@ def main(argv: list[str]) -> int:
     drawn = []
     for path, escape in zip(paths, ("away", "tangent")):
         for sigma, rs in rows_of(path, escape).items():
-            n = len(rs)
-            ok = sum(r["success"] == "1" for r in rs)
-            hit = sum(int(r["collisions"]) > 0 for r in rs)
+            (st,) = summarise(rs, [])
+            n, ok, hit = st["n"], st["success_rate"], st["collision_rate"]
+            (slo, shi), (clo, chi) = (st["ci_low"], st["ci_high"]), (st["collision_ci_low"], st["collision_ci_high"])
             stuck = sum(r["reason"].startswith("max_epochs") for r in rs)
-            (slo, shi), (clo, chi) = wilson_interval(ok, n), wilson_interval(hit, n)
-            print(f"| {sigma} | {escape} | {n} | {100 * ok / n:.0f} % [{100 * slo:.1f}, {100 * shi:.1f}] | "
-                  f"{100 * hit / n:.0f} % [{100 * clo:.1f}, {100 * chi:.1f}] | {stuck} |")
-            drawn.append((f"σ = {sigma}\n{escape}", ok / n, slo, shi, hit / n, clo, chi))
+            print(f"| {sigma} | {escape} | {n} | {100 * ok:.0f} % [{100 * slo:.1f}, {100 * shi:.1f}] | "
+                  f"{100 * hit:.0f} % [{100 * clo:.1f}, {100 * chi:.1f}] | {stuck} |")
+            drawn.append((f"σ = {sigma}\n{escape}", ok, slo, shi, hit, clo, chi))
     if figure:
         from swarmnav.figures.drawing import plt, save_figure
 

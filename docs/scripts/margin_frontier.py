@@ -19,7 +19,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from swarmnav.cli import OneLineParser  # noqa: E402
-from swarmnav.tools.sweep import wilson_interval  # noqa: E402
+from swarmnav.tools.sweep_summary import summarise  # noqa: E402
 
 AXIS = "actuation_noise+odometry_noise"
 SIGMAS = ("0.1", "0.2")
@@ -72,18 +72,17 @@ def main(argv: list[str] | None = None) -> int:
     for key in sorted(rows, key=_order):
         sigma, escape, k = key
         rs = rows[key]
-        n = len(rs)
-        ok = sum(r["success"] == "1" for r in rs)
-        hit = sum(int(r["collisions"]) > 0 for r in rs)
+        (st,) = summarise(rs, [])
+        ok, hit = st["success_rate"], st["collision_rate"]
+        (slo, shi), (clo, chi) = (st["ci_low"], st["ci_high"]), (st["collision_ci_low"], st["collision_ci_high"])
         stuck = sum(r["reason"].startswith("max_epochs") for r in rs)
-        (slo, shi), (clo, chi) = wilson_interval(ok, n), wilson_interval(hit, n)
         loop = "open" if k == "open" else "closed"
         seeds = f"{rs[0]['seed']}–{rs[-1]['seed']}" if len(rs) == int(rs[-1]["seed"]) - int(rs[0]["seed"]) + 1 \
-            else f"{n} seeds"
-        print(f"| {sigma} | {loop} | {escape} | {'' if k == 'open' else k} | {seeds} | {100 * ok / n:.1f} % "
-              f"[{100 * slo:.1f}, {100 * shi:.1f}] | {100 * hit / n:.1f} % [{100 * clo:.1f}, {100 * chi:.1f}] | "
+            else f"{len(rs)} seeds"
+        print(f"| {sigma} | {loop} | {escape} | {'' if k == 'open' else k} | {seeds} | {100 * ok:.1f} % "
+              f"[{100 * slo:.1f}, {100 * shi:.1f}] | {100 * hit:.1f} % [{100 * clo:.1f}, {100 * chi:.1f}] | "
               f"{stuck} |")
-        points[(sigma, escape)].append((k, 100 * hit / n, 100 * ok / n))
+        points[(sigma, escape)].append((k, 100 * hit, 100 * ok))
     if args.figure:
         from swarmnav.figures.drawing import plt, save_figure
 
