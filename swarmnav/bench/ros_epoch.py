@@ -37,9 +37,10 @@ memory per worker and the mission's wall time per N and discovery protocol, besi
 
     python -m world_sim.ros_bench --sensors 150,1000,2000,5000 --discovery both
 
-Real time (``--realtime``): missions on the clock at ``--rate`` epochs per second, per N: the fraction of tx
-that missed their epoch or came late, the achieved epoch rate and its jitter, CPU per process, and the
-largest N that keeps up (:mod:`swarmnav.bench.ros_realtime`).
+Real time (``--realtime``): missions on the clock at ``--rate`` epochs per second, per N, each beside the
+floor of ``--floor`` on the same clock: the fraction of tx that missed their epoch or came late, the
+achieved epoch rate and its jitter, CPU per process, and the largest N that keeps up, mission and floor
+(:mod:`swarmnav.bench.ros_realtime`).
 
     python -m world_sim.ros_bench --realtime --sensors 150,1000,2000 --rate 10 --epochs 100
 """
@@ -241,6 +242,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=None, help="--realtime: the missions' seed (default the scenario's)")
     p.add_argument("--merged", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--serialized", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--tagged", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--faults", action="store_true", help="success rate under packet loss and sensor crashes")
     p.add_argument("--seeds", type=int, default=5, help="--faults: seeds 0..S-1 per setting (default 5)")
     p.add_argument("--loss", default="0,0.3", help="--faults: packet loss values (default 0,0.3)")
@@ -254,7 +256,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from sensor_agent.host import parse_ids
 
         return floor_worker(parse_ids(args.floor_worker), args.domain_id, args.parent_pid, args.serialized,
-                             args.tx_bytes, args.merged)
+                            args.tx_bytes, args.merged, args.tagged)
     try:
         sizes = [int(v) for v in args.sensors.split(",") if v.strip()]
         if not sizes or min(sizes) < 1:
@@ -279,7 +281,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             p.error("--detect-in-rx both: not with --realtime")
         from swarmnav.bench.ros_realtime import realtime_table
 
-        report = realtime_table(sizes, rate_hz=args.rate, epochs=args.epochs, processes=args.processes,
+        report = realtime_table(sizes, floor={"both": ("serialized", "string")}.get(args.floor, (args.floor,)),
+                                rate_hz=args.rate, epochs=args.epochs, processes=args.processes,
                                 auth=args.auth != "off", detect_in_rx=args.detect_in_rx == "on",
                                 overrides=overrides, seed=args.seed, max_missed=args.max_missed)
         print(json.dumps(report, indent=1))

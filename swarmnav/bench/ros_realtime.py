@@ -17,6 +17,11 @@ epochs within legs (decision points, where the world waits for the navigator, le
 The largest N that keeps up is ``largest_n_keeping_up``; the mission's own outcome (reached, path ratio)
 is beside it, since a swarm that misses many tx may still guide the robot on stale beliefs.
 
+Beside each mission, in the same run, :func:`measure_realtime_floor` puts the floor on the same clock: bare
+rclpy in the mission's process layout (:mod:`swarmnav.bench.ros_floor`), the world's node publishing every
+sensor's rx at each tick and each floor node answering with a tx, of the signed messages' sizes, with no
+mission work at all. What the floor misses at N the mission cannot keep (``largest_n_floor_keeping_up``).
+
     python -m world_sim.ros_bench --realtime --sensors 150,1000,2000 --rate 10 --epochs 100
 """
 
@@ -29,7 +34,8 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["EpochClock", "ProcessCpu", "measure_realtime", "realtime_table", "summarise_intervals"]
+__all__ = ["EpochClock", "ProcessCpu", "measure_realtime", "measure_realtime_floor", "realtime_table",
+           "summarise_intervals"]
 
 _TICK = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
 
@@ -70,15 +76,18 @@ def _children(pid: int) -> dict[int, str]:
         words = [a.decode(errors="replace") for a in argv if a]
         if "sensor_agent.host" in words and "--ids" in words:
             out[int(entry)] = f"worker {words[words.index('--ids') + 1]}"
+        elif "--floor-worker" in words:
+            out[int(entry)] = f"floor worker {words[words.index('--floor-worker') + 1]}"
         else:
             out[int(entry)] = " ".join(words)[:60]
     return out
 
 
 class ProcessCpu:
-    """CPU seconds of this process and its children between :meth:`start` and :meth:`stop`."""
+    """CPU seconds of this process (named ``name``) and its children between :meth:`start` and :meth:`stop`."""
 
-    def __init__(self) -> None:
+    def __init__(self, name: str = "launcher (world, navigator)") -> None:
+        self.name = name
         self._t0 = self._t1 = 0.0
         self._before: dict[int, tuple[str, float]] = {}
         self._after: dict[int, float] = {}
@@ -86,7 +95,7 @@ class ProcessCpu:
 
     def start(self) -> None:
         self._t0 = time.perf_counter()
-        procs = {os.getpid(): "launcher (world, navigator)", **_children(os.getpid())}
+        procs = {os.getpid(): self.name, **_children(os.getpid())}
         self._before = {pid: (name, cpu) for pid, name in procs.items()
                         if (cpu := _cpu_seconds(pid)) is not None}
 
@@ -209,9 +218,152 @@ def measure_realtime(n_sensors: int, *, rate_hz: float = 10.0, epochs: int = 100
     return row
 
 
-def realtime_table(sizes: Sequence[int], **kwargs: Any) -> dict[str, Any]:
-    """:func:`measure_realtime` per N in ``sizes``; ``largest_n_keeping_up`` (None if none did)."""
-    rows = [measure_realtime(int(n), **kwargs) for n in sizes]
+def measure_realtime_floor(n_sensors: int, *, rate_hz: float = 10.0, epochs: int = 100, processes: int = 2,
+                           serialized: bool = True, signed_sizes: bool = True, detect_in_rx: bool = True,
+                           max_missed: float = 0.05, domain_id: int | None = None,
+                           timeout: float = 300.0) -> dict[str, Any]:
+    """The bare-rclpy floor of a real-time mission: ``epochs`` epochs of ``n_sensors`` on a ``rate_hz`` clock.
+
+    Parameters
+    ----------
+    n_sensors, epochs, processes : int
+        Floor nodes, epochs, worker processes (each >= 1).
+    rate_hz : float
+        Epochs per second (> 0): a timer of the world's node closes each epoch and opens the next.
+    serialized : bool
+        Publish serialized bytes (the mission's idiom), else std_msgs/String objects.
+    signed_sizes : bool
+        Messages of the sizes a signed mission sends, else of the unsigned ones.
+    detect_in_rx : bool
+        One rx per sensor and epoch (17 bytes longer), else an rx and a detect.
+    max_missed : float
+        The fraction of missed tx that still keeps up.
+
+    Returns
+    -------
+    dict
+        ``missed_tx_fraction`` and ``late_tx_fraction`` over the sensor-epochs, as the mission counts them
+        (a tx missed when its epoch closed without it, late when it arrived after that), the rate and jitter
+        of :func:`summarise_intervals`, ``cpu`` per process over the epochs (``floor world`` is this one),
+        ``discovery_s`` and ``keeps_up``.
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.experimental import EventsExecutor
+    from rclpy.signals import SignalHandlerOptions
+    from std_msgs.msg import String
+
+    from msgs_json.cdr import to_cdr
+    from msgs_json.ros import SENSOR_QOS, close_ros
+    from msgs_json.topics import sensor_topic
+    from swarmnav.bench.ros_floor import (DETECTED_BYTES, PLAIN_BYTES, SIGNED_BYTES, TAG_CHARS, start_floor_workers,
+                                          stop_floor_workers, wait_discovered)
+    from swarmnav.launch.launcher import pick_domain_id, use_tuned_dds_profile
+
+    if n_sensors < 1 or epochs < 1 or processes < 1:
+        raise ValueError(f"n_sensors, epochs, processes: must be >= 1, got {n_sensors}, {epochs}, {processes}")
+    if not rate_hz > 0:
+        raise ValueError(f"rate_hz: must be > 0, got {rate_hz!r}")
+    use_tuned_dds_profile()  # the mission's DDS settings (before any participant here)
+    domain = pick_domain_id(n_sensors + 17) if domain_id is None else domain_id
+    sizes = SIGNED_BYTES if signed_sizes else PLAIN_BYTES
+    procs = start_floor_workers(n_sensors, processes, domain, sizes[2], serialized=serialized, merged=detect_in_rx,
+                                tagged=True)
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain, args=[], signal_handler_options=SignalHandlerOptions.NO)
+    node = executor = None
+    cpu = ProcessCpu("floor world")
+    load = os.getloadavg()[0]
+    try:
+        node = rclpy.create_node("floor_world", context=ctx, start_parameter_services=False, enable_rosout=False)
+        rx = [node.create_publisher(String, sensor_topic(i, "rx"), SENSOR_QOS) for i in range(n_sensors)]
+        det = [] if detect_in_rx else [node.create_publisher(String, sensor_topic(i, "detect"), SENSOR_QOS)
+                                       for i in range(n_sensors)]
+        seen = np.zeros(n_sensors, dtype=bool)
+        # The open epoch (0 before the first), tx of it heard, and the totals, as the ledger counts them.
+        state = {"epoch": 0, "replied": 0, "missed": 0, "late": 0, "done": False}
+        opened: list[float] = []
+        lo, hi = (8, 8 + TAG_CHARS) if serialized else (0, TAG_CHARS)
+
+        def on_tx(i: int):
+            def cb(msg: Any) -> None:
+                seen[i] = True
+                tag = int((msg if serialized else msg.data)[lo:hi])
+                if tag == state["epoch"] and tag > 0:
+                    state["replied"] += 1
+                elif 0 < tag < state["epoch"]:
+                    state["late"] += 1
+            return cb
+
+        for i in range(n_sensors):
+            node.create_subscription(String, sensor_topic(i, "tx"), on_tx(i), SENSOR_QOS, raw=serialized)
+        executor = EventsExecutor(context=ctx)
+        executor.add_node(node)
+        t0 = time.perf_counter()
+        discovery = wait_discovered(executor, seen, rx + det, t0 + timeout) - t0
+        pad = "x" * (sizes[0] + (DETECTED_BYTES if detect_in_rx else 0) - TAG_CHARS)
+        det_msg = String(data="x" * sizes[1])
+        if serialized:
+            det_msg = to_cdr(det_msg.data)
+
+        def tick() -> None:
+            if state["epoch"]:
+                state["missed"] += n_sensors - state["replied"]
+            if state["epoch"] == epochs:
+                state["done"] = True
+                return
+            if not opened:
+                cpu.start()
+            state["epoch"] += 1
+            state["replied"] = 0
+            opened.append(time.perf_counter())
+            text = f"{state['epoch']:0{TAG_CHARS}d}" + pad
+            msg = to_cdr(text) if serialized else String(data=text)
+            for i in range(n_sensors):
+                if det:
+                    det[i].publish(det_msg)
+                rx[i].publish(msg)
+
+        timer = node.create_timer(1.0 / rate_hz, tick)
+        end = time.perf_counter() + timeout + 3.0 * epochs / rate_hz
+        while not state["done"]:
+            if time.perf_counter() > end:
+                raise RuntimeError(f"floor: {epochs} epochs at {rate_hz:g} Hz did not complete")
+            executor.spin_once(timeout_sec=0.05)
+        cpu.stop()
+        timer.cancel()
+    finally:
+        stop_floor_workers(procs)
+        close_ros(executor, [] if node is None else [node], ctx)
+    sensor_epochs = n_sensors * epochs
+    row: dict[str, Any] = {
+        "n_sensors": n_sensors, "rate_hz": float(rate_hz), "processes": processes, "epochs": epochs,
+        "serialized": serialized, "signed_sizes": signed_sizes, "detect_in_rx": detect_in_rx,
+        "discovery_s": discovery, "missed_tx": state["missed"], "late_tx": state["late"],
+        "missed_tx_fraction": state["missed"] / sensor_epochs, "late_tx_fraction": state["late"] / sensor_epochs,
+        **summarise_intervals(np.diff(opened), rate_hz), "cpu": cpu.report(), "load_1min": load}
+    rate = row["epoch_rate_hz"]
+    row["keeps_up"] = bool(row["missed_tx_fraction"] <= max_missed and (rate is None or rate >= 0.95 * rate_hz))
+    return row
+
+
+def realtime_table(sizes: Sequence[int], *, floor: Sequence[str] = ("serialized",), **kwargs: Any) -> dict[str, Any]:
+    """Per N in ``sizes``, the floors of ``floor`` (``serialized``, ``string``) and then the mission, on one clock.
+
+    Each row is :func:`measure_realtime`'s, with ``floors``: one :func:`measure_realtime_floor` per idiom,
+    of the messages the mission sends (signed sizes when ``auth``). ``largest_n_keeping_up`` and
+    ``largest_n_floor_keeping_up`` (every floor kept up) are None where none did.
+    """
+    rows = []
+    for n in sizes:
+        floors = [{"kind": kind, **measure_realtime_floor(
+            int(n), rate_hz=kwargs.get("rate_hz", 10.0), epochs=kwargs.get("epochs", 100),
+            processes=kwargs.get("processes", 2), serialized=kind == "serialized",
+            signed_sizes=kwargs.get("auth", True), detect_in_rx=kwargs.get("detect_in_rx", True),
+            max_missed=kwargs.get("max_missed", 0.05))} for kind in floor]
+        rows.append({**measure_realtime(int(n), **kwargs), "floors": floors})
     kept = [row["n_sensors"] for row in rows if row["keeps_up"]]
+    floor_kept = [row["n_sensors"] for row in rows if row["floors"] and all(f["keeps_up"] for f in row["floors"])]
     return {"rows": rows, "largest_n_keeping_up": max(kept) if kept else None,
+            "largest_n_floor_keeping_up": max(floor_kept) if floor_kept else None,
             "max_missed": kwargs.get("max_missed", 0.05)}

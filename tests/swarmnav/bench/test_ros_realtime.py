@@ -1,4 +1,4 @@
-"""swarmnav.bench.ros_realtime: the epoch clock's arithmetic, CPU per process, and one small real-time run."""
+"""swarmnav.bench.ros_realtime: the epoch clock's arithmetic, CPU per process, small real-time runs and floors."""
 
 import os
 import time
@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from world_sim.mission.core import NextEpoch
-from swarmnav.bench.ros_realtime import EpochClock, ProcessCpu, measure_realtime, summarise_intervals
+from swarmnav.bench.ros_realtime import (EpochClock, ProcessCpu, measure_realtime_floor, realtime_table,
+                                         summarise_intervals)
 
 
 def test_intervals_on_the_clock_have_the_rate_and_no_jitter():
@@ -74,9 +75,10 @@ def test_realtime_flags_are_checked(capsys):
 
 
 @pytest.mark.ros
-def test_a_small_real_time_mission_reports_what_kept_up():
-    row = measure_realtime(60, rate_hz=10.0, epochs=15, processes=1, detect_in_rx=True,
-                           overrides={"rbf_smoothing": "auto"})
+def test_a_small_real_time_mission_reports_what_kept_up_beside_its_floor():
+    report = realtime_table([60], floor=("serialized",), rate_hz=10.0, epochs=15, processes=1, detect_in_rx=True,
+                            overrides={"rbf_smoothing": "auto"})
+    row = report["rows"][0]
     assert row["n_sensors"] == 60 and row["epochs"] >= 15
     assert 0 <= row["missed_tx_fraction"] <= 1 and 0 <= row["late_tx_fraction"] <= row["missed_tx_fraction"] + 1e-12
     assert row["missed_tx"] == round(row["missed_tx_fraction"] * 60 * row["epochs"])
@@ -85,3 +87,34 @@ def test_a_small_real_time_mission_reports_what_kept_up():
     if row["epoch_rate_hz"] is not None:  # a leg ran: its epochs are on the 10 Hz clock
         assert 5.0 < row["epoch_rate_hz"] < 11.0
     assert isinstance(row["keeps_up"], bool)
+    (floor,) = row["floors"]
+    assert floor["kind"] == "serialized" and floor["n_sensors"] == 60 and floor["epochs"] == 15
+    assert floor["signed_sizes"] and floor["detect_in_rx"]
+    assert [r["process"] for r in floor["cpu"]] == ["floor world", "floor worker 0-59"]
+    assert report["largest_n_floor_keeping_up"] == (60 if floor["keeps_up"] else None)
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("serialized,detect_in_rx", [(True, True), (False, False)])
+def test_the_real_time_floor_counts_the_tx_of_each_epoch(serialized, detect_in_rx):
+    r = measure_realtime_floor(10, rate_hz=10.0, epochs=12, processes=2, serialized=serialized,
+                               detect_in_rx=detect_in_rx)
+    assert r["epochs"] == 12 and r["missed_tx"] == round(r["missed_tx_fraction"] * 120)
+    # Ten nodes at 10 Hz answer within the period: a tx counted against the wrong epoch would miss them all.
+    assert r["missed_tx_fraction"] < 0.5 and r["late_tx"] <= r["missed_tx"]
+    assert 8.0 < r["epoch_rate_hz"] < 11.0
+    assert [c["process"] for c in r["cpu"]] == ["floor world", "floor worker 0-4", "floor worker 5-9"]
+
+
+@pytest.mark.ros
+def test_a_real_time_floor_past_what_the_machine_does_misses_and_says_so():
+    # 2 kHz: one period (0.5 ms) is shorter than publishing 50 rx and hearing 50 tx back.
+    r = measure_realtime_floor(50, rate_hz=2000.0, epochs=40, processes=1)
+    assert r["missed_tx_fraction"] > 0.5 and not r["keeps_up"]
+
+
+def test_a_real_time_floor_refuses_bad_sizes():
+    with pytest.raises(ValueError, match=r"n_sensors, epochs, processes: must be >= 1, got 0, 5, 1"):
+        measure_realtime_floor(0, epochs=5, processes=1)
+    with pytest.raises(ValueError, match=r"rate_hz: must be > 0, got -1"):
+        measure_realtime_floor(5, rate_hz=-1)
