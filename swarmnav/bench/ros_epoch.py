@@ -240,6 +240,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--max-missed", type=float, default=0.05,
                    help="--realtime: the fraction of missed tx that still keeps up (default 0.05)")
     p.add_argument("--seed", type=int, default=None, help="--realtime: the missions' seed (default the scenario's)")
+    p.add_argument("--floor-only", action="store_true",
+                   help="--realtime: the floors alone, no mission (what this machine's rclpy keeps up with)")
     p.add_argument("--merged", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--serialized", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--tagged", action="store_true", help=argparse.SUPPRESS)
@@ -272,6 +274,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         load_scenario(None, overrides)  # a bad value is one line now, not a traceback in the first mission
     except ScenarioError as exc:
         p.error(f"--set: {exc}")
+    if args.floor_only and not args.realtime:
+        p.error("--floor-only: only with --realtime")
     if args.realtime:
         if not args.rate > 0:
             p.error(f"--rate: must be > 0, got {args.rate}")
@@ -282,7 +286,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         from swarmnav.bench.ros_realtime import realtime_table
 
         report = realtime_table(sizes, floor={"both": ("serialized", "string")}.get(args.floor, (args.floor,)),
-                                rate_hz=args.rate, epochs=args.epochs, processes=args.processes,
+                                mission=not args.floor_only, rate_hz=args.rate, epochs=args.epochs,
+                                processes=args.processes,
                                 auth=args.auth != "off", detect_in_rx=args.detect_in_rx == "on",
                                 overrides=overrides, seed=args.seed, max_missed=args.max_missed)
         print(json.dumps(report, indent=1))

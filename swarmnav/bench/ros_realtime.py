@@ -347,12 +347,13 @@ def measure_realtime_floor(n_sensors: int, *, rate_hz: float = 10.0, epochs: int
     return row
 
 
-def realtime_table(sizes: Sequence[int], *, floor: Sequence[str] = ("serialized",), **kwargs: Any) -> dict[str, Any]:
+def realtime_table(sizes: Sequence[int], *, floor: Sequence[str] = ("serialized",), mission: bool = True,
+                   **kwargs: Any) -> dict[str, Any]:
     """Per N in ``sizes``, the floors of ``floor`` (``serialized``, ``string``) and then the mission, on one clock.
 
-    Each row is :func:`measure_realtime`'s, with ``floors``: one :func:`measure_realtime_floor` per idiom,
-    of the messages the mission sends (signed sizes when ``auth``). ``largest_n_keeping_up`` and
-    ``largest_n_floor_keeping_up`` (every floor kept up) are None where none did.
+    Each row is :func:`measure_realtime`'s (only ``n_sensors`` without ``mission``), with ``floors``: one
+    :func:`measure_realtime_floor` per idiom, of the messages the mission sends (signed sizes when ``auth``).
+    ``largest_n_keeping_up`` and ``largest_n_floor_keeping_up`` (every floor kept up) are None where none did.
     """
     rows = []
     for n in sizes:
@@ -361,8 +362,8 @@ def realtime_table(sizes: Sequence[int], *, floor: Sequence[str] = ("serialized"
             processes=kwargs.get("processes", 2), serialized=kind == "serialized",
             signed_sizes=kwargs.get("auth", True), detect_in_rx=kwargs.get("detect_in_rx", True),
             max_missed=kwargs.get("max_missed", 0.05))} for kind in floor]
-        rows.append({**measure_realtime(int(n), **kwargs), "floors": floors})
-    kept = [row["n_sensors"] for row in rows if row["keeps_up"]]
+        rows.append({**(measure_realtime(int(n), **kwargs) if mission else {"n_sensors": int(n)}), "floors": floors})
+    kept = [row["n_sensors"] for row in rows if row.get("keeps_up")]
     floor_kept = [row["n_sensors"] for row in rows if row["floors"] and all(f["keeps_up"] for f in row["floors"])]
     return {"rows": rows, "largest_n_keeping_up": max(kept) if kept else None,
             "largest_n_floor_keeping_up": max(floor_kept) if floor_kept else None,

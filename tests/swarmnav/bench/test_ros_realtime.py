@@ -67,7 +67,8 @@ def test_realtime_flags_are_checked(capsys):
                        (["--realtime", "--max-missed", "2"], "--max-missed: must be in [0, 1], got 2.0"),
                        (["--realtime", "--set", "rbf_smoothing=x"],
                         "--set: rbf_smoothing: expected a number >= 0 or auto, got 'x'"),
-                       (["--realtime", "--detect-in-rx", "both"], "--detect-in-rx both: not with --realtime")):
+                       (["--realtime", "--detect-in-rx", "both"], "--detect-in-rx both: not with --realtime"),
+                       (["--floor-only"], "--floor-only: only with --realtime")):
         with pytest.raises(SystemExit) as info:
             main(argv)
         assert info.value.code == 2
