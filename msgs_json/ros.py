@@ -230,7 +230,8 @@ def resolve_key(node: Node, key: NodeKey | str | None) -> NodeKey | None:
 SWARM_PARAMETERS = frozenset("""
     actuation_noise area_height area_width bounds channels d_bar d_bar_epochs d_bar_tail dead_after
     detect_in_rx discovery_timeout dt epoch_rate_hz epsilon escape_turn failure_epoch failure_fraction
-    goal_tolerance gossip insider_belief insider_mode insiders kernel key_file latency loc_noise lockstep margin_sigmas marker_every
+    goal_tolerance gossip insider_belief insider_mode insiders kernel key_file landmark_noise landmark_range latency loc_noise
+    lockstep margin_sigmas marker_every
     max_epochs message_lifetime missing_tx ml_samples n_sensors obstacles obstacles_block_radio
     odometry_noise omega_max out p_d_max packet_loss plan_iterations plan_max_steps plan_min_steps plan_step
     r_hs rbf_sigma rbf_smoothing resend_period robot_range robot_start robot_yaw robust seed sensor_id

@@ -211,15 +211,17 @@ class MissionCore:
     count_implausible : bool
         results.json's ``implausible_rejected`` is the sum of the counts :meth:`epoch_closed` gets
         (the in-process swarm knows them); False leaves it None for the driver to fill in.
-    actuation_rng, odometry_rng : numpy.random.Generator, optional
-        The errors of the executed motion and of the odometry (``actuation_noise``, ``odometry_noise``);
-        needed only when that noise is > 0 (:class:`world_sim.sim.setup.Streams`).
+    actuation_rng, odometry_rng, landmark_rng : numpy.random.Generator, optional
+        The errors of the executed motion, of the odometry and of the landmark sensor (``actuation_noise``,
+        ``odometry_noise``, ``landmark_noise``); needed only when that error is drawn
+        (:class:`world_sim.sim.setup.Streams`).
     """
 
     def __init__(self, *, scenario: Scenario, world: World, ranging_rng: np.random.Generator,
                  d_bar_stats: dict[str, Any] | None = None, count_implausible: bool = True,
                  actuation_rng: np.random.Generator | None = None,
-                 odometry_rng: np.random.Generator | None = None) -> None:
+                 odometry_rng: np.random.Generator | None = None,
+                 landmark_rng: np.random.Generator | None = None) -> None:
         if not isinstance(scenario, Scenario):
             raise ValueError(f"scenario: expected a Scenario, got {type(scenario).__name__}")
         if scenario.d_bar is None:
@@ -241,7 +243,10 @@ class MissionCore:
         self.out: dict[str, Any] = new_results(self.pose)
         self._motion = Motion(tracking=s.tracking, actuation_noise=s.actuation_noise,
                               odometry_noise=s.odometry_noise, v_min=s.v_min, v_max=s.v_max,
-                              omega_max=s.omega_max, actuation_rng=actuation_rng, odometry_rng=odometry_rng)
+                              omega_max=s.omega_max, actuation_rng=actuation_rng, odometry_rng=odometry_rng,
+                              landmarks=np.asarray(s.obstacles, dtype=float).reshape(-1, 3),
+                              landmark_range=s.landmark_range, landmark_noise=s.landmark_noise,
+                              landmark_rng=landmark_rng)
         #: The robot's own estimate of its pose and its covariance (3, 3): its odometry, which the robot
         #: carries onboard (the world hosts the robot's body, so it holds it), fed only by the measured
         #: increments of each leg; the navigator is given this, never :attr:`pose` (the truth).

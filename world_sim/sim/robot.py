@@ -17,6 +17,11 @@ the robot's greatest turn rate, so that a commanded straight line drifts too), a
 that; the odometry measures the executed increments with relative errors ``odometry_noise`` each and
 dead-reckons (:func:`robot_navigator.odometry.odometry_update`). n1 .. n4 are standard normal, drawn once
 per leg from the mission's ``actuation`` and ``odometry`` streams, and only when their noise is > 0.
+With ``landmark_range`` > 0 the robot also sees, each period, every obstacle disc of its map whose edge is
+within that range of its true position: the disc's centre relative to the robot (its frame), with an error
+of ``landmark_noise`` on each component, drawn from the mission's ``landmark`` stream (a leg's draws at
+once, one pair per period and disc, only then); the odometry corrects itself with each
+(:func:`robot_navigator.odometry.landmark_update`). Discs do not hide one another from this sensor.
 Without a Motion, or with none of the keys set, the leg is the plan rolled out exactly, as before.
 """
 
@@ -28,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from robot_navigator.kinematics import propagate, rollout
-from robot_navigator.odometry import odometry_update
+from robot_navigator.odometry import landmark_update, odometry_update
 from robot_navigator.tracking import gains_for, track_command
 
 __all__ = ["Leg", "Motion", "drive"]
@@ -50,12 +55,25 @@ class Motion:
     omega_max: float
     actuation_rng: np.random.Generator | None = None
     odometry_rng: np.random.Generator | None = None
+    #: The map's discs (x, y, r), shape (K, 3), seen within ``landmark_range`` (0: never).
+    landmarks: np.ndarray | None = None
+    landmark_range: float = 0.0
+    landmark_noise: float = 1.0
+    landmark_rng: np.random.Generator | None = None
 
     def __post_init__(self) -> None:
         if self.actuation_noise > 0 and self.actuation_rng is None:
             raise ValueError("actuation_rng: needed when actuation_noise > 0")
         if self.odometry_noise > 0 and self.odometry_rng is None:
             raise ValueError("odometry_rng: needed when odometry_noise > 0")
+        if self.sees_landmarks and self.landmark_rng is None:
+            raise ValueError("landmark_rng: needed when landmark_range > 0")
+
+    @property
+    def sees_landmarks(self) -> bool:
+        """Whether the odometry is corrected by discs it sees (a range, discs, and an error to correct)."""
+        return (self.landmark_range > 0 and self.landmarks is not None and len(self.landmarks) > 0
+                and self.odometry_noise > 0)
 
     @property
     def ideal(self) -> bool:
@@ -174,6 +192,9 @@ def _noisy(pose, odo_pose, cov, controls, ref, times, rows, m: Motion):
     periods = len(rows)
     act = m.actuation_rng.standard_normal((periods, 2)) if m.actuation_noise > 0 else np.zeros((periods, 2))
     meas = m.odometry_rng.standard_normal((periods, 2)) if m.odometry_noise > 0 else np.zeros((periods, 2))
+    if m.sees_landmarks:
+        discs = np.asarray(m.landmarks, dtype=float).reshape(-1, 3)
+        seen_error = m.landmark_noise * m.landmark_rng.standard_normal((periods, len(discs), 2))
     gains = gains_for(v_max=m.v_max, omega_max=m.omega_max)
     true, odo = tuple(pose), odo_pose
     traj, odos = [true], [odo]
@@ -191,6 +212,21 @@ def _noisy(pose, odo_pose, cov, controls, ref, times, rows, m: Motion):
         true = propagate(*true, ds, dyaw, 1.0)
         odo, cov = odometry_update(odo, cov, ds * (1.0 + m.odometry_noise * meas[i, 0]),
                                    dyaw + m.odometry_noise * abs(dyaw) * meas[i, 1], odometry_noise=m.odometry_noise)
+        if m.sees_landmarks:
+            odo, cov = _see_landmarks(true, odo, cov, discs, seen_error[i], m)
         traj.append(true)
         odos.append(odo)
     return np.asarray(traj, dtype=float), np.asarray(odos, dtype=float), cov
+
+
+def _see_landmarks(true, odo, cov, discs: np.ndarray, error: np.ndarray, m: Motion):
+    """The odometry corrected by every disc whose edge is within ``landmark_range`` of the true pose."""
+    x, y, yaw = true
+    c, s = math.cos(yaw), math.sin(yaw)
+    for j, (cx, cy, r) in enumerate(discs):
+        dx, dy = cx - x, cy - y
+        if math.hypot(dx, dy) - r > m.landmark_range:
+            continue
+        offset = (c * dx + s * dy + error[j, 0], -s * dx + c * dy + error[j, 1])
+        odo, cov = landmark_update(odo, cov, offset, (cx, cy), noise=m.landmark_noise)
+    return odo, cov

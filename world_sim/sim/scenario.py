@@ -142,6 +142,11 @@ class Scenario:
     margin_sigmas: float = key(2.5, "closed_loop's margin: the discs are inflated, and the clearance rule "
                                "keeps, this many σ of the robot's predicted position error (fewer: more "
                                "arrivals, more collisions)", positive(), beyond_paper=True)
+    landmark_range: float = key(0.0, "the robot sees each obstacle disc whose edge is this near, its centre "
+                                "relative to itself, and corrects its odometry (0: no such sensor)",
+                                non_negative(), beyond_paper=True)
+    landmark_noise: float = key(1.0, "σ of each component of a seen disc's centre, in the robot's frame",
+                                positive(), beyond_paper=True)
     # --- radio and faults ---
     packet_loss: float = key(0.0, "probability that one delivery of one epoch is lost",
                              interval(0, 1, closed="both"))

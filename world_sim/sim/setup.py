@@ -16,10 +16,13 @@ import numpy as np
 from world_sim.sim.scenario import Scenario
 from world_sim.sim.world import World, estimate_d_bar
 
-__all__ = ["Streams", "MissionSetup", "resolve_scenario", "setup_mission", "TARGET_STREAM_KEY"]
+__all__ = ["Streams", "MissionSetup", "resolve_scenario", "setup_mission", "TARGET_STREAM_KEY",
+           "LANDMARK_STREAM_KEY"]
 
 #: The second entropy word of the targets' stream, ``SeedSequence([seed, TARGET_STREAM_KEY])`` ("tgt").
 TARGET_STREAM_KEY = 0x746774
+#: The second entropy word of the landmark sensor's stream, ``SeedSequence([seed, LANDMARK_STREAM_KEY])`` ("lmk").
+LANDMARK_STREAM_KEY = 0x6C6D6B
 
 
 @dataclass
@@ -36,17 +39,21 @@ class Streams:
     odometry: np.random.Generator
     #: The targets' random walk (``target_speed`` > 0); its own key, so it never shifts the others.
     target: np.random.Generator | None = None
+    #: What the robot's landmark sensor errs by (``landmark_range`` > 0); its own key, as ``target``'s.
+    landmark: np.random.Generator | None = None
 
     @classmethod
     def from_seed(cls, seed: int) -> "Streams":
         # SeedSequence children are numbered: the first five are the same whatever the count spawned.
         children = np.random.SeedSequence(int(seed)).spawn(7)
         target = np.random.default_rng(np.random.SeedSequence([int(seed), TARGET_STREAM_KEY]))
-        return cls(*(np.random.default_rng(c) for c in children), target=target)
+        landmark = np.random.default_rng(np.random.SeedSequence([int(seed), LANDMARK_STREAM_KEY]))
+        return cls(*(np.random.default_rng(c) for c in children), target=target, landmark=landmark)
 
     def core_streams(self) -> dict[str, np.random.Generator]:
         """The keyword arguments of :class:`world_sim.mission.core.MissionCore` that are streams."""
-        return {"ranging_rng": self.ranging, "actuation_rng": self.actuation, "odometry_rng": self.odometry}
+        return {"ranging_rng": self.ranging, "actuation_rng": self.actuation, "odometry_rng": self.odometry,
+                "landmark_rng": self.landmark}
 
 
 def resolve_scenario(scenario: Scenario, streams: Streams) -> tuple[Scenario, dict]:
