@@ -83,3 +83,54 @@ def test_a_turn_adds_heading_variance_in_proportion_to_its_rate(turn, omega, noi
         pose, cov = odometry_update(pose, cov, 1.0, turn / periods, odometry_noise=noise)
     assert_allclose(cov[2, 2], noise ** 2 * turn ** 2 / periods, rtol=1e-9)
     assert cov[2, 2] <= noise ** 2 * turn * omega * 0.5 * (1 + 1e-9)
+
+
+# ---------------------------------------------------------------------------- a landmark seen relative to the robot
+from robot_navigator.odometry import landmark_update  # noqa: E402
+
+
+def _seen(true, centre):
+    c, s = np.cos(true[2]), np.sin(true[2])
+    dx, dy = centre[0] - true[0], centre[1] - true[1]
+    return (c * dx + s * dy, -s * dx + c * dy)
+
+
+@given(st.floats(-50, 50), st.floats(-50, 50), st.floats(-3, 3), st.floats(-80, 80), st.floats(-80, 80),
+       st.floats(0.1, 20))
+def test_a_landmark_seen_where_the_estimate_predicts_it_moves_nothing_and_shrinks_the_covariance(x, y, yaw, cx, cy,
+                                                                                                noise):
+    cov = np.diag([25.0, 16.0, 0.04])
+    pose, got = landmark_update((x, y, yaw), cov, _seen((x, y, yaw), (cx, cy)), (cx, cy), noise=noise)
+    assert_allclose(pose[:2], (x, y), atol=1e-9)
+    assert abs(np.angle(np.exp(1j * (pose[2] - yaw)))) < 1e-9
+    assert_allclose(got, got.T)
+    assert np.all(np.linalg.eigvalsh(got) >= -1e-9)
+    assert np.all(np.linalg.eigvalsh(cov - got) >= -1e-9)  # never more uncertain than before
+    assert position_sigma(got) < position_sigma(cov)
+
+
+def test_seeing_landmarks_pulls_the_estimate_to_the_truth_within_its_covariance():
+    rng = np.random.default_rng(3)
+    true = (100.0, 50.0, 0.4)
+    centres = [(140.0, 90.0), (60.0, 120.0), (150.0, 10.0)]
+    errors, sigmas = [], []
+    for _ in range(200):
+        cov = np.diag([100.0, 100.0, 0.02])
+        pose = tuple(np.asarray(true) + rng.multivariate_normal(np.zeros(3), cov))
+        for k in range(5):  # a few looks at each, as the world gives one per control period
+            for c in centres:
+                z = np.asarray(_seen(true, c)) + 2.0 * rng.standard_normal(2)
+                pose, cov = landmark_update(pose, cov, z, c, noise=2.0)
+        errors.append(np.hypot(pose[0] - true[0], pose[1] - true[1]))
+        sigmas.append(position_sigma(cov))
+    assert np.median(errors) < 2.0  # from a prior of about 14
+    # The filter is consistent: its sigma is the spread of its errors, to within sampling and linearisation.
+    assert 0.6 < np.sqrt(np.mean(np.square(errors))) / np.median(sigmas) < 1.6
+
+
+def test_a_landmark_update_names_bad_arguments():
+    with pytest.raises(ValueError, match=r"^cov: expected shape \(3, 3\), got \(2, 2\)$"):
+        landmark_update((0, 0, 0), np.zeros((2, 2)), (1.0, 0.0), (1.0, 0.0), noise=1.0)
+    for bad in (0.0, -1.0, float("inf")):
+        with pytest.raises(ValueError, match=rf"^noise: must be > 0 and finite, got {bad}$"):
+            landmark_update((0, 0, 0), np.eye(3), (1.0, 0.0), (1.0, 0.0), noise=bad)

@@ -67,6 +67,19 @@ def test_lockstep_launch_with_the_tangent_escape_equals_run_mission(tmp_path):
                                                        "shadows", "rbf_smoothing_chosen", "scenario"))
 
 
+def test_lockstep_launch_with_the_landmark_sensor_equals_run_mission(tmp_path):
+    """``landmark_range`` on (the robot corrects its odometry with the discs it sees) under closed-loop
+    motion: the sensor's own stream gives launch the draws run makes."""
+    s = QUICK.replace(obstacles=((80.0, 80.0, 20.0), (150.0, 125.0, 8.0), (60.0, 140.0, 15.0)),
+                      actuation_noise=0.2, odometry_noise=0.2, tracking="closed_loop", landmark_range=60.0,
+                      landmark_noise=2.0, rbf_smoothing="auto", seed=3)
+    ref, got = launch_beside_run(s, tmp_path)
+    blind = run_mission(s.replace(landmark_range=0.0))
+    assert ref["trajectory"] != blind["trajectory"], "landmark_range must bite"
+    assert_same_mission(ref, got, tmp_path, MISSION + ("odometry", "tracking_error", "odometry_error", "collisions",
+                                                       "rbf_smoothing_chosen", "scenario"))
+
+
 def test_robust_lockstep_launch_reports_the_implausible_rejections_of_run_mission(tmp_path):
     """With ``robust`` each sensor drops the claims its neighbourhood cannot explain; the launcher sums the
     sensors' counts into results.json exactly as ``run_mission`` counts the links ``plausible_links`` drops,

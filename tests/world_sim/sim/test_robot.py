@@ -1,5 +1,7 @@
 """Robot physics: a leg executes the controls exactly and stops on arrival."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -145,3 +147,48 @@ def test_the_plan_starts_at_the_odometry_pose():
 def test_a_noise_without_its_stream_is_refused():
     with pytest.raises(ValueError, match="^actuation_rng: needed when actuation_noise > 0$"):
         Motion(tracking="closed_loop", actuation_noise=0.1, odometry_noise=0.0, v_min=2, v_max=10, omega_max=0.5)
+
+
+# ---------------------------------------------------------------- the map's discs seen relative to the robot
+DISCS = np.array([[60.0, 60.0, 10.0], [130.0, 40.0, 15.0]])
+
+
+def _seeing(seen_range, odometry=0.2, seed=0, landmark_seed=9):
+    m = _motion("closed_loop", actuation=0.2, odometry=odometry, seed=seed)
+    return dataclasses.replace(m, landmarks=DISCS, landmark_range=seen_range, landmark_noise=1.0,
+                               landmark_rng=np.random.default_rng(landmark_seed))
+
+
+def test_without_a_landmark_range_the_leg_is_the_one_without_the_sensor_and_its_stream_is_not_drawn():
+    plain = _leg(_motion("closed_loop", actuation=0.2, odometry=0.2, seed=5))
+    m = _seeing(0.0, seed=5)
+    before = m.landmark_rng.bit_generator.state
+    leg = _leg(m)
+    assert m.landmark_rng.bit_generator.state == before
+    assert_allclose(leg.trajectory, plain.trajectory, atol=0)
+    assert_allclose(leg.odometry_cov, plain.odometry_cov, atol=0)
+
+
+def test_seeing_the_discs_keeps_the_odometry_near_the_truth():
+    def final_error(seen_range, seed):
+        leg = _leg(_seeing(seen_range, seed=seed))
+        return np.hypot(*(leg.odometry[-1, :2] - leg.trajectory[-1, :2])), leg.odometry_cov
+
+    blind = [final_error(0.0, k) for k in range(20)]
+    seeing = [final_error(200.0, k) for k in range(20)]
+    assert np.median([e for e, _ in seeing]) < 0.25 * np.median([e for e, _ in blind])
+    assert np.median([np.trace(c) for _, c in seeing]) < 0.1 * np.median([np.trace(c) for _, c in blind])
+
+
+def test_a_disc_out_of_range_is_not_seen():
+    # The leg stays within about 150 of START; a disc 1000 away is never within 100 of the robot.
+    far = np.array([[1200.0, 1200.0, 10.0]])
+    plain = _leg(_motion("closed_loop", actuation=0.2, odometry=0.2, seed=1))
+    m = dataclasses.replace(_seeing(100.0, seed=1), landmarks=far)
+    assert_allclose(_leg(m).odometry, plain.odometry, atol=0)
+
+
+def test_a_landmark_range_without_its_stream_is_refused():
+    with pytest.raises(ValueError, match="^landmark_rng: needed when landmark_range > 0$"):
+        Motion(tracking="closed_loop", actuation_noise=0.0, odometry_noise=0.1, v_min=2, v_max=10, omega_max=0.5,
+               odometry_rng=np.random.default_rng(0), landmarks=DISCS, landmark_range=50.0)

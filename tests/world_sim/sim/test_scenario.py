@@ -54,6 +54,8 @@ def test_round_trip_through_dict():
     ("tracking=pid", r"^tracking: must be one of open_loop, closed_loop, got 'pid'$"),
     ("actuation_noise=-0.1", r"^actuation_noise: must be >= 0, got -0.1$"),
     ("odometry_noise=x", r"^odometry_noise: expected a number, got 'x'$"),
+    ("landmark_range=-5", r"^landmark_range: must be >= 0, got -5.0$"),
+    ("landmark_noise=0", r"^landmark_noise: must be > 0, got 0.0$"),
 ])
 def test_bad_values_name_the_key(item, match):
     with pytest.raises(ScenarioError, match=match) as info:
