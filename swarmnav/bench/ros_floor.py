@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["measure_floor", "start_floor_workers", "stop_floor_workers", "floor_worker", "PLAIN_BYTES", "SIGNED_BYTES",
+__all__ = ["measure_floor", "floor_world_endpoints", "wait_discovered", "start_floor_workers", "stop_floor_workers", "floor_worker", "PLAIN_BYTES", "SIGNED_BYTES",
            "DETECTED_BYTES", "TAG_CHARS"]
 
 # Sizes of typical mission messages (a 150-sensor epoch: ~5 neighbours per rx), unsigned and signed
@@ -151,6 +151,34 @@ def stop_floor_workers(procs: list[subprocess.Popen]) -> None:
                 pass
 
 
+def floor_world_endpoints(node: Any, n_sensors: int, *, merged: bool, serialized: bool,
+                          on_tx: Any) -> tuple[list[Any], list[Any], np.ndarray]:
+    """The floor world's endpoints on ``node``: rx (and detect) writers and tx readers of sensors 0..n-1.
+
+    Returns the rx and detect publishers (none with ``merged``) and ``seen``, set for sensor i once a tx of
+    i came; every tx goes on to ``on_tx(msg)``.
+    """
+    from std_msgs.msg import String
+
+    from msgs_json.ros import SENSOR_QOS
+    from msgs_json.topics import sensor_topic
+
+    rx = [node.create_publisher(String, sensor_topic(i, "rx"), SENSOR_QOS) for i in range(n_sensors)]
+    det = [] if merged else [node.create_publisher(String, sensor_topic(i, "detect"), SENSOR_QOS)
+                             for i in range(n_sensors)]
+    seen = np.zeros(n_sensors, dtype=bool)
+
+    def reader(i: int) -> Any:
+        def cb(msg: Any) -> None:
+            seen[i] = True
+            on_tx(msg)
+        return cb
+
+    for i in range(n_sensors):
+        node.create_subscription(String, sensor_topic(i, "tx"), reader(i), SENSOR_QOS, raw=serialized)
+    return rx, det, seen
+
+
 def wait_discovered(executor: Any, seen: np.ndarray, publishers: list[Any], end: float) -> float:
     """Spin until every floor node was heard (``seen``) and hears ``publishers``; the time then.
 
@@ -180,8 +208,7 @@ def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int
     from rclpy.signals import SignalHandlerOptions
     from std_msgs.msg import String
 
-    from msgs_json.ros import SENSOR_QOS, close_ros
-    from msgs_json.topics import sensor_topic
+    from msgs_json.ros import close_ros
     from swarmnav.launch.launcher import pick_domain_id
 
     domain = pick_domain_id(n_sensors + 17) if domain_id is None else domain_id
@@ -192,20 +219,12 @@ def measure_floor(n_sensors: int, epochs: int, processes: int, *, domain_id: int
     node = executor = None
     try:
         node = rclpy.create_node("floor_world", context=ctx, start_parameter_services=False, enable_rosout=False)
-        rx = [node.create_publisher(String, sensor_topic(i, "rx"), SENSOR_QOS) for i in range(n_sensors)]
-        det = [] if merged else [node.create_publisher(String, sensor_topic(i, "detect"), SENSOR_QOS)
-                                 for i in range(n_sensors)]
-        seen = np.zeros(n_sensors, dtype=bool)
         count = [0]
 
-        def on_tx(i: int):
-            def cb(msg: Any) -> None:
-                seen[i] = True
-                count[0] += 1
-            return cb
+        def on_tx(msg: Any) -> None:
+            count[0] += 1
 
-        for i in range(n_sensors):
-            node.create_subscription(String, sensor_topic(i, "tx"), on_tx(i), SENSOR_QOS, raw=serialized)
+        rx, det, seen = floor_world_endpoints(node, n_sensors, merged=merged, serialized=serialized, on_tx=on_tx)
         executor = EventsExecutor(context=ctx)
         executor.add_node(node)
         t0 = time.perf_counter()

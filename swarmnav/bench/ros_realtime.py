@@ -254,10 +254,9 @@ def measure_realtime_floor(n_sensors: int, *, rate_hz: float = 10.0, epochs: int
     from std_msgs.msg import String
 
     from msgs_json.cdr import to_cdr
-    from msgs_json.ros import SENSOR_QOS, close_ros
-    from msgs_json.topics import sensor_topic
-    from swarmnav.bench.ros_floor import (DETECTED_BYTES, PLAIN_BYTES, SIGNED_BYTES, TAG_CHARS, start_floor_workers,
-                                          stop_floor_workers, wait_discovered)
+    from msgs_json.ros import close_ros
+    from swarmnav.bench.ros_floor import (DETECTED_BYTES, PLAIN_BYTES, SIGNED_BYTES, TAG_CHARS, floor_world_endpoints,
+                                          start_floor_workers, stop_floor_workers, wait_discovered)
     from swarmnav.launch.launcher import pick_domain_id, use_tuned_dds_profile
 
     if n_sensors < 1 or epochs < 1 or processes < 1:
@@ -276,27 +275,20 @@ def measure_realtime_floor(n_sensors: int, *, rate_hz: float = 10.0, epochs: int
     load = os.getloadavg()[0]
     try:
         node = rclpy.create_node("floor_world", context=ctx, start_parameter_services=False, enable_rosout=False)
-        rx = [node.create_publisher(String, sensor_topic(i, "rx"), SENSOR_QOS) for i in range(n_sensors)]
-        det = [] if detect_in_rx else [node.create_publisher(String, sensor_topic(i, "detect"), SENSOR_QOS)
-                                       for i in range(n_sensors)]
-        seen = np.zeros(n_sensors, dtype=bool)
         # The open epoch (0 before the first), tx of it heard, and the totals, as the ledger counts them.
         state = {"epoch": 0, "replied": 0, "missed": 0, "late": 0, "done": False}
         opened: list[float] = []
         lo, hi = (8, 8 + TAG_CHARS) if serialized else (0, TAG_CHARS)
 
-        def on_tx(i: int):
-            def cb(msg: Any) -> None:
-                seen[i] = True
-                tag = int((msg if serialized else msg.data)[lo:hi])
-                if tag == state["epoch"] and tag > 0:
-                    state["replied"] += 1
-                elif 0 < tag < state["epoch"]:
-                    state["late"] += 1
-            return cb
+        def on_tx(msg: Any) -> None:
+            tag = int((msg if serialized else msg.data)[lo:hi])
+            if tag == state["epoch"] and tag > 0:
+                state["replied"] += 1
+            elif 0 < tag < state["epoch"]:
+                state["late"] += 1
 
-        for i in range(n_sensors):
-            node.create_subscription(String, sensor_topic(i, "tx"), on_tx(i), SENSOR_QOS, raw=serialized)
+        rx, det, seen = floor_world_endpoints(node, n_sensors, merged=detect_in_rx, serialized=serialized,
+                                              on_tx=on_tx)
         executor = EventsExecutor(context=ctx)
         executor.add_node(node)
         t0 = time.perf_counter()

@@ -421,12 +421,14 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
         if node is None:  # else the node closed them when its mission ended
             for observer in observers:
                 observer.close(None)
+        # Destroyed explicitly: a node left to the garbage collector keeps its DDS participant, and with it
+        # its latched (transient-local) cmd and neighbours, alive for whoever joins the domain next. Before
+        # the workers go: each endpoint destroyed is announced to every participant, and Fast DDS waits on
+        # the shared-memory port of one that is gone.
+        close_ros(executor, [n for n in (nav, node) if n is not None], ctx)
         pool.kill()
         worker_stats = sum_worker_stats([w.stats_file for w in pool.workers])
         files.remove()
-        # Destroyed explicitly: a node left to the garbage collector keeps its DDS participant, and with it
-        # its latched (transient-local) cmd and neighbours, alive for whoever joins the domain next.
-        close_ros(executor, [n for n in (nav, node) if n is not None], ctx)
         if trace_writer is not None:
             trace_writer.close()
         if recorder is not None:  # with the end of the mission, however it ended; else what was recorded
