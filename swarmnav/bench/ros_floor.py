@@ -2,8 +2,8 @@
 
 :func:`measure_floor` starts floor workers (``python -m swarmnav.bench.ros_epoch --floor-worker``) that
 answer each rx with a tx, as sensors would, and times lockstep epochs; the ROS benchmarks measure the mission
-beside it (:mod:`swarmnav.bench.ros_epoch`, :mod:`swarmnav.bench.ros_scale`). :func:`swarmnav.bench.ros_realtime.measure_realtime_floor`
-runs the same messages on the clock, as a mission without ``--lockstep`` does: a timer closes each epoch and
+beside it (:mod:`swarmnav.bench.ros_epoch`, :mod:`swarmnav.bench.ros_scale`).
+:func:`swarmnav.bench.ros_realtime.measure_realtime_floor` runs the same messages on the clock, as a mission without ``--lockstep`` does: a timer closes each epoch and
 opens the next whether every tx came or not, and it counts the tx that missed their epoch
 (:mod:`swarmnav.bench.ros_realtime` measures the mission beside it).
 """
@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["measure_floor", "floor_world_endpoints", "wait_discovered", "start_floor_workers", "stop_floor_workers", "floor_worker", "PLAIN_BYTES", "SIGNED_BYTES",
-           "DETECTED_BYTES", "TAG_CHARS"]
+__all__ = ["measure_floor", "floor_world_endpoints", "wait_discovered", "start_floor_workers", "stop_floor_workers",
+           "floor_worker", "tag_span", "PLAIN_BYTES", "SIGNED_BYTES", "DETECTED_BYTES", "TAG_CHARS"]
 
 # Sizes of typical mission messages (a 150-sensor epoch: ~5 neighbours per rx), unsigned and signed
 # (the auth object adds ~140 bytes: epoch, 64-digit mac, nonce, sender): (rx, detect, tx).
@@ -34,6 +34,12 @@ DETECTED_BYTES = 17
 TAG_CHARS = 8
 #: Where a String's characters start in its CDR bytes (encapsulation header, then the length).
 _CDR_TEXT = 8
+
+
+def tag_span(serialized: bool) -> slice:
+    """Where a tagged floor message's epoch digits are: in its CDR bytes, or in its String's ``data``."""
+    start = _CDR_TEXT if serialized else 0
+    return slice(start, start + TAG_CHARS)
 
 
 def floor_worker(ids: list[int], domain_id: int, parent_pid: int, serialized: bool = False,
@@ -67,13 +73,14 @@ def floor_worker(ids: list[int], domain_id: int, parent_pid: int, serialized: bo
         from msgs_json.cdr import to_cdr
 
         reply = to_cdr(reply.data)
-    head, tail = (reply[:_CDR_TEXT], reply[_CDR_TEXT + TAG_CHARS:]) if serialized else (b"", reply.data[TAG_CHARS:])
+    span = tag_span(serialized)
+    head, tail = (reply[:span.start], reply[span.stop:]) if serialized else ("", reply.data[span.stop:])
 
     def answer(msg: Any) -> Any:
         """The tx for a tagged rx ``msg``: its epoch's tag in front."""
         if serialized:
-            return head + msg[_CDR_TEXT:_CDR_TEXT + TAG_CHARS] + tail
-        return String(data=msg.data[:TAG_CHARS] + tail)
+            return head + msg[span] + tail
+        return String(data=msg.data[span] + tail)
 
     for i in ids:
         node = rclpy.create_node(f"floor_{i}", context=ctx, start_parameter_services=False, enable_rosout=False)
@@ -120,8 +127,8 @@ def floor_worker(ids: list[int], domain_id: int, parent_pid: int, serialized: bo
     return 0
 
 
-def start_floor_workers(n_sensors: int, processes: int, domain: int, tx_bytes: int, *, serialized: bool, merged: bool,
-                   tagged: bool = False) -> list[subprocess.Popen]:
+def start_floor_workers(n_sensors: int, processes: int, domain: int, tx_bytes: int, *, serialized: bool,
+                        merged: bool, tagged: bool = False) -> list[subprocess.Popen]:
     """Floor workers hosting sensors 0..n_sensors-1 split over ``processes``, as a launch splits them."""
     import sensor_agent
     from sensor_agent.host import format_ids

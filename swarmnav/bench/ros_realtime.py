@@ -179,6 +179,13 @@ def summarise_intervals(intervals: np.ndarray, rate_hz: float) -> dict[str, floa
             "epoch_jitter_ms_max": 1000 * float(dev.max())}
 
 
+def _keeps_up(row: Mapping[str, Any], rate_hz: float, max_missed: float) -> bool:
+    """At most ``max_missed`` of the tx missed, and epochs within 5 % of ``rate_hz`` (when there was a rate)."""
+    rate = row["epoch_rate_hz"]
+    # No rate without a leg (a sparse swarm's robot decides every epoch): then the missed tx alone say it.
+    return bool(row["missed_tx_fraction"] <= max_missed and (rate is None or rate >= 0.95 * rate_hz))
+
+
 def measure_realtime(n_sensors: int, *, rate_hz: float = 10.0, epochs: int = 100, processes: int = 2,
                      auth: bool = True, detect_in_rx: bool = False, overrides: Mapping[str, Any] | None = None,
                      seed: int | None = None, max_missed: float = 0.05) -> dict[str, Any]:
@@ -212,9 +219,7 @@ def measure_realtime(n_sensors: int, *, rate_hz: float = 10.0, epochs: int = 100
         **summarise_intervals(clock.intervals(), rate_hz),
         "cpu": clock.cpu.report(), "success": r["success"], "reason": r["reason"],
         "path_ratio": r.get("path_ratio"), "load_1min": load}
-    rate = row["epoch_rate_hz"]
-    # No rate without a leg (a sparse swarm's robot decides every epoch): then the missed tx alone say it.
-    row["keeps_up"] = bool(row["missed_tx_fraction"] <= max_missed and (rate is None or rate >= 0.95 * rate_hz))
+    row["keeps_up"] = _keeps_up(row, rate_hz, max_missed)
     return row
 
 
@@ -256,7 +261,7 @@ def measure_realtime_floor(n_sensors: int, *, rate_hz: float = 10.0, epochs: int
     from msgs_json.cdr import to_cdr
     from msgs_json.ros import close_ros
     from swarmnav.bench.ros_floor import (DETECTED_BYTES, PLAIN_BYTES, SIGNED_BYTES, TAG_CHARS, floor_world_endpoints,
-                                          start_floor_workers, stop_floor_workers, wait_discovered)
+                                          start_floor_workers, stop_floor_workers, tag_span, wait_discovered)
     from swarmnav.launch.launcher import pick_domain_id, use_tuned_dds_profile
 
     if n_sensors < 1 or epochs < 1 or processes < 1:
@@ -278,10 +283,10 @@ def measure_realtime_floor(n_sensors: int, *, rate_hz: float = 10.0, epochs: int
         # The open epoch (0 before the first), tx of it heard, and the totals, as the ledger counts them.
         state = {"epoch": 0, "replied": 0, "missed": 0, "late": 0, "done": False}
         opened: list[float] = []
-        lo, hi = (8, 8 + TAG_CHARS) if serialized else (0, TAG_CHARS)
+        span = tag_span(serialized)
 
         def on_tx(msg: Any) -> None:
-            tag = int((msg if serialized else msg.data)[lo:hi])
+            tag = int((msg if serialized else msg.data)[span])
             if tag == state["epoch"] and tag > 0:
                 state["replied"] += 1
             elif 0 < tag < state["epoch"]:
@@ -334,29 +339,29 @@ def measure_realtime_floor(n_sensors: int, *, rate_hz: float = 10.0, epochs: int
         "discovery_s": discovery, "missed_tx": state["missed"], "late_tx": state["late"],
         "missed_tx_fraction": state["missed"] / sensor_epochs, "late_tx_fraction": state["late"] / sensor_epochs,
         **summarise_intervals(np.diff(opened), rate_hz), "cpu": cpu.report(), "load_1min": load}
-    rate = row["epoch_rate_hz"]
-    row["keeps_up"] = bool(row["missed_tx_fraction"] <= max_missed and (rate is None or rate >= 0.95 * rate_hz))
+    row["keeps_up"] = _keeps_up(row, rate_hz, max_missed)
     return row
 
 
 def realtime_table(sizes: Sequence[int], *, floor: Sequence[str] = ("serialized",), mission: bool = True,
-                   **kwargs: Any) -> dict[str, Any]:
+                   rate_hz: float = 10.0, epochs: int = 100, processes: int = 2, auth: bool = True,
+                   detect_in_rx: bool = False, max_missed: float = 0.05, **mission_options: Any) -> dict[str, Any]:
     """Per N in ``sizes``, the floors of ``floor`` (``serialized``, ``string``) and then the mission, on one clock.
 
     Each row is :func:`measure_realtime`'s (only ``n_sensors`` without ``mission``), with ``floors``: one
     :func:`measure_realtime_floor` per idiom, of the messages the mission sends (signed sizes when ``auth``).
-    ``largest_n_keeping_up`` and ``largest_n_floor_keeping_up`` (every floor kept up) are None where none did.
+    ``mission_options`` (``overrides``, ``seed``) go to the missions. ``largest_n_keeping_up`` and
+    ``largest_n_floor_keeping_up`` (every floor kept up) are None where none did.
     """
+    clock = {"rate_hz": rate_hz, "epochs": epochs, "processes": processes, "detect_in_rx": detect_in_rx,
+             "max_missed": max_missed}
     rows = []
     for n in sizes:
-        floors = [{"kind": kind, **measure_realtime_floor(
-            int(n), rate_hz=kwargs.get("rate_hz", 10.0), epochs=kwargs.get("epochs", 100),
-            processes=kwargs.get("processes", 2), serialized=kind == "serialized",
-            signed_sizes=kwargs.get("auth", True), detect_in_rx=kwargs.get("detect_in_rx", True),
-            max_missed=kwargs.get("max_missed", 0.05))} for kind in floor]
-        rows.append({**(measure_realtime(int(n), **kwargs) if mission else {"n_sensors": int(n)}), "floors": floors})
+        floors = [{"kind": kind, **measure_realtime_floor(int(n), serialized=kind == "serialized", signed_sizes=auth,
+                                                          **clock)} for kind in floor]
+        row = measure_realtime(int(n), auth=auth, **clock, **mission_options) if mission else {"n_sensors": int(n)}
+        rows.append({**row, "floors": floors})
     kept = [row["n_sensors"] for row in rows if row.get("keeps_up")]
     floor_kept = [row["n_sensors"] for row in rows if row["floors"] and all(f["keeps_up"] for f in row["floors"])]
     return {"rows": rows, "largest_n_keeping_up": max(kept) if kept else None,
-            "largest_n_floor_keeping_up": max(floor_kept) if floor_kept else None,
-            "max_missed": kwargs.get("max_missed", 0.05)}
+            "largest_n_floor_keeping_up": max(floor_kept) if floor_kept else None, "max_missed": max_missed}
