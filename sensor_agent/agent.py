@@ -54,7 +54,7 @@ class SensorBelief:
         :func:`sensor_agent.trust.second_source_ok`, then :func:`sensor_agent.gossip.plausible_links` for the
         claims that are not grounded, :func:`sensor_agent.trust.grounded_claims`);
         counted in ``rejected_implausible``.
-    trust : {"second_source", "heard"}
+    trust : {"second_source", "heard", "capped"}
         Which rule ``robust`` applies (:func:`sensor_agent.trust.trust_rule`).
     """
 
@@ -99,7 +99,7 @@ class SensorBelief:
             senders = senders[: self.d_bar]
         own = self.belief
         if self.robust:
-            senders, grounded = self._second_sourced(senders, received, own, detected)
+            senders, grounded, received = self._second_sourced(senders, received, own, detected)
             bound = rate_bound(self.credible_max, self.theta)
             plausible = [s for s in senders if s in grounded or received[s] <= bound]
             self.rejected_implausible += len(senders) - len(plausible)
@@ -121,10 +121,12 @@ class SensorBelief:
         return self.belief
 
     def _second_sourced(self, senders: list[int], received: Mapping[int, float], own: float,
-                        detected: bool) -> tuple[list[int], set[int]]:
+                        detected: bool) -> tuple[list[int], set[int], Mapping[int, float]]:
         """The senders that pass :func:`sensor_agent.trust.second_source_ok` (this sensor as a one-row network;
-        exempt when it detected lately or is a sparse listener, :func:`sensor_agent.trust.sparse_listener`), and
-        those of them that are grounded (:func:`sensor_agent.trust.grounded_claims`: free of the rate bound)."""
+        exempt when it detected lately or is a sparse listener, :func:`sensor_agent.trust.sparse_listener`),
+        those of them that are grounded (:func:`sensor_agent.trust.grounded_claims`: free of the rate bound),
+        and what is taken from each sender: as received, or, under a rule with a ``lone_cap``, every sender
+        kept and a claim that does not pass capped, as :func:`sensor_agent.trust.second_sourced_links` does."""
         epoch = self.epoch + 1
         if detected:
             self.last_detection = epoch
@@ -135,4 +137,9 @@ class SensorBelief:
         ok = second_source_ok(heard, rows, np.array([own]), np.array([near]), theta=self.theta, d_bar=self.d_bar)
         grounded = grounded_claims(heard, rows, np.array([own]), theta=self.theta, d_bar=self.d_bar)
         self.rejected_implausible += len(senders) - int(np.count_nonzero(ok))
-        return [s for s, keep in zip(senders, ok) if keep], {s for s, g in zip(senders, ok & grounded) if g}
+        grounded_senders = {s for s, g in zip(senders, ok & grounded) if g}
+        cap = self.trust_rule.lone_cap
+        if cap > 0.0:
+            taken = {s: (received[s] if keep else min(float(received[s]), cap)) for s, keep in zip(senders, ok)}
+            return senders, grounded_senders, taken
+        return [s for s, keep in zip(senders, ok) if keep], grounded_senders, received

@@ -60,20 +60,33 @@ class Links:
     degree_bound : int, optional
         With ``check=False``: a bound the caller guarantees on every row's length (the world's d_bar cap),
         so that the update need not look for the longest row. Ignored (recomputed) when checking.
+    heard : ndarray of float, shape (nnz,), optional
+        The value each receiver takes from each link, where a trust rule capped what the sender claimed
+        (:func:`sensor_agent.trust.second_sourced_links`); None: the sender's broadcast belief.
     """
 
-    __slots__ = ("indptr", "indices", "rows", "degree", "degree_bound")
+    __slots__ = ("indptr", "indices", "rows", "degree", "degree_bound", "heard")
 
     def __init__(self, indptr: np.ndarray, indices: np.ndarray, *, rows: np.ndarray | None = None,
-                 degree: np.ndarray | None = None, check: bool = True, degree_bound: int | None = None) -> None:
+                 degree: np.ndarray | None = None, check: bool = True, degree_bound: int | None = None,
+                 heard: np.ndarray | None = None) -> None:
         if check:
             indptr, indices, rows, degree = _checked_links(indptr, indices, rows, degree)
             degree_bound = int(degree.max()) if degree.size else 0
+            if heard is not None:
+                heard = np.asarray(heard, dtype=float)
+                if heard.shape != indices.shape:
+                    raise ValueError(f"heard: expected shape {indices.shape}, got {heard.shape}")
         self.indptr = indptr
         self.indices = indices
         self.rows = rows
         self.degree = degree
         self.degree_bound = degree_bound
+        self.heard = heard
+
+    def values(self, belief: np.ndarray) -> np.ndarray:
+        """What each link's receiver takes from it, shape (nnz,): ``heard``, else ``belief[indices]``."""
+        return belief[self.indices] if self.heard is None else self.heard
 
     @property
     def n(self) -> int:
@@ -275,7 +288,7 @@ def gossip_step(belief: np.ndarray, detected: np.ndarray, adjacency: sp.csr_matr
     belief, rows, cols, degree = _check(belief, adjacency, d_bar, gossip, weighting)
     n = belief.shape[0]
     # The terms are those of edge_weights, with the neighbours' beliefs gathered once.
-    heard = belief[cols]
+    heard = adjacency.values(belief) if isinstance(adjacency, Links) else belief[cols]
     if gossip == "biased":
         keep = heard > belief[rows]
         rows, heard = rows[keep], heard[keep]
@@ -305,6 +318,8 @@ def _gossip_channels(belief: np.ndarray, detected: np.ndarray, adjacency: sp.csr
     if k < 1:
         raise ValueError(f"belief: expected shape (N,) or (N, K) with K >= 1, got {belief.shape}")
     _, rows, cols, degree = _check(belief[:, 0], adjacency, d_bar, gossip, weighting)
+    if isinstance(adjacency, Links) and adjacency.heard is not None:
+        raise ValueError("adjacency: links with capped values (heard) carry one channel; step each channel alone")
     offset = (np.arange(k, dtype=np.intp) * n)[:, None]
     rows, cols = (rows[None, :] + offset).ravel(), (cols[None, :] + offset).ravel()
     flat = np.ascontiguousarray(belief.T).ravel()
@@ -361,6 +376,7 @@ def plausible_links(belief: np.ndarray, adjacency: sp.csr_matrix | Links, credib
     belief : ndarray, shape (N,)
         The claims: every sensor's previous belief as it broadcast it.
     adjacency : csr_matrix or Links, shape (N, N)
+        A Links' ``heard`` values, where it has them, are the claims judged (and kept with the links kept).
     credible_max : ndarray, shape (N,)
         Per receiver, from the previous epoch (zeros at the start).
     free : ndarray of bool, shape (nnz,), optional
@@ -380,11 +396,13 @@ def plausible_links(belief: np.ndarray, adjacency: sp.csr_matrix | Links, credib
     n = belief.shape[0]
     if isinstance(adjacency, Links):
         rows, cols = adjacency.rows, adjacency.indices
+        heard = adjacency.values(belief)
     else:
         adj = _sorted_csr(adjacency)
         rows = np.repeat(np.arange(n), np.diff(adj.indptr))
         cols = adj.indices
-    ok = belief[cols] <= rate_bound(credible_max, theta)[rows]
+        heard = belief[cols]
+    ok = heard <= rate_bound(credible_max, theta)[rows]
     if free is not None:
         free = np.asarray(free, dtype=bool)
         if free.shape != ok.shape:
@@ -392,14 +410,15 @@ def plausible_links(belief: np.ndarray, adjacency: sp.csr_matrix | Links, credib
         ok |= free
     kept_rows, kept_cols = rows[ok], cols[ok]
     new_max = belief.copy()
-    np.maximum.at(new_max, kept_rows, belief[kept_cols])
+    np.maximum.at(new_max, kept_rows, heard[ok])
     degree = np.bincount(kept_rows, minlength=n)
     indptr = np.concatenate([[0], np.cumsum(degree)])
     rejected = int(rows.size - kept_rows.size)
     if isinstance(adjacency, Links):
         # A subset of sorted rows stays sorted, and no longer than the rows it came from.
         return (Links(indptr, kept_cols, rows=kept_rows, degree=degree, check=False,
-                      degree_bound=adjacency.degree_bound), new_max, rejected)
+                      degree_bound=adjacency.degree_bound,
+                      heard=None if adjacency.heard is None else adjacency.heard[ok]), new_max, rejected)
     out = sp.csr_matrix((np.ones(kept_rows.size, dtype=np.int8), kept_cols, indptr), shape=(n, n))
     out.has_sorted_indices = True
     return out, new_max, rejected

@@ -27,7 +27,7 @@ __all__ = ["INSIDER_MODES", "TRUST_RULES", "initial_claim", "insider_claim"]
 INSIDER_MODES = ("constant", "ramp", "collude")
 
 #: The rules the robust option can apply against them (scenario key ``trust``; :func:`sensor_agent.trust.trust_rule`).
-TRUST_RULES = ("second_source", "heard")
+TRUST_RULES = ("second_source", "heard", "capped")
 
 
 def _check_mode(mode: str) -> None:

@@ -43,7 +43,7 @@ class InProcessSwarm:
     weighting : {"beta", "degree"}
     robust : bool
         Apply the robust option's rules (second source, rate bound) before the gossip.
-    trust : {"second_source", "heard"}
+    trust : {"second_source", "heard", "capped"}
         Which rule ``robust`` applies (:func:`sensor_agent.trust.trust_rule`).
     channels : int
         K, one belief channel per target (>= 1); the beliefs have shape (N,) when K = 1, else (N, K).
@@ -151,7 +151,8 @@ class InProcessSwarm:
         Second source first, over every claim heard: a claim the rate bound drops still corroborates. Grounded
         claims are free of the rate bound.
         """
-        links, grounded, rejected = second_sourced_links(belief, links, near, theta=self.theta, d_bar=self.d_bar)
+        links, grounded, rejected = second_sourced_links(belief, links, near, theta=self.theta, d_bar=self.d_bar,
+                                                         lone_cap=self.trust_rule.lone_cap)
         links, credible_max, implausible = plausible_links(belief, links, credible_max, theta=self.theta,
                                                            free=grounded)
         return links, credible_max, rejected + implausible

@@ -66,7 +66,7 @@ import numpy as np
 from sensor_agent.gossip import PLAUSIBILITY_SLACK, Links, check_gossip_parameters
 from sensor_agent.insider import TRUST_RULES
 
-__all__ = ["DETECTION_MEMORY", "SPARSE_HEARING", "NEVER_DETECTED", "TRUST_RULES", "TrustRule", "trust_rule",
+__all__ = ["DETECTION_MEMORY", "SPARSE_HEARING", "LONE_CLAIM_CAP", "NEVER_DETECTED", "TRUST_RULES", "TrustRule", "trust_rule",
            "sparse_listener", "near_target", "rho_star", "corroboration_ratio", "second_source_ok",
            "grounded_claims", "second_sourced_links", "clipped_beliefs"]
 
@@ -85,6 +85,11 @@ SPARSE_HEARING = 1.75
 HEARD_SPARSE_HEARING = 3.0
 HEARD_PRIOR_EPOCHS = 50
 HEARD_PRIOR_HEARING = 4
+
+#: The ``capped`` rule's cap: the most a claim with no second source counts for at a receiver that is not
+#: exempt (see the module docstring; the trade-off it makes is in docs/RESULTS.md, "Can a lone claim be
+#: heard, but only as a whisper?").
+LONE_CLAIM_CAP = 3e-4
 
 #: The last detection of a sensor that never detected: older than any memory.
 NEVER_DETECTED = -(2 ** 31)
@@ -105,6 +110,9 @@ class TrustRule:
         The mean counts ``prior_epochs`` epochs before the start at which the sensor is taken to have heard
         ``prior_hearing`` neighbours each (0, 0: no prior): a sensor is not a sparse listener until it has heard
         few for long enough to outweigh them.
+    lone_cap : float
+        What a claim with no second source counts for: 0, it is dropped; else it is heard as
+        ``min(claim, lone_cap)``.
     """
 
     name: str
@@ -112,17 +120,22 @@ class TrustRule:
     sparse_hearing: float
     prior_epochs: int = 0
     prior_hearing: int = 0
+    lone_cap: float = 0.0
 
 
 def trust_rule(name: str) -> TrustRule:
     """The rule called ``name`` (one of :data:`TRUST_RULES`), its constants read now.
 
-    ``second_source`` reads :data:`DETECTION_MEMORY` and :data:`SPARSE_HEARING` at each call.
+    ``second_source`` reads :data:`DETECTION_MEMORY` and :data:`SPARSE_HEARING` at each call, ``capped``
+    :data:`DETECTION_MEMORY` and :data:`LONE_CLAIM_CAP`.
     """
     if name == "second_source":
         return TrustRule(name, DETECTION_MEMORY, SPARSE_HEARING)
     if name == "heard":
         return TrustRule(name, DETECTION_MEMORY, HEARD_SPARSE_HEARING, HEARD_PRIOR_EPOCHS, HEARD_PRIOR_HEARING)
+    if name == "capped":
+        # No sparse listeners: where nothing else is heard, the capped claim alone still orients the field.
+        return TrustRule(name, DETECTION_MEMORY, 0.0, lone_cap=LONE_CLAIM_CAP)
     raise ValueError(f"trust: must be one of {', '.join(TRUST_RULES)}, got {name!r}")
 
 
@@ -290,7 +303,7 @@ def grounded_claims(heard: np.ndarray, rows: np.ndarray, own: np.ndarray, *, the
 
 
 def second_sourced_links(belief: np.ndarray, links: Links, near_target: np.ndarray, *, theta: float,
-                         d_bar: int) -> tuple[Links, np.ndarray, int]:
+                         d_bar: int, lone_cap: float = 0.0) -> tuple[Links, np.ndarray, int]:
     """The links of an epoch whose claims pass :func:`second_source_ok`, which of them are grounded, and how
     many did not pass.
 
@@ -300,6 +313,9 @@ def second_sourced_links(belief: np.ndarray, links: Links, near_target: np.ndarr
         The claims of the previous epoch (each receiver's own belief among them).
     links : Links, shape (N, N)
     near_target : ndarray of bool, shape (N,)
+    lone_cap : float
+        The rule's :attr:`TrustRule.lone_cap`: 0 drops a claim that does not pass; above 0 it is kept, heard as
+        ``min(claim, lone_cap)`` (the kept Links' ``heard``) and not grounded.
 
     Returns
     -------
@@ -307,13 +323,21 @@ def second_sourced_links(belief: np.ndarray, links: Links, near_target: np.ndarr
     grounded : ndarray of bool, shape (kept.nnz,)
         Per kept link, :func:`grounded_claims` over every claim heard (free of the rate bound).
     rejected : int
+        Claims that did not pass (dropped or capped).
     """
     belief = np.asarray(belief, dtype=float)
     if not isinstance(links, Links) or links.n != belief.shape[0]:
         raise ValueError(f"links: expected Links of {belief.shape[0]} sensors")
+    if not 0.0 <= lone_cap <= 1.0:
+        raise ValueError(f"lone_cap: must be in [0, 1], got {lone_cap!r}")
     heard = belief[links.indices]
     ok = second_source_ok(heard, links.rows, belief, near_target, theta=theta, d_bar=d_bar)
-    grounded = grounded_claims(heard, links.rows, belief, theta=theta, d_bar=d_bar)[ok]
+    grounded = grounded_claims(heard, links.rows, belief, theta=theta, d_bar=d_bar)
+    if lone_cap > 0.0:
+        capped = Links(links.indptr, links.indices, rows=links.rows, degree=links.degree, check=False,
+                       degree_bound=links.degree_bound, heard=np.where(ok, heard, np.minimum(heard, lone_cap)))
+        return capped, grounded & ok, int(ok.size - np.count_nonzero(ok))
+    grounded = grounded[ok]
     rows, cols = links.rows[ok], links.indices[ok]
     degree = np.bincount(rows, minlength=links.n)
     # A subset of sorted rows stays sorted, and no longer than the rows it came from.

@@ -167,7 +167,7 @@ def test_agent_from_parameters():
 def test_a_bad_trust_parameter_is_a_one_line_error():
     r = Ros(fresh_domain_id(), args=["--ros-args", "-p", "sensor_id:=7", "-p", "d_bar:=5", "-p", "trust:=strict"])
     try:
-        with pytest.raises(ValueError, match="trust: must be one of second_source, heard, got 'strict'"):
+        with pytest.raises(ValueError, match="trust: must be one of second_source, heard, capped, got 'strict'"):
             SensorAgentNode(context=r.context)
     finally:
         r.close()

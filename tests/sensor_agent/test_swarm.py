@@ -62,7 +62,7 @@ def _twins_agree(seed, *, n, channels, robust, gossip="biased", weighting="beta"
        robust=st.booleans(), gossip=st.sampled_from(["biased", "unbiased"]),
        weighting=st.sampled_from(["beta", "degree"]), theta=st.sampled_from([0.02, 0.2, 0.8]),
        d_bar=st.integers(1, 4), n_insiders=st.integers(0, 2), mode=st.sampled_from(["constant", "ramp", "collude"]),
-       density=st.sampled_from([0.15, 0.5]), trust=st.sampled_from(["second_source", "heard"]))
+       density=st.sampled_from([0.15, 0.5]), trust=st.sampled_from(["second_source", "heard", "capped"]))
 @settings(max_examples=80, deadline=None)
 def test_the_vector_twin_is_n_scalar_twins_bit_for_bit(seed, n, channels, robust, gossip, weighting, theta, d_bar,
                                                        n_insiders, mode, density, trust):
@@ -70,7 +70,7 @@ def test_the_vector_twin_is_n_scalar_twins_bit_for_bit(seed, n, channels, robust
                  d_bar=d_bar, insiders=tuple(range(min(n_insiders, n))), mode=mode, density=density, trust=trust)
 
 
-@pytest.mark.parametrize("trust", ["second_source", "heard"])
+@pytest.mark.parametrize("trust", ["second_source", "heard", "capped"])
 @pytest.mark.parametrize("channels", [1, 3])
 @pytest.mark.parametrize("mode", ["constant", "ramp", "collude"])
 def test_the_twins_agree_where_both_robust_rules_drop_claims(channels, mode, trust):
@@ -138,7 +138,7 @@ def test_initial_beliefs_are_zero_but_a_constant_insiders_claim():
     (dict(insider_ids=[-1]), r"insider_ids: must be sensor ids in \[0, 4\), got \[-1\]"),
     (dict(insider_belief=1.5), r"insider_belief: must be in \[0, 1\], got 1.5"),
     (dict(insider_mode="sly"), r"insider_mode: must be one of constant, ramp, collude, got 'sly'"),
-    (dict(trust="strict"), r"trust: must be one of second_source, heard, got 'strict'"),
+    (dict(trust="strict"), r"trust: must be one of second_source, heard, capped, got 'strict'"),
 ])
 def test_constructor_errors_name_the_argument(kwargs, match):
     args = dict(n_sensors=4, theta=0.1, d_bar=2) | kwargs

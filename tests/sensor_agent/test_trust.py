@@ -56,6 +56,52 @@ def test_rows_are_judged_apart_and_the_links_keep_their_order():
     assert_array_equal(kept.rows, [0, 1, 2])
 
 
+def test_under_capped_a_lone_claim_is_heard_as_the_cap_and_not_grounded():
+    from sensor_agent.gossip import gossip_step, plausible_links
+    from sensor_agent.trust import LONE_CLAIM_CAP
+
+    # The network above: sensor 1's lone 0.8 is kept at 0 and at 2, heard as the cap; nothing is dropped.
+    links = Links(np.array([0, 2, 3, 5]), np.array([1, 2, 0, 0, 1]))
+    belief = np.array([0.0, 0.8, 0.0])
+    kept, grounded, capped = second_sourced_links(belief, links, np.zeros(3, dtype=bool), theta=0.02, d_bar=10,
+                                                  lone_cap=LONE_CLAIM_CAP)
+    assert capped == 2
+    assert_array_equal(kept.indices, links.indices)
+    assert_array_equal(kept.heard, [LONE_CLAIM_CAP, 0.0, 0.0, 0.0, LONE_CLAIM_CAP])
+    assert grounded.tolist() == [False, True, True, True, False]
+    # The cap is below any rate bound (theta), so it passes; the receivers take the cap, not 0.8.
+    kept, cmax, rejected = plausible_links(belief, kept, np.zeros(3), theta=0.02, free=grounded)
+    assert rejected == 0 and cmax.tolist() == [LONE_CLAIM_CAP, 0.8, LONE_CLAIM_CAP]
+    after = gossip_step(belief, np.zeros(3, dtype=bool), kept, theta=0.02, d_bar=10)
+    beta = 1.0 / 11
+    assert_allclose(after[[0, 2]], 0.98 * beta * LONE_CLAIM_CAP)
+    # A receiver that detected lately, or a claim a second believer explains, is heard as it is.
+    kept, _, capped = second_sourced_links(belief, links, np.array([True, False, False]), theta=0.02, d_bar=10,
+                                           lone_cap=LONE_CLAIM_CAP)
+    assert capped == 1 and kept.heard.tolist() == [0.8, 0.0, 0.0, 0.0, LONE_CLAIM_CAP]
+    # A claim at or under the cap is never changed.
+    low = np.array([0.0, LONE_CLAIM_CAP / 2, 0.0])
+    kept, _, capped = second_sourced_links(low, links, np.zeros(3, dtype=bool), theta=0.02, d_bar=10,
+                                           lone_cap=LONE_CLAIM_CAP)
+    assert_array_equal(kept.heard, low[links.indices])
+    with pytest.raises(ValueError, match=r"lone_cap: must be in \[0, 1\], got -0.1"):
+        second_sourced_links(belief, links, np.zeros(3, dtype=bool), theta=0.02, d_bar=10, lone_cap=-0.1)
+
+
+def test_capped_has_no_sparse_listeners():
+    from sensor_agent.trust import LONE_CLAIM_CAP, trust_rule
+
+    rule = trust_rule("capped")
+    assert (rule.detection_memory, rule.lone_cap) == (DETECTION_MEMORY, LONE_CLAIM_CAP)
+    assert not sparse_listener(np.array([0, 1]), 100, rule).any()  # one neighbour in 100 epochs: still strict
+    assert trust_rule("second_source").lone_cap == trust_rule("heard").lone_cap == 0.0
+
+
+def test_links_refuse_heard_values_of_another_shape():
+    with pytest.raises(ValueError, match=r"heard: expected shape \(2,\), got \(3,\)"):
+        Links(np.array([0, 1, 2]), np.array([1, 0]), heard=np.zeros(3))
+
+
 def test_a_pair_that_stands_alone_is_not_grounded():
     # Two equal claims far above the receiver's own belief and everything else it hears vouch for each other
     # (they pass the second-source rule) but neither is grounded: they keep the rate bound.
@@ -192,13 +238,13 @@ def test_the_trust_rules_and_their_one_line_complaint():
     import sensor_agent.trust as trust
     from sensor_agent.trust import TRUST_RULES, trust_rule
 
-    assert TRUST_RULES == ("second_source", "heard")
+    assert TRUST_RULES == ("second_source", "heard", "capped")
     old = trust_rule("second_source")
     assert (old.detection_memory, old.sparse_hearing, old.prior_epochs) == (DETECTION_MEMORY, SPARSE_HEARING, 0)
     new = trust_rule("heard")
     assert (new.detection_memory, new.sparse_hearing, new.prior_epochs, new.prior_hearing) == (DETECTION_MEMORY, 3.0,
                                                                                                50, 4)
-    with pytest.raises(ValueError, match="trust: must be one of second_source, heard, got 'strict'"):
+    with pytest.raises(ValueError, match="trust: must be one of second_source, heard, capped, got 'strict'"):
         trust_rule("strict")
     # second_source reads the module's constants when asked (what a test that moves them relies on).
     assert trust.trust_rule("second_source").sparse_hearing is trust.SPARSE_HEARING

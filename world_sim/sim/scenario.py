@@ -165,7 +165,8 @@ class Scenario:
     trust: str = key("second_source", "the robust option's rule at the sensors: second_source: a high claim needs a "
                      "second believer unless the receiver detected lately or hears under 1.75 neighbours per epoch; "
                      "heard: the same, a sparse listener hearing under 3 per epoch once that outweighs a prior of "
-                     "50 epochs at 4",
+                     "50 epochs at 4; capped: no sparse listeners, and a claim with no second source is heard "
+                     "as at most 3e-4 instead of dropped",
                      one_of(TRUST_RULES), beyond_paper=True)
     # --- mission ---
     max_epochs: int = key(600, "the mission fails after this many epochs", at_least(1))

@@ -222,3 +222,18 @@ def test_the_heard_trust_rule_lockstep_launch_equals_run_mission(tmp_path):
     assert other["implausible_rejected"] != ref["implausible_rejected"], "the comparison must mean something"
     assert ref["scenario"]["trust"] == "heard"
     assert_same_mission(ref, got, tmp_path, MISSION + ("implausible_rejected", "scenario"))
+
+
+def test_the_capped_trust_rule_lockstep_launch_equals_run_mission(tmp_path):
+    """``trust=capped`` with ramping insiders: every sensor node hears a claim with no second source as the cap,
+    as ``InProcessSwarm`` does, so the launch is ``run_mission``'s mission, the capped claims counted alike."""
+    s = Scenario(n_sensors=24, area_width=300.0, area_height=300.0, target=(230.0, 230.0), max_epochs=60,
+                 plan_iterations=500, d_bar=6, robot_range=120.0, seed=2, robust=True, insiders=2,
+                 insider_mode="ramp", trust="capped")
+    ref, got = launch_beside_run(s, tmp_path)
+    other = run_mission(s.replace(trust="second_source"))
+    assert ref["implausible_rejected"] > 0, "the comparison must mean something"
+    assert (other["trajectory"] != ref["trajectory"]
+            or other["implausible_rejected"] != ref["implausible_rejected"]), "the rule must change the mission"
+    assert ref["scenario"]["trust"] == "capped"
+    assert_same_mission(ref, got, tmp_path, MISSION + ("implausible_rejected", "scenario"))

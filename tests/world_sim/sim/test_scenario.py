@@ -177,7 +177,7 @@ def test_new_keys_at_their_defaults_leave_the_scenario_dict_as_it_was():
     d = Scenario().to_dict()
     assert "targets" not in d and "target_speed" not in d and "trust" not in d
     assert Scenario(trust="heard").to_dict()["trust"] == "heard"
-    with pytest.raises(ScenarioError, match="trust: must be one of second_source, heard, got 'strict'"):
+    with pytest.raises(ScenarioError, match="trust: must be one of second_source, heard, capped, got 'strict'"):
         load_scenario(overrides={"trust": "strict"})
     d = Scenario(targets=((1.0, 2.0),), target_speed=0.5).to_dict()
     assert d["targets"] == [[1.0, 2.0]] and d["target_speed"] == 0.5
