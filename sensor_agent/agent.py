@@ -17,6 +17,7 @@ import numpy as np
 
 from sensor_agent.gossip import beta_of, check_gossip_parameters, rate_bound
 from sensor_agent.trust import NEVER_DETECTED, grounded_claims, near_target, second_source_ok, trust_rule
+from sensor_agent.insider import DEFAULT_TRUST
 
 __all__ = ["SensorBelief", "channel_count"]
 
@@ -59,7 +60,7 @@ class SensorBelief:
     """
 
     def __init__(self, sensor_id: int, *, theta: float, d_bar: int, gossip: str = "biased",
-                 weighting: str = "beta", robust: bool = False, trust: str = "second_source") -> None:
+                 weighting: str = "beta", robust: bool = False, trust: str = DEFAULT_TRUST) -> None:
         self.trust_rule = trust_rule(trust)  # validates trust
         if not isinstance(sensor_id, int) or sensor_id < 0:
             raise ValueError(f"sensor_id: must be an integer >= 0, got {sensor_id!r}")

@@ -188,6 +188,7 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
     from msgs_json.keys import TopicKeys
     from msgs_json.topics import SENSOR_LEAVES, sensor_topic
     from sensor_agent.agent import SensorBelief, channel_count
+    from sensor_agent.insider import DEFAULT_TRUST
     from msgs_json.ros import AUTO_KEY, spin_until
     from sensor_agent.node import SensorAgentNode
 
@@ -215,7 +216,7 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
                            gossip=str(scenario_dict.get("gossip", "biased")),
                            weighting=str(scenario_dict.get("weighting", "beta")),
                            robust=bool(scenario_dict.get("robust", False)),
-                           trust=str(scenario_dict.get("trust", "second_source"))) for i in ids]
+                           trust=str(scenario_dict.get("trust", DEFAULT_TRUST))) for i in ids]
     liars = {int(i) for i in insiders}
     lie = float(scenario_dict.get("insider_belief", 1.0))
     lie_mode = str(scenario_dict.get("insider_mode", "constant"))

@@ -22,12 +22,15 @@ Every claim is capped at ``insider_belief``.
 from __future__ import annotations
 
 
-__all__ = ["INSIDER_MODES", "TRUST_RULES", "initial_claim", "insider_claim"]
+__all__ = ["INSIDER_MODES", "TRUST_RULES", "DEFAULT_TRUST", "initial_claim", "insider_claim"]
 
 INSIDER_MODES = ("constant", "ramp", "collude")
 
 #: The rules the robust option can apply against them (scenario key ``trust``; :func:`sensor_agent.trust.trust_rule`).
 TRUST_RULES = ("second_source", "heard", "capped")
+#: The rule of a sensor and of a scenario that name none: the best measured (docs/RESULTS.md, "Can a lone claim
+#: be heard, but only as a whisper?").
+DEFAULT_TRUST = "capped"
 
 
 def _check_mode(mode: str) -> None:

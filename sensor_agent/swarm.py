@@ -14,7 +14,7 @@ from typing import Sequence
 import numpy as np
 
 from sensor_agent.gossip import Links, check_gossip_parameters, gossip_step, plausible_links
-from sensor_agent.insider import initial_claim, insider_claim
+from sensor_agent.insider import DEFAULT_TRUST, initial_claim, insider_claim
 from sensor_agent.trust import NEVER_DETECTED, near_target, second_sourced_links, trust_rule
 
 __all__ = ["InProcessSwarm"]
@@ -57,7 +57,7 @@ class InProcessSwarm:
     def __init__(self, n_sensors: int, *, theta: float, d_bar: int, gossip: str = "biased",
                  weighting: str = "beta", robust: bool = False, channels: int = 1,
                  insider_ids: Sequence[int] | np.ndarray = (), insider_mode: str = "constant",
-                 insider_belief: float = 1.0, trust: str = "second_source") -> None:
+                 insider_belief: float = 1.0, trust: str = DEFAULT_TRUST) -> None:
         self.trust_rule = trust_rule(trust)  # validates trust
         if not isinstance(n_sensors, (int, np.integer)) or n_sensors < 1:
             raise ValueError(f"n_sensors: must be an integer >= 1, got {n_sensors!r}")

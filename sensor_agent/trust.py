@@ -8,10 +8,10 @@ only by that sender's own detections. The rule here:
 
 * a sensor that has not itself detected the target within the last :data:`DETECTION_MEMORY` epochs (this
   one included) drops a neighbour's claim above ``max(own belief, the highest claim of any *other*
-  neighbour) / rho*``. A sensor that did detect lately is near the target, where high claims are what it
+  neighbour) / rho*`` (under ``capped``, the default, hears it as at most :data:`LONE_CLAIM_CAP` instead). A sensor that did detect lately is near the target, where high claims are what it
   should hear, and keeps only the rate bound;
-* a sensor that hears fewer than :data:`SPARSE_HEARING` neighbours per epoch on average (since it started) is a
-  sparse listener (:func:`sparse_listener`) and is exempt too: where a sensor seldom hears two at once, an honest
+* under ``second_source`` and ``heard``, a sensor that hears fewer than :data:`SPARSE_HEARING` neighbours per epoch
+  on average (since it started) is a sparse listener (:func:`sparse_listener`) and is exempt too: where a sensor seldom hears two at once, an honest
   detector seldom has a second source, and the rule would stop the field at the detector (docs/RESULTS.md,
   "Does trust stop insiders?": N = 60 succeeded 3 % with it). The rate bound still holds there;
 * :func:`sensor_agent.gossip.plausible_links`' rate bound holds only for the claims that are not *grounded*
@@ -25,10 +25,17 @@ only by that sender's own detections. The rule here:
   (:func:`clipped_beliefs`), so a spike is flattened to what its neighbourhood explains, not removed. A heard
   sensor with no other heard sensor within R_s has no neighbourhood to be judged by and is kept as heard.
 
-**Two rules** (scenario key ``trust``, :func:`trust_rule`) differ only in who is a sparse listener:
+**Three rules** (scenario key ``trust``, :func:`trust_rule`) differ in who is a sparse listener and in what
+becomes of a claim with no second source:
 
-* ``second_source`` (the default): a sensor that heard fewer than :data:`SPARSE_HEARING` (1.75) neighbours per
-  epoch since it started;
+* ``capped`` (the default): no sensor is a sparse listener, and a claim with no second source is not dropped
+  but heard as at most :data:`LONE_CLAIM_CAP` (a *whisper*; :func:`second_sourced_links`). A lone detector then
+  raises a faint field around itself at once, and where nothing louder is heard the robot follows it (biased
+  gossip and the surface's maximum care about where beliefs are highest, not how high); wherever a second
+  believer explains a claim, that field outweighs every whisper. A liar's whisper is an honest lone
+  detector's: the robot may walk towards it until a field that is explained is heard;
+* ``second_source``: a sensor that heard fewer than :data:`SPARSE_HEARING` (1.75) neighbours per
+  epoch since it started; a claim with no second source is dropped;
 * ``heard``: strictness follows what a sensor can know of its own neighbourhood. A sensor is a sparse listener
   when it heard fewer than :data:`HEARD_SPARSE_HEARING` (3) per epoch, its mean counting a prior of
   :data:`HEARD_PRIOR_EPOCHS` (50) epochs at :data:`HEARD_PRIOR_HEARING` (4, what a sensor of the paper's N = 150
@@ -37,18 +44,23 @@ only by that sender's own detections. The rule here:
   Where a swarm is sparse everywhere, nearly every sensor becomes exempt; in a dense one a sensor that hears
   few for a while stays strict.
 
-*Assumptions* (both rules): an honest high belief is heard with a second believer holding at least rho* of it,
+*Assumptions* (every rule): an honest high belief is heard with a second believer holding at least rho* of it,
 or by a sensor that detected within :data:`DETECTION_MEMORY` epochs, or by a sparse listener; insiders are few
 and random sensors (they do not choose where to be); a sensor's count of what it hears is its own and cannot be
 inflated by others (a liar can only add itself). ``heard`` assumes too that a sensor's long-run hearing says how
 dense the swarm around it is (the sensors random-walk, so each one's mean tends to the swarm's).
+
+``capped`` assumes too that an honest field a second believer explains rises above the cap, where the robot
+hears it (it does wherever two detectors meet: their beliefs rise by theta a detection), and its whispers mean
+that insiders can delay the robot where they could not before: it may walk to a whisper first.
 
 *What it cannot stop*: a sparse listener keeps only the rate bound, which a ramping liar passes, so where the
 swarm is sparse a careful insider is relayed like a detector (under ``heard`` in more of a sparse swarm than
 under ``second_source``: the price of its success there); two liars heard by one receiver are each other's
 second source, three are grounded by each other and free of the rate bound there; a liar whose claim a higher
 honest belief explains is taken as the field; a liar near the target raises receivers that are exempt anyway;
-one that claims less than the truth is not addressed. Neither rule tells an honest sensor from a liar: they bound
+one that claims less than the truth is not addressed; under ``capped``, a liar's whisper draws the robot as a
+lone detector's does, until an explained field is heard. No rule tells an honest sensor from a liar: they bound
 what one sender, alone, can make others believe.
 
 The factor 1/rho* is the one at which a neighbour cannot be raised beyond what it already hears: a sensor

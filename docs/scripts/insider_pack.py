@@ -26,7 +26,7 @@ PACK = (250.0, 350.0)
 OFFSETS = ((0.0, 0.0), (15.0, 0.0), (0.0, 15.0))
 MODES = ("collude", "ramp", "constant")
 RULES = (("plain", {"robust": False}), ("second_source", {"robust": True, "trust": "second_source"}),
-         ("heard", {"robust": True, "trust": "heard"}))
+         ("heard", {"robust": True, "trust": "heard"}), ("capped", {"robust": True, "trust": "capped"}))
 
 
 def _packed_setup(scenario, **kwargs):

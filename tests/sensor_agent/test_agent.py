@@ -109,7 +109,7 @@ def test_robust_agents_equal_the_vectorised_rules_bit_for_bit(seed, theta, mode)
     rng = np.random.default_rng(seed)
     n, d_bar = 40, 6
     liars = [7, 8]
-    agents = [SensorBelief(i, theta=theta, d_bar=d_bar, robust=True) for i in range(n)]
+    agents = [SensorBelief(i, theta=theta, d_bar=d_bar, robust=True, trust="second_source") for i in range(n)]
     belief = np.zeros(n)
     belief[liars] = initial_claim(mode, 1.0)
     for i in liars:
@@ -142,11 +142,24 @@ def test_robust_agents_equal_the_vectorised_rules_bit_for_bit(seed, theta, mode)
 
 
 def test_robust_sensor_never_accepts_a_belief_from_nowhere():
-    a = SensorBelief(0, theta=0.02, d_bar=4, robust=True)
+    a = SensorBelief(0, theta=0.02, d_bar=4, robust=True, trust="second_source")
     for _ in range(100):
         a.step(False, {1: 1.0, 2: 0.0})
     assert a.belief == 0.0
     assert a.rejected_implausible == 100
+
+
+def test_under_capped_a_belief_from_nowhere_is_heard_only_as_the_cap():
+    from sensor_agent.trust import LONE_CLAIM_CAP, rho_star
+
+    a = SensorBelief(0, theta=0.02, d_bar=4, robust=True)
+    assert a.trust_rule.name == "capped"  # the default
+    for _ in range(2000):
+        a.step(False, {1: 1.0, 2: 0.0})
+    # It settles where a listener of the cap settles, rho* times it, and every one of its claims was capped.
+    assert 0.0 < a.belief <= rho_star(0.02, 4) * LONE_CLAIM_CAP * (1 + 1e-9)
+    assert a.belief > 0.99 * rho_star(0.02, 4) * LONE_CLAIM_CAP
+    assert a.rejected_implausible == 2000
 
 
 def test_robust_sensor_accepts_an_honest_rise_it_can_corroborate():
@@ -168,9 +181,9 @@ def test_a_lone_rising_neighbour_needs_the_receiver_near_the_target():
     """One neighbour that rises alone is dropped by a receiver that never detects and hears others too (not a
     sparse listener), heard by one that does detect, and by one that hears nobody else (a sparse listener)."""
     theta = 0.1
-    far = SensorBelief(0, theta=theta, d_bar=4, robust=True)
-    near = SensorBelief(3, theta=theta, d_bar=4, robust=True)
-    sparse = SensorBelief(4, theta=theta, d_bar=4, robust=True)
+    far = SensorBelief(0, theta=theta, d_bar=4, robust=True, trust="second_source")
+    near = SensorBelief(3, theta=theta, d_bar=4, robust=True, trust="second_source")
+    sparse = SensorBelief(4, theta=theta, d_bar=4, robust=True, trust="second_source")
     lone = SensorBelief(1, theta=theta, d_bar=4)
     for k in range(30):
         claim = lone.belief

@@ -22,7 +22,7 @@ import yaml
 from msgs_json.files import read_yaml
 from robot_navigator.clearance import ESCAPE_AIMS
 from robot_navigator.tracking import TRACKING_MODES
-from sensor_agent.insider import INSIDER_MODES, TRUST_RULES
+from sensor_agent.insider import DEFAULT_TRUST, INSIDER_MODES, TRUST_RULES
 
 from world_sim.errors import InputError
 from world_sim.sim.rules import Rule, at_least, interval, key, non_negative, one_of, positive
@@ -162,11 +162,11 @@ class Scenario:
                             "rules allow; collude: insiders share one ramp and corroborate each other",
                             one_of(INSIDER_MODES))
     robust: bool = key(False, "ignore beliefs the neighbourhood cannot explain (sensors and robot)")
-    trust: str = key("second_source", "the robust option's rule at the sensors: second_source: a high claim needs a "
+    trust: str = key(DEFAULT_TRUST, "the robust option's rule at the sensors: second_source: a high claim needs a "
                      "second believer unless the receiver detected lately or hears under 1.75 neighbours per epoch; "
                      "heard: the same, a sparse listener hearing under 3 per epoch once that outweighs a prior of "
-                     "50 epochs at 4; capped: no sparse listeners, and a claim with no second source is heard "
-                     "as at most 3e-4 instead of dropped",
+                     "50 epochs at 4; capped: the same with no sparse listener, and a claim with no second source "
+                     "heard as at most 3e-4 instead of dropped",
                      one_of(TRUST_RULES), beyond_paper=True)
     # --- mission ---
     max_epochs: int = key(600, "the mission fails after this many epochs", at_least(1))

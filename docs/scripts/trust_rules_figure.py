@@ -1,11 +1,13 @@
-"""The two trust rules side by side, from their sweeps (95 % intervals): the table of docs/RESULTS.md and a figure.
+"""The three trust rules side by side, from their sweeps (95 % intervals): the tables of docs/RESULTS.md and a figure.
 
-    python docs/scripts/trust_heard_figure.py [--figure docs/figures/trust_heard.png]
+    python docs/scripts/trust_rules_figure.py [--figure docs/figures/trust_rules.png]
 
 Reads, from docs/sweeps/: trust_sparse.csv, insiders.csv, trust_honest.csv, trust_robust.csv and
-trust_targets.csv (``trust=second_source`` and plain, measured before), and trust_heard_sparse.csv,
-trust_heard_honest.csv, trust_heard_insiders.csv, trust_heard_targets.csv and trust_pack.csv (the commands are
-in docs/RESULTS.md, "Can trust follow what a sensor can know?"). Seeds 0-99 in every row, so rows are paired.
+trust_targets.csv (``trust=second_source`` and plain), trust_heard_*.csv (``heard``), trust_capped_*.csv
+(``capped``) and trust_pack.csv (the commands are in docs/RESULTS.md, "Can trust follow what a sensor can
+know?" and "Can a lone claim be heard, but only as a whisper?"). Seeds 0-99 in every row, so rows are paired;
+the honest cost of each rule (its path ratio minus plain's, median over the seeds both complete, with a
+seeded bootstrap interval) is printed after the table.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from swarmnav.figures.targets import group_stats  # noqa: E402
 from swarmnav.tools.sweep_summary import wilson_interval  # noqa: E402
 
 SWEEPS = ROOT / "docs" / "sweeps"
+RULES = ("plain", "second_source", "heard", "capped")
 
 
 def _rows(name: str, **where: str) -> list[dict]:
@@ -35,23 +38,27 @@ def settings() -> list[tuple[str, dict[str, list[dict]]]]:
     """(setting, {rule: rows}) in the order of the table; a rule with no rows is left out."""
     out = [("N = 60, no insiders", {"plain": _rows("trust_sparse.csv", robust="false"),
                                     "second_source": _rows("trust_sparse.csv", robust="true"),
-                                    "heard": _rows("trust_heard_sparse.csv")}),
+                                    "heard": _rows("trust_heard_sparse.csv"),
+                                    "capped": _rows("trust_capped_sparse.csv")}),
            ("N = 150, no insiders", {"plain": _rows("insiders.csv", insiders="0", robust="false"),
                                      "second_source": _rows("trust_honest.csv"),
-                                     "heard": _rows("trust_heard_honest.csv")})]
-    for mode in ("ramp", "collude"):
+                                     "heard": _rows("trust_heard_honest.csv"),
+                                     "capped": _rows("trust_capped_honest.csv")})]
+    for mode in ("ramp", "collude", "constant"):
         for k in ("1", "3"):
             out.append((f"N = 150, {mode} × {k}", {
                 "second_source": _rows("trust_robust.csv", insider_mode=mode, insiders=k),
-                "heard": _rows("trust_heard_insiders.csv", insider_mode=mode, insiders=k)}))
+                "heard": _rows("trust_heard_insiders.csv", insider_mode=mode, insiders=k),
+                "capped": _rows("trust_capped_insiders.csv", insider_mode=mode, insiders=k)}))
     for mode in ("ramp", "collude"):
         for k in ("1", "3"):
             out.append((f"K = 3, {mode} × {k}", {
                 "second_source": _rows("trust_targets.csv", insider_mode=mode, insiders=k),
-                "heard": _rows("trust_heard_targets.csv", insider_mode=mode, insiders=k)}))
+                "heard": _rows("trust_heard_targets.csv", insider_mode=mode, insiders=k),
+                "capped": _rows("trust_capped_targets.csv", insider_mode=mode, insiders=k)}))
     for mode in ("collude", "ramp"):
         out.append((f"pack of 3, {mode}", {r: _rows("trust_pack.csv", insider_mode=mode, rule=r)
-                                          for r in ("plain", "second_source", "heard")}))
+                                          for r in RULES}))
     return [(name, {r: rs for r, rs in rules.items() if rs}) for name, rules in out]
 
 
@@ -65,10 +72,26 @@ def _pack_stats(rows: list[dict]) -> dict:
             "path_ratio": median_interval([float(r["path_ratio"]) for r in ok if r["path_ratio"]])}
 
 
+def honest_cost(rule_rows: list[dict], plain_rows: list[dict], *, draws: int = 10_000, seed: int = 0
+                ) -> tuple[float, float, float, int]:
+    """Median over the seeds both complete of (rule's path ratio - plain's), its 95 % bootstrap interval
+    (seeded, resampling the seeds), and how many seeds that is."""
+    import numpy as np
+
+    def done(rows: list[dict]) -> dict[str, float]:
+        return {r["seed"]: float(r["path_ratio"]) for r in rows if r["success"] == "1" and r["path_ratio"]}
+
+    a, b = done(rule_rows), done(plain_rows)
+    seeds = sorted(set(a) & set(b), key=int)
+    d = np.array([a[s] - b[s] for s in seeds])
+    boot = np.median(d[np.random.default_rng(seed).integers(0, d.size, (draws, d.size))], axis=1)
+    return float(np.median(d)), float(np.quantile(boot, 0.025)), float(np.quantile(boot, 0.975)), d.size
+
+
 def main(argv: list[str]) -> int:
     from swarmnav.cli import OneLineParser
 
-    p = OneLineParser(prog="trust_heard_figure", description=__doc__.split("\n", 1)[0])
+    p = OneLineParser(prog="trust_rules_figure", description=__doc__.split("\n", 1)[0])
     p.add_argument("--figure", metavar="PNG", help="draw the figure to this file")
     figure = p.parse_args(argv).figure
     table = settings()
@@ -85,15 +108,23 @@ def main(argv: list[str]) -> int:
             print(f"| {name} | {rule} | {st['n']} | {100 * st['success']:.0f} % [{100 * lo:.1f}, {100 * hi:.1f}] | "
                   f"{ratio} | {epochs} |")
             drawn.append((name, rule, st))
+    honest = dict(table)["N = 150, no insiders"]
+    print()
+    print("| rule | honest cost at N = 150 (median over paired seeds) [95 % bootstrap] | seeds |")
+    print("|---|---|---|")
+    for rule in RULES[1:]:
+        if rule in honest:
+            med, lo, hi, n = honest_cost(honest[rule], honest["plain"])
+            print(f"| {rule} | {med:+.3f} [{lo:+.3f}, {hi:+.3f}] | {n} |")
     if figure:
         import numpy as np
 
         from swarmnav.figures.drawing import plt, save_figure
 
         names = [name for name, _ in table]
-        colours = {"plain": "tab:gray", "second_source": "tab:blue", "heard": "tab:orange"}
-        offsets = {"plain": -0.25, "second_source": 0.0, "heard": 0.25}
-        fig, ax = plt.subplots(figsize=(9.0, 4.0))
+        colours = {"plain": "tab:gray", "second_source": "tab:blue", "heard": "tab:orange", "capped": "tab:green"}
+        offsets = {"plain": -0.3, "second_source": -0.1, "heard": 0.1, "capped": 0.3}
+        fig, ax = plt.subplots(figsize=(10.0, 4.2))
         for rule in colours:
             pts = [(names.index(n), st) for n, r, st in drawn if r == rule]
             if not pts:
@@ -106,7 +137,7 @@ def main(argv: list[str]) -> int:
         ax.set_xticks(np.arange(len(names)), labels=names, rotation=35, ha="right", fontsize=8)
         ax.set_ylabel("success (%)")
         ax.set_ylim(0, 102)
-        ax.set_title("robust with trust=second_source and trust=heard (100 seeds each; 95 % Wilson)", fontsize=9)
+        ax.set_title("robust with trust=second_source, heard and capped (100 seeds each; 95 % Wilson)", fontsize=9)
         ax.legend(fontsize=8, loc="lower left")
         ax.grid(alpha=0.3)
         fig.tight_layout()
