@@ -172,7 +172,7 @@ def test_sparse_listeners_under_robust_lockstep_launch_equal_run_mission(tmp_pat
 
     s = Scenario(n_sensors=24, area_width=300.0, area_height=300.0, target=(230.0, 230.0), max_epochs=60,
                  plan_iterations=500, d_bar=6, robot_range=120.0, seed=1, robust=True, insiders=2,
-                 insider_mode="ramp")
+                 insider_mode="ramp", trust="second_source")
     ref, got = launch_beside_run(s, tmp_path)
     with monkeypatch.context() as m:  # the exemption acts here: without it the sensors drop other claims
         m.setattr(trust, "SPARSE_HEARING", 0.0)
@@ -202,7 +202,7 @@ def test_grounded_claims_under_robust_lockstep_launch_equal_run_mission(tmp_path
     ``InProcessSwarm``, so the launch is ``run_mission``'s mission, drops included."""
     import sensor_agent.trust as trust
 
-    s = QUICK.replace(max_epochs=60, robust=True, insiders=2, insider_mode="collude")
+    s = QUICK.replace(max_epochs=60, robust=True, insiders=2, insider_mode="collude", trust="second_source")
     ref, got = launch_beside_run(s, tmp_path)
     with monkeypatch.context() as m:  # grounding acts here: with nothing grounded the rate bound drops more
         m.setattr(trust, "grounded_claims", lambda heard, rows, own, **kw: np.zeros(np.shape(heard), dtype=bool))
@@ -235,5 +235,5 @@ def test_the_capped_trust_rule_lockstep_launch_equals_run_mission(tmp_path):
     assert ref["implausible_rejected"] > 0, "the comparison must mean something"
     assert (other["trajectory"] != ref["trajectory"]
             or other["implausible_rejected"] != ref["implausible_rejected"]), "the rule must change the mission"
-    assert ref["scenario"]["trust"] == "capped"
+    assert s.trust == "capped" == Scenario().trust  # the default: a results file names it only when it is another
     assert_same_mission(ref, got, tmp_path, MISSION + ("implausible_rejected", "scenario"))
