@@ -113,7 +113,15 @@ def _defaults() -> dict:
     sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
     from world_sim.sim.scenario import Scenario
 
-    return json.loads(json.dumps(Scenario().to_dict()))
+    out = json.loads(json.dumps(Scenario().to_dict()))
+    # A key the references pin to the value that was its default is recorded now; it is the old behaviour.
+    for kv in PINNED:
+        k, v = kv.split("=", 1)
+        try:
+            out[k] = json.loads(v)
+        except ValueError:
+            out[k] = v
+    return out
 
 
 def _without_new_defaults(doc, old, defaults: dict, dropped: set):
@@ -137,9 +145,11 @@ def _parsed(path: Path) -> list:
 
 
 def compare(a: str, b: str) -> int:
-    """Byte equality, else equality once B's scenario keys that A lacks and that sit at their defaults are removed.
+    """Byte equality, else equality once B's scenario keys that A lacks and that sit at their defaults (or at the
+    value :data:`PINNED` gives them) are removed.
 
-    A key added later, at its default, is the old behaviour: results.json and the trace header now record it.
+    A key added later, at its default, is the old behaviour: results.json and the trace header now record it. So
+    is a key whose default changed, pinned to the old one: the results now name it.
     """
     names = sorted({p.name for p in Path(a).iterdir()} | {p.name for p in Path(b).iterdir()})
     bad, tolerated, dropped = [], 0, set()
@@ -159,7 +169,7 @@ def compare(a: str, b: str) -> int:
     for n in bad:
         print(f"differs: {n}")
     print(f"{len(names) - len(bad) - tolerated} of {len(names)} files byte-equal, {tolerated} equal once the new "
-          f"keys at their defaults are left out ({', '.join(sorted(dropped)) or 'none'}), {len(bad)} differ")
+          f"keys at their defaults or pinned are left out ({', '.join(sorted(dropped)) or 'none'}), {len(bad)} differ")
     return 1 if bad else 0
 
 
