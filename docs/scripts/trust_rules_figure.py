@@ -44,18 +44,18 @@ def settings() -> list[tuple[str, dict[str, list[dict]]]]:
                                      "second_source": _rows("trust_honest.csv"),
                                      "heard": _rows("trust_heard_honest.csv"),
                                      "capped": _rows("trust_capped_honest.csv")})]
-    for mode in ("ramp", "collude", "constant"):
-        for k in ("1", "3"):
-            out.append((f"N = 150, {mode} × {k}", {
-                "second_source": _rows("trust_robust.csv", insider_mode=mode, insiders=k),
-                "heard": _rows("trust_heard_insiders.csv", insider_mode=mode, insiders=k),
-                "capped": _rows("trust_capped_insiders.csv", insider_mode=mode, insiders=k)}))
-    for mode in ("ramp", "collude"):
-        for k in ("1", "3"):
-            out.append((f"K = 3, {mode} × {k}", {
-                "second_source": _rows("trust_targets.csv", insider_mode=mode, insiders=k),
-                "heard": _rows("trust_heard_targets.csv", insider_mode=mode, insiders=k),
-                "capped": _rows("trust_capped_targets.csv", insider_mode=mode, insiders=k)}))
+    # (label, insider modes, the sweep of each rule)
+    attacked = (("N = 150", ("ramp", "collude", "constant"),
+                 {"second_source": "trust_robust.csv", "heard": "trust_heard_insiders.csv",
+                  "capped": "trust_capped_insiders.csv"}),
+                ("K = 3", ("ramp", "collude"),
+                 {"second_source": "trust_targets.csv", "heard": "trust_heard_targets.csv",
+                  "capped": "trust_capped_targets.csv"}))
+    for label, modes, files in attacked:
+        for mode in modes:
+            for k in ("1", "3"):
+                out.append((f"{label}, {mode} × {k}", {rule: _rows(name, insider_mode=mode, insiders=k)
+                                                       for rule, name in files.items()}))
     for mode in ("collude", "ramp"):
         out.append((f"pack of 3, {mode}", {r: _rows("trust_pack.csv", insider_mode=mode, rule=r)
                                           for r in RULES}))
