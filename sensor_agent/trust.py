@@ -8,11 +8,12 @@ only by that sender's own detections. The rule here:
 
 * a sensor that has not itself detected the target within the last :data:`DETECTION_MEMORY` epochs (this
   one included) drops a neighbour's claim above ``max(own belief, the highest claim of any *other*
-  neighbour) / rho*`` (under ``capped``, the default, hears it as at most :data:`LONE_CLAIM_CAP` instead). A sensor that did detect lately is near the target, where high claims are what it
-  should hear, and keeps only the rate bound;
-* under ``second_source`` and ``heard``, a sensor that hears fewer than :data:`SPARSE_HEARING` neighbours per epoch
-  on average (since it started) is a sparse listener (:func:`sparse_listener`) and is exempt too: where a sensor seldom hears two at once, an honest
-  detector seldom has a second source, and the rule would stop the field at the detector (docs/RESULTS.md,
+  neighbour) / rho*`` (under ``capped``, the default, hears it as at most :data:`LONE_CLAIM_CAP` instead). A
+  sensor that did detect lately is near the target, where high claims are what it should hear, and keeps only
+  the rate bound;
+* under ``second_source`` and ``heard``, a sensor that hears fewer than :data:`SPARSE_HEARING` neighbours per
+  epoch on average (since it started) is a sparse listener (:func:`sparse_listener`) and is exempt too: where a
+  sensor seldom hears two at once, an honest detector seldom has a second source, and the rule would stop the field at the detector (docs/RESULTS.md,
   "Does trust stop insiders?": N = 60 succeeded 3 % with it). The rate bound still holds there;
 * :func:`sensor_agent.gossip.plausible_links`' rate bound holds only for the claims that are not *grounded*
   (:func:`grounded_claims`): a claim is grounded when its second source is the receiver's own belief, or a
@@ -78,8 +79,8 @@ import numpy as np
 from sensor_agent.gossip import PLAUSIBILITY_SLACK, Links, check_gossip_parameters
 from sensor_agent.insider import TRUST_RULES
 
-__all__ = ["DETECTION_MEMORY", "SPARSE_HEARING", "LONE_CLAIM_CAP", "NEVER_DETECTED", "TRUST_RULES", "TrustRule", "trust_rule",
-           "sparse_listener", "near_target", "rho_star", "corroboration_ratio", "second_source_ok",
+__all__ = ["DETECTION_MEMORY", "SPARSE_HEARING", "LONE_CLAIM_CAP", "NEVER_DETECTED", "TRUST_RULES", "TrustRule",
+           "trust_rule", "sparse_listener", "near_target", "rho_star", "corroboration_ratio", "second_source_ok",
            "grounded_claims", "second_sourced_links", "clipped_beliefs"]
 
 #: Epochs after its own detection during which a sensor counts as near the target (exempt from the rule).

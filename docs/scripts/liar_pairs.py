@@ -65,7 +65,8 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"{a.sweep}: {e}")
     seen = {"0": [], "1": []}
     for r in rows:
-        seen[r["success"]].append(pair_epochs(setup_mission(base.replace(seed=int(r["seed"]))).world, a.epochs) / a.epochs)
+        world = setup_mission(base.replace(seed=int(r["seed"]))).world
+        seen[r["success"]].append(pair_epochs(world, a.epochs) / a.epochs)
     print(f"| missions of the sweep | n | with a pair of insiders within R_s in the first {a.epochs} epochs "
           "| mean share of those epochs with a pair |")
     print("|---|---|---|---|")
