@@ -65,12 +65,15 @@ class NavigatorConfig:
     odometry_noise: float = 0.0
     escape_turn: str = "tangent"  # where closed_loop's escape turns (robot_navigator.clearance.ESCAPE_AIMS)
     margin_sigmas: float = 2.5  # closed_loop's margin k: k sigma of the predicted position error
+    # With robust: this many navigating decisions in a row within sensor_range/2 of their mean, no target
+    # visited meanwhile, make that mean a dead end (0: never).
+    dead_end_decisions: int = 12
 
     #: Scenario keys a navigator takes; ``target`` and sensor positions are not among them.
     KEYS = ("obstacles", "robot_range", "kernel", "rbf_sigma", "rbf_smoothing", "waypoint_grid",
             "loc_noise", "ml_samples", "v_min", "v_max", "omega_max", "plan_iterations", "plan_step",
             "plan_min_steps", "plan_max_steps", "goal_tolerance", "robust", "theta", "sensor_range",
-            "tracking", "actuation_noise", "odometry_noise", "escape_turn", "margin_sigmas")
+            "tracking", "actuation_noise", "odometry_noise", "escape_turn", "margin_sigmas", "dead_end_decisions")
 
     @classmethod
     def from_scenario(cls, scenario: Any) -> "NavigatorConfig":
@@ -137,6 +140,9 @@ class Navigator:
         # Its own stream, independent of the world's, so the ROS node reproduces it from the seed alone.
         self._rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x6E6176]))
         self.decisions = 0
+        #: Odometry-frame points where the robot stalled with no target visited (robust; see _note_waypoint).
+        self.dead_ends: list[tuple[float, float]] = []
+        self._recent: list[tuple[np.ndarray, tuple[int, ...]]] = []  # (waypoint, unvisited) since the last one
 
     def _free(self, origin: np.ndarray, obstacles: tuple, bounds: tuple | None = None):
         xmin, ymin, xmax, ymax = self.config.bounds if bounds is None else bounds
@@ -261,11 +267,37 @@ class Navigator:
         rel = np.asarray(rel_points, dtype=float).reshape(-1, 2)
         beliefs = np.asarray(beliefs, dtype=float)
         if beliefs.ndim == 2:
-            return self._decide_channels(pose, rel, beliefs, unvisited, pose_cov)
-        beliefs = beliefs.reshape(-1)
-        if rel.shape[0] != beliefs.shape[0]:
-            raise ValueError(f"beliefs: expected {rel.shape[0]} values, got {beliefs.shape[0]}")
-        return self._decide(pose, rel, beliefs, pose_cov=pose_cov)
+            decision = self._decide_channels(pose, rel, beliefs, unvisited, pose_cov)
+        else:
+            beliefs = beliefs.reshape(-1)
+            if rel.shape[0] != beliefs.shape[0]:
+                raise ValueError(f"beliefs: expected {rel.shape[0]} values, got {beliefs.shape[0]}")
+            decision = self._decide(pose, rel, beliefs, pose_cov=pose_cov)
+        if decision.waypoint is not None:
+            self._note_waypoint(decision.waypoint, () if unvisited is None else tuple(int(c) for c in unvisited))
+        return decision
+
+    def _note_waypoint(self, waypoint: np.ndarray, unvisited: tuple[int, ...]) -> None:
+        """Record a navigating decision; a stall of ``dead_end_decisions`` of them becomes a dead end.
+
+        A stall: that many waypoints in a row within ``sensor_range / 2`` of their mean while the same targets
+        stay unvisited. The robot is circling a peak that no target explains (two insiders within R_s of each
+        other are each other's second source, docs/RESULTS.md); from then on it ignores the sensors it hears
+        within ``sensor_range`` of the stall (:meth:`_trusted`). The world's word on which targets are visited
+        is the only evidence used; the robot still never learns where a target is.
+        """
+        c = self.config
+        if not c.robust or c.dead_end_decisions == 0:
+            return
+        self._recent.append((np.asarray(waypoint, dtype=float), unvisited))
+        recent = self._recent[-c.dead_end_decisions:]
+        if len(recent) < c.dead_end_decisions or any(u != unvisited for _, u in recent):
+            return
+        points = np.array([w for w, _ in recent])
+        mean = points.mean(axis=0)
+        if np.hypot(*(points - mean).T).max() <= 0.5 * c.sensor_range:
+            self.dead_ends.append((float(mean[0]), float(mean[1])))
+            self._recent = []
 
     def _decide_channels(self, pose: tuple[float, float, float], rel: np.ndarray, beliefs: np.ndarray,
                          unvisited: Sequence[int] | None, pose_cov: Any = None) -> Decision:
@@ -278,7 +310,7 @@ class Navigator:
             raise ValueError(f"unvisited: channels must be in [0, {k - 1}], got {channels}")
         best, best_belief, trusted = None, 0.0, {}
         for ch in channels:  # ascending: a tie goes to the lower channel
-            trusted[ch] = self._trusted(rel, beliefs[:, ch])
+            trusted[ch] = self._trusted(pose, rel, beliefs[:, ch])
             top = float(trusted[ch].max()) if m else 0.0
             if top > best_belief:
                 best, best_belief = ch, top
@@ -287,14 +319,22 @@ class Navigator:
         decision = self._decide(pose, rel, trusted[best], trusted=True, pose_cov=pose_cov)
         return dataclasses.replace(decision, channel=best)
 
-    def _trusted(self, rel: np.ndarray, beliefs: np.ndarray) -> np.ndarray:
+    def _trusted(self, pose: tuple[float, float, float], rel: np.ndarray, beliefs: np.ndarray) -> np.ndarray:
         """The heard beliefs as the robot believes them, shape (M,): with ``robust``, each clipped to what its
-        heard neighbourhood explains (:func:`sensor_agent.trust.clipped_beliefs`), else as heard."""
+        heard neighbourhood explains (:func:`sensor_agent.trust.clipped_beliefs`), and 0 for a sensor heard
+        within ``sensor_range`` of a dead end; else as heard."""
         c = self.config
-        if c.robust and rel.shape[0]:
-            # A spike is flattened to what its heard neighbourhood explains (an insider's claim included).
-            return clipped_beliefs(rel, beliefs, theta=c.theta, d_bar=c.d_bar, sensor_range=c.sensor_range)
-        return beliefs
+        if not (c.robust and rel.shape[0]):
+            return beliefs
+        # A spike is flattened to what its heard neighbourhood explains (an insider's claim included).
+        out = clipped_beliefs(rel, beliefs, theta=c.theta, d_bar=c.d_bar, sensor_range=c.sensor_range)
+        if self.dead_ends:
+            x, y, yaw = (float(v) for v in pose)
+            cy, sy = math.cos(yaw), math.sin(yaw)
+            px, py = x + cy * rel[:, 0] - sy * rel[:, 1], y + sy * rel[:, 0] + cy * rel[:, 1]
+            for dx, dy in self.dead_ends:
+                out[np.hypot(px - dx, py - dy) <= c.sensor_range] = 0.0
+        return out
 
     def _decide(self, pose: tuple[float, float, float], rel: np.ndarray, beliefs: np.ndarray, *,
                 trusted: bool = False, pose_cov: Any = None) -> Decision:
@@ -302,7 +342,7 @@ class Navigator:
         ``pose_cov`` as in :meth:`decide`."""
         c = self.config
         if not trusted:
-            beliefs = self._trusted(rel, beliefs)
+            beliefs = self._trusted(pose, rel, beliefs)
         if rel.shape[0] == 0 or not np.any(beliefs > 0.0):
             return Decision(state="waiting", waypoint=None, waypoint_belief=0.0, plan=None, heard=rel.shape[0])
         x, y, yaw = (float(v) for v in pose)

@@ -109,7 +109,7 @@ _RULES: dict[str, tuple[str, Any]] = {
     "tracking": (f"must be one of {', '.join(TRACKING_MODES)}", lambda v, c: v in TRACKING_MODES),
     "actuation_noise": _NON_NEGATIVE, "odometry_noise": _NON_NEGATIVE,
     "escape_turn": (f"must be one of {', '.join(ESCAPE_AIMS)}", lambda v, c: v in ESCAPE_AIMS),
-    "margin_sigmas": _POSITIVE,
+    "margin_sigmas": _POSITIVE, "dead_end_decisions": _NON_NEGATIVE,
 }
 
 

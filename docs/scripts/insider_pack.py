@@ -25,8 +25,12 @@ import numpy as np
 PACK = (250.0, 350.0)
 OFFSETS = ((0.0, 0.0), (15.0, 0.0), (0.0, 15.0))
 MODES = ("collude", "ramp", "constant")
-RULES = (("plain", {"robust": False}), ("second_source", {"robust": True, "trust": "second_source"}),
-         ("heard", {"robust": True, "trust": "heard"}), ("capped", {"robust": True, "trust": "capped"}))
+#: The rules before the robot's dead ends pin them off (dead_end_decisions: 0), as they were measured.
+RULES = (("plain", {"robust": False}),
+         ("second_source", {"robust": True, "trust": "second_source", "dead_end_decisions": 0}),
+         ("heard", {"robust": True, "trust": "heard", "dead_end_decisions": 0}),
+         ("capped", {"robust": True, "trust": "capped", "dead_end_decisions": 0}),
+         ("capped_dead_ends", {"robust": True, "trust": "capped"}))
 
 
 def _packed_setup(scenario, **kwargs):

@@ -1,6 +1,7 @@
 """How loud may a lone claim be? The ``capped`` trust rule at several caps, honest and against careful insiders.
 
-Each row is the paper's mission (``world_sim/scenarios/paper.yaml``) with ``robust: true`` and ``trust: capped``,
+Each row is the paper's mission (``world_sim/scenarios/paper.yaml``) with ``robust: true``, ``trust: capped`` and
+``dead_end_decisions: 0``,
 run in process for seeds 0 .. --seeds - 1, with ``sensor_agent.trust.LONE_CLAIM_CAP`` set to each cap in turn
 (the rule reads it when a mission starts). The settings are those of the trust goals: the honest swarm at
 N = 150 and at N = 60, and ramping insiders at N = 150::
@@ -38,7 +39,8 @@ def _one(job: tuple[str, float, dict, int]) -> tuple[str, float, int, int, float
     name, cap, keys, seed = job
     trust.LONE_CLAIM_CAP = cap  # this worker's rule reads it at each mission's start
     paper = Path(__file__).resolve().parents[2] / "world_sim" / "scenarios" / "paper.yaml"
-    s = load_scenario(paper, overrides={"robust": True, "trust": "capped", **keys}, seed=seed)
+    # The robot's dead ends off: the cap alone, as it was measured.
+    s = load_scenario(paper, overrides={"robust": True, "trust": "capped", "dead_end_decisions": 0, **keys}, seed=seed)
     r = run_mission(s)
     return name, cap, seed, int(bool(r["success"])), r.get("path_ratio")
 

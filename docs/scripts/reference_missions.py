@@ -11,7 +11,8 @@ mission that runs out of epochs -- writing ``<name>.json`` (results, ``wall_s`` 
 ``<name>.jsonl`` (the trace). ``compare`` reports every file that differs.
 
 The references reproduce the paper's surface and the two-message transport: every mission pins
-``rbf_smoothing=0`` and ``trust=second_source`` (:data:`PINNED`; the defaults are auto and capped) and every launch ``--no-detect-in-rx`` and
+``rbf_smoothing=0``, ``trust=second_source`` and ``dead_end_decisions=0`` (:data:`PINNED`; the defaults are
+auto, capped and 12) and every launch ``--no-detect-in-rx`` and
 ``--dead-after 10`` (:data:`LAUNCH_PINNED`; the defaults are the detection inside the rx and a dead_after
 that scales), so they stay comparable with references recorded before those defaults.
 """
@@ -25,7 +26,7 @@ from pathlib import Path
 
 OBST = "obstacles=[[200,130,35],[300,190,30],[120,60,20]]"
 #: Scenario keys every reference mission sets first (a setting's own keys come after, and win).
-PINNED = ["rbf_smoothing=0", "trust=second_source"]
+PINNED = ["rbf_smoothing=0", "trust=second_source", "dead_end_decisions=0"]
 #: Launch options every reference launch gives.
 LAUNCH_PINNED = ["--no-detect-in-rx", "--dead-after", "10"]
 SETTINGS: list[tuple[str, list[str], range]] = [

@@ -317,3 +317,50 @@ def test_a_robot_far_out_of_the_area_still_finds_a_waypoint():
     open_nav = Navigator(config=NavigatorConfig(bounds=(0.0, 0.0, 500.0, 500.0), obstacles=(disc,)), seed=0)
     with pytest.raises(ValueError, match="free: no free point within radius"):
         open_nav.decide(pose, rel, b)
+
+
+def _peak(pose, m=30, seed=4):
+    """Sensors around ``pose`` (world frame) whose beliefs peak 40 east of it, as body-frame rel."""
+    rng = np.random.default_rng(seed)
+    world = np.asarray(pose[:2]) + rng.uniform(-120, 120, size=(m, 2))
+    peak = np.asarray(pose[:2]) + (40.0, 0.0)
+    beliefs = 0.5 * np.exp(-np.hypot(*(world - peak).T) / 60.0)
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    off = world - pose[:2]
+    return world, np.column_stack([c * off[:, 0] + s * off[:, 1], -s * off[:, 0] + c * off[:, 1]]), beliefs
+
+
+def test_a_stall_with_no_target_visited_becomes_a_dead_end_that_the_robot_then_ignores():
+    pose = (250.0, 250.0, 0.4)
+    world, rel, beliefs = _peak(pose)
+    cfg = dataclasses.replace(CFG, robust=True, dead_end_decisions=4, rbf_smoothing=0.0)
+    nav = Navigator(config=cfg, seed=0)
+    first = [nav.decide(pose, rel, beliefs) for _ in range(3)]
+    assert nav.dead_ends == [] and all(d.state == "navigating" for d in first)
+    fourth = nav.decide(pose, rel, beliefs)  # four in a row within sensor_range / 2 of their mean
+    assert len(nav.dead_ends) == 1
+    assert_allclose(nav.dead_ends[0], np.mean([d.waypoint for d in first + [fourth]], axis=0))
+    # Every sensor within sensor_range of the dead end now counts as 0: the next waypoint is away from it.
+    near = np.hypot(*(world - nav.dead_ends[0]).T) <= cfg.sensor_range
+    assert near.any() and not near.all()
+    after = nav.decide(pose, rel, beliefs)
+    assert after.state == "navigating"
+    assert np.hypot(*(after.waypoint - np.asarray(nav.dead_ends[0]))) > np.hypot(*(first[0].waypoint
+                                                                                  - np.asarray(nav.dead_ends[0])))
+
+
+@pytest.mark.parametrize("cfg, unvisited", [
+    (dict(robust=False, dead_end_decisions=4), [None] * 6),  # only with robust
+    (dict(robust=True, dead_end_decisions=0), [None] * 6),  # 0: never
+    (dict(robust=True, dead_end_decisions=4), [(0, 1), (0, 1), (1,), (1,), (1,), None]),  # a target visited
+])
+def test_no_dead_end_without_robust_when_off_or_while_targets_are_visited(cfg, unvisited):
+    pose = (250.0, 250.0, 0.4)
+    _, rel, beliefs = _peak(pose)
+    nav = Navigator(config=dataclasses.replace(CFG, rbf_smoothing=0.0, **cfg), seed=0)
+    for u in unvisited:
+        if u is None:
+            nav.decide(pose, rel, beliefs)
+        else:
+            nav.decide(pose, rel, np.column_stack([beliefs, beliefs]), unvisited=u)
+    assert nav.dead_ends == []

@@ -166,7 +166,7 @@ def _values(**changes):
     ("loc_noise", -1.0), ("ml_samples", 0), ("v_min", 20.0), ("v_max", 0.0), ("omega_max", 0.0),
     ("plan_iterations", 0), ("plan_step", 0.0), ("plan_min_steps", 0), ("plan_max_steps", 0),
     ("goal_tolerance", 0.0), ("theta", 1.0), ("sensor_range", 0.0), ("escape_turn", "sideways"),
-    ("margin_sigmas", 0.0),
+    ("margin_sigmas", 0.0), ("dead_end_decisions", -1),
 ])
 def test_values_are_checked_in_the_scenarios_words(key, bad):
     with pytest.raises(ScenarioError) as expected:

@@ -168,6 +168,9 @@ class Scenario:
                      "50 epochs at 4; capped: the same with no sparse listener, and a claim with no second source "
                      "heard as at most 3e-4 instead of dropped",
                      one_of(TRUST_RULES), beyond_paper=True)
+    dead_end_decisions: int = key(12, "with robust: this many waypoints in a row within R_s/2 of their mean, no "
+                                  "target visited meanwhile, make a dead end, and the robot ignores the sensors "
+                                  "it hears within R_s of it (0: never)", non_negative(), beyond_paper=True)
     # --- mission ---
     max_epochs: int = key(600, "the mission fails after this many epochs", at_least(1))
     seed: int = key(0, "seeds every random stream of the mission", non_negative())

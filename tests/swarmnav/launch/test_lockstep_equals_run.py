@@ -237,3 +237,16 @@ def test_the_capped_trust_rule_lockstep_launch_equals_run_mission(tmp_path):
             or other["implausible_rejected"] != ref["implausible_rejected"]), "the rule must change the mission"
     assert s.trust == "capped" == Scenario().trust  # the default: a results file names it only when it is another
     assert_same_mission(ref, got, tmp_path, MISSION + ("implausible_rejected", "scenario"))
+
+
+def test_dead_ends_under_robust_lockstep_launch_equal_run_mission(tmp_path):
+    """Colluding insiders on two targets, ``dead_end_decisions`` low enough to act: the navigator node keeps the
+    same dead ends as ``run_mission``'s navigator, so the launch is the same mission, and here the dead ends are
+    what lets it arrive."""
+    s = Scenario(n_sensors=50, area_width=220.0, area_height=220.0, robot_range=110.0, max_epochs=150, seed=5,
+                 targets=((170.0, 90.0), (60.0, 170.0)), robust=True, insiders=3, insider_mode="collude",
+                 plan_iterations=800, d_bar=6, dead_end_decisions=4)
+    ref, got = launch_beside_run(s, tmp_path)
+    without = run_mission(s.replace(dead_end_decisions=0))
+    assert ref["success"] and not without["success"], "the dead ends must change the mission"
+    assert_same_mission(ref, got, tmp_path, MISSION + ("implausible_rejected", "scenario"))
