@@ -10,6 +10,10 @@ Several targets: each heard sensor carries one belief per target (channel), and 
 channels are still unvisited (it judges arrival, as it does for one target). The navigator works on the
 unvisited channel whose heard belief is highest and fits that channel's surface; a visited channel is
 never its goal again.
+
+With ``robust``, a peak where the robot stalls while the world says no target was visited becomes a dead end,
+and the sensors heard near it no longer count (:meth:`Navigator._note_waypoint`): the robot learns where a
+target is not, never where one is.
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ table. How a change is checked: docs/RESULTS.md, "Does launch --lockstep reprodu
 keep behaviour?". The missions pin the paper's surface (rbf_smoothing 0), so that trees of either default time
 the same missions.
 """
-import json, os, subprocess, sys, statistics, time
+import json, os, subprocess, sys
 PY = sys.executable
 TREES = {"before": sys.argv[1], "after": sys.argv[2]}
 rounds = int(sys.argv[3]) if len(sys.argv) > 3 else 2
