@@ -1,11 +1,12 @@
-"""The three trust rules side by side, from their sweeps (95 % intervals): the tables of docs/RESULTS.md and a figure.
+"""The trust rules side by side, from their sweeps (95 % intervals): the tables of docs/RESULTS.md and a figure.
 
     python docs/scripts/trust_rules_figure.py [--figure docs/figures/trust_rules.png]
 
 Reads, from docs/sweeps/: trust_sparse.csv, insiders.csv, trust_honest.csv, trust_robust.csv and
 trust_targets.csv (``trust=second_source`` and plain), trust_heard_*.csv (``heard``), trust_capped_*.csv
-(``capped``) and trust_pack.csv (the commands are in docs/RESULTS.md, "Can trust follow what a sensor can
-know?" and "Can a lone claim be heard, but only as a whisper?"). Seeds 0-99 in every row, so rows are paired;
+(``capped``, the robot's dead ends off), trust_dead_ends_*.csv (``capped`` with the dead ends, the defaults) and
+trust_pack.csv (the commands are in docs/RESULTS.md, "Can trust follow what a sensor can know?", "Can a lone
+claim be heard, but only as a whisper?" and "Can the robot leave a pair of liars behind?"). Seeds 0-99 in every row, so rows are paired;
 the honest cost of each rule (its path ratio minus plain's, median over the seeds both complete, with a
 seeded bootstrap interval) is printed after the table.
 """
@@ -23,7 +24,7 @@ from swarmnav.figures.targets import group_stats  # noqa: E402
 from swarmnav.tools.sweep_summary import wilson_interval  # noqa: E402
 
 SWEEPS = ROOT / "docs" / "sweeps"
-RULES = ("plain", "second_source", "heard", "capped")
+RULES = ("plain", "second_source", "heard", "capped", "capped_dead_ends")
 
 
 def _rows(name: str, **where: str) -> list[dict]:
@@ -39,18 +40,23 @@ def settings() -> list[tuple[str, dict[str, list[dict]]]]:
     out = [("N = 60, no insiders", {"plain": _rows("trust_sparse.csv", robust="false"),
                                     "second_source": _rows("trust_sparse.csv", robust="true"),
                                     "heard": _rows("trust_heard_sparse.csv"),
-                                    "capped": _rows("trust_capped_sparse.csv")}),
+                                    "capped": _rows("trust_capped_sparse.csv"),
+                                    "capped_dead_ends": _rows("trust_dead_ends_sparse.csv")}),
            ("N = 150, no insiders", {"plain": _rows("insiders.csv", insiders="0", robust="false"),
                                      "second_source": _rows("trust_honest.csv"),
                                      "heard": _rows("trust_heard_honest.csv"),
-                                     "capped": _rows("trust_capped_honest.csv")})]
+                                     "capped": _rows("trust_capped_honest.csv"),
+                                     "capped_dead_ends": _rows("trust_dead_ends_honest.csv")}),
+           ("K = 3, no insiders", {"capped": _rows("trust_dead_ends_targets_honest.csv", dead_end_decisions="0"),
+                                   "capped_dead_ends": _rows("trust_dead_ends_targets_honest.csv",
+                                                             dead_end_decisions="12")})]
     # (label, insider modes, the sweep of each rule)
     attacked = (("N = 150", ("ramp", "collude", "constant"),
                  {"second_source": "trust_robust.csv", "heard": "trust_heard_insiders.csv",
-                  "capped": "trust_capped_insiders.csv"}),
+                  "capped": "trust_capped_insiders.csv", "capped_dead_ends": "trust_dead_ends_insiders.csv"}),
                 ("K = 3", ("ramp", "collude"),
                  {"second_source": "trust_targets.csv", "heard": "trust_heard_targets.csv",
-                  "capped": "trust_capped_targets.csv"}))
+                  "capped": "trust_capped_targets.csv", "capped_dead_ends": "trust_dead_ends_targets.csv"}))
     for label, modes, files in attacked:
         for mode in modes:
             for k in ("1", "3"):
@@ -122,8 +128,9 @@ def main(argv: list[str]) -> int:
         from swarmnav.figures.drawing import plt, save_figure
 
         names = [name for name, _ in table]
-        colours = {"plain": "tab:gray", "second_source": "tab:blue", "heard": "tab:orange", "capped": "tab:green"}
-        offsets = {"plain": -0.3, "second_source": -0.1, "heard": 0.1, "capped": 0.3}
+        colours = {"plain": "tab:gray", "second_source": "tab:blue", "heard": "tab:orange", "capped": "tab:green",
+                   "capped_dead_ends": "tab:red"}
+        offsets = {"plain": -0.32, "second_source": -0.16, "heard": 0.0, "capped": 0.16, "capped_dead_ends": 0.32}
         fig, ax = plt.subplots(figsize=(10.0, 4.2))
         for rule in colours:
             pts = [(names.index(n), st) for n, r, st in drawn if r == rule]
@@ -137,7 +144,8 @@ def main(argv: list[str]) -> int:
         ax.set_xticks(np.arange(len(names)), labels=names, rotation=35, ha="right", fontsize=8)
         ax.set_ylabel("success (%)")
         ax.set_ylim(0, 102)
-        ax.set_title("robust with trust=second_source, heard and capped (100 seeds each; 95 % Wilson)", fontsize=9)
+        ax.set_title("robust: trust=second_source, heard, capped (dead ends off) and capped with the robot's dead ends "
+                     "(100 seeds each; 95 % Wilson)", fontsize=9)
         ax.legend(fontsize=8, loc="lower left")
         ax.grid(alpha=0.3)
         fig.tight_layout()
