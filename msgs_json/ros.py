@@ -228,7 +228,7 @@ def resolve_key(node: Node, key: NodeKey | str | None) -> NodeKey | None:
 #: (``/**``) of a shared params file may hold any of them for another node. A test holds this to what the
 #: three nodes declare.
 SWARM_PARAMETERS = frozenset("""
-    actuation_noise area_height area_width bounds channels d_bar d_bar_epochs d_bar_tail dead_after
+    actuation_noise area_height area_width bounds channels d_bar d_bar_epochs d_bar_tail dead_after dead_end_decisions
     detect_in_rx discovery_timeout dt epoch_rate_hz epsilon escape_turn failure_epoch failure_fraction
     goal_tolerance gossip insider_belief insider_mode insiders kernel key_file landmark_noise landmark_range latency loc_noise
     lockstep margin_sigmas marker_every
