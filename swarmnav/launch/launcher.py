@@ -360,23 +360,23 @@ def _environment(name: str, value: str | None) -> Iterator[None]:
 REMOTE_LEAVE_S = 10.0
 
 
-def _wait_for_peers_to_leave(executor: Any, own: tuple, *, timeout: float) -> None:
-    """Spin until no node but ``own`` is in the graph, or ``timeout`` seconds.
+def _wait_for_peers_to_leave(own: tuple, *, timeout: float) -> None:
+    """Wait until no node but ``own`` is in the graph, or ``timeout`` seconds.
 
     Destroying a participant while a remote one is leaving can deadlock Fast DDS 2.14: the destruction holds
     the participant's lock while it waits for a discovery callback in progress, and that callback (a remote
     writer removed) waits for the same lock. Remote workers leave when they hear the mission's end, so the
     launcher lets them go first. Local workers are ended by the launcher itself, after its nodes are gone.
+    Nothing is spun meanwhile: the mission is over, and its nodes must not take another message (the graph
+    is kept by DDS's own threads).
     """
-    from rclpy.task import Future
-
     mine = {n.get_name() for n in own if n is not None}
     probe = next(n for n in own if n is not None)
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         if not [name for name in probe.get_node_names() if name not in mine]:
             return
-        executor.spin_until_future_complete(Future(), timeout_sec=0.1)
+        time.sleep(0.1)
 
 
 def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: WorkerPool, *, domain: int,
@@ -450,7 +450,7 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
         # the workers go: each endpoint destroyed is announced to every participant, and Fast DDS waits on
         # the shared-memory port of one that is gone.
         if options.workers == "remote" and executor is not None and node is not None:
-            _wait_for_peers_to_leave(executor, (node, nav), timeout=REMOTE_LEAVE_S)
+            _wait_for_peers_to_leave((node, nav), timeout=REMOTE_LEAVE_S)
         close_ros(executor, [n for n in (nav, node) if n is not None], ctx)
         pool.kill()
         worker_stats = sum_worker_stats([w.stats_file for w in pool.workers])
