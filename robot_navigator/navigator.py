@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
@@ -89,6 +90,13 @@ class NavigatorConfig:
         return cls(bounds=(0.0, 0.0, float(scenario.area_width), float(scenario.area_height)), **values)
 
 
+def _offsets(pose: tuple[float, float, float], rel: np.ndarray) -> np.ndarray:
+    """Body-frame points ``rel`` (M, 2) as offsets from the robot in the odometry frame's axes, shape (M, 2)."""
+    yaw = float(pose[2])
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return np.column_stack([cy * rel[:, 0] - sy * rel[:, 1], sy * rel[:, 0] + cy * rel[:, 1]])
+
+
 @dataclass(frozen=True)
 class Decision:
     """One decision of the navigator.
@@ -146,7 +154,8 @@ class Navigator:
         self.decisions = 0
         #: Odometry-frame points where the robot stalled with no target visited (robust; see _note_waypoint).
         self.dead_ends: list[tuple[float, float]] = []
-        self._recent: list[tuple[np.ndarray, tuple[int, ...]]] = []  # (waypoint, unvisited) since the last one
+        # (waypoint, unvisited) of the latest decisions since the last dead end, as many as a stall takes
+        self._recent: deque[tuple[np.ndarray, tuple[int, ...]]] = deque(maxlen=config.dead_end_decisions)
 
     def _free(self, origin: np.ndarray, obstacles: tuple, bounds: tuple | None = None):
         xmin, ymin, xmax, ymax = self.config.bounds if bounds is None else bounds
@@ -294,14 +303,13 @@ class Navigator:
         if not c.robust or c.dead_end_decisions == 0:
             return
         self._recent.append((np.asarray(waypoint, dtype=float), unvisited))
-        recent = self._recent[-c.dead_end_decisions:]
-        if len(recent) < c.dead_end_decisions or any(u != unvisited for _, u in recent):
+        if len(self._recent) < c.dead_end_decisions or any(u != unvisited for _, u in self._recent):
             return
-        points = np.array([w for w, _ in recent])
+        points = np.array([w for w, _ in self._recent])
         mean = points.mean(axis=0)
         if np.hypot(*(points - mean).T).max() <= 0.5 * c.sensor_range:
             self.dead_ends.append((float(mean[0]), float(mean[1])))
-            self._recent = []
+            self._recent.clear()
 
     def _decide_channels(self, pose: tuple[float, float, float], rel: np.ndarray, beliefs: np.ndarray,
                          unvisited: Sequence[int] | None, pose_cov: Any = None) -> Decision:
@@ -333,11 +341,9 @@ class Navigator:
         # A spike is flattened to what its heard neighbourhood explains (an insider's claim included).
         out = clipped_beliefs(rel, beliefs, theta=c.theta, d_bar=c.d_bar, sensor_range=c.sensor_range)
         if self.dead_ends:
-            x, y, yaw = (float(v) for v in pose)
-            cy, sy = math.cos(yaw), math.sin(yaw)
-            px, py = x + cy * rel[:, 0] - sy * rel[:, 1], y + sy * rel[:, 0] + cy * rel[:, 1]
-            for dx, dy in self.dead_ends:
-                out[np.hypot(px - dx, py - dy) <= c.sensor_range] = 0.0
+            heard_at = _offsets(pose, rel) + np.array([float(pose[0]), float(pose[1])])
+            for end in self.dead_ends:
+                out[np.hypot(*(heard_at - end).T) <= c.sensor_range] = 0.0
         return out
 
     def _decide(self, pose: tuple[float, float, float], rel: np.ndarray, beliefs: np.ndarray, *,
@@ -350,9 +356,7 @@ class Navigator:
         if rel.shape[0] == 0 or not np.any(beliefs > 0.0):
             return Decision(state="waiting", waypoint=None, waypoint_belief=0.0, plan=None, heard=rel.shape[0])
         x, y, yaw = (float(v) for v in pose)
-        cy, sy = math.cos(yaw), math.sin(yaw)
-        # Body frame -> odometry-aligned offsets; the surface lives in offsets from the robot.
-        offsets = np.column_stack([cy * rel[:, 0] - sy * rel[:, 1], sy * rel[:, 0] + cy * rel[:, 1]])
+        offsets = _offsets(pose, rel)  # the surface lives in offsets from the robot
         origin = np.array([x, y])
         cov = np.zeros((3, 3)) if pose_cov is None else np.asarray(pose_cov, dtype=float).reshape(3, 3)
         grow = self.inflation_for((x, y, yaw), cov)
