@@ -7,7 +7,7 @@ imports rclpy.
 from __future__ import annotations
 
 __all__ = ["sensor_topic", "SENSOR_LEAVES", "NEIGHBOURS", "CMD", "WAYPOINT", "PLAN", "STATUS", "EPOCH",
-           "ROBOT_POSE", "MARKERS", "CLOCK", "CONFIG"]
+           "ROBOT_POSE", "MARKERS", "CLOCK", "CONFIG", "radio_topic"]
 
 #: The leaves of a sensor's topics: its belief out (``tx``), its neighbours' beliefs and its detection in.
 SENSOR_LEAVES = ("tx", "rx", "detect")
@@ -36,3 +36,10 @@ CLOCK = "/clock"
 def sensor_topic(sensor_id: int, leaf: str) -> str:
     """``sensors/s<id>/<leaf>`` (relative topic name)."""
     return f"sensors/s{int(sensor_id)}/{leaf}"
+
+
+def radio_topic(shard: int, leaf: str) -> str:
+    """``world/radio/r<shard>/<leaf>``: a radio relay's ``down`` (world -> relay) or ``up`` (relay -> world)."""
+    if leaf not in ("down", "up"):
+        raise ValueError(f"leaf: expected 'down' or 'up', got {leaf!r}")
+    return f"world/radio/r{int(shard)}/{leaf}"

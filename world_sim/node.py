@@ -115,7 +115,7 @@ class WorldSimNode(Node):
         self.sensors = SensorChannels(self, w, n, on_tx=self._on_tx, max_epoch=lambda: self.world.epoch,
                                       latency=self.latency, channels=s.channels,
                                       on_sent=lambda k: self.ledger.sent(k, time.perf_counter()),
-                                      detect_in_rx=o.detect_in_rx)
+                                      detect_in_rx=o.detect_in_rx, relays=o.relays)
         self.navigator = NavigatorLink(self, w, on_cmd=self._on_cmd, max_epoch=lambda: self.world.epoch)
         self.watched = WatchedTopics(self, w, core, marker_every=o.marker_every)
         # Latched, for sensor hosts started by hand (swarmnav worker) to check before they start.

@@ -54,7 +54,7 @@ from swarmnav.launch.domains import DomainLease, NoFreeDomain, lease_domain
 from swarmnav.launch.rundirs import clean_dead, make_run_dir, make_run_file
 from swarmnav.launch.shm import clean_zombies
 from swarmnav.launch.options import DOMAIN_ENV, LaunchOptions, RosDiscovery
-from swarmnav.launch.workers import (WorkerPool, crash_ids, drop_key_files, make_workers, sum_worker_stats,
+from swarmnav.launch.workers import (WorkerPool, crash_ids, drop_key_files, make_relays, make_workers, sum_worker_stats,
                                      worker_env)
 from world_sim.sim.scenario import Scenario
 
@@ -290,6 +290,8 @@ def _launch_in_domain(setup: Any, options: LaunchOptions, domain: int, *, discov
                 s, processes=options.processes, domain=domain, run_dir=files.path, key=files.key,
                 insiders=set(setup.world.insider_ids.tolist()), crashing=crashing, env=env,
                 detect_in_rx=options.detect_in_rx, log_level=console_level())
+            relays = make_relays(s.n_sensors, options.relays, domain=domain, env=env,
+                                 detect_in_rx=options.detect_in_rx) if options.relays else []
         except BaseException:
             files.remove()  # with the key files written so far
             raise
@@ -298,7 +300,8 @@ def _launch_in_domain(setup: Any, options: LaunchOptions, domain: int, *, discov
         show = progress if callable(progress) else progress_printer(stream, 10) if progress else None
         with _environment(SERVER_ENV, None if server is None else server.address):
             node, nav, worker_stats = _run_nodes(setup, options, files, pool, domain=domain, trace=trace,
-                                                 show=show, stream=stream, bag=bag, observers=tuple(observers))
+                                                 show=show, stream=stream, bag=bag, observers=tuple(observers),
+                                                 relays=relays)
     finally:
         if server is not None:
             server.stop()
@@ -314,6 +317,7 @@ def _launch_in_domain(setup: Any, options: LaunchOptions, domain: int, *, discov
         "processes": len(workers), "domain_id": domain, "domain_source": source, "sensor_hosts": options.workers,
         "discovery": discovery.to_dict(), "discovery_server": None if server is None else server.address,
         "lockstep": bool(options.lockstep), "dds_profile": profile, "detect_in_rx": options.detect_in_rx,
+        **({"relays": options.relays} if options.relays else {}),
         "workers": pool.report(), "failures": pool.failed, "worker_loss": options.worker_loss,
         "failure_mode": options.failures, "crashed": format_ids(crashing) if crashing else "",
         "total_s": time.perf_counter() - t0,
@@ -381,7 +385,7 @@ def _wait_for_peers_to_leave(own: tuple, *, timeout: float) -> None:
 
 def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: WorkerPool, *, domain: int,
                trace: str | None, show: Callable[[dict], None] | None, stream: TextIO,
-               bag: str | None = None, observers: tuple = ()) -> tuple[Any, Any, dict]:
+               bag: str | None = None, observers: tuple = (), relays: Sequence[Any] = ()) -> tuple[Any, Any, dict]:
     """Start the workers and the world and navigator nodes, spin until the mission ends, tear it all down.
 
     Returns the world node (its ``results`` and ``belief``), the navigator node and the workers' summed
@@ -415,6 +419,8 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
 
             recorder = BagRecorder(bag, s)
         pool.start()
+        for relay in relays:
+            relay.start()
         rclpy.init(context=ctx, domain_id=domain, args=[], signal_handler_options=SignalHandlerOptions.NO)
         core = MissionCore.from_setup(setup, count_implausible=False)
         node = WorldSimNode(core=core, lockstep=options.lockstep, trace=trace_writer, progress=show, context=ctx,
@@ -422,7 +428,7 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
                             epoch_rate_hz=options.epoch_rate_hz,
                             discovery_timeout=options.discovery_timeout_for(s.n_sensors),
                             missing_tx=options.missing_tx, dead_after=options.dead_after_parameter, key=files.key,
-                            detect_in_rx=options.detect_in_rx)
+                            detect_in_rx=options.detect_in_rx, relays=options.relays)
         nav = RobotNavigatorNode(navigator=Navigator(config=NavigatorConfig.from_scenario(s), seed=s.seed),
                                  seed=s.seed, context=ctx, key=files.navigator_key)
 
@@ -433,6 +439,12 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
             if options.restart == "never" and node.phase != "discovery":
                 drop_key_files(pool.workers)
             pool.supervise(node)
+            for relay in relays:  # the world's own radio: without it the mission cannot go on
+                code = relay.proc.poll()
+                if code is not None and node.results is None:
+                    pool.failed.append(f"{relay.label} exited with code {code}")
+                    stream.write(pool.failed[-1] + "\n")
+                    node.interrupt("radio relay failed")
 
         node.create_timer(0.1, watch)
         executor = EventsExecutor(context=ctx)
@@ -453,6 +465,8 @@ def _run_nodes(setup: Any, options: LaunchOptions, files: _RunFiles, pool: Worke
             _wait_for_peers_to_leave((node, nav), timeout=REMOTE_LEAVE_S)
         close_ros(executor, [n for n in (nav, node) if n is not None], ctx)
         pool.kill()
+        for relay in relays:
+            relay.kill()
         worker_stats = sum_worker_stats([w.stats_file for w in pool.workers])
         files.remove()
         if trace_writer is not None:
@@ -515,7 +529,7 @@ def quiet_ros_logs(quiet: bool) -> None:
 
 
 def run_launch(args: argparse.Namespace) -> int:
-    """``swarmnav launch``; exit status 0, 1 (worker failed / discovery timeout) or 130 (interrupted)."""
+    """``swarmnav launch``; exit status 0, 1 (worker or radio relay failed / discovery timeout) or 130 (interrupted)."""
     scenario = scenario_from_args(args)
     options = LaunchOptions.from_args(args)
     check_mission_outputs(args)
@@ -543,6 +557,6 @@ def run_launch(args: argparse.Namespace) -> int:
           f"rejected={_rejected(results['security']['total'])} dead={results['transport']['dead_total']}")
     if results["reason"] == "interrupted":
         return 130
-    if results["reason"] == "worker failed" or results["reason"].startswith("discovery timeout"):
+    if results["reason"] in ("worker failed", "radio relay failed") or results["reason"].startswith("discovery timeout"):
         return 1
     return 0

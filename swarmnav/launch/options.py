@@ -202,6 +202,11 @@ class LaunchOptions:
         The world sends each epoch's detection inside the sensor's rx: one message per sensor and epoch
         instead of two, and no detect writers (the default; the mission is the same; see DESIGN, Transport).
         False: the two-message transport, a ``detect`` topic per sensor.
+    relays : int
+        Radio relay processes (:mod:`world_sim.relay`) that hold the sensors' topics for the world, each
+        for N/R sensors, batched to and from the world over two topics (0: none, the world holds all 2N
+        endpoints itself). They spread the world's discovery and radio work over processes; the mission is
+        the same.
 
     Raises
     ------
@@ -230,6 +235,7 @@ class LaunchOptions:
     discovery: str = "simple"
     discovery_server: str | None = None
     detect_in_rx: bool = True
+    relays: int = 0
 
     def __post_init__(self) -> None:
         # The order is that of the checks the command line made first, then those of launch() and the
@@ -272,6 +278,9 @@ class LaunchOptions:
                                     "--no-auth")
         if self.discovery not in ("simple", "server"):
             raise LaunchOptionError(f"discovery: must be 'simple' or 'server', got {self.discovery!r}")
+        if not _is_int(self.relays) or self.relays < 0:
+            raise LaunchOptionError(f"relays: must be an integer >= 0 (0 = none), got {self.relays!r}",
+                                    f"--relays: must be >= 0, got {self.relays}")
         if self.discovery_server is not None:
             from swarmnav.launch.discovery import parse_server  # standard library only
 
@@ -323,7 +332,8 @@ class LaunchOptions:
                        missing_tx=args.missing_tx, dds_profile=args.dds_profile, auth=not args.no_auth,
                        key_file=args.key, worker_loss=args.worker_loss, failures=args.failures,
                        dead_after=args.dead_after, workers=args.workers, discovery=args.discovery,
-                       discovery_server=args.discovery_server, detect_in_rx=args.detect_in_rx)
+                       discovery_server=args.discovery_server, detect_in_rx=args.detect_in_rx,
+                       relays=args.relays)
         except LaunchOptionError as exc:
             raise CliError(exc.cli_message) from None
         except AuthError as exc:
@@ -369,6 +379,9 @@ def add_launch_arguments(p: argparse.ArgumentParser) -> None:
                    help="send each epoch's detection inside the sensor's rx: one message per sensor and epoch "
                         "(default); --no-detect-in-rx: the two-message transport, a detect topic per sensor "
                         "(the same mission)")
+    p.add_argument("--relays", type=int, default=0, metavar="R",
+                   help="radio relay processes that hold the sensors' topics for the world, N/R sensors each "
+                        "(default 0: the world holds them all); spreads discovery and the radio over processes")
     p.add_argument("--dead-after", type=float, default=None, metavar="S",
                    help="seconds a sensor may keep the world waiting before it is marked dead (0 = never; "
                         "default auto: max(10, N/100, 3 x the median epoch so far))")

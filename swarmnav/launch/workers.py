@@ -28,8 +28,8 @@ import sensor_agent
 from sensor_agent.host import format_ids
 from world_sim.sim.scenario import Scenario
 
-__all__ = ["Worker", "WorkerPool", "split_ids", "crash_ids", "worker_env", "make_workers", "sum_worker_stats",
-           "drop_key_files"]
+__all__ = ["Worker", "WorkerPool", "split_ids", "crash_ids", "worker_env", "make_workers", "make_relays",
+           "sum_worker_stats", "drop_key_files"]
 
 
 def split_ids(n: int, processes: int) -> list[list[int]]:
@@ -61,10 +61,13 @@ class Worker:
         self.proc: subprocess.Popen | None = None
         self.restarts = 0
         self.exits: list[int] = []
+        #: A radio relay of the world (:mod:`world_sim.relay`), not a sensor host.
+        self.relay = False
 
     @property
     def label(self) -> str:
-        return f"worker {self.index} (sensors {format_ids(self.ids).replace(',', ', ')})"
+        what = "radio relay" if self.relay else "worker"
+        return f"{what} {self.index} (sensors {format_ids(self.ids).replace(',', ', ')})"
 
     def start(self) -> None:
         # Own session: a Ctrl-C at the terminal reaches the launcher only, which then ends the workers.
@@ -141,6 +144,23 @@ def make_workers(scenario: Scenario, *, processes: int, domain: int, run_dir: st
         workers.append(Worker(index=w, ids=ids, argv=argv, env=env, stats_file=stats_file))
         workers[-1].key_file = key_file
     return workers
+
+
+def make_relays(n: int, relays: int, *, domain: int, env: dict[str, str], detect_in_rx: bool) -> list[Worker]:
+    """The world's radio relays (not started): ``python -m world_sim.relay`` for each share of ``n`` sensors.
+
+    A relay holds no key: it forwards the signed messages as they are.
+    """
+    from msgs_json.batch import relay_shares  # start-up speed: the msgs_json package loads the ROS messages
+
+    out = []
+    for k, ids in enumerate(relay_shares(n, relays)):
+        argv = [sys.executable, "-m", "world_sim.relay", "--sensors", str(n), "--relays", str(relays),
+                "--shard", str(k), "--domain-id", str(domain), "--parent-pid", str(os.getpid()),
+                "--detect-in-rx", "on" if detect_in_rx else "off"]
+        out.append(Worker(index=k, ids=ids, argv=argv, env=env, stats_file=""))
+        out[-1].relay = True
+    return out
 
 
 def _write_worker_keys(key: Any, ids: list[int], path: str) -> str:

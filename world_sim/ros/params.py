@@ -95,7 +95,9 @@ class WorldNodeOptions:
     may keep the world waiting before it is marked dead; ``discovery_timeout`` (seconds, 0 = never, -1 = auto)
     how long it waits for every sensor to appear (auto: :mod:`world_sim.ros.timeouts`, both scale with N);
     ``detect_in_rx``: each epoch's detection goes inside the sensor's rx (one message per sensor and epoch
-    instead of two, the default; false adds a ``detect`` topic per sensor; the mission is the same).
+    instead of two, the default; false adds a ``detect`` topic per sensor; the mission is the same);
+    ``relays``: how many radio relays (:mod:`world_sim.relay`) hold the sensors' topics for the world (0 = the
+    world holds them itself; the relays are started beside it, ``python -m world_sim.relay``).
     """
 
     lockstep: bool = True
@@ -107,8 +109,11 @@ class WorldNodeOptions:
     missing_tx: str = "drop"
     dead_after: float = AUTO
     detect_in_rx: bool = True
+    relays: int = 0
 
     def __post_init__(self) -> None:
+        if isinstance(self.relays, bool) or not isinstance(self.relays, int) or self.relays < 0:
+            raise ValueError(f"relays: must be an integer >= 0 (0 = none), got {self.relays!r}")
         check_timeout("dead_after", self.dead_after)
         if not self.epoch_rate_hz > 0:
             raise ValueError(f"epoch_rate_hz: must be > 0, got {self.epoch_rate_hz!r}")

@@ -442,7 +442,7 @@ def parse_overrides(items: list[str] | tuple[str, ...], option: str = "--set") -
 #: Parameters of the world node (world_sim.ros.params.WorldNodeOptions, out, trace, key_file, and rclpy's
 #: own) that are not scenario keys: a ROS parameters file may give them beside the scenario's.
 NODE_PARAMETERS = frozenset({"lockstep", "epoch_rate_hz", "discovery_timeout", "resend_period", "marker_every",
-                             "missing_tx", "dead_after", "detect_in_rx", "out", "trace", "key_file", "use_sim_time",
+                             "missing_tx", "dead_after", "detect_in_rx", "relays", "out", "trace", "key_file", "use_sim_time",
                              "start_type_description_service"})
 #: The sections of a ROS parameters file the world node named ``world_sim`` reads, as rcl matches them.
 _WORLD_SECTIONS = ("/**", "/*", "world_sim", "/world_sim", "/**/world_sim")

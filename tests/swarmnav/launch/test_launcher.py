@@ -104,6 +104,27 @@ def test_killed_worker_ends_the_mission_and_leaves_no_process(tmp_path):
     read_trace(tmp_path / "trace.jsonl")  # whole lines only
 
 
+def test_a_killed_radio_relay_ends_the_mission_and_leaves_no_process(tmp_path):
+    proc, started = _start_launcher(tmp_path, "--relays", "2")
+    try:
+        assert started, proc.stderr.read() if proc.poll() is not None else "mission did not start"
+        relays = [p for p in _children(proc.pid) if "world_sim.relay" in _cmdline(p)]
+        assert len(relays) == 2 and len(_children(proc.pid)) == 4
+        os.kill([p for p in relays if "--shard 0" in _cmdline(p)][0], signal.SIGKILL)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1
+    assert "radio relay 0 (sensors 0-9) exited with code -9" in err
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["success"] is False and results["reason"] == "radio relay failed"
+    assert results["launch"]["failures"] == ["radio relay 0 (sensors 0-9) exited with code -9"]
+    assert results["launch"]["relays"] == 2
+    assert not any(_alive(p) for p in relays)
+    read_trace(tmp_path / "trace.jsonl")
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_interrupts_and_writes_results(tmp_path, sig):
     tmp = tmp_path / "tmp"

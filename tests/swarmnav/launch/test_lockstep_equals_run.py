@@ -250,3 +250,19 @@ def test_dead_ends_under_robust_lockstep_launch_equal_run_mission(tmp_path):
     without = run_mission(s.replace(dead_end_decisions=0))
     assert ref["success"] and not without["success"], "the dead ends must change the mission"
     assert_same_mission(ref, got, tmp_path, MISSION + ("implausible_rejected", "scenario"))
+
+
+@pytest.mark.parametrize("detect_in_rx", [True, False])
+def test_lockstep_launch_through_radio_relays_equals_run_mission(tmp_path, detect_in_rx):
+    """Three relays hold the sensors' topics for the world (one of them a share of 50 of 150): the same
+    mission, every message signed end to end and verified by its receiver."""
+    ref, got = launch_beside_run(Scenario(n_sensors=150, max_epochs=60, seed=0), tmp_path, relays=3,
+                                 detect_in_rx=detect_in_rx)
+    assert ref["waypoints"]
+    assert_same_mission(ref, got, tmp_path, MISSION + ("distance_to_target", "path_length", "scenario"))
+    assert got["launch"]["relays"] == 3 and got["launch"]["failures"] == []
+    sec = got["security"]
+    per_epoch = 1 if detect_in_rx else 2  # an rx, and a detect when the detection is not inside the rx
+    assert sec["sensors"]["accepted"] == per_epoch * 150 * got["epochs"]
+    assert sec["world"]["accepted"] >= 150 * got["epochs"]  # every tx, through a relay, verified by the world
+    assert sum(v for k, v in sec["total"].items() if k.startswith("rejected_")) == 0
