@@ -178,11 +178,13 @@ class WorldSimNode(Node):
         now, watch = time.perf_counter(), self._discovery_watch
         found = int(np.count_nonzero(self.sensors.subscribed)) + int(np.count_nonzero(self.ledger.seen0))
         if watch.expired(found, now):
+            relays = self.sensors.relays_missing()
             if watch.auto:
                 reason = self.ledger.discovery_timeout(self.missing_sensors(), round(now - self._t0, 1))
-                self.interrupt(f"{reason}; {watch.describe()}")
+                reason = f"{reason}; {watch.describe()}"
             else:
-                self.interrupt(self.ledger.discovery_timeout(self.missing_sensors(), watch.limit))
+                reason = self.ledger.discovery_timeout(self.missing_sensors(), watch.limit)
+            self.interrupt(f"{reason}; {relays}" if relays else reason)
 
     def missing_sensors(self) -> np.ndarray:
         """Ids of sensors not discovered yet (during discovery) or not answered the open epoch."""

@@ -60,3 +60,15 @@ def test_the_relay_command_refuses_a_bad_shard_in_one_line():
                           "--domain-id", "0"], capture_output=True, text=True, timeout=60)
     assert out.returncode == 2
     assert out.stderr.strip() == "world_sim.relay: error: shard: must be in [0, 1], got 2"
+
+
+def test_a_discovery_timeout_names_the_relays_the_world_never_reached(ros):
+    node = _system(ros, QUICK, relays=2, discovery_timeout=3.0)
+    shares = relay_shares(QUICK.n_sensors, 2)
+    ros.add(RadioRelayNode(shares[0], 0, context=ros.context))  # relay 1 never starts: its sensors go unheard
+    assert ros.spin_until(node.done.done, timeout=30)
+    first = shares[1][0]
+    assert node.results["reason"] == (
+        f"discovery timeout: {QUICK.n_sensors - first} of {QUICK.n_sensors} sensors not heard after 3 s (ids "
+        + ", ".join(str(i) for i in range(first, first + 10)) + ", ...); radio relays not matched: 1; "
+        "radio relays not heard: 1")

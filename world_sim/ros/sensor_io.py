@@ -79,6 +79,7 @@ class SensorChannels:
         self._ups = [self.node.create_subscription(UInt8MultiArray, radio_topic(k, "up"), self._up_callback(k),
                                                    SENSOR_QOS, raw=True) for k in range(len(self.shares))]
         self._relay_said = [np.zeros(len(ids), dtype=bool) for ids in self.shares]
+        self._relay_heard = [False] * len(self.shares)
 
     def _up_callback(self, k: int) -> Callable[[bytes], None]:
         first, last = self.shares[k][0], self.shares[k][-1]
@@ -115,6 +116,7 @@ class SensorChannels:
         idx = np.asarray(said, dtype=np.int64) - first
         mask[idx[(idx >= 0) & (idx < size)]] = True
         self._relay_said[k] = mask
+        self._relay_heard[k] = True
         self._twice = {i for i in self._twice if not first <= i < first + size} | {
             i for i in doubled if first <= i < first + size}
 
@@ -131,6 +133,17 @@ class SensorChannels:
                     not self._detect or self._detect[i].get_subscription_count() > 0):
                 self.subscribed[i] = True
         return bool(self.subscribed.all())
+
+    def relays_missing(self) -> str:
+        """With relays, the ones the world has not reached both ways yet ("" if none, or without relays):
+        what a discovery timeout adds to its reason."""
+        if not self.relays:
+            return ""
+        unmatched = [k for k in range(len(self.shares)) if self._down[k].get_subscription_count() == 0]
+        silent = [k for k in range(len(self.shares)) if not self._relay_heard[k]]
+        parts = ([f"radio relays not matched: {', '.join(map(str, unmatched))}"] if unmatched else []) + (
+            [f"radio relays not heard: {', '.join(map(str, silent))}"] if silent else [])
+        return "; ".join(parts)
 
     def tx_publishers(self, i: int) -> int:
         """How many publishers the world's subscription to sensor i's tx is matched with now.

@@ -31,6 +31,8 @@ from world_sim.sim.scenario import Scenario
     ({"workers": "cloud"}, "workers: must be 'local' or 'remote', got 'cloud'"),
     ({"workers": "remote"}, "workers: 'remote' needs key_file or auth=False (the workers must hold the key)"),
     ({"discovery": "static"}, "discovery: must be 'simple' or 'server', got 'static'"),
+    ({"relays": -1}, "relays: must be an integer >= 0 (0 = none), got -1"),
+    ({"relays": 1.5}, "relays: must be an integer >= 0 (0 = none), got 1.5"),
     ({"discovery_server": "127.0.0.1:11811"}, "discovery_server: given without discovery='server'"),
     ({"discovery": "server", "discovery_server": "localhost:11811"},
      "discovery_server: expected IPV4_ADDRESS:PORT, e.g. 127.0.0.1:11811, got 'localhost:11811'"),
@@ -53,6 +55,7 @@ def test_a_bad_option_is_one_line_naming_the_field(changes, message):
     (["--key", "swarm.key", "--no-auth"], "--key: cannot be combined with --no-auth"),
     (["--workers", "remote"], "--workers remote: give --key FILE (the key file the workers get too) or --no-auth"),
     (["--discovery-server", "1.2.3.4:5"], "--discovery-server: give it with --discovery server"),
+    (["--relays", "-2"], "--relays: must be >= 0, got -2"),
 ])
 def test_the_cli_names_the_flag(argv, message, capsys):
     assert main(["launch", *argv]) == 2

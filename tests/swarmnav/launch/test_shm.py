@@ -51,3 +51,21 @@ def test_segments_of_a_sigkilled_node_are_removed_at_the_next_start_and_live_one
     assert zombies, "SIGKILL left nothing behind to clean"
     assert clean_zombies() >= len(zombies) // 2
     assert not [f for f in zombies if (SHM / f).exists() or (SHM / f[:-3]).exists()]
+
+
+def test_an_empty_port_left_by_a_creator_killed_before_sizing_it_is_removed_once_a_minute_old(tmp_path):
+    """Such a file has no lock file, so Fast DDS's rule keeps it, and every participant that opens that port
+    waits for it for ever; a port being created right now is empty for microseconds only."""
+    from swarmnav.launch.shm import clean_unfinished
+
+    files = {"fastrtps_port7007": b"", "fastrtps_port7008": b"x" * 52, "fastrtps_3fa1_el": b"",
+             "fastrtps_port7009": b"", "other_file": b"", "fastrtps_segment": b""}
+    for name, data in files.items():
+        (tmp_path / name).write_bytes(data)
+    now = time.time()
+    for name in ("fastrtps_port7007", "fastrtps_3fa1_el", "other_file", "fastrtps_segment"):
+        os.utime(tmp_path / name, (now - 120, now - 120))
+    assert clean_unfinished(tmp_path, now=now) == 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fastrtps_3fa1_el", "fastrtps_port7008",
+                                                           "fastrtps_port7009", "other_file"]
+    assert clean_unfinished(tmp_path / "missing", now=now) == 0

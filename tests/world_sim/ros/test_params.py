@@ -118,3 +118,13 @@ def test_targets_travel_as_a_flat_parameter_and_come_back(ros):
     assert scenario_from_parameters(empty).targets == ()
     with pytest.raises(ValueError, match=r"^targets: expected a flat list \[x, y, \.\.\.\], got 3 numbers$"):
         scenario_from_parameters({**values, "targets": [1.0, 2.0, 3.0]})
+
+
+@pytest.mark.parametrize("relays, message", [
+    (-1, "relays: must be an integer >= 0 (0 = none), got -1"),
+    (True, "relays: must be an integer >= 0 (0 = none), got True"),
+])
+def test_a_bad_relays_option_is_one_line(relays, message):
+    with pytest.raises(ValueError) as exc:
+        WorldNodeOptions(relays=relays)
+    assert str(exc.value) == message
