@@ -120,7 +120,6 @@ class SensorChannels:
         self._twice = {i for i in self._twice if not first <= i < first + size} | {
             i for i in doubled if first <= i < first + size}
 
-
     def check_subscribers(self) -> bool:
         """Note the sensors whose rx and detect have a subscriber now; True when all have."""
         if self.relays:
