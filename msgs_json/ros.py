@@ -234,7 +234,7 @@ SWARM_PARAMETERS = frozenset("""
     lockstep margin_sigmas marker_every
     max_epochs message_lifetime missing_tx ml_samples n_sensors obstacles obstacles_block_radio
     odometry_noise omega_max out p_d_max packet_loss plan_iterations plan_max_steps plan_min_steps plan_step
-    r_hs rbf_sigma rbf_smoothing resend_period robot_range robot_start robot_yaw robust seed sensor_id
+    r_hs rbf_sigma rbf_smoothing relays resend_period robot_range robot_start robot_yaw robust seed sensor_id
     sensor_range sensor_speed start_type_description_service stop_epoch target target_motion target_speed
     targets theta trace tracking trust use_sim_time v_max v_min waypoint_grid weighting""".split())
 
