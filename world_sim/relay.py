@@ -94,7 +94,8 @@ class RadioRelayNode(Node):
             self._up.publish(batch)
 
     def _on_flush_timer(self) -> None:
-        self._flush()
+        if self._batcher.due(time.perf_counter()):
+            self._flush()
 
     def _on_down(self, raw: bytes) -> None:
         try:
