@@ -20,12 +20,10 @@ from typing import Iterable, Sequence
 
 from .jsontext import MessageError
 
-__all__ = ["relay_shares", "RX", "DETECT", "TX", "STATUS", "KINDS", "MAX_BATCH_BYTES", "pack_batch", "unpack_batch", "batches",
-           "status_record", "parse_status", "TxBatcher"]
+__all__ = ["relay_shares", "RX", "DETECT", "TX", "STATUS", "MAX_BATCH_BYTES", "pack_batch", "unpack_batch",
+           "BatchBuilder", "batches", "status_record", "parse_status", "TxBatcher"]
 
 RX, DETECT, TX, STATUS = 0, 1, 2, 3
-#: The sensor topic leaf of each message kind (STATUS is the relay's own).
-KINDS = {RX: "rx", DETECT: "detect", TX: "tx"}
 #: A batch's records are cut at about this many bytes: a batch then fits a shared-memory segment and
 #: a relay publishes the first records of an epoch while the world still signs the next.
 MAX_BATCH_BYTES = 48 * 1024
@@ -60,17 +58,44 @@ def pack_batch(records: Iterable[tuple[int, int, bytes]]) -> bytes:
     return b"".join((_HEAD, _U32.pack(len(body)), body))
 
 
+class BatchBuilder:
+    """Records gathered for one batch: :meth:`add` them, and :meth:`flush` once :attr:`full` (about ``limit``
+    bytes, a record never split) or when nothing more is coming."""
+
+    def __init__(self, limit: int = MAX_BATCH_BYTES) -> None:
+        self.limit = limit
+        self._records: list[tuple[int, int, bytes]] = []
+        self._bytes = 0
+
+    def __len__(self) -> int:
+        return len(self._records)
+
+    @property
+    def full(self) -> bool:
+        return self._bytes >= self.limit
+
+    def add(self, i: int, kind: int, payload: bytes) -> None:
+        self._records.append((i, kind, payload))
+        self._bytes += _RECORD.size + len(payload)
+
+    def flush(self) -> bytes | None:
+        """The records gathered as one batch, and none gathered any more (None when none were)."""
+        if not self._records:
+            return None
+        out = pack_batch(self._records)
+        self._records, self._bytes = [], 0
+        return out
+
+
 def batches(records: Sequence[tuple[int, int, bytes]], limit: int = MAX_BATCH_BYTES) -> list[bytes]:
     """``records`` packed into batches of about ``limit`` bytes each (a record is never split)."""
-    out, start, size = [], 0, 0
-    for k, (_, _, payload) in enumerate(records):
-        size += _RECORD.size + len(payload)
-        if size >= limit:
-            out.append(pack_batch(records[start:k + 1]))
-            start, size = k + 1, 0
-    if start < len(records):
-        out.append(pack_batch(records[start:]))
-    return out
+    builder, out = BatchBuilder(limit), []
+    for record in records:
+        builder.add(*record)
+        if builder.full:
+            out.append(builder.flush())
+    last = builder.flush()
+    return out if last is None else [*out, last]
 
 
 def unpack_batch(raw: bytes) -> list[tuple[int, int, bytes]]:
@@ -150,8 +175,7 @@ class TxBatcher:
         if not delay > 0:
             raise ValueError(f"delay: must be > 0, got {delay!r}")
         self.size, self.delay = size, float(delay)
-        self._held: list[tuple[int, int, bytes]] = []
-        self._bytes = 0
+        self._held = BatchBuilder()
         self._since: float | None = None
 
     @property
@@ -162,9 +186,8 @@ class TxBatcher:
         """Hold sensor ``i``'s tx; True when the held ones are to be sent now (:meth:`flush`)."""
         if self._since is None:
             self._since = now
-        self._held.append((i, TX, raw))
-        self._bytes += _RECORD.size + len(raw)
-        return len(self._held) >= self.size or self._bytes >= MAX_BATCH_BYTES
+        self._held.add(i, TX, raw)
+        return len(self._held) >= self.size or self._held.full
 
     def due(self, now: float) -> bool:
         """Whether a held tx has waited ``delay`` seconds or longer."""
@@ -172,8 +195,5 @@ class TxBatcher:
 
     def flush(self) -> bytes | None:
         """The held tx as one batch, and none held any more (None when none were)."""
-        if not self._held:
-            return None
-        out = pack_batch(self._held)
-        self._held, self._bytes, self._since = [], 0, None
-        return out
+        self._since = None
+        return self._held.flush()

@@ -28,7 +28,7 @@ from typing import Any, Sequence
 from rclpy.node import Node
 from std_msgs.msg import String, UInt8MultiArray
 
-from msgs_json.batch import DETECT, RX, TxBatcher, batches, relay_shares, status_record, unpack_batch
+from msgs_json.batch import DETECT, RX, TxBatcher, pack_batch, relay_shares, status_record, unpack_batch
 from msgs_json.jsontext import MessageError
 from msgs_json.ros import SENSOR_QOS
 from msgs_json.topics import radio_topic, sensor_topic
@@ -124,8 +124,7 @@ class RadioRelayNode(Node):
         twice = [i for i, sub in zip(self.ids, self._tx) if sub.get_publisher_count() > 1]
         record = status_record(self.shard, subscribed=format_ids(sorted(self._subscribed)),
                                twice=format_ids(twice))
-        for batch in batches([record]):
-            self._up.publish(batch)
+        self._up.publish(pack_batch([record]))
 
 
 

@@ -38,7 +38,9 @@ def split_ids(n: int, processes: int) -> list[list[int]]:
         raise ValueError(f"n: must be >= 1, got {n}")
     if processes < 1:
         raise ValueError(f"processes: must be >= 1, got {processes}")
-    return [part.tolist() for part in np.array_split(np.arange(n), min(processes, n))]
+    from msgs_json.batch import relay_shares  # start-up speed: the msgs_json package loads the ROS messages
+
+    return relay_shares(int(n), int(processes))  # the world's relays share the sensors the same way
 
 
 def crash_ids(scenario: Scenario) -> list[int]:
@@ -54,7 +56,7 @@ class Worker:
     """One sensor host subprocess: its sensors, its command line, its exits and restarts."""
 
     def __init__(self, *, index: int, ids: list[int], argv: list[str], env: dict[str, str],
-                 stats_file: str) -> None:
+                 stats_file: str, relay: bool = False) -> None:
         self.index, self.ids, self.argv, self.env, self.stats_file = index, ids, argv, env, stats_file
         #: The worker's topic-key file (None: unsigned); the launcher deletes it once no start will need it.
         self.key_file: str | None = None
@@ -62,7 +64,7 @@ class Worker:
         self.restarts = 0
         self.exits: list[int] = []
         #: A radio relay of the world (:mod:`world_sim.relay`), not a sensor host.
-        self.relay = False
+        self.relay = relay
 
     @property
     def label(self) -> str:
@@ -158,8 +160,7 @@ def make_relays(n: int, relays: int, *, domain: int, env: dict[str, str], detect
         argv = [sys.executable, "-m", "world_sim.relay", "--sensors", str(n), "--relays", str(relays),
                 "--shard", str(k), "--domain-id", str(domain), "--parent-pid", str(os.getpid()),
                 "--detect-in-rx", "on" if detect_in_rx else "off"]
-        out.append(Worker(index=k, ids=ids, argv=argv, env=env, stats_file=""))
-        out[-1].relay = True
+        out.append(Worker(index=k, ids=ids, argv=argv, env=env, stats_file="", relay=True))
     return out
 
 

@@ -15,13 +15,13 @@ import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import String, UInt8MultiArray
 
-from msgs_json.batch import DETECT, MAX_BATCH_BYTES, RX, STATUS, TX, pack_batch, parse_status, relay_shares, \
-    unpack_batch
+from msgs_json.batch import DETECT, RX, STATUS, TX, BatchBuilder, parse_status, relay_shares, unpack_batch
 from msgs_json.cdr import to_cdr
 from msgs_json.jsontext import MessageError
 from msgs_json.ros import SENSOR_QOS
 from msgs_json.topics import radio_topic, sensor_topic
 from msgs_json.wire import Wire
+from sensor_agent.host import parse_ids
 
 __all__ = ["SensorChannels"]
 
@@ -102,8 +102,6 @@ class SensorChannels:
         return on_up
 
     def _relay_status(self, k: int, payload: bytes) -> None:
-        from sensor_agent.host import parse_ids  # the ids' text form, as a host's command line has it
-
         try:
             subscribed, twice = parse_status(payload)
             said = parse_ids(subscribed) if subscribed else []
@@ -202,24 +200,19 @@ class SensorChannels:
     def _deliver_relayed(self, ids: Iterable[int], bodies: list[tuple[str, str]], epoch: int) -> None:
         # A relay's batch goes out as soon as it is full: the relay publishes while the world signs the next.
         enc, shard_of = self.wire.encode_body, self._shard_of
-        held: list[list[tuple[int, int, bytes]]] = [[] for _ in self.shares]
-        size = [0] * len(self.shares)
+        held = [BatchBuilder() for _ in self.shares]
         for i in ids:
             k = shard_of[i]
             rx, det = bodies[i]
             if det:
-                payload = to_cdr(enc(self._detect_topic[i], epoch, det))
-                held[k].append((i, DETECT, payload))
-                size[k] += len(payload)
-            payload = to_cdr(enc(self._rx_topic[i], epoch, rx))
-            held[k].append((i, RX, payload))
-            size[k] += len(payload)
-            if size[k] >= MAX_BATCH_BYTES:
-                self._down[k].publish(pack_batch(held[k]))
-                held[k], size[k] = [], 0
-        for k, records in enumerate(held):
-            if records:
-                self._down[k].publish(pack_batch(records))
+                held[k].add(i, DETECT, to_cdr(enc(self._detect_topic[i], epoch, det)))
+            held[k].add(i, RX, to_cdr(enc(self._rx_topic[i], epoch, rx)))
+            if held[k].full:
+                self._down[k].publish(held[k].flush())
+        for k, builder in enumerate(held):
+            batch = builder.flush()
+            if batch is not None:
+                self._down[k].publish(batch)
 
     def _tx_callback(self, i: int) -> Callable[[bytes | String], None]:
         topic = self._tx_topic[i]
