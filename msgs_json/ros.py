@@ -31,7 +31,7 @@ from .auth import SwarmKey, load_key
 from .keys import NodeKey, TopicKeys
 from .files import read_yaml
 
-__all__ = ["PrivateRos", "close_ros", "AUTO_KEY", "SENSOR_QOS", "LATCHED_QOS", "STREAM_QOS", "RosArgumentError", "check_params_file",
+__all__ = ["PrivateRos", "close_ros", "hosted_context", "AUTO_KEY", "SENSOR_QOS", "LATCHED_QOS", "STREAM_QOS", "RosArgumentError", "check_params_file",
            "ros_session", "spin_until", "declare_checked", "resolve_key", "run_node", "check_parameters",
            "SWARM_PARAMETERS"]
 
@@ -372,6 +372,34 @@ def close_ros(executor: Any, nodes: list[Any], context: Any) -> None:
             pass
     if context is not None and context.ok():
         rclpy.shutdown(context=context)
+
+
+def hosted_context(domain_id: int, *, parent_pid: int | None = None,
+                   args: list[str] | None = None) -> tuple[Any, list[int]]:
+    """Start the ROS side of a process that serves a parent (a worker, a radio relay, a floor's peer).
+
+    The process dies with its parent (:func:`~msgs_json.parent.die_with_parent`); SIGINT and SIGTERM append
+    to the returned list instead of raising, so its spin loop ends cleanly (``stop=lambda: bool(stopped)``);
+    rclpy gets a Context of its own on ``domain_id`` with no signal handlers of its own.
+
+    Returns
+    -------
+    context : rclpy.context.Context
+        Initialised; the caller shuts it down (:func:`close_ros`).
+    stopped : list of int
+        The signals received so far.
+    """
+    from rclpy.context import Context
+
+    from .parent import die_with_parent
+
+    die_with_parent(parent_pid)
+    stopped: list[int] = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, frame: stopped.append(signum))
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id, args=args or [], signal_handler_options=SignalHandlerOptions.NO)
+    return context, stopped
 
 
 class PrivateRos:

@@ -29,56 +29,17 @@ waking during discovery.
 from __future__ import annotations
 
 import argparse
-import ctypes
 import json
-import os
-import signal
 import sys
 import time
 from typing import Any, Callable, Mapping, Sequence
 
-__all__ = ["run_sensor_host", "parse_ids", "format_ids", "HostTicker", "die_with_parent", "main", "LOG_LEVELS"]
+from msgs_json.ids import format_ids, parse_ids
+
+__all__ = ["run_sensor_host", "HostTicker", "main", "LOG_LEVELS"]
 
 #: rcl's console severities, least severe first (``--log-level``).
 LOG_LEVELS = ("debug", "info", "warn", "error", "fatal")
-
-_PR_SET_PDEATHSIG = 1
-
-
-def parse_ids(text: str) -> list[int]:
-    """``"0-74,80,90-91"`` -> ``[0, ..., 74, 80, 90, 91]``."""
-    ids: list[int] = []
-    for part in text.split(","):
-        part = part.strip()
-        if not part:
-            continue
-        lo, sep, hi = part.partition("-")
-        try:
-            a = int(lo)
-            b = int(hi) if sep else a
-        except ValueError:
-            raise ValueError(f"ids: expected e.g. 0-74,80, got {text!r}") from None
-        if a < 0 or b < a:
-            raise ValueError(f"ids: bad range {part!r} in {text!r}")
-        ids.extend(range(a, b + 1))
-    if not ids:
-        raise ValueError(f"ids: no sensor ids in {text!r}")
-    return ids
-
-
-def format_ids(ids: Sequence[int]) -> str:
-    """The inverse of :func:`parse_ids`, with runs folded: ``[0, 1, 2, 5]`` -> ``"0-2,5"``."""
-    ids = sorted(int(i) for i in ids)
-    parts: list[str] = []
-    start = prev = None
-    for i in ids + [None]:
-        if start is not None and (i is None or i != prev + 1):
-            parts.append(f"{start}-{prev}" if prev != start else f"{start}")
-            start = None
-        if i is not None and start is None:
-            start = i
-        prev = i
-    return ",".join(parts)
 
 
 class HostTicker:
@@ -134,19 +95,6 @@ class HostTicker:
         self.owner = self.timer = None
 
 
-def die_with_parent(parent_pid: int | None = None) -> None:
-    """Ask the kernel for SIGTERM when the parent exits, however it exits (even SIGKILL); with ``parent_pid``,
-    exit now if it already has. Safe in a ``preexec_fn`` (between fork and exec)."""
-    try:
-        libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
-    except OSError:  # not Linux: the launcher's own cleanup still applies
-        return
-    if parent_pid is not None and os.getppid() != parent_pid:
-        # The parent died between fork and prctl: nobody would ever send the signal.
-        raise SystemExit(0)
-
-
 def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain_id: int, *,
                     insiders: Sequence[int] = (), parent_pid: int | None = None,
                     discovery_period: float = 0.5, key: Any = "auto", stats_file: str | None = None,
@@ -179,17 +127,15 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
         The least severe rcl console line shown (rcl's ``--log-level``); a launch passes its own.
     """
     import rclpy
-    from rclpy.context import Context
     from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
-    from rclpy.signals import SignalHandlerOptions
 
     from msgs_json import load_key
     from msgs_json.keys import TopicKeys
     from msgs_json.topics import SENSOR_LEAVES, sensor_topic
     from sensor_agent.agent import SensorBelief, channel_count
     from sensor_agent.insider import DEFAULT_TRUST
-    from msgs_json.ros import AUTO_KEY, spin_until
+    from msgs_json.ros import AUTO_KEY, hosted_context, spin_until
     from sensor_agent.node import SensorAgentNode
 
     ids = [int(i) for i in ids]
@@ -211,7 +157,6 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
         for i in ids:  # before DDS starts: a missing key is one line naming the topic, not a half-started host
             for leaf in SENSOR_LEAVES:
                 key.topic_secret(sensor_topic(i, leaf))
-    die_with_parent(parent_pid)
     agents = [SensorBelief(i, theta=float(scenario_dict["theta"]), d_bar=int(scenario_dict["d_bar"]),
                            gossip=str(scenario_dict.get("gossip", "biased")),
                            weighting=str(scenario_dict.get("weighting", "beta")),
@@ -220,16 +165,8 @@ def run_sensor_host(ids: Sequence[int], scenario_dict: Mapping[str, Any], domain
     liars = {int(i) for i in insiders}
     lie = float(scenario_dict.get("insider_belief", 1.0))
     lie_mode = str(scenario_dict.get("insider_mode", "constant"))
-    stopped: list[int] = []
-
-    def on_signal(signum: int, frame: Any) -> None:  # noqa: ARG001
-        stopped.append(signum)
-
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, on_signal)
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain_id, args=["--ros-args", "--log-level", log_level],
-               signal_handler_options=SignalHandlerOptions.NO)
+    ctx, stopped = hosted_context(domain_id, parent_pid=parent_pid,
+                                  args=["--ros-args", "--log-level", log_level])
     nodes: list[Any] = []
     crashed: list[Any] = []
     try:

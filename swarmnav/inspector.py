@@ -23,7 +23,7 @@ import sys
 import time
 from typing import Any, TextIO
 
-from sensor_agent.host import format_ids
+from msgs_json.ids import format_ids
 from swarmnav.cli_common import CliError
 
 __all__ = ["add_inspect_arguments", "run_inspect", "message_type", "message_to_plain", "fold_topics", "graph",

@@ -108,7 +108,6 @@ def rogue_main(argv: list[str] | None = None) -> int:
     import argparse
     import collections
     import signal
-    import sys
 
     from std_msgs.msg import String
 

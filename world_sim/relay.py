@@ -29,10 +29,10 @@ from rclpy.node import Node
 from std_msgs.msg import String, UInt8MultiArray
 
 from msgs_json.batch import DETECT, RX, TxBatcher, pack_batch, relay_shares, status_record, unpack_batch
+from msgs_json.ids import format_ids
 from msgs_json.jsontext import MessageError
 from msgs_json.ros import SENSOR_QOS
 from msgs_json.topics import radio_topic, sensor_topic
-from sensor_agent.host import format_ids
 
 __all__ = ["RadioRelayNode", "run_relay", "main"]
 
@@ -131,28 +131,17 @@ class RadioRelayNode(Node):
 def run_relay(n: int, relays: int, shard: int, domain_id: int, *, detect_in_rx: bool = True,
               parent_pid: int | None = None) -> int:
     """Relay shard ``shard`` of ``relays`` for ``n`` sensors on ``domain_id`` until SIGINT/SIGTERM; exit status."""
-    import signal
-
-    import rclpy
-    from rclpy.context import Context
     from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
-    from rclpy.signals import SignalHandlerOptions
 
-    from msgs_json.ros import close_ros, spin_until
-    from sensor_agent.host import die_with_parent
+    from msgs_json.ros import close_ros, hosted_context, spin_until
 
     shares = relay_shares(n, relays)
     if not isinstance(shard, int) or not 0 <= shard < len(shares):
         raise ValueError(f"shard: must be in [0, {len(shares) - 1}], got {shard!r}")
     if not isinstance(domain_id, int) or not 0 <= domain_id <= 232:
         raise ValueError(f"domain_id: must be an integer in [0, 232], got {domain_id!r}")
-    die_with_parent(parent_pid)
-    stopped: list[int] = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, frame: stopped.append(signum))
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain_id, args=[], signal_handler_options=SignalHandlerOptions.NO)
+    ctx, stopped = hosted_context(domain_id, parent_pid=parent_pid)
     node = executor = None
     try:
         node = RadioRelayNode(shares[shard], shard, detect_in_rx=detect_in_rx, context=ctx)

@@ -255,7 +255,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--tx-bytes", type=int, default=PLAIN_BYTES[2], help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.floor_worker:
-        from sensor_agent.host import parse_ids
+        from msgs_json.ids import parse_ids
 
         return floor_worker(parse_ids(args.floor_worker), args.domain_id, args.parent_pid, args.serialized,
                             args.tx_bytes, args.merged, args.tagged)

@@ -50,21 +50,13 @@ def floor_worker(ids: list[int], domain_id: int, parent_pid: int, serialized: bo
     floor's epoch), else it is always the same message.
     """
     import rclpy
-    from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
-    from rclpy.signals import SignalHandlerOptions
     from std_msgs.msg import String
 
-    from sensor_agent.host import die_with_parent
-    from msgs_json.ros import SENSOR_QOS, close_ros, spin_until
+    from msgs_json.ros import SENSOR_QOS, close_ros, hosted_context, spin_until
     from msgs_json.topics import sensor_topic
 
-    die_with_parent(parent_pid)
-    stopped: list[int] = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda s, f: stopped.append(s))
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain_id, args=[], signal_handler_options=SignalHandlerOptions.NO)
+    ctx, stopped = hosted_context(domain_id, parent_pid=parent_pid)
     nodes = []
     pubs = []
     started = [False]
@@ -131,7 +123,7 @@ def start_floor_workers(n_sensors: int, processes: int, domain: int, tx_bytes: i
                         merged: bool, tagged: bool = False) -> list[subprocess.Popen]:
     """Floor workers hosting sensors 0..n_sensors-1 split over ``processes``, as a launch splits them."""
     import sensor_agent
-    from sensor_agent.host import format_ids
+    from msgs_json.ids import format_ids
     from swarmnav.launch.workers import split_ids
 
     env = dict(os.environ)

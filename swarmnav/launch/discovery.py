@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 from typing import Mapping
 
-from sensor_agent.host import die_with_parent
+from msgs_json.parent import die_with_parent
 
 __all__ = ["SERVER_ENV", "SUPER_CLIENT_ENV", "parse_server", "server_binary", "server_command", "DiscoveryServer",
            "DiscoveryServerError"]

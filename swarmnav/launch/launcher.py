@@ -47,7 +47,7 @@ import time
 from dataclasses import dataclass
 from typing import Any, Callable, Iterator, Sequence, TextIO
 
-from sensor_agent.host import format_ids
+from msgs_json.ids import format_ids
 from swarmnav.cli_common import StopFlag, check_mission_outputs, progress_printer, scenario_from_args
 from swarmnav.launch.discovery import SERVER_ENV, DiscoveryServer
 from swarmnav.launch.domains import DomainLease, NoFreeDomain, lease_domain

@@ -70,7 +70,7 @@ def _key(args: argparse.Namespace) -> Any:
 
 def _checked(args: argparse.Namespace) -> tuple[list[int], int, Any]:
     """The ids, the domain and the key, or a CliError naming the flag."""
-    from sensor_agent.host import parse_ids
+    from msgs_json.ids import parse_ids
 
     try:
         ids = parse_ids(args.ids)
@@ -107,7 +107,7 @@ def _checked(args: argparse.Namespace) -> tuple[list[int], int, Any]:
     if key is not None and not hasattr(key, "mac"):  # topic keys: they must cover every hosted sensor
         from msgs_json import AuthError
         from msgs_json.keys import keys_for
-        from swarmnav.launch.workers import format_ids
+        from msgs_json.ids import format_ids
 
         try:
             keys_for(key, f"sensor:{format_ids(ids)}")

@@ -25,7 +25,7 @@ from typing import Any, Mapping, Sequence, TextIO
 import numpy as np
 
 import sensor_agent
-from sensor_agent.host import format_ids
+from msgs_json.ids import format_ids
 from world_sim.sim.scenario import Scenario
 
 __all__ = ["Worker", "WorkerPool", "split_ids", "crash_ids", "worker_env", "make_workers", "make_relays",

@@ -14,7 +14,6 @@ launch SIGINT, which ends it cleanly (its workers with it).
 from __future__ import annotations
 
 import argparse
-import ctypes
 import json
 import os
 import signal
@@ -23,6 +22,8 @@ import sys
 import tempfile
 import time
 from typing import Any, Callable, Sequence
+
+from msgs_json.parent import die_with_parent
 
 __all__ = ["TRANSPORT_FIELDS", "add_ros_sweep_arguments", "launch_argv", "check_dds", "launch_row"]
 
@@ -108,10 +109,6 @@ def check_dds(timeout: float = 60.0) -> str | None:
     return lines[-1] if lines else f"a ROS node could not start (exit status {proc.returncode})"
 
 
-def _die_with_parent() -> None:
-    ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGTERM), 0, 0, 0)  # PR_SET_PDEATHSIG
-
-
 def launch_row(task: tuple[dict[str, str], dict[str, Any], int], should_stop: Callable[[], bool] | None = None, *,
                launch_flags: Sequence[str] = ()) -> dict[str, Any] | None:
     """Run one mission as ``swarmnav launch`` and return its CSV row; None if ``should_stop`` ended it.
@@ -137,7 +134,7 @@ def launch_row(task: tuple[dict[str, str], dict[str, Any], int], should_stop: Ca
         load = os.getloadavg()[0]
         with open(os.path.join(tmp, "stderr"), "w+") as err:
             proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=err, env=env,
-                                    preexec_fn=_die_with_parent)
+                                    preexec_fn=die_with_parent)
             try:
                 while proc.poll() is None:
                     if should_stop is not None and should_stop():

@@ -14,7 +14,6 @@ from msgs_json.ros import SENSOR_QOS
 from msgs_json.topics import sensor_topic
 from sensor_agent.agent import SensorBelief
 from sensor_agent.insider import insider_claim
-from sensor_agent.host import format_ids, parse_ids
 from sensor_agent.node import SensorAgentNode, host_tag, node_from_parameters
 from tests.ros_support import Inbox, Ros, fresh_domain_id, ros  # noqa: F401 (fixture)
 
@@ -206,13 +205,6 @@ def test_a_sensor_id_that_names_no_node_is_refused():
 def test_d_bar_parameter_is_required(ros):
     with pytest.raises(ValueError, match=r"d_bar: parameter must be set"):
         SensorAgentNode(context=ros.context)
-
-
-def test_id_ranges_round_trip():
-    assert parse_ids("0-3,7,9-10") == [0, 1, 2, 3, 7, 9, 10]
-    assert format_ids([10, 0, 1, 2, 3, 7, 9]) == "0-3,7,9-10"
-    with pytest.raises(ValueError, match=r"ids: bad range"):
-        parse_ids("5-2")
 
 
 # ---------------------------------------------------------------------------- authentication and fuzzing

@@ -4,7 +4,6 @@ import dataclasses
 import tomllib
 from pathlib import Path
 
-import pytest
 
 from swarmnav.cli import main
 from world_sim.scenarios import NAMES, scenario_path

@@ -21,7 +21,7 @@ from msgs_json.jsontext import MessageError
 from msgs_json.ros import SENSOR_QOS
 from msgs_json.topics import radio_topic, sensor_topic
 from msgs_json.wire import Wire
-from sensor_agent.host import parse_ids
+from msgs_json.ids import parse_ids
 
 __all__ = ["SensorChannels"]
 

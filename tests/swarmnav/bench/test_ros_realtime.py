@@ -91,8 +91,14 @@ def test_a_small_real_time_mission_reports_what_kept_up_beside_its_floor():
     (floor,) = row["floors"]
     assert floor["kind"] == "serialized" and floor["n_sensors"] == 60 and floor["epochs"] == 15
     assert floor["signed_sizes"] and floor["detect_in_rx"]
-    assert [r["process"] for r in floor["cpu"]] == ["floor world", "floor worker 0-59"]
+    assert _floor_processes(floor["cpu"]) == ["floor world", "floor worker 0-59"]
     assert report["largest_n_floor_keeping_up"] == (60 if floor["keeps_up"] else None)
+
+
+def _floor_processes(rows):
+    # The floor's own rows: other children of the test process (multiprocessing's resource tracker, left by an
+    # earlier test) are reported too, by their command line.
+    return [r["process"] for r in rows if r["process"].startswith("floor ")]
 
 
 @pytest.mark.ros
@@ -104,7 +110,7 @@ def test_the_real_time_floor_counts_the_tx_of_each_epoch(serialized, detect_in_r
     # Ten nodes at 10 Hz answer within the period: a tx counted against the wrong epoch would miss them all.
     assert r["missed_tx_fraction"] < 0.5 and r["late_tx"] <= r["missed_tx"]
     assert 8.0 < r["epoch_rate_hz"] < 11.0
-    assert [c["process"] for c in r["cpu"]] == ["floor world", "floor worker 0-4", "floor worker 5-9"]
+    assert _floor_processes(r["cpu"]) == ["floor world", "floor worker 0-4", "floor worker 5-9"]
 
 
 @pytest.mark.ros

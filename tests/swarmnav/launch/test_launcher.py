@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from msgs_json import decode, load_key
-from sensor_agent.host import parse_ids
+from msgs_json.ids import parse_ids
 from msgs_json.ros import SENSOR_QOS
 from msgs_json.topics import sensor_topic
 from tests.ros_support import QUICK, Inbox, fresh_domain_id, ros  # noqa: F401 (fixture)

@@ -4,7 +4,6 @@ import json
 
 import pytest
 from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 from msgs_json import SwarmKey, sign
 from msgs_json.cdr import from_cdr
