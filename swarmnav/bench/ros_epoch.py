@@ -17,9 +17,10 @@ Mission: ``swarmnav launch --lockstep`` of the same N for ``epochs`` epochs, wit
 (signed, verified messages), off, or both; the epoch time is the world node's own measure from sending an
 epoch's rx/detect to receiving its last tx (decision points and start-up excluded), so both numbers time
 the same span. Beside it, the *cycle*: start to start of consecutive epochs within a leg, which adds
-what the world does per epoch outside that span (physics, formatting the bodies, the trace). ``--repeat`` runs floors and missions that many times, interleaved, and reports every run
-(with its repetition and the 1-minute load at its start) and the median of the runs' medians (the machine's
-load varies between runs). ``--rows FILE`` appends the report as one JSON line (``--label`` names the tree
+what the world does per epoch outside that span (physics, formatting the bodies, the trace). ``--repeat``
+runs floors and missions that many times, interleaved, and reports every run (with its repetition, and
+the 1-minute load and the speed probe, :func:`swarmnav.bench.probe.probe_ms`, at its start) and the median
+of the runs' medians (the machine's load and speed vary between runs). ``--rows FILE`` appends the report as one JSON line (``--label`` names the tree
 it measured): the rows of ``swarmnav figures --only ros_ratio``.
 
     python -m swarmnav.bench.ros_epoch --sensors 150 --epochs 60 --processes 2 --auth both --floor both --repeat 3
@@ -57,6 +58,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from swarmnav.bench.probe import probe_ms
 from swarmnav.bench.ros_floor import PLAIN_BYTES, floor_worker, measure_floor
 
 __all__ = ["measure_ros_epoch", "measure_floor", "measure_faults", "main"]
@@ -109,14 +111,14 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
     floor_kinds = [(f, False) for f in floors] + ([(f, True) for f in floors] if "on" in modes else [])
     for rep in range(repeat):
         for f, signed in floor_kinds:
-            load = os.getloadavg()[0]  # the machine may be shared: each run says how busy it was
+            load, probe = os.getloadavg()[0], probe_ms()  # shared or slowed, each run says how the machine was
             r = measure_floor(n_sensors, epochs, processes, serialized=f == "serialized", signed_sizes=signed,
                               merged=detect_in_rx)
             runs.append({"kind": f"floor_{f}" + ("_signed" if signed else ""), "epoch_ms_median": r["epoch_ms_median"],
                          "epoch_ms_p90": r["epoch_ms_p90"], "discovery_s": r["discovery_s"], "repetition": rep,
-                         "load_1min": load})
+                         "load_1min": load, "probe_ms": probe})
         for mode in modes:
-            load = os.getloadavg()[0]
+            load, probe = os.getloadavg()[0], probe_ms()
             scenario = load_scenario(None, {**dict(overrides or {}), "n_sensors": n_sensors, "max_epochs": epochs})
             r = launch(scenario,
                        LaunchOptions(lockstep=True, processes=processes, discovery_timeout=300.0,
@@ -127,7 +129,8 @@ def measure_ros_epoch(n_sensors: int, epochs: int, processes: int, *, auth: str 
             runs.append({"kind": f"auth_{mode}", "epoch_ms_median": t["epoch_ms_median"],
                          "epoch_ms_p90": t["epoch_ms_p90"], "cycle_ms_median": t["epoch_cycle_ms_median"], "discovery_s": t["discovery_s"],
                          "epochs": r["epochs"], "wall_s": r["wall_s"], "reason": r["reason"],
-                         "dds_profile": r["launch"]["dds_profile"], "repetition": rep, "load_1min": load})
+                         "dds_profile": r["launch"]["dds_profile"], "repetition": rep, "load_1min": load,
+                         "probe_ms": probe})
 
     def median(kind: str, key: str = "epoch_ms_median") -> float | None:
         values = [r[key] for r in runs if r["kind"] == kind and r[key] is not None]

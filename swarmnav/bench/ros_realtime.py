@@ -11,6 +11,8 @@ epochs within legs (decision points, where the world waits for the navigator, le
   deviation, 90th percentile and maximum of ``|interval - 1/rate|``);
 - ``cpu``: CPU per process over the mission (the launcher, which hosts the world and navigator nodes, and
   each worker), as a fraction of one core, and its resident memory at the end, read from ``/proc``;
+- ``load_1min`` and ``probe_ms`` at the start: the load average and the speed probe
+  (:func:`swarmnav.bench.probe.probe_ms`), so rows of different hours can be told apart;
 - ``keeps_up``: missed tx at most ``max_missed`` and the rate (when there were legs) within 5 % of the one
   asked for.
 
@@ -33,6 +35,8 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
+
+from swarmnav.bench.probe import probe_ms
 
 __all__ = ["EpochClock", "ProcessCpu", "measure_realtime", "measure_realtime_floor", "realtime_table",
            "summarise_intervals"]
@@ -203,7 +207,7 @@ def measure_realtime(n_sensors: int, *, rate_hz: float = 10.0, epochs: int = 100
     values = {**dict(overrides or {}), "n_sensors": n_sensors, "max_epochs": epochs}
     scenario = load_scenario(None, values, seed=seed)
     clock = EpochClock()
-    load = os.getloadavg()[0]
+    load, probe = os.getloadavg()[0], probe_ms()
     r = launch(scenario, LaunchOptions(lockstep=False, epoch_rate_hz=float(rate_hz), processes=processes,
                                        discovery_timeout=max(300.0, 0.3 * n_sensors), dds_profile="tuned",
                                        auth=auth, detect_in_rx=detect_in_rx), observers=[clock])
@@ -218,7 +222,7 @@ def measure_realtime(n_sensors: int, *, rate_hz: float = 10.0, epochs: int = 100
         "missed_tx_fraction": t["missed_tx"] / sensor_epochs, "late_tx_fraction": t["late_tx"] / sensor_epochs,
         **summarise_intervals(clock.intervals(), rate_hz),
         "cpu": clock.cpu.report(), "success": r["success"], "reason": r["reason"],
-        "path_ratio": r.get("path_ratio"), "load_1min": load}
+        "path_ratio": r.get("path_ratio"), "load_1min": load, "probe_ms": probe}
     row["keeps_up"] = _keeps_up(row, rate_hz, max_missed)
     return row
 
@@ -277,7 +281,7 @@ def measure_realtime_floor(n_sensors: int, *, rate_hz: float = 10.0, epochs: int
     rclpy.init(context=ctx, domain_id=domain, args=[], signal_handler_options=SignalHandlerOptions.NO)
     node = executor = None
     cpu = ProcessCpu("floor world")
-    load = os.getloadavg()[0]
+    load, probe = os.getloadavg()[0], probe_ms()
     try:
         node = rclpy.create_node("floor_world", context=ctx, start_parameter_services=False, enable_rosout=False)
         # The open epoch (0 before the first), tx of it heard, and the totals, as the ledger counts them.
@@ -338,7 +342,8 @@ def measure_realtime_floor(n_sensors: int, *, rate_hz: float = 10.0, epochs: int
         "serialized": serialized, "signed_sizes": signed_sizes, "detect_in_rx": detect_in_rx,
         "discovery_s": discovery, "missed_tx": state["missed"], "late_tx": state["late"],
         "missed_tx_fraction": state["missed"] / sensor_epochs, "late_tx_fraction": state["late"] / sensor_epochs,
-        **summarise_intervals(np.diff(opened), rate_hz), "cpu": cpu.report(), "load_1min": load}
+        **summarise_intervals(np.diff(opened), rate_hz), "cpu": cpu.report(), "load_1min": load,
+        "probe_ms": probe}
     row["keeps_up"] = _keeps_up(row, rate_hz, max_missed)
     return row
 

@@ -26,8 +26,9 @@ sends the same messages); ``--detect-in-rx off`` the two-message transport, and 
 twice, without and with it; the threads column is the most any
 worker process held (sampled with its memory).
 
-``os.getloadavg()`` is printed beside each row: the machine may be shared, and the numbers are only as good
-as the load lets them be.
+``os.getloadavg()`` and the speed probe (:func:`swarmnav.bench.probe.probe_ms`, the CPU milliseconds of a
+fixed pure-Python job) are printed beside each row: the machine may be shared or its cores slowed, and the
+numbers are only as good as that lets them be.
 """
 
 from __future__ import annotations
@@ -40,6 +41,8 @@ import threading
 import time
 from pathlib import Path
 from typing import Any, Iterator, Sequence
+
+from swarmnav.bench.probe import probe_ms
 
 __all__ = ["measure_scale", "sensor_endpoints", "WorkerMemory", "format_table", "main_scale"]
 
@@ -226,7 +229,7 @@ def measure_scale(sizes: Sequence[int], discoveries: Sequence[str], *, epochs: i
     rows = []
     for n in sizes:
         for d, merged in ((d, m) for d in discoveries for m in detect_in_rx):
-            load0 = os.getloadavg()
+            load0, speed = os.getloadavg(), probe_ms()
             # The mission first: at large N the floor (one hub node of 3N endpoints) is the slower to set up.
             mission = _child("mission", n, d, **kw, detect_in_rx=merged)
             floor = _child("floor", n, d, **kw, detect_in_rx=merged) if floor_max is None or n <= floor_max else None
@@ -235,7 +238,7 @@ def measure_scale(sizes: Sequence[int], discoveries: Sequence[str], *, epochs: i
                    "endpoints_per_sensor": endpoints[d, merged]["total"],
                    "floor_discovery_s": floor["discovery_s"], "floor_epoch_ms": floor["epoch_ms_median"],
                    **{f"mission_{k}": v for k, v in mission.items()},
-                   "loadavg_before": [round(x, 2) for x in load0],
+                   "loadavg_before": [round(x, 2) for x in load0], "probe_ms_before": speed,
                    "loadavg_after": [round(x, 2) for x in os.getloadavg()]}
             rows.append(row)
             if progress is not None:
@@ -246,8 +249,9 @@ def measure_scale(sizes: Sequence[int], discoveries: Sequence[str], *, epochs: i
 def format_table(rows: Sequence[dict[str, Any]]) -> str:
     """The rows as a Markdown table."""
     head = ("| N | discovery | detect in rx | endpoints/sensor | discovery s (floor) | epoch ms (floor) | "
-            "memory/worker MiB | threads/worker | mission wall s | epochs | reached | load 1-min before/after |")
-    lines = [head, "|" + "---|" * 12]
+            "memory/worker MiB | threads/worker | mission wall s | epochs | reached | load 1-min before/after | "
+            "probe ms |")
+    lines = [head, "|" + "---|" * 13]
     for r in rows:
         def f(v: Any, fmt: str) -> str:
             return "n/a" if v is None else format(v, fmt)
@@ -259,7 +263,8 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
                      f"{f(r['mission_worker_mib'], '.0f')} | {f(r.get('mission_worker_threads'), 'd')} | "
                      f"{r['mission_wall_s']:.1f} | {_epochs(r)} | "
                      f"{'yes' if r['mission_reached'] else 'no'} | "
-                     f"{r['loadavg_before'][0]:.1f}/{r['loadavg_after'][0]:.1f} |")
+                     f"{r['loadavg_before'][0]:.1f}/{r['loadavg_after'][0]:.1f} | "
+                     f"{f(r.get('probe_ms_before'), '.1f')} |")
     return "\n".join(lines)
 
 

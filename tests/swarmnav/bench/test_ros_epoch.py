@@ -25,6 +25,7 @@ def test_a_small_measurement_reports_every_floor_and_ratio():
     assert r["ratio_auth_on_to_string"] == r["mission_epoch_ms_auth_on"] / r["floor_string_epoch_ms"]
     assert r["ratio_auth_on_to_string_signed"] == r["mission_epoch_ms_auth_on"] / r["floor_string_signed_epoch_ms"]
     assert [run["kind"] for run in r["runs"]] == ["floor_string", "floor_string_signed", "auth_on"]
+    assert all(run["probe_ms"] > 0 and run["load_1min"] >= 0 for run in r["runs"])
     # What ran: max_epochs is checked at decision points, so the mission may run past it.
     assert r["floor_epochs"] == 5 and r["mission_max_epochs"] == 5
     assert r["mission_epochs"] == [r["runs"][2]["epochs"]] and r["mission_epochs"][0] >= 1
@@ -71,8 +72,9 @@ def test_a_small_scaling_table_has_a_row_per_size_and_protocol():
         assert r["mission_workers"] == 1 and r["mission_worker_mib"] > 10 and r["mission_epochs"] == 15
         assert r["mission_worker_threads"] > 1 and r["mission_dead_total"] == 0
         assert r["mission_max_epochs"] == 15 and 0 < r["mission_after_discovery_s"] < r["mission_wall_s"]
-        assert len(r["loadavg_before"]) == 3
+        assert len(r["loadavg_before"]) == 3 and r["probe_ms_before"] > 0
     table = format_table(rows).splitlines()
+    assert all(line.endswith(f" | {r['probe_ms_before']:.1f} |") for line, r in zip(table[2:], rows))
     assert len(table) == 6 and [line.split(" | ")[:4] for line in table[2:]] == [
         ["| 12", "simple", "no", "3"], ["| 12", "simple", "yes", "2"], ["| 12", "server", "no", "3"],
         ["| 12", "server", "yes", "2"]]

@@ -85,6 +85,7 @@ def test_a_small_real_time_mission_reports_what_kept_up_beside_its_floor():
     assert row["missed_tx"] == round(row["missed_tx_fraction"] * 60 * row["epochs"])
     names = [r["process"] for r in row["cpu"]]
     assert names[0].startswith("launcher") and "worker 0-59" in names
+    assert row["probe_ms"] > 0 and row["floors"][0]["probe_ms"] > 0
     if row["epoch_rate_hz"] is not None:  # a leg ran: its epochs are on the 10 Hz clock
         assert 5.0 < row["epoch_rate_hz"] < 11.0
     assert isinstance(row["keeps_up"], bool)
