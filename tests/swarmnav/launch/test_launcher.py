@@ -269,8 +269,9 @@ def test_domain_ids_stay_in_100_199_and_differ_between_consecutive_launches():
 
 
 def test_restart_on_failure_keeps_the_lockstep_mission_going(tmp_path):
+    # 200 epochs, with the robot never aware: the kill must land before the mission's last epoch.
     cmd = [sys.executable, "-m", "swarmnav.cli", "launch", "--lockstep", "--set", "n_sensors=20", "--set",
-           "max_epochs=40", "--set", "target=[499,499]", "--processes", "2", "--restart", "on-failure", "--out",
+           "max_epochs=200", "--set", "target=[499,499]", "--processes", "2", "--restart", "on-failure", "--out",
            str(tmp_path / "results.json"), "--trace", str(tmp_path / "trace.jsonl"),
            "--domain-id", str(fresh_domain_id()), "--quiet"]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -288,12 +289,12 @@ def test_restart_on_failure_keeps_the_lockstep_mission_going(tmp_path):
     assert proc.returncode == 0, err
     assert "worker 1 (sensors 10-19) exited with code -9; restarting it (1/3)" in err
     results = json.loads((tmp_path / "results.json").read_text())
-    assert results["epochs"] == 40 and results["reason"].startswith("max_epochs (40)")
+    assert results["epochs"] == 200 and results["reason"].startswith("max_epochs (200)")
     assert results["launch"]["workers"][1] == {"sensors": "10-19", "exit_codes": [-9], "restarts": 1}
     # The restarted sensors' hellos (epoch 0 again, from new signers) are not taken for replays.
     assert results["security"]["world"]["rejected_replayed"] == 0, results["security"]["world"]["reasons"]
     _, lines = read_trace(trace)
-    assert [ln["epoch"] for ln in lines] == list(range(1, 41))
+    assert [ln["epoch"] for ln in lines] == list(range(1, 201))
 
 
 # ---------------------------------------------------------------------------- intruders and faults
@@ -355,10 +356,12 @@ def test_a_rogue_without_the_key_changes_nothing(tmp_path, monkeypatch, capfd):
 def test_crashed_sensors_and_a_lost_worker_do_not_stop_the_mission(tmp_path):
     """30 % of the sensors crash at epoch 5 (their nodes destroyed, the world not told), then a whole worker
     is killed: the world marks them dead and the mission runs to its end."""
+    # 200 epochs, with the robot never aware: the launcher polls its workers every 0.1 s, and the last of 40
+    # fast epochs could close before the kill was seen.
     key_file = tmp_path / "swarm.key"
     assert main(["keygen", "--out", str(key_file)]) == 0
     cmd = [sys.executable, "-m", "swarmnav.cli", "launch", "--lockstep", "--set", "n_sensors=20", "--set",
-           "max_epochs=40", "--set", "target=[499,499]", "--set", "failure_fraction=0.3", "--set",
+           "max_epochs=200", "--set", "target=[499,499]", "--set", "failure_fraction=0.3", "--set",
            "failure_epoch=5", "--failures", "crash", "--dead-after", "1", "--worker-loss", "continue",
            "--key", str(key_file), "--processes", "2", "--out", str(tmp_path / "results.json"), "--trace",
            str(tmp_path / "trace.jsonl"), "--domain-id", str(fresh_domain_id()), "--quiet"]
@@ -375,7 +378,7 @@ def test_crashed_sensors_and_a_lost_worker_do_not_stop_the_mission(tmp_path):
     assert proc.returncode == 0, err
     assert "worker 1 (sensors 10-19) exited with code -9; the mission goes on without its sensors" in err
     r = json.loads((tmp_path / "results.json").read_text())
-    assert r["epochs"] == 40 and r["reason"].startswith("max_epochs (40)")
+    assert r["epochs"] == 200 and r["reason"].startswith("max_epochs (200)")
     crashed = parse_ids(r["launch"]["crashed"])
     assert len(crashed) == 6 and crashed == crash_ids(Scenario(n_sensors=20, seed=0, failure_fraction=0.3))
     dead = {d["reason"]: d["ids"] for d in r["transport"]["dead"]}
@@ -385,7 +388,7 @@ def test_crashed_sensors_and_a_lost_worker_do_not_stop_the_mission(tmp_path):
     assert r["security"]["key"] == {"source": "file", "fingerprint": load_key(key_file).fingerprint}
     assert r["security"]["sensors"]["reported_by"] == "1 of 2 workers"  # the killed one could not report
     _, lines = read_trace(trace)
-    assert [ln["epoch"] for ln in lines] == list(range(1, 41))
+    assert [ln["epoch"] for ln in lines] == list(range(1, 201))
 
 
 def test_consecutive_unsigned_launches_in_one_process_do_not_hear_each_other():
