@@ -20,7 +20,6 @@ start relay K of R with ``ros2 run world_sim radio_relay --sensors N --relays R 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from typing import Any, Sequence
@@ -29,6 +28,7 @@ from rclpy.node import Node
 from std_msgs.msg import String, UInt8MultiArray
 
 from msgs_json.batch import DETECT, RX, TxBatcher, pack_batch, relay_shares, status_record, unpack_batch
+from msgs_json.domain import domain_from_env
 from msgs_json.ids import format_ids
 from msgs_json.jsontext import MessageError
 from msgs_json.ros import SENSOR_QOS
@@ -127,7 +127,6 @@ class RadioRelayNode(Node):
         self._up.publish(pack_batch([record]))
 
 
-
 def run_relay(n: int, relays: int, shard: int, domain_id: int, *, detect_in_rx: bool = True,
               parent_pid: int | None = None) -> int:
     """Relay shard ``shard`` of ``relays`` for ``n`` sensors on ``domain_id`` until SIGINT/SIGTERM; exit status."""
@@ -169,10 +168,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         domain = args.domain_id
         if domain is None:
-            text = os.environ.get("ROS_DOMAIN_ID", "").strip()
-            if text and not text.isdigit():
-                raise ValueError(f"ROS_DOMAIN_ID: expected an integer in [0, 232], got {text!r}")
-            domain = int(text) if text else 0
+            from_env = domain_from_env()
+            domain = 0 if from_env is None else from_env
         return run_relay(args.sensors, args.relays, args.shard, domain,
                          detect_in_rx=args.detect_in_rx == "on", parent_pid=args.parent_pid)
     except ValueError as exc:

@@ -20,14 +20,13 @@ import os
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+from msgs_json.domain import DOMAIN_ENV, domain_from_env as read_domain
 from swarmnav.cli_common import CliError, add_mission_output_arguments, add_scenario_arguments
 from world_sim.ros.timeouts import AUTO
 
 __all__ = ["LaunchOptions", "LaunchOptionError", "add_launch_arguments", "add_discovery_arguments", "RosDiscovery", "domain_from_env",
            "DOMAIN_ENV", "DISCOVERY_ENV", "DISCOVERY_RANGES", "DOMAIN_SOURCES"]
 
-#: The variable rcl reads the domain from (when no domain id is given to ``rclpy.init``).
-DOMAIN_ENV = "ROS_DOMAIN_ID"
 #: The discovery variables rcl reads when a context starts (Jazzy).
 DISCOVERY_ENV = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY")
 #: The values rcl accepts for ROS_AUTOMATIC_DISCOVERY_RANGE; unset or empty means SUBNET in Jazzy.
@@ -52,24 +51,11 @@ def _is_int(value: object) -> bool:
 
 
 def domain_from_env(env: Mapping[str, str] | None = None) -> int | None:
-    """``$ROS_DOMAIN_ID`` of ``env`` (default: this process's environment), or None if unset or empty.
-
-    Raises
-    ------
-    LaunchOptionError
-        Not an integer in [0, 232] (one line naming ROS_DOMAIN_ID).
-    """
-    env = os.environ if env is None else env
-    text = env.get(DOMAIN_ENV, "").strip()
-    if not text:
-        return None  # rcl too takes an empty ROS_DOMAIN_ID for unset
+    """:func:`msgs_json.domain.domain_from_env`, its error a :class:`LaunchOptionError`."""
     try:
-        value = int(text, 10)
-    except ValueError:
-        value = None
-    if value is None or not 0 <= value <= 232:
-        raise LaunchOptionError(f"{DOMAIN_ENV}: must be an integer in [0, 232], got {env[DOMAIN_ENV]!r}")
-    return value
+        return read_domain(env)
+    except ValueError as exc:
+        raise LaunchOptionError(str(exc)) from None
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -1,5 +1,6 @@
 """Radio relays over real DDS, in one process: the world, its relays and the sensors, as a launch has them."""
 
+import os
 import subprocess
 import sys
 
@@ -72,3 +73,11 @@ def test_a_discovery_timeout_names_the_relays_the_world_never_reached(ros):
         f"discovery timeout: {QUICK.n_sensors - first} of {QUICK.n_sensors} sensors not heard after 3 s (ids "
         + ", ".join(str(i) for i in range(first, first + 10)) + ", ...); radio relays not matched: 1; "
         "radio relays not heard: 1")
+
+
+def test_the_relay_command_refuses_a_bad_ros_domain_id_in_one_line():
+    env = {**os.environ, "ROS_DOMAIN_ID": "300"}
+    out = subprocess.run([sys.executable, "-m", "world_sim.relay", "--sensors", "10", "--relays", "2", "--shard", "0"],
+                         capture_output=True, text=True, timeout=60, env=env)
+    assert out.returncode == 2
+    assert out.stderr.strip() == "world_sim.relay: error: ROS_DOMAIN_ID: must be an integer in [0, 232], got '300'"
