@@ -212,7 +212,16 @@ def run_inspect(args: argparse.Namespace, *, out: TextIO | None = None) -> int:
     from rclpy.signals import SignalHandlerOptions
 
     out = sys.stdout if out is None else out
-    domain = args.domain if args.domain is not None else int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
+    if args.domain is not None:
+        domain = args.domain
+    else:
+        from msgs_json.domain import domain_from_env
+
+        try:
+            from_env = domain_from_env()
+        except ValueError as exc:
+            raise CliError(str(exc)) from None
+        domain = 0 if from_env is None else from_env
     if not 0 <= domain <= 232:
         raise CliError(f"--domain: must be in [0, 232], got {domain}")
     if args.count < 0:

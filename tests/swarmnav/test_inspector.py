@@ -124,3 +124,9 @@ def test_a_bad_key_option_is_one_line(tmp_path):
     (tmp_path / "bad.key").write_text("not a key\n")
     with pytest.raises(CliError, match=r"^--key: .*bad\.key"):
         run_inspect(_args("--echo", "mission/status", "--key", str(tmp_path / "bad.key")))
+
+
+def test_a_bad_ros_domain_id_is_one_line(monkeypatch):
+    monkeypatch.setenv("ROS_DOMAIN_ID", "abc")
+    with pytest.raises(CliError, match=r"^ROS_DOMAIN_ID: must be an integer in \[0, 232\], got 'abc'$"):
+        run_inspect(_args())
