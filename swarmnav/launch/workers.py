@@ -25,6 +25,7 @@ from typing import Any, Mapping, Sequence, TextIO
 import numpy as np
 
 import sensor_agent
+from msgs_json.batch import relay_shares
 from msgs_json.ids import format_ids
 from world_sim.sim.scenario import Scenario
 
@@ -38,8 +39,6 @@ def split_ids(n: int, processes: int) -> list[list[int]]:
         raise ValueError(f"n: must be >= 1, got {n}")
     if processes < 1:
         raise ValueError(f"processes: must be >= 1, got {processes}")
-    from msgs_json.batch import relay_shares  # start-up speed: the msgs_json package loads the ROS messages
-
     return relay_shares(int(n), int(processes))  # the world's relays share the sensors the same way
 
 
@@ -153,8 +152,6 @@ def make_relays(n: int, relays: int, *, domain: int, env: dict[str, str], detect
 
     A relay holds no key: it forwards the signed messages as they are.
     """
-    from msgs_json.batch import relay_shares  # start-up speed: the msgs_json package loads the ROS messages
-
     out = []
     for k, ids in enumerate(relay_shares(n, relays)):
         argv = [sys.executable, "-m", "world_sim.relay", "--sensors", str(n), "--relays", str(relays),
